@@ -1,0 +1,110 @@
+"""Scenarios by name or path, with every validation problem reported as (field path, reason).
+
+``load_scenario("triangle")`` reads ``scenarios/triangle.json``; a path to a JSON file works too.
+Validation is the Scenario model's plus the checks that need the DEM file (exists, is usable,
+covers the window), so a scenario that loads is one the planner can plan.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from pydantic import ValidationError
+
+from gpso.scenario import Scenario
+from gpso.terrain import dem_problems
+
+__all__ = [
+    "Problem",
+    "ScenarioError",
+    "bundled_scenarios",
+    "format_loc",
+    "load_scenario",
+    "scenario_dir",
+    "validate_scenario",
+]
+
+_REPO_ROOT = Path(__file__).resolve().parents[2]
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One validation problem: the field's path (``uavs[2].start``) and the reason."""
+
+    loc: str
+    message: str
+
+    def __str__(self) -> str:
+        return f"{self.loc or '(scenario)'}: {self.message}"
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be planned; ``problems`` lists every reason."""
+
+    def __init__(self, problems: list[Problem]) -> None:
+        super().__init__("; ".join(str(p) for p in problems))
+        self.problems = problems
+
+
+def format_loc(loc: tuple[Any, ...]) -> str:
+    """("uavs", 2, "start") -> "uavs[2].start"."""
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += f".{part}" if out else str(part)
+    return out
+
+
+def scenario_dir() -> Path:
+    """Where bundled scenarios live ($GPSO_SCENARIO_DIR overrides the repository's)."""
+    return Path(os.environ.get("GPSO_SCENARIO_DIR", _REPO_ROOT / "scenarios"))
+
+
+def bundled_scenarios() -> list[str]:
+    """Names of the scenarios in ``scenario_dir()``."""
+    return sorted(p.stem for p in scenario_dir().glob("*.json"))
+
+
+def validate_scenario(
+    data: Any, base_dir: Path | None = None
+) -> tuple[Scenario | None, list[Problem]]:
+    """Validate scenario data; returns the model (None if invalid) and the problems."""
+    try:
+        scenario = Scenario.model_validate(data)
+    except ValidationError as e:
+        problems = [Problem(format_loc(err["loc"]), err["msg"]) for err in e.errors()]
+        return None, problems
+    problems = [Problem(format_loc(loc), msg) for loc, msg in dem_problems(scenario, base_dir)]
+    return (scenario if not problems else None), problems
+
+
+def _resolve(name_or_path: str) -> Path:
+    p = Path(name_or_path)
+    if p.suffix == ".json" or p.is_file():
+        if not p.is_file():
+            raise ScenarioError([Problem("", f"no scenario file {name_or_path!r}")])
+        return p
+    candidate = scenario_dir() / f"{name_or_path}.json"
+    if not candidate.is_file():
+        known = ", ".join(bundled_scenarios())
+        raise ScenarioError([Problem("", f"unknown scenario {name_or_path!r} (bundled: {known})")])
+    return candidate
+
+
+def load_scenario(name_or_path: str) -> tuple[Scenario, Path]:
+    """The validated scenario and the folder its file is in (where relative DEM names resolve)."""
+    path = _resolve(name_or_path)
+    try:
+        data = json.loads(path.read_text())
+    except json.JSONDecodeError as e:
+        raise ScenarioError([Problem("", f"{path.name} is not valid JSON: {e}")]) from None
+    scenario, problems = validate_scenario(data, path.parent)
+    if scenario is None:
+        raise ScenarioError(problems)
+    return scenario, path.parent

@@ -1,0 +1,155 @@
+"""The ``gpso`` command: plan, schema, bench.
+
+Errors in a scenario are printed as ``field: reason`` lines with exit code 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Annotated, Literal
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from gpso.catalog import ScenarioError, load_scenario
+from gpso.scenario import Plan, Scenario
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__)
+console = Console(stderr=True)
+out = Console()
+
+AlgorithmOpt = Literal["gpso", "rigid", "independent", "spso"]
+PresetOpt = Literal["paper", "quick"]
+
+
+def _load(name: str) -> tuple[Scenario, Path]:
+    try:
+        return load_scenario(name)
+    except ScenarioError as e:
+        for p in e.problems:
+            console.print(f"[red]error[/red] {p}")
+        raise typer.Exit(2) from None
+
+
+def _fmt(v: float | None, unit: str = "", digits: int = 2) -> str:
+    if v is None:
+        return "—"
+    if not math.isfinite(v):
+        return "∞"
+    return f"{v:.{digits}f}{unit}"
+
+
+def summary_table(plan: Plan) -> Table:
+    """Per-UAV lengths, costs and FFI, and the plan's metrics."""
+    m = plan.metrics
+    t = Table(title=f"{plan.scenario.name}: {plan.algorithm}, seed {plan.seed}")
+    for col in ("UAV", "role", "length", "cost", "feasible", "max FFI", "BR gap"):
+        t.add_column(col, justify="right" if col not in ("UAV", "role") else "left")
+    for u in plan.uavs:
+        t.add_row(
+            u.id,
+            u.role,
+            _fmt(u.length_m, " m", 1),
+            _fmt(u.cost, "", 2),
+            "yes" if u.feasible else "[red]no[/red]",
+            _fmt(max(u.ffi), "", 3),
+            _fmt(plan.equilibrium.follower_gaps.get(u.id), "", 2),
+        )
+    t.caption = (
+        f"total {_fmt(m.total_length_m, ' m', 1)} · min clearance "
+        f"{_fmt(m.min_obstacle_clearance_m, ' m')} · min separation "
+        f"{_fmt(m.min_separation_m, ' m')} · min AGL {_fmt(m.min_agl_m, ' m')} · "
+        f"ε-Nash gap {_fmt(m.nash_gap)} · {m.evaluations:,} evaluations · {m.wall_s:.1f} s"
+    )
+    return t
+
+
+@app.command()
+def plan(
+    scenario: Annotated[str, typer.Argument(help="Bundled scenario name or path to a JSON file.")],
+    algorithm: Annotated[AlgorithmOpt, typer.Option(help="Planner.")] = "gpso",
+    seed: Annotated[int | None, typer.Option(help="Seed (default: the scenario's).")] = None,
+    trials: Annotated[int | None, typer.Option(help="Run this many seeds in parallel.")] = None,
+    preset: Annotated[PresetOpt | None, typer.Option(help="PSO budget preset.")] = None,
+    out_path: Annotated[Path | None, typer.Option("--out", help="Write plan.json here.")] = None,
+    plot: Annotated[Path | None, typer.Option(help="Write a picture of the plan (PNG).")] = None,
+) -> None:
+    """Plan a scenario, with a progress bar and a summary table."""
+    from gpso.planner import OuterProgress, apply_preset
+    from gpso.planner import plan as run_plan
+
+    sc, base_dir = _load(scenario)
+    sc = apply_preset(sc, preset)
+    if trials is not None:
+        sc = sc.model_copy(update={"trials": trials})
+    total = sc.trials if sc.trials > 1 else sc.pso.outer.iterations + 1
+    label = "trials" if sc.trials > 1 else "outer iterations"
+    with Progress(
+        TextColumn(f"[bold]{sc.name}[/bold] {algorithm}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[label]}"),
+        TextColumn("{task.fields[costs]}"),
+        TimeElapsedColumn(),
+        console=console,
+    ) as bar:
+        task = bar.add_task("plan", total=total, label=label, costs="")
+
+        def progress(p: OuterProgress) -> None:
+            costs = f"leader {_fmt(p.leader_cost)}"
+            if p.follower_costs:
+                costs += " · " + " ".join(f"{k} {_fmt(v)}" for k, v in p.follower_costs.items())
+            shift = 0 if sc.trials > 1 else 1  # iterations count from 0, trials from 1
+            bar.update(task, total=p.iterations + shift, completed=p.iteration + shift, costs=costs)
+
+        try:
+            result = run_plan(sc, algorithm, seed, progress, base_dir=base_dir)
+        except ValueError as e:
+            console.print(f"[red]error[/red] {e}")
+            raise typer.Exit(2) from None
+    out.print(summary_table(result))
+    if result.trials:
+        feasible = sum(t.feasible for t in result.trials)
+        out.print(f"trials: {feasible}/{len(result.trials)} feasible")
+    if out_path is not None:
+        out_path.parent.mkdir(parents=True, exist_ok=True)
+        out_path.write_text(result.model_dump_json(indent=2))
+        out.print(f"plan written to {out_path}")
+    if plot is not None:
+        from gpso.plotting import plot_plan
+        from gpso.terrain import load_height_grid
+
+        plot_plan(result, load_height_grid(sc, base_dir), plot)
+        out.print(f"picture written to {plot}")
+
+
+@app.command()
+def schema(
+    kind: Annotated[Literal["scenario", "plan"], typer.Argument(help="Which model.")] = "scenario",
+) -> None:
+    """Print the JSON Schema of the Scenario (or Plan) model."""
+    model = Scenario if kind == "scenario" else Plan
+    out.print_json(json.dumps(model.model_json_schema()))
+
+
+@app.command()
+def bench(
+    out_path: Annotated[Path, typer.Option("--out", help="Markdown report.")] = Path(
+        "docs/benchmarks.md"
+    ),
+    only: Annotated[str, typer.Option(help="Comma-separated subset of a,b,c,d,quality.")] = (
+        "a,b,c,d,quality"
+    ),
+) -> None:
+    """Run the benchmarks (paper-scale; long) and write the report."""
+    from gpso.bench import run_benchmarks
+
+    run_benchmarks(out_path, only=[s.strip() for s in only.split(",") if s.strip()], console=out)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    app()

@@ -1,0 +1,192 @@
+"""The planner: ``plan(scenario, algorithm, seed, progress) -> Plan``.
+
+Pure computation, no I/O except reading the scenario's DEM. ``progress`` is called after every
+outer iteration (never inside a kernel) with an ``OuterProgress``; returning False cancels, and
+``Cancelled`` is raised with the partial result.
+"""
+
+from __future__ import annotations
+
+import time
+from itertools import pairwise
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+
+from gpso.planner.baselines import BaselineResult, independent, rigid, spso
+from gpso.planner.game import Cancelled, OuterProgress, ProgressCallback, best_response, solve_game
+from gpso.planner.kernels.costs import cost_terms, uav_cost
+from gpso.planner.metrics import (
+    ffi,
+    min_agl_along_segments,
+    min_obstacle_clearance,
+    min_separation,
+)
+from gpso.planner.presets import PRESETS, Preset, apply_preset
+from gpso.planner.problem import Problem, build_problem
+from gpso.planner.speeds import segment_lengths, speed_profiles
+from gpso.scenario import Algorithm, Equilibrium, History, Metrics, Plan, Scenario, UavPlan
+from gpso.terrain import load_height_grid
+
+__all__ = [
+    "PRESETS",
+    "Cancelled",
+    "OuterProgress",
+    "Preset",
+    "ProgressCallback",
+    "apply_preset",
+    "plan",
+]
+
+Array = npt.NDArray[np.float64]
+
+
+def plan(
+    scenario: Scenario,
+    algorithm: Algorithm = "gpso",
+    seed: int | None = None,
+    progress: ProgressCallback | None = None,
+    *,
+    base_dir: Path | None = None,
+) -> Plan:
+    """Plan ``scenario`` with ``algorithm`` (seed: the scenario's unless given).
+
+    With ``scenario.trials > 1`` the seeds seed, seed+1, ... run in parallel processes; the plan
+    returned is the first seed's, with every trial's final costs attached.
+    """
+    seed = scenario.seed if seed is None else seed
+    if scenario.trials > 1:
+        from gpso.planner.trials import run_trials
+
+        return run_trials(scenario, algorithm, seed, progress, base_dir=base_dir)
+    grid = load_height_grid(scenario, base_dir)
+    started = time.perf_counter()
+    prob = build_problem(scenario, grid)
+    if algorithm == "gpso":
+        return _plan_gpso(prob, seed, progress, started)
+    runner = {"rigid": rigid, "independent": independent, "spso": spso}[algorithm]
+    result = runner(scenario, grid, seed, progress)
+    return _plan_baseline(prob, algorithm, seed, result, started)
+
+
+def _plan_gpso(prob: Problem, seed: int, progress: ProgressCallback | None, started: float) -> Plan:
+    sc = prob.scenario
+    game = solve_game(
+        prob, sc.pso.outer, sc.pso.inner, seed=seed, warm_start=sc.pso.warm_start,
+        progress=progress,
+    )  # fmt: skip
+    pts, gnd = prob.decode_all(game.x)
+    root = prob.ids.index(sc.root().id)
+    gaps: dict[str, float] = {}
+    evaluations = game.evaluations
+    for n in range(prob.S):
+        if n == root:
+            continue
+        _, br_cost, ev = best_response(prob, n, game.x, sc.pso.inner, seed)
+        evaluations += ev
+        gaps[prob.ids[n]] = max(0.0, float(uav_cost(prob.arrays, n, pts, gnd)) - br_cost)
+    history = History(
+        leader=game.leader_history,
+        followers=game.follower_history,
+        inner=game.inner_history,
+    )
+    h = game.leader_history
+    leader_profit = [0.0] + [a - b if b < a else 0.0 for a, b in pairwise(h)]
+    inner_iter = _last_improvement(list(game.inner_history.values()))
+    return _assemble(
+        prob, "gpso", seed, pts, gnd, history, Equilibrium(follower_gaps=gaps,
+        leader_profit=leader_profit), evaluations, started, game.leader_improved_at, inner_iter,
+    )  # fmt: skip
+
+
+def _plan_baseline(
+    prob: Problem, algorithm: Algorithm, seed: int, result: BaselineResult, started: float
+) -> Plan:
+    runs = result.runs
+    first = next(iter(runs.values()))
+    history = History(
+        leader=first.leader_history,
+        followers={k: r.leader_history for k, r in runs.items()} if len(runs) > 1 else {},
+        inner={},
+    )
+    return _assemble(
+        prob, algorithm, seed, result.pts, result.gnd, history,
+        Equilibrium(follower_gaps={}, leader_profit=[]), result.evaluations, started,
+        max(r.leader_improved_at for r in runs.values()), None,
+    )  # fmt: skip
+
+
+def _last_improvement(histories: list[list[float]]) -> int | None:
+    if not histories:
+        return None
+    last = 0
+    for h in histories:
+        for t in range(1, len(h)):
+            if h[t] < h[t - 1]:
+                last = max(last, t)
+    return last
+
+
+def _assemble(
+    prob: Problem,
+    algorithm: Algorithm,
+    seed: int,
+    pts: Array,
+    gnd: Array,
+    history: History,
+    equilibrium: Equilibrium,
+    evaluations: int,
+    started: float,
+    leader_iter: int | None,
+    inner_iter: int | None,
+) -> Plan:
+    sc = prob.scenario
+    lengths = segment_lengths(pts, gnd)
+    times, speeds = speed_profiles(lengths, sc.nu_ref_mps)
+    ffis = ffi(sc, pts)
+    terms = np.empty(5)
+    uavs = []
+    for n, u in enumerate(sc.uavs):
+        cost = float(uav_cost(prob.arrays, n, pts, gnd))
+        cost_terms(prob.arrays, n, pts, gnd, terms)
+        uavs.append(
+            UavPlan(
+                id=u.id,
+                role=u.role,
+                leader=u.leader,
+                waypoints=[tuple(p) for p in pts[n].tolist()],
+                ground=gnd[n].tolist(),
+                segment_speeds=speeds[n].tolist(),
+                length_m=float(lengths[n].sum()),
+                cost=cost,
+                cost_terms=tuple(terms.tolist()),
+                feasible=bool(np.isfinite(cost)),
+                ffi=ffis[u.id],
+            )
+        )
+    gaps = equilibrium.follower_gaps
+    metrics = Metrics(
+        total_length_m=float(lengths.sum()),
+        min_obstacle_clearance_m=min_obstacle_clearance(sc, pts),
+        min_separation_m=min_separation(pts, gnd),
+        min_agl_m=min_agl_along_segments(pts, gnd, prob.grid),
+        max_ffi=max((max(v) for v in ffis.values()), default=0.0),
+        ffi=ffis,
+        nash_gap=max(gaps.values()) if gaps else None,
+        evaluations=evaluations,
+        wall_s=time.perf_counter() - started,
+        leader_convergence_iteration=leader_iter,
+        follower_convergence_iteration=inner_iter,
+    )
+    return Plan(
+        scenario=sc,
+        algorithm=algorithm,
+        seed=seed,
+        feasible=all(u.feasible for u in uavs),
+        uavs=uavs,
+        segment_times=times.tolist(),
+        metrics=metrics,
+        history=history,
+        equilibrium=equilibrium,
+    )

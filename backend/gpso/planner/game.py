@@ -1,0 +1,358 @@
+"""The Stackelberg–Nash hierarchy (Algorithms 1-3), nested one level per layer.
+
+A *game* is played by sibling UAVs (the followers of one leader) with everyone else fixed: each
+player runs a swarm, and at iteration t its particles are scored with the other players fixed at
+their best strategies of iteration t − 1 (the Nash game of Algorithm 2). A player that leads UAVs
+of its own scores a candidate path X by first solving its followers' game for X and then taking
+its cost given their equilibrium, J(X, X_f*(X)): the Stackelberg step of Algorithm 3. The top
+leader's outer loop is the one-player game at the root.
+
+Games whose players all lead nobody run in one numba kernel for a whole batch of leader
+candidates (``kernels.nash.nash_batch``, parallel over candidates); the levels above it run here,
+calling the kernels per batch. Everything is seeded by counter-based streams, so a plan depends
+only on the scenario and the seed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from gpso.planner.kernels.costs import uav_cost
+from gpso.planner.kernels.nash import nash_batch, score_swarm
+from gpso.planner.kernels.rng import stream_seed
+from gpso.planner.kernels.swarm import INIT_ROUNDS, swarm_init, swarm_step, update_personal
+from gpso.planner.problem import Problem, swarm_settings_array
+from gpso.scenario import SwarmSettings
+
+__all__ = ["Cancelled", "GameResult", "OuterProgress", "best_response", "solve_game"]
+
+Array = npt.NDArray[np.float64]
+
+
+class Cancelled(Exception):  # noqa: N818 - a control-flow signal, not an error
+    """Raised when the progress callback asks to stop; carries the partial result."""
+
+    def __init__(self, partial: GameResult) -> None:
+        super().__init__("planning cancelled")
+        self.partial = partial
+
+
+@dataclass(frozen=True)
+class OuterProgress:
+    """What the progress callback sees after each outer iteration."""
+
+    iteration: int
+    iterations: int
+    leader_cost: float
+    follower_costs: dict[str, float]
+    evaluations: int
+
+
+ProgressCallback = Callable[[OuterProgress], bool | None]
+
+
+@dataclass
+class GameResult:
+    """The root game's outcome: strategies of every UAV and the histories of Fig. 6."""
+
+    x: Array  # (S, 3K) decision vectors at the equilibrium
+    leader_history: list[float] = field(default_factory=list)
+    follower_history: dict[str, list[float]] = field(default_factory=dict)
+    inner_history: dict[str, list[float]] = field(default_factory=dict)
+    leader_improved_at: int = 0
+    evaluations: int = 0
+
+
+@dataclass(frozen=True)
+class _Batch:
+    """Equilibria of one sibling game for a batch of B leader candidates."""
+
+    x: Array  # (B, S, D) full strategy profiles
+    costs: Array  # (B, F) each player's cost
+    leader_cost: Array  # (B,)
+    hist: Array  # (B, F, iterations + 1)
+    evaluations: int
+
+
+def _is_leaf(prob: Problem, n: int) -> bool:
+    return not prob.children(n)
+
+
+def _subtree(prob: Problem, n: int) -> list[int]:
+    out = [n]
+    for c in prob.children(n):
+        out += _subtree(prob, c)
+    return out
+
+
+def _followers_game(
+    prob: Problem,
+    leader: int,
+    candidates: Array,
+    x_ctx: Array,
+    inner: SwarmSettings,
+    warm: Array | None,
+    seed: int,
+) -> _Batch:
+    """The Nash game of ``leader``'s followers for each candidate path of the leader.
+
+    ``warm`` (B, S, D), if given, holds each candidate's previous equilibrium profile: the
+    followers start from it (warm start) instead of from straight lines.
+    """
+    players = np.array(prob.children(leader), dtype=np.int64)
+    B, F, D = candidates.shape[0], players.shape[0], candidates.shape[1]
+    seeds = np.array([stream_seed(seed, b, 0) for b in range(B)], dtype=np.uint64)
+    if all(_is_leaf(prob, int(p)) for p in players):
+        pts, gnd = prob.decode_all(x_ctx)
+        warm_players = warm[:, players] if warm is not None else np.zeros((B, F, D))
+        out_x = np.empty((B, F, D))
+        out_cost = np.empty((B, F))
+        out_leader = np.empty(B)
+        out_iters = np.empty(B, dtype=np.int64)
+        out_evals = np.empty(B, dtype=np.int64)
+        out_hist = np.empty((B, F, inner.iterations + 1))
+        nash_batch(
+            prob.arrays, players, leader, pts, gnd, candidates, warm_players, warm is not None,
+            prob.straight, seeds, swarm_settings_array(inner), out_x, out_cost, out_leader,
+            out_iters, out_evals, out_hist,
+        )  # fmt: skip
+        profiles = np.repeat(x_ctx[None], B, axis=0)
+        profiles[:, leader] = candidates
+        profiles[:, players] = out_x
+        return _Batch(profiles, out_cost, out_leader, out_hist, int(out_evals.sum()))
+    # A deeper hierarchy: play this level here, one candidate after another.
+    profiles = np.empty((B, *x_ctx.shape))
+    costs = np.empty((B, F))
+    leader_cost = np.empty(B)
+    hist = np.empty((B, F, inner.iterations + 1))
+    evaluations = 0
+    for b in range(B):
+        ctx = x_ctx.copy()
+        ctx[leader] = candidates[b]
+        outcome = _play(prob, players, ctx, inner, inner, warm[b] if warm is not None else None,
+                        seeds[b], None)  # fmt: skip
+        profiles[b], costs[b], hist[b] = outcome.x, outcome.costs, outcome.hist
+        leader_cost[b] = _cost_at(prob, leader, outcome.x)
+        evaluations += outcome.evaluations + 1
+    return _Batch(profiles, costs, leader_cost, hist, evaluations)
+
+
+def _cost_at(prob: Problem, n: int, x: Array) -> float:
+    pts, gnd = prob.decode_all(x)
+    return float(uav_cost(prob.arrays, n, pts, gnd))
+
+
+@dataclass
+class _Outcome:
+    x: Array  # (S, D) profile at the end of the game
+    costs: Array  # (F,)
+    hist: Array  # (F, iterations + 1)
+    evaluations: int
+    leader_history: list[float] = field(default_factory=list)
+    follower_history: list[Array] = field(default_factory=list)
+    inner_hist: Array | None = None
+    improved_at: int = 0
+
+
+def _play(
+    prob: Problem,
+    players: npt.NDArray[np.int64],
+    x_ctx: Array,
+    swarm: SwarmSettings,
+    inner: SwarmSettings,
+    warm_profile: Array | None,
+    seed: int,
+    observer: Callable[[int, _Outcome], bool | None] | None,
+    warm_start: bool = False,
+) -> _Outcome:
+    """A sibling game played level by level in Python (players may lead UAVs of their own)."""
+    F, D = players.shape[0], prob.arrays.lo.shape[1]
+    N = swarm.particles
+    pos, vel = np.empty((F, N, D)), np.empty((F, N, D))
+    pbest, pcost = np.empty((F, N, D)), np.empty((F, N))
+    gbest, gcost = np.empty((F, D)), np.empty(F)
+    vmax = np.empty((F, D))
+    # For a player with followers: the followers' equilibrium profile behind each particle
+    # (and behind its personal best), so the profile of the best strategy is known.
+    sub = [np.repeat(x_ctx[None], N, axis=0) for _ in range(F)]
+    sub_best = [s.copy() for s in sub]
+    sub_costs = [np.full((N, len(prob.children(int(p)))), np.inf) for p in players]
+    sub_hist: list[Array | None] = [None] * F
+    state = np.array([stream_seed(seed, 1, 0)], dtype=np.uint64)
+    ref = x_ctx.copy() if warm_profile is None else warm_profile.copy()
+    for f, u in enumerate(players):
+        if warm_profile is None:
+            ref[u] = prob.straight[u]
+        vmax[f] = swarm.velocity_limit * (prob.arrays.hi[u] - prob.arrays.lo[u])
+    out = _Outcome(ref, np.empty(F), np.empty((F, swarm.iterations + 1)), 0)
+    cost = np.empty(N)
+    last_warm: list[Array | None] = [None] * F
+
+    def score(f: int, t: int) -> None:
+        u = int(players[f])
+        if _is_leaf(prob, u):
+            pts, gnd = prob.decode_all(ref)
+            score_swarm(prob.arrays, u, pos[f], pts, gnd, ref[u], cost)
+            out.evaluations += N
+            return
+        batch = _followers_game(
+            prob, u, pos[f], ref, inner, last_warm[f], stream_seed(seed, 2 + t, f)
+        )
+        cost[:] = batch.leader_cost
+        sub[f], sub_costs[f], sub_hist[f] = batch.x, batch.costs, batch.hist
+        if warm_start:
+            last_warm[f] = batch.x
+        out.evaluations += batch.evaluations
+
+    def adopt(f: int, i: int) -> None:
+        """Make particle i's personal best player f's best strategy, with its followers."""
+        u = int(players[f])
+        gcost[f], gbest[f] = pcost[f, i], pbest[f, i]
+        for m in _subtree(prob, u):
+            ref[m] = sub_best[f][i, m] if m != u else gbest[f]
+
+    for f, u in enumerate(players):
+        swarm_init(pos[f], vel[f], prob.arrays.lo[u], prob.arrays.hi[u], state)
+        if warm_profile is not None:
+            pos[f, 0] = warm_profile[u]
+    for f, u in enumerate(players):
+        score(f, 0)
+        for _ in range(INIT_ROUNDS):
+            if np.isfinite(cost).any():
+                break
+            swarm_init(pos[f], vel[f], prob.arrays.lo[u], prob.arrays.hi[u], state)
+            score(f, 0)
+        pbest[f], pcost[f], sub_best[f] = pos[f], cost, sub[f].copy()
+    for f in range(F):
+        adopt(f, int(np.argmin(pcost[f])))
+        out.hist[f, 0] = gcost[f]
+    if observer is not None:
+        _observe(out, sub_costs, sub_hist, int(np.argmin(pcost[0])), gcost[0])
+        if observer(0, out) is False:
+            raise _Stop(out)
+    w = swarm.inertia_start
+    stale, it = 0, 0
+    for it in range(1, swarm.iterations + 1):
+        best = np.empty(F, dtype=np.int64)
+        for f, u in enumerate(players):
+            swarm_step(pos[f], vel[f], pbest[f], gbest[f], prob.arrays.lo[u], prob.arrays.hi[u],
+                       vmax[f], w, swarm.c1, swarm.c2, state)  # fmt: skip
+            score(f, it)
+            improved_particles = cost < pcost[f]
+            sub_best[f][improved_particles] = sub[f][improved_particles]
+            best[f] = update_personal(pos[f], cost, pbest[f], pcost[f])
+        improved = False
+        for f in range(F):
+            if pcost[f, best[f]] < gcost[f]:
+                adopt(f, int(best[f]))
+                improved = True
+                out.improved_at = it
+            out.hist[f, it] = gcost[f]
+        w *= swarm.inertia_damping
+        stale = 0 if improved else stale + 1
+        if observer is not None:
+            _observe(out, sub_costs, sub_hist, int(best[0]) if improved else -1, gcost[0])
+            if observer(it, out) is False:
+                raise _Stop(out)
+        if swarm.patience > 0 and stale >= swarm.patience:
+            break
+    out.hist[:, it + 1 :] = out.hist[:, it : it + 1]
+    out.x = ref
+    out.costs = np.array([_cost_at(prob, int(u), ref) for u in players])
+    return out
+
+
+def _observe(
+    out: _Outcome, sub_costs: list[Array], sub_hist: list[Array | None], adopted: int, cost: float
+) -> None:
+    """Root-level bookkeeping for Fig. 6: the leader's best cost and its followers' costs."""
+    out.leader_history.append(float(cost))
+    if adopted >= 0:
+        out.follower_history.append(sub_costs[0][adopted].copy())
+        hist = sub_hist[0]
+        out.inner_hist = hist[adopted].copy() if hist is not None else None
+    else:
+        out.follower_history.append(out.follower_history[-1].copy())
+
+
+class _Stop(Exception):  # noqa: N818 - internal control flow
+    def __init__(self, outcome: _Outcome) -> None:
+        self.outcome = outcome
+
+
+def solve_game(
+    prob: Problem,
+    outer: SwarmSettings,
+    inner: SwarmSettings,
+    *,
+    seed: int,
+    warm_start: bool = False,
+    progress: ProgressCallback | None = None,
+) -> GameResult:
+    """Play the whole hierarchy from the top leader down; raises Cancelled on request."""
+    root = prob.ids.index(prob.scenario.root().id)
+    followers = [prob.ids[c] for c in prob.children(root)]
+
+    def observer(t: int, out: _Outcome) -> bool | None:
+        if progress is None:
+            return None
+        costs = out.follower_history[-1] if out.follower_history else np.array([])
+        return progress(
+            OuterProgress(
+                iteration=t,
+                iterations=outer.iterations,
+                leader_cost=out.leader_history[-1],
+                follower_costs={fid: float(c) for fid, c in zip(followers, costs, strict=False)},
+                evaluations=out.evaluations,
+            )
+        )
+
+    players = np.array([root], dtype=np.int64)
+    x0 = prob.straight.copy()
+    try:
+        out = _play(prob, players, x0, outer, inner, None, stream_seed(seed, 0, 0), observer,
+                    warm_start)  # fmt: skip
+    except _Stop as stop:
+        raise Cancelled(_result(prob, stop.outcome, followers)) from None
+    return _result(prob, out, followers)
+
+
+def _result(prob: Problem, out: _Outcome, followers: list[str]) -> GameResult:
+    hist = np.array(out.follower_history) if out.follower_history else np.empty((0, 0))
+    inner = out.inner_hist
+    return GameResult(
+        x=out.x,
+        leader_history=out.leader_history,
+        follower_history={f: hist[:, j].tolist() for j, f in enumerate(followers)},
+        inner_history={f: inner[j].tolist() for j, f in enumerate(followers)}
+        if inner is not None
+        else {},
+        leader_improved_at=out.improved_at,
+        evaluations=out.evaluations,
+    )
+
+
+def best_response(
+    prob: Problem, n: int, x: Array, swarm: SwarmSettings, seed: int
+) -> tuple[Array, float, int]:
+    """UAV n's best strategy with every other UAV fixed at ``x`` (single-player SPSO).
+
+    The incumbent ``x[n]`` seeds one particle, so the answer is never worse than it. Returns the
+    strategy, its cost and the evaluations used.
+    """
+    D = x.shape[1]
+    pts, gnd = prob.decode_all(x)
+    out_x, out_cost = np.empty((1, 1, D)), np.empty((1, 1))
+    out_evals = np.empty(1, dtype=np.int64)
+    nash_batch(
+        prob.arrays, np.array([n], dtype=np.int64), -1, pts, gnd, np.empty((1, D)),
+        x[n][None, None, :].copy(), True, prob.straight,
+        np.array([stream_seed(seed, n, 7)], dtype=np.uint64), swarm_settings_array(swarm),
+        out_x, out_cost, np.empty(1), np.empty(1, dtype=np.int64), out_evals,
+        np.empty((1, 1, swarm.iterations + 1)),
+    )  # fmt: skip
+    return out_x[0, 0], float(out_cost[0, 0]), int(out_evals[0])

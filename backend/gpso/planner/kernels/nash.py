@@ -1,0 +1,168 @@
+"""The followers' Nash game (Algorithm 2) for a batch of leader candidates, in parallel.
+
+For each candidate b (a path of the ``parent`` UAV), the ``players`` (UAVs without followers of
+their own) each run a swarm; at iteration t every player's particles are scored with the other
+players fixed at their best strategies of iteration t − 1 and everyone else fixed in
+``base_pts``. The game ends at the iteration cap or after ``patience`` iterations in which no
+player improved. Candidates are independent, so ``prange`` spreads them over the cores; each
+has its own random stream (``seeds[b]``), so the result does not depend on the threads.
+
+The same kernel, with one player and ``parent = -1``, is single-UAV SPSO: the best-response
+search of the ε-Nash gap and the baselines use it.
+"""
+
+import numpy as np
+from numba import njit, prange
+
+from gpso.planner.kernels.costs import uav_cost
+from gpso.planner.kernels.geometry import decode
+from gpso.planner.kernels.swarm import INIT_ROUNDS, swarm_init, swarm_step, update_personal
+
+INF = np.inf
+
+
+@njit(cache=True, nogil=True)
+def score_swarm(P, u, pos, pts, gnd, ref_x, cost):
+    """Cost of UAV u at each row of ``pos`` with everyone else as in ``pts``; ``pts[u]`` is left
+    decoded from ``ref_x`` afterwards."""
+    for i in range(pos.shape[0]):
+        decode(P, u, pos[i], pts, gnd)
+        cost[i] = uav_cost(P, u, pts, gnd)
+    decode(P, u, ref_x, pts, gnd)
+
+
+@njit(cache=True, nogil=True)
+def _play(P, players, parent, pts, gnd, warm, use_warm, straight, seed, settings, hist, out_x):
+    """One Nash game; returns (iterations run, evaluations). Leaves ``pts`` at the equilibrium."""
+    F = players.shape[0]
+    D = P.lo.shape[1]
+    n_part = int(settings[0])
+    n_iter = int(settings[1])
+    c1 = settings[2]
+    c2 = settings[3]
+    w = settings[4]
+    damping = settings[5]
+    vlim = settings[6]
+    patience = int(settings[7])
+    pos = np.empty((F, n_part, D))
+    vel = np.empty((F, n_part, D))
+    pbest = np.empty((F, n_part, D))
+    pcost = np.empty((F, n_part))
+    cost = np.empty(n_part)
+    gbest = np.empty((F, D))
+    gcost = np.empty(F)
+    vmax = np.empty((F, D))
+    state = np.empty(1, dtype=np.uint64)
+    state[0] = np.uint64(seed)
+    evals = 0
+    for f in range(F):
+        u = players[f]
+        gbest[f] = warm[f] if use_warm else straight[u]
+        decode(P, u, gbest[f], pts, gnd)
+        for d in range(D):
+            vmax[f, d] = vlim * (P.hi[u, d] - P.lo[u, d])
+    for f in range(F):
+        u = players[f]
+        swarm_init(pos[f], vel[f], P.lo[u], P.hi[u], state)
+        if use_warm:
+            pos[f, 0] = warm[f]
+        score_swarm(P, u, pos[f], pts, gnd, gbest[f], cost)
+        evals += n_part
+        for _ in range(INIT_ROUNDS):
+            if cost.min() < INF:
+                break
+            swarm_init(pos[f], vel[f], P.lo[u], P.hi[u], state)
+            score_swarm(P, u, pos[f], pts, gnd, gbest[f], cost)
+            evals += n_part
+        pbest[f] = pos[f]
+        pcost[f] = cost
+    for f in range(F):
+        best = np.argmin(pcost[f])
+        gcost[f] = pcost[f, best]
+        gbest[f] = pbest[f, best]
+        hist[f, 0] = gcost[f]
+    for f in range(F):
+        decode(P, players[f], gbest[f], pts, gnd)
+    stale = 0
+    it = 0
+    new_best = np.empty(F, dtype=np.int64)
+    for it in range(1, n_iter + 1):
+        for f in range(F):
+            u = players[f]
+            swarm_step(
+                pos[f], vel[f], pbest[f], gbest[f], P.lo[u], P.hi[u], vmax[f], w, c1, c2, state
+            )
+            score_swarm(P, u, pos[f], pts, gnd, gbest[f], cost)
+            new_best[f] = update_personal(pos[f], cost, pbest[f], pcost[f])
+        evals += F * n_part
+        improved = False
+        for f in range(F):
+            if pcost[f, new_best[f]] < gcost[f]:
+                gcost[f] = pcost[f, new_best[f]]
+                gbest[f] = pbest[f, new_best[f]]
+                improved = True
+                decode(P, players[f], gbest[f], pts, gnd)
+            hist[f, it] = gcost[f]
+        w *= damping
+        stale = 0 if improved else stale + 1
+        if patience > 0 and stale >= patience:
+            break
+    for f in range(F):
+        out_x[f] = gbest[f]
+        for t in range(it + 1, n_iter + 1):
+            hist[f, t] = gcost[f]
+    return it, evals
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def nash_batch(
+    P,
+    players,
+    parent,
+    base_pts,
+    base_gnd,
+    parent_x,
+    warm,
+    use_warm,
+    straight,
+    seeds,
+    settings,
+    out_x,
+    out_cost,
+    out_parent_cost,
+    out_iters,
+    out_evals,
+    out_hist,
+):
+    """Solve the players' game for each parent candidate ``parent_x[b]``.
+
+    Outputs per candidate b: ``out_x[b]`` (F, D) equilibrium strategies, ``out_cost[b]`` (F,)
+    each player's cost at the equilibrium profile, ``out_parent_cost[b]`` the parent's cost given
+    that equilibrium (the leader's payoff J_l(X_l, X_f*(X_l))), iterations, evaluations and the
+    players' best cost per iteration ``out_hist[b]`` (F, iterations + 1).
+    """
+    B = seeds.shape[0]
+    for b in prange(B):
+        pts = base_pts.copy()
+        gnd = base_gnd.copy()
+        if parent >= 0:
+            decode(P, parent, parent_x[b], pts, gnd)
+        it, ev = _play(
+            P,
+            players,
+            parent,
+            pts,
+            gnd,
+            warm[b],
+            use_warm,
+            straight,
+            seeds[b],
+            settings,
+            out_hist[b],
+            out_x[b],
+        )
+        for f in range(players.shape[0]):
+            out_cost[b, f] = uav_cost(P, players[f], pts, gnd)
+        out_parent_cost[b] = uav_cost(P, parent, pts, gnd) if parent >= 0 else INF
+        out_iters[b] = it
+        out_evals[b] = ev + players.shape[0] + (1 if parent >= 0 else 0)

@@ -1,0 +1,31 @@
+"""Budget presets of the planner: ``paper`` (section IV) and ``quick`` (the UI's and tests')."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from gpso.scenario import PsoSettings, Scenario, SwarmSettings
+
+__all__ = ["PRESETS", "Preset", "apply_preset"]
+
+Preset = Literal["paper", "quick"]
+
+PRESETS: dict[str, PsoSettings] = {
+    # 150 particles x 100 iterations in both loops, c0 = 0.98, c1 = c2 = 1.5 (section IV.A).
+    "paper": PsoSettings(outer=SwarmSettings(), inner=SwarmSettings(), warm_start=False),
+    # Equal quality for a fraction of the work (docs/benchmarks.md, (c)): each leader particle's
+    # inner game restarts from its previous equilibrium and stops once the followers stop
+    # improving; the outer loop stops after 15 iterations without leader profit.
+    "quick": PsoSettings(
+        outer=SwarmSettings(particles=60, iterations=60, patience=15),
+        inner=SwarmSettings(particles=30, iterations=40, patience=6),
+        warm_start=True,
+    ),
+}
+
+
+def apply_preset(scenario: Scenario, preset: Preset | None) -> Scenario:
+    """The scenario with the preset's PSO settings; ``None`` keeps the scenario's own."""
+    if preset is None:
+        return scenario
+    return scenario.model_copy(update={"pso": PRESETS[preset]})

@@ -1,0 +1,125 @@
+"""From a validated Scenario to the arrays the kernels read (``ProblemArrays``)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from gpso.planner.kernels.geometry import ProblemArrays, decode
+from gpso.scenario import Scenario, SwarmSettings
+from gpso.terrain import HeightGrid
+
+__all__ = ["ANGLE_RANGE", "Problem", "build_problem", "swarm_settings_array"]
+
+#: ψ ∈ [−π/4, π/4] and φ ∈ [φ0 − π/4, φ0 + π/4], as the authors' SPSO code.
+ANGLE_RANGE = math.pi / 4
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A scenario's arrays, plus the Python-side facts the game needs (ids, hierarchy)."""
+
+    scenario: Scenario
+    arrays: ProblemArrays
+    ids: list[str]
+    grid: HeightGrid
+    straight: npt.NDArray[np.float64]  # (S, 3K): the straight line start → target, clamped
+
+    @property
+    def K(self) -> int:
+        return self.scenario.waypoints
+
+    @property
+    def S(self) -> int:
+        return len(self.ids)
+
+    def children(self, n: int) -> list[int]:
+        return [self.ids.index(c) for c in self.scenario.children(self.ids[n])]
+
+    def decode_all(self, x: npt.NDArray[np.float64]) -> tuple[np.ndarray, np.ndarray]:
+        """Waypoints (S, K+2, 3) and ground (S, K+2) for decision vectors x (S, 3K)."""
+        pts = np.zeros((self.S, self.K + 2, 3))
+        gnd = np.zeros((self.S, self.K + 2))
+        for n in range(self.S):
+            decode(self.arrays, n, x[n], pts, gnd)
+        return pts, gnd
+
+
+def build_problem(
+    scenario: Scenario,
+    grid: HeightGrid,
+    *,
+    weights: npt.NDArray[np.float64] | None = None,
+) -> Problem:
+    """Pack ``scenario`` for the kernels; ``weights`` (S, 5) overrides every UAV's ω."""
+    K = scenario.waypoints
+    S = len(scenario.uavs)
+    start = np.array([u.start for u in scenario.uavs], dtype=np.float64)
+    target = np.array([u.target for u in scenario.uavs], dtype=np.float64)
+    ref = np.array([scenario.reference_of(u) for u in scenario.uavs], dtype=np.float64)
+    lo = np.empty((S, 3 * K))
+    hi = np.empty((S, 3 * K))
+    straight = np.empty((S, 3 * K))
+    for n in range(S):
+        delta = target[n] - start[n]
+        dist = float(np.linalg.norm(delta))
+        phi0 = math.atan2(delta[1], delta[0])
+        lo[n, 0::3], hi[n, 0::3] = 0.0, 2.0 * dist / K
+        lo[n, 1::3], hi[n, 1::3] = -ANGLE_RANGE, ANGLE_RANGE
+        lo[n, 2::3], hi[n, 2::3] = phi0 - ANGLE_RANGE, phi0 + ANGLE_RANGE
+        psi = math.asin(delta[2] / dist) if dist > 0 else 0.0
+        straight[n, 0::3] = dist / (K + 1)
+        straight[n, 1::3] = min(max(psi, -ANGLE_RANGE), ANGLE_RANGE)
+        straight[n, 2::3] = phi0
+    w = scenario.window
+    band = scenario.altitude
+    ids = [u.id for u in scenario.uavs]
+    edges = np.array(
+        [(ids.index(a), ids.index(b)) for a, b in scenario.formation.edges], dtype=np.int64
+    ).reshape(-1, 2)
+    mu = np.array([u.edge_weights for u in scenario.uavs], dtype=np.float64).reshape(
+        S, len(scenario.formation.edges)
+    )
+    if weights is None:
+        weights = np.array([scenario.weights_of(u).as_tuple() for u in scenario.uavs])
+    arrays = ProblemArrays(
+        start=start,
+        target=target,
+        ref=ref,
+        lo=lo,
+        hi=hi,
+        bounds=np.array([w.x_min_m, w.x_max_m, w.y_min_m, w.y_max_m, band.h_min_m, band.h_max_m]),
+        obstacles=np.array(
+            [(o.x, o.y, o.radius_m) for o in scenario.obstacles], dtype=np.float64
+        ).reshape(-1, 3),
+        rbody=np.array([u.body_radius_m for u in scenario.uavs], dtype=np.float64),
+        weights=np.ascontiguousarray(weights, dtype=np.float64),
+        edges=edges,
+        mu=mu,
+        params=np.array(
+            [scenario.safety_clearance_m, scenario.smoothness.beta1, scenario.smoothness.beta2]
+        ),
+        heights=grid.heights,
+        grid=np.array([grid.x0, grid.y0, grid.dx, grid.dy]),
+    )
+    return Problem(scenario, arrays, ids, grid, straight)
+
+
+def swarm_settings_array(s: SwarmSettings) -> npt.NDArray[np.float64]:
+    """The kernel's settings vector: particles, iterations, c1, c2, w0, damping, vlim, patience."""
+    return np.array(
+        [
+            s.particles,
+            s.iterations,
+            s.c1,
+            s.c2,
+            s.inertia_start,
+            s.inertia_damping,
+            s.velocity_limit,
+            s.patience,
+        ],
+        dtype=np.float64,
+    )

@@ -1,0 +1,407 @@
+"""The Scenario model: everything the planner needs, with the paper's values as defaults.
+
+Frames: local x east, y north in metres (or DEM pixels, see ``GeoTiffTerrain.units``), z is the
+height above ground (AGL). Every limit is explicit (``LIMITS``) so that a request for an absurd
+budget is refused with the field's name instead of running for a week.
+
+Semantic rules that pydantic's field types cannot express (unknown leader, cycles, disconnected
+formation graph, a start inside an obstacle, ...) are checked in ``Scenario._check_semantics`` and
+raised as one ``ValidationError`` whose entries carry the offending field's path, e.g.
+``uavs.2.start``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from typing import Annotated, Literal, Self
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic_core import InitErrorDetails, PydanticCustomError
+
+__all__ = [
+    "LIMITS",
+    "AltitudeBand",
+    "CostWeights",
+    "FlatTerrain",
+    "Formation",
+    "GeoOrigin",
+    "GeoTiffTerrain",
+    "MapWindow",
+    "Obstacle",
+    "PsoSettings",
+    "RoleWeights",
+    "Scenario",
+    "Smoothness",
+    "SwarmSettings",
+    "Terrain",
+    "Uav",
+]
+
+#: Explicit upper limits; anything above is refused at validation time.
+LIMITS: dict[str, int] = {
+    "uavs": 32,
+    "obstacles": 256,
+    "waypoints": 50,
+    "particles": 2000,
+    "iterations": 5000,
+    "trials": 1000,
+    "window_m": 100_000,
+}
+
+Point3 = tuple[float, float, float]
+UavId = Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]{1,32}$", examples=["leader"])]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class MapWindow(_Model):
+    """The planning window in the local frame; waypoints are clamped into it."""
+
+    x_min_m: float = 0.0
+    x_max_m: float = Field(100.0, description="East extent of the window.")
+    y_min_m: float = 0.0
+    y_max_m: float = Field(100.0, description="North extent of the window.")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> Self:
+        for axis in ("x", "y"):
+            lo, hi = getattr(self, f"{axis}_min_m"), getattr(self, f"{axis}_max_m")
+            if not hi > lo:
+                raise ValueError(f"{axis}_max_m ({hi}) must be greater than {axis}_min_m ({lo})")
+            if hi - lo > LIMITS["window_m"]:
+                raise ValueError(f"{axis} extent {hi - lo} m exceeds {LIMITS['window_m']} m")
+        return self
+
+    def contains(self, x: float, y: float) -> bool:
+        return self.x_min_m <= x <= self.x_max_m and self.y_min_m <= y <= self.y_max_m
+
+
+class AltitudeBand(_Model):
+    """The AGL band [h_min, h_max]; the desired height is its middle (eq. 10)."""
+
+    h_min_m: float = Field(5.0, ge=0.0)
+    h_max_m: float = Field(35.0, gt=0.0)
+
+    @model_validator(mode="after")
+    def _not_empty(self) -> Self:
+        if not self.h_max_m > self.h_min_m:
+            raise ValueError(
+                f"empty altitude band: h_max_m ({self.h_max_m}) must exceed h_min_m "
+                f"({self.h_min_m})"
+            )
+        return self
+
+
+class FlatTerrain(_Model):
+    """Flat ground at one elevation above mean sea level."""
+
+    kind: Literal["flat"] = "flat"
+    elevation_m: float = 0.0
+
+
+class GeoTiffTerrain(_Model):
+    """A single-band GeoTIFF DEM.
+
+    ``units="crs"``: local (x, y) = DEM CRS coordinates minus ``origin`` (metres).
+    ``units="pixels"``: local (x, y) = 1-based (column, row) of the raster, as the authors' SPSO
+    code indexes its Christmas Island map; ``origin`` is unused.
+    """
+
+    kind: Literal["geotiff"] = "geotiff"
+    path: str = Field(
+        description="File name or path; a relative one is looked up in $GPSO_DEM_DIR, "
+        "../shared/dem (beside the repository) and the scenario file's folder, in that order.",
+        examples=["ChrismasTerrain.tif"],
+    )
+    origin: tuple[float, float] = Field(
+        (0.0, 0.0), description="The local frame's origin (x=0, y=0) in the DEM's CRS."
+    )
+    units: Literal["crs", "pixels"] = "crs"
+
+
+Terrain = Annotated[FlatTerrain | GeoTiffTerrain, Field(discriminator="kind")]
+
+
+class GeoOrigin(_Model):
+    """Where the local origin is on Earth, for flat maps (the paper's P0 by default)."""
+
+    lat_deg: float = Field(-33.87645951, ge=-90.0, le=90.0)
+    lon_deg: float = Field(151.1918842, ge=-180.0, le=180.0)
+    alt_m: float = 0.0
+
+
+class Obstacle(_Model):
+    """A threat: a vertical cylinder of unlimited height (eq. 8-9)."""
+
+    name: str = Field(min_length=1, max_length=64)
+    x: float
+    y: float
+    radius_m: float = Field(gt=0.0)
+
+
+class CostWeights(_Model):
+    """ω of eq. 1, in the order J1 (formation) .. J5 (smoothness). A zero weight drops its term."""
+
+    formation: float = Field(ge=0.0)
+    length: float = Field(ge=0.0)
+    threat: float = Field(ge=0.0)
+    altitude: float = Field(ge=0.0)
+    smoothness: float = Field(ge=0.0)
+
+    def as_tuple(self) -> tuple[float, float, float, float, float]:
+        return (self.formation, self.length, self.threat, self.altitude, self.smoothness)
+
+
+class RoleWeights(_Model):
+    """Section IV's weights per role; a UAV's own ``weights`` override them."""
+
+    leader: CostWeights = CostWeights(
+        formation=0.01, length=10.0, threat=100.0, altitude=1.0, smoothness=1.0
+    )
+    follower: CostWeights = CostWeights(
+        formation=10.0, length=0.01, threat=100.0, altitude=1.0, smoothness=1.0
+    )
+
+
+class Smoothness(_Model):
+    """β1 (turning) and β2 (climbing) of eq. 13."""
+
+    beta1: float = Field(1.0, ge=0.0)
+    beta2: float = Field(1.0, ge=0.0)
+
+
+class Uav(_Model):
+    """One vehicle: its place in the hierarchy, its end points and its edge weights μ^(n)."""
+
+    id: UavId
+    role: Literal["leader", "follower"]
+    leader: UavId | None = Field(
+        None, description="The UAV this one follows; None for the top leader."
+    )
+    start: Point3 = Field(description="(x, y, z_agl) in metres.")
+    target: Point3 = Field(description="(x, y, z_agl) in metres.")
+    body_radius_m: float = Field(0.5, gt=0.0, le=50.0)
+    weights: CostWeights | None = Field(None, description="Overrides the role's weights.")
+    edge_weights: list[float] = Field(
+        default_factory=list,
+        description="μ^(n): one non-negative weight per formation edge, in edge order.",
+    )
+
+
+class Formation(_Model):
+    """The formation graph: edges (head, tail) by UAV id, and the reference shape P_r."""
+
+    edges: list[tuple[UavId, UavId]] = Field(default_factory=list)
+    reference: dict[UavId, Point3] | None = Field(
+        None, description="Reference positions P_r; default: the targets."
+    )
+
+
+class SwarmSettings(_Model):
+    """One PSO loop (eq. 20-21): swarm size, iterations, coefficients and stopping rule."""
+
+    particles: int = Field(150, ge=2, le=LIMITS["particles"])
+    iterations: int = Field(100, ge=1, le=LIMITS["iterations"])
+    c1: float = Field(1.5, ge=0.0, le=4.0)
+    c2: float = Field(1.5, ge=0.0, le=4.0)
+    inertia_start: float = Field(1.0, ge=0.0, le=2.0)
+    inertia_damping: float = Field(
+        0.98, gt=0.0, le=1.0, description="w is multiplied by this each iteration; 1 = constant."
+    )
+    velocity_limit: float = Field(
+        0.5, gt=0.0, le=1.0, description="|V| ≤ this × the variable's range."
+    )
+    patience: int = Field(
+        0,
+        ge=0,
+        le=LIMITS["iterations"],
+        description="Stop after this many iterations without improvement; 0 = run all iterations.",
+    )
+
+
+class PsoSettings(_Model):
+    """The outer (leader, Stackelberg) and inner (followers, Nash) loops."""
+
+    outer: SwarmSettings = SwarmSettings()
+    inner: SwarmSettings = SwarmSettings()
+    warm_start: bool = Field(
+        False,
+        description="Start each leader particle's inner game from its previous equilibrium.",
+    )
+
+
+class Scenario(_Model):
+    """A formation flight to plan. Validation names the field and the reason for any problem."""
+
+    name: str = Field("scenario", min_length=1, max_length=64)
+    description: str = ""
+    window: MapWindow = MapWindow()
+    altitude: AltitudeBand = AltitudeBand()
+    terrain: Terrain = FlatTerrain()
+    geo_origin: GeoOrigin = GeoOrigin()
+    obstacles: list[Obstacle] = Field(default_factory=list, max_length=LIMITS["obstacles"])
+    uavs: list[Uav] = Field(min_length=1, max_length=LIMITS["uavs"])
+    formation: Formation = Formation()
+    safety_clearance_m: float = Field(1.0, ge=0.0, description="d_s.")
+    role_weights: RoleWeights = RoleWeights()
+    smoothness: Smoothness = Smoothness()
+    waypoints: int = Field(10, ge=1, le=LIMITS["waypoints"], description="K, free waypoints.")
+    pso: PsoSettings = PsoSettings()
+    nu_ref_mps: float = Field(1.0, gt=0.0, le=100.0, description="ν_ref of Algorithm 4.")
+    seed: int = Field(0, ge=0, lt=2**63)
+    trials: int = Field(1, ge=1, le=LIMITS["trials"])
+
+    # ----------------------------------------------------------------- derived views
+    def uav_index(self) -> dict[str, int]:
+        return {u.id: i for i, u in enumerate(self.uavs)}
+
+    def root(self) -> Uav:
+        return next(u for u in self.uavs if u.leader is None)
+
+    def children(self, uav_id: str) -> list[str]:
+        return [u.id for u in self.uavs if u.leader == uav_id]
+
+    def weights_of(self, uav: Uav) -> CostWeights:
+        if uav.weights is not None:
+            return uav.weights
+        return self.role_weights.leader if uav.role == "leader" else self.role_weights.follower
+
+    def reference_of(self, uav: Uav) -> Point3:
+        ref = self.formation.reference
+        return ref[uav.id] if ref is not None else uav.target
+
+    # ----------------------------------------------------------------- semantic checks
+    @model_validator(mode="after")
+    def _check_semantics(self) -> Self:
+        errors = [
+            InitErrorDetails(
+                type=PydanticCustomError("scenario", "{reason}", {"reason": reason}),
+                loc=loc,
+                input=None,
+            )
+            for loc, reason in self._problems()
+        ]
+        if errors:
+            raise ValidationError.from_exception_data(type(self).__name__, errors)
+        return self
+
+    def _problems(self) -> Iterator[tuple[tuple[str | int, ...], str]]:
+        yield from self._hierarchy_problems()
+        yield from self._formation_problems()
+        yield from self._endpoint_problems()
+
+    def _hierarchy_problems(self) -> Iterator[tuple[tuple[str | int, ...], str]]:
+        seen: dict[str, int] = {}
+        for i, u in enumerate(self.uavs):
+            if u.id in seen:
+                yield ("uavs", i, "id"), f"duplicate UAV id {u.id!r} (also uavs[{seen[u.id]}])"
+            seen.setdefault(u.id, i)
+        ids = set(seen)
+        for i, u in enumerate(self.uavs):
+            if u.leader is not None and u.leader not in ids:
+                yield ("uavs", i, "leader"), f"unknown leader {u.leader!r}"
+            elif u.leader == u.id:
+                yield ("uavs", i, "leader"), f"UAV {u.id!r} cannot follow itself"
+            if u.leader is None and u.role != "leader":
+                yield ("uavs", i, "role"), "a UAV without a leader is the top leader: role 'leader'"
+            if u.leader is not None and u.role != "follower":
+                yield ("uavs", i, "role"), f"UAV {u.id!r} follows {u.leader!r}: role 'follower'"
+        roots = [u.id for u in self.uavs if u.leader is None]
+        if len(roots) != 1:
+            yield ("uavs",), f"exactly one UAV must have no leader, found {len(roots)}: {roots}"
+        leader_of = {u.id: u.leader for u in self.uavs}
+        for i, u in enumerate(self.uavs):
+            chain, node = [u.id], u.leader
+            while node is not None and node in leader_of and node not in chain:
+                chain.append(node)
+                node = leader_of[node]
+            if node is not None and node == u.id:
+                yield (
+                    ("uavs", i, "leader"),
+                    "cycle in the hierarchy: " + " -> ".join([*chain, node]),
+                )
+
+    def _formation_problems(self) -> Iterator[tuple[tuple[str | int, ...], str]]:
+        ids = {u.id for u in self.uavs}
+        edges = self.formation.edges
+        seen: set[frozenset[str]] = set()
+        for j, (a, b) in enumerate(edges):
+            for end in (a, b):
+                if end not in ids:
+                    yield ("formation", "edges", j), f"edge ({a}, {b}) names unknown UAV {end!r}"
+            if a == b:
+                yield ("formation", "edges", j), f"edge ({a}, {b}) joins a UAV to itself"
+            if frozenset((a, b)) in seen:
+                yield ("formation", "edges", j), f"duplicate edge ({a}, {b})"
+            seen.add(frozenset((a, b)))
+        for i, u in enumerate(self.uavs):
+            if len(u.edge_weights) != len(edges):
+                yield (
+                    ("uavs", i, "edge_weights"),
+                    f"{len(u.edge_weights)} weights for {len(edges)} formation edges",
+                )
+            if any(not (math.isfinite(w) and w >= 0.0) for w in u.edge_weights):
+                yield ("uavs", i, "edge_weights"), "weights must be finite and non-negative"
+        ref = self.formation.reference
+        if ref is not None and set(ref) != ids:
+            missing, extra = sorted(ids - set(ref)), sorted(set(ref) - ids)
+            yield (
+                ("formation", "reference"),
+                f"reference must name every UAV once: missing {missing}, unknown {extra}",
+            )
+        if len(self.uavs) > 1:
+            groups = _components(ids, [(a, b) for a, b in edges if a in ids and b in ids])
+            if len(groups) > 1:
+                yield (
+                    ("formation", "edges"),
+                    "the formation graph is disconnected: "
+                    + " | ".join(", ".join(sorted(g)) for g in groups),
+                )
+
+    def _endpoint_problems(self) -> Iterator[tuple[tuple[str | int, ...], str]]:
+        band = self.altitude
+        for i, u in enumerate(self.uavs):
+            for field in ("start", "target"):
+                x, y, z = getattr(u, field)
+                loc = ("uavs", i, field)
+                if not self.window.contains(x, y):
+                    yield loc, f"({x}, {y}) is outside the map window"
+                if not band.h_min_m <= z <= band.h_max_m:
+                    yield (
+                        loc,
+                        f"height {z} m AGL is outside the altitude band "
+                        f"[{band.h_min_m}, {band.h_max_m}]",
+                    )
+                for ob in self.obstacles:
+                    d = math.hypot(x - ob.x, y - ob.y)
+                    if d <= ob.radius_m + u.body_radius_m:
+                        yield (
+                            loc,
+                            f"inside obstacle {ob.name!r} ({d:.2f} m from its centre, "
+                            f"radius {ob.radius_m} m + body {u.body_radius_m} m)",
+                        )
+        names: dict[str, int] = {}
+        for k, ob in enumerate(self.obstacles):
+            if ob.name in names:
+                yield ("obstacles", k, "name"), f"duplicate obstacle name {ob.name!r}"
+            names.setdefault(ob.name, k)
+
+
+def _components(nodes: set[str], edges: list[tuple[str, str]]) -> list[set[str]]:
+    """Connected components of an undirected graph (small: at most LIMITS['uavs'] nodes)."""
+    parent = {n: n for n in nodes}
+
+    def find(n: str) -> str:
+        while parent[n] != n:
+            n = parent[n]
+        return n
+
+    for a, b in edges:
+        parent[find(a)] = find(b)
+    groups: dict[str, set[str]] = {}
+    for n in nodes:
+        groups.setdefault(find(n), set()).add(n)
+    return sorted(groups.values(), key=lambda g: sorted(g))

@@ -1,0 +1,125 @@
+"""The Plan model: the contract of ``plan.json`` (``gpso plan --out``, the API's job result).
+
+Infinite costs (infeasible paths) are written as the JSON string ``"Infinity"`` and read back as
+``float('inf')``: the optimiser's ∞ stays ∞ end to end.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from gpso.scenario.models import Point3, Scenario
+
+__all__ = [
+    "Algorithm",
+    "Equilibrium",
+    "History",
+    "Metrics",
+    "Plan",
+    "TrialResult",
+    "UavPlan",
+]
+
+Algorithm = Literal["gpso", "rigid", "independent", "spso"]
+
+
+class _Out(BaseModel):
+    model_config = ConfigDict(extra="forbid", ser_json_inf_nan="strings")
+
+
+class UavPlan(_Out):
+    """One UAV's planned path in the local frame, with its speeds and costs."""
+
+    id: str
+    role: Literal["leader", "follower"]
+    leader: str | None
+    waypoints: list[Point3] = Field(description="[x, y, z_agl] incl. start and target.")
+    ground: list[float] = Field(description="Ground elevation AMSL under each waypoint, metres.")
+    segment_speeds: list[float] = Field(description="ν_n(k) per segment (Algorithm 4), m/s.")
+    length_m: float = Field(description="True 3-D length, with the terrain under the path.")
+    cost: float = Field(description="J(X_n) of eq. 1 at the plan (∞ if infeasible).")
+    cost_terms: tuple[float, float, float, float, float] = Field(
+        description="Unweighted J1..J5 (formation, length², threat, altitude, smoothness)."
+    )
+    feasible: bool
+    ffi: list[float] = Field(description="FFI ξ_n(k) of eq. 25 at every waypoint.")
+    geo: list[Point3] | None = Field(None, description="[lat, lon, alt_amsl] once converted.")
+
+
+class Metrics(_Out):
+    """What the paper reports, and what an operator needs to trust a plan."""
+
+    total_length_m: float
+    min_obstacle_clearance_m: float | None = Field(
+        description="Smallest horizontal gap between a UAV's body and an obstacle's surface along "
+        "any segment; None without obstacles."
+    )
+    min_separation_m: float | None = Field(
+        description="Smallest centre distance between two UAVs along the timed trajectories "
+        "(continuous in time, not only at waypoints); None for one UAV."
+    )
+    min_agl_m: float = Field(description="Lowest height above the terrain along any segment.")
+    max_ffi: float
+    ffi: dict[str, list[float]]
+    nash_gap: float | None = Field(
+        description="ε of the ε-Nash equilibrium: the largest cost decrease a follower finds by a "
+        "fresh best-response search with the others fixed; None without followers."
+    )
+    evaluations: int = Field(description="Cost-function evaluations used by the optimiser.")
+    wall_s: float = Field(description="Planning wall time; the only field that varies by run.")
+    leader_convergence_iteration: int | None = Field(
+        None, description="Last outer iteration that improved the leader's best cost."
+    )
+    follower_convergence_iteration: int | None = Field(
+        None, description="Last inner iteration that improved a follower's best cost."
+    )
+
+
+class History(_Out):
+    """Best costs per iteration, the data of the paper's Fig. 6."""
+
+    leader: list[float] = Field(description="Leader's best cost after each outer iteration.")
+    followers: dict[str, list[float]] = Field(
+        description="Each follower's cost at the equilibrium of the leader's best strategy, after "
+        "each outer iteration."
+    )
+    inner: dict[str, list[float]] = Field(
+        description="Each follower's best cost per inner iteration, for the final leader path."
+    )
+
+
+class Equilibrium(_Out):
+    """How close the plan is to a Stackelberg–Nash equilibrium."""
+
+    follower_gaps: dict[str, float] = Field(
+        description="Per follower: its cost at the plan minus its best response's cost (≥ 0)."
+    )
+    leader_profit: list[float] = Field(
+        description="Leader's cost decrease in each outer iteration (0 = no profit)."
+    )
+
+
+class TrialResult(_Out):
+    """One seed of a multi-trial run (the paper's Fig. 7 histograms)."""
+
+    seed: int
+    feasible: bool
+    costs: dict[str, float]
+    total_length_m: float
+
+
+class Plan(_Out):
+    """A planned formation flight; see docs/plan-json.md."""
+
+    scenario: Scenario
+    algorithm: Algorithm
+    seed: int
+    feasible: bool
+    uavs: list[UavPlan]
+    segment_times: list[float] = Field(description="T_k per segment shared by all UAVs, s.")
+    metrics: Metrics
+    history: History
+    equilibrium: Equilibrium
+    trials: list[TrialResult] | None = None

@@ -1,0 +1,221 @@
+"""The five cost terms against hand-computed values (docs/interpretation.md)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from gpso.planner.kernels.costs import (
+    cost_terms,
+    j1_formation,
+    j2_length,
+    j3_threat,
+    j4_altitude,
+    j5_smoothness,
+    uav_cost,
+)
+from gpso.planner.kernels.geometry import point_segment_distance
+from gpso.terrain import HeightGrid
+from tests.planner.helpers import paths, problem, two_uavs
+
+A = [(0, 0, 20), (10, 0, 20), (20, 0, 20)]
+B = [(0, 10, 20), (10, 10, 20), (20, 10, 20)]
+
+
+class TestPointSegmentDistance:
+    def test_foot_inside_the_segment_is_the_perpendicular(self) -> None:
+        assert point_segment_distance(5.0, 3.0, 0.0, 0.0, 10.0, 0.0) == pytest.approx(3.0)
+
+    def test_beyond_an_end_is_the_nearer_end_point(self) -> None:
+        assert point_segment_distance(13.0, 4.0, 0.0, 0.0, 10.0, 0.0) == pytest.approx(5.0)
+        assert point_segment_distance(-3.0, -4.0, 0.0, 0.0, 10.0, 0.0) == pytest.approx(5.0)
+
+    def test_degenerate_segment_is_the_distance_to_the_point(self) -> None:
+        assert point_segment_distance(3.0, 4.0, 0.0, 0.0, 0.0, 0.0) == pytest.approx(5.0)
+
+    @settings(max_examples=200, deadline=None)
+    @given(st.lists(st.floats(-100, 100), min_size=6, max_size=6))
+    def test_is_the_minimum_over_the_segment(self, v: list[float]) -> None:
+        cx, cy, ax, ay, bx, by = v
+        d = point_segment_distance(cx, cy, ax, ay, bx, by)
+        t = np.linspace(0.0, 1.0, 2001)
+        sampled = np.hypot(ax + t * (bx - ax) - cx, ay + t * (by - ay) - cy).min()
+        assert d <= sampled + 1e-9
+        assert d >= sampled - math.hypot(bx - ax, by - ay) / 2000 - 1e-9
+
+
+class TestFormation:
+    def test_zero_when_the_shape_is_the_reference(self) -> None:
+        prob = problem(two_uavs())
+        pts, gnd = paths(A, B)
+        assert j1_formation(prob.arrays, 0, pts, gnd) == 0.0
+
+    def test_weighted_squared_edge_error(self) -> None:
+        prob = problem(two_uavs())
+        b = [B[0], (10, 12, 20), B[2]]  # edge vector (0, -12, 0), reference (0, -10, 0)
+        pts, gnd = paths(A, b)
+        assert j1_formation(prob.arrays, 0, pts, gnd) == pytest.approx(2.0 * 4.0)  # μ_a = 2
+        assert j1_formation(prob.arrays, 1, pts, gnd) == pytest.approx(1.0 * 4.0)  # μ_b = 1
+
+    def test_infinite_when_the_nearest_neighbour_is_within_ds_plus_2rn(self) -> None:
+        prob = problem(two_uavs())
+        pts, gnd = paths(A, [B[0], (10, 2.0, 20), B[2]])  # 2.0 m = d_s + 2 r_n
+        assert j1_formation(prob.arrays, 0, pts, gnd) == math.inf
+        pts, gnd = paths(A, [B[0], (10, 2.01, 20), B[2]])
+        assert math.isfinite(j1_formation(prob.arrays, 0, pts, gnd))
+
+    @pytest.mark.parametrize("seed", [0, 1, 2, 3])
+    def test_equals_the_dense_laplacian_quadratic_form(self, seed: int) -> None:
+        rng = np.random.default_rng(seed)
+        S, K = 4, 3
+        edges = [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)]
+        mu = rng.uniform(0, 2, (S, len(edges)))
+        ids = ["l", "f1", "f2", "f3"]
+        sc = two_uavs(
+            uavs=[
+                {"id": ids[n], "role": "leader" if n == 0 else "follower",
+                 "leader": None if n == 0 else "l", "start": [n * 10.0, 0, 20],
+                 "target": [n * 10.0, 40, 20], "edge_weights": mu[n].tolist()}
+                for n in range(S)
+            ],
+            formation={"edges": [[ids[a], ids[b]] for a, b in edges]},
+            waypoints=K,
+        )  # fmt: skip
+        prob = problem(sc)
+        pts = np.zeros((S, K + 2, 3))
+        for n in range(S):  # well apart: no collision
+            pts[n] = (
+                [(n * 10.0, 0, 20)]
+                + [
+                    (
+                        n * 10.0 + rng.uniform(-3, 3),
+                        10.0 * k + rng.uniform(-3, 3),
+                        rng.uniform(5, 35),
+                    )
+                    for k in range(1, K + 1)
+                ]
+                + [(n * 10.0, 40, 20)]
+            )
+        gnd = np.zeros((S, K + 2))
+        D = np.zeros((S, len(edges)))
+        for e, (a, b) in enumerate(edges):
+            D[a, e], D[b, e] = 1.0, -1.0
+        ref = prob.arrays.ref.reshape(-1)
+        for n in range(S):
+            L = np.kron(D @ np.diag(mu[n]) @ D.T, np.eye(3))
+            dense = sum(
+                (pts[:, k].reshape(-1) - ref) @ L @ (pts[:, k].reshape(-1) - ref)
+                for k in range(1, K + 1)
+            )
+            assert j1_formation(prob.arrays, n, pts, gnd) == pytest.approx(dense, rel=1e-12)
+
+
+class TestLength:
+    def test_sum_of_squared_segment_lengths(self) -> None:
+        prob = problem(two_uavs())
+        pts, gnd = paths([(0, 0, 20), (3, 4, 20), (3, 4, 32)], B)
+        assert j2_length(prob.arrays, 0, pts, gnd) == pytest.approx(25.0 + 144.0)
+
+    def test_uses_the_true_altitude_over_terrain(self) -> None:
+        # Ground rises 0.5 m per metre east: each 10 m leg climbs 5 m at constant AGL.
+        sc = two_uavs()
+        xs = np.arange(-50.0, 51.0)
+        grid = HeightGrid(np.tile(0.5 * (xs + 50.0), (101, 1)), -50.0, -50.0, 1.0, 1.0)
+        prob = problem(sc, grid)
+        pts, _ = paths(A, B)
+        gnd = np.array([[grid.sample(x, y)[()] for x, y, _ in p] for p in (A, B)])
+        assert j2_length(prob.arrays, 0, pts, gnd) == pytest.approx(2 * (100.0 + 25.0))
+
+
+class TestThreat:
+    def test_three_bands(self) -> None:
+        # r_n = 0.5, d_s = 1, r_τ = 1: ∞ within 1.5, linear intrusion up to 2.5, 0 beyond.
+        def j3(cy: float) -> float:
+            sc = two_uavs(obstacles=[{"name": "o", "x": 10, "y": cy, "radius_m": 1}])
+            pts, gnd = paths(A, B)
+            return j3_threat(problem(sc).arrays, 0, pts, gnd)
+
+        assert j3(-3.0) == 0.0
+        # Both segments end at (10, 0): the foot of the perpendicular is an end point.
+        assert j3(-2.0) == pytest.approx(2 * 0.5)
+        assert j3(-1.6) == pytest.approx(2 * 0.9)
+        assert j3(-1.5) == math.inf
+
+    def test_nearer_end_point_when_the_foot_is_outside(self) -> None:
+        sc = two_uavs(obstacles=[{"name": "o", "x": 22, "y": 0, "radius_m": 0.1}])
+        pts, gnd = paths(A, B)
+        # d = 2 from the end point (20, 0) of segment 2, 12 from segment 1; bands: ∞ within
+        # 0.6, penalty up to 1.6: both 0. At x = 21 segment 2 is 1 m away: 1.6 − 1.
+        assert j3_threat(problem(sc).arrays, 0, pts, gnd) == 0.0
+        sc = two_uavs(obstacles=[{"name": "o", "x": 21, "y": 0, "radius_m": 0.1}])
+        assert j3_threat(problem(sc).arrays, 0, pts, gnd) == pytest.approx(1.6 - 1.0)
+
+
+class TestAltitude:
+    def test_distance_from_the_middle_of_the_band(self) -> None:
+        prob = problem(two_uavs())  # band [5, 35], h̄ = 20
+        pts, gnd = paths([(0, 0, 20), (10, 0, 30), (20, 0, 20)], B)
+        assert j4_altitude(prob.arrays, 0, pts, gnd) == pytest.approx(10.0)
+
+    def test_infinite_outside_the_band(self) -> None:
+        prob = problem(two_uavs())
+        pts, gnd = paths([(0, 0, 20), (10, 0, 35.5), (20, 0, 20)], B)
+        assert j4_altitude(prob.arrays, 0, pts, gnd) == math.inf
+        pts, gnd = paths([(0, 0, 20), (10, 0, 4.9), (20, 0, 20)], B)
+        assert j4_altitude(prob.arrays, 0, pts, gnd) == math.inf
+
+
+class TestSmoothness:
+    def test_right_angle_turn(self) -> None:
+        prob = problem(two_uavs())
+        pts, gnd = paths([(0, 0, 20), (10, 0, 20), (10, 10, 20)], B)
+        assert j5_smoothness(prob.arrays, 0, pts, gnd) == pytest.approx(math.pi / 2)
+
+    def test_climb_change(self) -> None:
+        prob = problem(two_uavs(smoothness={"beta1": 1.0, "beta2": 3.0}))
+        pts, gnd = paths([(0, 0, 20), (10, 0, 30), (20, 0, 30)], B)
+        assert j5_smoothness(prob.arrays, 0, pts, gnd) == pytest.approx(3.0 * math.pi / 4)
+
+    def test_zero_length_projection_takes_its_neighbours_direction(self) -> None:
+        prob = problem(two_uavs(waypoints=2))
+        pts = np.array([[(0, 0, 20), (10, 0, 20), (10, 0, 20), (10, 10, 20)]] * 2, dtype=float)
+        gnd = np.zeros((2, 4))
+        # θ(s0, s1→s2) = π/2 and θ(s1→s0, s2) = π/2; climbs all 0.
+        assert j5_smoothness(prob.arrays, 0, pts, gnd) == pytest.approx(math.pi)
+
+    def test_vertical_segment_climbs_at_right_angle(self) -> None:
+        prob = problem(two_uavs())
+        pts, gnd = paths([(0, 0, 20), (0, 0, 25), (10, 0, 25)], B)
+        assert j5_smoothness(prob.arrays, 0, pts, gnd) == pytest.approx(math.pi / 2)
+
+
+class TestTotal:
+    def test_weighted_sum_of_terms(self) -> None:
+        sc = two_uavs(obstacles=[{"name": "o", "x": 10, "y": -2, "radius_m": 1}])
+        prob = problem(sc)
+        pts, gnd = paths([(0, 0, 20), (10, 0, 30), (20, 0, 20)], [B[0], (10, 12, 20), B[2]])
+        terms = np.empty(5)
+        cost_terms(prob.arrays, 0, pts, gnd, terms)
+        w = np.array(sc.role_weights.leader.as_tuple())
+        assert uav_cost(prob.arrays, 0, pts, gnd) == pytest.approx(float(w @ terms))
+        assert terms[0] == pytest.approx(2.0 * (2.0**2 + 10.0**2))  # edge error (0, -2, 10)
+        assert terms[3] == pytest.approx(10.0)
+
+    def test_any_infinite_term_makes_the_path_infeasible(self) -> None:
+        prob = problem(two_uavs(obstacles=[{"name": "o", "x": 10, "y": -1, "radius_m": 1}]))
+        pts, gnd = paths(A, B)
+        assert uav_cost(prob.arrays, 0, pts, gnd) == math.inf
+
+    def test_zero_weight_drops_the_term_and_its_infinity(self) -> None:
+        w = {"formation": 0, "length": 1, "threat": 1, "altitude": 1, "smoothness": 1}
+        sc = two_uavs()
+        uavs = [u.model_dump() for u in sc.uavs]
+        uavs[0]["weights"] = w
+        prob = problem(two_uavs(uavs=uavs))
+        pts, gnd = paths(A, [B[0], (10, 1.0, 20), B[2]])  # a collision at waypoint 1
+        assert j1_formation(prob.arrays, 0, pts, gnd) == math.inf
+        assert uav_cost(prob.arrays, 0, pts, gnd) == pytest.approx(200.0)

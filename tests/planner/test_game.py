@@ -1,0 +1,122 @@
+"""The Stackelberg–Nash hierarchy: nesting, determinism, stopping rules, best responses."""
+
+from __future__ import annotations
+
+from itertools import pairwise
+from typing import Any
+
+import numpy as np
+import pytest
+
+import gpso.planner.game as game
+from gpso.planner.game import Cancelled, OuterProgress, best_response, solve_game
+from gpso.planner.kernels.costs import uav_cost
+from gpso.scenario import Scenario, SwarmSettings
+from tests.planner.helpers import problem
+
+SMALL = SwarmSettings(particles=12, iterations=8)
+
+
+def two_layer() -> Scenario:
+    """A leader, two followers, one of which (f1) leads two more (g1, g2)."""
+    edges = [("L", "f1"), ("L", "f2"), ("f1", "g1"), ("f1", "g2"), ("g1", "g2")]
+    uav = {
+        "L": ("leader", None, (50, 20, 20), [1, 1, 0, 0, 0]),
+        "f1": ("follower", "L", (40, 10, 20), [1, 0, 1, 1, 0]),
+        "f2": ("follower", "L", (60, 10, 20), [0, 1, 0, 0, 0]),
+        "g1": ("follower", "f1", (35, 0, 20), [0, 0, 1, 0, 0.01]),
+        "g2": ("follower", "f1", (45, 0, 20), [0, 0, 0, 1, 0.01]),
+    }
+    return Scenario.model_validate(
+        {
+            "window": {"x_min_m": 0, "x_max_m": 100, "y_min_m": 0, "y_max_m": 120},
+            "obstacles": [{"name": "o", "x": 50, "y": 60, "radius_m": 5}],
+            "uavs": [
+                {"id": k, "role": role, "leader": lead, "start": list(start),
+                 "target": [start[0], start[1] + 90, 20], "edge_weights": w}
+                for k, (role, lead, start, w) in uav.items()
+            ],
+            "formation": {"edges": [list(e) for e in edges]},
+            "waypoints": 4,
+        }
+    )  # fmt: skip
+
+
+def test_two_layer_hierarchy_nests_a_game_per_layer(monkeypatch: pytest.MonkeyPatch) -> None:
+    calls: list[tuple[tuple[int, ...], int]] = []
+    real = game.nash_batch
+
+    def spy(P: Any, players: np.ndarray, parent: int, *args: Any) -> None:
+        calls.append((tuple(players.tolist()), parent))
+        real(P, players, parent, *args)
+
+    monkeypatch.setattr(game, "nash_batch", spy)
+    prob = problem(two_layer())
+    tiny = SwarmSettings(particles=4, iterations=2)
+    result = solve_game(prob, tiny, tiny, seed=3)
+    ids = prob.ids
+    # The deepest game (g1, g2 for a candidate of f1) runs in the batch kernel...
+    assert ((ids.index("g1"), ids.index("g2")), ids.index("f1")) in calls
+    # ... and is never played for the top leader directly: the (f1, f2) game is one level up.
+    assert all(parent == ids.index("f1") for _, parent in calls)
+    pts, gnd = prob.decode_all(result.x)
+    assert result.x.shape == (5, 12)
+    assert len(result.leader_history) == 3
+    assert set(result.follower_history) == {"f1", "f2"}
+    for n in range(5):
+        assert np.isfinite(uav_cost(prob.arrays, n, pts, gnd))
+
+
+def test_same_seed_same_plan_and_other_seed_other_plan(triangle: Scenario) -> None:
+    prob = problem(triangle)
+    a = solve_game(prob, SMALL, SMALL, seed=11)
+    b = solve_game(prob, SMALL, SMALL, seed=11)
+    c = solve_game(prob, SMALL, SMALL, seed=12)
+    np.testing.assert_array_equal(a.x, b.x)
+    assert a.leader_history == b.leader_history
+    assert not np.array_equal(a.x, c.x)
+
+
+def test_progress_after_every_outer_iteration_and_costs_never_rise(triangle: Scenario) -> None:
+    events: list[OuterProgress] = []
+    solve_game(problem(triangle), SMALL, SMALL, seed=1, progress=events.append)
+    assert [e.iteration for e in events] == list(range(SMALL.iterations + 1))
+    costs = [e.leader_cost for e in events]
+    assert all(b <= a for a, b in pairwise(costs))
+    assert set(events[-1].follower_costs) == {"f1", "f2"}
+    assert events[-1].evaluations > events[0].evaluations
+
+
+def test_cancel_keeps_the_partial_history(triangle: Scenario) -> None:
+    with pytest.raises(Cancelled) as info:
+        solve_game(problem(triangle), SMALL, SMALL, seed=1, progress=lambda e: e.iteration < 3)
+    assert len(info.value.partial.leader_history) == 4
+    assert info.value.partial.x.shape == (3, 30)
+
+
+def test_patience_stops_without_profit(triangle: Scenario) -> None:
+    outer = SwarmSettings(particles=6, iterations=200, patience=3)
+    result = solve_game(problem(triangle), outer, SMALL, seed=2)
+    assert len(result.leader_history) < 201
+    tail = result.leader_history[-4:]
+    assert len(set(tail)) == 1  # the last patience+1 values show no profit
+
+
+def test_warm_start_runs_the_same_game(triangle: Scenario) -> None:
+    prob = problem(triangle)
+    inner = SwarmSettings(particles=12, iterations=30, patience=3)
+    warm = solve_game(prob, SMALL, inner, seed=4, warm_start=True)
+    cold = solve_game(prob, SMALL, inner, seed=4, warm_start=False)
+    assert warm.evaluations != cold.evaluations
+    assert np.isfinite(warm.leader_history[-1])
+
+
+def test_best_response_is_never_worse_than_the_incumbent(triangle: Scenario) -> None:
+    prob = problem(triangle)
+    result = solve_game(prob, SMALL, SMALL, seed=5)
+    pts, gnd = prob.decode_all(result.x)
+    for n in (1, 2):
+        x, cost, evaluations = best_response(prob, n, result.x, SMALL, seed=9)
+        assert cost <= uav_cost(prob.arrays, n, pts, gnd)
+        assert x.shape == (30,)
+        assert evaluations == SMALL.particles * (SMALL.iterations + 1) + 1

@@ -1,0 +1,104 @@
+"""plan(): the plan.json contract, the baselines, trials and (loose) plan quality."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from gpso.catalog import load_scenario
+from gpso.planner import apply_preset, plan
+from gpso.planner.baselines import formation_offsets
+from gpso.scenario import Plan, Scenario
+from tests.conftest import needs_dem, small_budget
+
+
+def test_gpso_plan_contract(triangle: Scenario) -> None:
+    p = plan(triangle, "gpso", seed=0)
+    K = triangle.waypoints
+    assert p.algorithm == "gpso" and p.seed == 0
+    assert [u.id for u in p.uavs] == ["leader", "f1", "f2"]
+    for u, spec in zip(p.uavs, triangle.uavs, strict=True):
+        assert len(u.waypoints) == K + 2 and len(u.segment_speeds) == K + 1
+        assert u.waypoints[0] == spec.start and u.waypoints[-1] == spec.target
+        assert max(u.segment_speeds) <= triangle.nu_ref_mps + 1e-12
+        assert len(u.ffi) == K + 2
+    # Algorithm 4: on every segment the UAV with the longest leg flies at ν_ref.
+    speeds = np.array([u.segment_speeds for u in p.uavs])
+    np.testing.assert_allclose(speeds.max(axis=0), triangle.nu_ref_mps)
+    assert len(p.segment_times) == K + 1
+    assert p.metrics.total_length_m == pytest.approx(sum(u.length_m for u in p.uavs))
+    assert p.metrics.nash_gap == max(p.equilibrium.follower_gaps.values())
+    assert p.metrics.nash_gap >= 0.0
+    assert len(p.history.leader) == triangle.pso.outer.iterations + 1
+    assert len(p.equilibrium.leader_profit) == len(p.history.leader)
+    assert p.feasible == all(math.isfinite(u.cost) for u in p.uavs)
+
+
+def test_plan_json_round_trip_keeps_infinity(triangle: Scenario) -> None:
+    p = plan(triangle, "independent", seed=0)
+    p = p.model_copy(update={"history": p.history.model_copy(update={"leader": [math.inf, 1.0]})})
+    again = Plan.model_validate_json(p.model_dump_json())
+    assert again.history.leader == [math.inf, 1.0]
+    assert again == p
+
+
+def test_same_seed_gives_the_same_plan_bit_for_bit(triangle: Scenario) -> None:
+    a = plan(triangle, seed=7).model_dump()
+    b = plan(triangle, seed=7).model_dump()
+    for d in (a, b):
+        d["metrics"].pop("wall_s")
+    assert a == b
+
+
+def test_rigid_keeps_the_shape(triangle: Scenario) -> None:
+    p = plan(triangle, "rigid", seed=0)
+    pts = np.array([u.waypoints for u in p.uavs])
+    offsets = formation_offsets(triangle)
+    centroid = pts[:, 1:-1].mean(axis=0)
+    np.testing.assert_allclose(
+        pts[:, 1:-1] - centroid, np.repeat(offsets[:, None], 10, 1), atol=1e-9
+    )
+    for u in p.uavs:
+        np.testing.assert_allclose(u.ffi[1:-1], 0.0, atol=1e-12)
+
+
+def test_independent_ignores_the_formation(triangle: Scenario) -> None:
+    p = plan(triangle, "independent", seed=0)
+    assert set(p.history.followers) == {"leader", "f1", "f2"}
+    assert p.metrics.nash_gap is None
+
+
+def test_spso_needs_one_uav(triangle: Scenario) -> None:
+    with pytest.raises(ValueError, match="plans one UAV; this scenario has 3"):
+        plan(triangle, "spso")
+
+
+def test_trials_run_every_seed(triangle: Scenario) -> None:
+    sc = small_budget(triangle, 8, 5).model_copy(update={"trials": 3})
+    p = plan(sc, seed=4)
+    assert [t.seed for t in p.trials or []] == [4, 5, 6]
+    assert p.seed == 4
+    single = plan(small_budget(triangle, 8, 5), seed=4)
+    assert p.uavs == single.uavs  # trial 0 in a worker process == the same seed here
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_quick_preset_plans_the_triangle_feasibly(seed: int) -> None:
+    sc = apply_preset(load_scenario("triangle")[0], "quick")
+    p = plan(sc, seed=seed)
+    assert p.feasible
+    assert p.metrics.min_obstacle_clearance_m is not None
+    assert p.metrics.min_obstacle_clearance_m > 0.0
+    assert p.metrics.total_length_m < 1.2 * 3 * 70 * math.sqrt(2)
+
+
+@needs_dem
+def test_diamond_s2_gpso_squeezes_through_where_the_rigid_body_goes_around() -> None:
+    sc = apply_preset(load_scenario("diamond-s2")[0], "quick")
+    g = plan(sc, "gpso", seed=0)
+    r = plan(sc, "rigid", seed=0)
+    assert g.feasible and r.feasible
+    assert g.metrics.total_length_m < 0.9 * r.metrics.total_length_m
+    assert g.metrics.max_ffi > 0.05  # the formation had to deform
