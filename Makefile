@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out
 
-.PHONY: run test lint typecheck bench clean
+.PHONY: run test lint typecheck bench clean clean-cache
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -33,6 +33,9 @@ typecheck: $(STAMP)
 ## bench: the paper-scale benchmarks; writes docs/benchmarks.md
 bench: $(STAMP)
 	$(BIN)/gpso bench --out docs/benchmarks.md
+
+clean-cache:
+	find backend -name "*.nbi" -delete -o -name "*.nbc" -delete
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache .mypy_cache .ruff_cache

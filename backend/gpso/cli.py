@@ -141,14 +141,26 @@ def bench(
     out_path: Annotated[Path, typer.Option("--out", help="Markdown report.")] = Path(
         "docs/benchmarks.md"
     ),
-    only: Annotated[str, typer.Option(help="Comma-separated subset of a,b,c,d,quality.")] = (
-        "a,b,c,d,quality"
+    only: Annotated[
+        str, typer.Option(help="Comma-separated sections: compile,a,b,c,d,quality.")
+    ] = "compile,a,b,c,d,quality",
+    seeds: Annotated[int, typer.Option(help="Seeds per budget in (c).")] = 5,
+    quality_trials: Annotated[int, typer.Option(help="Triangle seeds in the quality check.")] = 35,
+    quality_preset: Annotated[PresetOpt, typer.Option(help="Budget of the quality check.")] = (
+        "paper"
     ),
 ) -> None:
-    """Run the benchmarks (paper-scale; long) and write the report."""
+    """Run the benchmarks (paper-scale by default: long) and write the report."""
     from gpso.bench import run_benchmarks
 
-    run_benchmarks(out_path, only=[s.strip() for s in only.split(",") if s.strip()], console=out)
+    run_benchmarks(
+        out_path,
+        only=[s.strip() for s in only.split(",") if s.strip()],
+        seeds=seeds,
+        quality_trials=quality_trials,
+        quality_preset=quality_preset,
+        console=out,
+    )
 
 
 if __name__ == "__main__":  # pragma: no cover

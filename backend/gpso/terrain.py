@@ -19,10 +19,10 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 import rasterio
-from numba import njit
 from rasterio.errors import RasterioIOError
 from rasterio.windows import Window
 
+from gpso.jit import kernel
 from gpso.scenario import GeoTiffTerrain, MapWindow, Scenario
 
 __all__ = [
@@ -76,24 +76,27 @@ class HeightGrid:
         return min(self.dx, self.dy)
 
 
-@njit(cache=True, nogil=True)
+@kernel(inline=True)
 def ground_at(heights, x0, y0, dx, dy, x, y):  # type: ignore[no-untyped-def]
     """Bilinear interpolation of ``heights`` at local (x, y); outside the grid, its edge."""
     ny, nx = heights.shape
     fx = min(max((x - x0) / dx, 0.0), nx - 1.0)
     fy = min(max((y - y0) / dy, 0.0), ny - 1.0)
-    ix = min(int(fx), nx - 2)
-    iy = min(int(fy), ny - 2)
-    tx = fx - ix
-    ty = fy - iy
+    # Unsigned indices: numba then needs no negative-index wraparound, and the loops that call
+    # this (one per candidate path) vectorise.
+    one = np.uint64(1)
+    ix = min(np.uint64(fx), np.uint64(nx - 2))
+    iy = min(np.uint64(fy), np.uint64(ny - 2))
+    tx = fx - np.float64(ix)
+    ty = fy - np.float64(iy)
     h00 = heights[iy, ix]
-    h01 = heights[iy, ix + 1]
-    h10 = heights[iy + 1, ix]
-    h11 = heights[iy + 1, ix + 1]
+    h01 = heights[iy, ix + one]
+    h10 = heights[iy + one, ix]
+    h11 = heights[iy + one, ix + one]
     return (h00 * (1.0 - tx) + h01 * tx) * (1.0 - ty) + (h10 * (1.0 - tx) + h11 * tx) * ty
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def _sample_many(heights, x0, y0, dx, dy, xs, ys, out):  # type: ignore[no-untyped-def]
     for i in range(xs.shape[0]):
         out[i] = ground_at(heights, x0, y0, dx, dy, xs[i], ys[i])

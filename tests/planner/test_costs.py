@@ -9,18 +9,48 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gpso.planner.kernels.costs import (
-    cost_terms,
-    j1_formation,
-    j2_length,
-    j3_threat,
-    j4_altitude,
-    j5_smoothness,
-    uav_cost,
-)
-from gpso.planner.kernels.geometry import point_segment_distance
+from gpso.planner.kernels.costs import cost_terms, obstacle_distances, uav_cost
+from gpso.planner.kernels.geometry import ProblemArrays
 from gpso.terrain import HeightGrid
 from tests.planner.helpers import paths, problem, two_uavs
+
+
+def _term(j: int, P: ProblemArrays, n: int, pts: np.ndarray, gnd: np.ndarray) -> float:
+    out = np.empty(5)
+    cost_terms(P, n, pts, gnd, out)
+    return float(out[j])
+
+
+def j1_formation(P: ProblemArrays, n: int, pts: np.ndarray, gnd: np.ndarray) -> float:
+    return _term(0, P, n, pts, gnd)
+
+
+def j2_length(P: ProblemArrays, n: int, pts: np.ndarray, gnd: np.ndarray) -> float:
+    return _term(1, P, n, pts, gnd)
+
+
+def j3_threat(P: ProblemArrays, n: int, pts: np.ndarray, gnd: np.ndarray) -> float:
+    return _term(2, P, n, pts, gnd)
+
+
+def j4_altitude(P: ProblemArrays, n: int, pts: np.ndarray, gnd: np.ndarray) -> float:
+    return _term(3, P, n, pts, gnd)
+
+
+def j5_smoothness(P: ProblemArrays, n: int, pts: np.ndarray, gnd: np.ndarray) -> float:
+    return _term(4, P, n, pts, gnd)
+
+
+def point_segment_distance(
+    cx: float, cy: float, ax: float, ay: float, bx: float, by: float
+) -> float:
+    """Eq. 8 through the batch kernel: one cylinder, one segment, one candidate."""
+    cand = np.zeros((4, 2, 1))
+    cand[0, :, 0], cand[1, :, 0] = (ax, bx), (ay, by)
+    out = np.empty((1, 1, 1))
+    obstacle_distances(np.array([[cx, cy, 1.0]]), cand, out)
+    return float(out[0, 0, 0])
+
 
 A = [(0, 0, 20), (10, 0, 20), (20, 0, 20)]
 B = [(0, 10, 20), (10, 10, 20), (20, 10, 20)]

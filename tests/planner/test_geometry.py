@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from gpso.planner.kernels.geometry import decode
-from gpso.planner.kernels.rng import next_uniform, stream_seed
+from gpso.planner.kernels.rng import stream_seed, uniform
 from gpso.planner.kernels.swarm import swarm_step
 from gpso.planner.problem import ANGLE_RANGE
 from tests.planner.helpers import problem, two_uavs
@@ -70,16 +70,16 @@ def test_swarm_step_clamps_velocity_and_mirrors_at_the_bounds() -> None:
     vel = np.array([[0.4]])
     # Pull far to the right: the velocity is capped at 0.5 and the particle, leaving [0, 1], is
     # clamped to 1 with its velocity reversed.
-    state = np.array([stream_seed(1, 2, 3)], dtype=np.uint64)
-    swarm_step(pos, vel, np.array([[10.0]]), np.array([10.0]), lo, hi, vmax, 1.0, 1.5, 1.5, state)
+    key = stream_seed(1, 2, 3)
+    swarm_step(pos, vel, np.array([[10.0]]), np.array([10.0]), lo, hi, vmax, 1.0, 1.5, 1.5, key)
     assert pos[0, 0] == 1.0
     assert vel[0, 0] == -0.5
 
 
 def test_random_streams_are_uniform_and_reproducible() -> None:
     def draw(seed: int) -> np.ndarray:
-        state = np.array([stream_seed(seed, 0, 0)], dtype=np.uint64)
-        return np.array([next_uniform(state) for _ in range(20000)])
+        key = stream_seed(seed, 0, 0)
+        return np.array([uniform(key, np.uint64(i)) for i in range(20000)])
 
     a, b, c = draw(5), draw(5), draw(6)
     np.testing.assert_array_equal(a, b)

@@ -24,7 +24,7 @@ import numpy.typing as npt
 from gpso.planner.kernels.costs import uav_cost
 from gpso.planner.kernels.nash import nash_batch, score_swarm
 from gpso.planner.kernels.rng import stream_seed
-from gpso.planner.kernels.swarm import INIT_ROUNDS, swarm_init, swarm_step, update_personal
+from gpso.planner.kernels.swarm import swarm_init, swarm_step, update_personal
 from gpso.planner.problem import Problem, swarm_settings_array
 from gpso.scenario import SwarmSettings
 
@@ -172,8 +172,8 @@ def _play(
     """A sibling game played level by level in Python (players may lead UAVs of their own)."""
     F, D = players.shape[0], prob.arrays.lo.shape[1]
     N = swarm.particles
-    pos, vel = np.empty((F, N, D)), np.empty((F, N, D))
-    pbest, pcost = np.empty((F, N, D)), np.empty((F, N))
+    pos, vel = np.empty((F, D, N)), np.empty((F, D, N))  # structure of arrays, as the kernels
+    pbest, pcost = np.empty((F, D, N)), np.empty((F, N))
     gbest, gcost = np.empty((F, D)), np.empty(F)
     vmax = np.empty((F, D))
     # For a player with followers: the followers' equilibrium profile behind each particle
@@ -182,7 +182,6 @@ def _play(
     sub_best = [s.copy() for s in sub]
     sub_costs = [np.full((N, len(prob.children(int(p)))), np.inf) for p in players]
     sub_hist: list[Array | None] = [None] * F
-    state = np.array([stream_seed(seed, 1, 0)], dtype=np.uint64)
     ref = x_ctx.copy() if warm_profile is None else warm_profile.copy()
     for f, u in enumerate(players):
         if warm_profile is None:
@@ -196,11 +195,12 @@ def _play(
         u = int(players[f])
         if _is_leaf(prob, u):
             pts, gnd = prob.decode_all(ref)
-            score_swarm(prob.arrays, u, pos[f], pts, gnd, ref[u], cost)
+            score_swarm(prob.arrays, u, pos[f], pts, gnd, cost)
             out.evaluations += N
             return
+        candidates = np.ascontiguousarray(pos[f].T)
         batch = _followers_game(
-            prob, u, pos[f], ref, inner, last_warm[f], stream_seed(seed, 2 + t, f)
+            prob, u, candidates, ref, inner, last_warm[f], stream_seed(seed, 2 + t, f)
         )
         cost[:] = batch.leader_cost
         sub[f], sub_costs[f], sub_hist[f] = batch.x, batch.costs, batch.hist
@@ -211,21 +211,16 @@ def _play(
     def adopt(f: int, i: int) -> None:
         """Make particle i's personal best player f's best strategy, with its followers."""
         u = int(players[f])
-        gcost[f], gbest[f] = pcost[f, i], pbest[f, i]
+        gcost[f], gbest[f] = pcost[f, i], pbest[f, :, i]
         for m in _subtree(prob, u):
             ref[m] = sub_best[f][i, m] if m != u else gbest[f]
 
+    lo, hi = prob.arrays.lo, prob.arrays.hi
     for f, u in enumerate(players):
-        swarm_init(pos[f], vel[f], prob.arrays.lo[u], prob.arrays.hi[u], state)
+        swarm_init(pos[f], vel[f], lo[u], hi[u], stream_seed(seed, 1 + f, 0))
         if warm_profile is not None:
-            pos[f, 0] = warm_profile[u]
-    for f, u in enumerate(players):
+            pos[f, :, 0] = warm_profile[u]
         score(f, 0)
-        for _ in range(INIT_ROUNDS):
-            if np.isfinite(cost).any():
-                break
-            swarm_init(pos[f], vel[f], prob.arrays.lo[u], prob.arrays.hi[u], state)
-            score(f, 0)
         pbest[f], pcost[f], sub_best[f] = pos[f], cost, sub[f].copy()
     for f in range(F):
         adopt(f, int(np.argmin(pcost[f])))
@@ -239,8 +234,12 @@ def _play(
     for it in range(1, swarm.iterations + 1):
         best = np.empty(F, dtype=np.int64)
         for f, u in enumerate(players):
-            swarm_step(pos[f], vel[f], pbest[f], gbest[f], prob.arrays.lo[u], prob.arrays.hi[u],
-                       vmax[f], w, swarm.c1, swarm.c2, state)  # fmt: skip
+            key = stream_seed(seed, 1 + f, it)
+            if np.isinf(gcost[f]):  # no feasible strategy yet: draw the swarm afresh
+                swarm_init(pos[f], vel[f], lo[u], hi[u], key)
+            else:
+                swarm_step(pos[f], vel[f], pbest[f], gbest[f], lo[u], hi[u], vmax[f], w,
+                           swarm.c1, swarm.c2, key)  # fmt: skip
             score(f, it)
             improved_particles = cost < pcost[f]
             sub_best[f][improved_particles] = sub[f][improved_particles]
@@ -253,7 +252,7 @@ def _play(
                 out.improved_at = it
             out.hist[f, it] = gcost[f]
         w *= swarm.inertia_damping
-        stale = 0 if improved else stale + 1
+        stale = 0 if improved or np.isinf(gcost).any() else stale + 1
         if observer is not None:
             _observe(out, sub_costs, sub_hist, int(best[0]) if improved else -1, gcost[0])
             if observer(it, out) is False:

@@ -11,7 +11,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from gpso.planner.kernels.geometry import point_segment_distance
+from gpso.planner.kernels.costs import obstacle_distances
 from gpso.scenario import Scenario
 from gpso.terrain import HeightGrid
 
@@ -36,14 +36,15 @@ def min_obstacle_clearance(scenario: Scenario, pts: Array) -> float | None:
     min over UAVs n, segments, obstacles τ of d − r_τ − r_n (negative: a collision)."""
     if not scenario.obstacles:
         return None
-    best = math.inf
-    for n, uav in enumerate(scenario.uavs):
-        for k in range(pts.shape[1] - 1):
-            (ax, ay), (bx, by) = pts[n, k, :2], pts[n, k + 1, :2]
-            for ob in scenario.obstacles:
-                d = point_segment_distance(ob.x, ob.y, ax, ay, bx, by)
-                best = min(best, d - ob.radius_m - uav.body_radius_m)
-    return float(best)
+    # All UAVs' paths as one batch of candidates (x, y are all eq. 8 reads).
+    cand = np.zeros((4, pts.shape[1], pts.shape[0]))
+    cand[0], cand[1] = pts[..., 0].T, pts[..., 1].T
+    obstacles = np.array([(o.x, o.y, o.radius_m) for o in scenario.obstacles])
+    dist = np.empty((len(obstacles), pts.shape[1] - 1, pts.shape[0]))
+    obstacle_distances(obstacles, cand, dist)
+    body = np.array([u.body_radius_m for u in scenario.uavs])
+    gap = dist - obstacles[:, 2][:, None, None] - body[None, None, :]
+    return float(gap.min())
 
 
 def min_separation(pts: Array, gnd: Array) -> float | None:

@@ -1,172 +1,279 @@
 """The five cost terms of UAV n (eq. 1-13, as docs/interpretation.md states them) and their sum.
 
-Every term reads ``pts`` (S, K+2, 3) local (x, y, z_agl) of all UAVs and ``gnd`` (S, K+2) the
-ground under them, so that UAV n's cost sees the others' current paths. ∞ is a real infinity:
-a path is feasible iff every weighted term is finite.
+The terms are computed for a batch of N candidate paths of UAV n at once (``cand`` (4, K+2, N),
+see geometry.py) against everyone else's current paths ``pts`` (S, K+2, 3) / ``gnd`` (S, K+2).
+Every loop over candidates is innermost and branch-free, so it runs in SIMD lanes; a single path
+is a batch of one (``uav_cost``, ``cost_terms``). ∞ is a real infinity: a path is feasible iff
+every weighted term is finite.
 """
 
 import numpy as np
-from numba import njit
 
-from gpso.planner.kernels.geometry import point_segment_distance
+from gpso.jit import kernel
+from gpso.planner.kernels.geometry import as_candidates
+from gpso.planner.kernels.trig import atan2
 
 INF = np.inf
 
 
-@njit(cache=True, nogil=True)
-def j1_formation(P, n, pts, gnd):
-    """Eq. 2-6: Σ_k Σ_e μ^(n)_e ‖(P_a(k) − P_b(k)) − (P_ar − P_br)‖², k = 1..K.
+@kernel
+def obstacle_distances(obstacles, cand, out):
+    """Eq. 8 for every segment of every candidate: ``out`` (T, K+1, N) the distance from each
+    cylinder's centre C to the horizontal projection of segment p_k p_{k+1}: the perpendicular
+    distance when its foot falls inside the segment (𝒜 ≥ 0), else the nearer end point;
+    ‖C − p_k‖ for a degenerate segment."""
+    T = obstacles.shape[0]
+    K1 = cand.shape[1] - 1
+    N = cand.shape[2]
+    seg = np.empty((K1, N))
+    for k in range(K1):
+        for i in range(N):
+            seg[k, i] = np.sqrt(
+                (cand[0, k + 1, i] - cand[0, k, i]) ** 2 + (cand[1, k + 1, i] - cand[1, k, i]) ** 2
+            )
+    to_point = np.empty((K1 + 1, N))  # ‖C − p_k‖ for every waypoint, shared by two segments
+    for t in range(T):
+        cx = obstacles[t, 0]
+        cy = obstacles[t, 1]
+        for k in range(K1 + 1):
+            for i in range(N):
+                to_point[k, i] = np.sqrt((cx - cand[0, k, i]) ** 2 + (cy - cand[1, k, i]) ** 2)
+        for k in range(K1):
+            for i in range(N):
+                ax = cand[0, k, i]
+                ay = cand[1, k, i]
+                bx = cand[0, k + 1, i]
+                by = cand[1, k + 1, i]
+                ux = bx - ax
+                uy = by - ay
+                along = ux * (cx - ax) + uy * (cy - ay)
+                back = (ax - bx) * (cx - bx) + (ay - by) * (cy - by)
+                a = along * back
+                perp = abs(ux * (ay - cy) - (ax - cx) * uy) / max(seg[k, i], 1e-300)
+                d = perp if a >= 0.0 else min(to_point[k, i], to_point[k + 1, i])
+                out[t, k, i] = to_point[k, i] if seg[k, i] == 0.0 else d
 
-    ∞ if at some waypoint UAV n's nearest neighbour (true 3-D distance) is ≤ d_s + 2 r_n.
-    """
+
+@kernel
+def _j1_formation(P, n, cand, pts, gnd, out):
+    """Eq. 2-6: Σ_k Σ_e μ^(n)_e ‖(P_a(k) − P_b(k)) − (P_ar − P_br)‖², k = 1..K; ∞ if at some
+    waypoint UAV n's nearest neighbour (true 3-D distance) is ≤ d_s + 2 r_n."""
     S = pts.shape[0]
-    K = pts.shape[1] - 2
+    K = cand.shape[1] - 2
+    N = cand.shape[2]
     d_min = P.params[0] + 2.0 * P.rbody[n]
-    total = 0.0
+    d2 = d_min * d_min
+    hit = np.zeros(N)
+    acc = np.zeros(N)
     for k in range(1, K + 1):
-        zn = pts[n, k, 2] + gnd[n, k]
         for m in range(S):
             if m == n:
                 continue
-            dx = pts[n, k, 0] - pts[m, k, 0]
-            dy = pts[n, k, 1] - pts[m, k, 1]
-            dz = zn - (pts[m, k, 2] + gnd[m, k])
-            if dx * dx + dy * dy + dz * dz <= d_min * d_min:
-                return INF
+            mx = pts[m, k, 0]
+            my = pts[m, k, 1]
+            mz = pts[m, k, 2] + gnd[m, k]
+            for i in range(N):
+                dx = cand[0, k, i] - mx
+                dy = cand[1, k, i] - my
+                dz = cand[2, k, i] + cand[3, k, i] - mz
+                hit[i] = 1.0 if dx * dx + dy * dy + dz * dz <= d2 else hit[i]
         for e in range(P.edges.shape[0]):
             w = P.mu[n, e]
             if w == 0.0:
                 continue
             a = P.edges[e, 0]
             b = P.edges[e, 1]
-            s = 0.0
-            for c in range(3):
-                v = (pts[a, k, c] - pts[b, k, c]) - (P.ref[a, c] - P.ref[b, c])
-                s += v * v
-            total += w * s
-    return total
+            rx = P.ref[a, 0] - P.ref[b, 0]
+            ry = P.ref[a, 1] - P.ref[b, 1]
+            rz = P.ref[a, 2] - P.ref[b, 2]
+            if a == n or b == n:
+                sign = 1.0 if a == n else -1.0
+                o = b if a == n else a
+                ox = pts[o, k, 0]
+                oy = pts[o, k, 1]
+                oz = pts[o, k, 2]
+                for i in range(N):
+                    vx = sign * (cand[0, k, i] - ox) - rx
+                    vy = sign * (cand[1, k, i] - oy) - ry
+                    vz = sign * (cand[2, k, i] - oz) - rz
+                    acc[i] += w * (vx * vx + vy * vy + vz * vz)
+            else:
+                vx = pts[a, k, 0] - pts[b, k, 0] - rx
+                vy = pts[a, k, 1] - pts[b, k, 1] - ry
+                vz = pts[a, k, 2] - pts[b, k, 2] - rz
+                const = w * (vx * vx + vy * vy + vz * vz)
+                for i in range(N):
+                    acc[i] += const
+    for i in range(N):
+        out[i] = INF if hit[i] != 0.0 else acc[i]
 
 
-@njit(cache=True, nogil=True)
-def j2_length(P, n, pts, gnd):
+@kernel
+def _j2_length(cand, out):
     """Eq. 7: Σ_{k=0..K} ‖P(k+1) − P(k)‖², squared true 3-D segment lengths."""
-    K = pts.shape[1] - 2
-    total = 0.0
-    for k in range(K + 1):
-        dx = pts[n, k + 1, 0] - pts[n, k, 0]
-        dy = pts[n, k + 1, 1] - pts[n, k, 1]
-        dz = (pts[n, k + 1, 2] + gnd[n, k + 1]) - (pts[n, k, 2] + gnd[n, k])
-        total += dx * dx + dy * dy + dz * dz
-    return total
+    K1 = cand.shape[1] - 1
+    N = cand.shape[2]
+    for i in range(N):
+        out[i] = 0.0
+    for k in range(K1):
+        for i in range(N):
+            dx = cand[0, k + 1, i] - cand[0, k, i]
+            dy = cand[1, k + 1, i] - cand[1, k, i]
+            dz = (cand[2, k + 1, i] + cand[3, k + 1, i]) - (cand[2, k, i] + cand[3, k, i])
+            out[i] += dx * dx + dy * dy + dz * dz
 
 
-@njit(cache=True, nogil=True)
-def j3_threat(P, n, pts, gnd):
+@kernel
+def _j3_threat(P, n, cand, out):
     """Eq. 8-9 over all K+1 segments and all cylinders: 0 beyond d_s + r_n + r_τ, the
     intrusion into that band inside it, ∞ at or within r_n + r_τ."""
-    K = pts.shape[1] - 2
-    ds = P.params[0]
-    rn = P.rbody[n]
-    total = 0.0
-    for k in range(K + 1):
-        ax = pts[n, k, 0]
-        ay = pts[n, k, 1]
-        bx = pts[n, k + 1, 0]
-        by = pts[n, k + 1, 1]
-        for t in range(P.obstacles.shape[0]):
-            d = point_segment_distance(P.obstacles[t, 0], P.obstacles[t, 1], ax, ay, bx, by)
-            inner = rn + P.obstacles[t, 2]
-            if d <= inner:
-                return INF
-            if d <= inner + ds:
-                total += inner + ds - d
-    return total
+    T = P.obstacles.shape[0]
+    K1 = cand.shape[1] - 1
+    N = cand.shape[2]
+    dist = np.empty((T, K1, N))
+    obstacle_distances(P.obstacles, cand, dist)
+    for i in range(N):
+        out[i] = 0.0
+    for t in range(T):
+        inner = P.rbody[n] + P.obstacles[t, 2]
+        outer = inner + P.params[0]
+        for k in range(K1):
+            for i in range(N):
+                d = dist[t, k, i]
+                v = (outer - d) if d > inner else INF
+                out[i] += 0.0 if d > outer else v
 
 
-@njit(cache=True, nogil=True)
-def j4_altitude(P, n, pts, gnd):
+@kernel
+def _j4_altitude(P, cand, out):
     """Eq. 10: Σ_{k=1..K} |h(k) − h̄| inside [h_min, h_max], ∞ outside (h = z_agl)."""
-    K = pts.shape[1] - 2
+    K = cand.shape[1] - 2
+    N = cand.shape[2]
     hmin = P.bounds[4]
     hmax = P.bounds[5]
     hbar = 0.5 * (hmin + hmax)
-    total = 0.0
+    for i in range(N):
+        out[i] = 0.0
     for k in range(1, K + 1):
-        h = pts[n, k, 2]
-        if h < hmin or h > hmax:
-            return INF
-        total += abs(h - hbar)
-    return total
+        for i in range(N):
+            h = cand[2, k, i]
+            out[i] += INF if (h < hmin or h > hmax) else abs(h - hbar)
 
 
-@njit(cache=True, nogil=True)
-def _horizontal(pts, n, s):
-    return pts[n, s + 1, 0] - pts[n, s, 0], pts[n, s + 1, 1] - pts[n, s, 1]
-
-
-@njit(cache=True, nogil=True)
-def j5_smoothness(P, n, pts, gnd):
+@kernel
+def _j5_smoothness(P, cand, out):
     """Eq. 11-13: β1 Σ θ(k) + β2 Σ |φ(k) − φ(k+1)| over the K+1 segments.
 
-    θ: angle between consecutive horizontal projections (atan2 of cross and dot, the robust form
-    of eq. 11's arccos); a zero-length projection takes the nearest non-zero one before it (left
-    side) or after it (right side), as the authors' code. φ: climb angle atan2(Δz, horizontal
-    length) with true altitudes, ±π/2 for a vertical segment.
+    θ: angle between consecutive horizontal projections, atan2(|u × v|, u · v) (eq. 11's arccos
+    without its rounding trouble); a zero-length projection takes the nearest non-zero one
+    before it (left side of a pair) or after it (right side), as the authors' code. φ: climb
+    angle atan2(Δz, horizontal length) with true altitudes, ±π/2 for a vertical segment.
     """
-    K = pts.shape[1] - 2
-    nseg = K + 1
-    turn = 0.0
-    climb = 0.0
-    for s in range(nseg - 1):
-        j = s
-        ux, uy = _horizontal(pts, n, j)
-        while ux == 0.0 and uy == 0.0 and j > 0:
-            j -= 1
-            ux, uy = _horizontal(pts, n, j)
-        j = s + 1
-        vx, vy = _horizontal(pts, n, j)
-        while vx == 0.0 and vy == 0.0 and j < nseg - 1:
-            j += 1
-            vx, vy = _horizontal(pts, n, j)
-        turn += np.arctan2(abs(ux * vy - uy * vx), ux * vx + uy * vy)
-    prev = 0.0
-    for s in range(nseg):
-        hx, hy = _horizontal(pts, n, s)
-        dz = (pts[n, s + 1, 2] + gnd[n, s + 1]) - (pts[n, s, 2] + gnd[n, s])
-        phi = np.arctan2(dz, np.sqrt(hx * hx + hy * hy))
-        if s > 0:
-            climb += abs(phi - prev)
-        prev = phi
-    return P.params[1] * turn + P.params[2] * climb
+    K1 = cand.shape[1] - 1
+    N = cand.shape[2]
+    hx = np.empty((K1, N))
+    hy = np.empty((K1, N))
+    for s in range(K1):
+        for i in range(N):
+            hx[s, i] = cand[0, s + 1, i] - cand[0, s, i]
+            hy[s, i] = cand[1, s + 1, i] - cand[1, s, i]
+    # Zero-length projections take the last non-zero one before (lx, ly) or the next one after
+    # (rx, ry); carried in separate arrays so that the loops vectorise.
+    lx = np.empty((K1, N))
+    ly = np.empty((K1, N))
+    rx = np.empty((K1, N))
+    ry = np.empty((K1, N))
+    carry_x = hx[0].copy()
+    carry_y = hy[0].copy()
+    for s in range(K1):
+        for i in range(N):
+            keep = hx[s, i] == 0.0 and hy[s, i] == 0.0
+            carry_x[i] = carry_x[i] if keep else hx[s, i]
+            carry_y[i] = carry_y[i] if keep else hy[s, i]
+            lx[s, i] = carry_x[i]
+            ly[s, i] = carry_y[i]
+    carry_x[:] = hx[K1 - 1]
+    carry_y[:] = hy[K1 - 1]
+    for s in range(K1 - 1, -1, -1):
+        for i in range(N):
+            keep = hx[s, i] == 0.0 and hy[s, i] == 0.0
+            carry_x[i] = carry_x[i] if keep else hx[s, i]
+            carry_y[i] = carry_y[i] if keep else hy[s, i]
+            rx[s, i] = carry_x[i]
+            ry[s, i] = carry_y[i]
+    turn = np.zeros(N)
+    for s in range(K1 - 1):
+        for i in range(N):
+            ux = lx[s, i]
+            uy = ly[s, i]
+            vx = rx[s + 1, i]
+            vy = ry[s + 1, i]
+            turn[i] += atan2(abs(ux * vy - uy * vx), ux * vx + uy * vy)
+    phi = np.empty((K1, N))
+    for s in range(K1):
+        for i in range(N):
+            dz = (cand[2, s + 1, i] + cand[3, s + 1, i]) - (cand[2, s, i] + cand[3, s, i])
+            phi[s, i] = atan2(dz, np.sqrt(hx[s, i] ** 2 + hy[s, i] ** 2))
+    climb = np.zeros(N)
+    for s in range(1, K1):
+        for i in range(N):
+            climb[i] += abs(phi[s, i] - phi[s - 1, i])
+    for i in range(N):
+        out[i] = P.params[1] * turn[i] + P.params[2] * climb[i]
 
 
-@njit(cache=True, nogil=True)
-def cost_terms(P, n, pts, gnd, out):
-    """All five unweighted terms of UAV n into ``out`` (5,), for reports and tests."""
-    out[0] = j1_formation(P, n, pts, gnd)
-    out[1] = j2_length(P, n, pts, gnd)
-    out[2] = j3_threat(P, n, pts, gnd)
-    out[3] = j4_altitude(P, n, pts, gnd)
-    out[4] = j5_smoothness(P, n, pts, gnd)
+@kernel
+def terms_batch(P, n, cand, pts, gnd, terms, all_terms):
+    """The unweighted terms J1..J5 of UAV n for every candidate into ``terms`` (5, N).
 
-
-@njit(cache=True, nogil=True)
-def uav_cost(P, n, pts, gnd):
-    """J(X_n) = Σ ω_ni J_i (eq. 1). A zero weight drops its term (so ω1 = 0 also drops the
-    separation check); the first infinite term ends the evaluation with ∞."""
+    Unless ``all_terms``, a term whose weight is 0 is skipped (left at 0)."""
     w = P.weights[n]
-    total = 0.0
-    # Cheapest and most often infinite first.
-    if w[3] != 0.0:
-        total += w[3] * j4_altitude(P, n, pts, gnd)
-    if w[2] != 0.0 and total < INF:
-        total += w[2] * j3_threat(P, n, pts, gnd)
-    if w[0] != 0.0 and total < INF:
-        total += w[0] * j1_formation(P, n, pts, gnd)
-    if total == INF:
-        return INF
-    if w[1] != 0.0:
-        total += w[1] * j2_length(P, n, pts, gnd)
-    if w[4] != 0.0:
-        total += w[4] * j5_smoothness(P, n, pts, gnd)
-    return total
+    N = cand.shape[2]
+    for j in range(5):
+        if all_terms or w[j] != 0.0:
+            if j == 0:
+                _j1_formation(P, n, cand, pts, gnd, terms[0])
+            elif j == 1:
+                _j2_length(cand, terms[1])
+            elif j == 2:
+                _j3_threat(P, n, cand, terms[2])
+            elif j == 3:
+                _j4_altitude(P, cand, terms[3])
+            else:
+                _j5_smoothness(P, cand, terms[4])
+        else:
+            for i in range(N):
+                terms[j, i] = 0.0
+
+
+@kernel
+def cost_batch(P, n, cand, pts, gnd, out):
+    """J(X_n) = Σ ω_ni J_i (eq. 1) of every candidate into ``out`` (N,). A zero weight drops its
+    term (so ω1 = 0 also drops the separation check)."""
+    N = cand.shape[2]
+    terms = np.empty((5, N))
+    terms_batch(P, n, cand, pts, gnd, terms, False)
+    w = P.weights[n]
+    for i in range(N):
+        total = 0.0
+        for j in range(5):
+            if w[j] != 0.0:
+                total += w[j] * terms[j, i]
+        out[i] = total
+
+
+@kernel
+def cost_terms(P, n, pts, gnd, out):
+    """All five unweighted terms of UAV n's path in ``pts`` into ``out`` (5,)."""
+    terms = np.empty((5, 1))
+    terms_batch(P, n, as_candidates(pts, gnd, n), pts, gnd, terms, True)
+    for j in range(5):
+        out[j] = terms[j, 0]
+
+
+@kernel
+def uav_cost(P, n, pts, gnd):
+    """J(X_n) of UAV n's path in ``pts``, everyone else as in ``pts``."""
+    out = np.empty(1)
+    cost_batch(P, n, as_candidates(pts, gnd, n), pts, gnd, out)
+    return out[0]

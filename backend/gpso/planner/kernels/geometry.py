@@ -4,13 +4,17 @@ A UAV's decision vector ``x`` has 3K entries, segment k's (r_k, ψ_k, φ_k) at `
 length, elevation and azimuth (from east, counter-clockwise). Waypoints are (x, y, z_agl); the
 kernels carry the ground elevation under each point beside them so that lengths, climb angles
 and separations use the true altitude ground + z_agl.
+
+Layouts: all UAVs' paths ``pts`` (S, K+2, 3) with ``gnd`` (S, K+2); a batch of N candidate
+paths of one UAV ``cand`` (4, K+2, N) = x, y, z_agl, ground, candidates innermost.
 """
 
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from gpso.jit import kernel
+from gpso.planner.kernels.trig import sincos
 from gpso.terrain import ground_at
 
 
@@ -39,58 +43,86 @@ class ProblemArrays(NamedTuple):
     grid: np.ndarray
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def clamp(v, lo, hi):
     return lo if v < lo else (hi if v > hi else v)
 
 
-@njit(cache=True, nogil=True)
-def decode(P, n, x, pts, gnd):
-    """Decode UAV n's decision vector ``x`` into ``pts[n]`` (K+2, 3) and ``gnd[n]`` (K+2,).
+@kernel
+def decode_batch(P, n, X, cand):
+    """Decode UAV n's candidates ``X`` (3K, N) into ``cand`` (4, K+2, N): x, y, z_agl, ground.
 
     P(k) = P(k−1) + r (cos ψ cos φ, cos ψ sin φ, sin ψ), each coordinate clamped to the window
-    and z to [h_min, h_max]; P(0) is the start and P(K+1) the target.
+    and z to [h_min, h_max]; P(0) is the start and P(K+1) the target. The loops over
+    candidates are innermost, so they run in SIMD lanes.
     """
-    K = x.shape[0] // 3
+    K = X.shape[0] // 3
+    N = X.shape[1]
     b = P.bounds
+    x_lo, x_hi, y_lo, y_hi, z_lo, z_hi = b[0], b[1], b[2], b[3], b[4], b[5]
     g = P.grid
-    px = P.start[n, 0]
-    py = P.start[n, 1]
-    pz = P.start[n, 2]
-    pts[n, 0, 0] = px
-    pts[n, 0, 1] = py
-    pts[n, 0, 2] = pz
+    for c in range(3):
+        s0 = P.start[n, c]
+        t0 = P.target[n, c]
+        for i in range(N):
+            cand[c, 0, i] = s0
+            cand[c, K + 1, i] = t0
+    # The running point lives in its own arrays: a loop that reads and writes the same array
+    # (cand[., k] → cand[., k+1]) defeats LLVM's alias analysis and does not vectorise.
+    px = np.full(N, P.start[n, 0])
+    py = np.full(N, P.start[n, 1])
+    pz = np.full(N, P.start[n, 2])
     for k in range(K):
-        r = x[3 * k]
-        psi = x[3 * k + 1]
-        phi = x[3 * k + 2]
-        h = r * np.cos(psi)
-        px = clamp(px + h * np.cos(phi), b[0], b[1])
-        py = clamp(py + h * np.sin(phi), b[2], b[3])
-        pz = clamp(pz + r * np.sin(psi), b[4], b[5])
-        pts[n, k + 1, 0] = px
-        pts[n, k + 1, 1] = py
-        pts[n, k + 1, 2] = pz
-    pts[n, K + 1, 0] = P.target[n, 0]
-    pts[n, K + 1, 1] = P.target[n, 1]
-    pts[n, K + 1, 2] = P.target[n, 2]
+        r_k = X[3 * k]
+        psi_k = X[3 * k + 1]
+        phi_k = X[3 * k + 2]
+        out_x = cand[0, k + 1]
+        out_y = cand[1, k + 1]
+        out_z = cand[2, k + 1]
+        for i in range(N):
+            r = r_k[i]
+            s_psi, c_psi = sincos(psi_k[i])
+            s_phi, c_phi = sincos(phi_k[i])
+            h = r * c_psi
+            x = clamp(px[i] + h * c_phi, x_lo, x_hi)
+            y = clamp(py[i] + h * s_phi, y_lo, y_hi)
+            z = clamp(pz[i] + r * s_psi, z_lo, z_hi)
+            px[i] = x
+            py[i] = y
+            pz[i] = z
+            out_x[i] = x
+            out_y[i] = y
+            out_z[i] = z
     for k in range(K + 2):
-        gnd[n, k] = ground_at(P.heights, g[0], g[1], g[2], g[3], pts[n, k, 0], pts[n, k, 1])
+        xs = cand[0, k]
+        ys = cand[1, k]
+        out_g = cand[3, k]
+        for i in range(N):
+            out_g[i] = ground_at(P.heights, g[0], g[1], g[2], g[3], xs[i], ys[i])
 
 
-@njit(cache=True, nogil=True)
-def point_segment_distance(cx, cy, ax, ay, bx, by):
-    """Distance from C to segment AB in the plane, as eq. 8 defines it.
+@kernel
+def as_candidates(pts, gnd, n):
+    """UAV n's path from ``pts`` (S, K+2, 3) and ``gnd`` as a one-candidate batch (4, K+2, 1)."""
+    K2 = pts.shape[1]
+    cand = np.empty((4, K2, 1))
+    for k in range(K2):
+        for c in range(3):
+            cand[c, k, 0] = pts[n, k, c]
+        cand[3, k, 0] = gnd[n, k]
+    return cand
 
-    The perpendicular distance when the foot of the perpendicular falls inside the segment
-    (𝒜 ≥ 0), else the nearer end point; ‖C − A‖ for a degenerate segment.
-    """
-    ux = bx - ax
-    uy = by - ay
-    seg = np.sqrt(ux * ux + uy * uy)
-    if seg == 0.0:
-        return np.sqrt((cx - ax) ** 2 + (cy - ay) ** 2)
-    a = (ux * (cx - ax) + uy * (cy - ay)) * ((ax - bx) * (cx - bx) + (ay - by) * (cy - by))
-    if a >= 0.0:
-        return abs(ux * (ay - cy) - (ax - cx) * uy) / seg
-    return min(np.sqrt((cx - ax) ** 2 + (cy - ay) ** 2), np.sqrt((cx - bx) ** 2 + (cy - by) ** 2))
+
+@kernel
+def decode(P, n, x, pts, gnd):
+    """Decode one decision vector ``x`` (3K,) of UAV n into ``pts[n]`` and ``gnd[n]``."""
+    D = x.shape[0]
+    X = np.empty((D, 1))
+    for d in range(D):
+        X[d, 0] = x[d]
+    cand = np.empty((4, D // 3 + 2, 1))
+    decode_batch(P, n, X, cand)
+    for k in range(cand.shape[1]):
+        for c in range(3):
+            pts[n, k, c] = cand[c, k, 0]
+        gnd[n, k] = cand[3, k, 0]

@@ -12,28 +12,32 @@ search of the ε-Nash gap and the baselines use it.
 """
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
-from gpso.planner.kernels.costs import uav_cost
-from gpso.planner.kernels.geometry import decode
-from gpso.planner.kernels.swarm import INIT_ROUNDS, swarm_init, swarm_step, update_personal
+from gpso.jit import kernel, parallel_kernel
+from gpso.planner.kernels.costs import cost_batch, uav_cost
+from gpso.planner.kernels.geometry import decode, decode_batch
+from gpso.planner.kernels.rng import derive_seed
+from gpso.planner.kernels.swarm import swarm_init, swarm_step, update_personal
 
 INF = np.inf
 
 
-@njit(cache=True, nogil=True)
-def score_swarm(P, u, pos, pts, gnd, ref_x, cost):
-    """Cost of UAV u at each row of ``pos`` with everyone else as in ``pts``; ``pts[u]`` is left
-    decoded from ``ref_x`` afterwards."""
-    for i in range(pos.shape[0]):
-        decode(P, u, pos[i], pts, gnd)
-        cost[i] = uav_cost(P, u, pts, gnd)
-    decode(P, u, ref_x, pts, gnd)
+@kernel
+def score_swarm(P, u, pos, pts, gnd, cost):
+    """Cost of UAV u at each particle of ``pos`` (3K, N), everyone else as in ``pts``."""
+    cand = np.empty((4, pos.shape[0] // 3 + 2, pos.shape[1]))
+    decode_batch(P, u, pos, cand)
+    cost_batch(P, u, cand, pts, gnd, cost)
 
 
-@njit(cache=True, nogil=True)
-def _play(P, players, parent, pts, gnd, warm, use_warm, straight, seed, settings, hist, out_x):
-    """One Nash game; returns (iterations run, evaluations). Leaves ``pts`` at the equilibrium."""
+@kernel
+def _play(P, players, pts, gnd, warm, use_warm, straight, seed, settings, hist, out_x):
+    """One Nash game; returns (iterations run, evaluations). Leaves ``pts`` at the equilibrium.
+
+    Swarm f's random stream at iteration t is keyed by (seed, t, f). Stagnation (``patience``)
+    counts only iterations in which every player has a feasible best.
+    """
     F = players.shape[0]
     D = P.lo.shape[1]
     n_part = int(settings[0])
@@ -44,16 +48,14 @@ def _play(P, players, parent, pts, gnd, warm, use_warm, straight, seed, settings
     damping = settings[5]
     vlim = settings[6]
     patience = int(settings[7])
-    pos = np.empty((F, n_part, D))
-    vel = np.empty((F, n_part, D))
-    pbest = np.empty((F, n_part, D))
+    pos = np.empty((F, D, n_part))
+    vel = np.empty((F, D, n_part))
+    pbest = np.empty((F, D, n_part))
     pcost = np.empty((F, n_part))
     cost = np.empty(n_part)
     gbest = np.empty((F, D))
     gcost = np.empty(F)
     vmax = np.empty((F, D))
-    state = np.empty(1, dtype=np.uint64)
-    state[0] = np.uint64(seed)
     evals = 0
     for f in range(F):
         u = players[f]
@@ -63,23 +65,17 @@ def _play(P, players, parent, pts, gnd, warm, use_warm, straight, seed, settings
             vmax[f, d] = vlim * (P.hi[u, d] - P.lo[u, d])
     for f in range(F):
         u = players[f]
-        swarm_init(pos[f], vel[f], P.lo[u], P.hi[u], state)
+        swarm_init(pos[f], vel[f], P.lo[u], P.hi[u], derive_seed(seed, 0, f))
         if use_warm:
-            pos[f, 0] = warm[f]
-        score_swarm(P, u, pos[f], pts, gnd, gbest[f], cost)
-        evals += n_part
-        for _ in range(INIT_ROUNDS):
-            if cost.min() < INF:
-                break
-            swarm_init(pos[f], vel[f], P.lo[u], P.hi[u], state)
-            score_swarm(P, u, pos[f], pts, gnd, gbest[f], cost)
-            evals += n_part
+            pos[f, :, 0] = warm[f]
+        score_swarm(P, u, pos[f], pts, gnd, cost)
         pbest[f] = pos[f]
         pcost[f] = cost
+    evals += F * n_part
     for f in range(F):
         best = np.argmin(pcost[f])
         gcost[f] = pcost[f, best]
-        gbest[f] = pbest[f, best]
+        gbest[f] = pbest[f, :, best]
         hist[f, 0] = gcost[f]
     for f in range(F):
         decode(P, players[f], gbest[f], pts, gnd)
@@ -89,22 +85,25 @@ def _play(P, players, parent, pts, gnd, warm, use_warm, straight, seed, settings
     for it in range(1, n_iter + 1):
         for f in range(F):
             u = players[f]
-            swarm_step(
-                pos[f], vel[f], pbest[f], gbest[f], P.lo[u], P.hi[u], vmax[f], w, c1, c2, state
-            )
-            score_swarm(P, u, pos[f], pts, gnd, gbest[f], cost)
+            key = derive_seed(seed, it, f)
+            if gcost[f] == INF:
+                swarm_init(pos[f], vel[f], P.lo[u], P.hi[u], key)
+            else:
+                swarm_step(pos[f], vel[f], pbest[f], gbest[f], P.lo[u], P.hi[u], vmax[f], w, c1,
+                           c2, key)  # fmt: skip
+            score_swarm(P, u, pos[f], pts, gnd, cost)
             new_best[f] = update_personal(pos[f], cost, pbest[f], pcost[f])
         evals += F * n_part
         improved = False
         for f in range(F):
             if pcost[f, new_best[f]] < gcost[f]:
                 gcost[f] = pcost[f, new_best[f]]
-                gbest[f] = pbest[f, new_best[f]]
+                gbest[f] = pbest[f, :, new_best[f]]
                 improved = True
                 decode(P, players[f], gbest[f], pts, gnd)
             hist[f, it] = gcost[f]
         w *= damping
-        stale = 0 if improved else stale + 1
+        stale = 0 if improved or gcost.max() == INF else stale + 1
         if patience > 0 and stale >= patience:
             break
     for f in range(F):
@@ -114,7 +113,7 @@ def _play(P, players, parent, pts, gnd, warm, use_warm, straight, seed, settings
     return it, evals
 
 
-@njit(cache=True, nogil=True, parallel=True)
+@parallel_kernel
 def nash_batch(
     P,
     players,
@@ -150,7 +149,6 @@ def nash_batch(
         it, ev = _play(
             P,
             players,
-            parent,
             pts,
             gnd,
             warm[b],

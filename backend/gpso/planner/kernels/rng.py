@@ -1,14 +1,16 @@
-"""Counter-based random numbers (SplitMix64) with explicit state, for bit-for-bit determinism.
+"""Counter-based random numbers (SplitMix64), for bit-for-bit determinism and SIMD.
 
 numpy's global generator inside numba is per-thread state, so results would depend on how
-threads pick up work. Here every swarm owns a one-word state array, seeded by hashing
-(seed, stream ids); the numbers a swarm draws depend only on its own seed, whichever thread runs
-it. SplitMix64 (Steele, Lea & Flood 2014; the seeding generator of xoshiro and of Java's
-SplittableRandom) passes BigCrush and costs a few integer operations per draw.
+threads pick up work. Here a draw is a pure function of a key and a counter: the swarm update
+hashes (key of this swarm and iteration, index of the coordinate), so the numbers depend only on
+the seed, whichever thread runs the swarm, and a loop over particles vectorises. SplitMix64
+(Steele, Lea & Flood 2014; the seeding generator of xoshiro and of Java's SplittableRandom)
+passes BigCrush; its finaliser is a few integer operations.
 """
 
 import numpy as np
-from numba import njit
+
+from gpso.jit import kernel
 
 _GAMMA = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -18,9 +20,12 @@ _S27 = np.uint64(27)
 _S31 = np.uint64(31)
 _S11 = np.uint64(11)
 _INV53 = 1.0 / 9007199254740992.0  # 2**-53
+_S32 = np.uint64(32)
+_LOW32 = np.uint64(0xFFFFFFFF)
+_INV32 = 1.0 / 4294967296.0  # 2**-32
 
 
-@njit(cache=True, nogil=True)
+@kernel(inline=True)
 def mix64(z):
     """The SplitMix64 finaliser: a bijective avalanche hash of one uint64."""
     z = (z ^ (z >> _S30)) * _M1
@@ -28,18 +33,27 @@ def mix64(z):
     return z ^ (z >> _S31)
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def derive_seed(seed, a, b):
     """A stream seed from a parent seed and two stream ids (e.g. iteration, particle)."""
     z = mix64(np.uint64(seed) ^ (np.uint64(a) * _GAMMA))
     return mix64(z ^ (np.uint64(b) * _M1 + _GAMMA))
 
 
-@njit(cache=True, nogil=True)
-def next_uniform(state):
-    """A float in [0, 1) from the one-element uint64 ``state``, which it advances."""
-    state[0] += _GAMMA
-    return np.float64(mix64(state[0]) >> _S11) * _INV53
+@kernel(inline=True)
+def uniform_pair(key, index):
+    """Two floats in [0, 1) with 32-bit resolution from one hash: the halves of draw ``index``.
+
+    PSO's r1, r2 need no more resolution, and one hash instead of two halves the cost of the
+    swarm update."""
+    z = mix64(key + index * _GAMMA)
+    return np.float64(z >> _S32) * _INV32, np.float64(z & _LOW32) * _INV32
+
+
+@kernel(inline=True)
+def uniform(key, index):
+    """The ``index``-th float in [0, 1) of the stream ``key`` (both uint64)."""
+    return np.float64(mix64(key + index * _GAMMA) >> _S11) * _INV53
 
 
 def stream_seed(seed, a, b):

@@ -1,63 +1,66 @@
-"""PSO (eq. 20-21) on one swarm: initialisation, the velocity/position update, best tracking.
+"""PSO (eq. 20-21) on one swarm, in structure-of-arrays layout so the loops vectorise.
 
-Arrays: pos, vel, pbest (N, D); pbest_cost (N,); gbest (D,); lo, hi, vmax (D,). The update is
-synchronous: all particles move, then all are scored, then the bests are updated, so a swarm's
-result does not depend on the order its particles are scored in.
+Arrays: pos, vel, pbest (D, N) — coordinate d of particle i at [d, i]; pbest_cost (N,);
+gbest, lo, hi, vmax (D,). The update is synchronous: all particles move, then all are scored,
+then the bests are updated, so a swarm's result does not depend on the order its particles are
+scored in. Random numbers are counter-based (``rng.uniform``): ``key`` names the swarm and the
+iteration, the counter the coordinate.
+
+A swarm whose every particle is infeasible has no attractor (∞ never improves), so instead of
+stepping it is drawn afresh (``swarm_init``) until one particle is feasible; the authors' SPSO
+code does the same at start-up. Each redraw uses one iteration of the budget.
 """
 
-from numba import njit
+import numpy as np
 
+from gpso.jit import kernel
 from gpso.planner.kernels.geometry import clamp
-from gpso.planner.kernels.rng import next_uniform
-
-#: When every particle of a fresh swarm is infeasible, it is drawn again up to this many times.
-#: The authors' SPSO code redraws until one particle is feasible, which may never end; a bound
-#: keeps every run finite.
-INIT_ROUNDS = 10
+from gpso.planner.kernels.rng import uniform, uniform_pair
 
 
-@njit(cache=True, nogil=True)
-def swarm_init(pos, vel, lo, hi, state):
+@kernel
+def swarm_init(pos, vel, lo, hi, key):
     """Uniform positions inside the bounds, zero velocities."""
-    for i in range(pos.shape[0]):
-        for d in range(pos.shape[1]):
-            pos[i, d] = lo[d] + next_uniform(state) * (hi[d] - lo[d])
-            vel[i, d] = 0.0
+    D, N = pos.shape
+    for d in range(D):
+        base = np.uint64(d * N)
+        for i in range(N):
+            pos[d, i] = lo[d] + uniform(key, base + np.uint64(i)) * (hi[d] - lo[d])
+            vel[d, i] = 0.0
 
 
-@njit(cache=True, nogil=True)
-def swarm_step(pos, vel, pbest, gbest, lo, hi, vmax, w, c1, c2, state):
+@kernel
+def swarm_step(pos, vel, pbest, gbest, lo, hi, vmax, w, c1, c2, key):
     """V ← wV + c1 r1 (Q_i − X) + c2 r2 (Q_g − X), |V| ≤ vmax; X ← X + V.
 
     A coordinate that leaves its bounds is clamped and its velocity reversed (the authors'
     "mirroring"), so the particle heads back inside on the next step.
     """
-    for i in range(pos.shape[0]):
-        for d in range(pos.shape[1]):
-            x = pos[i, d]
-            v = (
-                w * vel[i, d]
-                + c1 * next_uniform(state) * (pbest[i, d] - x)
-                + c2 * next_uniform(state) * (gbest[d] - x)
-            )
-            v = clamp(v, -vmax[d], vmax[d])
+    D, N = pos.shape
+    for d in range(D):
+        base = np.uint64(d * N)
+        lo_d = lo[d]
+        hi_d = hi[d]
+        vm = vmax[d]
+        g = gbest[d]
+        for i in range(N):
+            x = pos[d, i]
+            r1, r2 = uniform_pair(key, base + np.uint64(i))
+            v = w * vel[d, i] + c1 * r1 * (pbest[d, i] - x) + c2 * r2 * (g - x)
+            v = clamp(v, -vm, vm)
             x += v
-            if x < lo[d] or x > hi[d]:
-                v = -v
-                x = clamp(x, lo[d], hi[d])
-            pos[i, d] = x
-            vel[i, d] = v
+            out = (x < lo_d) | (x > hi_d)
+            vel[d, i] = -v if out else v
+            pos[d, i] = clamp(x, lo_d, hi_d)
 
 
-@njit(cache=True, nogil=True)
+@kernel
 def update_personal(pos, cost, pbest, pbest_cost):
     """Keep each particle's best position; returns the index of the swarm's best particle."""
-    best = 0
-    for i in range(pos.shape[0]):
+    D, N = pos.shape
+    for i in range(N):
         if cost[i] < pbest_cost[i]:
             pbest_cost[i] = cost[i]
-            for d in range(pos.shape[1]):
-                pbest[i, d] = pos[i, d]
-        if pbest_cost[i] < pbest_cost[best]:
-            best = i
-    return best
+            for d in range(D):
+                pbest[d, i] = pos[d, i]
+    return np.argmin(pbest_cost)

@@ -1,0 +1,373 @@
+"""``gpso bench``: speed and plan quality, measured, with ratios to targets; writes a report.
+
+Sections (docs/benchmarks.md explains each):
+  a: follower-cost evaluations per second on one core (diamond-s1), beside the time of the
+     transcendental calls each evaluation makes (libm and inlined);
+  b: the paper-scale budget end to end on all cores (triangle, diamond-s1);
+  c: the quick preset against the paper budget: median final leader cost and evaluations;
+  d: the authors' single-UAV SPSO problem (500 x 200) against their ~7 ms per evaluation;
+  quality: feasibility over many seeds (triangle), GPSO against the rigid body (diamonds);
+  compile: numba's compile time, and that a second process loads the cache instead.
+Timing lives here, never in tests.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numba
+import numpy as np
+from rich.console import Console
+from rich.table import Table
+
+from gpso.catalog import load_scenario
+from gpso.jit import kernel
+from gpso.planner import apply_preset, plan
+from gpso.planner.kernels.nash import score_swarm
+from gpso.planner.kernels.rng import stream_seed
+from gpso.planner.kernels.swarm import swarm_init, swarm_step, update_personal
+from gpso.planner.kernels.trig import atan2, sincos
+from gpso.planner.problem import build_problem
+from gpso.scenario import Plan
+from gpso.terrain import load_height_grid
+
+__all__ = ["run_benchmarks"]
+
+#: The authors' SPSO code under GNU Octave (issue #2's measurement on this machine kind).
+AUTHORS_MS_PER_EVAL = 7.0
+TARGET_US_PER_EVAL = 0.4
+TARGET_PAPER_S = {"triangle": 90.0, "diamond-s1": 180.0}
+
+
+@dataclass
+class Section:
+    """One section of the report: a title, a markdown table and notes."""
+
+    title: str
+    header: list[str]
+    rows: list[list[str]] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+
+    def markdown(self) -> str:
+        lines = [f"## {self.title}", ""]
+        lines.append("| " + " | ".join(self.header) + " |")
+        lines.append("|" + "---|" * len(self.header))
+        lines += ["| " + " | ".join(r) + " |" for r in self.rows]
+        lines += [""] + [f"{n}" for n in self.notes] + [""]
+        return "\n".join(lines)
+
+    def table(self) -> Table:
+        t = Table(title=self.title)
+        for h in self.header:
+            t.add_column(h)
+        for r in self.rows:
+            t.add_row(*r)
+        return t
+
+
+# ----------------------------------------------------------------------------- (a)
+@kernel
+def _transcendentals(x, libm):  # type: ignore[no-untyped-def]
+    """The transcendental calls of one follower evaluation (K = 10): 20 sin/cos pairs and
+    22 atan2, repeated over the rows of x."""
+    acc = 0.0
+    for i in range(x.shape[0]):
+        for k in range(10):
+            if libm:
+                acc += np.sin(x[i, k]) + np.cos(x[i, k]) + np.sin(x[i, k + 1]) + np.cos(x[i, k + 1])
+            else:
+                s1, c1 = sincos(x[i, k])
+                s2, c2 = sincos(x[i, k + 1])
+                acc += s1 + c1 + s2 + c2
+        for k in range(22):
+            acc += np.arctan2(x[i, k], x[i, k + 1]) if libm else atan2(x[i, k], x[i, k + 1])
+    return acc
+
+
+def _per_eval_us(fn: Callable[[], object], evaluations: int, repeats: int = 5) -> float:
+    fn()
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return statistics.median(times) / evaluations * 1e6
+
+
+def bench_eval_rate(particles: int = 150, iterations: int = 100) -> Section:
+    """(a): one follower swarm of diamond-s1 on one core, the others on straight lines."""
+    sc, base = load_scenario("diamond-s1")
+    prob = build_problem(sc, load_height_grid(sc, base))
+    P, u, D = prob.arrays, 1, prob.arrays.lo.shape[1]
+    pts, gnd = prob.decode_all(prob.straight)
+    ref = prob.straight[u].copy()
+    vmax = 0.5 * (P.hi[u] - P.lo[u])
+
+    def swarm() -> None:
+        pos, vel = np.empty((D, particles)), np.empty((D, particles))
+        cost = np.empty(particles)
+        swarm_init(pos, vel, P.lo[u], P.hi[u], stream_seed(1, 2, 3))
+        score_swarm(P, u, pos, pts, gnd, cost)
+        pbest, pcost = pos.copy(), cost.copy()
+        gbest = pbest[:, int(np.argmin(pcost))].copy()
+        w = 1.0
+        for t in range(iterations):
+            swarm_step(pos, vel, pbest, gbest, P.lo[u], P.hi[u], vmax, w, 1.5, 1.5,
+                       stream_seed(1, 2, t))  # fmt: skip
+            score_swarm(P, u, pos, pts, gnd, cost)
+            best = update_personal(pos, cost, pbest, pcost)
+            gbest[:] = pbest[:, best]
+            w *= 0.98
+
+    def evaluate_only() -> None:
+        cost = np.empty(particles)
+        pos = np.repeat(ref[:, None], particles, axis=1)
+        for _ in range(iterations):
+            score_swarm(P, u, pos, pts, gnd, cost)
+
+    n_evals = particles * (iterations + 1)
+    previous = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        full = _per_eval_us(swarm, n_evals)
+        cost_only = _per_eval_us(evaluate_only, particles * iterations)
+    finally:
+        numba.set_num_threads(previous)
+    rows = np.random.default_rng(0).uniform(-1.0, 1.0, (20000, 24))
+    floor_libm = _per_eval_us(lambda: _transcendentals(rows, True), rows.shape[0])
+    floor_poly = _per_eval_us(lambda: _transcendentals(rows, False), rows.shape[0])
+    s = Section(
+        "(a) Follower-cost evaluations on one core (diamond-s1, f1)",
+        ["measure", "µs / evaluation", "evaluations / s / core", "vs target 0.4 µs"],
+    )
+    for name, us in (
+        ("evaluation + swarm update", full),
+        ("evaluation only (decode + J1..J5)", cost_only),
+        ("transcendentals alone, libm (20 sin/cos pairs, 22 atan2)", floor_libm),
+        ("transcendentals alone, inlined polynomials (kernels/trig.py)", floor_poly),
+    ):
+        s.rows.append([name, f"{us:.3f}", f"{1e6 / us:,.0f}", f"{us / TARGET_US_PER_EVAL:.2f}×"])
+    s.notes.append(
+        f"One swarm of {particles} particles, {iterations} iterations, K = 10, 4 UAVs, "
+        "4 cylinders, bilinear DEM; numba threads = 1. The last two rows are the compute floor "
+        "counted for that evaluation: the time of its transcendental calls alone."
+    )
+    return s
+
+
+# ----------------------------------------------------------------------------- (b), (c)
+def _timed_plan(name: str, preset: str | None, seed: int, algorithm: str = "gpso") -> Plan:
+    sc, base = load_scenario(name)
+    sc = apply_preset(sc, preset)  # type: ignore[arg-type]
+    return plan(sc, algorithm, seed, base_dir=base)  # type: ignore[arg-type]
+
+
+def bench_paper_scale(names: list[str]) -> tuple[Section, dict[str, Plan]]:
+    """(b): the paper's budget (150 x 100 in both loops) end to end on every core."""
+    s = Section(
+        "(b) Paper-scale budget end to end (150 × 100 outer, 150 × 100 inner, all cores)",
+        ["scenario", "wall (s)", "target (s)", "ratio", "evaluations", "µs / eval (wall)",
+         "feasible", "leader cost"],
+    )  # fmt: skip
+    plans = {}
+    for name in names:
+        p = _timed_plan(name, "paper", 0)
+        plans[name] = p
+        m = p.metrics
+        s.rows.append([
+            name, f"{m.wall_s:.1f}", f"{TARGET_PAPER_S[name]:.0f}",
+            f"{m.wall_s / TARGET_PAPER_S[name]:.2f}×", f"{m.evaluations:,}",
+            f"{m.wall_s / m.evaluations * 1e6:.3f}", str(p.feasible), f"{p.uavs[0].cost:.2f}",
+        ])  # fmt: skip
+    s.notes.append(f"{os.cpu_count()} cores; seed 0.")
+    return s, plans
+
+
+def bench_quick_vs_paper(seeds: int, reuse: dict[str, Plan]) -> Section:
+    """(c): median final leader cost of the quick preset against the paper budget."""
+    s = Section(
+        "(c) Equal quality for a fraction of the work (triangle)",
+        ["budget", "seeds", "median leader cost", "median evaluations", "work vs paper",
+         "cost vs paper"],
+    )  # fmt: skip
+    results: dict[str, list[Plan]] = {}
+    for preset in ("paper", "quick"):
+        runs = []
+        for seed in range(seeds):
+            cached = reuse.get("triangle") if preset == "paper" and seed == 0 else None
+            runs.append(cached or _timed_plan("triangle", preset, seed))
+        results[preset] = runs
+    paper_cost = statistics.median(p.uavs[0].cost for p in results["paper"])
+    paper_work = statistics.median(p.metrics.evaluations for p in results["paper"])
+    for preset, runs in results.items():
+        cost = statistics.median(p.uavs[0].cost for p in runs)
+        work = statistics.median(p.metrics.evaluations for p in runs)
+        s.rows.append([
+            preset, str(len(runs)), f"{cost:.2f}", f"{work:,.0f}",
+            f"{work / paper_work:.3f}", f"{(cost / paper_cost - 1) * 100:+.2f} %",
+        ])  # fmt: skip
+    s.notes.append(
+        "Target: the quick preset within 1 % of the paper-scale median with ≤ 10 % of its "
+        "evaluations. Quick = warm-started inner games that stop after 6 iterations without "
+        "improvement, 60 × 60 outer loop with patience 15 (gpso.planner.presets)."
+    )
+    return s
+
+
+# ----------------------------------------------------------------------------- (d)
+def bench_authors_spso() -> Section:
+    """(d): the authors' SPSO problem, 500 particles × 200 iterations."""
+    p = _timed_plan("spso-christmas", None, 0, "spso")
+    m = p.metrics
+    ours_ms = m.wall_s / m.evaluations * 1e3
+    s = Section(
+        "(d) The authors' single-UAV SPSO problem (500 × 200, Christmas Island, pixel units)",
+        ["wall (s)", "evaluations", "ms / evaluation", "authors' ms / evaluation", "speed-up",
+         "feasible", "length"],
+    )  # fmt: skip
+    s.rows.append([
+        f"{m.wall_s:.2f}", f"{m.evaluations:,}", f"{ours_ms:.5f}", f"{AUTHORS_MS_PER_EVAL:.0f}",
+        f"{AUTHORS_MS_PER_EVAL / ours_ms:,.0f}×", str(p.feasible), f"{m.total_length_m:.1f}",
+    ])  # fmt: skip
+    s.notes.append("One swarm, one core's worth of work (a single swarm is not split).")
+    return s
+
+
+# ----------------------------------------------------------------------------- quality
+def bench_quality(trials: int, preset: str) -> Section:
+    """Feasibility over many seeds (triangle) and GPSO against the rigid body (diamonds)."""
+    s = Section(
+        f"Plan quality ({preset} budget)",
+        ["check", "result", "paper", "target", "met"],
+    )
+    sc, base = load_scenario("triangle")
+    sc = apply_preset(sc, preset).model_copy(update={"trials": trials})  # type: ignore[arg-type]
+    t0 = time.perf_counter()
+    multi = plan(sc, "gpso", 0, base_dir=base)
+    feasible = sum(t.feasible for t in multi.trials or [])
+    need = int(np.ceil(trials * 34 / 35))
+    s.rows.append([
+        f"triangle feasible over {trials} seeds", f"{feasible}/{trials}", "35 trials (Fig. 7)",
+        f"≥ {need}", "yes" if feasible >= need else "no",
+    ])  # fmt: skip
+    p0 = _timed_plan("triangle", preset, 0)
+    s.rows.append([
+        "triangle convergence iteration, leader / followers (seed 0)",
+        f"{p0.metrics.leader_convergence_iteration} / {p0.metrics.follower_convergence_iteration}",
+        "50 / 55", "reported", "—",
+    ])  # fmt: skip
+    for name, paper_g, paper_r in (("diamond-s1", 4391.0, 4397.8), ("diamond-s2", 4389.1, 5228.0)):
+        g = _timed_plan(name, preset, 0)
+        r = _timed_plan(name, preset, 0, "rigid")
+        lg, lr = g.metrics.total_length_m, r.metrics.total_length_m
+        if name == "diamond-s1":
+            target, met = "GPSO ≤ rigid", lg <= lr
+        else:
+            target, met = "GPSO ≥ 10 % shorter", lg <= 0.9 * lr
+        s.rows.append([
+            f"{name} total length GPSO / rigid (feasible {g.feasible} / {r.feasible})",
+            f"{lg:.1f} / {lr:.1f} m ({(1 - lg / lr) * 100:+.1f} %)",
+            f"{paper_g} / {paper_r} m", target, "yes" if met and g.feasible else "no",
+        ])  # fmt: skip
+        s.rows.append([f"{name} max FFI (GPSO)", f"{g.metrics.max_ffi:.3f}",
+                       "< 0.1" if name == "diamond-s1" else "0.28", "reported", "—"])  # fmt: skip
+    s.notes.append(f"Wall time of this section: {time.perf_counter() - t0:.0f} s.")
+    return s
+
+
+# ----------------------------------------------------------------------------- compile
+def bench_compile() -> Section:
+    """Compile time in a fresh process with an empty cache, then with the cache filled."""
+    code = (
+        "import time; t = time.perf_counter();"
+        "from gpso.catalog import load_scenario; from gpso.planner import plan;"
+        "from gpso.scenario import PsoSettings, SwarmSettings;"
+        "s = SwarmSettings(particles=4, iterations=2);"
+        "sc = load_scenario('triangle')[0];"
+        "sc = sc.model_copy(update={'pso': PsoSettings(outer=s, inner=s)});"
+        "plan(sc); print(time.perf_counter() - t)"
+    )
+    s = Section("Numba compile time", ["process", "import + tiny plan (s)"])
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        for label in ("first (empty cache: compiles)", "second (loads the cache)"):
+            out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                                 text=True, check=True)  # fmt: skip
+            s.rows.append([label, f"{float(out.stdout.strip().splitlines()[-1]):.2f}"])
+    return s
+
+
+def _machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return (
+        f"{cpu}, {os.cpu_count()} cores · Python {platform.python_version()} · numpy "
+        f"{np.__version__} · numba {numba.__version__} · {platform.system()} "
+        f"{platform.release()}"
+    )
+
+
+def run_benchmarks(
+    out: Path,
+    *,
+    only: list[str],
+    seeds: int = 5,
+    quality_trials: int = 35,
+    quality_preset: str = "paper",
+    console: Console | None = None,
+) -> Path:
+    """Run the chosen sections, print each, and write the markdown report to ``out``."""
+    console = console or Console()
+    sections: list[Section] = []
+    started = time.perf_counter()
+
+    def done(section: Section) -> None:
+        sections.append(section)
+        console.print(section.table())
+        for n in section.notes:
+            console.print(n)
+
+    plans: dict[str, Plan] = {}
+    if "compile" in only:
+        done(bench_compile())
+    if "a" in only:
+        done(bench_eval_rate())
+    if "b" in only:
+        section, plans = bench_paper_scale(["triangle", "diamond-s1"])
+        done(section)
+    if "c" in only:
+        done(bench_quick_vs_paper(seeds, plans))
+    if "d" in only:
+        done(bench_authors_spso())
+    if "quality" in only:
+        done(bench_quality(quality_trials, quality_preset))
+    argv = " ".join(["gpso", *sys.argv[1:]]) if sys.argv else "gpso bench"
+    header = [
+        "# Benchmarks",
+        "",
+        f"Written by `{argv}` on {datetime.now(UTC):%Y-%m-%d %H:%M} UTC, in "
+        f"{time.perf_counter() - started:.0f} s.",
+        "",
+        f"Machine: {_machine()}.",
+        "",
+    ]
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text("\n".join(header) + "\n".join(s.markdown() for s in sections))
+    console.print(f"report written to {out}")
+    return out
