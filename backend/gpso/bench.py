@@ -77,21 +77,27 @@ class Section:
 
 # ----------------------------------------------------------------------------- (a)
 @kernel
-def _transcendentals(x, libm):  # type: ignore[no-untyped-def]
+def _transcendentals(x, libm, out):  # type: ignore[no-untyped-def]
     """The transcendental calls of one follower evaluation (K = 10): 20 sin/cos pairs and
-    22 atan2, repeated over the rows of x."""
-    acc = 0.0
-    for i in range(x.shape[0]):
-        for k in range(10):
+    21 atan2, for every column of x (24, N), particles innermost as in the real kernels."""
+    N = x.shape[1]
+    for i in range(N):
+        out[i] = 0.0
+    for k in range(10):
+        a = x[k]
+        b = x[k + 1]
+        for i in range(N):
             if libm:
-                acc += np.sin(x[i, k]) + np.cos(x[i, k]) + np.sin(x[i, k + 1]) + np.cos(x[i, k + 1])
+                out[i] += np.sin(a[i]) + np.cos(a[i]) + np.sin(b[i]) + np.cos(b[i])
             else:
-                s1, c1 = sincos(x[i, k])
-                s2, c2 = sincos(x[i, k + 1])
-                acc += s1 + c1 + s2 + c2
-        for k in range(22):
-            acc += np.arctan2(x[i, k], x[i, k + 1]) if libm else atan2(x[i, k], x[i, k + 1])
-    return acc
+                s1, c1 = sincos(a[i])
+                s2, c2 = sincos(b[i])
+                out[i] += s1 + c1 + s2 + c2
+    for k in range(21):
+        a = x[k]
+        b = x[k + 1]
+        for i in range(N):
+            out[i] += np.arctan2(a[i], b[i]) if libm else atan2(a[i], b[i])
 
 
 def _per_eval_us(fn: Callable[[], object], evaluations: int, repeats: int = 5) -> float:
@@ -143,9 +149,14 @@ def bench_eval_rate(particles: int = 150, iterations: int = 100) -> Section:
         cost_only = _per_eval_us(evaluate_only, particles * iterations)
     finally:
         numba.set_num_threads(previous)
-    rows = np.random.default_rng(0).uniform(-1.0, 1.0, (20000, 24))
-    floor_libm = _per_eval_us(lambda: _transcendentals(rows, True), rows.shape[0])
-    floor_poly = _per_eval_us(lambda: _transcendentals(rows, False), rows.shape[0])
+    cols = np.random.default_rng(0).uniform(-1.0, 1.0, (24, particles))
+    acc = np.empty(particles)
+
+    def floor(libm: bool) -> float:
+        return _per_eval_us(lambda: [_transcendentals(cols, libm, acc) for _ in range(200)],
+                            200 * particles)  # fmt: skip
+
+    floor_libm, floor_poly = floor(True), floor(False)
     s = Section(
         "(a) Follower-cost evaluations on one core (diamond-s1, f1)",
         ["measure", "µs / evaluation", "evaluations / s / core", "vs target 0.4 µs"],
@@ -153,7 +164,7 @@ def bench_eval_rate(particles: int = 150, iterations: int = 100) -> Section:
     for name, us in (
         ("evaluation + swarm update", full),
         ("evaluation only (decode + J1..J5)", cost_only),
-        ("transcendentals alone, libm (20 sin/cos pairs, 22 atan2)", floor_libm),
+        ("transcendentals alone, libm (20 sin/cos pairs, 21 atan2)", floor_libm),
         ("transcendentals alone, inlined polynomials (kernels/trig.py)", floor_poly),
     ):
         s.rows.append([name, f"{us:.3f}", f"{1e6 / us:,.0f}", f"{us / TARGET_US_PER_EVAL:.2f}×"])

@@ -161,6 +161,22 @@ def _j4_altitude(P, cand, out):
 
 
 @kernel
+def _carry_nonzero(hx, hy, out_x, out_y, first, stop, step):
+    """Walk the segments first, first+step, ..: each takes its own horizontal vector, or the
+    last non-zero one met on the walk if its own is zero. The carry lives in its own arrays so
+    that the loops vectorise."""
+    carry_x = hx[first].copy()
+    carry_y = hy[first].copy()
+    for s in range(first, stop, step):
+        for i in range(hx.shape[1]):
+            keep = hx[s, i] == 0.0 and hy[s, i] == 0.0
+            carry_x[i] = carry_x[i] if keep else hx[s, i]
+            carry_y[i] = carry_y[i] if keep else hy[s, i]
+            out_x[s, i] = carry_x[i]
+            out_y[s, i] = carry_y[i]
+
+
+@kernel
 def _j5_smoothness(P, cand, out):
     """Eq. 11-13: β1 Σ θ(k) + β2 Σ |φ(k) − φ(k+1)| over the K+1 segments.
 
@@ -178,29 +194,13 @@ def _j5_smoothness(P, cand, out):
             hx[s, i] = cand[0, s + 1, i] - cand[0, s, i]
             hy[s, i] = cand[1, s + 1, i] - cand[1, s, i]
     # Zero-length projections take the last non-zero one before (lx, ly) or the next one after
-    # (rx, ry); carried in separate arrays so that the loops vectorise.
+    # (rx, ry).
     lx = np.empty((K1, N))
     ly = np.empty((K1, N))
     rx = np.empty((K1, N))
     ry = np.empty((K1, N))
-    carry_x = hx[0].copy()
-    carry_y = hy[0].copy()
-    for s in range(K1):
-        for i in range(N):
-            keep = hx[s, i] == 0.0 and hy[s, i] == 0.0
-            carry_x[i] = carry_x[i] if keep else hx[s, i]
-            carry_y[i] = carry_y[i] if keep else hy[s, i]
-            lx[s, i] = carry_x[i]
-            ly[s, i] = carry_y[i]
-    carry_x[:] = hx[K1 - 1]
-    carry_y[:] = hy[K1 - 1]
-    for s in range(K1 - 1, -1, -1):
-        for i in range(N):
-            keep = hx[s, i] == 0.0 and hy[s, i] == 0.0
-            carry_x[i] = carry_x[i] if keep else hx[s, i]
-            carry_y[i] = carry_y[i] if keep else hy[s, i]
-            rx[s, i] = carry_x[i]
-            ry[s, i] = carry_y[i]
+    _carry_nonzero(hx, hy, lx, ly, 0, K1, 1)
+    _carry_nonzero(hx, hy, rx, ry, K1 - 1, -1, -1)
     turn = np.zeros(N)
     for s in range(K1 - 1):
         for i in range(N):
