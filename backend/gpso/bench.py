@@ -229,8 +229,8 @@ def bench_quick_vs_paper(seeds: int, reuse: dict[str, Plan]) -> Section:
         ])  # fmt: skip
     s.notes.append(
         "Target: the quick preset within 1 % of the paper-scale median with ≤ 10 % of its "
-        "evaluations. Quick = warm-started inner games that stop after 6 iterations without "
-        "improvement, 60 × 60 outer loop with patience 15 (gpso.planner.presets)."
+        "evaluations. Quick = warm-started inner games of 40 × 60 that stop after 8 iterations "
+        "without improvement, a 100 × 100 outer loop with patience 20 (gpso.planner.presets)."
     )
     return s
 
@@ -334,6 +334,25 @@ def _machine() -> str:
     )
 
 
+ORDER = ["compile", "a", "b", "c", "d", "quality"]
+_MARK = "<!-- section: {} -->"
+
+
+def _existing_sections(out: Path) -> dict[str, str]:
+    """The sections of an earlier report, by key, so that a partial run updates only its own."""
+    if not out.is_file():
+        return {}
+    text = out.read_text()
+    found = {}
+    for key in ORDER:
+        mark = _MARK.format(key)
+        if mark in text:
+            body = text.split(mark, 1)[1]
+            nxt = [body.index(_MARK.format(k)) for k in ORDER if _MARK.format(k) in body]
+            found[key] = body[: min(nxt)] if nxt else body
+    return found
+
+
 def run_benchmarks(
     out: Path,
     *,
@@ -343,42 +362,45 @@ def run_benchmarks(
     quality_preset: str = "paper",
     console: Console | None = None,
 ) -> Path:
-    """Run the chosen sections, print each, and write the markdown report to ``out``."""
-    console = console or Console()
-    sections: list[Section] = []
-    started = time.perf_counter()
+    """Run the chosen sections, print each, and write them into the markdown report ``out``.
 
-    def done(section: Section) -> None:
-        sections.append(section)
+    Sections not run this time keep their text from the previous report; each section names
+    the command and the date of the run that produced it.
+    """
+    console = console or Console()
+    command = " ".join(["gpso", *sys.argv[1:]]) if sys.argv[1:] else "gpso bench"
+    sections = _existing_sections(out)
+    plans: dict[str, Plan] = {}
+    runners: dict[str, Callable[[], Section]] = {
+        "compile": bench_compile,
+        "a": bench_eval_rate,
+        "c": lambda: bench_quick_vs_paper(seeds, plans),
+        "d": bench_authors_spso,
+        "quality": lambda: bench_quality(quality_trials, quality_preset),
+    }
+    for key in ORDER:
+        if key not in only:
+            continue
+        started = time.perf_counter()
+        if key == "b":
+            section, found = bench_paper_scale(["triangle", "diamond-s1"])
+            plans.update(found)
+        else:
+            section = runners[key]()
         console.print(section.table())
         for n in section.notes:
             console.print(n)
-
-    plans: dict[str, Plan] = {}
-    if "compile" in only:
-        done(bench_compile())
-    if "a" in only:
-        done(bench_eval_rate())
-    if "b" in only:
-        section, plans = bench_paper_scale(["triangle", "diamond-s1"])
-        done(section)
-    if "c" in only:
-        done(bench_quick_vs_paper(seeds, plans))
-    if "d" in only:
-        done(bench_authors_spso())
-    if "quality" in only:
-        done(bench_quality(quality_trials, quality_preset))
-    argv = " ".join(["gpso", *sys.argv[1:]]) if sys.argv else "gpso bench"
-    header = [
-        "# Benchmarks",
-        "",
-        f"Written by `{argv}` on {datetime.now(UTC):%Y-%m-%d %H:%M} UTC, in "
-        f"{time.perf_counter() - started:.0f} s.",
-        "",
-        f"Machine: {_machine()}.",
-        "",
-    ]
+        section.notes.append(
+            f"Run: `{command}` on {datetime.now(UTC):%Y-%m-%d %H:%M} UTC "
+            f"({time.perf_counter() - started:.0f} s)."
+        )
+        sections[key] = "\n" + section.markdown()
+    header = ["# Benchmarks", "", f"Machine: {_machine()}.", "",
+              "Regenerate with `make bench` (every section, about 1.5 h on 2 cores) or "
+              "`gpso bench --only a,d` for a part; a partial run updates only its sections.",
+              ""]  # fmt: skip
+    body = "".join(_MARK.format(k) + sections[k] for k in ORDER if k in sections)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text("\n".join(header) + "\n".join(s.markdown() for s in sections))
+    out.write_text("\n".join(header) + "\n" + body)
     console.print(f"report written to {out}")
     return out

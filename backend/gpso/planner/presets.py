@@ -15,10 +15,11 @@ PRESETS: dict[str, PsoSettings] = {
     "paper": PsoSettings(outer=SwarmSettings(), inner=SwarmSettings(), warm_start=False),
     # Equal quality for a fraction of the work (docs/benchmarks.md, (c)): each leader particle's
     # inner game restarts from its previous equilibrium and stops once the followers stop
-    # improving; the outer loop stops after 15 iterations without leader profit.
+    # improving for 8 iterations; the outer loop stops after 20 iterations without leader
+    # profit. About 4 % of the paper budget's evaluations on the triangle.
     "quick": PsoSettings(
-        outer=SwarmSettings(particles=60, iterations=60, patience=15),
-        inner=SwarmSettings(particles=30, iterations=40, patience=6),
+        outer=SwarmSettings(particles=100, iterations=100, patience=20),
+        inner=SwarmSettings(particles=40, iterations=60, patience=8),
         warm_start=True,
     ),
 }
