@@ -33,12 +33,11 @@ from rich.table import Table
 from gpso.catalog import load_scenario
 from gpso.jit import kernel
 from gpso.planner import apply_preset, plan
+from gpso.planner.game import best_response
 from gpso.planner.kernels.nash import score_swarm
-from gpso.planner.kernels.rng import stream_seed
-from gpso.planner.kernels.swarm import swarm_init, swarm_step, update_personal
 from gpso.planner.kernels.trig import atan2, sincos
 from gpso.planner.problem import build_problem
-from gpso.scenario import Plan
+from gpso.scenario import Plan, SwarmSettings
 from gpso.terrain import load_height_grid
 
 __all__ = ["run_benchmarks"]
@@ -114,26 +113,16 @@ def bench_eval_rate(particles: int = 150, iterations: int = 100) -> Section:
     """(a): one follower swarm of diamond-s1 on one core, the others on straight lines."""
     sc, base = load_scenario("diamond-s1")
     prob = build_problem(sc, load_height_grid(sc, base))
-    P, u, D = prob.arrays, 1, prob.arrays.lo.shape[1]
+    P, u = prob.arrays, 1
     pts, gnd = prob.decode_all(prob.straight)
     ref = prob.straight[u].copy()
-    vmax = 0.5 * (P.hi[u] - P.lo[u])
+
+    x = prob.straight.copy()
+    swarm_settings = SwarmSettings(particles=particles, iterations=iterations)
 
     def swarm() -> None:
-        pos, vel = np.empty((D, particles)), np.empty((D, particles))
-        cost = np.empty(particles)
-        swarm_init(pos, vel, P.lo[u], P.hi[u], stream_seed(1, 2, 3))
-        score_swarm(P, u, pos, pts, gnd, cost)
-        pbest, pcost = pos.copy(), cost.copy()
-        gbest = pbest[:, int(np.argmin(pcost))].copy()
-        w = 1.0
-        for t in range(iterations):
-            swarm_step(pos, vel, pbest, gbest, P.lo[u], P.hi[u], vmax, w, 1.5, 1.5,
-                       stream_seed(1, 2, t))  # fmt: skip
-            score_swarm(P, u, pos, pts, gnd, cost)
-            best = update_personal(pos, cost, pbest, pcost)
-            gbest[:] = pbest[:, best]
-            w *= 0.98
+        # The planner's own inner-loop kernel with one player (f1) and everyone else fixed.
+        best_response(prob, u, x, swarm_settings, seed=3)
 
     def evaluate_only() -> None:
         cost = np.empty(particles)
@@ -141,7 +130,7 @@ def bench_eval_rate(particles: int = 150, iterations: int = 100) -> Section:
         for _ in range(iterations):
             score_swarm(P, u, pos, pts, gnd, cost)
 
-    n_evals = particles * (iterations + 1)
+    n_evals = particles * (iterations + 1) + 1
     previous = numba.get_num_threads()
     numba.set_num_threads(1)
     try:

@@ -25,19 +25,20 @@ def obstacle_distances(obstacles, cand, out):
     T = obstacles.shape[0]
     K1 = cand.shape[1] - 1
     N = cand.shape[2]
-    seg = np.empty((K1, N))
+    seg2 = np.empty((K1, N))
     for k in range(K1):
         for i in range(N):
-            seg[k, i] = np.sqrt(
-                (cand[0, k + 1, i] - cand[0, k, i]) ** 2 + (cand[1, k + 1, i] - cand[1, k, i]) ** 2
-            )
-    to_point = np.empty((K1 + 1, N))  # ‖C − p_k‖ for every waypoint, shared by two segments
+            seg2[k, i] = (cand[0, k + 1, i] - cand[0, k, i]) ** 2 + (
+                cand[1, k + 1, i] - cand[1, k, i]
+            ) ** 2
+    # Squared distances throughout, one square root per segment at the end.
+    to_point2 = np.empty((K1 + 1, N))  # ‖C − p_k‖² for every waypoint, shared by two segments
     for t in range(T):
         cx = obstacles[t, 0]
         cy = obstacles[t, 1]
         for k in range(K1 + 1):
             for i in range(N):
-                to_point[k, i] = np.sqrt((cx - cand[0, k, i]) ** 2 + (cy - cand[1, k, i]) ** 2)
+                to_point2[k, i] = (cx - cand[0, k, i]) ** 2 + (cy - cand[1, k, i]) ** 2
         for k in range(K1):
             for i in range(N):
                 ax = cand[0, k, i]
@@ -48,10 +49,10 @@ def obstacle_distances(obstacles, cand, out):
                 uy = by - ay
                 along = ux * (cx - ax) + uy * (cy - ay)
                 back = (ax - bx) * (cx - bx) + (ay - by) * (cy - by)
-                a = along * back
-                perp = abs(ux * (ay - cy) - (ax - cx) * uy) / max(seg[k, i], 1e-300)
-                d = perp if a >= 0.0 else min(to_point[k, i], to_point[k + 1, i])
-                out[t, k, i] = to_point[k, i] if seg[k, i] == 0.0 else d
+                cross = ux * (ay - cy) - (ax - cx) * uy
+                perp2 = cross * cross / seg2[k, i]
+                d2 = perp2 if along * back >= 0.0 else min(to_point2[k, i], to_point2[k + 1, i])
+                out[t, k, i] = np.sqrt(to_point2[k, i] if seg2[k, i] == 0.0 else d2)
 
 
 @kernel

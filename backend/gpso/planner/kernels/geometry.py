@@ -93,12 +93,16 @@ def decode_batch(P, n, X, cand):
             out_x[i] = x
             out_y[i] = y
             out_z[i] = z
+    h = P.heights
+    if h.shape[0] == 2 and h.shape[1] == 2 and h.min() == h.max():  # flat ground
+        cand[3] = h[0, 0]
+        return
     for k in range(K + 2):
         xs = cand[0, k]
         ys = cand[1, k]
         out_g = cand[3, k]
         for i in range(N):
-            out_g[i] = ground_at(P.heights, g[0], g[1], g[2], g[3], xs[i], ys[i])
+            out_g[i] = ground_at(h, g[0], g[1], g[2], g[3], xs[i], ys[i])
 
 
 @kernel
