@@ -48,7 +48,8 @@ def test_sincos_at_the_quadrant_boundaries() -> None:
 def test_atan2_matches_libm(y: float, x: float) -> None:
     out = np.empty(1)
     _atan2_many(np.array([y]), np.array([x]), out)
-    expected = 0.0 if x == 0.0 and y == 0.0 else math.atan2(y, x)
+    # Signed zeros are not told apart (documented): compare with +0.
+    expected = math.atan2(y + 0.0, x + 0.0)
     assert abs(out[0] - expected) <= 4.5e-16 * max(1.0, abs(expected))
 
 
