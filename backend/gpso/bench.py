@@ -260,10 +260,10 @@ def bench_quality(trials: int, preset: str) -> Section:
         f"triangle feasible over {trials} seeds", f"{feasible}/{trials}", "35 trials (Fig. 7)",
         f"≥ {need}", "yes" if feasible >= need else "no",
     ])  # fmt: skip
-    p0 = _timed_plan("triangle", preset, 0)
+    m0 = multi.metrics  # the first seed's plan
     s.rows.append([
         "triangle convergence iteration, leader / followers (seed 0)",
-        f"{p0.metrics.leader_convergence_iteration} / {p0.metrics.follower_convergence_iteration}",
+        f"{m0.leader_convergence_iteration} / {m0.follower_convergence_iteration}",
         "50 / 55", "reported", "—",
     ])  # fmt: skip
     for name, paper_g, paper_r in (("diamond-s1", 4391.0, 4397.8), ("diamond-s2", 4389.1, 5228.0)):

@@ -188,6 +188,10 @@ def _play(
             ref[u] = prob.straight[u]
         vmax[f] = swarm.velocity_limit * (prob.arrays.hi[u] - prob.arrays.lo[u])
     out = _Outcome(ref, np.empty(F), np.empty((F, swarm.iterations + 1)), 0)
+    # Separate key spaces: player f's swarm draws from swarm_keys[f] (one key per iteration),
+    # the followers' games it starts from game_keys[f] (one seed per iteration).
+    swarm_keys = [stream_seed(seed, 1, f) for f in range(F)]
+    game_keys = [stream_seed(seed, 2, f) for f in range(F)]
     cost = np.empty(N)
     last_warm: list[Array | None] = [None] * F
 
@@ -200,7 +204,7 @@ def _play(
             return
         candidates = np.ascontiguousarray(pos[f].T)
         batch = _followers_game(
-            prob, u, candidates, ref, inner, last_warm[f], stream_seed(seed, 2 + t, f)
+            prob, u, candidates, ref, inner, last_warm[f], stream_seed(game_keys[f], t, 0)
         )
         cost[:] = batch.leader_cost
         sub[f], sub_costs[f], sub_hist[f] = batch.x, batch.costs, batch.hist
@@ -217,7 +221,7 @@ def _play(
 
     lo, hi = prob.arrays.lo, prob.arrays.hi
     for f, u in enumerate(players):
-        swarm_init(pos[f], vel[f], lo[u], hi[u], stream_seed(seed, 1 + f, 0))
+        swarm_init(pos[f], vel[f], lo[u], hi[u], stream_seed(swarm_keys[f], 0, 0))
         if warm_profile is not None:
             pos[f, :, 0] = warm_profile[u]
         score(f, 0)
@@ -234,7 +238,7 @@ def _play(
     for it in range(1, swarm.iterations + 1):
         best = np.empty(F, dtype=np.int64)
         for f, u in enumerate(players):
-            key = stream_seed(seed, 1 + f, it)
+            key = stream_seed(swarm_keys[f], it, 0)
             if np.isinf(gcost[f]):  # no feasible strategy yet: draw the swarm afresh
                 swarm_init(pos[f], vel[f], lo[u], hi[u], key)
             else:
@@ -350,7 +354,7 @@ def best_response(
     nash_batch(
         prob.arrays, np.array([n], dtype=np.int64), -1, pts, gnd, np.empty((1, D)),
         x[n][None, None, :].copy(), True, prob.straight,
-        np.array([stream_seed(seed, n, 7)], dtype=np.uint64), swarm_settings_array(swarm),
+        np.array([stream_seed(seed, 3, n)], dtype=np.uint64), swarm_settings_array(swarm),
         out_x, out_cost, np.empty(1), np.empty(1, dtype=np.int64), out_evals,
         np.empty((1, 1, swarm.iterations + 1)),
     )  # fmt: skip

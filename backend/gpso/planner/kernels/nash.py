@@ -8,7 +8,7 @@ player improved. Candidates are independent, so ``prange`` spreads them over the
 has its own random stream (``seeds[b]``), so the result does not depend on the threads.
 
 The same kernel, with one player and ``parent = -1``, is single-UAV SPSO: the best-response
-search of the ε-Nash gap and the baselines use it.
+search of the ε-Nash gap uses it.
 """
 
 import numpy as np
