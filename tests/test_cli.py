@@ -85,3 +85,15 @@ def test_schema_prints_the_scenario_json_schema() -> None:
     schema = json.loads(r.stdout)
     assert schema["title"] == "Scenario"
     assert "uavs" in schema["properties"]
+
+
+def test_trials_run_in_parallel_and_the_picture_has_their_histograms(
+    small_triangle: Path, tmp_path: Path
+) -> None:
+    out, png = tmp_path / "t.json", tmp_path / "t.png"
+    r = run("plan", str(small_triangle), "--trials", "3", "--out", str(out), "--plot", str(png))
+    assert r.returncode == 0, r.stderr
+    plan = json.loads(out.read_text())
+    assert [t["seed"] for t in plan["trials"]] == [0, 1, 2]
+    assert "trials: " in r.stdout and "feasible" in r.stdout
+    assert png.stat().st_size > 50_000

@@ -9,13 +9,14 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from pydantic import ValidationError
 
-from gpso.scenario import Scenario
+from gpso.scenario import GeoTiffTerrain, Scenario
 from gpso.terrain import dem_problems
 
 __all__ = [
@@ -71,15 +72,30 @@ def bundled_scenarios() -> list[str]:
     return sorted(p.stem for p in scenario_dir().glob("*.json"))
 
 
+_SAFE_DEM_NAME = re.compile(r"^(?:[A-Za-z0-9_-][A-Za-z0-9_.-]*/)?[A-Za-z0-9_-][A-Za-z0-9_.-]*$")
+
+
 def validate_scenario(
-    data: Any, base_dir: Path | None = None
+    data: Any, base_dir: Path | None = None, *, trusted: bool = True
 ) -> tuple[Scenario | None, list[Problem]]:
-    """Validate scenario data; returns the model (None if invalid) and the problems."""
+    """Validate scenario data; returns the model (None if invalid) and the problems.
+
+    ``trusted=False`` (data from a network client): a DEM must be named by a plain file name
+    (at most one folder deep, no ``..``, not absolute) that is then looked up only in the DEM
+    folders, so no path from a client is ever used on disk as given.
+    """
     try:
         scenario = Scenario.model_validate(data)
     except ValidationError as e:
         problems = [Problem(format_loc(err["loc"]), err["msg"]) for err in e.errors()]
         return None, problems
+    terrain = scenario.terrain
+    unsafe = isinstance(terrain, GeoTiffTerrain) and not (
+        _SAFE_DEM_NAME.match(terrain.path) and ".." not in terrain.path
+    )
+    if not trusted and unsafe:
+        reason = "must be a DEM file name (letters, digits, '._-', one folder at most)"
+        return None, [Problem("terrain.path", reason)]
     problems = [Problem(format_loc(loc), msg) for loc, msg in dem_problems(scenario, base_dir)]
     return (scenario if not problems else None), problems
 

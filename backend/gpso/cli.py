@@ -1,4 +1,4 @@
-"""The ``gpso`` command: plan, schema, bench.
+"""The ``gpso`` command: plan, serve, schema, bench.
 
 Errors in a scenario are printed as ``field: reason`` lines with exit code 2, never a traceback.
 """
@@ -8,7 +8,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 import typer
 from rich.console import Console
@@ -112,6 +112,13 @@ def plan(
             console.print(f"[red]error[/red] {e}")
             raise typer.Exit(2) from None
     out.print(summary_table(result))
+    band = result.scenario.altitude
+    if result.metrics.min_agl_m < band.h_min_m:
+        out.print(
+            f"[yellow]warning[/yellow] the paths dip to {result.metrics.min_agl_m:.1f} m above "
+            f"the terrain between waypoints (band {band.h_min_m}-{band.h_max_m} m AGL is "
+            "enforced at waypoints only, as in the paper): check them before flying"
+        )
     if result.trials:
         feasible = sum(t.feasible for t in result.trials)
         out.print(f"trials: {feasible}/{len(result.trials)} feasible")
@@ -125,6 +132,36 @@ def plan(
 
         plot_plan(result, load_height_grid(sc, base_dir), plot)
         out.print(f"picture written to {plot}")
+
+
+@app.command()
+def serve(
+    host: Annotated[str | None, typer.Option(help="Address to bind (default 127.0.0.1).")] = None,
+    port: Annotated[int | None, typer.Option(help="Port (default 8000).")] = None,
+    data_dir: Annotated[Path | None, typer.Option(help="Job store and uploads.")] = None,
+    workers: Annotated[int | None, typer.Option(help="Worker processes (default: cores).")] = None,
+    dask: Annotated[str | None, typer.Option(help="dask.distributed scheduler address.")] = None,
+) -> None:
+    """Run the ground-control service (REST API; /docs for its OpenAPI page)."""
+    import uvicorn
+    from pydantic import ValidationError
+
+    from gpso.api import create_app
+    from gpso.settings import Settings
+
+    given: dict[str, Any] = {"host": host, "port": port, "data_dir": data_dir, "workers": workers,
+             "dask_scheduler": dask}  # fmt: skip
+    try:
+        settings = Settings(**{k: v for k, v in given.items() if v is not None})
+    except ValidationError as e:
+        for err in e.errors():
+            where = ".".join(str(p) for p in err["loc"]) or "settings"
+            console.print(f"[red]error[/red] {where}: {err['msg']}")
+        raise typer.Exit(2) from None
+    if settings.dask_scheduler:
+        console.print("[red]error[/red] --dask: running jobs on dask is not available yet")
+        raise typer.Exit(2)
+    uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="info")
 
 
 @app.command()

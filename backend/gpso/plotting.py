@@ -1,6 +1,7 @@
-"""A picture of a plan: paths over the terrain, convergence (Fig. 6), FFI (eq. 25), speeds.
+"""A picture of a plan: paths over the terrain, convergence (Fig. 6), FFI (eq. 25), speeds,
+and for multi-trial runs the histograms of final costs (Fig. 7).
 
-Headless (Agg); one PNG with four panels, so a plan can be judged at a glance.
+Headless (Agg); one PNG, so a plan can be judged at a glance.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.colors import LightSource
 from matplotlib.patches import Circle
 
@@ -31,8 +33,11 @@ def _finite(values: list[float]) -> np.ndarray:
 def plot_plan(plan: Plan, grid: HeightGrid, path: Path) -> Path:
     """Write the plan's picture to ``path`` (PNG)."""
     sc = plan.scenario
-    fig, axes = plt.subplots(2, 2, figsize=(13, 11), layout="constrained")
-    ax_map, ax_conv, ax_ffi, ax_speed = axes.ravel()
+    trials = plan.trials or []
+    cols = 3 if trials else 2
+    fig, axes = plt.subplots(2, cols, figsize=(6.5 * cols, 11), layout="constrained")
+    ax_map, ax_conv = axes[0, 0], axes[0, 1]
+    ax_ffi, ax_speed = axes[1, 0], axes[1, 1]
     colors = [plt.get_cmap("tab10")(i) for i in range(10)]
 
     w = sc.window
@@ -114,7 +119,26 @@ def plot_plan(plan: Plan, grid: HeightGrid, path: Path) -> Path:
     ax_speed.grid(True, alpha=0.3)
     ax_speed.legend(fontsize=8)
 
+    if trials:
+        _trial_histograms(plan, axes[0, 2], axes[1, 2], colors)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def _trial_histograms(plan: Plan, ax_leader: Axes, ax_followers: Axes, colors: list) -> None:
+    """Fig. 7: the final costs of every trial, the leader's and the followers'."""
+    trials = plan.trials or []
+    feasible = [t for t in trials if t.feasible]
+    leader = plan.uavs[0].id
+    ax_leader.hist([t.costs[leader] for t in feasible], bins=15, color=colors[0])
+    ax_leader.set(xlabel="final cost", ylabel="trials",
+                  title=f"{leader}: final cost over {len(trials)} trials "
+                  f"({len(feasible)} feasible)")  # fmt: skip
+    for n, u in enumerate(plan.uavs[1:], start=1):
+        ax_followers.hist([t.costs[u.id] for t in feasible], bins=15, alpha=0.6,
+                          color=colors[n % 10], label=u.id)  # fmt: skip
+    ax_followers.set(xlabel="final cost", ylabel="trials", title="Followers' final costs")
+    if len(plan.uavs) > 1:
+        ax_followers.legend(fontsize=8)

@@ -1,0 +1,84 @@
+"""The FastAPI application: ``create_app(settings)`` builds it, ``gpso serve`` runs it."""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+
+from fastapi import FastAPI, Request
+from fastapi.middleware.cors import CORSMiddleware
+from fastapi.responses import JSONResponse
+
+from gpso import __version__
+from gpso.api.errors import install_error_handlers, problems_response
+from gpso.api.routes import jobs, meta, scenarios
+from gpso.catalog import bundled_scenarios, load_scenario
+from gpso.jobs.runner import LocalRunner
+from gpso.jobs.store import ScenarioRow, Store
+from gpso.settings import Settings
+
+__all__ = ["create_app"]
+
+
+def _seed_demos(store: Store) -> None:
+    """The bundled scenarios, under their file names, unless already stored."""
+    with store.session() as s:
+        for name in bundled_scenarios():
+            if s.get(ScenarioRow, name) is not None:
+                continue
+            try:
+                scenario, _ = load_scenario(name)
+            except ValueError:  # e.g. the Christmas Island DEM is absent on this machine
+                continue
+            s.add(ScenarioRow(id=name, name=scenario.name, data=scenario.model_dump(mode="json")))
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """The app, its store and its runner (started and stopped with the app)."""
+    settings = settings or Settings()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        settings.data_dir.mkdir(parents=True, exist_ok=True)
+        store = Store(settings.db_url)
+        if settings.seed_demos:
+            _seed_demos(store)
+        runner = LocalRunner(store, settings.workers)
+        app.state.settings, app.state.store, app.state.runner = settings, store, runner
+        runner.start()
+        try:
+            yield
+        finally:
+            runner.stop()
+            store.dispose()
+
+    app = FastAPI(
+        title="gpso-gcs",
+        version=__version__,
+        description="Cooperative formation path planning (GPSO) and ground control.",
+        lifespan=lifespan,
+    )
+    install_error_handlers(app)
+    if settings.cors_origins:
+        app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
+                           allow_methods=["*"], allow_headers=["*"])  # fmt: skip
+    limit = int(settings.max_request_mb * 1024 * 1024)
+
+    @app.middleware("http")
+    async def _size_limit(request: Request, call_next):  # type: ignore[no-untyped-def]
+        length = request.headers.get("content-length")
+        if length is not None and length.isdigit() and int(length) > limit:
+            return problems_response(
+                413, f"request body of {int(length)} bytes exceeds {settings.max_request_mb} MB", []
+            )
+        return await call_next(request)
+
+    for router in (meta.router, scenarios.router, jobs.router):
+        app.include_router(router, prefix="/api")
+
+    @app.get("/", include_in_schema=False)
+    def index() -> JSONResponse:
+        # The operator's web client will be served here (frontend/); until then, the API docs.
+        return JSONResponse({"service": "gpso-gcs", "version": __version__, "docs": "/docs"})
+
+    return app

@@ -1,0 +1,42 @@
+"""Shared dependencies of the routes: the store, the runner, the settings, the token check."""
+
+from __future__ import annotations
+
+import hmac
+from typing import Annotated
+
+from fastapi import Depends, Request
+
+from gpso.api.errors import ApiError
+from gpso.jobs.runner import LocalRunner
+from gpso.jobs.store import Store
+from gpso.settings import Settings
+
+__all__ = ["RunnerDep", "SettingsDep", "StoreDep", "require_token"]
+
+
+def _settings(request: Request) -> Settings:
+    return request.app.state.settings
+
+
+def _store(request: Request) -> Store:
+    return request.app.state.store
+
+
+def _runner(request: Request) -> LocalRunner:
+    return request.app.state.runner
+
+
+SettingsDep = Annotated[Settings, Depends(_settings)]
+StoreDep = Annotated[Store, Depends(_store)]
+RunnerDep = Annotated[LocalRunner, Depends(_runner)]
+
+
+def require_token(request: Request, settings: SettingsDep) -> None:
+    """Mutating requests need ``Authorization: Bearer <GPSO_API_TOKEN>`` when a token is set."""
+    if not settings.api_token:
+        return
+    header = request.headers.get("authorization", "")
+    scheme, _, token = header.partition(" ")
+    if scheme.lower() != "bearer" or not hmac.compare_digest(token, settings.api_token):
+        raise ApiError(401, "this server requires 'Authorization: Bearer <token>'")

@@ -1,0 +1,67 @@
+"""Error answers: every 4xx is JSON with a message and, for validation, the field paths.
+
+No traceback ever reaches a client: an unexpected error is logged and answered with a 500 whose
+body says only that (and the test suite's fuzzing asserts it never happens).
+"""
+
+from __future__ import annotations
+
+import logging
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+from gpso.api.schemas import ErrorBody, FieldProblem
+from gpso.catalog import Problem, format_loc
+
+__all__ = ["ApiError", "install_error_handlers", "problems_response"]
+
+log = logging.getLogger("gpso.api")
+
+
+class ApiError(Exception):
+    """A 4xx with a message and optional field problems."""
+
+    def __init__(self, status: int, message: str, problems: list[Problem] | None = None) -> None:
+        super().__init__(message)
+        self.status = status
+        self.message = message
+        self.problems = problems or []
+
+
+def _body(message: str, problems: list[Problem]) -> dict[str, object]:
+    return ErrorBody(
+        message=message, errors=[FieldProblem(loc=p.loc, message=p.message) for p in problems]
+    ).model_dump()
+
+
+def problems_response(status: int, message: str, problems: list[Problem]) -> JSONResponse:
+    return JSONResponse(_body(message, problems), status_code=status)
+
+
+def _strip_body(loc: tuple[object, ...]) -> tuple[object, ...]:
+    return loc[1:] if loc and loc[0] in ("body", "query", "path") else loc
+
+
+def install_error_handlers(app: FastAPI) -> None:
+    @app.exception_handler(ApiError)
+    async def _api_error(_: Request, exc: ApiError) -> JSONResponse:
+        return problems_response(exc.status, exc.message, exc.problems)
+
+    @app.exception_handler(RequestValidationError)
+    async def _invalid(_: Request, exc: RequestValidationError) -> JSONResponse:
+        problems = [
+            Problem(format_loc(_strip_body(tuple(e["loc"]))), str(e["msg"])) for e in exc.errors()
+        ]
+        return problems_response(422, "the request is invalid", problems)
+
+    @app.exception_handler(StarletteHTTPException)
+    async def _http(_: Request, exc: StarletteHTTPException) -> JSONResponse:
+        return problems_response(exc.status_code, str(exc.detail), [])
+
+    @app.exception_handler(Exception)
+    async def _unexpected(_: Request, exc: Exception) -> JSONResponse:
+        log.exception("unexpected error", exc_info=exc)
+        return problems_response(500, "internal error (logged on the server)", [])

@@ -1,0 +1,136 @@
+"""Scenarios: create, list, get, replace, delete; the JSON Schema; validation without storing."""
+
+from __future__ import annotations
+
+import re
+from typing import Any
+
+from fastapi import APIRouter, Body, Depends, Response
+from sqlalchemy import select
+
+from gpso.api.deps import StoreDep, require_token
+from gpso.api.errors import ApiError
+from gpso.api.schemas import (
+    ErrorBody,
+    FieldProblem,
+    ScenarioPublic,
+    ScenarioSummary,
+    ValidationReport,
+)
+from gpso.catalog import Problem, scenario_dir, validate_scenario
+from gpso.jobs.store import ScenarioRow, now
+from gpso.scenario import Scenario
+
+router = APIRouter(prefix="/scenarios", tags=["scenarios"])
+_ERRORS: dict[int | str, dict[str, Any]] = {
+    404: {"model": ErrorBody},
+    422: {"model": ErrorBody},
+}
+ScenarioBody = Body(
+    description="A Scenario (see GET /api/scenarios/schema).",
+    examples=[{"name": "my-flight", "uavs": [{"id": "uav", "role": "leader",
+               "start": [10, 10, 20], "target": [90, 90, 20]}]}],
+)  # fmt: skip
+
+
+def checked(data: Any) -> Scenario:
+    """The scenario, or a 422 naming every problem (field path and reason)."""
+    scenario, problems = validate_scenario(data, scenario_dir(), trusted=False)
+    if scenario is None:
+        raise ApiError(422, "the scenario is invalid", problems)
+    return scenario
+
+
+def _public(row: ScenarioRow) -> ScenarioPublic:
+    return ScenarioPublic(id=row.id, scenario=Scenario.model_validate(row.data),
+                          created_at=row.created_at, updated_at=row.updated_at)  # fmt: skip
+
+
+def _slug(name: str) -> str:
+    return re.sub(r"[^a-z0-9-]+", "-", name.lower()).strip("-")[:48] or "scenario"
+
+
+@router.get("")
+def list_scenarios(store: StoreDep) -> list[ScenarioSummary]:
+    with store.session() as s:
+        rows = s.scalars(select(ScenarioRow).order_by(ScenarioRow.id)).all()
+        return [
+            ScenarioSummary(id=r.id, name=r.data.get("name", r.id),
+                            description=r.data.get("description", ""),
+                            uavs=len(r.data.get("uavs", [])), updated_at=r.updated_at)
+            for r in rows
+        ]  # fmt: skip
+
+
+@router.get("/schema")
+def scenario_schema() -> dict[str, Any]:
+    """The Scenario model's JSON Schema (the editor builds its forms from it)."""
+    return Scenario.model_json_schema()
+
+
+@router.post("/validate")
+def validate(data: dict[str, Any] = ScenarioBody) -> ValidationReport:
+    """All problems of a scenario, without storing it."""
+    _, problems = validate_scenario(data, scenario_dir(), trusted=False)
+    return ValidationReport(
+        valid=not problems, problems=[FieldProblem(loc=p.loc, message=p.message) for p in problems]
+    )
+
+
+@router.post("", status_code=201, responses=_ERRORS, dependencies=[Depends(require_token)])
+def create_scenario(store: StoreDep, data: dict[str, Any] = ScenarioBody) -> ScenarioPublic:
+    scenario = checked(data)
+    with store.session() as s:
+        base, n = _slug(scenario.name), 1
+        sid = base
+        while s.get(ScenarioRow, sid) is not None:
+            n += 1
+            sid = f"{base}-{n}"
+        row = ScenarioRow(id=sid, name=scenario.name, data=scenario.model_dump(mode="json"))
+        s.add(row)
+        s.flush()
+        return _public(row)
+
+
+def get_row(store: StoreDep, scenario_id: str) -> dict[str, Any]:
+    """The stored scenario's data, or a 404."""
+    with store.session() as s:
+        row = s.get(ScenarioRow, scenario_id)
+        if row is None:
+            raise ApiError(404, f"no scenario {scenario_id!r}", [Problem("scenario_id", "unknown")])
+        return dict(row.data)
+
+
+@router.get("/{scenario_id}", responses=_ERRORS)
+def get_scenario(store: StoreDep, scenario_id: str) -> ScenarioPublic:
+    with store.session() as s:
+        row = s.get(ScenarioRow, scenario_id)
+        if row is None:
+            raise ApiError(404, f"no scenario {scenario_id!r}")
+        return _public(row)
+
+
+@router.put("/{scenario_id}", responses=_ERRORS, dependencies=[Depends(require_token)])
+def replace_scenario(
+    store: StoreDep, scenario_id: str, data: dict[str, Any] = ScenarioBody
+) -> ScenarioPublic:
+    scenario = checked(data)  # validated before anything stored is touched
+    with store.session() as s:
+        row = s.get(ScenarioRow, scenario_id)
+        if row is None:
+            raise ApiError(404, f"no scenario {scenario_id!r}")
+        row.data, row.name, row.updated_at = scenario.model_dump(mode="json"), scenario.name, now()
+        s.flush()
+        return _public(row)
+
+
+@router.delete(
+    "/{scenario_id}", status_code=204, responses=_ERRORS, dependencies=[Depends(require_token)]
+)
+def delete_scenario(store: StoreDep, scenario_id: str) -> Response:
+    with store.session() as s:
+        row = s.get(ScenarioRow, scenario_id)
+        if row is None:
+            raise ApiError(404, f"no scenario {scenario_id!r}")
+        s.delete(row)
+    return Response(status_code=204)

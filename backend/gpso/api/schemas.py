@@ -1,0 +1,128 @@
+"""Request and response models of the REST API (pydantic, with examples for the OpenAPI page)."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from gpso.scenario import LIMITS, Algorithm, Scenario
+
+__all__ = [
+    "ErrorBody",
+    "FieldProblem",
+    "Health",
+    "JobCreate",
+    "JobList",
+    "JobPublic",
+    "ScenarioPublic",
+    "ScenarioSummary",
+    "ValidationReport",
+    "Version",
+]
+
+
+class FieldProblem(BaseModel):
+    """One problem with a request: the field's path and the reason."""
+
+    loc: str = Field(examples=["uavs[2].start"])
+    message: str = Field(examples=["inside obstacle 'c1' (1.00 m from its centre, ...)"])
+
+
+class ErrorBody(BaseModel):
+    """Every 4xx answer: a message, and for validation errors the problems by field."""
+
+    message: str
+    errors: list[FieldProblem] = Field(default_factory=list)
+
+
+class ScenarioSummary(BaseModel):
+    id: str = Field(examples=["triangle"])
+    name: str
+    description: str
+    uavs: int
+    updated_at: datetime
+
+
+class ScenarioPublic(BaseModel):
+    id: str
+    scenario: Scenario
+    created_at: datetime
+    updated_at: datetime
+
+
+class ValidationReport(BaseModel):
+    valid: bool
+    problems: list[FieldProblem]
+
+
+class JobCreate(BaseModel):
+    """A plan job: a stored scenario (``scenario_id``) or one given inline (``scenario``)."""
+
+    model_config = ConfigDict(
+        extra="forbid",
+        json_schema_extra={"examples": [{"scenario_id": "triangle", "preset": "quick"}]},
+    )
+
+    scenario_id: str | None = Field(None, max_length=64)
+    scenario: dict[str, Any] | None = Field(None, description="A Scenario, validated on submit.")
+    algorithm: Algorithm = "gpso"
+    seed: int | None = Field(None, ge=0, lt=2**63, description="Default: the scenario's.")
+    trials: int | None = Field(None, ge=1, le=LIMITS["trials"])
+    preset: Literal["quick", "paper"] | None = Field(
+        None, description="Budget preset; absent: the scenario's own PSO settings."
+    )
+
+    @model_validator(mode="after")
+    def _one_scenario(self) -> JobCreate:
+        if (self.scenario_id is None) == (self.scenario is None):
+            raise ValueError("give exactly one of scenario_id and scenario")
+        return self
+
+
+JobState = Literal["queued", "running", "done", "failed", "cancelled"]
+
+
+class JobPublic(BaseModel):
+    """A job's state; ``best_costs`` are null where a cost is infinite (no feasible path yet)."""
+
+    model_config = ConfigDict(from_attributes=True)
+
+    id: str
+    status: JobState
+    algorithm: Algorithm
+    seed: int
+    trials: int
+    preset: Literal["quick", "paper"] | None
+    scenario_id: str | None
+    scenario_name: str
+    progress: float = Field(ge=0.0, le=1.0)
+    iteration: int
+    iterations: int
+    best_costs: dict[str, float | None]
+    history: dict[str, list[float | None]]
+    error: str | None
+    attempts: int
+    created_at: datetime
+    started_at: datetime | None
+    finished_at: datetime | None
+
+
+class JobList(BaseModel):
+    items: list[JobPublic]
+    total: int
+
+
+class Health(BaseModel):
+    status: Literal["ok"]
+    workers: int
+    running: int
+    queued: int
+
+
+class Version(BaseModel):
+    version: str
+    python: str
+    numpy: str
+    numba: str

@@ -1,0 +1,60 @@
+"""The service's configuration: one pydantic-settings object, read from ``GPSO_*`` variables.
+
+Nothing else in the package reads ``os.environ`` for the service.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from pydantic import Field, model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+__all__ = ["Settings"]
+
+_LOOPBACK = {"127.0.0.1", "localhost", "::1"}
+
+
+class Settings(BaseSettings):
+    """``gpso serve`` options; every field can be set as ``GPSO_<NAME>``."""
+
+    model_config = SettingsConfigDict(env_prefix="GPSO_", extra="ignore")
+
+    host: str = "127.0.0.1"
+    port: int = Field(8000, ge=0, le=65535)
+    data_dir: Path = Path("data")
+    database_url: str | None = Field(
+        None, description="Any SQLAlchemy URL; default: a SQLite file in the data dir."
+    )
+    workers: int = Field(
+        default_factory=lambda: os.cpu_count() or 1,
+        ge=1,
+        le=64,
+        description="Worker processes that run plan jobs (default: one per core).",
+    )
+    dask_scheduler: str | None = Field(
+        None, description="Run jobs on this dask.distributed scheduler instead of locally."
+    )
+    api_token: str | None = Field(
+        None, description="Bearer token for every mutating request; required off loopback."
+    )
+    cors_origins: list[str] = Field(default_factory=list)
+    queue_limit: int = Field(100, ge=1, le=100_000, description="Queued jobs before 429.")
+    max_request_mb: float = Field(200.0, gt=0, description="Largest request body (DEM uploads).")
+    seed_demos: bool = Field(True, description="Store the bundled scenarios at first start.")
+
+    @model_validator(mode="after")
+    def _token_off_loopback(self) -> Settings:
+        if self.host not in _LOOPBACK and not self.api_token:
+            raise ValueError(
+                f"binding to {self.host} exposes the service beyond this machine: set "
+                "GPSO_API_TOKEN (every mutating request must then carry it)"
+            )
+        return self
+
+    @property
+    def db_url(self) -> str:
+        if self.database_url:
+            return self.database_url
+        return f"sqlite:///{(self.data_dir / 'gpso.sqlite').resolve()}"

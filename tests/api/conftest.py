@@ -1,0 +1,46 @@
+"""The app with its real store (a SQLite file in a temporary folder) and real worker processes."""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+from fastapi.testclient import TestClient
+
+from gpso.api import create_app
+from gpso.settings import Settings
+from tests.conftest import REPO
+
+
+def small_triangle(particles: int = 10, iterations: int = 8, **extra: Any) -> dict[str, Any]:
+    data = json.loads((REPO / "scenarios/triangle.json").read_text())
+    s = {"particles": particles, "iterations": iterations}
+    data["pso"] = {"outer": s, "inner": s}
+    data.update(extra)
+    return data
+
+
+@pytest.fixture
+def settings(tmp_path: Path) -> Settings:
+    return Settings(data_dir=tmp_path / "data", workers=2)
+
+
+@pytest.fixture
+def client(settings: Settings) -> Iterator[TestClient]:
+    with TestClient(create_app(settings)) as c:
+        yield c
+
+
+def wait_for(client: TestClient, job_id: str, timeout: float = 120.0) -> dict[str, Any]:
+    """Poll the job until it is finished; its last state."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        job = client.get(f"/api/jobs/{job_id}").json()
+        if job["status"] in ("done", "failed", "cancelled"):
+            return job  # type: ignore[no-any-return]
+        time.sleep(0.1)
+    raise AssertionError(f"job {job_id} did not finish in {timeout} s")

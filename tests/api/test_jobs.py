@@ -1,0 +1,139 @@
+"""Plan jobs through the real app: worker processes, the SQLite store, SSE, cancel, crashes."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import pytest
+from fastapi.testclient import TestClient
+
+from gpso.api import create_app
+from gpso.planner import plan
+from gpso.scenario import Plan, Scenario
+from gpso.settings import Settings
+from tests.api.conftest import small_triangle, wait_for
+
+
+def _strip_wall(p: Plan) -> dict[str, object]:
+    d = p.model_dump()
+    d["metrics"].pop("wall_s")
+    return d
+
+
+def test_job_plans_like_the_planner_bit_for_bit(client: TestClient) -> None:
+    data = small_triangle()
+    r = client.post("/api/jobs", json={"scenario": data, "seed": 5})
+    assert r.status_code == 202
+    job = r.json()
+    assert job["status"] in ("queued", "running")
+    done = wait_for(client, job["id"])
+    assert done["status"] == "done", done["error"]
+    assert done["progress"] == 1.0
+    served = Plan.model_validate_json(client.get(f"/api/jobs/{job['id']}/plan").content)
+    local = plan(Scenario.model_validate(data), "gpso", 5)
+    assert served.feasible
+    assert _strip_wall(served) == _strip_wall(local)
+
+
+def test_events_stream_one_progress_per_outer_iteration_then_done(client: TestClient) -> None:
+    job = client.post("/api/jobs", json={"scenario": small_triangle(iterations=6)}).json()
+    kinds: list[str] = []
+    iterations: list[int] = []
+    with client.stream("GET", f"/api/jobs/{job['id']}/events") as r:
+        assert r.headers["content-type"].startswith("text/event-stream")
+        event = None
+        for line in r.iter_lines():
+            if line.startswith("event:"):
+                event = line.split(":", 1)[1].strip()
+                kinds.append(event)
+            elif line.startswith("data:") and event == "progress":
+                iterations.append(json.loads(line.split(":", 1)[1])["iteration"])
+    assert kinds[-1] == "done"
+    assert iterations == list(range(7))
+
+
+def test_rejected_before_queueing(client: TestClient) -> None:
+    bad = small_triangle()
+    bad["uavs"][0]["start"] = [40, 50, 20]  # inside cylinder c2
+    r = client.post("/api/jobs", json={"scenario": bad})
+    assert r.status_code == 422
+    assert r.json()["errors"][0]["loc"] == "uavs[0].start"
+    assert client.get("/api/jobs").json()["total"] == 0
+    r = client.post("/api/jobs", json={"scenario_id": "nope"})
+    assert r.status_code == 404
+    r = client.post("/api/jobs", json={"scenario_id": "triangle", "algorithm": "spso"})
+    assert r.status_code == 422
+
+
+def test_cancel_stops_at_the_next_outer_iteration_and_keeps_history(client: TestClient) -> None:
+    big = small_triangle(particles=60, iterations=3000)
+    big["pso"]["inner"] = {"particles": 20, "iterations": 10}
+    job = client.post("/api/jobs", json={"scenario": big}).json()
+    for _ in range(600):
+        if client.get(f"/api/jobs/{job['id']}").json()["iteration"] >= 2:
+            break
+        time.sleep(0.05)
+    r = client.post(f"/api/jobs/{job['id']}/cancel")
+    assert r.status_code == 200
+    done = wait_for(client, job["id"])
+    assert done["status"] == "cancelled"
+    assert len(done["history"]["leader"]) >= 3
+    assert client.get(f"/api/jobs/{job['id']}/plan").status_code == 409
+    assert client.post(f"/api/jobs/{job['id']}/cancel").status_code == 409
+    assert client.delete(f"/api/jobs/{job['id']}").status_code == 204
+
+
+def test_a_killed_worker_fails_its_job_and_the_next_job_runs(client: TestClient) -> None:
+    big = small_triangle(particles=60, iterations=3000)
+    victim = client.post("/api/jobs", json={"scenario": big}).json()
+    runner = client.app.state.runner  # type: ignore[attr-defined]
+    for _ in range(600):
+        if client.get(f"/api/jobs/{victim['id']}").json()["status"] == "running" and runner.kill(
+            victim["id"]
+        ):
+            break
+        time.sleep(0.05)
+    failed = wait_for(client, victim["id"])
+    assert failed["status"] == "failed"
+    assert failed["error"] == "worker process killed by signal 9"
+    nxt = client.post("/api/jobs", json={"scenario": small_triangle()}).json()
+    assert wait_for(client, nxt["id"])["status"] == "done"
+
+
+def test_queue_limit_answers_429(tmp_path: object) -> None:
+    settings = Settings(data_dir=tmp_path / "d", workers=1, queue_limit=2)  # type: ignore[operator]
+    with TestClient(create_app(settings)) as client:
+        slow = small_triangle(particles=60, iterations=3000)
+        codes = [client.post("/api/jobs", json={"scenario": slow}).status_code for _ in range(6)]
+        assert 429 in codes
+        assert codes.count(202) <= 3  # one running, two queued
+        r = client.post("/api/jobs", json={"scenario": slow})
+        assert r.status_code == 429
+        assert "limit 2" in r.json()["message"]
+        for job in client.get("/api/jobs").json()["items"]:
+            client.post(f"/api/jobs/{job['id']}/cancel")
+
+
+@pytest.mark.parametrize("header", [None, "Bearer wrong"])
+def test_token_guards_mutating_requests(tmp_path: object, header: str | None) -> None:
+    settings = Settings(data_dir=tmp_path / "d", workers=1, api_token="s3cret")  # type: ignore[operator]
+    with TestClient(create_app(settings)) as client:
+        headers = {"Authorization": header} if header else {}
+        r = client.post("/api/jobs", json={"scenario_id": "triangle"}, headers=headers)
+        assert r.status_code == 401
+        assert client.get("/api/scenarios").status_code == 200  # reading needs no token
+        ok = client.post("/api/scenarios", json=small_triangle(name="t"),
+                         headers={"Authorization": "Bearer s3cret"})  # fmt: skip
+        assert ok.status_code == 201
+
+
+def test_binding_beyond_loopback_needs_a_token() -> None:
+    with pytest.raises(ValueError, match="set GPSO_API_TOKEN"):
+        Settings(host="0.0.0.0")
+
+
+def test_health_and_version(client: TestClient) -> None:
+    h = client.get("/api/health").json()
+    assert h["status"] == "ok" and h["workers"] == 2
+    assert client.get("/api/version").json()["version"]

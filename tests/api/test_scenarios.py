@@ -1,0 +1,73 @@
+"""Scenario routes through the real app and store."""
+
+from __future__ import annotations
+
+from fastapi.testclient import TestClient
+
+from tests.api.conftest import small_triangle
+
+
+def test_bundled_demos_are_stored_under_their_file_names(client: TestClient) -> None:
+    ids = {s["id"] for s in client.get("/api/scenarios").json()}
+    assert {"triangle", "demo-terrain", "spso-christmas"} <= ids
+    got = client.get("/api/scenarios/triangle").json()
+    assert got["scenario"]["name"] == "triangle"
+    assert len(got["scenario"]["uavs"]) == 3
+
+
+def test_schema_and_validate(client: TestClient) -> None:
+    schema = client.get("/api/scenarios/schema").json()
+    assert "uavs" in schema["properties"]
+    bad = small_triangle()
+    bad["uavs"][2]["start"] = [60, 21, 20]
+    report = client.post("/api/scenarios/validate", json=bad).json()
+    assert report["valid"] is False
+    assert report["problems"][0]["loc"] == "uavs[2].start"
+    assert "inside obstacle 'c1'" in report["problems"][0]["message"]
+    assert client.post("/api/scenarios/validate", json=small_triangle()).json() == {
+        "valid": True,
+        "problems": [],
+    }
+
+
+def test_create_replace_delete(client: TestClient) -> None:
+    r = client.post("/api/scenarios", json=small_triangle(name="My Flight"))
+    assert r.status_code == 201
+    sid = r.json()["id"]
+    assert sid == "my-flight"
+    # An invalid replacement is refused and the stored scenario stays as it was.
+    bad = small_triangle(name="My Flight")
+    bad["uavs"][0]["leader"] = "f1"
+    r = client.put(f"/api/scenarios/{sid}", json=bad)
+    assert r.status_code == 422
+    assert {
+        "loc": "uavs[0].role",
+        "message": "UAV 'leader' follows 'f1': role 'follower'",
+    } in r.json()["errors"]
+    assert client.get(f"/api/scenarios/{sid}").json()["scenario"]["uavs"][0]["leader"] is None
+    ok = small_triangle(name="My Flight", waypoints=6)
+    assert client.put(f"/api/scenarios/{sid}", json=ok).json()["scenario"]["waypoints"] == 6
+    assert client.delete(f"/api/scenarios/{sid}").status_code == 204
+    r = client.get(f"/api/scenarios/{sid}")
+    assert r.status_code == 404
+    assert r.json()["message"] == "no scenario 'my-flight'"
+
+
+def test_no_client_path_is_used_on_disk(client: TestClient) -> None:
+    data = small_triangle()
+    data["terrain"] = {"kind": "geotiff", "path": "/etc/passwd"}
+    r = client.post("/api/scenarios", json=data)
+    assert r.status_code == 422
+    assert r.json()["errors"][0]["loc"] == "terrain.path"
+    data["terrain"]["path"] = "../../secret.tif"
+    assert client.post("/api/scenarios/validate", json=data).json()["problems"][0]["loc"] == (
+        "terrain.path"
+    )
+
+
+def test_malformed_body_names_the_field(client: TestClient) -> None:
+    data = small_triangle()
+    data["uavs"][0]["start"] = "north"
+    r = client.post("/api/scenarios", json=data)
+    assert r.status_code == 422
+    assert r.json()["errors"][0]["loc"] == "uavs[0].start"

@@ -1,0 +1,145 @@
+"""End to end against a real ``gpso serve`` process on a loopback port."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import httpx
+import pytest
+
+from tests.api.conftest import small_triangle
+
+GPSO = shutil.which("gpso") or str(Path(__file__).resolve().parents[2] / ".venv/bin/gpso")
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+class Server:
+    """``gpso serve`` on 127.0.0.1:<free port> with its own data dir."""
+
+    def __init__(self, data_dir: Path, workers: int = 2) -> None:
+        self.data_dir, self.workers = data_dir, workers
+        self.port = _free_port()
+        self.url = f"http://127.0.0.1:{self.port}"
+        self.proc: subprocess.Popen[bytes] | None = None
+
+    def start(self) -> Server:
+        self.proc = subprocess.Popen(
+            [GPSO, "serve", "--port", str(self.port), "--data-dir", str(self.data_dir),
+             "--workers", str(self.workers)],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+        )  # fmt: skip
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            try:
+                if httpx.get(f"{self.url}/api/health", timeout=1).status_code == 200:
+                    return self
+            except httpx.HTTPError:
+                time.sleep(0.2)
+        raise AssertionError("gpso serve did not come up")
+
+    def kill(self) -> None:
+        assert self.proc is not None
+        os.kill(self.proc.pid, signal.SIGKILL)
+        self.proc.wait(timeout=10)
+
+    def stop(self) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                self.kill()
+
+
+@pytest.fixture
+def server(tmp_path: Path) -> Iterator[Server]:
+    s = Server(tmp_path / "data").start()
+    yield s
+    s.stop()
+
+
+def _wait(url: str, job_id: str, timeout: float = 180.0) -> dict[str, object]:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        job = httpx.get(f"{url}/api/jobs/{job_id}").json()
+        if job["status"] in ("done", "failed", "cancelled"):
+            return job  # type: ignore[no-any-return]
+        time.sleep(0.2)
+    raise AssertionError(f"job {job_id} did not finish")
+
+
+def test_submit_follow_the_stream_and_match_the_cli(server: Server, tmp_path: Path) -> None:
+    data = small_triangle()
+    job = httpx.post(f"{server.url}/api/jobs", json={"scenario": data, "seed": 9}).json()
+    final = None
+    with httpx.stream("GET", f"{server.url}/api/jobs/{job['id']}/events", timeout=120) as r:
+        for line in r.iter_lines():
+            if line.startswith("event:"):
+                final = line.split(":", 1)[1].strip()
+    assert final == "done"
+    served = httpx.get(f"{server.url}/api/jobs/{job['id']}/plan").json()
+    assert served["feasible"] is True
+    scenario_file, out = tmp_path / "s.json", tmp_path / "cli.json"
+    scenario_file.write_text(json.dumps(data))
+    subprocess.run([GPSO, "plan", str(scenario_file), "--seed", "9", "--out", str(out)],
+                   check=True, capture_output=True)  # fmt: skip
+    cli = json.loads(out.read_text())
+    for p in (served, cli):
+        p["metrics"].pop("wall_s")
+    assert served == cli
+    assert httpx.get(f"{server.url}/docs").status_code == 200
+    assert "/api/jobs" in httpx.get(f"{server.url}/openapi.json").json()["paths"]
+
+
+def test_restart_after_sigkill_finishes_every_job_once(tmp_path: Path) -> None:
+    server = Server(tmp_path / "data", workers=1).start()
+    try:
+        ids = [
+            httpx.post(f"{server.url}/api/jobs",
+                       json={"scenario": small_triangle(particles=20, iterations=40),
+                             "seed": n}).json()["id"]
+            for n in range(4)
+        ]  # fmt: skip
+        deadline = time.monotonic() + 60
+        while httpx.get(f"{server.url}/api/jobs/{ids[0]}").json()["iteration"] < 2:
+            assert time.monotonic() < deadline
+            time.sleep(0.1)
+        server.kill()  # SIGKILL: no shutdown handler runs; its worker dies with it
+        server.start()
+        jobs = [_wait(server.url, i) for i in ids]
+        assert [j["status"] for j in jobs] == ["done"] * 4
+        assert jobs[0]["attempts"] == 2  # it was running when the server died
+        listed = httpx.get(f"{server.url}/api/jobs").json()
+        assert listed["total"] == 4
+        for i in ids:
+            with httpx.stream("GET", f"{server.url}/api/jobs/{i}/events", timeout=60) as r:
+                kinds = [ln.split(":", 1)[1].strip() for ln in r.iter_lines()
+                         if ln.startswith("event:")]  # fmt: skip
+            assert kinds.count("done") == 1
+    finally:
+        server.stop()
+
+
+def test_server_stays_responsive_while_both_cores_plan(server: Server) -> None:
+    slow = small_triangle(particles=80, iterations=400)
+    ids = [httpx.post(f"{server.url}/api/jobs", json={"scenario": slow}).json()["id"]
+           for _ in range(2)]  # fmt: skip
+    time.sleep(1.5)
+    # Every request is answered while both workers plan (the event loop never plans).
+    for _ in range(20):
+        assert httpx.get(f"{server.url}/api/health", timeout=5).json()["running"] == 2
+    for i in ids:
+        httpx.post(f"{server.url}/api/jobs/{i}/cancel")
