@@ -17,7 +17,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from gpso.scenario import GeoTiffTerrain, Scenario
-from gpso.terrain import dem_problems
+from gpso.terrain import DemFolders, dem_problems
 
 __all__ = [
     "Problem",
@@ -76,7 +76,7 @@ _SAFE_DEM_NAME = re.compile(r"^(?:[A-Za-z0-9_-][A-Za-z0-9_.-]*/)?[A-Za-z0-9_-][A
 
 
 def validate_scenario(
-    data: Any, base_dir: Path | None = None, *, trusted: bool = True
+    data: Any, base_dir: DemFolders = None, *, trusted: bool = True
 ) -> tuple[Scenario | None, list[Problem]]:
     """Validate scenario data; returns the model (None if invalid) and the problems.
 

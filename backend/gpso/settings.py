@@ -54,6 +54,11 @@ class Settings(BaseSettings):
         return self
 
     @property
+    def dem_dir(self) -> Path:
+        """Uploaded DEMs, stored by content hash."""
+        return self.data_dir / "dems"
+
+    @property
     def db_url(self) -> str:
         if self.database_url:
             return self.database_url

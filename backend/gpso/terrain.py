@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,8 +27,10 @@ from gpso.jit import kernel
 from gpso.scenario import GeoTiffTerrain, MapWindow, Scenario
 
 __all__ = [
+    "DemFolders",
     "HeightGrid",
     "TerrainError",
+    "check_dem",
     "dem_problems",
     "dem_search_path",
     "ground_at",
@@ -39,6 +42,10 @@ __all__ = [
 #: Cells of margin read around the window so that bilinear sampling at its edge is exact.
 MARGIN_CELLS = 2
 _REPO_ROOT = Path(__file__).resolve().parents[2]
+
+
+#: Extra folders where DEM file names are looked up (a scenario's folder, the DEM store).
+DemFolders = Path | Sequence[Path] | None
 
 
 class TerrainError(ValueError):
@@ -102,18 +109,21 @@ def _sample_many(heights, x0, y0, dx, dy, xs, ys, out):  # type: ignore[no-untyp
         out[i] = ground_at(heights, x0, y0, dx, dy, xs[i], ys[i])
 
 
-def dem_search_path(base_dir: Path | None = None) -> list[Path]:
-    """Folders searched for a DEM given by file name, in order."""
+def dem_search_path(base_dir: DemFolders = None) -> list[Path]:
+    """Folders searched for a DEM given by file name, in order: $GPSO_DEM_DIR, ../shared/dem
+    beside the repository, then ``base_dir`` (one folder or several)."""
     folders = []
     if env := os.environ.get("GPSO_DEM_DIR"):
         folders.append(Path(env))
     folders.append(_REPO_ROOT.parent / "shared" / "dem")
-    if base_dir is not None:
+    if isinstance(base_dir, Path):
         folders.append(base_dir)
+    elif base_dir is not None:
+        folders.extend(base_dir)
     return folders
 
 
-def resolve_dem(path: str, base_dir: Path | None = None) -> Path:
+def resolve_dem(path: str, base_dir: DemFolders = None) -> Path:
     """The DEM file named by a scenario: an existing absolute path, or a name in the search path."""
     p = Path(path)
     if p.is_absolute():
@@ -137,26 +147,30 @@ def _window_in_dem(
     return ox + window.x_min_m, oy + window.y_min_m, ox + window.x_max_m, oy + window.y_max_m
 
 
-def _check_dataset(ds: rasterio.DatasetReader, terrain: GeoTiffTerrain) -> None:
+def check_dem(ds: rasterio.DatasetReader, units: str = "crs") -> None:
+    """Refuse a raster that is not a usable DEM: GeoTIFF, one band, north-up, and (for
+    ``units="crs"``) a projected CRS in metres. Raises TerrainError saying why."""
+    loc = ("terrain", "path")
     if ds.driver != "GTiff":
-        raise TerrainError(("terrain", "path"), f"not a GeoTIFF (GDAL driver {ds.driver})")
+        raise TerrainError(loc, f"GDAL reads this file as {ds.driver}, not GeoTIFF: only "
+                           "GeoTIFF is accepted")  # fmt: skip
     if ds.count != 1:
-        raise TerrainError(("terrain", "path"), f"DEM must have one band, it has {ds.count}")
+        raise TerrainError(loc, f"a DEM has one band; this file has {ds.count}")
     t = ds.transform
     if t.b != 0.0 or t.d != 0.0 or t.a <= 0.0 or t.e >= 0.0:
-        raise TerrainError(("terrain", "path"), "DEM must be north-up (no rotation)")
-    if terrain.units == "crs":
+        raise TerrainError(loc, "the raster is rotated or south-up; a north-up grid is required")
+    if units == "crs":
         if ds.crs is None:
-            raise TerrainError(("terrain", "path"), "DEM has no CRS")
+            raise TerrainError(loc, "the GeoTIFF has no CRS")
         if not ds.crs.is_projected:
             raise TerrainError(
-                ("terrain", "path"),
-                f"DEM CRS {ds.crs.to_string()} is geographic; a projected CRS in metres is "
-                "required (reproject it, e.g. to its UTM zone)",
+                loc,
+                f"the CRS ({ds.crs.to_string()}) is geographic (degrees); reproject the DEM to "
+                "a projected CRS in metres first, e.g. gdalwarp -t_srs EPSG:<its UTM zone>",
             )
-        units = (ds.crs.linear_units or "").lower()
-        if units not in ("metre", "meter", "m", "metres", "meters"):
-            raise TerrainError(("terrain", "path"), f"DEM CRS units are {units!r}, not metres")
+        linear = (ds.crs.linear_units or "").lower()
+        if linear not in ("metre", "meter", "m", "metres", "meters"):
+            raise TerrainError(loc, f"the CRS units are {linear!r}; metres are required")
 
 
 def _pixel_bounds(ds: rasterio.DatasetReader, terrain: GeoTiffTerrain) -> tuple[float, ...]:
@@ -167,7 +181,7 @@ def _pixel_bounds(ds: rasterio.DatasetReader, terrain: GeoTiffTerrain) -> tuple[
     return b.left, b.bottom, b.right, b.top
 
 
-def dem_problems(scenario: Scenario, base_dir: Path | None = None) -> list[tuple[tuple, str]]:
+def dem_problems(scenario: Scenario, base_dir: DemFolders = None) -> list[tuple[tuple, str]]:
     """Problems that need the DEM file itself: missing, unusable, or not covering the window."""
     terrain = scenario.terrain
     if not isinstance(terrain, GeoTiffTerrain):
@@ -175,7 +189,7 @@ def dem_problems(scenario: Scenario, base_dir: Path | None = None) -> list[tuple
     try:
         path = resolve_dem(terrain.path, base_dir)
         with rasterio.open(path) as ds:
-            _check_dataset(ds, terrain)
+            check_dem(ds, terrain.units)
             left, bottom, right, top = _window_in_dem(ds, terrain, scenario.window)
             dl, db, dr, dt = _pixel_bounds(ds, terrain)
     except TerrainError as e:
@@ -193,7 +207,7 @@ def dem_problems(scenario: Scenario, base_dir: Path | None = None) -> list[tuple
     return []
 
 
-def load_height_grid(scenario: Scenario, base_dir: Path | None = None) -> HeightGrid:
+def load_height_grid(scenario: Scenario, base_dir: DemFolders = None) -> HeightGrid:
     """The scenario's terrain as a HeightGrid covering its window (plus a small margin)."""
     terrain, window = scenario.terrain, scenario.window
     if not isinstance(terrain, GeoTiffTerrain):

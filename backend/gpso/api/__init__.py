@@ -11,7 +11,8 @@ from fastapi.responses import JSONResponse
 
 from gpso import __version__
 from gpso.api.errors import install_error_handlers, problems_response
-from gpso.api.routes import jobs, meta, scenarios
+from gpso.api.routes import dems, jobs, meta, scenarios
+from gpso.api.routes.scenarios import dem_folders
 from gpso.catalog import bundled_scenarios, load_scenario
 from gpso.jobs.runner import LocalRunner
 from gpso.jobs.store import ScenarioRow, Store
@@ -43,7 +44,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         store = Store(settings.db_url)
         if settings.seed_demos:
             _seed_demos(store)
-        runner = LocalRunner(store, settings.workers)
+        runner = LocalRunner(store, settings.workers, dem_folders(settings))
         app.state.settings, app.state.store, app.state.runner = settings, store, runner
         runner.start()
         try:
@@ -73,7 +74,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             )
         return await call_next(request)
 
-    for router in (meta.router, scenarios.router, jobs.router):
+    for router in (meta.router, scenarios.router, dems.router, jobs.router):
         app.include_router(router, prefix="/api")
 
     @app.get("/", include_in_schema=False)

@@ -17,6 +17,7 @@ import os
 import signal
 import threading
 from multiprocessing.process import BaseProcess
+from pathlib import Path
 
 from sqlalchemy import func, select, update
 
@@ -32,8 +33,11 @@ MAX_ATTEMPTS = 2
 class LocalRunner:
     """Runs queued jobs in worker processes on this machine."""
 
-    def __init__(self, store: Store, workers: int, poll_s: float = 0.2) -> None:
+    def __init__(
+        self, store: Store, workers: int, dem_folders: list[Path], poll_s: float = 0.2
+    ) -> None:
         self.store = store
+        self.dem_folders = [str(f) for f in dem_folders]
         self.workers = workers
         self.poll_s = poll_s
         self.threads = max(1, (os.cpu_count() or 1) // workers)
@@ -116,7 +120,9 @@ class LocalRunner:
                 job.status, job.started_at, job.attempts = "running", now(), job.attempts + 1
                 job_id = job.id
             p = self._ctx.Process(
-                target=run_job, args=(job_id, self.store.url, self.threads), daemon=True
+                target=run_job,
+                args=(job_id, self.store.url, self.threads, self.dem_folders),
+                daemon=True,
             )
             p.start()
             self._procs[job_id] = p

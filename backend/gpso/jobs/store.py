@@ -32,6 +32,7 @@ from sqlalchemy.orm import DeclarativeBase, Mapped, Session, mapped_column, sess
 __all__ = [
     "ACTIVE",
     "FINISHED",
+    "DemRow",
     "EventRow",
     "JobRow",
     "JobStatus",
@@ -66,6 +67,14 @@ class ScenarioRow(Base):
     data: Mapped[dict[str, Any]]
     created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=now)
     updated_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=now)
+
+
+class DemRow(Base):
+    __tablename__ = "dems"
+
+    id: Mapped[str] = mapped_column(String(64), primary_key=True)  # sha256 of the file
+    data: Mapped[dict[str, Any]]  # gpso.dems.DemInfo
+    created_at: Mapped[datetime] = mapped_column(DateTime(timezone=True), default=now)
 
 
 class JobRow(Base):

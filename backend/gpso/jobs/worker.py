@@ -13,9 +13,9 @@ import ctypes
 import math
 import signal
 import sys
+from pathlib import Path
 from typing import Any
 
-from gpso.catalog import scenario_dir
 from gpso.jobs.store import JobRow, Store, now
 from gpso.planner import Cancelled, OuterProgress, apply_preset, plan
 from gpso.scenario import Scenario
@@ -34,8 +34,9 @@ def _die_with_parent() -> None:
         libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
 
 
-def run_job(job_id: str, db_url: str, threads: int) -> None:
-    """Run job ``job_id`` from the store at ``db_url`` with ``threads`` numba threads."""
+def run_job(job_id: str, db_url: str, threads: int, dem_folders: list[str]) -> None:
+    """Run job ``job_id`` from the store at ``db_url`` with ``threads`` numba threads, finding
+    DEMs in ``dem_folders``."""
     _die_with_parent()
     import numba
 
@@ -74,7 +75,8 @@ def run_job(job_id: str, db_url: str, threads: int) -> None:
             return not row.cancel_requested
 
     try:
-        result = plan(scenario, algorithm, seed, progress, base_dir=scenario_dir())  # type: ignore[arg-type]
+        folders = [Path(f) for f in dem_folders]
+        result = plan(scenario, algorithm, seed, progress, base_dir=folders)  # type: ignore[arg-type]
     except Cancelled:
         _finish(store, job_id, "cancelled", None, f"cancelled at iteration {len(leader) - 1}")
     except Exception as e:  # the job fails, the worker reports why

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import time
 from itertools import pairwise
-from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
@@ -27,7 +26,7 @@ from gpso.planner.presets import PRESETS, Preset, apply_preset
 from gpso.planner.problem import Problem, build_problem
 from gpso.planner.speeds import segment_lengths, speed_profiles
 from gpso.scenario import Algorithm, Equilibrium, History, Metrics, Plan, Scenario, UavPlan
-from gpso.terrain import load_height_grid
+from gpso.terrain import DemFolders, load_height_grid
 
 __all__ = [
     "PRESETS",
@@ -48,7 +47,7 @@ def plan(
     seed: int | None = None,
     progress: ProgressCallback | None = None,
     *,
-    base_dir: Path | None = None,
+    base_dir: DemFolders = None,
 ) -> Plan:
     """Plan ``scenario`` with ``algorithm`` (seed: the scenario's unless given).
 

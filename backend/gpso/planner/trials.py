@@ -10,10 +10,10 @@ from __future__ import annotations
 import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from pathlib import Path
 
 from gpso.planner.game import OuterProgress, ProgressCallback
 from gpso.scenario import Algorithm, Plan, Scenario, TrialResult
+from gpso.terrain import DemFolders
 
 __all__ = ["run_trials"]
 
@@ -24,7 +24,7 @@ def _init_worker() -> None:
     numba.set_num_threads(1)
 
 
-def _one(scenario: Scenario, algorithm: Algorithm, seed: int, base_dir: Path | None) -> Plan:
+def _one(scenario: Scenario, algorithm: Algorithm, seed: int, base_dir: DemFolders) -> Plan:
     from gpso.planner import plan
 
     return plan(scenario.model_copy(update={"trials": 1}), algorithm, seed, base_dir=base_dir)
@@ -46,7 +46,7 @@ def run_trials(
     seed: int,
     progress: ProgressCallback | None,
     *,
-    base_dir: Path | None = None,
+    base_dir: DemFolders = None,
     workers: int | None = None,
 ) -> Plan:
     """Plan seeds seed .. seed + trials − 1; the first seed's plan, with all trials attached."""

@@ -51,7 +51,7 @@ def _job(store: Store, job_id: str) -> JobRow:
 def submit(body: JobCreate, store: StoreDep, runner: RunnerDep, settings: SettingsDep) -> JobPublic:
     """Queue a plan job; the scenario is validated first (422 names every problem)."""
     data = get_row(store, body.scenario_id) if body.scenario_id is not None else body.scenario
-    scenario = checked(data)
+    scenario = checked(data, settings)
     if body.algorithm == "spso" and len(scenario.uavs) != 1:
         raise ApiError(422, f"algorithm 'spso' plans one UAV; this scenario has "
                        f"{len(scenario.uavs)} (use 'independent')")  # fmt: skip

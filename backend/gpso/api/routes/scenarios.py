@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import re
+from pathlib import Path
 from typing import Any
 
 from fastapi import APIRouter, Body, Depends, Response
 from sqlalchemy import select
 
-from gpso.api.deps import StoreDep, require_token
+from gpso.api.deps import SettingsDep, StoreDep, require_token
 from gpso.api.errors import ApiError
 from gpso.api.schemas import (
     ErrorBody,
@@ -20,6 +21,7 @@ from gpso.api.schemas import (
 from gpso.catalog import Problem, scenario_dir, validate_scenario
 from gpso.jobs.store import ScenarioRow, now
 from gpso.scenario import Scenario
+from gpso.settings import Settings
 
 router = APIRouter(prefix="/scenarios", tags=["scenarios"])
 _ERRORS: dict[int | str, dict[str, Any]] = {
@@ -33,9 +35,14 @@ ScenarioBody = Body(
 )  # fmt: skip
 
 
-def checked(data: Any) -> Scenario:
+def dem_folders(settings: Settings) -> list[Path]:
+    """Where a client's scenario may find its DEM: the upload store, then the bundled ones."""
+    return [settings.dem_dir, scenario_dir()]
+
+
+def checked(data: Any, settings: Settings) -> Scenario:
     """The scenario, or a 422 naming every problem (field path and reason)."""
-    scenario, problems = validate_scenario(data, scenario_dir(), trusted=False)
+    scenario, problems = validate_scenario(data, dem_folders(settings), trusted=False)
     if scenario is None:
         raise ApiError(422, "the scenario is invalid", problems)
     return scenario
@@ -69,17 +76,19 @@ def scenario_schema() -> dict[str, Any]:
 
 
 @router.post("/validate")
-def validate(data: dict[str, Any] = ScenarioBody) -> ValidationReport:
+def validate(settings: SettingsDep, data: dict[str, Any] = ScenarioBody) -> ValidationReport:
     """All problems of a scenario, without storing it."""
-    _, problems = validate_scenario(data, scenario_dir(), trusted=False)
+    _, problems = validate_scenario(data, dem_folders(settings), trusted=False)
     return ValidationReport(
         valid=not problems, problems=[FieldProblem(loc=p.loc, message=p.message) for p in problems]
     )
 
 
 @router.post("", status_code=201, responses=_ERRORS, dependencies=[Depends(require_token)])
-def create_scenario(store: StoreDep, data: dict[str, Any] = ScenarioBody) -> ScenarioPublic:
-    scenario = checked(data)
+def create_scenario(
+    store: StoreDep, settings: SettingsDep, data: dict[str, Any] = ScenarioBody
+) -> ScenarioPublic:
+    scenario = checked(data, settings)
     with store.session() as s:
         base, n = _slug(scenario.name), 1
         sid = base
@@ -112,9 +121,9 @@ def get_scenario(store: StoreDep, scenario_id: str) -> ScenarioPublic:
 
 @router.put("/{scenario_id}", responses=_ERRORS, dependencies=[Depends(require_token)])
 def replace_scenario(
-    store: StoreDep, scenario_id: str, data: dict[str, Any] = ScenarioBody
+    store: StoreDep, settings: SettingsDep, scenario_id: str, data: dict[str, Any] = ScenarioBody
 ) -> ScenarioPublic:
-    scenario = checked(data)  # validated before anything stored is touched
+    scenario = checked(data, settings)  # validated before anything stored is touched
     with store.session() as s:
         row = s.get(ScenarioRow, scenario_id)
         if row is None:

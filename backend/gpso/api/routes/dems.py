@@ -1,0 +1,107 @@
+"""DEM uploads (GeoTIFF), their metadata, a hillshade preview and height grids."""
+
+from __future__ import annotations
+
+import uuid
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Depends, File, Query, Response, UploadFile
+from sqlalchemy import select
+
+from gpso.api.deps import SettingsDep, StoreDep, require_token
+from gpso.api.errors import ApiError
+from gpso.api.schemas import ErrorBody
+from gpso.dems import DemError, DemInfo, HeightsGrid, heights, ingest, preview_png
+from gpso.jobs.store import DemRow
+from gpso.settings import Settings
+
+router = APIRouter(prefix="/dems", tags=["dems"])
+_ERRORS: dict[int | str, dict[str, Any]] = {
+    404: {"model": ErrorBody},
+    413: {"model": ErrorBody},
+    422: {"model": ErrorBody},
+}
+_CHUNK = 1 << 20
+
+
+def _info(store: StoreDep, dem_id: str) -> DemInfo:
+    with store.session() as s:
+        row = s.get(DemRow, dem_id)
+        if row is None:
+            raise ApiError(404, f"no DEM {dem_id!r}")
+        return DemInfo.model_validate(row.data)
+
+
+@router.post("", status_code=201, responses=_ERRORS, dependencies=[Depends(require_token)])
+async def upload(
+    store: StoreDep, settings: SettingsDep, file: Annotated[UploadFile, File()]
+) -> DemInfo:
+    """Upload a GeoTIFF DEM (multipart field ``file``); 422 says why a file is refused."""
+    limit = int(settings.max_request_mb * 1024 * 1024)
+    folder = settings.dem_dir
+    folder.mkdir(parents=True, exist_ok=True)
+    part = folder / f"upload-{uuid.uuid4().hex}.part"
+    size = 0
+    try:
+        with part.open("wb") as out:
+            while chunk := await file.read(_CHUNK):
+                size += len(chunk)
+                if size > limit:
+                    raise ApiError(413, f"the DEM exceeds the upload limit of "
+                                   f"{settings.max_request_mb} MB")  # fmt: skip
+                out.write(chunk)
+        info = ingest(part, folder, file.filename or "upload.tif")
+    except DemError as e:
+        raise ApiError(422, str(e)) from None
+    finally:
+        part.unlink(missing_ok=True)
+    with store.session() as s:
+        if s.get(DemRow, info.id) is None:
+            s.add(DemRow(id=info.id, data=info.model_dump(mode="json")))
+    return info
+
+
+@router.get("")
+def list_dems(store: StoreDep) -> list[DemInfo]:
+    with store.session() as s:
+        return [DemInfo.model_validate(r.data) for r in s.scalars(select(DemRow)).all()]
+
+
+@router.get("/{dem_id}", responses=_ERRORS)
+def get_dem(store: StoreDep, dem_id: str) -> DemInfo:
+    return _info(store, dem_id)
+
+
+def _path(settings: Settings, info: DemInfo) -> Any:
+    return settings.dem_dir / info.file_name
+
+
+@router.get("/{dem_id}/preview.png", responses={**_ERRORS, 200: {"content": {"image/png": {}}}})
+def preview(store: StoreDep, settings: SettingsDep, dem_id: str) -> Response:
+    """A hillshade of the DEM."""
+    return Response(preview_png(_path(settings, _info(store, dem_id))), media_type="image/png")
+
+
+@router.get("/{dem_id}/heights", responses=_ERRORS)
+def dem_heights(
+    store: StoreDep,
+    settings: SettingsDep,
+    dem_id: str,
+    bbox: Annotated[str | None, Query(description="left,bottom,right,top in the DEM CRS")] = None,
+    step: Annotated[float, Query(gt=0, le=10_000, description="Sample spacing, metres")] = 25.0,
+) -> HeightsGrid:
+    """Ground heights on a grid (for the 3-D view and the editor)."""
+    info = _info(store, dem_id)
+    box = None
+    if bbox is not None:
+        try:
+            parts = tuple(float(v) for v in bbox.split(","))
+        except ValueError:
+            parts = ()
+        if len(parts) != 4:
+            raise ApiError(422, "bbox must be four numbers: left,bottom,right,top")
+        box = (parts[0], parts[1], parts[2], parts[3])
+    try:
+        return heights(_path(settings, info), box, step)
+    except DemError as e:
+        raise ApiError(422, str(e)) from None

@@ -1,0 +1,119 @@
+"""DEM uploads: the real Christmas Island DEM, a synthetic one, and files that must be refused."""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+import rasterio
+from fastapi.testclient import TestClient
+from PIL import Image
+
+from gpso.api import create_app
+from gpso.settings import Settings
+from gpso.terrain import write_synthetic_dem
+from tests.api.conftest import wait_for
+from tests.conftest import REPO, christmas_dem, needs_dem
+
+
+def _upload(client: TestClient, path: Path, name: str | None = None) -> object:
+    with path.open("rb") as f:
+        return client.post("/api/dems", files={"file": (name or path.name, f, "image/tiff")})
+
+
+def _store_files(settings: Settings) -> list[str]:
+    return sorted(p.name for p in settings.dem_dir.glob("*")) if settings.dem_dir.exists() else []
+
+
+def _raster(path: Path, data: np.ndarray, crs: str, nodata: float | None = -9999.0) -> Path:
+    transform = rasterio.transform.from_origin(334000.0, 6250800.0, 5.0, 5.0)
+    if crs == "EPSG:4326":
+        transform = rasterio.transform.from_origin(151.19, -33.87, 0.0001, 0.0001)
+    with rasterio.open(path, "w", driver="GTiff", width=data.shape[1], height=data.shape[0],
+                       count=1, dtype="float32", crs=crs, transform=transform,
+                       nodata=nodata) as dst:  # fmt: skip
+        dst.write(data.astype(np.float32), 1)
+    return path
+
+
+def test_synthetic_dem_upload_metadata_preview_heights_and_a_job(
+    client: TestClient, settings: Settings, tmp_path: Path
+) -> None:
+    path = write_synthetic_dem(tmp_path / "hills.tif")
+    r = _upload(client, path, "../../etc/evil name.tif")
+    assert r.status_code == 201, r.text  # type: ignore[attr-defined]
+    info = r.json()  # type: ignore[attr-defined]
+    sha = hashlib.sha256(path.read_bytes()).hexdigest()
+    assert info["id"] == sha and info["file_name"] == f"{sha}.tif"
+    assert info["original_name"] == "../../etc/evil name.tif"  # kept as text, never as a path
+    assert _store_files(settings) == [f"{sha}.tif"]
+    assert info["size"] == [160, 160] and info["resolution_m"] == [5.0, 5.0]
+    assert info["epsg"] == 32756 and info["nodata_share"] == 0.0
+    with rasterio.open(path) as ds:
+        assert info["min_m"] == float(ds.read(1).min())
+    png = client.get(f"/api/dems/{sha}/preview.png")
+    assert png.headers["content-type"] == "image/png"
+    assert Image.open(io.BytesIO(png.content)).size == (160, 160)
+    bbox = "334100,6250100,334300,6250200"
+    grid = client.get(f"/api/dems/{sha}/heights", params={"bbox": bbox, "step": 10}).json()
+    assert len(grid["x"]) == 20 and len(grid["y"]) == 10
+    assert grid["y"] == sorted(grid["y"])  # rows from south to north
+    # A scenario on the uploaded DEM, by its stored name, plans.
+    data = json.loads((REPO / "scenarios/demo-terrain.json").read_text())
+    data["terrain"]["path"] = info["file_name"]
+    s = {"particles": 8, "iterations": 4}
+    data["pso"] = {"outer": s, "inner": s}
+    job = client.post("/api/jobs", json={"scenario": data}).json()
+    assert wait_for(client, job["id"])["status"] == "done"
+    # The same file again: the same DEM, stored once.
+    assert _upload(client, path).json()["id"] == sha  # type: ignore[attr-defined]
+    assert _store_files(settings) == [f"{sha}.tif"]
+
+
+@needs_dem
+def test_the_christmas_island_dem(client: TestClient) -> None:
+    path = christmas_dem()
+    assert path is not None
+    info = _upload(client, path).json()  # type: ignore[attr-defined]
+    assert info["epsg"] == 28348
+    assert info["size"] == [1045, 879]
+    assert 48.0 < info["min_m"] < 50.0 and 295.0 < info["max_m"] < 297.0
+
+
+def test_bad_files_are_refused_and_leave_the_store_unchanged(
+    client: TestClient, settings: Settings, tmp_path: Path
+) -> None:
+    good = write_synthetic_dem(tmp_path / "ok.tif")
+    assert _upload(client, good).status_code == 201  # type: ignore[attr-defined]
+    before = _store_files(settings)
+    png = tmp_path / "picture.tif"
+    Image.new("L", (20, 20), 128).save(png, format="PNG")
+    truncated = tmp_path / "cut.tif"
+    truncated.write_bytes(good.read_bytes()[: good.stat().st_size // 3])
+    nodata = _raster(tmp_path / "empty.tif", np.full((30, 30), -9999.0), "EPSG:32756")
+    geographic = _raster(tmp_path / "geo.tif", np.ones((30, 30)), "EPSG:4326")
+    cases = {
+        png: "not GeoTIFF",
+        truncated: "",
+        nodata: "every cell is nodata",
+        geographic: "geographic",
+    }
+    for path, words in cases.items():
+        r = _upload(client, path)
+        assert r.status_code == 422, (path.name, r.text)  # type: ignore[attr-defined]
+        assert words in r.json()["message"], r.json()  # type: ignore[attr-defined]
+    assert _store_files(settings) == before
+    assert len(client.get("/api/dems").json()) == 1
+
+
+def test_over_the_size_limit(tmp_path: Path) -> None:
+    settings = Settings(data_dir=tmp_path / "d", workers=1, max_request_mb=0.01)
+    with TestClient(create_app(settings)) as client:
+        path = write_synthetic_dem(tmp_path / "big.tif")  # about 85 kB > 10 kB
+        r = _upload(client, path)
+        assert r.status_code == 413  # type: ignore[attr-defined]
+        assert "exceeds" in r.json()["message"]  # type: ignore[attr-defined]
+        assert _store_files(settings) == []
