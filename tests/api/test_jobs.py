@@ -137,3 +137,20 @@ def test_health_and_version(client: TestClient) -> None:
     h = client.get("/api/health").json()
     assert h["status"] == "ok" and h["workers"] == 2
     assert client.get("/api/version").json()["version"]
+
+
+def test_comparison_runs_gpso_rigid_and_independent_on_one_scenario(client: TestClient) -> None:
+    r = client.post("/api/comparisons", json={"scenario": small_triangle(), "seed": 2})
+    assert r.status_code == 202
+    cid = r.json()["id"]
+    assert set(r.json()["jobs"]) == {"gpso", "rigid", "independent"}
+    for job in r.json()["jobs"].values():
+        wait_for(client, job["id"])
+    table = client.get(f"/api/comparisons/{cid}").json()
+    assert table["done"] is True
+    rows = {row["algorithm"]: row for row in table["rows"]}
+    assert set(rows) == {"gpso", "rigid", "independent"}
+    assert rows["gpso"]["nash_gap"] is not None and rows["rigid"]["nash_gap"] is None
+    assert set(rows["gpso"]["length_m"]) == {"leader", "f1", "f2"}
+    assert all(row["algorithm"] == a and row["evaluations"] > 0 for a, row in rows.items())
+    assert client.get("/api/comparisons/nope").status_code == 404

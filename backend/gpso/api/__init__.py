@@ -11,7 +11,7 @@ from fastapi.responses import JSONResponse
 
 from gpso import __version__
 from gpso.api.errors import install_error_handlers, problems_response
-from gpso.api.routes import dems, jobs, meta, scenarios
+from gpso.api.routes import comparisons, dems, jobs, meta, scenarios
 from gpso.api.routes.scenarios import dem_folders
 from gpso.catalog import bundled_scenarios, load_scenario
 from gpso.jobs.runner import LocalRunner
@@ -74,7 +74,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             )
         return await call_next(request)
 
-    for router in (meta.router, scenarios.router, dems.router, jobs.router):
+    for router in (meta.router, scenarios.router, dems.router, jobs.router, comparisons.router):
         app.include_router(router, prefix="/api")
 
     @app.get("/", include_in_schema=False)

@@ -85,6 +85,8 @@ class JobRow(Base):
     number: Mapped[int] = mapped_column(Integer, index=True)
     scenario: Mapped[dict[str, Any]]
     scenario_id: Mapped[str | None] = mapped_column(String(64), nullable=True)
+    #: Jobs submitted together to compare algorithms on one scenario share this id.
+    comparison_id: Mapped[str | None] = mapped_column(String(32), nullable=True, index=True)
     algorithm: Mapped[str] = mapped_column(String(16))
     seed: Mapped[int] = mapped_column(Integer)
     trials: Mapped[int] = mapped_column(Integer, default=1)

@@ -24,6 +24,7 @@ from gpso.scenario.plan import (
     History,
     Metrics,
     Plan,
+    PlanSummary,
     TrialResult,
     UavPlan,
 )
@@ -43,6 +44,7 @@ __all__ = [
     "Metrics",
     "Obstacle",
     "Plan",
+    "PlanSummary",
     "PsoSettings",
     "RoleWeights",
     "Scenario",

@@ -18,6 +18,7 @@ __all__ = [
     "History",
     "Metrics",
     "Plan",
+    "PlanSummary",
     "TrialResult",
     "UavPlan",
 ]
@@ -110,6 +111,21 @@ class TrialResult(_Out):
     total_length_m: float
 
 
+class PlanSummary(_Out):
+    """One row of a comparison table (GPSO vs rigid vs independent)."""
+
+    algorithm: Algorithm
+    feasible: bool
+    total_length_m: float
+    length_m: dict[str, float]
+    min_obstacle_clearance_m: float | None
+    min_separation_m: float | None
+    max_ffi: float
+    nash_gap: float | None
+    evaluations: int
+    wall_s: float
+
+
 class Plan(_Out):
     """A planned formation flight; see docs/plan-json.md."""
 
@@ -123,3 +139,19 @@ class Plan(_Out):
     history: History
     equilibrium: Equilibrium
     trials: list[TrialResult] | None = None
+
+    def summary(self) -> PlanSummary:
+        """The numbers a comparison shows side by side."""
+        m = self.metrics
+        return PlanSummary(
+            algorithm=self.algorithm,
+            feasible=self.feasible,
+            total_length_m=m.total_length_m,
+            length_m={u.id: u.length_m for u in self.uavs},
+            min_obstacle_clearance_m=m.min_obstacle_clearance_m,
+            min_separation_m=m.min_separation_m,
+            max_ffi=m.max_ffi,
+            nash_gap=m.nash_gap,
+            evaluations=m.evaluations,
+            wall_s=m.wall_s,
+        )

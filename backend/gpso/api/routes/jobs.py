@@ -17,6 +17,8 @@ from gpso.api.errors import ApiError
 from gpso.api.routes.scenarios import checked, get_row
 from gpso.api.schemas import ErrorBody, JobCreate, JobList, JobPublic
 from gpso.jobs.store import FINISHED, EventRow, JobRow, Store
+from gpso.scenario import Scenario
+from gpso.settings import Settings
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
 _ERRORS: dict[int | str, dict[str, Any]] = {
@@ -47,31 +49,60 @@ def _job(store: Store, job_id: str) -> JobRow:
         return row
 
 
+def resolve_scenario(
+    store: Store,
+    settings: Settings,
+    scenario_id: str | None,
+    data: dict[str, Any] | None,
+    algorithm: str,
+) -> Scenario:
+    """The job's scenario, stored or inline, validated (422) and checked for the algorithm."""
+    scenario = checked(get_row(store, scenario_id) if scenario_id is not None else data, settings)
+    if algorithm == "spso" and len(scenario.uavs) != 1:
+        raise ApiError(422, f"algorithm 'spso' plans one UAV; this scenario has "
+                       f"{len(scenario.uavs)} (use 'independent')")  # fmt: skip
+    return scenario
+
+
+def queue_jobs(
+    store: Store,
+    settings: Settings,
+    scenario: Scenario,
+    scenario_id: str | None,
+    algorithms: list[str],
+    seed: int | None,
+    trials: int | None,
+    preset: str | None,
+    comparison_id: str | None = None,
+) -> list[JobPublic]:
+    """Queue one job per algorithm (FIFO), or none with a 429 past the queue limit."""
+    with store.session() as s:
+        queued = s.scalar(select(func.count()).where(JobRow.status == "queued")) or 0
+        if queued + len(algorithms) > settings.queue_limit:
+            limit = settings.queue_limit
+            raise ApiError(429, f"{queued} jobs are queued (limit {limit}): retry later")
+        rows = []
+        for algorithm in algorithms:
+            row = JobRow(
+                number=store.next_number(s), scenario=scenario.model_dump(mode="json"),
+                scenario_id=scenario_id, comparison_id=comparison_id, algorithm=algorithm,
+                seed=scenario.seed if seed is None else seed, trials=trials or scenario.trials,
+                preset=preset, best_costs={}, history={},
+            )  # fmt: skip
+            s.add(row)
+            s.flush()
+            rows.append(public(row))
+        return rows
+
+
 @router.post("", status_code=202, responses=_ERRORS, dependencies=[Depends(require_token)])
 def submit(body: JobCreate, store: StoreDep, runner: RunnerDep, settings: SettingsDep) -> JobPublic:
     """Queue a plan job; the scenario is validated first (422 names every problem)."""
-    data = get_row(store, body.scenario_id) if body.scenario_id is not None else body.scenario
-    scenario = checked(data, settings)
-    if body.algorithm == "spso" and len(scenario.uavs) != 1:
-        raise ApiError(422, f"algorithm 'spso' plans one UAV; this scenario has "
-                       f"{len(scenario.uavs)} (use 'independent')")  # fmt: skip
-    with store.session() as s:
-        queued = s.scalar(select(func.count()).where(JobRow.status == "queued")) or 0
-        if queued >= settings.queue_limit:
-            raise ApiError(
-                429, f"{queued} jobs are queued (limit {settings.queue_limit}): retry later"
-            )
-        row = JobRow(
-            number=store.next_number(s), scenario=scenario.model_dump(mode="json"),
-            scenario_id=body.scenario_id, algorithm=body.algorithm,
-            seed=scenario.seed if body.seed is None else body.seed,
-            trials=body.trials or scenario.trials, preset=body.preset, best_costs={}, history={},
-        )  # fmt: skip
-        s.add(row)
-        s.flush()
-        result = public(row)
+    scenario = resolve_scenario(store, settings, body.scenario_id, body.scenario, body.algorithm)
+    (job,) = queue_jobs(store, settings, scenario, body.scenario_id, [body.algorithm], body.seed,
+                        body.trials, body.preset)  # fmt: skip
     runner.notify()
-    return result
+    return job
 
 
 @router.get("")
