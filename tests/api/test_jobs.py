@@ -58,7 +58,7 @@ def test_rejected_before_queueing(client: TestClient) -> None:
     bad["uavs"][0]["start"] = [40, 50, 20]  # inside cylinder c2
     r = client.post("/api/jobs", json={"scenario": bad})
     assert r.status_code == 422
-    assert r.json()["errors"][0]["loc"] == "uavs[0].start"
+    assert r.json()["errors"][0]["loc"] == "scenario.uavs[0].start"  # the path in the request
     assert client.get("/api/jobs").json()["total"] == 0
     r = client.post("/api/jobs", json={"scenario_id": "nope"})
     assert r.status_code == 404

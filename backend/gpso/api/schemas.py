@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Any, Literal
+from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -66,7 +66,7 @@ class JobCreate(BaseModel):
     )
 
     scenario_id: str | None = Field(None, max_length=64)
-    scenario: dict[str, Any] | None = Field(None, description="A Scenario, validated on submit.")
+    scenario: Scenario | None = Field(None, description="A Scenario, validated on submit.")
     algorithm: Algorithm = "gpso"
     seed: int | None = Field(None, ge=0, lt=2**63, description="Default: the scenario's.")
     trials: int | None = Field(None, ge=1, le=LIMITS["trials"])

@@ -13,7 +13,7 @@ from gpso.api.errors import ApiError
 from gpso.api.routes.jobs import public, queue_jobs, resolve_scenario
 from gpso.api.schemas import ErrorBody, JobPublic
 from gpso.jobs.store import JobRow, new_id
-from gpso.scenario import Algorithm, Plan, PlanSummary
+from gpso.scenario import Algorithm, Plan, PlanSummary, Scenario
 
 router = APIRouter(prefix="/comparisons", tags=["comparisons"])
 DEFAULT_ALGORITHMS: tuple[Algorithm, ...] = ("gpso", "rigid", "independent")
@@ -27,7 +27,7 @@ class ComparisonCreate(BaseModel):
     )
 
     scenario_id: str | None = Field(None, max_length=64)
-    scenario: dict[str, Any] | None = None
+    scenario: Scenario | None = None
     algorithms: list[Algorithm] = Field(
         default_factory=lambda: list(DEFAULT_ALGORITHMS), min_length=1, max_length=4
     )

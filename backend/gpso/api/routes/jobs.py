@@ -53,11 +53,18 @@ def resolve_scenario(
     store: Store,
     settings: Settings,
     scenario_id: str | None,
-    data: dict[str, Any] | None,
+    data: Scenario | None,
     algorithm: str,
 ) -> Scenario:
     """The job's scenario, stored or inline, validated (422) and checked for the algorithm."""
-    scenario = checked(get_row(store, scenario_id) if scenario_id is not None else data, settings)
+    if scenario_id is not None:
+        return _for_algorithm(checked(get_row(store, scenario_id), settings), algorithm)
+    assert data is not None  # JobCreate guarantees one of the two
+    return _for_algorithm(checked(data, settings), algorithm)
+
+
+def _for_algorithm(scenario: Scenario, algorithm: str) -> Scenario:
+    """Refuse an algorithm the scenario cannot be planned with."""
     if algorithm == "spso" and len(scenario.uavs) != 1:
         raise ApiError(422, f"algorithm 'spso' plans one UAV; this scenario has "
                        f"{len(scenario.uavs)} (use 'independent')")  # fmt: skip
@@ -110,7 +117,7 @@ def list_jobs(
     store: StoreDep,
     status: Literal["queued", "running", "done", "failed", "cancelled"] | None = None,
     limit: int = Query(50, ge=1, le=500),
-    offset: int = Query(0, ge=0),
+    offset: int = Query(0, ge=0, le=1_000_000_000),
 ) -> JobList:
     """Jobs, newest first, optionally of one status."""
     with store.session() as s:

@@ -40,8 +40,10 @@ def dem_folders(settings: Settings) -> list[Path]:
     return [settings.dem_dir, scenario_dir()]
 
 
-def checked(data: Any, settings: Settings) -> Scenario:
+def checked(data: Scenario | dict[str, Any], settings: Settings) -> Scenario:
     """The scenario, or a 422 naming every problem (field path and reason)."""
+    if isinstance(data, Scenario):
+        data = data.model_dump(mode="json")
     scenario, problems = validate_scenario(data, dem_folders(settings), trusted=False)
     if scenario is None:
         raise ApiError(422, "the scenario is invalid", problems)
@@ -86,7 +88,7 @@ def validate(settings: SettingsDep, data: dict[str, Any] = ScenarioBody) -> Vali
 
 @router.post("", status_code=201, responses=_ERRORS, dependencies=[Depends(require_token)])
 def create_scenario(
-    store: StoreDep, settings: SettingsDep, data: dict[str, Any] = ScenarioBody
+    store: StoreDep, settings: SettingsDep, data: Scenario = ScenarioBody
 ) -> ScenarioPublic:
     scenario = checked(data, settings)
     with store.session() as s:
@@ -121,7 +123,7 @@ def get_scenario(store: StoreDep, scenario_id: str) -> ScenarioPublic:
 
 @router.put("/{scenario_id}", responses=_ERRORS, dependencies=[Depends(require_token)])
 def replace_scenario(
-    store: StoreDep, settings: SettingsDep, scenario_id: str, data: dict[str, Any] = ScenarioBody
+    store: StoreDep, settings: SettingsDep, scenario_id: str, data: Scenario = ScenarioBody
 ) -> ScenarioPublic:
     scenario = checked(data, settings)  # validated before anything stored is touched
     with store.session() as s:

@@ -1,0 +1,38 @@
+"""Fuzzing the real server with schemathesis, from the app's own OpenAPI schema: no 5xx, and
+every response matches its documented schema."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import schemathesis
+from hypothesis import HealthCheck, given, settings
+from schemathesis.specs.openapi.checks import positive_data_acceptance
+
+from tests.api.test_server import Server
+
+
+def test_api_conforms_to_its_schema(tmp_path: Path) -> None:
+    server = Server(tmp_path / "data", workers=1).start()
+    try:
+        schema = schemathesis.openapi.from_url(f"{server.url}/openapi.json")
+        failures: list[str] = []
+        operations = [r.ok() for r in schema.get_all_operations()]
+        assert len(operations) >= 15
+        for op in operations:
+
+            @given(case=op.as_strategy())
+            @settings(max_examples=25, deadline=None, suppress_health_check=list(HealthCheck),
+                      database=None)  # fmt: skip
+            def check(case: schemathesis.Case) -> None:
+                # Semantic rules (a start inside an obstacle, a disconnected formation graph...)
+                # are beyond JSON Schema: a schema-valid scenario may rightly get a 422.
+                case.call_and_validate(timeout=30, excluded_checks=[positive_data_acceptance])
+
+            try:
+                check()
+            except Exception as e:  # collect every operation's failure, then report them all
+                failures.append(f"{op.label}: {str(e)[:600]}")
+        assert not failures, "\n\n".join(failures)
+    finally:
+        server.stop()
