@@ -143,3 +143,55 @@ def test_server_stays_responsive_while_both_cores_plan(server: Server) -> None:
         assert httpx.get(f"{server.url}/api/health", timeout=5).json()["running"] == 2
     for i in ids:
         httpx.post(f"{server.url}/api/jobs/{i}/cancel")
+
+
+def test_load_50_submissions_and_20_pollers(server: Server) -> None:
+    """Every job accounted for and no 5xx; the p95 latency of GET /api/jobs/{id} is reported
+    (test-output/load.json), never asserted."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    tiny = small_triangle(particles=6, iterations=3)
+
+    def submit(n: int) -> tuple[int, str]:
+        with httpx.Client(base_url=server.url, timeout=30) as c:
+            r = c.post("/api/jobs", json={"scenario": tiny, "seed": n})
+            return r.status_code, r.json().get("id", "")
+
+    with ThreadPoolExecutor(50) as pool:
+        submitted = list(pool.map(submit, range(50)))
+    assert all(code == 202 for code, _ in submitted), submitted
+    ids = [job_id for _, job_id in submitted]
+    latencies: list[float] = []
+    codes: list[int] = []
+
+    def poll(k: int) -> None:
+        with httpx.Client(base_url=server.url, timeout=30) as c:
+            deadline = time.monotonic() + 300
+            mine = ids[k::20]
+            while mine and time.monotonic() < deadline:
+                for job_id in list(mine):
+                    t = time.perf_counter()
+                    r = c.get(f"/api/jobs/{job_id}")
+                    latencies.append(time.perf_counter() - t)
+                    codes.append(r.status_code)
+                    if r.json()["status"] in ("done", "failed", "cancelled"):
+                        mine.remove(job_id)
+                time.sleep(0.1)
+
+    with ThreadPoolExecutor(20) as pool:
+        list(pool.map(poll, range(20)))
+    assert all(c < 500 for c in codes)
+    listed = httpx.get(f"{server.url}/api/jobs", params={"limit": 500}).json()
+    assert listed["total"] == 50
+    assert sorted(j["id"] for j in listed["items"]) == sorted(ids)
+    assert {j["status"] for j in listed["items"]} == {"done"}
+    latencies.sort()
+    report = {
+        "requests": len(latencies),
+        "p50_ms": 1e3 * latencies[len(latencies) // 2],
+        "p95_ms": 1e3 * latencies[int(len(latencies) * 0.95)],
+    }
+    out = Path(__file__).resolve().parents[2] / "test-output" / "load.json"
+    out.parent.mkdir(exist_ok=True)
+    out.write_text(json.dumps(report, indent=2))
+    print(f"\nGET /api/jobs/{{id}} under load: {report}")
