@@ -158,9 +158,6 @@ def serve(
             where = ".".join(str(p) for p in err["loc"]) or "settings"
             console.print(f"[red]error[/red] {where}: {err['msg']}")
         raise typer.Exit(2) from None
-    if settings.dask_scheduler:
-        console.print("[red]error[/red] --dask: running jobs on dask is not available yet")
-        raise typer.Exit(2)
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="info")
 
 

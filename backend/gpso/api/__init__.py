@@ -14,7 +14,7 @@ from gpso.api.errors import install_error_handlers, problems_response
 from gpso.api.routes import comparisons, dems, jobs, meta, scenarios
 from gpso.api.routes.scenarios import dem_folders
 from gpso.catalog import bundled_scenarios, load_scenario
-from gpso.jobs.runner import LocalRunner
+from gpso.jobs.runner import DaskRunner, LocalRunner, Runner
 from gpso.jobs.store import ScenarioRow, Store
 from gpso.settings import Settings
 
@@ -44,7 +44,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         store = Store(settings.db_url)
         if settings.seed_demos:
             _seed_demos(store)
-        runner = LocalRunner(store, settings.workers, dem_folders(settings))
+        runner: Runner
+        if settings.dask_scheduler:
+            runner = DaskRunner(store, settings.dask_scheduler, dem_folders(settings))
+        else:
+            runner = LocalRunner(store, settings.workers, dem_folders(settings))
         app.state.settings, app.state.store, app.state.runner = settings, store, runner
         runner.start()
         try:

@@ -8,7 +8,7 @@ from typing import Annotated
 from fastapi import Depends, Request
 
 from gpso.api.errors import ApiError
-from gpso.jobs.runner import LocalRunner
+from gpso.jobs.runner import Runner
 from gpso.jobs.store import Store
 from gpso.settings import Settings
 
@@ -23,13 +23,13 @@ def _store(request: Request) -> Store:
     return request.app.state.store
 
 
-def _runner(request: Request) -> LocalRunner:
+def _runner(request: Request) -> Runner:
     return request.app.state.runner
 
 
 SettingsDep = Annotated[Settings, Depends(_settings)]
 StoreDep = Annotated[Store, Depends(_store)]
-RunnerDep = Annotated[LocalRunner, Depends(_runner)]
+RunnerDep = Annotated[Runner, Depends(_runner)]
 
 
 def require_token(request: Request, settings: SettingsDep) -> None:

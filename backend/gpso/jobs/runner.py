@@ -1,13 +1,19 @@
-"""The local job runner: a dispatcher thread that starts one worker process per job.
+"""Job runners: a dispatcher thread that starts queued jobs and watches them finish.
 
 Jobs are rows in the store. The dispatcher takes queued jobs in submission order (FIFO) while
-fewer than ``workers`` run, starts each in its own spawned process (``worker.run_job``), and
-reaps the processes: one that exits without having finished its job (killed, crashed) marks the
-job failed with the reason, and the others carry on. At start-up it recovers from a previous
-server's death: jobs that were running are queued again once, then failed.
+fewer than the runner's capacity run, starts each (``worker.run_job`` writes its own progress and
+result to the store), and reaps them: a job whose process or task ended without finishing it
+(killed, crashed) is marked failed with the reason, and the others carry on. At start-up it
+recovers from a previous server's death: jobs that were running are queued again once, then
+failed. Cancellation is a flag in the job's row that the worker reads after every outer
+iteration, so it works wherever the job runs.
 
-A process per job (rather than a pool) isolates crashes and lets a job's process be killed
-without touching the others; its start-up cost (~1 s with numba's cache) is small next to a plan.
+- ``LocalRunner``: one spawned process per job on this machine (a crash or a kill touches no
+  other job; the ~1 s start-up with numba's cache is small next to a plan).
+- ``DaskRunner``: one task per job on a dask.distributed cluster; a multi-trial job spreads its
+  trials over the cluster's workers. The workers need the package installed and must reach the
+  job store (a PostgreSQL URL for workers on other machines; the SQLite file for a cluster on
+  this machine).
 """
 
 from __future__ import annotations
@@ -18,34 +24,46 @@ import signal
 import threading
 from multiprocessing.process import BaseProcess
 from pathlib import Path
+from typing import Any
 
 from sqlalchemy import func, select, update
 
 from gpso.jobs.store import JobRow, Store, now
-from gpso.jobs.worker import run_job
+from gpso.jobs.worker import run_job, run_job_in_child
 
-__all__ = ["MAX_ATTEMPTS", "LocalRunner"]
+__all__ = ["MAX_ATTEMPTS", "DaskRunner", "LocalRunner", "Runner"]
 
 #: A job interrupted by server restarts this many times is failed instead of run again.
 MAX_ATTEMPTS = 2
 
 
-class LocalRunner:
-    """Runs queued jobs in worker processes on this machine."""
+class Runner:
+    """The dispatcher shared by both runners; subclasses launch and watch the jobs."""
 
-    def __init__(
-        self, store: Store, workers: int, dem_folders: list[Path], poll_s: float = 0.2
-    ) -> None:
+    def __init__(self, store: Store, dem_folders: list[Path], poll_s: float = 0.2) -> None:
         self.store = store
         self.dem_folders = [str(f) for f in dem_folders]
-        self.workers = workers
         self.poll_s = poll_s
-        self.threads = max(1, (os.cpu_count() or 1) // workers)
-        self._procs: dict[str, BaseProcess] = {}
+        self._handles: dict[str, Any] = {}
         self._stop = threading.Event()
         self._wake = threading.Event()
         self._thread = threading.Thread(target=self._loop, name="gpso-dispatcher", daemon=True)
-        self._ctx = multiprocessing.get_context("spawn")
+
+    # ------------------------------------------------------------------ to provide
+    @property
+    def workers(self) -> int:
+        """How many jobs run at once."""
+        raise NotImplementedError
+
+    def _launch(self, job_id: str) -> Any:
+        raise NotImplementedError
+
+    def _ended(self, handle: Any) -> str | None:
+        """None while the job runs; else why its process or task ended ("" if normally)."""
+        raise NotImplementedError
+
+    def _shutdown(self) -> None:
+        raise NotImplementedError
 
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> None:
@@ -53,13 +71,11 @@ class LocalRunner:
         self._thread.start()
 
     def stop(self) -> None:
-        """Stop dispatching and end the running workers (their jobs re-queue at next start)."""
+        """Stop dispatching and end the running jobs (they are queued again at next start)."""
         self._stop.set()
         self._wake.set()
         self._thread.join(timeout=5)
-        for p in self._procs.values():
-            p.kill()
-            p.join(timeout=5)
+        self._shutdown()
 
     def recover(self) -> None:
         """Jobs left running by a server that died: queue them again once, then fail them."""
@@ -90,16 +106,12 @@ class LocalRunner:
             elif job.status == "running":
                 job.cancel_requested = True
 
-    def kill(self, job_id: str) -> bool:
-        """Kill a job's worker process (tests and operators); the job ends failed."""
-        p = self._procs.get(job_id)
-        if p is None or p.pid is None:
-            return False
-        os.kill(p.pid, signal.SIGKILL)
-        return True
-
     def running(self) -> int:
-        return len(self._procs)
+        return len(self._handles)
+
+    def queued(self) -> int:
+        with self.store.session() as s:
+            return int(s.scalar(select(func.count()).where(JobRow.status == "queued")) or 0)
 
     # ------------------------------------------------------------------ dispatcher
     def _loop(self) -> None:
@@ -110,7 +122,7 @@ class LocalRunner:
             self._wake.clear()
 
     def _dispatch(self) -> None:
-        while len(self._procs) < self.workers and not self._stop.is_set():
+        while len(self._handles) < self.workers and not self._stop.is_set():
             with self.store.session() as s:
                 job = s.scalars(
                     select(JobRow).where(JobRow.status == "queued").order_by(JobRow.number)
@@ -119,26 +131,16 @@ class LocalRunner:
                     return
                 job.status, job.started_at, job.attempts = "running", now(), job.attempts + 1
                 job_id = job.id
-            p = self._ctx.Process(
-                target=run_job,
-                args=(job_id, self.store.url, self.threads, self.dem_folders),
-                daemon=True,
-            )
-            p.start()
-            self._procs[job_id] = p
+            self._handles[job_id] = self._launch(job_id)
 
     def _reap(self) -> None:
-        for job_id, p in list(self._procs.items()):
-            if p.is_alive():
+        for job_id, handle in list(self._handles.items()):
+            reason = self._ended(handle)
+            if reason is None:
                 continue
-            p.join()
-            del self._procs[job_id]
-            code = p.exitcode
-            reason = (
-                f"worker process killed by signal {-code}"
-                if code is not None and code < 0
-                else f"worker process exited with code {code}"
-            )
+            del self._handles[job_id]
+            if not reason:
+                continue
             with self.store.session() as s:
                 updated = s.execute(
                     update(JobRow)
@@ -148,6 +150,80 @@ class LocalRunner:
                 if updated:
                     self.store.add_event(s, job_id, "failed", {"error": reason})
 
-    def queued(self) -> int:
-        with self.store.session() as s:
-            return int(s.scalar(select(func.count()).where(JobRow.status == "queued")) or 0)
+
+class LocalRunner(Runner):
+    """Runs jobs in worker processes on this machine, ``workers`` at a time."""
+
+    def __init__(
+        self, store: Store, workers: int, dem_folders: list[Path], poll_s: float = 0.2
+    ) -> None:
+        super().__init__(store, dem_folders, poll_s)
+        self._workers = workers
+        self.threads = max(1, (os.cpu_count() or 1) // workers)
+        self._ctx = multiprocessing.get_context("spawn")
+
+    @property
+    def workers(self) -> int:
+        return self._workers
+
+    def _launch(self, job_id: str) -> BaseProcess:
+        p = self._ctx.Process(
+            target=run_job_in_child,
+            args=(job_id, self.store.url, self.threads, self.dem_folders),
+            daemon=True,
+        )
+        p.start()
+        return p
+
+    def _ended(self, handle: BaseProcess) -> str | None:
+        if handle.is_alive():
+            return None
+        handle.join()
+        code = handle.exitcode
+        if code == 0:
+            return ""
+        if code is not None and code < 0:
+            return f"worker process killed by signal {-code}"
+        return f"worker process exited with code {code}"
+
+    def kill(self, job_id: str) -> bool:
+        """Kill a job's worker process (tests and operators); the job ends failed."""
+        p = self._handles.get(job_id)
+        if p is None or p.pid is None:
+            return False
+        os.kill(p.pid, signal.SIGKILL)
+        return True
+
+    def _shutdown(self) -> None:
+        for p in self._handles.values():
+            p.kill()
+            p.join(timeout=5)
+
+
+class DaskRunner(Runner):
+    """Runs jobs as tasks on the dask.distributed scheduler at ``address``."""
+
+    def __init__(self, store: Store, address: str, dem_folders: list[Path], poll_s: float = 0.2):
+        super().__init__(store, dem_folders, poll_s)
+        from distributed import Client
+
+        self.client = Client(address, timeout=30)
+
+    @property
+    def workers(self) -> int:
+        """One job per worker thread of the cluster (at least one)."""
+        return max(1, sum(self.client.nthreads().values()))
+
+    def _launch(self, job_id: str) -> Any:
+        return self.client.submit(run_job, job_id, self.store.url, 1, self.dem_folders, pure=False)
+
+    def _ended(self, handle: Any) -> str | None:
+        if not handle.done():
+            return None
+        if handle.status == "finished":
+            return ""
+        return f"dask task {handle.status}: {handle.exception()!r}"
+
+    def _shutdown(self) -> None:
+        self.client.cancel(list(self._handles.values()), force=True)
+        self.client.close()

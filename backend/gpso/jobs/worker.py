@@ -13,6 +13,8 @@ import ctypes
 import math
 import signal
 import sys
+from concurrent.futures import Executor
+from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +22,7 @@ from gpso.jobs.store import JobRow, Store, now
 from gpso.planner import Cancelled, OuterProgress, apply_preset, plan
 from gpso.scenario import Scenario
 
-__all__ = ["finite_or_none", "run_job"]
+__all__ = ["finite_or_none", "run_job", "run_job_in_child"]
 
 
 def finite_or_none(v: float) -> float | None:
@@ -34,10 +36,27 @@ def _die_with_parent() -> None:
         libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
 
 
+def run_job_in_child(job_id: str, db_url: str, threads: int, dem_folders: list[str]) -> None:
+    """``run_job`` in a process of the local runner, which dies if the server dies."""
+    _die_with_parent()
+    run_job(job_id, db_url, threads, dem_folders)
+
+
+def _trial_executor(stack: ExitStack) -> Executor | None:
+    """Inside a dask worker, the cluster's executor (a multi-trial job spreads its trials over
+    the cluster); elsewhere None (a local process pool)."""
+    try:
+        from distributed import get_worker, worker_client
+
+        get_worker()
+    except (ImportError, ValueError):
+        return None
+    return stack.enter_context(worker_client()).get_executor()
+
+
 def run_job(job_id: str, db_url: str, threads: int, dem_folders: list[str]) -> None:
     """Run job ``job_id`` from the store at ``db_url`` with ``threads`` numba threads, finding
     DEMs in ``dem_folders``."""
-    _die_with_parent()
     import numba
 
     numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))  # type: ignore[attr-defined]
@@ -76,7 +95,9 @@ def run_job(job_id: str, db_url: str, threads: int, dem_folders: list[str]) -> N
 
     try:
         folders = [Path(f) for f in dem_folders]
-        result = plan(scenario, algorithm, seed, progress, base_dir=folders)  # type: ignore[arg-type]
+        with ExitStack() as stack:
+            executor = _trial_executor(stack) if trials > 1 else None
+            result = plan(scenario, algorithm, seed, progress, base_dir=folders, executor=executor)  # type: ignore[arg-type]
     except Cancelled:
         _finish(store, job_id, "cancelled", None, f"cancelled at iteration {len(leader) - 1}")
     except Exception as e:  # the job fails, the worker reports why

@@ -8,6 +8,7 @@ outer iteration (never inside a kernel) with an ``OuterProgress``; returning Fal
 from __future__ import annotations
 
 import time
+from concurrent.futures import Executor
 from itertools import pairwise
 
 import numpy as np
@@ -48,17 +49,19 @@ def plan(
     progress: ProgressCallback | None = None,
     *,
     base_dir: DemFolders = None,
+    executor: Executor | None = None,
 ) -> Plan:
     """Plan ``scenario`` with ``algorithm`` (seed: the scenario's unless given).
 
-    With ``scenario.trials > 1`` the seeds seed, seed+1, ... run in parallel processes; the plan
-    returned is the first seed's, with every trial's final costs attached.
+    With ``scenario.trials > 1`` the seeds seed, seed+1, ... run in parallel, in local processes
+    or on ``executor``; the plan returned is the first seed's, with every trial's final costs
+    attached.
     """
     seed = scenario.seed if seed is None else seed
     if scenario.trials > 1:
         from gpso.planner.trials import run_trials
 
-        return run_trials(scenario, algorithm, seed, progress, base_dir=base_dir)
+        return run_trials(scenario, algorithm, seed, progress, base_dir=base_dir, executor=executor)
     grid = load_height_grid(scenario, base_dir)
     started = time.perf_counter()
     prob = build_problem(scenario, grid)

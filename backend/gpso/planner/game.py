@@ -34,9 +34,10 @@ Array = npt.NDArray[np.float64]
 
 
 class Cancelled(Exception):  # noqa: N818 - a control-flow signal, not an error
-    """Raised when the progress callback asks to stop; carries the partial result."""
+    """Raised when the progress callback asks to stop; carries the partial result (None for a
+    multi-trial run)."""
 
-    def __init__(self, partial: GameResult) -> None:
+    def __init__(self, partial: GameResult | None) -> None:
         super().__init__("planning cancelled")
         self.partial = partial
 

@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import multiprocessing
 import os
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from contextlib import ExitStack
 
-from gpso.planner.game import OuterProgress, ProgressCallback
+from gpso.planner.game import Cancelled, OuterProgress, ProgressCallback
 from gpso.scenario import Algorithm, Plan, Scenario, TrialResult
 from gpso.terrain import DemFolders
 
@@ -47,24 +48,42 @@ def run_trials(
     progress: ProgressCallback | None,
     *,
     base_dir: DemFolders = None,
-    workers: int | None = None,
+    executor: Executor | None = None,
 ) -> Plan:
-    """Plan seeds seed .. seed + trials − 1; the first seed's plan, with all trials attached."""
+    """Plan seeds seed .. seed + trials − 1; the first seed's plan, with all trials attached.
+
+    Trials run on ``executor`` (e.g. a dask cluster's, ``Client.get_executor()``), by default
+    on a local pool of one process per core. Raises Cancelled if ``progress`` asks to stop.
+    """
     seeds = [seed + i for i in range(scenario.trials)]
-    workers = min(workers or os.cpu_count() or 1, len(seeds))
+    with ExitStack() as stack:
+        if executor is None:
+            workers = min(os.cpu_count() or 1, len(seeds))
+            ctx = multiprocessing.get_context("spawn")
+            executor = stack.enter_context(
+                ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker)
+            )
+        plans = _collect(executor, scenario, algorithm, seeds, base_dir, progress)
+    trials = [summarize(plans[s]) for s in seeds]
+    return plans[seed].model_copy(update={"trials": trials})
+
+
+def _collect(
+    executor: Executor,
+    scenario: Scenario,
+    algorithm: Algorithm,
+    seeds: list[int],
+    base_dir: DemFolders,
+    progress: ProgressCallback | None,
+) -> dict[int, Plan]:
+    futures = [executor.submit(_one, scenario, algorithm, s, base_dir) for s in seeds]
     plans: dict[int, Plan] = {}
-    ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker) as pool:
-        futures = [pool.submit(_one, scenario, algorithm, s, base_dir) for s in seeds]
-        for done, fut in enumerate(as_completed(futures), start=1):
-            p = fut.result()
-            plans[p.seed] = p
-            if progress is not None:
-                event = OuterProgress(done, len(seeds), p.uavs[0].cost, {}, 0)
-                if progress(event) is False:
-                    for f in futures:
-                        f.cancel()
-                    break
-    first = plans.get(seed) or _one(scenario, algorithm, seed, base_dir)
-    trials = [summarize(plans[s]) for s in seeds if s in plans]
-    return first.model_copy(update={"trials": trials})
+    for done, fut in enumerate(as_completed(futures), start=1):
+        p = fut.result()
+        plans[p.seed] = p
+        event = OuterProgress(done, len(seeds), p.uavs[0].cost, {}, 0)
+        if progress is not None and progress(event) is False:
+            for f in futures:
+                f.cancel()
+            raise Cancelled(None)
+    return plans
