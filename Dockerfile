@@ -1,11 +1,25 @@
-# The planner CLI in a slim image. The service (gpso serve) is added with the service issue.
+# gpso-gcs: the ground-control service in a slim image.
+#   docker build -t gpso-gcs .
+#   docker run -p 8000:8000 -e GPSO_API_TOKEN=<secret> -v gpso-data:/data gpso-gcs
+# Inside the container the service binds 0.0.0.0, so it refuses to start without a token.
 FROM python:3.11-slim
+
+ENV PYTHONUNBUFFERED=1 \
+    PIP_NO_CACHE_DIR=1 \
+    GPSO_HOST=0.0.0.0 \
+    GPSO_PORT=8000 \
+    GPSO_DATA_DIR=/data \
+    GPSO_SCENARIO_DIR=/app/scenarios \
+    NUMBA_CACHE_DIR=/tmp/numba-cache
+
 WORKDIR /app
 COPY pyproject.toml README.md ./
 COPY backend ./backend
 COPY scenarios ./scenarios
-RUN pip install --no-cache-dir . && useradd --create-home gpso
+RUN pip install . && useradd --create-home --uid 1000 gpso && mkdir -p /data \
+    && chown gpso /data
 USER gpso
-ENV GPSO_SCENARIO_DIR=/app/scenarios
-ENTRYPOINT ["gpso"]
-CMD ["plan", "demo-terrain", "--preset", "quick"]
+VOLUME ["/data"]
+EXPOSE 8000
+# DEMs outside the image (e.g. the Christmas Island DEM): mount them and set GPSO_DEM_DIR.
+CMD ["gpso", "serve"]

@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out
 
-.PHONY: run test lint typecheck bench clean clean-cache
+.PHONY: run demo test lint typecheck bench clean clean-cache
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -14,8 +14,12 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-## run: plan the bundled demo (synthetic terrain) and write its plan and picture to $(OUT)/
+## run: the ground-control service on http://127.0.0.1:8000 (data in ./data, demos preloaded)
 run: $(STAMP)
+	$(BIN)/gpso serve --data-dir data
+
+## demo: plan the bundled demo (synthetic terrain) and write its plan and picture to $(OUT)/
+demo: $(STAMP)
 	mkdir -p $(OUT)
 	$(BIN)/gpso plan demo-terrain --preset quick --out $(OUT)/demo-plan.json --plot $(OUT)/demo-plan.png
 
@@ -38,4 +42,4 @@ clean-cache:
 	find backend -name "*.nbi" -delete -o -name "*.nbc" -delete
 
 clean:
-	rm -rf $(VENV) $(OUT) .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) $(OUT) .pytest_cache .mypy_cache .ruff_cache test-output

@@ -8,10 +8,12 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import httpx
 import pytest
 from fastapi.testclient import TestClient
 
 from gpso.api import create_app
+from gpso.scenario import Plan
 from gpso.settings import Settings
 from tests.conftest import REPO
 
@@ -35,8 +37,9 @@ def client(settings: Settings) -> Iterator[TestClient]:
         yield c
 
 
-def wait_for(client: TestClient, job_id: str, timeout: float = 120.0) -> dict[str, Any]:
-    """Poll the job until it is finished; its last state."""
+def wait_for(client: httpx.Client, job_id: str, timeout: float = 180.0) -> dict[str, Any]:
+    """Poll the job (through the app's TestClient or any httpx client with the server's
+    base_url) until it is finished; its last state."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         job = client.get(f"/api/jobs/{job_id}").json()
@@ -44,3 +47,10 @@ def wait_for(client: TestClient, job_id: str, timeout: float = 120.0) -> dict[st
             return job  # type: ignore[no-any-return]
         time.sleep(0.1)
     raise AssertionError(f"job {job_id} did not finish in {timeout} s")
+
+
+def without_wall_time(plan: Plan) -> dict[str, Any]:
+    """A plan as a dict without its only run-dependent field, for bit-for-bit comparisons."""
+    d = plan.model_dump()
+    d["metrics"].pop("wall_s")
+    return d

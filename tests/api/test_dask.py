@@ -14,7 +14,7 @@ from gpso.api import create_app
 from gpso.planner import plan
 from gpso.scenario import Plan, Scenario
 from gpso.settings import Settings
-from tests.api.conftest import small_triangle, wait_for
+from tests.api.conftest import small_triangle, wait_for, without_wall_time
 
 
 @pytest.fixture(scope="module")
@@ -31,12 +31,6 @@ def dask_client(cluster: LocalCluster, tmp_path: Path) -> Iterator[TestClient]:
         yield c
 
 
-def _without_wall(p: Plan) -> dict[str, object]:
-    d = p.model_dump()
-    d["metrics"].pop("wall_s")
-    return d
-
-
 def test_same_plan_on_the_cluster_as_here(dask_client: TestClient) -> None:
     data = small_triangle()
     job = dask_client.post("/api/jobs", json={"scenario": data, "seed": 4}).json()
@@ -44,7 +38,9 @@ def test_same_plan_on_the_cluster_as_here(dask_client: TestClient) -> None:
     assert done["status"] == "done", done["error"]
     assert len(done["history"]["leader"]) == 9  # progress arrived from the cluster
     served = Plan.model_validate_json(dask_client.get(f"/api/jobs/{job['id']}/plan").content)
-    assert _without_wall(served) == _without_wall(plan(Scenario.model_validate(data), seed=4))
+    assert without_wall_time(served) == without_wall_time(
+        plan(Scenario.model_validate(data), seed=4)
+    )
     assert dask_client.get("/api/health").json()["workers"] == 2
 
 

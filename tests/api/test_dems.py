@@ -117,3 +117,31 @@ def test_over_the_size_limit(tmp_path: Path) -> None:
         assert r.status_code == 413  # type: ignore[attr-defined]
         assert "exceeds" in r.json()["message"]  # type: ignore[attr-defined]
         assert _store_files(settings) == []
+
+
+@needs_dem
+def test_rest_client_flow_on_the_christmas_island_dem(client: TestClient) -> None:
+    """Upload the real DEM, create a diamond scenario on it, run GPSO and the rigid baseline,
+    fetch both plans."""
+    path = christmas_dem()
+    assert path is not None
+    dem = _upload(client, path).json()  # type: ignore[attr-defined]
+    data = json.loads((REPO / "scenarios/diamond-s2.json").read_text())
+    data["name"] = "diamond-on-upload"
+    data["terrain"]["path"] = dem["file_name"]
+    s = {"particles": 10, "iterations": 6}
+    data["pso"] = {"outer": s, "inner": s}
+    created = client.post("/api/scenarios", json=data)
+    assert created.status_code == 201, created.text
+    sid = created.json()["id"]
+    comparison = client.post(
+        "/api/comparisons", json={"scenario_id": sid, "algorithms": ["gpso", "rigid"]}
+    ).json()
+    plans = {}
+    for algorithm, job in comparison["jobs"].items():
+        assert wait_for(client, job["id"])["status"] == "done"
+        plans[algorithm] = client.get(f"/api/jobs/{job['id']}/plan").json()
+    assert set(plans) == {"gpso", "rigid"}
+    for p in plans.values():
+        assert len(p["uavs"]) == 4
+        assert 48.0 < min(min(u["ground"]) for u in p["uavs"]) < 300.0  # the real terrain

@@ -12,13 +12,7 @@ from gpso.api import create_app
 from gpso.planner import plan
 from gpso.scenario import Plan, Scenario
 from gpso.settings import Settings
-from tests.api.conftest import small_triangle, wait_for
-
-
-def _strip_wall(p: Plan) -> dict[str, object]:
-    d = p.model_dump()
-    d["metrics"].pop("wall_s")
-    return d
+from tests.api.conftest import small_triangle, wait_for, without_wall_time
 
 
 def test_job_plans_like_the_planner_bit_for_bit(client: TestClient) -> None:
@@ -33,7 +27,7 @@ def test_job_plans_like_the_planner_bit_for_bit(client: TestClient) -> None:
     served = Plan.model_validate_json(client.get(f"/api/jobs/{job['id']}/plan").content)
     local = plan(Scenario.model_validate(data), "gpso", 5)
     assert served.feasible
-    assert _strip_wall(served) == _strip_wall(local)
+    assert without_wall_time(served) == without_wall_time(local)
 
 
 def test_events_stream_one_progress_per_outer_iteration_then_done(client: TestClient) -> None:

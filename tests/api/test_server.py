@@ -15,7 +15,7 @@ from pathlib import Path
 import httpx
 import pytest
 
-from tests.api.conftest import small_triangle
+from tests.api.conftest import small_triangle, wait_for
 
 GPSO = shutil.which("gpso") or str(Path(__file__).resolve().parents[2] / ".venv/bin/gpso")
 
@@ -71,16 +71,6 @@ def server(tmp_path: Path) -> Iterator[Server]:
     s.stop()
 
 
-def _wait(url: str, job_id: str, timeout: float = 180.0) -> dict[str, object]:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        job = httpx.get(f"{url}/api/jobs/{job_id}").json()
-        if job["status"] in ("done", "failed", "cancelled"):
-            return job  # type: ignore[no-any-return]
-        time.sleep(0.2)
-    raise AssertionError(f"job {job_id} did not finish")
-
-
 def test_submit_follow_the_stream_and_match_the_cli(server: Server, tmp_path: Path) -> None:
     data = small_triangle()
     job = httpx.post(f"{server.url}/api/jobs", json={"scenario": data, "seed": 9}).json()
@@ -119,7 +109,8 @@ def test_restart_after_sigkill_finishes_every_job_once(tmp_path: Path) -> None:
             time.sleep(0.1)
         server.kill()  # SIGKILL: no shutdown handler runs; its worker dies with it
         server.start()
-        jobs = [_wait(server.url, i) for i in ids]
+        with httpx.Client(base_url=server.url) as c:
+            jobs = [wait_for(c, i) for i in ids]
         assert [j["status"] for j in jobs] == ["done"] * 4
         assert jobs[0]["attempts"] == 2  # it was running when the server died
         listed = httpx.get(f"{server.url}/api/jobs").json()
