@@ -1,0 +1,76 @@
+"""The job store on a real PostgreSQL server (a throw-away cluster started by the test)."""
+
+from __future__ import annotations
+
+import glob
+import os
+import shutil
+import socket
+import subprocess
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from fastapi.testclient import TestClient
+
+from gpso.api import create_app
+from gpso.scenario import Plan
+from gpso.settings import Settings
+from tests.api.conftest import small_triangle, wait_for
+
+
+def _pg_bin(name: str) -> str | None:
+    found = sorted(glob.glob(f"/usr/lib/postgresql/*/bin/{name}")) or [shutil.which(name) or ""]
+    return found[-1] or None
+
+
+def _run_as_postgres(cmd: list[str], check: bool = True) -> None:
+    """PostgreSQL refuses to run as root, which .ci/run is: run it as the postgres user."""
+    full = ["runuser", "-u", "postgres", "--", *cmd] if os.geteuid() == 0 else cmd
+    r = subprocess.run(full, capture_output=True, text=True, cwd="/")
+    if check and r.returncode != 0:
+        raise AssertionError(f"{' '.join(full)} failed: {r.stdout}\n{r.stderr}")
+
+
+@pytest.fixture(scope="module")
+def postgres_url() -> Iterator[str]:
+    initdb, pg_ctl = _pg_bin("initdb"), _pg_bin("pg_ctl")
+    if initdb is None or pg_ctl is None:
+        pytest.fail(
+            "PostgreSQL server binaries are missing: .ci/run installs them (apt postgresql)"
+        )
+    # Not under pytest's tmp dir: its folders are private to root, and the server runs as the
+    # postgres user.
+    base = Path(tempfile.mkdtemp(prefix="gpso-pg-"))
+    data = base / "data"
+    if os.geteuid() == 0:
+        shutil.chown(base, "postgres")
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    _run_as_postgres([initdb, "-D", str(data), "-U", "gpso", "--auth=trust"])
+    opts = f"-p {port} -k {base} -c listen_addresses=127.0.0.1"
+    start = [pg_ctl, "-D", str(data), "-o", opts, "-w", "-l", str(base / "log"), "start"]
+    _run_as_postgres(start)
+    try:
+        yield f"postgresql+psycopg://gpso@127.0.0.1:{port}/postgres"
+    finally:
+        _run_as_postgres([pg_ctl, "-D", str(data), "-m", "immediate", "stop"], check=False)
+        shutil.rmtree(base, ignore_errors=True)
+
+
+def test_jobs_on_postgresql(postgres_url: str, tmp_path: Path) -> None:
+    settings = Settings(data_dir=tmp_path / "data", workers=2, database_url=postgres_url)
+    with TestClient(create_app(settings)) as client:
+        assert {s["id"] for s in client.get("/api/scenarios").json()} >= {"triangle"}
+        job = client.post("/api/jobs", json={"scenario": small_triangle()}).json()
+        done = wait_for(client, job["id"])
+        assert done["status"] == "done", done["error"]
+        assert done["created_at"].endswith("Z") or "+00:00" in done["created_at"]
+        plan = Plan.model_validate_json(client.get(f"/api/jobs/{job['id']}/plan").content)
+        assert plan.feasible
+        slow = small_triangle(particles=60, iterations=3000)
+        victim = client.post("/api/jobs", json={"scenario": slow}).json()
+        client.post(f"/api/jobs/{victim['id']}/cancel")
+        assert wait_for(client, victim["id"])["status"] == "cancelled"
