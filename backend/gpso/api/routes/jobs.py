@@ -17,7 +17,7 @@ from gpso.api.errors import ApiError
 from gpso.api.routes.scenarios import checked, get_row
 from gpso.api.schemas import ErrorBody, JobCreate, JobList, JobPublic
 from gpso.jobs.store import FINISHED, EventRow, JobRow, Store
-from gpso.scenario import Scenario
+from gpso.scenario import Plan, Scenario
 from gpso.settings import Settings
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
@@ -158,7 +158,10 @@ def delete(job_id: str, store: StoreDep) -> Response:
     return Response(status_code=204)
 
 
-@router.get("/{job_id}/plan", responses=_ERRORS)
+@router.get(
+    "/{job_id}/plan",
+    responses={**_ERRORS, 200: {"model": Plan, "description": "plan.json (docs/plan-json.md)"}},
+)
 def get_plan(job_id: str, store: StoreDep) -> Response:
     """The plan.json of a finished job (the CLI's ``--out`` file, byte for byte)."""
     job = _job(store, job_id)
