@@ -1,4 +1,4 @@
-"""The ``gpso`` command: plan, serve, schema, bench.
+"""The ``gpso`` command: plan, serve, export, schema, bench.
 
 Errors in a scenario are printed as ``field: reason`` lines with exit code 2, never a traceback.
 """
@@ -159,6 +159,48 @@ def serve(
             console.print(f"[red]error[/red] {where}: {err['msg']}")
         raise typer.Exit(2) from None
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="info")
+
+
+@app.command()
+def export(
+    plan_file: Annotated[Path, typer.Argument(help="A plan.json (gpso plan --out).")],
+    fmt: Annotated[
+        Literal["plan", "wpl", "zip"], typer.Option("--format", help="File format.")
+    ] = "plan",
+    out_dir: Annotated[Path, typer.Option("--out", help="Folder for the files.")] = Path("."),
+    autopilot: Annotated[Literal["ardupilot", "px4"], typer.Option()] = "ardupilot",
+    altitude_frame: Annotated[Literal["relative", "terrain", "amsl"], typer.Option()] = (
+        "relative"
+    ),
+) -> None:
+    """Write each UAV's mission: QGroundControl .plan, QGC WPL 110 text, or a zip of both."""
+    from gpso.catalog import scenario_dir
+    from gpso.mission import MissionSettings, build_missions, to_qgc_plan, to_wpl, zip_missions
+
+    try:
+        plan = Plan.model_validate_json(plan_file.read_text())
+    except (OSError, ValueError) as e:
+        console.print(f"[red]error[/red] {plan_file}: {e}")
+        raise typer.Exit(2) from None
+    settings = MissionSettings(autopilot=autopilot, altitude_frame=altitude_frame)
+    missions = build_missions(plan, settings, base_dir=scenario_dir())
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for m in missions:
+        for w in m.warnings:
+            console.print(f"[yellow]warning[/yellow] {w}")
+    if fmt == "zip":
+        path = out_dir / f"{plan.scenario.name}-missions.zip"
+        path.write_bytes(zip_missions(missions, settings))
+        out.print(f"wrote {path}")
+        return
+    for m in missions:
+        if fmt == "plan":
+            path = out_dir / f"{m.uav_id}.plan"
+            path.write_text(json.dumps(to_qgc_plan(m, settings), indent=2))
+        else:
+            path = out_dir / f"{m.uav_id}.waypoints"
+            path.write_text(to_wpl(m))
+        out.print(f"wrote {path} ({len(m.items)} items)")
 
 
 @app.command()

@@ -1,0 +1,199 @@
+"""Mission items per UAV from a plan, and the files ground stations read (.plan, QGC WPL 110).
+
+Per UAV: (optionally) a take-off to the start's altitude, then for every leg the
+``MAV_CMD_DO_CHANGE_SPEED`` of that leg (Algorithm 4's ν_n(k)) followed by the
+``MAV_CMD_NAV_WAYPOINT`` it flies to. A DO item acts from where it stands in the mission, so the
+speed set after reaching waypoint k−1 holds on the leg to waypoint k. The mission ends with a
+hold, a landing or a return to launch. ArduPilot reads item 0 as home: the start is written there
+and the mission begins at 1; PX4 has no home item. Speeds outside the vehicle's limits are
+clamped, with a warning naming the UAV and the segment.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import zipfile
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, Field
+from pymavlink.dialects.v20 import common as mavlink
+
+from gpso.geo import altitudes, local_frame
+from gpso.scenario import Plan
+from gpso.terrain import DemFolders
+
+__all__ = [
+    "Mission",
+    "MissionItem",
+    "MissionSettings",
+    "build_missions",
+    "to_qgc_plan",
+    "to_wpl",
+    "zip_missions",
+]
+
+_FRAMES = {
+    "relative": mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+    "terrain": mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
+    "amsl": mavlink.MAV_FRAME_GLOBAL_INT,
+}
+_END = {
+    "hold": mavlink.MAV_CMD_NAV_LOITER_UNLIM,
+    "land": mavlink.MAV_CMD_NAV_LAND,
+    "rtl": mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH,
+}
+#: QGroundControl's firmwareType values (MAV_AUTOPILOT).
+_FIRMWARE = {"ardupilot": mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, "px4": mavlink.MAV_AUTOPILOT_PX4}
+
+
+class MissionSettings(BaseModel):
+    """How plans become missions; the defaults suit ArduCopter as in the paper's experiment."""
+
+    autopilot: Literal["ardupilot", "px4"] = "ardupilot"
+    altitude_frame: Literal["relative", "terrain", "amsl"] = Field(
+        "relative", description="relative: above the UAV's start; terrain: AGL; amsl."
+    )
+    takeoff: bool = True
+    acceptance_radius_m: float = Field(1.0, gt=0.0, le=100.0)
+    hold_s: float = Field(0.0, ge=0.0, le=3600.0)
+    end: Literal["hold", "land", "rtl"] = "land"
+    min_speed_mps: float = Field(0.2, ge=0.0, le=50.0)
+    max_speed_mps: float = Field(15.0, gt=0.0, le=100.0)
+
+
+class MissionItem(BaseModel):
+    """One MAVLink mission item (MISSION_ITEM_INT semantics, degrees before scaling)."""
+
+    seq: int
+    frame: int
+    command: int
+    current: int = 0
+    autocontinue: int = 1
+    param1: float = 0.0
+    param2: float = 0.0
+    param3: float = 0.0
+    param4: float = 0.0
+    lat_deg: float = 0.0
+    lon_deg: float = 0.0
+    alt_m: float = 0.0
+
+
+class Mission(BaseModel):
+    """One UAV's mission: home, items, warnings."""
+
+    uav_id: str
+    home: tuple[float, float, float] = Field(description="Start: lat, lon, alt AMSL.")
+    items: list[MissionItem]
+    warnings: list[str] = Field(default_factory=list)
+
+
+def _item(seq: int, frame: int, command: int, *params: float, **pos: float) -> MissionItem:
+    p = [*params, 0.0, 0.0, 0.0, 0.0][:4]
+    return MissionItem(seq=seq, frame=frame, command=command, param1=p[0], param2=p[1],
+                       param3=p[2], param4=p[3], **pos)  # fmt: skip
+
+
+def build_missions(
+    plan: Plan, settings: MissionSettings | None = None, base_dir: DemFolders = None
+) -> list[Mission]:
+    """Every UAV's mission from the plan, in its UAV order."""
+    settings = settings or MissionSettings()
+    frame = local_frame(plan.scenario, base_dir)
+    alt_frame = _FRAMES[settings.altitude_frame]
+    missions = []
+    for u in plan.uavs:
+        pts = np.asarray(u.waypoints, dtype=np.float64)
+        ground = np.asarray(u.ground, dtype=np.float64)
+        lat, lon = frame.geodetic(pts[:, 0], pts[:, 1])
+        alt = altitudes(pts[:, 2], ground, float(ground[0]), settings.altitude_frame)
+        warnings: list[str] = []
+        items: list[MissionItem] = []
+        seq = 0
+        if settings.autopilot == "ardupilot":  # item 0 is home (absolute altitude)
+            home = _item(0, mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_CMD_NAV_WAYPOINT,
+                         lat_deg=lat[0], lon_deg=lon[0], alt_m=ground[0] + pts[0, 2])  # fmt: skip
+            home.current = 1
+            items.append(home)
+            seq = 1
+        first = mavlink.MAV_CMD_NAV_TAKEOFF if settings.takeoff else mavlink.MAV_CMD_NAV_WAYPOINT
+        items.append(_item(seq, alt_frame, first, lat_deg=lat[0], lon_deg=lon[0], alt_m=alt[0]))
+        seq += 1
+        for k, speed in enumerate(u.segment_speeds):
+            clamped = min(max(speed, settings.min_speed_mps), settings.max_speed_mps)
+            if clamped != speed and speed > 0.0:
+                warnings.append(
+                    f"{u.id}: segment {k} speed {speed:.2f} m/s clamped to {clamped:.2f} m/s"
+                )
+            items.append(_item(seq, alt_frame, mavlink.MAV_CMD_DO_CHANGE_SPEED, 1.0, clamped, -1.0))
+            items.append(
+                _item(seq + 1, alt_frame, mavlink.MAV_CMD_NAV_WAYPOINT, settings.hold_s,
+                      settings.acceptance_radius_m, 0.0, float("nan"), lat_deg=lat[k + 1],
+                      lon_deg=lon[k + 1], alt_m=alt[k + 1])
+            )  # fmt: skip
+            seq += 2
+        end = _END[settings.end]
+        items.append(_item(seq, alt_frame, end, lat_deg=lat[-1], lon_deg=lon[-1], alt_m=alt[-1]))
+        start = (float(lat[0]), float(lon[0]), float(ground[0] + pts[0, 2]))
+        missions.append(Mission(uav_id=u.id, home=start, items=items, warnings=warnings))
+    return missions
+
+
+def _mission_items(mission: Mission, settings: MissionSettings) -> list[MissionItem]:
+    """The items without ArduPilot's home item (a .plan carries home separately)."""
+    return mission.items[1:] if settings.autopilot == "ardupilot" else mission.items
+
+
+def to_qgc_plan(mission: Mission, settings: MissionSettings | None = None) -> dict[str, Any]:
+    """A QGroundControl ``.plan`` document (JSON) for one UAV."""
+    settings = settings or MissionSettings()
+    items = []
+    for n, it in enumerate(_mission_items(mission, settings), start=1):
+        params = [it.param1, it.param2, it.param3, it.param4, it.lat_deg, it.lon_deg, it.alt_m]
+        if it.command == mavlink.MAV_CMD_DO_CHANGE_SPEED:
+            params[4:] = [0.0, 0.0, 0.0]
+        items.append({
+            "type": "SimpleItem", "autoContinue": bool(it.autocontinue), "command": it.command,
+            "doJumpId": n, "frame": it.frame,
+            "params": [None if p != p else p for p in params],  # NaN (unset yaw) → null
+        })  # fmt: skip
+    return {
+        "fileType": "Plan",
+        "version": 1,
+        "groundStation": "gpso-gcs",
+        "mission": {
+            "version": 2,
+            "firmwareType": _FIRMWARE[settings.autopilot],
+            "vehicleType": mavlink.MAV_TYPE_QUADROTOR,
+            "cruiseSpeed": settings.max_speed_mps,
+            "hoverSpeed": settings.max_speed_mps,
+            "plannedHomePosition": list(mission.home),
+            "items": items,
+        },
+        "geoFence": {"circles": [], "polygons": [], "version": 2},
+        "rallyPoints": {"points": [], "version": 2},
+    }
+
+
+def to_wpl(mission: Mission) -> str:
+    """The mission as ``QGC WPL 110`` text (the format of ArduPilot's ground stations)."""
+    lines = ["QGC WPL 110"]
+    for it in mission.items:
+        p4 = 0.0 if it.param4 != it.param4 else it.param4  # NaN is not a valid WPL number
+        lines.append("\t".join([
+            str(it.seq), str(it.current), str(it.frame), str(it.command),
+            *(f"{v:.8f}" for v in (it.param1, it.param2, it.param3, p4)),
+            f"{it.lat_deg:.8f}", f"{it.lon_deg:.8f}", f"{it.alt_m:.6f}", str(it.autocontinue),
+        ]))  # fmt: skip
+    return "\n".join(lines) + "\n"
+
+
+def zip_missions(missions: list[Mission], settings: MissionSettings | None = None) -> bytes:
+    """All drones' missions, as ``<uav>.plan`` and ``<uav>.waypoints`` in one zip."""
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as z:
+        for m in missions:
+            z.writestr(f"{m.uav_id}.plan", json.dumps(to_qgc_plan(m, settings), indent=2))
+            z.writestr(f"{m.uav_id}.waypoints", to_wpl(m))
+    return buf.getvalue()

@@ -1,0 +1,127 @@
+"""Mission items from a plan, and the files independent readers load."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pymavlink import mavwp
+from pymavlink.dialects.v20 import common as mavlink
+
+from gpso.geo import local_frame
+from gpso.mission import MissionSettings, build_missions, to_qgc_plan, to_wpl, zip_missions
+from gpso.planner import plan
+from gpso.scenario import Plan, Scenario
+
+GPSO = shutil.which("gpso") or str(Path(__file__).resolve().parents[1] / ".venv/bin/gpso")
+
+
+@pytest.fixture(scope="module")
+def triangle_plan() -> Plan:
+    from gpso.catalog import load_scenario
+    from tests.conftest import small_budget
+
+    return plan(small_budget(load_scenario("triangle")[0], 10, 6), seed=1)
+
+
+def test_ardupilot_mission_layout(triangle_plan: Plan) -> None:
+    missions = build_missions(triangle_plan)
+    assert [m.uav_id for m in missions] == ["leader", "f1", "f2"]
+    m, u = missions[0], triangle_plan.uavs[0]
+    K = triangle_plan.scenario.waypoints
+    cmds = [it.command for it in m.items]
+    assert cmds[0] == mavlink.MAV_CMD_NAV_WAYPOINT and m.items[0].current == 1  # home
+    assert cmds[1] == mavlink.MAV_CMD_NAV_TAKEOFF
+    legs = cmds[2:-1]
+    assert legs == [mavlink.MAV_CMD_DO_CHANGE_SPEED, mavlink.MAV_CMD_NAV_WAYPOINT] * (K + 1)
+    assert cmds[-1] == mavlink.MAV_CMD_NAV_LAND
+    assert [it.seq for it in m.items] == list(range(len(m.items)))
+    speeds = [it.param2 for it in m.items if it.command == mavlink.MAV_CMD_DO_CHANGE_SPEED]
+    np.testing.assert_allclose(speeds, np.clip(u.segment_speeds, 0.2, 15.0))
+    nav = [it for it in m.items[2:] if it.command == mavlink.MAV_CMD_NAV_WAYPOINT]
+    frame = local_frame(triangle_plan.scenario)
+    pts = np.array(u.waypoints)
+    lat, lon = frame.geodetic(pts[1:, 0], pts[1:, 1])
+    np.testing.assert_allclose([it.lat_deg for it in nav], lat, atol=1e-9)
+    np.testing.assert_allclose([it.lon_deg for it in nav], lon, atol=1e-9)
+    np.testing.assert_allclose([it.alt_m for it in nav], pts[1:, 2], atol=1e-9)  # flat: AGL
+    assert all(it.frame == mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT for it in m.items[1:])
+
+
+def test_px4_has_no_home_item_and_amsl_frame(triangle_plan: Plan) -> None:
+    s = MissionSettings(autopilot="px4", altitude_frame="amsl", takeoff=False, end="rtl")
+    m = build_missions(triangle_plan, s)[1]
+    assert m.items[0].seq == 0 and m.items[0].command == mavlink.MAV_CMD_NAV_WAYPOINT
+    assert m.items[-1].command == mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH
+    assert all(it.frame == mavlink.MAV_FRAME_GLOBAL_INT for it in m.items)
+
+
+def test_speeds_are_clamped_with_a_warning_naming_the_segment(triangle_plan: Plan) -> None:
+    m = build_missions(triangle_plan, MissionSettings(max_speed_mps=0.5))[0]
+    assert m.warnings
+    assert m.warnings[0].startswith("leader: segment 0 speed")
+    assert "clamped to 0.50 m/s" in m.warnings[0]
+
+
+def test_wpl_loads_in_pymavlink(triangle_plan: Plan, tmp_path: Path) -> None:
+    m = build_missions(triangle_plan)[2]
+    path = tmp_path / "f2.waypoints"
+    path.write_text(to_wpl(m))
+    loader = mavwp.MAVWPLoader()
+    assert loader.load(str(path)) == len(m.items)
+    for n, it in enumerate(m.items):
+        w = loader.wp(n)
+        assert (w.seq, w.frame, w.command) == (it.seq, it.frame, it.command)
+        assert w.x == pytest.approx(it.lat_deg, abs=1e-8)
+        assert w.y == pytest.approx(it.lon_deg, abs=1e-8)
+        assert w.z == pytest.approx(it.alt_m, abs=1e-6)
+        assert w.param2 == pytest.approx(it.param2, abs=1e-8)
+
+
+def test_qgc_plan_has_the_documented_fields(triangle_plan: Plan) -> None:
+    m = build_missions(triangle_plan)[0]
+    doc = json.loads(json.dumps(to_qgc_plan(m)))
+    assert (doc["fileType"], doc["version"]) == ("Plan", 1)
+    mission = doc["mission"]
+    assert mission["version"] == 2
+    assert mission["firmwareType"] == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
+    assert mission["plannedHomePosition"] == pytest.approx(list(m.home))
+    assert len(mission["items"]) == len(m.items) - 1  # home travels as plannedHomePosition
+    for n, item in enumerate(mission["items"], start=1):
+        assert item["type"] == "SimpleItem" and item["doJumpId"] == n
+        assert len(item["params"]) == 7 and isinstance(item["autoContinue"], bool)
+        assert {"command", "frame"} <= set(item)
+    assert doc["geoFence"]["version"] == 2 and doc["rallyPoints"]["version"] == 2
+
+
+def test_zip_and_cli_export(triangle_plan: Plan, tmp_path: Path) -> None:
+    import io
+    import zipfile
+
+    names = zipfile.ZipFile(io.BytesIO(zip_missions(build_missions(triangle_plan)))).namelist()
+    assert sorted(names) == sorted(
+        [f"{u}.{e}" for u in ("leader", "f1", "f2") for e in ("plan", "waypoints")]
+    )
+    plan_file = tmp_path / "p.json"
+    plan_file.write_text(triangle_plan.model_dump_json())
+    r = subprocess.run([GPSO, "export", str(plan_file), "--format", "wpl", "--out",
+                        str(tmp_path / "out")], capture_output=True, text=True)  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [
+        "f1.waypoints", "f2.waypoints", "leader.waypoints"]  # fmt: skip
+
+
+def test_scenario_in_pixel_units_has_no_geographic_frame() -> None:
+    from gpso.catalog import load_scenario
+
+    try:
+        sc, base = load_scenario("spso-christmas")
+    except ValueError:
+        pytest.skip("the Christmas Island DEM is absent")
+    with pytest.raises(ValueError, match="pixel units"):
+        local_frame(sc, base)
+    assert isinstance(sc, Scenario)
