@@ -1,4 +1,4 @@
-"""The ``gpso`` command: plan, serve, export, schema, bench.
+"""The ``gpso`` command: plan, serve, export, upload, schema, bench.
 
 Errors in a scenario are printed as ``field: reason`` lines with exit code 2, never a traceback.
 """
@@ -201,6 +201,77 @@ def export(
             path = out_dir / f"{m.uav_id}.waypoints"
             path.write_text(to_wpl(m))
         out.print(f"wrote {path} ({len(m.items)} items)")
+
+
+@app.command()
+def upload(
+    plan_file: Annotated[Path, typer.Argument(help="A plan.json (gpso plan --out).")],
+    vehicle: Annotated[
+        list[str], typer.Option(help="UAV=CONNECTION@SYSID, e.g. leader=udpout:127.0.0.1:14551@1")
+    ],
+    dry_run: Annotated[bool, typer.Option(help="Print the items; send nothing.")] = False,
+    autopilot: Annotated[Literal["ardupilot", "px4"], typer.Option()] = "ardupilot",
+    heartbeat_timeout: Annotated[float, typer.Option(help="Seconds to wait for a vehicle.")] = 5.0,
+) -> None:
+    """Upload every UAV's mission to its vehicle at once, and verify it by reading it back."""
+    from rich.live import Live
+
+    from gpso.catalog import scenario_dir
+    from gpso.mavlink import Timeouts, Vehicle, preflight, upload_all
+    from gpso.mission import MissionSettings, build_missions
+
+    try:
+        plan = Plan.model_validate_json(plan_file.read_text())
+        vehicles = [Vehicle.parse(v) for v in vehicle]
+    except (OSError, ValueError) as e:
+        console.print(f"[red]error[/red] {e}")
+        raise typer.Exit(2) from None
+    problems = preflight(plan, vehicles)
+    if problems:
+        for p in problems:
+            console.print(f"[red]refused[/red] {p}")
+        raise typer.Exit(2)
+    missions = build_missions(plan, MissionSettings(autopilot=autopilot), base_dir=scenario_dir())
+    if dry_run:
+        for m in missions:
+            t = Table(title=f"{m.uav_id}: {len(m.items)} items")
+            for col in ("seq", "frame", "command", "p1", "p2", "lat", "lon", "alt"):
+                t.add_column(col, justify="right")
+            for it in m.items:
+                t.add_row(str(it.seq), str(it.frame), str(it.command), f"{it.param1:g}",
+                          f"{it.param2:.3f}", f"{it.lat_deg:.7f}", f"{it.lon_deg:.7f}",
+                          f"{it.alt_m:.2f}")  # fmt: skip
+            out.print(t)
+        return
+    state = {v.uav_id: (0, len(next(m for m in missions if m.uav_id == v.uav_id).items), "…")
+             for v in vehicles}  # fmt: skip
+
+    def table() -> Table:
+        t = Table(title="Upload to the fleet")
+        for col in ("UAV", "items", "status"):
+            t.add_column(col)
+        for uav, (sent, total, status) in state.items():
+            t.add_row(uav, f"{sent}/{total}", status)
+        return t
+
+    with Live(table(), console=out, refresh_per_second=8) as live:
+
+        def progress(uav: str, sent: int, total: int) -> None:
+            state[uav] = (sent, total, "uploading")
+            live.update(table())
+
+        results = upload_all(vehicles, missions, timeouts=Timeouts(heartbeat_s=heartbeat_timeout),
+                             progress=progress)  # fmt: skip
+        for r in results:
+            label = {"verified": "[green]verified[/green]", "failed": "[red]failed[/red]",
+                     "unknown": "[yellow]unknown[/yellow]"}[r.status]  # fmt: skip
+            state[r.uav_id] = (r.sent, r.total, f"{label} {r.message}".strip())
+        live.update(table())
+    for r in results:
+        for w in r.warnings:
+            console.print(f"[yellow]warning[/yellow] {w}")
+    if any(r.status != "verified" for r in results):
+        raise typer.Exit(1)
 
 
 @app.command()

@@ -33,7 +33,7 @@ __all__ = ["Cancelled", "GameResult", "OuterProgress", "best_response", "solve_g
 Array = npt.NDArray[np.float64]
 
 
-class Cancelled(Exception):  # noqa: N818 - a control-flow signal, not an error
+class Cancelled(Exception):
     """Raised when the progress callback asks to stop; carries the partial result (None for a
     multi-trial run)."""
 
@@ -283,7 +283,7 @@ def _observe(
         out.follower_history.append(out.follower_history[-1].copy())
 
 
-class _Stop(Exception):  # noqa: N818 - internal control flow
+class _Stop(Exception):
     def __init__(self, outcome: _Outcome) -> None:
         self.outcome = outcome
 

@@ -1,0 +1,210 @@
+"""Uploads through gpso.mavlink to real vehicle-side peers (MAVSDK's mission server) on loopback,
+and the protocol's error paths with a scripted link."""
+
+from __future__ import annotations
+
+import json
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+from pymavlink.dialects.v20 import common as mavlink
+
+from gpso.catalog import load_scenario
+from gpso.mavlink import (
+    Rejected,
+    Timeouts,
+    Vehicle,
+    _send_items,
+    preflight,
+    upload_all,
+)
+from gpso.mission import Mission, build_missions
+from gpso.planner import plan
+from gpso.scenario import Plan
+from tests.conftest import REPO, small_budget
+
+FAST = Timeouts(heartbeat_s=3.0, reply_s=0.4, retries=3)
+
+
+def _free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+class Peer:
+    """A MAVSDK autopilot (system ``sysid``) listening on a loopback UDP port."""
+
+    def __init__(self, sysid: int, out: Path) -> None:
+        self.sysid, self.out, self.port = sysid, out, _free_udp_port()
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "tests.mavlink.vehicle", str(self.port), str(sysid), str(out)],
+            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, cwd=REPO,
+        )  # fmt: skip
+        assert self.proc.stdout is not None
+        assert self.proc.stdout.readline().strip() == b"ready"
+
+    def vehicle(self, uav_id: str) -> Vehicle:
+        return Vehicle(uav_id, f"udpout:127.0.0.1:{self.port}", self.sysid)
+
+    def received(self) -> list[dict[str, Any]]:
+        if not self.out.exists():
+            return []
+        return [json.loads(line)["items"] for line in self.out.read_text().splitlines()]
+
+    def stop(self) -> None:
+        self.proc.kill()
+        self.proc.wait(timeout=10)
+
+
+@pytest.fixture(scope="module")
+def triangle_plan() -> Plan:
+    return plan(small_budget(load_scenario("triangle")[0], 10, 6), seed=2)
+
+
+@pytest.fixture
+def peers(tmp_path: Path) -> Iterator[list[Peer]]:
+    ps = [Peer(n, tmp_path / f"vehicle{n}.jsonl") for n in (1, 2, 3)]
+    yield ps
+    for p in ps:
+        p.stop()
+
+
+def _check_received(items: list[dict[str, Any]], mission: Mission) -> None:
+    assert len(items) == len(mission.items)
+    for got, want in zip(items, mission.items, strict=True):
+        assert (got["seq"], got["command"], got["frame"]) == (want.seq, want.command, want.frame)
+        assert got["x"] == round(want.lat_deg * 1e7) and got["y"] == round(want.lon_deg * 1e7)
+        assert got["z"] == pytest.approx(want.alt_m, abs=0.01)
+        if want.command == mavlink.MAV_CMD_DO_CHANGE_SPEED:
+            assert got["param2"] == pytest.approx(want.param2, abs=1e-5)
+
+
+def test_three_vehicles_receive_their_missions_concurrently(
+    peers: list[Peer], triangle_plan: Plan
+) -> None:
+    missions = build_missions(triangle_plan)
+    vehicles = [p.vehicle(m.uav_id) for p, m in zip(peers, missions, strict=True)]
+    progress: dict[str, int] = {}
+
+    def record(uav: str, sent: int, _total: int) -> None:
+        progress[uav] = sent
+
+    results = upload_all(vehicles, missions, timeouts=FAST, progress=record)
+    assert [r.status for r in results] == ["verified"] * 3, [r.message for r in results]
+    assert progress == {m.uav_id: len(m.items) for m in missions}
+    for peer, mission in zip(peers, missions, strict=True):
+        (items,) = peer.received()
+        _check_received(items, mission)
+    # The speeds the vehicles hold are Algorithm 4's, leg by leg.
+    speeds = [i["param2"] for i in peers[0].received()[0] if i["command"] == 178]
+    assert speeds == pytest.approx(
+        [min(max(v, 0.2), 15.0) for v in triangle_plan.uavs[0].segment_speeds], abs=1e-5
+    )
+
+
+def test_no_vehicle_on_a_port_times_out_and_the_others_are_verified(
+    peers: list[Peer], triangle_plan: Plan
+) -> None:
+    missions = build_missions(triangle_plan)
+    silent = Vehicle("f2", f"udpout:127.0.0.1:{_free_udp_port()}", 9)
+    vehicles = [peers[0].vehicle("leader"), peers[1].vehicle("f1"), silent]
+    started = time.monotonic()
+    results = upload_all(vehicles, missions, timeouts=FAST)
+    assert [r.status for r in results] == ["verified", "verified", "failed"]
+    assert "no heartbeat from system 9" in results[2].message
+    assert time.monotonic() - started < 60  # bounded by the timeouts, never hangs
+
+
+def test_vehicle_killed_mid_upload_reports_an_unknown_state(
+    peers: list[Peer], triangle_plan: Plan
+) -> None:
+    missions = build_missions(triangle_plan)
+    vehicles = [p.vehicle(m.uav_id) for p, m in zip(peers, missions, strict=True)]
+
+    def kill_f1(uav: str, sent: int, _total: int) -> None:
+        if uav == "f1" and sent == 5 and peers[1].proc.poll() is None:
+            peers[1].proc.kill()
+
+    results = upload_all(vehicles, missions, timeouts=FAST, progress=kill_f1)
+    assert results[0].status == "verified" and results[2].status == "verified"
+    assert results[1].status == "unknown"
+    assert "vehicle mission state unknown" in results[1].message
+
+
+class _ScriptedLink:
+    """A link that answers from a script: for the protocol's NACK and retry paths."""
+
+    def __init__(self, replies: list[Any]) -> None:
+        self.vehicle = Vehicle("x", "scripted", 1)
+        self.replies, self.sent = replies, []
+
+    def send(self, name: str, *args: Any) -> None:
+        self.sent.append(name)
+
+    def recv(self, types: list[str], timeout: float) -> Any:
+        return self.replies.pop(0) if self.replies else None
+
+
+class _Msg:
+    def __init__(self, kind: str, **fields: Any) -> None:
+        self.kind, self.__dict__ = kind, {**fields, "kind": kind}
+
+    def get_type(self) -> str:
+        return self.kind
+
+
+def test_a_nack_is_reported_by_name(triangle_plan: Plan) -> None:
+    mission = build_missions(triangle_plan)[0]
+    link = _ScriptedLink([_Msg("MISSION_REQUEST_INT", seq=0),
+                          _Msg("MISSION_ACK", type=mavlink.MAV_MISSION_NO_SPACE)])  # fmt: skip
+    with pytest.raises(Rejected, match="vehicle rejected the mission: no space") as info:
+        _send_items(link, mission.items, FAST, lambda s, n: None)  # type: ignore[arg-type]
+    assert info.value.partial  # item 0 had been accepted
+
+
+def test_a_lost_count_is_sent_again(triangle_plan: Plan) -> None:
+    mission = build_missions(triangle_plan)[0]
+    n = len(mission.items)
+    script = [None, *[_Msg("MISSION_REQUEST_INT", seq=i) for i in range(n)],
+              _Msg("MISSION_ACK", type=mavlink.MAV_MISSION_ACCEPTED)]  # fmt: skip
+    link = _ScriptedLink(script)
+    assert _send_items(link, mission.items, FAST, lambda s, k: None) == n  # type: ignore[arg-type]
+    assert link.sent[:2] == ["mission_count", "mission_count"]
+
+
+def test_preflight_refuses_what_must_not_fly(triangle_plan: Plan) -> None:
+    v = [Vehicle("leader", "udpout:127.0.0.1:1", 1), Vehicle("f1", "udpout:127.0.0.1:2", 1)]
+    problems = preflight(triangle_plan, v)
+    assert "no vehicle given for UAV(s) f2" in problems
+    assert "each vehicle needs its own system id" in problems
+    infeasible = triangle_plan.model_copy(update={"feasible": False})
+    assert preflight(infeasible, v)[0].startswith("the plan is infeasible")
+
+
+def test_cli_upload_prints_a_verified_table(
+    peers: list[Peer], triangle_plan: Plan, tmp_path: Path
+) -> None:
+    import shutil
+
+    gpso = shutil.which("gpso") or str(REPO / ".venv/bin/gpso")
+    plan_file = tmp_path / "p.json"
+    plan_file.write_text(triangle_plan.model_dump_json())
+    args = [f"--vehicle={uav}=udpout:127.0.0.1:{p.port}@{p.sysid}"
+            for uav, p in zip(("leader", "f1", "f2"), peers, strict=True)]  # fmt: skip
+    dry = subprocess.run([gpso, "upload", str(plan_file), *args, "--dry-run"],
+                         capture_output=True, text=True)  # fmt: skip
+    assert dry.returncode == 0 and "leader: 25 items" in dry.stdout
+    assert not any(p.received() for p in peers)  # a dry run sends nothing
+    r = subprocess.run([gpso, "upload", str(plan_file), *args], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert r.stdout.count("verified") >= 3
+    refused = subprocess.run([gpso, "upload", str(plan_file), args[0]], capture_output=True,
+                             text=True)  # fmt: skip
+    assert refused.returncode == 2 and "no vehicle given for UAV(s) f1, f2" in refused.stderr
