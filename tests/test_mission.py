@@ -125,3 +125,16 @@ def test_scenario_in_pixel_units_has_no_geographic_frame() -> None:
     with pytest.raises(ValueError, match="pixel units"):
         local_frame(sc, base)
     assert isinstance(sc, Scenario)
+
+
+def test_docs_examples_are_what_export_writes_today() -> None:
+    """Golden files: the park-triangle missions under docs/examples/ are reproducible."""
+    from tests.conftest import REPO
+
+    folder = REPO / "docs/examples/park-triangle"
+    park = Plan.model_validate_json((folder / "plan.json").read_text())
+    for m in build_missions(park):
+        assert (folder / f"{m.uav_id}.waypoints").read_text() == to_wpl(m)
+        assert json.loads((folder / f"{m.uav_id}.plan").read_text()) == json.loads(
+            json.dumps(to_qgc_plan(m))
+        )

@@ -11,7 +11,7 @@ from fastapi.responses import JSONResponse
 
 from gpso import __version__
 from gpso.api.errors import install_error_handlers, problems_response
-from gpso.api.routes import comparisons, dems, jobs, meta, scenarios
+from gpso.api.routes import comparisons, dems, jobs, meta, missions, scenarios
 from gpso.api.routes.scenarios import dem_folders
 from gpso.catalog import bundled_scenarios, load_scenario
 from gpso.jobs.runner import DaskRunner, LocalRunner, Runner
@@ -50,6 +50,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         else:
             runner = LocalRunner(store, settings.workers, dem_folders(settings))
         app.state.settings, app.state.store, app.state.runner = settings, store, runner
+        app.state.uploads = {}
         runner.start()
         try:
             yield
@@ -78,7 +79,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             )
         return await call_next(request)
 
-    for router in (meta.router, scenarios.router, dems.router, jobs.router, comparisons.router):
+    routers = (meta.router, scenarios.router, dems.router, jobs.router, comparisons.router,
+               missions.router)  # fmt: skip
+    for router in routers:
         app.include_router(router, prefix="/api")
 
     @app.get("/", include_in_schema=False)
