@@ -148,3 +148,14 @@ def test_comparison_runs_gpso_rigid_and_independent_on_one_scenario(client: Test
     assert set(rows["gpso"]["length_m"]) == {"leader", "f1", "f2"}
     assert all(row["algorithm"] == a and row["evaluations"] > 0 for a, row in rows.items())
     assert client.get("/api/comparisons/nope").status_code == 404
+
+
+def test_jobs_start_in_submission_order(tmp_path: object) -> None:
+    settings = Settings(data_dir=tmp_path / "d", workers=1)  # type: ignore[operator]
+    with TestClient(create_app(settings)) as client:
+        ids = [client.post("/api/jobs", json={"scenario": small_triangle(6, 3), "seed": n})
+               .json()["id"] for n in range(4)]  # fmt: skip
+        jobs = [wait_for(client, i) for i in ids]
+        started = [j["started_at"] for j in jobs]
+        assert started == sorted(started)  # FIFO
+        assert all(j["status"] == "done" for j in jobs)
