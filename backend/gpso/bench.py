@@ -34,7 +34,7 @@ from gpso.catalog import load_scenario
 from gpso.jit import kernel
 from gpso.planner import apply_preset, plan
 from gpso.planner.game import best_response
-from gpso.planner.kernels.nash import score_swarm
+from gpso.planner.kernels.nash import score_swarm, scratch
 from gpso.planner.kernels.trig import atan2, sincos
 from gpso.planner.problem import build_problem
 from gpso.scenario import Plan, SwarmSettings
@@ -126,9 +126,10 @@ def bench_eval_rate(particles: int = 150, iterations: int = 100) -> Section:
 
     def evaluate_only() -> None:
         cost = np.empty(particles)
+        work = scratch(P, particles)
         pos = np.repeat(ref[:, None], particles, axis=1)
         for _ in range(iterations):
-            score_swarm(P, u, pos, pts, gnd, cost)
+            score_swarm(P, u, pos, pts, gnd, cost, work)
 
     n_evals = particles * (iterations + 1) + 1
     previous = numba.get_num_threads()

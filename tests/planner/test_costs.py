@@ -48,7 +48,7 @@ def point_segment_distance(
     cand = np.zeros((4, 2, 1))
     cand[0, :, 0], cand[1, :, 0] = (ax, bx), (ay, by)
     out = np.empty((1, 1, 1))
-    obstacle_distances(np.array([[cx, cy, 1.0]]), cand, out)
+    obstacle_distances(np.array([[cx, cy, 1.0]]), cand, out, np.empty(8))
     return float(out[0, 0, 0])
 
 

@@ -22,7 +22,7 @@ import numpy as np
 import numpy.typing as npt
 
 from gpso.planner.kernels.costs import uav_cost
-from gpso.planner.kernels.nash import nash_batch, score_swarm
+from gpso.planner.kernels.nash import nash_batch, score_swarm, scratch
 from gpso.planner.kernels.rng import stream_seed
 from gpso.planner.kernels.swarm import swarm_init, swarm_step, update_personal
 from gpso.planner.problem import Problem, swarm_settings_array
@@ -194,13 +194,14 @@ def _play(
     swarm_keys = [stream_seed(seed, 1, f) for f in range(F)]
     game_keys = [stream_seed(seed, 2, f) for f in range(F)]
     cost = np.empty(N)
+    work = scratch(prob.arrays, N)
     last_warm: list[Array | None] = [None] * F
 
     def score(f: int, t: int) -> None:
         u = int(players[f])
         if _is_leaf(prob, u):
             pts, gnd = prob.decode_all(ref)
-            score_swarm(prob.arrays, u, pos[f], pts, gnd, cost)
+            score_swarm(prob.arrays, u, pos[f], pts, gnd, cost, work)
             out.evaluations += N
             return
         candidates = np.ascontiguousarray(pos[f].T)

@@ -41,7 +41,7 @@ def min_obstacle_clearance(scenario: Scenario, pts: Array) -> float | None:
     cand[0], cand[1] = pts[..., 0].T, pts[..., 1].T
     obstacles = np.array([(o.x, o.y, o.radius_m) for o in scenario.obstacles])
     dist = np.empty((len(obstacles), pts.shape[1] - 1, pts.shape[0]))
-    obstacle_distances(obstacles, cand, dist)
+    obstacle_distances(obstacles, cand, dist, np.empty(3 * pts.shape[1] * pts.shape[0]))
     body = np.array([u.body_radius_m for u in scenario.uavs])
     gap = dist - obstacles[:, 2][:, None, None] - body[None, None, :]
     return float(gap.min())

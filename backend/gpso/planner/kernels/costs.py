@@ -17,7 +17,15 @@ INF = np.inf
 
 
 @kernel
-def obstacle_distances(obstacles, cand, out):
+def work_size(K, N, T):
+    """Scratch floats ``cost_batch`` needs for N candidates of K waypoints and T cylinders."""
+    K1 = K + 1
+    per_term = max(2, 2 * K1 + 1 + T * K1, 7 * K1 + 4)
+    return (5 + per_term) * N
+
+
+@kernel
+def obstacle_distances(obstacles, cand, out, work):
     """Eq. 8 for every segment of every candidate: ``out`` (T, K+1, N) the distance from each
     cylinder's centre C to the horizontal projection of segment p_k p_{k+1}: the perpendicular
     distance when its foot falls inside the segment (𝒜 ≥ 0), else the nearer end point;
@@ -25,14 +33,15 @@ def obstacle_distances(obstacles, cand, out):
     T = obstacles.shape[0]
     K1 = cand.shape[1] - 1
     N = cand.shape[2]
-    seg2 = np.empty((K1, N))
+    seg2 = work[: K1 * N].reshape((K1, N))
     for k in range(K1):
         for i in range(N):
             seg2[k, i] = (cand[0, k + 1, i] - cand[0, k, i]) ** 2 + (
                 cand[1, k + 1, i] - cand[1, k, i]
             ) ** 2
     # Squared distances throughout, one square root per segment at the end.
-    to_point2 = np.empty((K1 + 1, N))  # ‖C − p_k‖² for every waypoint, shared by two segments
+    # ‖C − p_k‖² for every waypoint, shared by two segments
+    to_point2 = work[K1 * N : (2 * K1 + 1) * N].reshape((K1 + 1, N))
     for t in range(T):
         cx = obstacles[t, 0]
         cy = obstacles[t, 1]
@@ -56,7 +65,7 @@ def obstacle_distances(obstacles, cand, out):
 
 
 @kernel
-def _j1_formation(P, n, cand, pts, gnd, out):
+def _j1_formation(P, n, cand, pts, gnd, out, work):
     """Eq. 2-6: Σ_k Σ_e μ^(n)_e ‖(P_a(k) − P_b(k)) − (P_ar − P_br)‖², k = 1..K; ∞ if at some
     waypoint UAV n's nearest neighbour (true 3-D distance) is ≤ d_s + 2 r_n."""
     S = pts.shape[0]
@@ -64,8 +73,10 @@ def _j1_formation(P, n, cand, pts, gnd, out):
     N = cand.shape[2]
     d_min = P.params[0] + 2.0 * P.rbody[n]
     d2 = d_min * d_min
-    hit = np.zeros(N)
-    acc = np.zeros(N)
+    hit = work[:N]
+    acc = work[N : 2 * N]
+    hit[:] = 0.0
+    acc[:] = 0.0
     for k in range(1, K + 1):
         for m in range(S):
             if m == n:
@@ -125,14 +136,14 @@ def _j2_length(cand, out):
 
 
 @kernel
-def _j3_threat(P, n, cand, out):
+def _j3_threat(P, n, cand, out, work):
     """Eq. 8-9 over all K+1 segments and all cylinders: 0 beyond d_s + r_n + r_τ, the
     intrusion into that band inside it, ∞ at or within r_n + r_τ."""
     T = P.obstacles.shape[0]
     K1 = cand.shape[1] - 1
     N = cand.shape[2]
-    dist = np.empty((T, K1, N))
-    obstacle_distances(P.obstacles, cand, dist)
+    dist = work[: T * K1 * N].reshape((T, K1, N))
+    obstacle_distances(P.obstacles, cand, dist, work[T * K1 * N :])
     for i in range(N):
         out[i] = 0.0
     for t in range(T):
@@ -162,12 +173,12 @@ def _j4_altitude(P, cand, out):
 
 
 @kernel
-def _carry_nonzero(hx, hy, out_x, out_y, first, stop, step):
+def _carry_nonzero(hx, hy, out_x, out_y, first, stop, step, carry_x, carry_y):
     """Walk the segments first, first+step, ..: each takes its own horizontal vector, or the
     last non-zero one met on the walk if its own is zero. The carry lives in its own arrays so
     that the loops vectorise."""
-    carry_x = hx[first].copy()
-    carry_y = hy[first].copy()
+    carry_x[:] = hx[first]
+    carry_y[:] = hy[first]
     for s in range(first, stop, step):
         for i in range(hx.shape[1]):
             keep = hx[s, i] == 0.0 and hy[s, i] == 0.0
@@ -178,7 +189,7 @@ def _carry_nonzero(hx, hy, out_x, out_y, first, stop, step):
 
 
 @kernel
-def _j5_smoothness(P, cand, out):
+def _j5_smoothness(P, cand, out, work):
     """Eq. 11-13: β1 Σ θ(k) + β2 Σ |φ(k) − φ(k+1)| over the K+1 segments.
 
     θ: angle between consecutive horizontal projections, atan2(|u × v|, u · v) (eq. 11's arccos
@@ -188,21 +199,28 @@ def _j5_smoothness(P, cand, out):
     """
     K1 = cand.shape[1] - 1
     N = cand.shape[2]
-    hx = np.empty((K1, N))
-    hy = np.empty((K1, N))
+    block = K1 * N
+    hx = work[:block].reshape((K1, N))
+    hy = work[block : 2 * block].reshape((K1, N))
     for s in range(K1):
         for i in range(N):
             hx[s, i] = cand[0, s + 1, i] - cand[0, s, i]
             hy[s, i] = cand[1, s + 1, i] - cand[1, s, i]
     # Zero-length projections take the last non-zero one before (lx, ly) or the next one after
     # (rx, ry).
-    lx = np.empty((K1, N))
-    ly = np.empty((K1, N))
-    rx = np.empty((K1, N))
-    ry = np.empty((K1, N))
-    _carry_nonzero(hx, hy, lx, ly, 0, K1, 1)
-    _carry_nonzero(hx, hy, rx, ry, K1 - 1, -1, -1)
-    turn = np.zeros(N)
+    lx = work[2 * block : 3 * block].reshape((K1, N))
+    ly = work[3 * block : 4 * block].reshape((K1, N))
+    rx = work[4 * block : 5 * block].reshape((K1, N))
+    ry = work[5 * block : 6 * block].reshape((K1, N))
+    phi = work[6 * block : 7 * block].reshape((K1, N))
+    tail = 7 * block
+    turn = work[tail : tail + N]
+    climb = work[tail + N : tail + 2 * N]
+    carry_x = work[tail + 2 * N : tail + 3 * N]
+    carry_y = work[tail + 3 * N : tail + 4 * N]
+    _carry_nonzero(hx, hy, lx, ly, 0, K1, 1, carry_x, carry_y)
+    _carry_nonzero(hx, hy, rx, ry, K1 - 1, -1, -1, carry_x, carry_y)
+    turn[:] = 0.0
     for s in range(K1 - 1):
         for i in range(N):
             ux = lx[s, i]
@@ -210,12 +228,11 @@ def _j5_smoothness(P, cand, out):
             vx = rx[s + 1, i]
             vy = ry[s + 1, i]
             turn[i] += atan2(abs(ux * vy - uy * vx), ux * vx + uy * vy)
-    phi = np.empty((K1, N))
     for s in range(K1):
         for i in range(N):
             dz = (cand[2, s + 1, i] + cand[3, s + 1, i]) - (cand[2, s, i] + cand[3, s, i])
             phi[s, i] = atan2(dz, np.sqrt(hx[s, i] ** 2 + hy[s, i] ** 2))
-    climb = np.zeros(N)
+    climb[:] = 0.0
     for s in range(1, K1):
         for i in range(N):
             climb[i] += abs(phi[s, i] - phi[s - 1, i])
@@ -224,36 +241,38 @@ def _j5_smoothness(P, cand, out):
 
 
 @kernel
-def terms_batch(P, n, cand, pts, gnd, terms, all_terms):
+def terms_batch(P, n, cand, pts, gnd, terms, all_terms, work):
     """The unweighted terms J1..J5 of UAV n for every candidate into ``terms`` (5, N).
 
-    Unless ``all_terms``, a term whose weight is 0 is skipped (left at 0)."""
+    Unless ``all_terms``, a term whose weight is 0 is skipped (left at 0). ``work`` is scratch
+    (``work_size`` floats, less the 5N of the terms), shared by the terms one after another."""
     w = P.weights[n]
     N = cand.shape[2]
     for j in range(5):
         if all_terms or w[j] != 0.0:
             if j == 0:
-                _j1_formation(P, n, cand, pts, gnd, terms[0])
+                _j1_formation(P, n, cand, pts, gnd, terms[0], work)
             elif j == 1:
                 _j2_length(cand, terms[1])
             elif j == 2:
-                _j3_threat(P, n, cand, terms[2])
+                _j3_threat(P, n, cand, terms[2], work)
             elif j == 3:
                 _j4_altitude(P, cand, terms[3])
             else:
-                _j5_smoothness(P, cand, terms[4])
+                _j5_smoothness(P, cand, terms[4], work)
         else:
             for i in range(N):
                 terms[j, i] = 0.0
 
 
 @kernel
-def cost_batch(P, n, cand, pts, gnd, out):
+def cost_batch(P, n, cand, pts, gnd, out, work):
     """J(X_n) = Σ ω_ni J_i (eq. 1) of every candidate into ``out`` (N,). A zero weight drops its
-    term (so ω1 = 0 also drops the separation check)."""
+    term (so ω1 = 0 also drops the separation check). ``work``: ``work_size`` floats of
+    scratch."""
     N = cand.shape[2]
-    terms = np.empty((5, N))
-    terms_batch(P, n, cand, pts, gnd, terms, False)
+    terms = work[: 5 * N].reshape((5, N))
+    terms_batch(P, n, cand, pts, gnd, terms, False, work[5 * N :])
     w = P.weights[n]
     for i in range(N):
         total = 0.0
@@ -267,7 +286,8 @@ def cost_batch(P, n, cand, pts, gnd, out):
 def cost_terms(P, n, pts, gnd, out):
     """All five unweighted terms of UAV n's path in ``pts`` into ``out`` (5,)."""
     terms = np.empty((5, 1))
-    terms_batch(P, n, as_candidates(pts, gnd, n), pts, gnd, terms, True)
+    work = np.empty(work_size(pts.shape[1] - 2, 1, P.obstacles.shape[0]))
+    terms_batch(P, n, as_candidates(pts, gnd, n), pts, gnd, terms, True, work)
     for j in range(5):
         out[j] = terms[j, 0]
 
@@ -276,5 +296,6 @@ def cost_terms(P, n, pts, gnd, out):
 def uav_cost(P, n, pts, gnd):
     """J(X_n) of UAV n's path in ``pts``, everyone else as in ``pts``."""
     out = np.empty(1)
-    cost_batch(P, n, as_candidates(pts, gnd, n), pts, gnd, out)
+    work = np.empty(work_size(pts.shape[1] - 2, 1, P.obstacles.shape[0]))
+    cost_batch(P, n, as_candidates(pts, gnd, n), pts, gnd, out, work)
     return out[0]

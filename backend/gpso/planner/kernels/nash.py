@@ -15,7 +15,7 @@ import numpy as np
 from numba import prange
 
 from gpso.jit import kernel, parallel_kernel
-from gpso.planner.kernels.costs import cost_batch, uav_cost
+from gpso.planner.kernels.costs import cost_batch, uav_cost, work_size
 from gpso.planner.kernels.geometry import decode, decode_batch
 from gpso.planner.kernels.rng import derive_seed
 from gpso.planner.kernels.swarm import swarm_init, swarm_step, update_personal
@@ -24,11 +24,21 @@ INF = np.inf
 
 
 @kernel
-def score_swarm(P, u, pos, pts, gnd, cost):
-    """Cost of UAV u at each particle of ``pos`` (3K, N), everyone else as in ``pts``."""
-    cand = np.empty((4, pos.shape[0] // 3 + 2, pos.shape[1]))
+def scratch(P, N):
+    """The scratch ``score_swarm`` needs for N particles (allocated once per game)."""
+    K = P.lo.shape[1] // 3
+    return np.empty(4 * (K + 2) * N + work_size(K, N, P.obstacles.shape[0]))
+
+
+@kernel
+def score_swarm(P, u, pos, pts, gnd, cost, work):
+    """Cost of UAV u at each particle of ``pos`` (3K, N), everyone else as in ``pts``;
+    ``work`` from ``scratch`` (the hot loop allocates nothing)."""
+    K2 = pos.shape[0] // 3 + 2
+    N = pos.shape[1]
+    cand = work[: 4 * K2 * N].reshape((4, K2, N))
     decode_batch(P, u, pos, cand)
-    cost_batch(P, u, cand, pts, gnd, cost)
+    cost_batch(P, u, cand, pts, gnd, cost, work[4 * K2 * N :])
 
 
 @kernel
@@ -56,6 +66,7 @@ def _play(P, players, pts, gnd, warm, use_warm, straight, seed, settings, hist, 
     gbest = np.empty((F, D))
     gcost = np.empty(F)
     vmax = np.empty((F, D))
+    work = scratch(P, n_part)
     evals = 0
     for f in range(F):
         u = players[f]
@@ -68,7 +79,7 @@ def _play(P, players, pts, gnd, warm, use_warm, straight, seed, settings, hist, 
         swarm_init(pos[f], vel[f], P.lo[u], P.hi[u], derive_seed(seed, 0, f))
         if use_warm:
             pos[f, :, 0] = warm[f]
-        score_swarm(P, u, pos[f], pts, gnd, cost)
+        score_swarm(P, u, pos[f], pts, gnd, cost, work)
         pbest[f] = pos[f]
         pcost[f] = cost
     evals += F * n_part
@@ -91,7 +102,7 @@ def _play(P, players, pts, gnd, warm, use_warm, straight, seed, settings, hist, 
             else:
                 swarm_step(pos[f], vel[f], pbest[f], gbest[f], P.lo[u], P.hi[u], vmax[f], w, c1,
                            c2, key)  # fmt: skip
-            score_swarm(P, u, pos[f], pts, gnd, cost)
+            score_swarm(P, u, pos[f], pts, gnd, cost, work)
             new_best[f] = update_personal(pos[f], cost, pbest[f], pcost[f])
         evals += F * n_part
         improved = False
