@@ -39,9 +39,9 @@ class ErrorBody(BaseModel):
 
 class ScenarioSummary(BaseModel):
     id: str = Field(examples=["triangle"])
-    name: str
-    description: str
-    uavs: int
+    name: str = Field(examples=["triangle"])
+    description: str = Field(examples=["Section IV.A of the paper: three UAVs ..."])
+    uavs: int = Field(examples=[3])
     updated_at: datetime
 
 
@@ -87,7 +87,18 @@ JobState = Literal["queued", "running", "done", "failed", "cancelled"]
 class JobPublic(BaseModel):
     """A job's state; ``best_costs`` are null where a cost is infinite (no feasible path yet)."""
 
-    model_config = ConfigDict(from_attributes=True)
+    model_config = ConfigDict(
+        from_attributes=True,
+        json_schema_extra={"examples": [{
+            "id": "3f2a9c1e5b7d4a60", "status": "running", "algorithm": "gpso", "seed": 0,
+            "trials": 1, "preset": "quick", "scenario_id": "triangle", "scenario_name": "triangle",
+            "progress": 0.42, "iteration": 41, "iterations": 100,
+            "best_costs": {"leader": 8975.3, "f1": 80.1, "f2": 574.9},
+            "history": {"leader": [9012.4, 8990.0]}, "error": None, "attempts": 1,
+            "created_at": "2026-12-13T08:00:00Z", "started_at": "2026-12-13T08:00:01Z",
+            "finished_at": None,
+        }]},
+    )  # fmt: skip
 
     id: str
     status: JobState
@@ -115,6 +126,10 @@ class JobList(BaseModel):
 
 
 class Health(BaseModel):
+    model_config = ConfigDict(
+        json_schema_extra={"examples": [{"status": "ok", "workers": 2, "running": 1, "queued": 3}]}
+    )
+
     status: Literal["ok"]
     workers: int
     running: int
@@ -122,6 +137,12 @@ class Health(BaseModel):
 
 
 class Version(BaseModel):
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [{"version": "0.1.0", "python": "3.11", "numpy": "2.4", "numba": "0.68"}]
+        }
+    )
+
     version: str
     python: str
     numpy: str
