@@ -3,16 +3,27 @@
 from __future__ import annotations
 
 import hmac
-from typing import Annotated
+from typing import Annotated, TypeVar
 
 from fastapi import Depends, Request
+from sqlalchemy.orm import Session
 
 from gpso.api.errors import ApiError
 from gpso.jobs.runner import Runner
 from gpso.jobs.store import Store
 from gpso.settings import Settings
 
-__all__ = ["RunnerDep", "SettingsDep", "StoreDep", "require_token"]
+__all__ = ["RunnerDep", "SettingsDep", "StoreDep", "found", "require_token"]
+
+T = TypeVar("T")
+
+
+def found(s: Session, model: type[T], key: str, what: str) -> T:
+    """The row of ``model`` with primary key ``key``, or a 404 naming it."""
+    row = s.get(model, key)
+    if row is None:
+        raise ApiError(404, f"no {what} {key!r}")
+    return row
 
 
 def _settings(request: Request) -> Settings:

@@ -8,7 +8,7 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Depends, File, Query, Response, UploadFile
 from sqlalchemy import select
 
-from gpso.api.deps import SettingsDep, StoreDep, require_token
+from gpso.api.deps import SettingsDep, StoreDep, found, require_token
 from gpso.api.errors import ApiError
 from gpso.api.schemas import ErrorBody
 from gpso.dems import DemError, DemInfo, HeightsGrid, heights, ingest, preview_png
@@ -26,10 +26,7 @@ _CHUNK = 1 << 20
 
 def _info(store: StoreDep, dem_id: str) -> DemInfo:
     with store.session() as s:
-        row = s.get(DemRow, dem_id)
-        if row is None:
-            raise ApiError(404, f"no DEM {dem_id!r}")
-        return DemInfo.model_validate(row.data)
+        return DemInfo.model_validate(found(s, DemRow, dem_id, "DEM").data)
 
 
 @router.post("", status_code=201, responses=_ERRORS, dependencies=[Depends(require_token)])

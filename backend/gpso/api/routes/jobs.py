@@ -12,7 +12,7 @@ from fastapi import APIRouter, Depends, Query, Request, Response
 from sqlalchemy import func, select
 from sse_starlette.sse import EventSourceResponse
 
-from gpso.api.deps import RunnerDep, SettingsDep, StoreDep, require_token
+from gpso.api.deps import RunnerDep, SettingsDep, StoreDep, found, require_token
 from gpso.api.errors import ApiError
 from gpso.api.routes.scenarios import checked, get_row
 from gpso.api.schemas import ErrorBody, JobCreate, JobList, JobPublic
@@ -42,9 +42,7 @@ def public(row: JobRow) -> JobPublic:
 
 def _job(store: Store, job_id: str) -> JobRow:
     with store.session() as s:
-        row = s.get(JobRow, job_id)
-        if row is None:
-            raise ApiError(404, f"no job {job_id!r}")
+        row = found(s, JobRow, job_id, "job")
         s.expunge(row)
         return row
 
@@ -149,9 +147,7 @@ def cancel(job_id: str, store: StoreDep, runner: RunnerDep) -> JobPublic:
 def delete(job_id: str, store: StoreDep) -> Response:
     """Delete a job that is not running (cancel it first)."""
     with store.session() as s:
-        row = s.get(JobRow, job_id)
-        if row is None:
-            raise ApiError(404, f"no job {job_id!r}")
+        row = found(s, JobRow, job_id, "job")
         if row.status == "running":
             raise ApiError(409, f"job {job_id} is running: cancel it first")
         s.delete(row)

@@ -9,7 +9,7 @@ from typing import Any
 from fastapi import APIRouter, Body, Depends, Response
 from sqlalchemy import select
 
-from gpso.api.deps import SettingsDep, StoreDep, require_token
+from gpso.api.deps import SettingsDep, StoreDep, found, require_token
 from gpso.api.errors import ApiError
 from gpso.api.schemas import (
     ErrorBody,
@@ -18,7 +18,7 @@ from gpso.api.schemas import (
     ScenarioSummary,
     ValidationReport,
 )
-from gpso.catalog import Problem, scenario_dir, validate_scenario
+from gpso.catalog import scenario_dir, validate_scenario
 from gpso.jobs.store import ScenarioRow, now
 from gpso.scenario import Scenario
 from gpso.settings import Settings
@@ -106,19 +106,13 @@ def create_scenario(
 def get_row(store: StoreDep, scenario_id: str) -> dict[str, Any]:
     """The stored scenario's data, or a 404."""
     with store.session() as s:
-        row = s.get(ScenarioRow, scenario_id)
-        if row is None:
-            raise ApiError(404, f"no scenario {scenario_id!r}", [Problem("scenario_id", "unknown")])
-        return dict(row.data)
+        return dict(found(s, ScenarioRow, scenario_id, "scenario").data)
 
 
 @router.get("/{scenario_id}", responses=_ERRORS)
 def get_scenario(store: StoreDep, scenario_id: str) -> ScenarioPublic:
     with store.session() as s:
-        row = s.get(ScenarioRow, scenario_id)
-        if row is None:
-            raise ApiError(404, f"no scenario {scenario_id!r}")
-        return _public(row)
+        return _public(found(s, ScenarioRow, scenario_id, "scenario"))
 
 
 @router.put("/{scenario_id}", responses=_ERRORS, dependencies=[Depends(require_token)])
@@ -127,9 +121,7 @@ def replace_scenario(
 ) -> ScenarioPublic:
     scenario = checked(data, settings)  # validated before anything stored is touched
     with store.session() as s:
-        row = s.get(ScenarioRow, scenario_id)
-        if row is None:
-            raise ApiError(404, f"no scenario {scenario_id!r}")
+        row = found(s, ScenarioRow, scenario_id, "scenario")
         row.data, row.name, row.updated_at = scenario.model_dump(mode="json"), scenario.name, now()
         s.flush()
         return _public(row)
@@ -140,8 +132,5 @@ def replace_scenario(
 )
 def delete_scenario(store: StoreDep, scenario_id: str) -> Response:
     with store.session() as s:
-        row = s.get(ScenarioRow, scenario_id)
-        if row is None:
-            raise ApiError(404, f"no scenario {scenario_id!r}")
-        s.delete(row)
+        s.delete(found(s, ScenarioRow, scenario_id, "scenario"))
     return Response(status_code=204)
