@@ -6,7 +6,11 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out
 
-.PHONY: run demo test lint typecheck bench clean clean-cache
+NPM ?= npm
+DIST := frontend/dist/index.html
+MODULES := frontend/node_modules/.package-lock.json
+
+.PHONY: run demo test lint typecheck bench clean clean-cache frontend frontend-test
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -14,8 +18,20 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-## run: the ground-control service on http://127.0.0.1:8000 (data in ./data, demos preloaded)
-run: $(STAMP)
+# The web client: npm installs the locked packages once; Vite rebuilds the bundle when a source
+# changes. The service serves frontend/dist at /.
+$(MODULES): frontend/package.json frontend/package-lock.json
+	cd frontend && $(NPM) ci --no-audit --no-fund --loglevel=error
+	touch $(MODULES)
+
+$(DIST): $(MODULES) frontend/index.html frontend/vite.config.js $(wildcard frontend/src/*)
+	cd frontend && $(NPM) run --silent build
+
+## frontend: build the web client into frontend/dist
+frontend: $(DIST)
+
+## run: the web client and REST API on http://127.0.0.1:8000, the 3-D view on :8080
+run: $(STAMP) $(DIST)
 	$(BIN)/gpso serve --data-dir data
 
 ## demo: plan the bundled demo (synthetic terrain) and write its plan and picture to $(OUT)/
@@ -23,9 +39,12 @@ demo: $(STAMP)
 	mkdir -p $(OUT)
 	$(BIN)/gpso plan demo-terrain --preset quick --out $(OUT)/demo-plan.json --plot $(OUT)/demo-plan.png
 
-## test: lint, type-check and run the whole suite
-test: lint typecheck
+## test: lint, type-check, the web client's unit tests, and the whole suite (browser included)
+test: lint typecheck frontend-test $(DIST)
 	$(BIN)/pytest
+
+frontend-test: $(MODULES)
+	cd frontend && $(NPM) test --silent
 
 lint: $(STAMP)
 	$(BIN)/ruff check backend tests
@@ -42,4 +61,5 @@ clean-cache:
 	find backend -name "*.nbi" -delete -o -name "*.nbc" -delete
 
 clean:
-	rm -rf $(VENV) $(OUT) .pytest_cache .mypy_cache .ruff_cache test-output
+	rm -rf $(VENV) $(OUT) .pytest_cache .mypy_cache .ruff_cache test-output frontend/dist \
+		frontend/node_modules

@@ -141,8 +141,11 @@ def serve(
     data_dir: Annotated[Path | None, typer.Option(help="Job store and uploads.")] = None,
     workers: Annotated[int | None, typer.Option(help="Worker processes (default: cores).")] = None,
     dask: Annotated[str | None, typer.Option(help="dask.distributed scheduler address.")] = None,
+    viz_port: Annotated[
+        int | None, typer.Option(help="3-D view port (default 8080; 0: any free; -1: off).")
+    ] = None,
 ) -> None:
-    """Run the ground-control service (REST API; /docs for its OpenAPI page)."""
+    """Run the ground-control service: the web client at /, the REST API (/docs), the 3-D view."""
     import uvicorn
     from pydantic import ValidationError
 
@@ -150,7 +153,7 @@ def serve(
     from gpso.settings import Settings
 
     given: dict[str, Any] = {"host": host, "port": port, "data_dir": data_dir, "workers": workers,
-             "dask_scheduler": dask}  # fmt: skip
+             "dask_scheduler": dask, "viz_port": viz_port}  # fmt: skip
     try:
         settings = Settings(**{k: v for k, v in given.items() if v is not None})
     except ValidationError as e:

@@ -10,24 +10,18 @@ Scenarios then name it by that file name (``terrain.path``).
 from __future__ import annotations
 
 import hashlib
-import io
 import math
 import shutil
 import warnings
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-
-import matplotlib.pyplot as plt
 import numpy as np
 import rasterio
-from matplotlib.colors import LightSource
 from pydantic import BaseModel, Field
 from rasterio.errors import NotGeoreferencedWarning, RasterioError
 from rasterio.windows import from_bounds
 
+from gpso.relief import hillshade_png
 from gpso.terrain import TerrainError, check_dem
 
 __all__ = ["DemError", "DemInfo", "HeightsGrid", "heights", "ingest", "preview_png"]
@@ -126,10 +120,7 @@ def preview_png(path: Path, max_px: int = 800) -> bytes:
         dx, dy = ds.transform.a * scale, -ds.transform.e * scale
     filled = np.ma.filled(data, np.nan)
     filled = np.where(np.isfinite(filled), filled, np.nanmin(filled))
-    shade = LightSource(azdeg=315, altdeg=45).hillshade(filled, vert_exag=2.0, dx=dx, dy=dy)
-    buf = io.BytesIO()
-    plt.imsave(buf, shade, cmap="gray", format="png")
-    return buf.getvalue()
+    return hillshade_png(filled, dx, dy, north_up_rows=True)
 
 
 def heights(

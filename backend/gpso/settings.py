@@ -14,6 +14,8 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 __all__ = ["Settings"]
 
 _LOOPBACK = {"127.0.0.1", "localhost", "::1"}
+#: The web client's build (``make frontend`` writes it), beside the package in a source checkout.
+_FRONTEND_DIST = Path(__file__).resolve().parents[2] / "frontend" / "dist"
 
 
 class Settings(BaseSettings):
@@ -43,6 +45,14 @@ class Settings(BaseSettings):
     queue_limit: int = Field(100, ge=1, le=100_000, description="Queued jobs before 429.")
     max_request_mb: float = Field(200.0, gt=0, description="Largest request body (DEM uploads).")
     seed_demos: bool = Field(True, description="Store the bundled scenarios at first start.")
+    viz_port: int = Field(
+        8080,
+        ge=-1,
+        le=65535,
+        description="Port of the 3-D view (a viser server on the same host); 0: any free port; "
+        "-1: no 3-D view.",
+    )
+    frontend_dir: Path = Field(_FRONTEND_DIST, description="The built web client served at /.")
 
     @model_validator(mode="after")
     def _token_off_loopback(self) -> Settings:

@@ -16,6 +16,7 @@ import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -24,11 +25,12 @@ from rasterio.errors import RasterioIOError
 from rasterio.windows import Window
 
 from gpso.jit import kernel
-from gpso.scenario import GeoTiffTerrain, MapWindow, Scenario
+from gpso.scenario import FlatTerrain, GeoTiffTerrain, MapWindow
 
 __all__ = [
     "DemFolders",
     "HeightGrid",
+    "Sited",
     "TerrainError",
     "check_dem",
     "dem_problems",
@@ -46,6 +48,16 @@ _REPO_ROOT = Path(__file__).resolve().parents[2]
 
 #: Extra folders where DEM file names are looked up (a scenario's folder, the DEM store).
 DemFolders = Path | Sequence[Path] | None
+
+
+class Sited(Protocol):
+    """Anything with a terrain and a map window: a Scenario, or the editor's terrain request."""
+
+    @property
+    def terrain(self) -> FlatTerrain | GeoTiffTerrain: ...
+
+    @property
+    def window(self) -> MapWindow: ...
 
 
 class TerrainError(ValueError):
@@ -181,7 +193,7 @@ def _pixel_bounds(ds: rasterio.DatasetReader, terrain: GeoTiffTerrain) -> tuple[
     return b.left, b.bottom, b.right, b.top
 
 
-def dem_problems(scenario: Scenario, base_dir: DemFolders = None) -> list[tuple[tuple, str]]:
+def dem_problems(scenario: Sited, base_dir: DemFolders = None) -> list[tuple[tuple, str]]:
     """Problems that need the DEM file itself: missing, unusable, or not covering the window."""
     terrain = scenario.terrain
     if not isinstance(terrain, GeoTiffTerrain):
@@ -207,7 +219,7 @@ def dem_problems(scenario: Scenario, base_dir: DemFolders = None) -> list[tuple[
     return []
 
 
-def load_height_grid(scenario: Scenario, base_dir: DemFolders = None) -> HeightGrid:
+def load_height_grid(scenario: Sited, base_dir: DemFolders = None) -> HeightGrid:
     """The scenario's terrain as a HeightGrid covering its window (plus a small margin)."""
     terrain, window = scenario.terrain, scenario.window
     if not isinstance(terrain, GeoTiffTerrain):

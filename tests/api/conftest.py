@@ -28,7 +28,7 @@ def small_triangle(particles: int = 10, iterations: int = 8, **extra: Any) -> di
 
 @pytest.fixture
 def settings(tmp_path: Path) -> Settings:
-    return Settings(data_dir=tmp_path / "data", workers=2)
+    return Settings(data_dir=tmp_path / "data", workers=2, viz_port=-1)
 
 
 @pytest.fixture

@@ -7,11 +7,12 @@ from contextlib import asynccontextmanager
 
 from fastapi import FastAPI, Request
 from fastapi.middleware.cors import CORSMiddleware
-from fastapi.responses import JSONResponse
+from fastapi.responses import HTMLResponse
+from fastapi.staticfiles import StaticFiles
 
 from gpso import __version__
 from gpso.api.errors import install_error_handlers, problems_response
-from gpso.api.routes import comparisons, dems, jobs, meta, missions, scenarios
+from gpso.api.routes import comparisons, dems, jobs, meta, missions, scenarios, viz
 from gpso.api.routes.scenarios import dem_folders
 from gpso.catalog import bundled_scenarios, load_scenario
 from gpso.jobs.runner import DaskRunner, LocalRunner, Runner
@@ -51,11 +52,18 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             runner = LocalRunner(store, settings.workers, dem_folders(settings))
         app.state.settings, app.state.store, app.state.runner = settings, store, runner
         app.state.uploads = {}
+        app.state.scene = None
+        if settings.viz_port >= 0:
+            from gpso.viz import Scene3D  # viser starts its own server thread
+
+            app.state.scene = Scene3D(settings.host, settings.viz_port, dem_folders(settings))
         runner.start()
         try:
             yield
         finally:
             runner.stop()
+            if app.state.scene is not None:
+                app.state.scene.close()
             store.dispose()
 
     app = FastAPI(
@@ -80,13 +88,25 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return await call_next(request)
 
     routers = (meta.router, scenarios.router, dems.router, jobs.router, comparisons.router,
-               missions.router)  # fmt: skip
+               missions.router, viz.router)  # fmt: skip
     for router in routers:
         app.include_router(router, prefix="/api")
+    _serve_frontend(app, settings)
+    return app
+
+
+def _serve_frontend(app: FastAPI, settings: Settings) -> None:
+    """The operator's web client at ``/`` (all assets local), or a page saying how to build it."""
+    dist = settings.frontend_dir
+    if (dist / "index.html").is_file():
+        app.mount("/", StaticFiles(directory=dist, html=True), name="frontend")
+        return
 
     @app.get("/", include_in_schema=False)
-    def index() -> JSONResponse:
-        # The operator's web client will be served here (frontend/); until then, the API docs.
-        return JSONResponse({"service": "gpso-gcs", "version": __version__, "docs": "/docs"})
-
-    return app
+    def not_built() -> HTMLResponse:
+        return HTMLResponse(
+            "<!doctype html><title>gpso-gcs</title><h1>gpso-gcs</h1><p>The web client is not "
+            f"built in <code>{dist}</code>: run <code>make frontend</code> (or <code>make "
+            "run</code>, which builds it). The REST API is at <a href='/docs'>/docs</a>.</p>",
+            status_code=503,
+        )

@@ -15,8 +15,9 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from gpso.api.schemas import ErrorBody, FieldProblem
 from gpso.catalog import Problem, format_loc
+from gpso.terrain import TerrainError
 
-__all__ = ["ApiError", "install_error_handlers", "problems_response"]
+__all__ = ["ApiError", "install_error_handlers", "problems_response", "terrain_refused"]
 
 log = logging.getLogger("gpso.api")
 
@@ -29,6 +30,11 @@ class ApiError(Exception):
         self.status = status
         self.message = message
         self.problems = problems or []
+
+
+def terrain_refused(e: TerrainError) -> ApiError:
+    """A 422 for a terrain that cannot be read or does not cover the window, naming the field."""
+    return ApiError(422, "the terrain cannot be shown", [Problem(format_loc(e.loc), e.message)])
 
 
 def _body(message: str, problems: list[Problem]) -> dict[str, object]:

@@ -30,7 +30,8 @@ _CONNECTION = re.compile(
 )
 
 
-def _plan(store: StoreDep, job_id: str) -> Plan:
+def finished_plan(store: StoreDep, job_id: str) -> Plan:
+    """The plan of a finished job, or a 404 / 409 saying why there is none."""
     job = _job(store, job_id)
     if job.status != "done" or job.plan is None:
         raise ApiError(409, f"job {job_id} is {job.status}: no plan to fly")
@@ -50,7 +51,7 @@ def mission_files(
     """The job's missions: a QGroundControl .plan or QGC WPL 110 file for one UAV (``uav``),
     a zip of every drone's files, or the mission items as JSON."""
     ms = MissionSettings(autopilot=autopilot, altitude_frame=altitude_frame)
-    missions = build_missions(_plan(store, job_id), ms, base_dir=dem_folders(settings))
+    missions = build_missions(finished_plan(store, job_id), ms, base_dir=dem_folders(settings))
     if fmt == "zip":
         disposition = f'attachment; filename="{job_id}.zip"'
         return Response(zip_missions(missions, ms), media_type="application/zip",
@@ -111,7 +112,7 @@ def fleet_upload(
     """Upload every drone's mission at once; follow it at ``GET /api/uploads/{id}``."""
     from gpso.mavlink import Timeouts
 
-    plan = _plan(store, job_id)
+    plan = finished_plan(store, job_id)
     vehicles = [Vehicle(v.uav_id, v.connection, v.system_id) for v in body.vehicles]
     if problems := preflight(plan, vehicles):
         raise ApiError(422, "refused: " + "; ".join(problems))

@@ -7,10 +7,11 @@ from pathlib import Path
 from typing import Any
 
 from fastapi import APIRouter, Body, Depends, Response
+from pydantic import BaseModel, ConfigDict
 from sqlalchemy import select
 
 from gpso.api.deps import SettingsDep, StoreDep, found, require_token
-from gpso.api.errors import ApiError
+from gpso.api.errors import ApiError, terrain_refused
 from gpso.api.schemas import (
     ErrorBody,
     FieldProblem,
@@ -20,8 +21,10 @@ from gpso.api.schemas import (
 )
 from gpso.catalog import scenario_dir, validate_scenario
 from gpso.jobs.store import ScenarioRow, now
-from gpso.scenario import Scenario
+from gpso.relief import hillshade_png, window_heights
+from gpso.scenario import MapWindow, Scenario, Terrain
 from gpso.settings import Settings
+from gpso.terrain import TerrainError
 
 router = APIRouter(prefix="/scenarios", tags=["scenarios"])
 _ERRORS: dict[int | str, dict[str, Any]] = {
@@ -84,6 +87,27 @@ def validate(settings: SettingsDep, data: dict[str, Any] = ScenarioBody) -> Vali
     return ValidationReport(
         valid=not problems, problems=[FieldProblem(loc=p.loc, message=p.message) for p in problems]
     )
+
+
+class TerrainRequest(BaseModel):
+    """The part of a scenario the editor's backdrop needs (the rest may be mid-edit)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    terrain: Terrain
+    window: MapWindow
+
+
+@router.post("/terrain.png", responses={**_ERRORS, 200: {"content": {"image/png": {}}}})
+def terrain_png(body: TerrainRequest, settings: SettingsDep) -> Response:
+    """A hillshade of the terrain over exactly the map window, north up (the editor's backdrop;
+    uniformly grey for flat terrain)."""
+    try:
+        heights = window_heights(body, dem_folders(settings), max_cells=800)
+    except TerrainError as e:
+        raise terrain_refused(e) from None
+    dx, dy = heights.spacing
+    return Response(hillshade_png(heights.z, dx, dy), media_type="image/png")
 
 
 @router.post("", status_code=201, responses=_ERRORS, dependencies=[Depends(require_token)])

@@ -1,0 +1,68 @@
+"""The 3-D view (gpso.viz): what it shows, and showing a job's plan or an edited scenario."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Depends, Request
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from gpso.api.deps import StoreDep
+from gpso.api.errors import ApiError, terrain_refused
+from gpso.api.routes.missions import finished_plan
+from gpso.api.schemas import ErrorBody
+from gpso.scenario import Scenario
+from gpso.terrain import TerrainError
+from gpso.viz import Scene3D, VizState
+
+router = APIRouter(prefix="/viz", tags=["3-D view"])
+_ERRORS: dict[int | str, dict[str, Any]] = {
+    404: {"model": ErrorBody}, 409: {"model": ErrorBody}, 422: {"model": ErrorBody},
+    503: {"model": ErrorBody},
+}  # fmt: skip
+
+
+def _scene(request: Request) -> Scene3D:
+    scene: Scene3D | None = request.app.state.scene
+    if scene is None:
+        raise ApiError(503, "the 3-D view is off on this server (GPSO_VIZ_PORT=-1)")
+    return scene
+
+
+SceneDep = Annotated[Scene3D, Depends(_scene)]
+
+
+class VizShow(BaseModel):
+    """Show a finished job's plan (``job_id``) or a scenario without paths (``scenario``)."""
+
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"job_id": "3f2a"}]})
+
+    job_id: str | None = Field(None, max_length=64)
+    scenario: Scenario | None = None
+
+    @model_validator(mode="after")
+    def _one(self) -> VizShow:
+        if (self.job_id is None) == (self.scenario is None):
+            raise ValueError("give exactly one of job_id and scenario")
+        return self
+
+
+@router.get("", responses=_ERRORS)
+def viz_state(scene: SceneDep) -> VizState:
+    """The viser server's port, the scene's node names, and obstacles as dragged there."""
+    return scene.state()
+
+
+@router.post("/show", responses=_ERRORS)
+def viz_show(body: VizShow, scene: SceneDep, store: StoreDep) -> VizState:
+    """Replace the 3-D scene; a plan gets its paths, bodies and the time slider."""
+    try:
+        if body.job_id is not None:
+            plan = finished_plan(store, body.job_id)
+            scene.show(plan.scenario, plan, body.job_id)
+        else:
+            assert body.scenario is not None
+            scene.show(body.scenario)
+    except TerrainError as e:
+        raise terrain_refused(e) from None
+    return scene.state()

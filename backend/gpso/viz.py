@@ -1,0 +1,289 @@
+"""The 3-D view: a viser server whose scene shows a scenario or a plan, embedded by the web client.
+
+``Scene3D`` owns the server and every node name:
+
+- ``/terrain`` — the DEM heights over the map window as a mesh (a plane for flat maps);
+- ``/obstacles/{name}`` — transform controls (drag in the horizontal plane) holding
+  ``/obstacles/{name}/cylinder`` (the threat) and ``/obstacles/{name}/safety`` (its radius plus
+  d_s, translucent);
+- ``/uav/{id}/start``, ``/uav/{id}/target`` — the end points;
+- ``/uav/{id}/path``, ``/uav/{id}/waypoints`` — a plan's path and its waypoints;
+- ``/uav/{id}/body`` — the UAV at the time the slider shows; ``/formation/edges`` — the
+  formation graph's edges between the bodies at that time.
+
+The GUI has a time slider and a play button that animate every UAV along its timed trajectory
+(Algorithm 4 speeds: all UAVs reach waypoint k at the same time). Dragging an obstacle moves it in
+``obstacles`` and bumps ``revision``; the editor polls ``GET /api/viz`` and takes the new
+position. Heights in the scene are true altitudes (ground + AGL) minus the window's lowest ground,
+so that a DEM 300 m above the sea does not put the scene far from the camera's origin.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import viser
+from pydantic import BaseModel, Field
+
+from gpso.relief import terrain_mesh, window_heights
+from gpso.scenario import Obstacle, Plan, Scenario, UavPlan
+from gpso.terrain import DemFolders, load_height_grid
+
+__all__ = ["Scene3D", "VizState", "positions_at", "true_waypoints"]
+
+Array = npt.NDArray[np.float64]
+#: One colour per UAV, the same order as the web client's palette (frontend/src/palette.js).
+PALETTE = [
+    (31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
+    (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207),
+]  # fmt: skip
+_FRAME_S = 1 / 30
+
+
+class VizState(BaseModel):
+    """What the 3-D view shows, for the web client and the tests."""
+
+    url_port: int = Field(description="The viser server's port on this host.")
+    job_id: str | None
+    scenario_name: str | None
+    nodes: list[str] = Field(description="Scene node names (see gpso.viz).")
+    obstacles: list[Obstacle] = Field(description="Obstacles, as dragged in the 3-D view.")
+    revision: int = Field(description="Bumped each time an obstacle is dragged in the 3-D view.")
+    time_s: float
+    duration_s: float
+    clients: int = Field(description="Browsers connected to the scene.")
+
+
+def positions_at(plan: Plan, t: float) -> Array:
+    """(x, y, true altitude AMSL) of every UAV at time ``t`` s after the start, moving straight
+    between waypoints and reaching waypoint k at sum(T_0..T_k-1) (Algorithm 4)."""
+    times = np.concatenate([[0.0], np.cumsum(plan.segment_times)])
+    t = float(np.clip(t, 0.0, times[-1]))
+    k = min(int(np.searchsorted(times, t, side="right")) - 1, len(plan.segment_times) - 1)
+    span = times[k + 1] - times[k]
+    f = (t - times[k]) / span if span > 0 else 1.0
+    out = np.empty((len(plan.uavs), 3))
+    for n, u in enumerate(plan.uavs):
+        xyz = true_waypoints(u)
+        out[n] = xyz[k] + f * (xyz[k + 1] - xyz[k])
+    return out
+
+
+def true_waypoints(uav: UavPlan) -> Array:
+    """(K+2, 3) waypoints with z = ground + AGL (AMSL)."""
+    xyz = np.array(uav.waypoints, dtype=np.float64)
+    xyz[:, 2] += np.asarray(uav.ground)
+    return xyz
+
+
+class Scene3D:
+    """The viser server and its scene (node names in the module docstring)."""
+
+    def __init__(self, host: str = "127.0.0.1", port: int = 8080, base_dir: DemFolders = None):
+        self.server = viser.ViserServer(host=host, port=port, label="gpso-gcs 3-D", verbose=False)
+        self._base_dir = base_dir
+        self._lock = threading.RLock()
+        self._nodes: dict[str, Any] = {}
+        self._scenario: Scenario | None = None
+        self._plan: Plan | None = None
+        self._job_id: str | None = None
+        self._obstacles: list[Obstacle] = []
+        self._revision = 0
+        self._z0 = 0.0
+        self._playing = threading.Event()
+        self._stop = threading.Event()
+        self._time = self.server.gui.add_slider("time (s)", 0.0, 1.0, 0.1, 0.0, disabled=True)
+        self._play = self.server.gui.add_button("Play", disabled=True)
+        self._time.on_update(lambda _: self._draw_time())
+        self._play.on_click(lambda _: self._toggle_play())
+        self._player = threading.Thread(target=self._run_player, name="viz-player", daemon=True)
+        self._player.start()
+
+    @property
+    def port(self) -> int:
+        return self.server.get_port()
+
+    def close(self) -> None:
+        self._stop.set()
+        self._player.join(timeout=2)
+        self.server.stop()
+
+    # ----------------------------------------------------------------- what is shown
+    def show(self, scenario: Scenario, plan: Plan | None = None, job_id: str | None = None) -> None:
+        """Replace the scene by ``scenario`` (and ``plan``'s paths and animation, if given)."""
+        heights = window_heights(scenario, self._base_dir, max_cells=160)
+        with self._lock, self.server.atomic():
+            self._playing.clear()
+            for handle in self._nodes.values():
+                handle.remove()
+            self._nodes.clear()
+            self._scenario, self._plan, self._job_id = scenario, plan, job_id
+            self._obstacles = list(scenario.obstacles)
+            self._z0 = float(np.min(heights.z))
+            self._add_terrain(heights)
+            self._add_obstacles(scenario, float(np.ptp(heights.z)))
+            self._add_endpoints(scenario)
+            if plan is not None:
+                self._add_paths(plan)
+            duration = float(sum(plan.segment_times)) if plan is not None else 0.0
+            self._time.max = max(duration, 0.1)
+            self._time.step = max(duration / 500, 0.01)
+            self._slide(0.0)
+            self._time.disabled = self._play.disabled = plan is None
+            self._play.label = "Play"
+            self._frame_camera(scenario)
+        self._draw_time()
+
+    def state(self) -> VizState:
+        with self._lock:
+            plan = self._plan
+            return VizState(
+                url_port=self.port,
+                job_id=self._job_id,
+                scenario_name=self._scenario.name if self._scenario else None,
+                nodes=sorted(self._nodes),
+                obstacles=list(self._obstacles),
+                revision=self._revision,
+                time_s=float(self._time.value),
+                duration_s=float(sum(plan.segment_times)) if plan else 0.0,
+                clients=len(self.server.get_clients()),
+            )
+
+    def set_time(self, t: float) -> None:
+        self._slide(float(np.clip(t, 0.0, self._time.max)))
+        self._draw_time()
+
+    # ----------------------------------------------------------------- scene building
+    def _add(self, name: str, handle: Any) -> Any:
+        self._nodes[name] = handle
+        return handle
+
+    def _add_terrain(self, heights: Any) -> None:
+        vertices, faces = terrain_mesh(heights)
+        vertices[:, 2] -= self._z0
+        self._add("/terrain", self.server.scene.add_mesh_simple(
+            "/terrain", vertices.astype(np.float32), faces, color=(150, 170, 130),
+            flat_shading=False, side="double"))  # fmt: skip
+
+    def _add_obstacles(self, scenario: Scenario, relief_m: float) -> None:
+        """Cylinders tall enough to stand above the altitude band over the whole relief."""
+        w = scenario.window
+        top = scenario.altitude.h_max_m * 1.3 + relief_m
+        span = max(w.x_max_m - w.x_min_m, w.y_max_m - w.y_min_m)
+        for k, ob in enumerate(scenario.obstacles):
+            name = f"/obstacles/{ob.name}"
+            control = self._add(name, self.server.scene.add_transform_controls(
+                name, scale=max(ob.radius_m * 2.5, span / 25), active_axes=(True, True, False),
+                disable_rotations=True, depth_test=False, position=(ob.x, ob.y, top)))  # fmt: skip
+            self._add(f"{name}/cylinder", self.server.scene.add_cylinder(
+                f"{name}/cylinder", radius=ob.radius_m, height=top, color=(200, 60, 50),
+                position=(0.0, 0.0, -top / 2)))  # fmt: skip
+            self._add(f"{name}/safety", self.server.scene.add_cylinder(
+                f"{name}/safety", radius=ob.radius_m + scenario.safety_clearance_m, height=top,
+                color=(230, 160, 60), opacity=0.25, position=(0.0, 0.0, -top / 2)))  # fmt: skip
+            control.on_update(self._on_obstacle_drag(k, control))
+
+    def _on_obstacle_drag(self, k: int, control: Any) -> Any:
+        def moved(event: Any) -> None:
+            if getattr(event, "phase", "end") != "end":
+                return
+            x, y = (round(float(v), 3) for v in control.position[:2])
+            with self._lock:
+                self._obstacles[k] = self._obstacles[k].model_copy(update={"x": x, "y": y})
+                self._revision += 1
+
+        return moved
+
+    def _add_endpoints(self, scenario: Scenario) -> None:
+        grid = load_height_grid(scenario, self._base_dir)
+        size = max(scenario.window.x_max_m - scenario.window.x_min_m, 10.0) / 120
+        for n, u in enumerate(scenario.uavs):
+            color = PALETTE[n % len(PALETTE)]
+            for kind, (x, y, z) in (("start", u.start), ("target", u.target)):
+                g = float(grid.sample([x], [y])[0]) - self._z0
+                name = f"/uav/{u.id}/{kind}"
+                self._add(name, self.server.scene.add_box(
+                    name, color=color, dimensions=(size * 2, size * 2, size * 2),
+                    position=(x, y, g + z), opacity=0.6 if kind == "target" else 1.0))  # fmt: skip
+
+    def _add_paths(self, plan: Plan) -> None:
+        size = max(plan.scenario.window.x_max_m - plan.scenario.window.x_min_m, 10.0) / 120
+        body = {u.id: u.body_radius_m for u in plan.scenario.uavs}  # to scale where visible
+        for n, u in enumerate(plan.uavs):
+            color = PALETTE[n % len(PALETTE)]
+            xyz = true_waypoints(u) - (0.0, 0.0, self._z0)
+            segments = np.stack([xyz[:-1], xyz[1:]], axis=1).astype(np.float32)
+            self._add(f"/uav/{u.id}/path", self.server.scene.add_line_segments(
+                f"/uav/{u.id}/path", segments, colors=color, thickness=3.0,
+                thickness_units="screen"))  # fmt: skip
+            self._add(f"/uav/{u.id}/waypoints", self.server.scene.add_point_cloud(
+                f"/uav/{u.id}/waypoints", xyz.astype(np.float32), colors=color,
+                point_size=size * 1.2))  # fmt: skip
+            self._add(f"/uav/{u.id}/body", self.server.scene.add_icosphere(
+                f"/uav/{u.id}/body", radius=max(body[u.id], size), color=color,
+                position=tuple(xyz[0])))  # fmt: skip
+        if plan.scenario.formation.edges:
+            self._add("/formation/edges", self.server.scene.add_line_segments(
+                "/formation/edges", self._edge_segments(plan, 0.0), colors=(20, 20, 20),
+                thickness=1.5, thickness_units="screen"))  # fmt: skip
+
+    def _edge_segments(self, plan: Plan, t: float) -> npt.NDArray[np.float32]:
+        pos = positions_at(plan, t) - (0.0, 0.0, self._z0)
+        index = plan.scenario.uav_index()
+        pairs = [(pos[index[a]], pos[index[b]]) for a, b in plan.scenario.formation.edges]
+        return np.array(pairs, dtype=np.float32)
+
+    def _frame_camera(self, scenario: Scenario) -> None:
+        w = scenario.window
+        cx, cy = (w.x_min_m + w.x_max_m) / 2, (w.y_min_m + w.y_max_m) / 2
+        span = max(w.x_max_m - w.x_min_m, w.y_max_m - w.y_min_m)
+        self.server.initial_camera.position = (cx - 0.55 * span, cy - 0.9 * span, 0.7 * span)
+        self.server.initial_camera.look_at = (cx, cy, 0.0)
+
+    # ----------------------------------------------------------------- animation
+    def _slide(self, t: float) -> None:
+        # viser's typed stubs declare GuiInputHandle.value read-only, but its setter is public API.
+        self._time.value = t  # type: ignore[misc]
+
+    def _draw_time(self) -> None:
+        with self._lock:
+            plan = self._plan
+            if plan is None:
+                return
+            t = float(self._time.value)
+            pos = positions_at(plan, t) - (0.0, 0.0, self._z0)
+            with self.server.atomic():
+                for n, u in enumerate(plan.uavs):
+                    self._nodes[f"/uav/{u.id}/body"].position = tuple(pos[n])
+                if "/formation/edges" in self._nodes:
+                    self._nodes["/formation/edges"].points = self._edge_segments(plan, t)
+
+    def _toggle_play(self) -> None:
+        if self._playing.is_set():
+            self._playing.clear()
+            self._play.label = "Play"
+        else:
+            if self._time.value >= self._time.max:
+                self._slide(0.0)
+            self._playing.set()
+            self._play.label = "Pause"
+
+    def _run_player(self) -> None:
+        """Advance the slider in real time divided by a factor that makes any plan last ~20 s."""
+        last = time.monotonic()
+        while not self._stop.wait(_FRAME_S):
+            now = time.monotonic()
+            dt, last = now - last, now
+            if not self._playing.is_set():
+                continue
+            speedup = max(self._time.max / 20.0, 1.0)
+            value = min(self._time.value + dt * speedup, self._time.max)
+            self._slide(value)
+            self._draw_time()
+            if value >= self._time.max:
+                self._playing.clear()
+                self._play.label = "Play"

@@ -1,0 +1,121 @@
+/**
+ * The REST API of gpso-gcs, same origin. Every error becomes an ApiError carrying the server's
+ * message and its field problems ({loc, message}), so that views can show them next to fields.
+ * A 401 asks for the API token once (see setTokenPrompt) and retries.
+ */
+
+const TOKEN_KEY = 'gpso-token';
+let promptForToken = async () => null;
+
+export class ApiError extends Error {
+  constructor(status, message, errors = []) {
+    super(message);
+    this.status = status;
+    this.errors = errors;
+  }
+
+  /** The message with its field problems, for a status line. */
+  describe() {
+    const fields = this.errors.map((e) => (e.loc ? `${e.loc}: ${e.message}` : e.message));
+    return [this.message, ...fields].join(' — ');
+  }
+}
+
+/** The function that asks the operator for the token (returns it, or null if cancelled). */
+export function setTokenPrompt(fn) { promptForToken = fn; }
+
+export const token = {
+  get: () => sessionStorage.getItem(TOKEN_KEY),
+  set: (v) => (v ? sessionStorage.setItem(TOKEN_KEY, v) : sessionStorage.removeItem(TOKEN_KEY)),
+};
+
+function headers(extra = {}) {
+  const t = token.get();
+  return t ? { ...extra, Authorization: `Bearer ${t}` } : extra;
+}
+
+async function failure(response) {
+  let body = {};
+  try { body = await response.json(); } catch { /* not JSON: keep the status text */ }
+  return new ApiError(response.status, body.message ?? `${response.status} ${response.statusText}`,
+    body.errors ?? []);
+}
+
+/**
+ * fetch with JSON in and out. `as`: "json" (default), "blob", "text" or "response".
+ * @returns {Promise<any>}
+ */
+export async function request(method, path, { body, as = 'json', retry = true } = {}) {
+  let response;
+  try {
+    response = await fetch(path, {
+      method,
+      headers: headers(body !== undefined ? { 'Content-Type': 'application/json' } : {}),
+      body: body !== undefined ? JSON.stringify(body) : undefined,
+    });
+  } catch (e) {
+    throw new ApiError(0, `the server does not answer (${e.message}): is gpso serve running?`);
+  }
+  if (response.status === 401 && retry) {
+    const given = await promptForToken();
+    if (given) {
+      token.set(given);
+      return request(method, path, { body, as, retry: false });
+    }
+  }
+  if (!response.ok) throw await failure(response);
+  if (as === 'response') return response;
+  if (response.status === 204) return null;
+  if (as === 'blob') return response.blob();
+  if (as === 'text') return response.text();
+  return response.json();
+}
+
+export const get = (path, opts) => request('GET', path, opts);
+export const post = (path, body, opts) => request('POST', path, { ...opts, body });
+export const put = (path, body, opts) => request('PUT', path, { ...opts, body });
+export const del = (path, opts) => request('DELETE', path, opts);
+
+/**
+ * Upload a file as multipart (field "file") with progress: onProgress(fraction 0..1).
+ * XMLHttpRequest because fetch reports no upload progress.
+ */
+export function upload(path, file, onProgress) {
+  return new Promise((resolve, reject) => {
+    const xhr = new XMLHttpRequest();
+    xhr.open('POST', path);
+    const t = token.get();
+    if (t) xhr.setRequestHeader('Authorization', `Bearer ${t}`);
+    xhr.upload.onprogress = (e) => { if (e.lengthComputable) onProgress(e.loaded / e.total); };
+    xhr.onerror = () => reject(new ApiError(0, 'the upload was interrupted'));
+    xhr.onload = () => {
+      let body = {};
+      try { body = JSON.parse(xhr.responseText); } catch { /* keep {} */ }
+      if (xhr.status >= 200 && xhr.status < 300) resolve(body);
+      else reject(new ApiError(xhr.status, body.message ?? `${xhr.status}`, body.errors ?? []));
+    };
+    const form = new FormData();
+    form.append('file', file, file.name);
+    xhr.send(form);
+  });
+}
+
+/**
+ * Follow a job's server-sent events; handlers: {progress(data), done(data), failed(data),
+ * cancelled(data), requeued(data)}. Returns the EventSource (close() to stop).
+ */
+export function followJob(jobId, handlers) {
+  const source = new EventSource(`/api/jobs/${jobId}/events`);
+  for (const kind of ['progress', 'done', 'failed', 'cancelled', 'requeued']) {
+    source.addEventListener(kind, (e) => {
+      handlers[kind]?.(JSON.parse(e.data));
+      if (kind === 'done' || kind === 'failed' || kind === 'cancelled') source.close();
+    });
+  }
+  source.onerror = () => {
+    // The server ended the stream (job finished) or restarted; EventSource retries by itself
+    // with Last-Event-ID, and the job list's poll repairs anything missed.
+    handlers.error?.();
+  };
+  return source;
+}

@@ -1,0 +1,136 @@
+/**
+ * Fleet: assign each UAV of the plan on show to a vehicle (MAVLink connection string and system
+ * id, remembered per scenario in this browser), export the missions (.plan, WPL, zip), and upload
+ * them all at once after a confirmation, with per-drone progress and the readback result.
+ */
+import { get, post } from './api.js';
+import { clear, h, progressBar } from './dom.js';
+import { on, state } from './state.js';
+
+const root = document.getElementById('fleet');
+const dialog = document.getElementById('upload-dialog');
+const CONNECTION = /^(udpin|udpout|udp|tcp):[A-Za-z0-9.-]+:\d{1,5}$|^\/dev\/tty[A-Za-z0-9]+(:\d+)?$/;
+const options = { autopilot: 'ardupilot', altitude_frame: 'relative' };
+let upload = null;
+let message = '';
+
+const storeKey = () => `gpso-fleet:${state.plan?.scenario.name ?? ''}`;
+
+function assignments() {
+  let saved = {};
+  try { saved = JSON.parse(localStorage.getItem(storeKey()) ?? '{}'); } catch { saved = {}; }
+  return state.plan.uavs.map((u, n) => ({ uav_id: u.id, connection: saved[u.id]?.connection ?? '',
+    system_id: saved[u.id]?.system_id ?? n + 1 }));
+}
+
+function remember(list) {
+  localStorage.setItem(storeKey(), JSON.stringify(Object.fromEntries(list.map((v) => [v.uav_id, v]))));
+}
+
+function problemsOf(v) {
+  const out = [];
+  if (!CONNECTION.test(v.connection)) out.push('connection: expected udpin:/udpout:/tcp:HOST:PORT or /dev/ttyXXX[:BAUD]');
+  if (!(Number.isInteger(v.system_id) && v.system_id >= 1 && v.system_id <= 255)) out.push('system id: 1–255');
+  return out;
+}
+
+function missionUrl(format, uav) {
+  const q = new URLSearchParams({ format, autopilot: options.autopilot, altitude_frame: options.altitude_frame });
+  if (uav) q.set('uav', uav);
+  return `/api/jobs/${state.planJobId}/mission?${q}`;
+}
+
+function droneCell(uavId) {
+  const d = upload?.drones.find((x) => x.uav_id === uavId);
+  if (!d) return h('td', {}, '—');
+  const text = d.status === 'verified' ? `verified: ${d.total} items read back`
+    : d.status === 'uploading' ? `${d.sent} / ${d.total} items`
+      : d.status === 'pending' ? 'waiting for heartbeat' : `${d.status}: ${d.message}`;
+  return h('td', { class: `drone ${d.status}`, dataset: { uav: uavId, status: d.status } },
+    progressBar(d.total ? d.sent / d.total : 0, text, `upload of ${uavId}`),
+    d.warnings?.length ? h('p.hint', {}, d.warnings.join('; ')) : null,
+    d.status === 'failed' || d.status === 'unknown' ? h('p.err', { role: 'alert' }, advice(d)) : null);
+}
+
+/** What to do about a failed upload, from the kind of failure. */
+function advice(d) {
+  const m = d.message.toLowerCase();
+  if (m.includes('heartbeat')) return 'No heartbeat: is the vehicle on, the link up, and the connection string and system id right?';
+  if (m.includes('reject') || m.includes('nack')) return 'The vehicle rejected an item: check the mission settings (autopilot, altitude frame) and the vehicle’s limits.';
+  if (d.status === 'unknown') return 'The link dropped during the upload: the vehicle’s mission is unknown; upload again.';
+  return 'Upload again once the vehicle is reachable.';
+}
+
+function render() {
+  clear(root);
+  if (!state.plan || !state.planJobId) {
+    root.append(h('p.hint', {}, 'Show a finished plan first (Runs → Show, or run GPSO): its missions are uploaded from here.'));
+    return;
+  }
+  const list = assignments();
+  const rows = list.map((v, n) => h('tr', { dataset: { uav: v.uav_id } },
+    h('th', { scope: 'row' }, v.uav_id),
+    h('td', {}, h('input', { type: 'text', value: v.connection, placeholder: 'udpout:127.0.0.1:14550', 'aria-label': `${v.uav_id} connection`,
+      size: 26, oninput: (e) => { list[n].connection = e.target.value.trim(); remember(list); } })),
+    h('td', {}, h('input', { type: 'number', value: v.system_id, min: 1, max: 255, step: 1, 'aria-label': `${v.uav_id} system id`,
+      style: 'width:5em', oninput: (e) => { list[n].system_id = Number(e.target.value); remember(list); } })),
+    h('td', {}, h('a', { href: missionUrl('plan', v.uav_id), download: `${v.uav_id}.plan` }, '.plan'), ' · ',
+      h('a', { href: missionUrl('wpl', v.uav_id), download: `${v.uav_id}.waypoints` }, 'WPL')),
+    droneCell(v.uav_id)));
+  const select = (key, choices, label) => h('label.inline', {}, `${label} `, h('select', { 'aria-label': label,
+    onchange: (e) => { options[key] = e.target.value; render(); } },
+  choices.map(([v, t]) => h('option', { value: v, selected: options[key] === v }, t))));
+  root.append(
+    h('h2', {}, `Missions of plan ${state.planJobId.slice(0, 8)} (${state.plan.algorithm}, ${state.plan.scenario.name})`),
+    h('div.row', {}, select('autopilot', [['ardupilot', 'ArduPilot'], ['px4', 'PX4']], 'Autopilot'),
+      select('altitude_frame', [['relative', 'relative to home'], ['terrain', 'above terrain'], ['amsl', 'AMSL']], 'Altitude frame'),
+      h('a.button', { href: missionUrl('zip'), download: `${state.planJobId}.zip` }, 'Download all (zip)')),
+    h('table.grid', { id: 'fleet-table' }, h('thead', {}, h('tr', {}, h('th', {}, 'UAV'), h('th', {}, 'Vehicle connection'),
+      h('th', {}, 'System id'), h('th', {}, 'Export'), h('th', {}, 'Upload'))), h('tbody', {}, rows)),
+    h('div.row.actions', {}, h('button.primary', { type: 'button', id: 'upload-fleet', disabled: Boolean(upload && !upload.done),
+      onclick: () => confirmUpload(list) }, 'Upload to fleet')),
+    message ? h('p', { role: 'alert', class: 'err' }, message) : null,
+    upload?.done ? h('p', { role: 'status', id: 'upload-result' }, summary(upload)) : null);
+}
+
+function summary(u) {
+  const ok = u.drones.filter((d) => d.status === 'verified').length;
+  return `${ok} of ${u.drones.length} drones verified${ok < u.drones.length ? ` — ${u.drones.filter((d) => d.status !== 'verified').map((d) => d.uav_id).join(', ')} not` : ''}.`;
+}
+
+function confirmUpload(list) {
+  const bad = list.flatMap((v) => problemsOf(v).map((p) => `${v.uav_id} ${p}`));
+  message = bad.join('; ');
+  if (bad.length) { render(); return; }
+  const items = clear(document.getElementById('upload-summary'));
+  items.append(...list.map((v) => h('li', {}, `${v.uav_id} → ${v.connection} (system ${v.system_id})`)));
+  dialog.returnValue = '';
+  dialog.showModal();
+  dialog.addEventListener('close', () => { if (dialog.returnValue === 'ok') start(list); }, { once: true });
+}
+
+async function start(list) {
+  message = '';
+  try {
+    upload = await post(`/api/jobs/${state.planJobId}/fleet-upload`, { vehicles: list, ...options });
+  } catch (e) {
+    message = `upload refused: ${e.describe ? e.describe() : e.message}`;
+    upload = null;
+    render();
+    return;
+  }
+  render();
+  const id = upload.id;
+  while (upload && upload.id === id && !upload.done) {
+    await new Promise((r) => { setTimeout(r, 250); });
+    try { upload = await get(`/api/uploads/${id}`); } catch (e) { message = e.message; break; }
+    render();
+  }
+}
+
+let shownJob = null;
+on('plan', () => {
+  if (state.planJobId !== shownJob) { shownJob = state.planJobId; upload = null; message = ''; }
+  render();
+});
+on('tab', ({ tab }) => { if (tab === 'fleet') render(); });

@@ -1,0 +1,149 @@
+/**
+ * The operator's web client: wires the editor, map, runs, results, 3-D view and fleet panels,
+ * the tabs, the scenario store (load, save, import, export), live validation and the token
+ * prompt. Everything is served by the backend from frontend/dist; nothing comes from the network.
+ */
+import './styles.css';
+import { ApiError, get, post, put, setTokenPrompt } from './api.js';
+import { download, h } from './dom.js';
+import { refreshDems, render as renderEditor } from './editor.js';
+import { resize as resizeMap } from './map.js';
+import { refreshJobs } from './runs.js';
+import './results.js';
+import './view3d.js';
+import './fleet.js';
+import { emit, on, setScenario, state } from './state.js';
+
+const $ = (id) => document.getElementById(id);
+const status = (text) => { $('status').textContent = text; };
+const describe = (e) => (e instanceof ApiError ? e.describe() : e.message);
+
+// ----------------------------------------------------------------- tabs (arrow keys move)
+const tabs = [...document.querySelectorAll('[role="tab"]')];
+function showTab(name) {
+  for (const t of tabs) {
+    const on = t.id === `tab-${name}`;
+    t.setAttribute('aria-selected', String(on));
+    t.tabIndex = on ? 0 : -1;
+    $(t.getAttribute('aria-controls')).hidden = !on;
+  }
+  if (name === 'map') resizeMap();
+  emit('tab', { tab: name });
+}
+tabs.forEach((t, i) => {
+  t.addEventListener('click', () => showTab(t.id.slice(4)));
+  t.addEventListener('keydown', (e) => {
+    const step = { ArrowRight: 1, ArrowLeft: -1 }[e.key];
+    if (!step) return;
+    const next = tabs[(i + step + tabs.length) % tabs.length];
+    next.focus();
+    showTab(next.id.slice(4));
+  });
+});
+on('show-tab', ({ tab }) => showTab(tab));
+
+// ----------------------------------------------------------------- token prompt
+setTokenPrompt(() => new Promise((resolve) => {
+  const dialog = $('token-dialog');
+  $('token-input').value = '';
+  dialog.showModal();
+  dialog.addEventListener('close', () => resolve(dialog.returnValue === 'ok' ? $('token-input').value : null), { once: true });
+}));
+
+// ----------------------------------------------------------------- validation as the operator edits
+let validateTimer = null;
+let validateSeq = 0;
+on('scenario', () => {
+  clearTimeout(validateTimer);
+  validateTimer = setTimeout(async () => {
+    const seq = ++validateSeq;
+    try {
+      const report = await post('/api/scenarios/validate', state.scenario);
+      if (seq !== validateSeq) return; // an older answer
+      state.problems = report.problems;
+    } catch (e) {
+      state.problems = e.errors?.length ? e.errors : [{ loc: '', message: describe(e) }];
+    }
+    const n = state.problems.length;
+    $('validity').textContent = n ? `${n} problem${n > 1 ? 's' : ''}` : 'valid';
+    $('validity').className = `badge ${n ? 'bad' : 'good'}`;
+    emit('problems');
+  }, 250);
+});
+
+// ----------------------------------------------------------------- scenario store
+async function listScenarios(selected) {
+  const items = await get('/api/scenarios');
+  const sel = $('scenario-select');
+  sel.replaceChildren(...items.map((s) => h('option', { value: s.id, selected: s.id === selected },
+    `${s.name} (${s.uavs} UAV${s.uavs > 1 ? 's' : ''})`)));
+  return items;
+}
+
+async function load(id) {
+  try {
+    const stored = await get(`/api/scenarios/${encodeURIComponent(id)}`);
+    setScenario(stored.scenario, stored.id);
+    status(`loaded ${stored.id}`);
+  } catch (e) { status(`cannot load: ${describe(e)}`); }
+}
+
+$('load-scenario').addEventListener('click', () => load($('scenario-select').value));
+$('save-scenario').addEventListener('click', async () => {
+  if (!state.storedId) { $('save-as-scenario').click(); return; }
+  try {
+    await put(`/api/scenarios/${encodeURIComponent(state.storedId)}`, state.scenario);
+    status(`saved ${state.storedId}`);
+    await listScenarios(state.storedId);
+  } catch (e) { status(`not saved: ${describe(e)}`); }
+});
+$('save-as-scenario').addEventListener('click', async () => {
+  try {
+    const stored = await post('/api/scenarios', state.scenario);
+    state.storedId = stored.id;
+    await listScenarios(stored.id);
+    status(`stored as ${stored.id}`);
+  } catch (e) { status(`not saved: ${describe(e)}`); }
+});
+$('export-scenario').addEventListener('click', () => {
+  download(`${state.scenario.name}.json`, `${JSON.stringify(state.scenario, null, 2)}\n`);
+});
+$('import-scenario').addEventListener('click', () => $('import-file').click());
+$('import-file').addEventListener('change', async (e) => {
+  const file = e.target.files[0];
+  if (!file) return;
+  try {
+    const data = JSON.parse(await file.text());
+    if (typeof data !== 'object' || !Array.isArray(data.uavs)) throw new Error('not a scenario: it has no "uavs" list');
+    setScenario(data, null);
+    status(`imported ${file.name} (not stored yet: Save as new)`);
+  } catch (err) { status(`cannot import ${file.name}: ${err.message}`); }
+  e.target.value = '';
+});
+
+// ----------------------------------------------------------------- server health
+async function health() {
+  try {
+    const h0 = await get('/api/health');
+    $('status').dataset.server = `${h0.running} running, ${h0.queued} queued`;
+  } catch (e) { status(describe(e)); }
+}
+
+async function boot() {
+  await refreshDems();
+  const items = await listScenarios();
+  const first = items.find((s) => s.id === 'demo-terrain') ?? items[0];
+  if (first) {
+    $('scenario-select').value = first.id;
+    await load(first.id);
+  } else {
+    status('no stored scenario: import one');
+  }
+  renderEditor();
+  await refreshJobs();
+  setInterval(refreshJobs, 3000);
+  setInterval(health, 5000);
+  showTab('map');
+}
+
+boot().catch((e) => status(`start-up failed: ${describe(e)}`));

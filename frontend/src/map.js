@@ -1,0 +1,169 @@
+/**
+ * The 2-D map: Leaflet with CRS.Simple, so that a map unit is a local metre (lat = y north,
+ * lng = x east). The backdrop is the terrain's hillshade over exactly the map window (POST
+ * /api/scenarios/terrain.png) or a metre grid for flat ground. Obstacles are circles with a
+ * draggable centre and a radius handle; each UAV has a draggable start (●) and target (■).
+ * A plan on show is drawn over it: per-UAV paths, numbered waypoints, and obstacle safety rings.
+ */
+import L from 'leaflet';
+import 'leaflet/dist/leaflet.css';
+import { post } from './api.js';
+import { colorOf } from './palette.js';
+import { editScenario, on, state } from './state.js';
+import { problemsAt } from './validation.js';
+import { clear, h } from './dom.js';
+
+const map = L.map('map', { crs: L.CRS.Simple, minZoom: -6, maxZoom: 6, zoomSnap: 0.25,
+  attributionControl: false, keyboard: true });
+const backdrop = L.layerGroup().addTo(map);
+const editLayer = L.layerGroup().addTo(map);
+const planLayer = L.layerGroup().addTo(map);
+let backdropKey = null;
+let backdropUrl = null;
+let framedWindow = null;
+
+const ll = (x, y) => L.latLng(y, x);
+const round = (v) => Math.round(v * 100) / 100;
+
+function icon(kind, color, label, invalid) {
+  const cls = `marker ${kind}${invalid ? ' invalid' : ''}`;
+  return L.divIcon({ className: '', iconSize: [0, 0],
+    html: `<div class="${cls}" style="--c:${color}"><span>${label}</span></div>` });
+}
+
+/** The terrain backdrop, fetched again only when the terrain or the window changes. */
+async function drawBackdrop(s) {
+  const key = JSON.stringify([s.terrain, s.window]);
+  if (key === backdropKey) return;
+  backdropKey = key;
+  const w = s.window;
+  const bounds = L.latLngBounds(ll(w.x_min_m, w.y_min_m), ll(w.x_max_m, w.y_max_m));
+  backdrop.clearLayers();
+  L.rectangle(bounds, { color: '#333', weight: 1, fill: false, interactive: false }).addTo(backdrop);
+  if (s.terrain.kind === 'flat') {
+    drawGrid(w);
+  } else {
+    try {
+      const blob = await post('/api/scenarios/terrain.png', { terrain: s.terrain, window: s.window }, { as: 'blob' });
+      if (key !== backdropKey) return; // changed meanwhile
+      if (backdropUrl) URL.revokeObjectURL(backdropUrl);
+      backdropUrl = URL.createObjectURL(blob);
+      L.imageOverlay(backdropUrl, bounds, { interactive: false, className: 'terrain' }).addTo(backdrop).bringToBack();
+    } catch (e) {
+      drawGrid(w);
+      document.getElementById('status').textContent = `terrain not shown: ${e.describe ? e.describe() : e.message}`;
+    }
+  }
+  const wkey = JSON.stringify(s.window);
+  if (wkey !== framedWindow) {
+    framedWindow = wkey;
+    map.fitBounds(bounds.pad(0.05));
+  }
+}
+
+/** Grid lines every "nice" spacing (1, 2 or 5 × 10ⁿ m, about ten lines across). */
+function drawGrid(w) {
+  const span = Math.max(w.x_max_m - w.x_min_m, w.y_max_m - w.y_min_m);
+  const raw = span / 10;
+  const p = 10 ** Math.floor(Math.log10(raw));
+  const step = [1, 2, 5, 10].map((m) => m * p).find((v) => v >= raw);
+  const style = { color: '#999', weight: 0.5, interactive: false };
+  for (let x = Math.ceil(w.x_min_m / step) * step; x <= w.x_max_m; x += step) {
+    L.polyline([ll(x, w.y_min_m), ll(x, w.y_max_m)], style).addTo(backdrop);
+    L.marker(ll(x, w.y_min_m), { interactive: false, icon: L.divIcon({ className: 'grid-label', html: `${round(x)} m`, iconSize: [0, 0] }) }).addTo(backdrop);
+  }
+  for (let y = Math.ceil(w.y_min_m / step) * step; y <= w.y_max_m; y += step) {
+    L.polyline([ll(w.x_min_m, y), ll(w.x_max_m, y)], style).addTo(backdrop);
+    L.marker(ll(w.x_min_m, y), { interactive: false, icon: L.divIcon({ className: 'grid-label', html: `${round(y)} m`, iconSize: [0, 0] }) }).addTo(backdrop);
+  }
+}
+
+function drawObstacles(s) {
+  s.obstacles.forEach((o, k) => {
+    const bad = problemsAt(state.problems, `obstacles[${k}]`).length > 0;
+    const ring = L.circle(ll(o.x, o.y), { radius: o.radius_m + s.safety_clearance_m, color: '#d08020',
+      weight: 1, dashArray: '4 3', fill: false, interactive: false }).addTo(editLayer);
+    const circle = L.circle(ll(o.x, o.y), { radius: o.radius_m, color: bad ? '#c00' : '#a33',
+      weight: 2, fillOpacity: 0.35, interactive: false }).addTo(editLayer);
+    const centre = L.marker(ll(o.x, o.y), { draggable: true, keyboard: true, title: `obstacle ${o.name}`,
+      alt: `obstacle ${o.name}`, icon: icon('obstacle', '#a33', o.name, bad) }).addTo(editLayer);
+    const handle = L.marker(ll(o.x + o.radius_m, o.y), { draggable: true, title: `radius of ${o.name}`,
+      alt: `radius of ${o.name}`, icon: icon('handle', '#a33', '', false) }).addTo(editLayer);
+    centre.on('drag', (e) => {
+      const p = e.target.getLatLng();
+      circle.setLatLng(p);
+      ring.setLatLng(p);
+      handle.setLatLng(ll(p.lng + o.radius_m, p.lat));
+    });
+    centre.on('dragend', (e) => {
+      const p = e.target.getLatLng();
+      editScenario((sc) => { Object.assign(sc.obstacles[k], { x: round(p.lng), y: round(p.lat) }); });
+    });
+    handle.on('drag', (e) => {
+      const p = e.target.getLatLng();
+      const r = Math.max(Math.hypot(p.lng - o.x, p.lat - o.y), 0.01);
+      circle.setRadius(r);
+      ring.setRadius(r + s.safety_clearance_m);
+    });
+    handle.on('dragend', (e) => {
+      const p = e.target.getLatLng();
+      editScenario((sc) => { sc.obstacles[k].radius_m = Math.max(round(Math.hypot(p.lng - o.x, p.lat - o.y)), 0.01); });
+    });
+  });
+}
+
+function drawUavs(s) {
+  s.uavs.forEach((u, n) => {
+    for (const end of ['start', 'target']) {
+      const messages = problemsAt(state.problems, `uavs[${n}].${end}`).map((p) => p.message);
+      const [x, y] = u[end];
+      const marker = L.marker(ll(x, y), { draggable: true, keyboard: true, title: `${u.id} ${end}`,
+        alt: `${u.id} ${end}`, icon: icon(end, colorOf(n), u.id, messages.length > 0) }).addTo(editLayer);
+      if (messages.length) {
+        marker.bindTooltip(`${u.id} ${end}: ${messages.join('; ')}`, { permanent: true, direction: 'right', className: 'problem-tip' });
+      }
+      marker.on('dragend', (e) => {
+        const p = e.target.getLatLng();
+        editScenario((sc) => { sc.uavs[n][end] = [round(p.lng), round(p.lat), sc.uavs[n][end][2]]; });
+      });
+    }
+  });
+}
+
+/** The plan on show: paths, numbered waypoints (every waypoint of short plans). */
+function drawPlan() {
+  planLayer.clearLayers();
+  const plan = state.plan;
+  if (!plan) return;
+  plan.uavs.forEach((u, n) => {
+    const pts = u.waypoints.map(([x, y]) => ll(x, y));
+    L.polyline(pts, { color: colorOf(n), weight: 3, className: `plan-path path-${u.id}` })
+      .bindTooltip(`${u.id}: ${u.length_m.toFixed(1)} m`).addTo(planLayer);
+    pts.forEach((p, k) => {
+      if (k === 0 || k === pts.length - 1) return;
+      L.marker(p, { interactive: false, icon: L.divIcon({ className: '', iconSize: [0, 0],
+        html: `<div class="wp" style="--c:${colorOf(n)}">${k}</div>` }) }).addTo(planLayer);
+    });
+  });
+}
+
+function listProblems() {
+  const list = clear(document.getElementById('map-problems'));
+  for (const p of state.problems) list.append(h('li', {}, `${p.loc}: ${p.message}`));
+}
+
+function render() {
+  const s = state.scenario;
+  if (!s) return;
+  drawBackdrop(s);
+  editLayer.clearLayers();
+  drawObstacles(s);
+  drawUavs(s);
+}
+
+on('scenario', (d) => { if (d.loaded) framedWindow = null; render(); });
+on('problems', () => { render(); listProblems(); });
+on('plan', drawPlan);
+
+/** Leaflet measures its container: call when the map's tab becomes visible. */
+export function resize() { map.invalidateSize(); }

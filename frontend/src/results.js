@@ -1,0 +1,75 @@
+/**
+ * Results: the side-by-side table GPSO vs rigid vs independent (lengths, clearances,
+ * separation, FFI, Nash gap, feasibility, time), and the plan on show's pictures: FFI per
+ * waypoint, speed per UAV and segment, and for multi-trial jobs the histogram of final costs.
+ */
+import { clear, h } from './dom.js';
+import { duration, fmt } from './format.js';
+import { colorOf } from './palette.js';
+import { chart } from './plots.js';
+import { histogram } from './stats.js';
+import { on, state } from './state.js';
+
+const ORDER = ['gpso', 'rigid', 'independent', 'spso'];
+
+function comparisonTable() {
+  const el = clear(document.getElementById('comparison'));
+  const c = state.comparison;
+  const plans = c ? ORDER.filter((a) => c.jobs[a]).map((a) => [a, c.plans[a]]) : [];
+  if (!plans.length) {
+    el.append(h('p.hint', {}, 'Run GPSO or the comparison from the editor; finished plans fill this table.'));
+    return;
+  }
+  const ids = plans.find(([, p]) => p)?.[1].uavs.map((u) => u.id) ?? [];
+  const rows = [
+    ['Feasible', (p) => (p.feasible ? 'yes' : 'NO')],
+    ['Total length', (p) => fmt(p.metrics.total_length_m, 'm')],
+    ...ids.map((id) => [`Length ${id}`, (p) => fmt(p.uavs.find((u) => u.id === id)?.length_m, 'm')]),
+    ['Min obstacle clearance', (p) => fmt(p.metrics.min_obstacle_clearance_m, 'm', 2)],
+    ['Min separation', (p) => fmt(p.metrics.min_separation_m, 'm', 2)],
+    ['Min height above ground', (p) => fmt(p.metrics.min_agl_m, 'm', 1)],
+    ['Max FFI', (p) => fmt(p.metrics.max_ffi, '', 3)],
+    ['Nash gap ε', (p) => fmt(p.metrics.nash_gap, '', 3)],
+    ['Flight time', (p) => `${duration(p.segment_times.reduce((a, b) => a + b, 0))} (m:ss)`],
+    ['Evaluations', (p) => p.metrics.evaluations.toLocaleString('en')],
+    ['Planning time', (p) => fmt(p.metrics.wall_s, 's', 1)],
+  ];
+  el.append(h('table.grid', { id: 'comparison-table' },
+    h('thead', {}, h('tr', {}, h('th', {}, ''), ...plans.map(([a]) => h('th', { scope: 'col' }, a)))),
+    h('tbody', {}, rows.map(([label, f]) => h('tr', {}, h('th', { scope: 'row' }, label),
+      ...plans.map(([a, p]) => (p ? h('td', { dataset: { alg: a } }, f(p)) : h('td.pending', {}, c.jobs[a]?.status ?? 'pending'))))))));
+}
+
+function plotsOfPlan() {
+  const plan = state.plan;
+  const ffiEl = document.getElementById('ffi-plot');
+  const speedEl = document.getElementById('speed-plot');
+  const histFig = document.getElementById('histogram-figure');
+  if (!plan) {
+    chart(ffiEl, [], []);
+    chart(speedEl, [], []);
+    histFig.hidden = true;
+    return;
+  }
+  const k = plan.uavs[0].waypoints.map((_, i) => i);
+  chart(ffiEl, k, plan.uavs.map((u, n) => ({ label: u.id, color: colorOf(n), values: u.ffi })),
+    { xLabel: 'waypoint k', yLabel: 'FFI ξ (–)' });
+  const seg = plan.segment_times.map((_, i) => i);
+  // Stepped: the speed holds over segment k (from waypoint k to k+1); the last step repeats.
+  const xs = [...seg, seg.length];
+  chart(speedEl, xs, plan.uavs.map((u, n) => ({ label: `${u.id} (m/s)`, color: colorOf(n),
+    values: [...u.segment_speeds, u.segment_speeds[u.segment_speeds.length - 1]] })),
+  { xLabel: 'segment k (waypoint k → k+1)', yLabel: 'speed (m/s)', steps: true });
+  histFig.hidden = !plan.trials || plan.trials.length < 2;
+  if (!histFig.hidden) {
+    const leaderId = plan.uavs.find((u) => u.role === 'leader').id;
+    const { centres, counts } = histogram(plan.trials.map((t) => Number(t.costs[leaderId])), 10);
+    chart(document.getElementById('histogram-plot'), centres, [{ label: 'trials', color: colorOf(0), values: counts }],
+      { xLabel: `final leader cost (${plan.trials.length} trials; ${plan.trials.filter((t) => t.feasible).length} feasible)`, yLabel: 'trials', bars: true });
+  }
+}
+
+function render() { comparisonTable(); plotsOfPlan(); }
+
+on('plan', render);
+on('tab', ({ tab }) => { if (tab === 'results') render(); });

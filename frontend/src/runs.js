@@ -1,0 +1,190 @@
+/**
+ * Runs: submitting GPSO alone or the comparison (GPSO, rigid, independent) for the edited
+ * scenario, the job list with a progress bar per job from its event stream, cancel, and the live
+ * convergence plot (leader's best cost and the followers' costs per outer iteration, Fig. 6).
+ */
+import { followJob, get, post } from './api.js';
+import { budget } from './editor.js';
+import { clear, h, progressBar } from './dom.js';
+import { fmt, costValue } from './format.js';
+import { colorOf } from './palette.js';
+import { chart } from './plots.js';
+import { emit, on, state } from './state.js';
+
+const tbody = document.querySelector('#job-table tbody');
+const plotEl = document.getElementById('convergence-plot');
+const streams = new Map();
+/** The job whose convergence is plotted: the newest submitted, or the one last shown. */
+let focusJob = null;
+
+function status(text) { document.getElementById('status').textContent = text; }
+
+function budgetFields(s) {
+  return { preset: budget.preset === 'custom' ? null : budget.preset, seed: s.seed };
+}
+
+/** Submit the edited scenario with `algorithms` (one job, or a comparison of several). */
+async function run({ algorithms }) {
+  const s = state.scenario;
+  try {
+    let jobs;
+    if (algorithms.length === 1) {
+      const job = await post('/api/jobs', { scenario: s, algorithm: algorithms[0], trials: s.trials, ...budgetFields(s) });
+      jobs = [job];
+      state.comparison = { id: null, jobs: { [job.algorithm]: job }, plans: {} };
+    } else {
+      const c = await post('/api/comparisons', { scenario: s, algorithms, ...budgetFields(s) });
+      jobs = Object.values(c.jobs);
+      state.comparison = { id: c.id, jobs: c.jobs, plans: {} };
+    }
+    emit('plan');
+    focusJob = jobs[0].id;
+    for (const job of jobs) track(job);
+    status(`queued ${jobs.map((j) => j.algorithm).join(', ')} for ${s.name}`);
+    emit('show-tab', { tab: 'runs' });
+  } catch (e) {
+    status(`not submitted: ${e.describe ? e.describe() : e.message}`);
+    if (e.errors?.length) { state.problems = e.errors; emit('problems'); }
+  }
+}
+
+/** Keep `job` in the list and follow its events until it finishes. */
+function track(job) {
+  state.jobs.set(job.id, { ...job, live: state.jobs.get(job.id)?.live ?? [] });
+  renderJobs();
+  if (streams.has(job.id) || ['done', 'failed', 'cancelled'].includes(job.status)) return;
+  streams.set(job.id, followJob(job.id, {
+    progress: (d) => {
+      const j = state.jobs.get(job.id);
+      j.status = 'running';
+      j.iteration = d.iteration;
+      j.iterations = d.iterations;
+      j.progress = Math.min(1, (d.iteration + 1) / (d.iterations + 1));
+      j.best_costs = d.best_costs;
+      j.live.push({ iteration: d.iteration, costs: d.best_costs });
+      renderJobs();
+      if (focusJob === job.id) plotConvergence();
+    },
+    done: () => finished(job.id),
+    failed: (d) => finished(job.id, d.error),
+    cancelled: (d) => finished(job.id, d.error),
+  }));
+}
+
+async function finished(jobId, error) {
+  streams.get(jobId)?.close();
+  streams.delete(jobId);
+  const job = await get(`/api/jobs/${jobId}`);
+  state.jobs.set(jobId, { ...job, live: state.jobs.get(jobId)?.live ?? [] });
+  renderJobs();
+  if (job.status !== 'done') {
+    status(`${job.algorithm} ${job.status}${error ? `: ${error}` : ''}`);
+    return;
+  }
+  const c = state.comparison;
+  if (c && Object.values(c.jobs).some((j) => j.id === jobId)) {
+    const plan = await get(`/api/jobs/${jobId}/plan`);
+    c.plans[job.algorithm] = plan;
+    c.jobs[job.algorithm] = job;
+    if (job.algorithm === 'gpso' || !state.plan) show(plan, jobId);
+    else emit('plan');
+    status(`${job.algorithm} done: ${plan.feasible ? 'feasible' : 'NOT feasible'}, ${fmt(plan.metrics.total_length_m, 'm')} in total`);
+  }
+}
+
+/** Put a plan on show (map, results, 3-D, fleet). */
+export function show(plan, jobId) {
+  state.plan = plan;
+  state.planJobId = jobId;
+  focusJob = jobId;
+  emit('plan');
+  plotConvergence();
+}
+
+async function showJob(jobId) {
+  try {
+    const job = state.jobs.get(jobId);
+    const plan = await get(`/api/jobs/${jobId}/plan`);
+    state.comparison = { id: null, jobs: { [job.algorithm]: job }, plans: { [job.algorithm]: plan } };
+    if (job.comparison_id) await loadComparison(job.comparison_id);
+    show(plan, jobId);
+    emit('show-tab', { tab: 'map' });
+  } catch (e) {
+    status(`cannot show the plan: ${e.describe ? e.describe() : e.message}`);
+  }
+}
+
+async function loadComparison(id) {
+  const c = await get(`/api/comparisons/${id}`);
+  const plans = {};
+  for (const [alg, j] of Object.entries(c.jobs)) {
+    if (j.status === 'done') plans[alg] = await get(`/api/jobs/${j.id}/plan`);
+  }
+  state.comparison = { id, jobs: c.jobs, plans };
+}
+
+function renderJobs() {
+  const jobs = [...state.jobs.values()].sort((a, b) => (a.created_at < b.created_at ? 1 : -1)).slice(0, 30);
+  clear(tbody).append(...jobs.map((j) => {
+    const text = j.status === 'running' ? `${j.iteration + 1} / ${j.iterations + 1} iterations`
+      : j.status === 'done' ? 'done' : j.status;
+    const live = ['queued', 'running'].includes(j.status);
+    return h('tr', { dataset: { job: j.id, status: j.status } },
+      h('td', {}, h('code', {}, j.id.slice(0, 8))),
+      h('td', {}, j.algorithm),
+      h('td', {}, j.scenario_name),
+      h('td', { class: `state ${j.status}` }, j.status + (j.error ? ` — ${j.error}` : '')),
+      h('td', {}, progressBar(j.progress ?? 0, text, `progress of ${j.algorithm} job ${j.id.slice(0, 8)}`)),
+      h('td', {}, fmt(costValue(j.best_costs?.leader), '', 1)),
+      h('td', {},
+        live ? h('button', { type: 'button', onclick: () => cancel(j.id) }, 'Cancel') : null,
+        j.status === 'done' ? h('button', { type: 'button', onclick: () => showJob(j.id) }, 'Show') : null,
+        h('button', { type: 'button', onclick: () => { focusJob = j.id; plotConvergence(); } }, 'Plot')));
+  }));
+}
+
+async function cancel(jobId) {
+  try {
+    const job = await post(`/api/jobs/${jobId}/cancel`);
+    track(job);
+  } catch (e) {
+    status(`cancel failed: ${e.describe ? e.describe() : e.message}`);
+  }
+}
+
+/** The focused job's convergence: its plan's history when shown, its live events otherwise. */
+export function plotConvergence() {
+  const job = state.jobs.get(focusJob);
+  const plan = state.planJobId === focusJob ? state.plan : null;
+  let x = [];
+  let series = [];
+  if (plan) {
+    x = plan.history.leader.map((_, i) => i);
+    series = [{ label: 'leader', color: colorOf(0), values: plan.history.leader.map(costValue) }];
+    Object.entries(plan.history.followers).forEach(([id, values]) => {
+      const n = plan.uavs.findIndex((u) => u.id === id);
+      series.push({ label: id, color: colorOf(n), values: values.map(costValue) });
+    });
+  } else if (job?.live.length) {
+    x = job.live.map((e) => e.iteration);
+    const ids = Object.keys(job.live[job.live.length - 1].costs);
+    series = ids.map((id, n) => ({ label: id, color: colorOf(n), values: job.live.map((e) => costValue(e.costs[id])) }));
+  }
+  document.getElementById('convergence-title').textContent = job
+    ? `Convergence — ${job.algorithm} ${job.id.slice(0, 8)} (${job.status})` : 'Convergence';
+  chart(plotEl, x, series, { xLabel: 'outer iteration', yLabel: 'best cost', log: true });
+}
+
+/** The jobs already on the server (other clients, scripts), kept fresh every few seconds. */
+export async function refreshJobs() {
+  try {
+    const { items } = await get('/api/jobs?limit=30');
+    for (const j of items) {
+      const known = state.jobs.get(j.id);
+      if (!known || known.status !== j.status) track({ ...j, live: known?.live ?? [] });
+    }
+  } catch { /* the status line shows connection problems from the health poll */ }
+}
+
+on('run', run);
+on('tab', ({ tab }) => { if (tab === 'runs') plotConvergence(); });

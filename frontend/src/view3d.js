@@ -1,0 +1,64 @@
+/**
+ * The 3-D view: the backend's viser server (gpso.viz) in an iframe. Opening the tab shows the
+ * plan on show (or the edited scenario) there; while the tab is open the client polls the scene,
+ * and obstacles dragged with the viewer's gizmos move in the editor.
+ */
+import { get, post } from './api.js';
+import { editScenario, on, state } from './state.js';
+
+const frame = document.getElementById('viz-frame');
+const note = document.getElementById('viz-status');
+let shownKey = null;
+let seenRevision = null;
+let timer = null;
+
+function say(text) { note.textContent = text; }
+
+async function open() {
+  let viz;
+  try {
+    viz = await get('/api/viz');
+  } catch (e) {
+    say(`The 3-D view is not available: ${e.describe ? e.describe() : e.message}`);
+    return;
+  }
+  const src = `${location.protocol}//${location.hostname}:${viz.url_port}/`;
+  if (frame.dataset.src !== src) { frame.dataset.src = src; frame.src = src; }
+  const key = state.planJobId ? `job:${state.planJobId}` : `scenario:${JSON.stringify(state.scenario)}`;
+  if (key !== shownKey) {
+    try {
+      viz = await post('/api/viz/show', state.planJobId ? { job_id: state.planJobId } : { scenario: state.scenario });
+      shownKey = key;
+      say(state.planJobId
+        ? `Plan ${state.planJobId.slice(0, 8)} (${state.plan.algorithm}): press Play or move the time slider in the viewer’s panel; drag an obstacle’s arrows to move it in the editor.`
+        : 'The scenario (no plan on show): drag an obstacle’s arrows to move it in the editor.');
+    } catch (e) {
+      say(`The scene could not be shown: ${e.describe ? e.describe() : e.message}`);
+      return;
+    }
+  }
+  seenRevision = viz.revision;
+  clearInterval(timer);
+  timer = setInterval(poll, 1000);
+}
+
+/** Take obstacle positions dragged in the 3-D view into the edited scenario (by name). */
+async function poll() {
+  let viz;
+  try { viz = await get('/api/viz'); } catch { return; }
+  if (seenRevision === null || viz.revision === seenRevision) return;
+  seenRevision = viz.revision;
+  const moved = [];
+  editScenario((s) => {
+    for (const o of viz.obstacles) {
+      const mine = s.obstacles.find((m) => m.name === o.name);
+      if (mine && (mine.x !== o.x || mine.y !== o.y)) { mine.x = o.x; mine.y = o.y; moved.push(o.name); }
+    }
+  }, { source: '3d' });
+  if (moved.length) say(`Moved in the 3-D view: ${moved.join(', ')} — the editor has the new position; run again to re-plan.`);
+}
+
+on('tab', ({ tab }) => {
+  if (tab === '3d') open();
+  else { clearInterval(timer); timer = null; }
+});
