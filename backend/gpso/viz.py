@@ -118,8 +118,9 @@ class Scene3D:
         heights = window_heights(scenario, self._base_dir, max_cells=160)
         with self._lock, self.server.atomic():
             self._playing.clear()
-            for handle in self._nodes.values():
-                handle.remove()
+            for name, handle in self._nodes.items():
+                if not any(name.startswith(f"{other}/") for other in self._nodes):
+                    handle.remove()  # removing a node removes its children with it
             self._nodes.clear()
             self._scenario, self._plan, self._job_id = scenario, plan, job_id
             self._obstacles = list(scenario.obstacles)
@@ -188,13 +189,14 @@ class Scene3D:
             control.on_update(self._on_obstacle_drag(k, control))
 
     def _on_obstacle_drag(self, k: int, control: Any) -> Any:
-        def moved(event: Any) -> None:
-            if getattr(event, "phase", "end") != "end":
-                return
+        """Record the gizmo's position at every step of a drag (the editor polls the latest)."""
+
+        def moved(_event: Any) -> None:
             x, y = (round(float(v), 3) for v in control.position[:2])
             with self._lock:
-                self._obstacles[k] = self._obstacles[k].model_copy(update={"x": x, "y": y})
-                self._revision += 1
+                if k < len(self._obstacles):
+                    self._obstacles[k] = self._obstacles[k].model_copy(update={"x": x, "y": y})
+                    self._revision += 1
 
         return moved
 

@@ -43,11 +43,12 @@ function missionUrl(format, uav) {
 function droneCell(uavId) {
   const d = upload?.drones.find((x) => x.uav_id === uavId);
   if (!d) return h('td', {}, '—');
-  const text = d.status === 'verified' ? `verified: ${d.total} items read back`
-    : d.status === 'uploading' ? `${d.sent} / ${d.total} items`
-      : d.status === 'pending' ? 'waiting for heartbeat' : `${d.status}: ${d.message}`;
+  const text = d.status === 'pending' ? 'waiting for heartbeat' : `${d.status}: ${d.sent} / ${d.total} items`;
+  const detail = d.status === 'verified' ? `verified: all ${d.total} items read back and equal`
+    : d.message ? `${d.status}: ${d.message}` : '';
   return h('td', { class: `drone ${d.status}`, dataset: { uav: uavId, status: d.status } },
     progressBar(d.total ? d.sent / d.total : 0, text, `upload of ${uavId}`),
+    detail ? h('p.detail', {}, detail) : null,
     d.warnings?.length ? h('p.hint', {}, d.warnings.join('; ')) : null,
     d.status === 'failed' || d.status === 'unknown' ? h('p.err', { role: 'alert' }, advice(d)) : null);
 }
@@ -80,7 +81,7 @@ function render() {
   const select = (key, choices, label) => h('label.inline', {}, `${label} `, h('select', { 'aria-label': label,
     onchange: (e) => { options[key] = e.target.value; render(); } },
   choices.map(([v, t]) => h('option', { value: v, selected: options[key] === v }, t))));
-  root.append(
+  root.append(...[
     h('h2', {}, `Missions of plan ${state.planJobId.slice(0, 8)} (${state.plan.algorithm}, ${state.plan.scenario.name})`),
     h('div.row', {}, select('autopilot', [['ardupilot', 'ArduPilot'], ['px4', 'PX4']], 'Autopilot'),
       select('altitude_frame', [['relative', 'relative to home'], ['terrain', 'above terrain'], ['amsl', 'AMSL']], 'Altitude frame'),
@@ -90,7 +91,8 @@ function render() {
     h('div.row.actions', {}, h('button.primary', { type: 'button', id: 'upload-fleet', disabled: Boolean(upload && !upload.done),
       onclick: () => confirmUpload(list) }, 'Upload to fleet')),
     message ? h('p', { role: 'alert', class: 'err' }, message) : null,
-    upload?.done ? h('p', { role: 'status', id: 'upload-result' }, summary(upload)) : null);
+    upload?.done ? h('p', { role: 'status', id: 'upload-result' }, summary(upload)) : null,
+  ].filter(Boolean));
 }
 
 function summary(u) {

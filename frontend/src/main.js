@@ -121,6 +121,10 @@ $('import-file').addEventListener('change', async (e) => {
   e.target.value = '';
 });
 
+on('scenario', (d) => {
+  if (d.loaded && state.storedId) $('scenario-select').value = state.storedId;
+});
+
 // ----------------------------------------------------------------- server health
 async function health() {
   try {
@@ -130,6 +134,7 @@ async function health() {
 }
 
 async function boot() {
+  showTab('map');
   await refreshDems();
   const items = await listScenarios();
   const first = items.find((s) => s.id === 'demo-terrain') ?? items[0];
@@ -143,7 +148,7 @@ async function boot() {
   await refreshJobs();
   setInterval(refreshJobs, 3000);
   setInterval(health, 5000);
-  showTab('map');
+  document.body.dataset.ready = 'true'; // for scripts and tests: the first scenario is loaded
 }
 
 boot().catch((e) => status(`start-up failed: ${describe(e)}`));

@@ -18,6 +18,9 @@ const map = L.map('map', { crs: L.CRS.Simple, minZoom: -6, maxZoom: 6, zoomSnap:
 const backdrop = L.layerGroup().addTo(map);
 const editLayer = L.layerGroup().addTo(map);
 const planLayer = L.layerGroup().addTo(map);
+/** Editable markers by the loc their problems name ("uavs[2].start", "obstacles[0]"). */
+const markers = new Map();
+let dragging = false;
 let backdropKey = null;
 let backdropUrl = null;
 let framedWindow = null;
@@ -25,8 +28,8 @@ let framedWindow = null;
 const ll = (x, y) => L.latLng(y, x);
 const round = (v) => Math.round(v * 100) / 100;
 
-function icon(kind, color, label, invalid) {
-  const cls = `marker ${kind}${invalid ? ' invalid' : ''}`;
+function icon(kind, color, label) {
+  const cls = `marker ${kind}`;
   return L.divIcon({ className: '', iconSize: [0, 0],
     html: `<div class="${cls}" style="--c:${color}"><span>${label}</span></div>` });
 }
@@ -57,7 +60,7 @@ async function drawBackdrop(s) {
   const wkey = JSON.stringify(s.window);
   if (wkey !== framedWindow) {
     framedWindow = wkey;
-    map.fitBounds(bounds.pad(0.05));
+    map.fitBounds(bounds.pad(0.05), { animate: false });
   }
 }
 
@@ -80,13 +83,13 @@ function drawGrid(w) {
 
 function drawObstacles(s) {
   s.obstacles.forEach((o, k) => {
-    const bad = problemsAt(state.problems, `obstacles[${k}]`).length > 0;
     const ring = L.circle(ll(o.x, o.y), { radius: o.radius_m + s.safety_clearance_m, color: '#d08020',
       weight: 1, dashArray: '4 3', fill: false, interactive: false }).addTo(editLayer);
-    const circle = L.circle(ll(o.x, o.y), { radius: o.radius_m, color: bad ? '#c00' : '#a33',
+    const circle = L.circle(ll(o.x, o.y), { radius: o.radius_m, color: '#a33',
       weight: 2, fillOpacity: 0.35, interactive: false }).addTo(editLayer);
     const centre = L.marker(ll(o.x, o.y), { draggable: true, keyboard: true, title: `obstacle ${o.name}`,
-      alt: `obstacle ${o.name}`, icon: icon('obstacle', '#a33', o.name, bad) }).addTo(editLayer);
+      alt: `obstacle ${o.name}`, icon: icon('obstacle', '#a33', o.name), zIndexOffset: 1000 }).addTo(editLayer);
+    markers.set(`obstacles[${k}]`, { marker: centre, label: `obstacle ${o.name}` });
     const handle = L.marker(ll(o.x + o.radius_m, o.y), { draggable: true, title: `radius of ${o.name}`,
       alt: `radius of ${o.name}`, icon: icon('handle', '#a33', '', false) }).addTo(editLayer);
     centre.on('drag', (e) => {
@@ -95,7 +98,9 @@ function drawObstacles(s) {
       ring.setLatLng(p);
       handle.setLatLng(ll(p.lng + o.radius_m, p.lat));
     });
+    for (const m of [centre, handle]) m.on('dragstart', () => { dragging = true; });
     centre.on('dragend', (e) => {
+      dragging = false;
       const p = e.target.getLatLng();
       editScenario((sc) => { Object.assign(sc.obstacles[k], { x: round(p.lng), y: round(p.lat) }); });
     });
@@ -106,6 +111,7 @@ function drawObstacles(s) {
       ring.setRadius(r + s.safety_clearance_m);
     });
     handle.on('dragend', (e) => {
+      dragging = false;
       const p = e.target.getLatLng();
       editScenario((sc) => { sc.obstacles[k].radius_m = Math.max(round(Math.hypot(p.lng - o.x, p.lat - o.y)), 0.01); });
     });
@@ -115,14 +121,13 @@ function drawObstacles(s) {
 function drawUavs(s) {
   s.uavs.forEach((u, n) => {
     for (const end of ['start', 'target']) {
-      const messages = problemsAt(state.problems, `uavs[${n}].${end}`).map((p) => p.message);
       const [x, y] = u[end];
       const marker = L.marker(ll(x, y), { draggable: true, keyboard: true, title: `${u.id} ${end}`,
-        alt: `${u.id} ${end}`, icon: icon(end, colorOf(n), u.id, messages.length > 0) }).addTo(editLayer);
-      if (messages.length) {
-        marker.bindTooltip(`${u.id} ${end}: ${messages.join('; ')}`, { permanent: true, direction: 'right', className: 'problem-tip' });
-      }
+        alt: `${u.id} ${end}`, icon: icon(end, colorOf(n), u.id) }).addTo(editLayer);
+      markers.set(`uavs[${n}].${end}`, { marker, label: `${u.id} ${end}` });
+      marker.on('dragstart', () => { dragging = true; });
       marker.on('dragend', (e) => {
+        dragging = false;
         const p = e.target.getLatLng();
         editScenario((sc) => { sc.uavs[n][end] = [round(p.lng), round(p.lat), sc.uavs[n][end][2]]; });
       });
@@ -152,17 +157,34 @@ function listProblems() {
   for (const p of state.problems) list.append(h('li', {}, `${p.loc}: ${p.message}`));
 }
 
+/**
+ * Mark the markers whose loc has problems (red ring, a permanent tooltip with the reason). The
+ * markers stay in place: a validation answer must not interrupt a drag in progress.
+ */
+function markProblems() {
+  for (const [loc, { marker, label }] of markers) {
+    const messages = problemsAt(state.problems, loc).map((p) => p.message);
+    marker.getElement()?.querySelector('.marker')?.classList.toggle('invalid', messages.length > 0);
+    marker.unbindTooltip();
+    if (messages.length) {
+      marker.bindTooltip(`${label}: ${messages.join('; ')}`, { permanent: true, direction: 'right', className: 'problem-tip' }).openTooltip();
+    }
+  }
+}
+
 function render() {
   const s = state.scenario;
-  if (!s) return;
+  if (!s || dragging) return;
   drawBackdrop(s);
   editLayer.clearLayers();
+  markers.clear();
   drawObstacles(s);
   drawUavs(s);
+  markProblems();
 }
 
 on('scenario', (d) => { if (d.loaded) framedWindow = null; render(); });
-on('problems', () => { render(); listProblems(); });
+on('problems', () => { if (!dragging) markProblems(); listProblems(); });
 on('plan', drawPlan);
 
 /** Leaflet measures its container: call when the map's tab becomes visible. */

@@ -9,7 +9,7 @@ import { clear, h, progressBar } from './dom.js';
 import { fmt, costValue } from './format.js';
 import { colorOf } from './palette.js';
 import { chart } from './plots.js';
-import { emit, on, state } from './state.js';
+import { emit, on, setScenario, state } from './state.js';
 
 const tbody = document.querySelector('#job-table tbody');
 const plotEl = document.getElementById('convergence-plot');
@@ -105,6 +105,8 @@ async function showJob(jobId) {
   try {
     const job = state.jobs.get(jobId);
     const plan = await get(`/api/jobs/${jobId}/plan`);
+    // A plan of another scenario brings its scenario into the editor (as it was planned).
+    if (plan.scenario.name !== state.scenario?.name) setScenario(plan.scenario, job.scenario_id);
     state.comparison = { id: null, jobs: { [job.algorithm]: job }, plans: { [job.algorithm]: plan } };
     if (job.comparison_id) await loadComparison(job.comparison_id);
     show(plan, jobId);

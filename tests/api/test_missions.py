@@ -10,7 +10,7 @@ from pathlib import Path
 from fastapi.testclient import TestClient
 
 from tests.api.conftest import small_triangle, wait_for
-from tests.mavlink.test_upload import Peer, _free_udp_port
+from tests.mavlink.peers import Peer, free_udp_port
 
 
 def _done_job(client: TestClient) -> str:
@@ -57,7 +57,7 @@ def test_fleet_upload_three_successes_then_one_drone_down(
         assert [d["status"] for d in state["drones"]] == ["verified"] * 3  # type: ignore[index]
         assert all(d["sent"] == d["total"] == 25 for d in state["drones"])  # type: ignore[union-attr]
         peers[2].stop()
-        vehicles[2]["connection"] = f"udpout:127.0.0.1:{_free_udp_port()}"
+        vehicles[2]["connection"] = f"udpout:127.0.0.1:{free_udp_port()}"
         state = _wait_upload(client, client.post(
             f"/api/jobs/{job_id}/fleet-upload",
             json={"vehicles": vehicles, "heartbeat_timeout_s": 2}).json()["id"])  # fmt: skip

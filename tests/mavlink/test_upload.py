@@ -3,10 +3,7 @@ and the protocol's error paths with a scripted link."""
 
 from __future__ import annotations
 
-import json
-import socket
 import subprocess
-import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -28,39 +25,9 @@ from gpso.mission import Mission, build_missions
 from gpso.planner import plan
 from gpso.scenario import Plan
 from tests.conftest import REPO, small_budget
+from tests.mavlink.peers import Peer, free_udp_port
 
 FAST = Timeouts(heartbeat_s=3.0, reply_s=0.4, retries=3)
-
-
-def _free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-class Peer:
-    """A MAVSDK autopilot (system ``sysid``) listening on a loopback UDP port."""
-
-    def __init__(self, sysid: int, out: Path) -> None:
-        self.sysid, self.out, self.port = sysid, out, _free_udp_port()
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", "tests.mavlink.vehicle", str(self.port), str(sysid), str(out)],
-            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, cwd=REPO,
-        )  # fmt: skip
-        assert self.proc.stdout is not None
-        assert self.proc.stdout.readline().strip() == b"ready"
-
-    def vehicle(self, uav_id: str) -> Vehicle:
-        return Vehicle(uav_id, f"udpout:127.0.0.1:{self.port}", self.sysid)
-
-    def received(self) -> list[dict[str, Any]]:
-        if not self.out.exists():
-            return []
-        return [json.loads(line)["items"] for line in self.out.read_text().splitlines()]
-
-    def stop(self) -> None:
-        self.proc.kill()
-        self.proc.wait(timeout=10)
 
 
 @pytest.fixture(scope="module")
@@ -113,7 +80,7 @@ def test_no_vehicle_on_a_port_times_out_and_the_others_are_verified(
     peers: list[Peer], triangle_plan: Plan
 ) -> None:
     missions = build_missions(triangle_plan)
-    silent = Vehicle("f2", f"udpout:127.0.0.1:{_free_udp_port()}", 9)
+    silent = Vehicle("f2", f"udpout:127.0.0.1:{free_udp_port()}", 9)
     vehicles = [peers[0].vehicle("leader"), peers[1].vehicle("f1"), silent]
     started = time.monotonic()
     results = upload_all(vehicles, missions, timeouts=FAST)

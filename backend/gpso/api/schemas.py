@@ -107,6 +107,7 @@ class JobPublic(BaseModel):
     trials: int
     preset: Literal["quick", "paper"] | None
     scenario_id: str | None
+    comparison_id: str | None = Field(None, description="The comparison this job belongs to.")
     scenario_name: str
     progress: float = Field(ge=0.0, le=1.0)
     iteration: int

@@ -33,6 +33,7 @@ def public(row: JobRow) -> JobPublic:
     return JobPublic(
         id=row.id, status=row.status, algorithm=row.algorithm, seed=row.seed,
         trials=row.trials, preset=row.preset, scenario_id=row.scenario_id,
+        comparison_id=row.comparison_id,
         scenario_name=row.scenario.get("name", ""), progress=row.progress,
         iteration=row.iteration, iterations=row.iterations, best_costs=row.best_costs or {},
         history=row.history or {}, error=row.error, attempts=row.attempts,

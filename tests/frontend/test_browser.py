@@ -1,0 +1,273 @@
+"""The operator's web client in a real browser: Debian's Chromium (headless, driven by Playwright)
+against a real ``gpso serve`` on loopback with the 3-D view on, and real MAVSDK vehicles.
+
+Screenshots of the editor, the results, the 3-D view and the fleet panel are written to
+test-output/ui/.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx
+import pytest
+from playwright.sync_api import Browser, Page, expect, sync_playwright
+
+from tests.api.conftest import small_triangle, wait_for
+from tests.conftest import REPO
+from tests.mavlink.peers import Peer
+from tests.serving import Server
+from tests.viser_client import drag_gizmo
+
+CHROMIUM = "/usr/bin/chromium"
+FLAGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
+         "--disable-component-update", "--no-first-run"]  # fmt: skip
+SHOTS = REPO / "test-output" / "ui"
+LONG = 240_000  # ms: a comparison on the quick preset, on a loaded 2-core machine
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
+    assert (REPO / "frontend/dist/index.html").is_file(), "build the web client: make frontend"
+    s = Server(tmp_path_factory.mktemp("ui") / "data", workers=2, viz=True).start()
+    yield s
+    s.stop()
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Browser]:
+    assert Path(CHROMIUM).is_file(), f"{CHROMIUM} is missing: apt-get install chromium"
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=FLAGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture
+def page(browser: Browser, server: Server) -> Iterator[Page]:
+    context = browser.new_context(viewport={"width": 1366, "height": 768})
+    pg = context.new_page()
+    errors: list[str] = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    pg.goto(server.url)
+    _ready(pg)
+    yield pg
+    context.close()
+    assert errors == [], f"uncaught errors in the page: {errors}"
+
+
+def _ready(page: Page) -> None:
+    """The client has loaded the first scenario and the job list, and validated it."""
+    expect(page.locator("body")).to_have_attribute("data-ready", "true")
+    expect(page.locator("#validity")).to_have_text("valid")
+
+
+def _shot(page: Page, name: str) -> None:
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=SHOTS / f"{name}.png")
+
+
+def _load(page: Page, scenario_id: str) -> None:
+    page.select_option("#scenario-select", scenario_id)
+    page.click("#load-scenario")
+    expect(page.locator("#status")).to_have_text(f"loaded {scenario_id}")
+
+
+def _marker(page: Page, title: str) -> tuple[float, float]:
+    """The screen position of a map marker (Leaflet puts the icon's anchor at its box)."""
+    box = page.locator(f'.leaflet-marker-icon[title="{title}"]').bounding_box()
+    assert box is not None, f"no marker {title!r} on the map"
+    return box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+
+
+def _drag(page: Page, start: tuple[float, float], end: tuple[float, float]) -> None:
+    page.mouse.move(*start)
+    page.mouse.down()
+    page.mouse.move(*end, steps=12)
+    page.mouse.up()
+
+
+def _done_job(server: Server, **extra: Any) -> str:
+    with httpx.Client(base_url=server.url, timeout=30) as c:
+        job = c.post("/api/jobs", json={"scenario": small_triangle(**extra)}).json()
+        assert wait_for(c, job["id"])["status"] == "done"
+    return str(job["id"])
+
+
+def _show(page: Page, job_id: str) -> None:
+    page.reload()
+    _ready(page)
+    page.click("#tab-runs")
+    page.locator(f'#job-table tr[data-job="{job_id}"] button', has_text="Show").click()
+    expect(page.locator("path.plan-path")).to_have_count(3)
+
+
+def test_edit_validate_run_and_compare(page: Page) -> None:
+    _load(page, "triangle")
+    home = _marker(page, "obstacle c1")
+    _drag(page, home, _marker(page, "f2 start"))
+    # The inline error at the UAV's row, on the marker, and in the header's count.
+    expect(page.locator('#editor .err[data-for="uavs[2]"]')).to_contain_text("inside obstacle 'c1'")
+    expect(page.locator(".problem-tip")).to_contain_text("f2 start: inside obstacle 'c1'")
+    expect(page.locator("#validity")).to_have_text("1 problem")
+    start_x = page.locator('[data-loc="uavs[2].start"]').first
+    expect(start_x).to_have_attribute("aria-invalid", "true")
+    _shot(page, "editor-invalid")
+
+    _drag(page, _marker(page, "obstacle c1"), home)
+    expect(page.locator("#validity")).to_have_text("valid")
+    x = float(page.get_by_label("c1 x (m)").input_value())
+    y = float(page.get_by_label("c1 y (m)").input_value())
+    assert abs(x - 60) < 0.5 and abs(y - 20) < 0.5  # back where it was, to a pixel
+
+    expect(page.locator("#budget-preset")).to_have_value("quick")
+    page.click("#run-compare")
+    expect(page.locator("#tab-runs")).to_have_attribute("aria-selected", "true")
+    done = page.locator('#job-table tr[data-status="done"]')
+    expect(done).to_have_count(3, timeout=LONG)
+    for row in done.all():
+        expect(row.get_by_role("progressbar")).to_have_attribute("aria-valuenow", "100")
+    expect(page.locator("#convergence-plot canvas")).to_have_count(1)
+
+    page.click("#tab-map")
+    expect(page.locator("path.plan-path")).to_have_count(3)
+    expect(page.locator(".wp")).to_have_count(3 * 10)  # K = 10 numbered waypoints per UAV
+    _shot(page, "editor-with-plan")
+
+    page.click("#tab-results")
+    table = page.locator("#comparison-table")
+    for algorithm in ("gpso", "rigid", "independent"):
+        expect(table.locator("thead")).to_contain_text(algorithm)
+    expect(table.locator('td[data-alg="gpso"]').first).to_have_text("yes")  # feasible
+    total = table.locator("tr", has_text="Total length").locator("td")
+    expect(total).to_have_count(3)
+    for cell in total.all():
+        assert cell.inner_text().endswith(" m") and float(cell.inner_text()[:-2]) > 200
+    expect(page.locator("#ffi-plot canvas")).to_have_count(1)
+    expect(page.locator("#speed-plot canvas")).to_have_count(1)
+    _shot(page, "results")
+
+
+def test_the_3d_view_shows_the_plan_and_drags_move_obstacles(page: Page, server: Server) -> None:
+    job_id = _done_job(server)
+    _show(page, job_id)
+    page.click("#tab-3d")
+    frame = page.frame_locator("#viz-frame")
+    expect(frame.locator("canvas").first).to_be_visible(timeout=30_000)
+    viz: dict[str, Any] = {}
+    for _ in range(100):
+        viz = httpx.get(f"{server.url}/api/viz").json()
+        if viz["clients"] >= 1 and viz["job_id"] == job_id:
+            break
+        page.wait_for_timeout(200)
+    assert viz["clients"] >= 1 and viz["job_id"] == job_id  # the viewer's websocket is connected
+    for node in ("/terrain", "/obstacles/c2", "/uav/leader/path", "/uav/f1/body",
+                 "/formation/edges"):  # fmt: skip
+        assert node in viz["nodes"]
+    page.wait_for_timeout(1500)  # let the software renderer draw a frame
+    _shot(page, "3d-view")
+
+    # The operator drags obstacle c2's gizmo in the viewer; the editor takes the new position.
+    drag_gizmo(viz["url_port"], "/obstacles/c2", (33.5, 47.25, 40.0))
+    expect(page.get_by_label("c2 x (m)")).to_have_value("33.5", timeout=10_000)
+    expect(page.get_by_label("c2 y (m)")).to_have_value("47.25")
+    expect(page.locator("#viz-status")).to_contain_text("Moved in the 3-D view: c2")
+
+
+def test_upload_to_a_fleet_of_three_then_with_one_drone_down(
+    page: Page, server: Server, tmp_path: Path
+) -> None:
+    job_id = _done_job(server, seed=5)
+    peers = [Peer(n, tmp_path / f"vehicle{n}.jsonl") for n in (1, 2, 3)]
+    try:
+        _show(page, job_id)
+        page.click("#tab-fleet")
+        for uav, p in zip(("leader", "f1", "f2"), peers, strict=True):
+            page.get_by_label(f"{uav} connection").fill(f"udpout:127.0.0.1:{p.port}")
+            page.get_by_label(f"{uav} system id").fill(str(p.sysid))
+        page.click("#upload-fleet")
+        expect(page.locator("#upload-dialog")).to_be_visible()
+        expect(page.locator("#upload-summary li")).to_have_count(3)
+        page.click("#upload-confirm")
+        expect(page.locator('td.drone[data-status="verified"]')).to_have_count(3, timeout=60_000)
+        expect(page.locator("#upload-result")).to_have_text("3 of 3 drones verified.")
+        assert all(len(p.received()) == 1 for p in peers)
+        _shot(page, "fleet-verified")
+
+        peers[1].stop()  # f1's vehicle is gone
+        page.reload()  # the assignments are remembered for this scenario
+        _show(page, job_id)
+        page.click("#tab-fleet")
+        remembered = f"udpout:127.0.0.1:{peers[1].port}"
+        expect(page.get_by_label("f1 connection")).to_have_value(remembered)
+        page.click("#upload-fleet")
+        page.click("#upload-confirm")
+        result = page.locator("#upload-result")
+        expect(result).to_contain_text("2 of 3 drones verified", timeout=60_000)
+        failed = page.locator('td.drone[data-uav="f1"]')
+        expect(failed).to_have_attribute("data-status", "failed")
+        expect(failed).to_contain_text("no heartbeat")
+        expect(failed.get_by_role("alert")).to_contain_text("No heartbeat")
+        expect(page.locator('td.drone[data-status="verified"]')).to_have_count(2)
+        _shot(page, "fleet-one-down")
+    finally:
+        for p in peers:
+            p.stop()
+
+
+@pytest.fixture(scope="module")
+def token_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
+    s = Server(tmp_path_factory.mktemp("ui-token") / "data", workers=1,
+               env={"GPSO_API_TOKEN": "field-secret"}).start()  # fmt: skip
+    yield s
+    s.stop()
+
+
+def test_store_export_import_and_dem_upload_with_the_token(
+    browser: Browser, token_server: Server, tmp_path: Path
+) -> None:
+    context = browser.new_context(viewport={"width": 1366, "height": 768}, accept_downloads=True)
+    page = context.new_page()
+    page.goto(token_server.url)
+    _ready(page)
+    _load(page, "triangle")
+    page.get_by_label("Name", exact=True).fill("my flight")
+
+    # Storing needs the token: the client asks for it once, then retries.
+    page.click("#save-as-scenario")
+    expect(page.locator("#token-dialog")).to_be_visible()
+    page.fill("#token-input", "field-secret")
+    page.locator("#token-dialog button[value=ok]").click()
+    expect(page.locator("#status")).to_have_text("stored as my-flight")
+    expect(page.locator("#scenario-select")).to_have_value("my-flight")
+    stored = httpx.get(f"{token_server.url}/api/scenarios/my-flight").json()
+    assert stored["scenario"]["name"] == "my flight"
+
+    with page.expect_download() as info:
+        page.click("#export-scenario")
+    exported = json.loads(Path(info.value.path()).read_text())
+    assert exported["name"] == "my flight" and len(exported["uavs"]) == 3
+
+    exported["name"] = "imported"
+    exported["obstacles"] = exported["obstacles"][:2]
+    (tmp_path / "in.json").write_text(json.dumps(exported))
+    page.set_input_files("#import-file", str(tmp_path / "in.json"))
+    expect(page.get_by_label("Name", exact=True)).to_have_value("imported")
+    expect(page.locator(".leaflet-marker-icon[title^='obstacle']")).to_have_count(2)
+    (tmp_path / "bad.json").write_text('{"name": "x"}')
+    page.set_input_files("#import-file", str(tmp_path / "bad.json"))
+    expect(page.locator("#status")).to_contain_text('not a scenario: it has no "uavs" list')
+
+    # A DEM upload with its progress; the scenario then uses it and the map shows its hillshade.
+    page.set_input_files("#dem-file", str(REPO / "scenarios/dem/synthetic-hills.tif"))
+    expect(page.get_by_role("progressbar", name="DEM upload")).to_contain_text("stored")
+    expect(page.get_by_label("Terrain kind")).to_have_value("geotiff")
+    expect(page.locator("img.leaflet-image-layer")).to_have_count(1)
+    expect(page.get_by_label("DEM file")).to_have_value(re.compile(r"^[0-9a-f]{64}\.tif$"))
+    expect(page.get_by_label("x max", exact=True)).to_have_value("800")  # the DEM's 800 m extent
+    _shot(page, "editor-dem-uploaded")
+    context.close()

@@ -1,0 +1,45 @@
+"""Vehicle-side MAVLink peers for the tests: MAVSDK autopilots (tests/mavlink/vehicle.py) on
+loopback UDP ports, each in its own process."""
+
+from __future__ import annotations
+
+import json
+import socket
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+from gpso.mavlink import Vehicle
+from tests.conftest import REPO
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+class Peer:
+    """A MAVSDK autopilot (system ``sysid``) listening on a loopback UDP port."""
+
+    def __init__(self, sysid: int, out: Path) -> None:
+        self.sysid, self.out, self.port = sysid, out, free_udp_port()
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "tests.mavlink.vehicle", str(self.port), str(sysid), str(out)],
+            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, cwd=REPO,
+        )  # fmt: skip
+        assert self.proc.stdout is not None
+        assert self.proc.stdout.readline().strip() == b"ready"
+
+    def vehicle(self, uav_id: str) -> Vehicle:
+        return Vehicle(uav_id, f"udpout:127.0.0.1:{self.port}", self.sysid)
+
+    def received(self) -> list[dict[str, Any]]:
+        if not self.out.exists():
+            return []
+        return [json.loads(line)["items"] for line in self.out.read_text().splitlines()]
+
+    def stop(self) -> None:
+        self.proc.kill()
+        self.proc.wait(timeout=10)

@@ -1,0 +1,92 @@
+"""The 3-D view: timed positions (Algorithm 4), the scene's nodes, and obstacles dragged in it."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from gpso.catalog import load_scenario
+from gpso.planner import plan
+from gpso.scenario import Plan
+from gpso.viz import Scene3D, positions_at, true_waypoints
+from tests.conftest import small_budget
+from tests.viser_client import drag_gizmo
+
+
+@pytest.fixture(scope="module")
+def triangle_plan() -> Plan:
+    return plan(small_budget(load_scenario("triangle")[0], 10, 6), seed=2)
+
+
+@pytest.fixture
+def scene() -> Iterator[Scene3D]:
+    s = Scene3D(port=0)
+    yield s
+    s.close()
+
+
+def test_uavs_are_at_waypoint_k_at_the_sum_of_the_first_k_segment_times(
+    triangle_plan: Plan,
+) -> None:
+    times = np.concatenate([[0.0], np.cumsum(triangle_plan.segment_times)])
+    for k, t in enumerate(times):
+        want = [true_waypoints(u)[k] for u in triangle_plan.uavs]
+        np.testing.assert_allclose(positions_at(triangle_plan, float(t)), want, atol=1e-9)
+    # Half-way through segment 3, half-way between waypoints 3 and 4; after the end, the target.
+    mid = positions_at(triangle_plan, float((times[3] + times[4]) / 2))
+    for n, u in enumerate(triangle_plan.uavs):
+        xyz = true_waypoints(u)
+        np.testing.assert_allclose(mid[n], (xyz[3] + xyz[4]) / 2, atol=1e-9)
+        np.testing.assert_allclose(positions_at(triangle_plan, times[-1] + 99)[n], xyz[-1])
+
+
+@given(fraction=st.floats(0.0, 1.0))
+@settings(max_examples=60, deadline=None)
+def test_speed_along_a_segment_is_the_planned_one(triangle_plan: Plan, fraction: float) -> None:
+    """Between waypoints a UAV moves straight at its segment speed ν_n(k) = |ΔP| / T_k."""
+    times = np.concatenate([[0.0], np.cumsum(triangle_plan.segment_times)])
+    t = fraction * times[-1]
+    k = min(int(np.searchsorted(times, t, side="right")) - 1, len(times) - 2)
+    dt = min(1e-3, (times[k + 1] - t) / 2)
+    if dt <= 1e-9:
+        return
+    step = positions_at(triangle_plan, t + dt) - positions_at(triangle_plan, t)
+    speeds = np.linalg.norm(step, axis=1) / dt
+    for n, u in enumerate(triangle_plan.uavs):
+        xyz = true_waypoints(u)
+        planned = np.linalg.norm(xyz[k + 1] - xyz[k]) / triangle_plan.segment_times[k]
+        assert speeds[n] == pytest.approx(planned, rel=1e-6, abs=1e-9)
+
+
+def test_the_scene_has_the_plans_nodes_and_animates(scene: Scene3D, triangle_plan: Plan) -> None:
+    scene.show(triangle_plan.scenario, triangle_plan, "job1")
+    state = scene.state()
+    assert state.job_id == "job1" and state.scenario_name == "triangle"
+    for name in ("/terrain", "/formation/edges", "/obstacles/c1", "/obstacles/c1/cylinder",
+                 "/obstacles/c1/safety", "/uav/leader/path", "/uav/f2/waypoints",
+                 "/uav/f1/body", "/uav/f1/start", "/uav/f1/target"):  # fmt: skip
+        assert name in state.nodes
+    assert state.duration_s == pytest.approx(sum(triangle_plan.segment_times))
+    scene.set_time(state.duration_s)
+    body = scene._nodes["/uav/f1/body"]
+    np.testing.assert_allclose(body.position, true_waypoints(triangle_plan.uavs[1])[-1], atol=1e-4)
+    # A scenario without a plan: no paths, no bodies, the slider off.
+    scene.show(triangle_plan.scenario)
+    assert not [n for n in scene.state().nodes if n.endswith(("/path", "/body"))]
+
+
+def test_dragging_an_obstacle_gizmo_moves_it(scene: Scene3D, triangle_plan: Plan) -> None:
+    scene.show(triangle_plan.scenario, triangle_plan, "job1")
+    before = scene.state().revision
+    drag_gizmo(scene.port, "/obstacles/c2", (33.5, 47.25, 45.0))
+    deadline = time.monotonic() + 5
+    while scene.state().revision == before and time.monotonic() < deadline:
+        time.sleep(0.05)
+    moved = {o.name: (o.x, o.y) for o in scene.state().obstacles}
+    assert moved["c2"] == (33.5, 47.25)
+    assert moved["c1"] == (60.0, 20.0)
