@@ -9,11 +9,11 @@ import schemathesis
 from hypothesis import HealthCheck, given, settings
 from schemathesis.specs.openapi.checks import positive_data_acceptance
 
-from tests.api.test_server import Server
+from tests.serving import Server
 
 
 def test_api_conforms_to_its_schema(tmp_path: Path) -> None:
-    server = Server(tmp_path / "data", workers=1).start()
+    server = Server(tmp_path / "data", workers=1, viz=True).start()
     try:
         schema = schemathesis.openapi.from_url(f"{server.url}/openapi.json")
         failures: list[str] = []
