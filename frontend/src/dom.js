@@ -1,5 +1,5 @@
 /** Small DOM helpers: element creation and the editor's bound inputs. */
-import { editScenario, state } from './state.js';
+import { editScenario, emit, state } from './state.js';
 import { getIn, locOf, setIn } from './paths.js';
 
 /** h('tag.class', {attr: v, onclick: fn}, ...children) */
@@ -53,6 +53,10 @@ export function bound(path, { type = 'number', step = 'any', min, max, label, op
     el.title = '';
     editScenario((s) => setIn(s, path, v), { source: 'form', path });
   });
+  if (type === 'text') {
+    // A renamed UAV or obstacle appears in other rows' selects: redraw when the edit is done.
+    el.addEventListener('change', () => emit('scenario', { structure: true }));
+  }
   return el;
 }
 

@@ -225,17 +225,16 @@ function budgetSection() {
     }
   };
   const custom = budget.preset !== 'quick';
-  const loop = (name, key) => h('div.row', {},
-    h('span.name', {}, name),
-    field('particles', ['pso', key, 'particles'], { step: 1, min: 2 }),
-    field('iterations', ['pso', key, 'iterations'], { step: 1, min: 1 }),
-    field('patience', ['pso', key, 'patience'], { step: 1, min: 0 }));
+  const loop = (who, key) => h('div.row', {},
+    field(`${who} particles`, ['pso', key, 'particles'], { step: 1, min: 2 }),
+    field(`${who} iterations`, ['pso', key, 'iterations'], { step: 1, min: 1 }),
+    field(`${who} patience`, ['pso', key, 'patience'], { step: 1, min: 0, unit: 'iterations' }));
   return section('Budget and runs',
     h('label.field', {}, h('span.name', {}, 'Budget'), h('select', { id: 'budget-preset', 'aria-label': 'Budget preset', onchange: choose },
       h('option', { value: 'quick', selected: budget.preset === 'quick' }, 'Quick (warm-started, patience; ~1 % of the paper’s work)'),
       h('option', { value: 'paper', selected: budget.preset === 'paper' }, 'Paper: outer 150×100, inner 150×100'),
       h('option', { value: 'custom', selected: budget.preset === 'custom' }, 'Custom (below)'))),
-    custom ? [loop('Leader (outer)', 'outer'), loop('Followers (inner)', 'inner')] : null,
+    custom ? [loop('Leader (outer loop)', 'outer'), loop('Followers (inner loop)', 'inner')] : null,
     h('div.row', {}, field('Seed', ['seed'], { step: 1, min: 0 }), field('Trials', ['trials'], { step: 1, min: 1 })),
     h('div.row.actions', {},
       h('button.primary', { type: 'button', id: 'run-gpso', onclick: () => emit('run', { algorithms: ['gpso'] }) }, 'Run GPSO'),

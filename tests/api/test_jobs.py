@@ -30,6 +30,14 @@ def test_job_plans_like_the_planner_bit_for_bit(client: TestClient) -> None:
     assert without_wall_time(served) == without_wall_time(local)
 
 
+def test_a_multi_trial_job_runs_its_trials_in_a_pool_of_its_own(client: TestClient) -> None:
+    r = client.post("/api/jobs", json={"scenario": small_triangle(), "seed": 3, "trials": 3})
+    done = wait_for(client, r.json()["id"])
+    assert done["status"] == "done", done["error"]
+    served = Plan.model_validate_json(client.get(f"/api/jobs/{done['id']}/plan").content)
+    assert served.trials is not None and [t.seed for t in served.trials] == [3, 4, 5]
+
+
 def test_events_stream_one_progress_per_outer_iteration_then_done(client: TestClient) -> None:
     job = client.post("/api/jobs", json={"scenario": small_triangle(iterations=6)}).json()
     kinds: list[str] = []

@@ -5,11 +5,14 @@ from __future__ import annotations
 from fastapi.testclient import TestClient
 
 from tests.api.conftest import small_triangle
+from tests.conftest import christmas_dem
 
 
 def test_bundled_demos_are_stored_under_their_file_names(client: TestClient) -> None:
     ids = {s["id"] for s in client.get("/api/scenarios").json()}
-    assert {"triangle", "demo-terrain", "spso-christmas"} <= ids
+    assert {"triangle", "demo-terrain", "park-triangle"} <= ids
+    # The Christmas Island scenarios are stored only where their DEM is on this machine.
+    assert ({"spso-christmas", "diamond-s1", "diamond-s2"} <= ids) == (christmas_dem() is not None)
     got = client.get("/api/scenarios/triangle").json()
     assert got["scenario"]["name"] == "triangle"
     assert len(got["scenario"]["uavs"]) == 3

@@ -152,9 +152,14 @@ def test_edit_validate_run_and_compare(page: Page) -> None:
     _shot(page, "results")
 
 
-def test_the_3d_view_shows_the_plan_and_drags_move_obstacles(page: Page, server: Server) -> None:
-    job_id = _done_job(server)
+def test_trials_histogram_and_the_3d_view_with_obstacle_drags(page: Page, server: Server) -> None:
+    job_id = _done_job(server, trials=4)
     _show(page, job_id)
+    page.click("#tab-results")
+    expect(page.locator("#histogram-figure")).to_be_visible()
+    expect(page.locator("#histogram-figure")).to_contain_text("4 trials")
+    expect(page.locator("#histogram-plot canvas")).to_have_count(1)
+
     page.click("#tab-3d")
     frame = page.frame_locator("#viz-frame")
     expect(frame.locator("canvas").first).to_be_visible(timeout=30_000)
@@ -217,6 +222,20 @@ def test_upload_to_a_fleet_of_three_then_with_one_drone_down(
     finally:
         for p in peers:
             p.stop()
+
+
+def test_cancel_a_paper_scale_run(page: Page) -> None:
+    _load(page, "triangle")
+    page.select_option("#budget-preset", "paper")
+    expect(page.get_by_label("Leader (outer loop) particles")).to_have_value("150")
+    expect(page.get_by_label("Followers (inner loop) iterations")).to_have_value("100")
+    page.click("#run-gpso")
+    row = page.locator("#job-table tbody tr").first
+    expect(row).to_have_attribute("data-status", "running", timeout=60_000)
+    expect(row.get_by_role("progressbar")).to_contain_text("iterations")
+    row.get_by_role("button", name="Cancel").click()
+    expect(row).to_have_attribute("data-status", "cancelled", timeout=60_000)
+    expect(row).to_contain_text("cancelled at iteration")
 
 
 @pytest.fixture(scope="module")

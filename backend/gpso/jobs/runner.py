@@ -170,7 +170,9 @@ class LocalRunner(Runner):
         p = self._ctx.Process(
             target=run_job_in_child,
             args=(job_id, self.store.url, self.threads, self.dem_folders),
-            daemon=True,
+            # Not daemonic: a multi-trial job starts its own process pool, which a daemonic
+            # process may not. It still dies with the server (PR_SET_PDEATHSIG, _shutdown).
+            daemon=False,
         )
         p.start()
         return p
