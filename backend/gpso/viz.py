@@ -20,6 +20,7 @@ so that a DEM 300 m above the sea does not put the scene far from the camera's o
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from typing import Any
@@ -131,7 +132,7 @@ class Scene3D:
             if plan is not None:
                 self._add_paths(plan)
             duration = float(sum(plan.segment_times)) if plan is not None else 0.0
-            self._time.max = max(duration, 0.1)
+            self._time.max = max(math.ceil(duration * 10) / 10, 0.1)  # whole tenths of a second
             self._time.step = max(duration / 500, 0.01)
             self._slide(0.0)
             self._time.disabled = self._play.disabled = plan is None

@@ -124,7 +124,7 @@ function obstacleSection(s) {
 function uavSection(s) {
   const ids = s.uavs.map((u) => u.id);
   const rows = s.uavs.flatMap((u, n) => {
-    const leaderOptions = [['', '— (top leader)'], ...ids.filter((id) => id !== u.id).map((id) => [id, id])];
+    const leaderOptions = [['', '— (top)'], ...ids.filter((id) => id !== u.id).map((id) => [id, id])];
     const setLeader = (e) => editScenario((sc) => {
       const v = e.target.value || null;
       sc.uavs[n].leader = v;
@@ -136,11 +136,12 @@ function uavSection(s) {
           bound(['uavs', n, 'id'], { type: 'text', label: `UAV ${n + 1} id`, width: '4.5em' })),
         h('td', {}, h('select', { 'aria-label': `${u.id} leader`, dataset: { loc: `uavs[${n}].leader` }, onchange: setLeader },
           leaderOptions.map(([v, t]) => h('option', { value: v, selected: (u.leader ?? '') === v }, t)))),
-        ...[0, 1, 2].map((i) => h('td', {}, bound(['uavs', n, 'start', i], { label: `${u.id} start ${'xyz'[i]} (m)` }))),
-        ...[0, 1, 2].map((i) => h('td', {}, bound(['uavs', n, 'target', i], { label: `${u.id} target ${'xyz'[i]} (m)` }))),
+        h('td', {}, ...['start', 'target'].map((end) => h('div.point', {},
+          h('span', { title: end, 'aria-hidden': 'true' }, end === 'start' ? '●' : '■'),
+          ...[0, 1, 2].map((i) => bound(['uavs', n, end, i], { label: `${u.id} ${end} ${'xyz'[i]} (m)` }))))),
         h('td', {}, h('button.icon', { type: 'button', 'aria-label': `delete UAV ${u.id}`, disabled: s.uavs.length === 1,
           onclick: () => editScenario((sc) => removeUav(sc, n), { structure: true }) }, '✕'))),
-      h('tr.err-row', {}, h('td', { colspan: 9 }, h('span.err', { dataset: { for: `uavs[${n}]` } }))),
+      h('tr.err-row', {}, h('td', { colspan: 4 }, h('span.err', { dataset: { for: `uavs[${n}]` } }))),
     ];
   });
   const add = () => editScenario((sc) => {
@@ -156,7 +157,7 @@ function uavSection(s) {
   return section(`UAVs (${s.uavs.length})`,
     h('p.hint', {}, 'Start ● and target ■ in local metres; z is the height above ground (AGL).'),
     h('div.scroll', {}, h('table.grid.compact', {}, h('thead', {}, h('tr', {}, h('th', {}, 'Id'), h('th', {}, 'Follows'),
-      h('th', { colspan: 3 }, 'Start x, y, z (m)'), h('th', { colspan: 3 }, 'Target x, y, z (m)'), h('th', {}, ''))), h('tbody', {}, rows))),
+      h('th', {}, 'Start ● / target ■: x, y, z (m)'), h('th', {}, ''))), h('tbody', {}, rows))),
     h('span.err', { dataset: { for: 'uavs' } }),
     h('button', { type: 'button', onclick: add }, '+ Add UAV'));
 }

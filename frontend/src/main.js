@@ -122,7 +122,7 @@ $('import-file').addEventListener('change', async (e) => {
 });
 
 on('scenario', (d) => {
-  if (d.loaded && state.storedId) $('scenario-select').value = state.storedId;
+  if (d.loaded) $('scenario-select').value = state.storedId ?? ''; // blank: not stored
 });
 
 // ----------------------------------------------------------------- server health

@@ -90,6 +90,10 @@ function drawObstacles(s) {
     const centre = L.marker(ll(o.x, o.y), { draggable: true, keyboard: true, title: `obstacle ${o.name}`,
       alt: `obstacle ${o.name}`, icon: icon('obstacle', '#a33', o.name), zIndexOffset: 1000 }).addTo(editLayer);
     markers.set(`obstacles[${k}]`, { marker: centre, label: `obstacle ${o.name}` });
+    keyboardMovable(centre, (dx, dy) => editScenario((sc) => {
+      sc.obstacles[k].x = round(sc.obstacles[k].x + dx);
+      sc.obstacles[k].y = round(sc.obstacles[k].y + dy);
+    }));
     const handle = L.marker(ll(o.x + o.radius_m, o.y), { draggable: true, title: `radius of ${o.name}`,
       alt: `radius of ${o.name}`, icon: icon('handle', '#a33', '', false) }).addTo(editLayer);
     centre.on('drag', (e) => {
@@ -125,6 +129,10 @@ function drawUavs(s) {
       const marker = L.marker(ll(x, y), { draggable: true, keyboard: true, title: `${u.id} ${end}`,
         alt: `${u.id} ${end}`, icon: icon(end, colorOf(n), u.id) }).addTo(editLayer);
       markers.set(`uavs[${n}].${end}`, { marker, label: `${u.id} ${end}` });
+      keyboardMovable(marker, (dx, dy) => editScenario((sc) => {
+        const p = sc.uavs[n][end];
+        sc.uavs[n][end] = [round(p[0] + dx), round(p[1] + dy), p[2]];
+      }));
       marker.on('dragstart', () => { dragging = true; });
       marker.on('dragend', (e) => {
         dragging = false;
@@ -158,6 +166,21 @@ function listProblems() {
 }
 
 /**
+ * Arrow keys move a focused marker by 1 % of the window (Shift: 10 %): the keyboard's way to do
+ * what a drag does. `move(dx, dy)` commits the change.
+ */
+function keyboardMovable(marker, move) {
+  marker.getElement()?.addEventListener('keydown', (e) => {
+    const dir = { ArrowLeft: [-1, 0], ArrowRight: [1, 0], ArrowUp: [0, 1], ArrowDown: [0, -1] }[e.key];
+    if (!dir) return;
+    e.preventDefault();
+    const w = state.scenario.window;
+    const step = Math.max(w.x_max_m - w.x_min_m, w.y_max_m - w.y_min_m) * (e.shiftKey ? 0.1 : 0.01);
+    move(dir[0] * step, dir[1] * step);
+  });
+}
+
+/**
  * Mark the markers whose loc has problems (red ring, a permanent tooltip with the reason). The
  * markers stay in place: a validation answer must not interrupt a drag in progress.
  */
@@ -175,12 +198,14 @@ function markProblems() {
 function render() {
   const s = state.scenario;
   if (!s || dragging) return;
+  const focused = document.activeElement?.closest?.('.leaflet-marker-icon')?.getAttribute('title');
   drawBackdrop(s);
   editLayer.clearLayers();
   markers.clear();
   drawObstacles(s);
   drawUavs(s);
   markProblems();
+  if (focused) document.querySelector(`.leaflet-marker-icon[title="${CSS.escape(focused)}"]`)?.focus();
 }
 
 on('scenario', (d) => { if (d.loaded) framedWindow = null; render(); });

@@ -120,9 +120,18 @@ def test_edit_validate_run_and_compare(page: Page) -> None:
 
     _drag(page, _marker(page, "obstacle c1"), home)
     expect(page.locator("#validity")).to_have_text("valid")
-    x = float(page.get_by_label("c1 x (m)").input_value())
-    y = float(page.get_by_label("c1 y (m)").input_value())
+    x_text = page.get_by_label("c1 x (m)").input_value()
+    y_text = page.get_by_label("c1 y (m)").input_value()
+    x, y = float(x_text), float(y_text)
     assert abs(x - 60) < 0.5 and abs(y - 20) < 0.5  # back where it was, to a pixel
+    # The keyboard does what the drag does: focus the marker, arrows move it 1 % of the window.
+    page.locator('.leaflet-marker-icon[title="obstacle c1"]').focus()
+    page.keyboard.press("ArrowRight")
+    expect(page.get_by_label("c1 x (m)")).not_to_have_value(x_text)
+    page.keyboard.press("Shift+ArrowUp")  # the marker keeps the focus across the redraw
+    expect(page.get_by_label("c1 y (m)")).not_to_have_value(y_text)
+    assert float(page.get_by_label("c1 x (m)").input_value()) == pytest.approx(x + 1)
+    assert float(page.get_by_label("c1 y (m)").input_value()) == pytest.approx(y + 10)
 
     expect(page.locator("#budget-preset")).to_have_value("quick")
     page.click("#run-compare")
@@ -173,7 +182,13 @@ def test_trials_histogram_and_the_3d_view_with_obstacle_drags(page: Page, server
     for node in ("/terrain", "/obstacles/c2", "/uav/leader/path", "/uav/f1/body",
                  "/formation/edges"):  # fmt: skip
         assert node in viz["nodes"]
-    page.wait_for_timeout(1500)  # let the software renderer draw a frame
+    frame.get_by_role("button", name="Play").click()  # the formation flies its timed paths
+    for _ in range(50):
+        if httpx.get(f"{server.url}/api/viz").json()["time_s"] > 0:
+            break
+        page.wait_for_timeout(100)
+    assert httpx.get(f"{server.url}/api/viz").json()["time_s"] > 0
+    page.wait_for_timeout(1000)  # let the software renderer draw a few frames
     _shot(page, "3d-view")
 
     # The operator drags obstacle c2's gizmo in the viewer; the editor takes the new position.
@@ -200,7 +215,7 @@ def test_upload_to_a_fleet_of_three_then_with_one_drone_down(
         page.click("#upload-confirm")
         expect(page.locator('td.drone[data-status="verified"]')).to_have_count(3, timeout=60_000)
         expect(page.locator("#upload-result")).to_have_text("3 of 3 drones verified.")
-        assert all(len(p.received()) == 1 for p in peers)
+        assert all(len(p.received(at_least=1)) == 1 for p in peers)
         _shot(page, "fleet-verified")
 
         peers[1].stop()  # f1's vehicle is gone

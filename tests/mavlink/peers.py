@@ -7,6 +7,7 @@ import json
 import socket
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -35,10 +36,15 @@ class Peer:
     def vehicle(self, uav_id: str) -> Vehicle:
         return Vehicle(uav_id, f"udpout:127.0.0.1:{self.port}", self.sysid)
 
-    def received(self) -> list[dict[str, Any]]:
-        if not self.out.exists():
-            return []
-        return [json.loads(line)["items"] for line in self.out.read_text().splitlines()]
+    def received(self, at_least: int = 0, timeout_s: float = 5.0) -> list[dict[str, Any]]:
+        """The missions received so far, waiting up to ``timeout_s`` for ``at_least`` of them:
+        MAVSDK reports a mission to its subscriber a moment after the protocol completes."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            lines = self.out.read_text().splitlines() if self.out.exists() else []
+            if len(lines) >= at_least or time.monotonic() > deadline:
+                return [json.loads(line)["items"] for line in lines]
+            time.sleep(0.05)
 
     def stop(self) -> None:
         self.proc.kill()

@@ -67,7 +67,7 @@ def test_three_vehicles_receive_their_missions_concurrently(
     assert [r.status for r in results] == ["verified"] * 3, [r.message for r in results]
     assert progress == {m.uav_id: len(m.items) for m in missions}
     for peer, mission in zip(peers, missions, strict=True):
-        (items,) = peer.received()
+        (items,) = peer.received(at_least=1)
         _check_received(items, mission)
     # The speeds the vehicles hold are Algorithm 4's, leg by leg.
     speeds = [i["param2"] for i in peers[0].received()[0] if i["command"] == 178]
