@@ -292,6 +292,20 @@ def test_store_export_import_and_dem_upload_with_the_token(
     page.set_input_files("#import-file", str(tmp_path / "in.json"))
     expect(page.get_by_label("Name", exact=True)).to_have_value("imported")
     expect(page.locator(".leaflet-marker-icon[title^='obstacle']")).to_have_count(2)
+    # A preset rebuilds the formation: four UAVs in a diamond, its six edges, the paper's weights.
+    page.select_option("#formation-preset", "diamond")
+    page.fill("#formation-spacing", "10")
+    page.click("#apply-formation")
+    expect(page.locator("#editor tr[data-loc^='uavs[']")).to_have_count(4)
+    expect(page.locator("#editor tr[data-loc^='formation.edges[']")).to_have_count(6)
+    expect(page.get_by_label("μ of f3 on edge leader–f3")).to_have_value("1")
+    expect(page.locator("#validity")).to_have_text("valid")
+    # A field's own problem shows at the field, as it is typed.
+    page.get_by_label("h max", exact=True).fill("4")
+    expect(page.locator('#editor .err[data-for="altitude"]')).to_contain_text("empty altitude band")
+    page.get_by_label("h max", exact=True).fill("35")
+    expect(page.locator("#validity")).to_have_text("valid")
+
     (tmp_path / "bad.json").write_text('{"name": "x"}')
     page.set_input_files("#import-file", str(tmp_path / "bad.json"))
     expect(page.locator("#status")).to_contain_text('not a scenario: it has no "uavs" list')
