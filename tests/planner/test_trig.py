@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gpso.jit import kernel
-from gpso.planner.kernels.trig import atan2, sincos
+from gpso.planner.kernels.trig import _ATAN, atan2, sincos
 
 
 @kernel
@@ -62,3 +62,56 @@ def test_atan2_axes_and_diagonals() -> None:
     np.testing.assert_allclose(
         out, [0.0, pi / 2, pi, -pi / 2, pi / 4, -3 * pi / 4, 0.0], atol=1e-16
     )
+
+
+def fit_atan_coefficients(terms: int = 10, nodes: int = 300) -> list[float]:
+    """The least-squares fit behind kernels/trig.py's ``_ATAN``: atan t − t ≈ t³ P(t²) at
+    Chebyshev nodes of [0, tan(π/8)], solved by normal equations in 60-digit decimals (atan by
+    its Taylor series, which converges fast there)."""
+    from decimal import Decimal, localcontext
+
+    with localcontext() as ctx:
+        ctx.prec = 60
+        top = Decimal(2).sqrt() - 1
+
+        def atan(t: Decimal) -> Decimal:
+            total, term, n = Decimal(0), t, 0
+            while abs(term) > Decimal(10) ** -58:
+                total += term / (2 * n + 1) * (1 if n % 2 == 0 else -1)
+                term *= t * t
+                n += 1
+            return total
+
+        rows, rhs = [], []
+        for k in range(nodes):
+            t = top * (Decimal(math.cos(math.pi * (k + 0.5) / nodes)) + 1) / 2
+            rows.append([t**3 * (t * t) ** j for j in range(terms)])
+            rhs.append(atan(t) - t)
+        a = [[sum(r[i] * r[j] for r in rows) for j in range(terms)] for i in range(terms)]
+        b = [sum(r[i] * y for r, y in zip(rows, rhs, strict=True)) for i in range(terms)]
+        for i in range(terms):  # Gaussian elimination with partial pivoting
+            p = max(range(i, terms), key=lambda r: abs(a[r][i]))
+            a[i], a[p], b[i], b[p] = a[p], a[i], b[p], b[i]
+            for r in range(i + 1, terms):
+                f = a[r][i] / a[i][i]
+                a[r] = [x - f * y for x, y in zip(a[r], a[i], strict=True)]
+                b[r] -= f * b[i]
+        x = [Decimal(0)] * terms
+        for i in reversed(range(terms)):
+            x[i] = (b[i] - sum(a[i][j] * x[j] for j in range(i + 1, terms))) / a[i][i]
+        return [float(v) for v in x]
+
+
+def test_the_atan_polynomial_is_the_documented_fit() -> None:
+    assert tuple(fit_atan_coefficients()) == _ATAN
+
+
+def test_atan2_near_the_reduction_boundary_and_in_every_octant() -> None:
+    """Ratios around tan(π/8), where the one-division reduction switches, in all octants."""
+    r = np.tan(np.pi / 8) * (1 + np.linspace(-1e-6, 1e-6, 2001))
+    ys = np.concatenate([r, -r, r, -r, np.ones_like(r), -np.ones_like(r)])
+    xs = np.concatenate([np.ones_like(r), np.ones_like(r), -np.ones_like(r), -np.ones_like(r),
+                         r, -r])  # fmt: skip
+    out = np.empty_like(xs)
+    _atan2_many(ys, xs, out)
+    assert np.abs(out - np.arctan2(ys, xs)).max() <= 4.5e-16

@@ -33,12 +33,14 @@ def obstacle_distances(obstacles, cand, out, work):
     T = obstacles.shape[0]
     K1 = cand.shape[1] - 1
     N = cand.shape[2]
-    seg2 = work[: K1 * N].reshape((K1, N))
+    # 1 / (squared length) of each segment's projection, once for all cylinders (∞ for a
+    # degenerate segment): one division per segment instead of one per segment and cylinder.
+    inv_seg2 = work[: K1 * N].reshape((K1, N))
     for k in range(K1):
         for i in range(N):
-            seg2[k, i] = (cand[0, k + 1, i] - cand[0, k, i]) ** 2 + (
-                cand[1, k + 1, i] - cand[1, k, i]
-            ) ** 2
+            inv_seg2[k, i] = 1.0 / (
+                (cand[0, k + 1, i] - cand[0, k, i]) ** 2 + (cand[1, k + 1, i] - cand[1, k, i]) ** 2
+            )
     # Squared distances throughout, one square root per segment at the end.
     # ‖C − p_k‖² for every waypoint, shared by two segments
     to_point2 = work[K1 * N : (2 * K1 + 1) * N].reshape((K1 + 1, N))
@@ -59,9 +61,9 @@ def obstacle_distances(obstacles, cand, out, work):
                 along = ux * (cx - ax) + uy * (cy - ay)
                 back = (ax - bx) * (cx - bx) + (ay - by) * (cy - by)
                 cross = ux * (ay - cy) - (ax - cx) * uy
-                perp2 = cross * cross / seg2[k, i]
+                perp2 = cross * cross * inv_seg2[k, i]
                 d2 = perp2 if along * back >= 0.0 else min(to_point2[k, i], to_point2[k + 1, i])
-                out[t, k, i] = np.sqrt(to_point2[k, i] if seg2[k, i] == 0.0 else d2)
+                out[t, k, i] = np.sqrt(to_point2[k, i] if inv_seg2[k, i] == INF else d2)
 
 
 @kernel

@@ -97,7 +97,13 @@ def decode_batch(P, n, X, cand):
     if h.shape[0] == 2 and h.shape[1] == 2 and h.min() == h.max():  # flat ground
         cand[3] = h[0, 0]
         return
-    for k in range(K + 2):
+    # The end points are the same for every candidate: their ground is looked up once.
+    g_start = ground_at(h, g[0], g[1], g[2], g[3], P.start[n, 0], P.start[n, 1])
+    g_target = ground_at(h, g[0], g[1], g[2], g[3], P.target[n, 0], P.target[n, 1])
+    for i in range(N):
+        cand[3, 0, i] = g_start
+        cand[3, K + 1, i] = g_target
+    for k in range(1, K + 1):
         xs = cand[0, k]
         ys = cand[1, k]
         out_g = cand[3, k]

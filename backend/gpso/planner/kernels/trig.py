@@ -4,9 +4,10 @@ A follower evaluation makes 20 sin/cos pairs (decoding) and 22 atan2 (smoothness
 each is an opaque call of 15-20 ns that stops LLVM from vectorising the loop around it (numba's
 SVML path needs a patched LLVM that the PyPI wheels do not ship). These versions are plain
 arithmetic with selects instead of branches, so a loop over a swarm runs them in SIMD lanes
-(about 2 ns per sin/cos pair on AVX2). Coefficients: the classic Cephes minimax polynomials
-(Moshier, *Methods and Programs for Mathematical Functions*, 1989); errors of one or two units in
-the last place (tests compare them with numpy).
+(about 2 ns per sin/cos pair on AVX2). Coefficients: sin/cos are the classic Cephes minimax
+polynomials (Moshier, *Methods and Programs for Mathematical Functions*, 1989); atan is a
+polynomial of our own fit (below), so that atan2 needs one division; errors of one or two units
+in the last place (tests compare them with numpy).
 """
 
 import numpy as np
@@ -22,6 +23,16 @@ _PIO2 = 1.5707963267948966
 _PIO4 = 0.7853981633974483
 _PI = 3.141592653589793
 _MOREBITS = 6.123233995736765886130e-17  # π/2 − fl(π/2)
+_TAN_PI8 = 0.41421356237309503  # √2 − 1
+#: atan t ≈ t + t z P(z) on |t| ≤ tan(π/8), P's coefficients from z⁰: a least-squares fit of
+#: atan t − t at 300 Chebyshev nodes in 60-digit arithmetic (``fit_atan_coefficients`` in
+#: tests/planner/test_trig.py derives them again); largest error half a unit in the last place.
+#: A polynomial instead of Cephes' rational p/q spares atan2 two of its three divisions.
+_ATAN = (
+    -0.33333333333325804, 0.19999999998286655, -0.14285714140247133, 0.111111047237961,
+    -0.09090743079215428, 0.07689575238085229, -0.0663726391053442, 0.05674181384664152,
+    -0.04310463819895593, 0.020709902945778798,
+)  # fmt: skip
 
 
 @kernel(inline=True)
@@ -88,24 +99,13 @@ def sincos(x):
 
 
 @kernel(inline=True)
-def _atan_unit(t):
-    """atan(t) for 0 ≤ t ≤ 1 (Cephes atan, its two lower ranges, as selects)."""
-    upper = t > 0.66
-    base = _PIO4 if upper else 0.0
-    extra = 0.5 * _MOREBITS if upper else 0.0
-    t = (t - 1.0) / (t + 1.0) if upper else t
+def _atan_small(t):
+    """atan(t) for |t| ≤ tan(π/8): t + t z P(z), z = t², Horner."""
     z = t * t
-    p = (
-        (((-8.750608600031904122785e-1 * z - 1.615753718733365076637e1) * z
-          - 7.500855792314704667340e1) * z - 1.228866684490136173410e2) * z
-        - 6.485021904942025371773e1
-    )  # fmt: skip
-    q = (
-        ((((z + 2.485846490142306297962e1) * z + 1.650270098316988542046e2) * z
-          + 4.328810604912902668951e2) * z + 4.853903996359136964868e2) * z
-        + 1.945506571482613964425e2
-    )  # fmt: skip
-    return base + (t + t * z * p / q + extra)
+    a = _ATAN
+    p = ((((((((a[9] * z + a[8]) * z + a[7]) * z + a[6]) * z + a[5]) * z + a[4]) * z + a[3])
+          * z + a[2]) * z + a[1]) * z + a[0]  # fmt: skip
+    return t + t * z * p
 
 
 @kernel(inline=True)
@@ -115,8 +115,14 @@ def atan2(y, x):
     ax = abs(x)
     ay = abs(y)
     big = max(ax, ay)
-    ratio = min(ax, ay) / big if big > 0.0 else 0.0
-    a = _atan_unit(ratio)
+    small = min(ax, ay)
+    # One division: atan(s/b) directly when s/b ≤ tan(π/8), else π/4 + atan((s − b)/(s + b)).
+    upper = small > _TAN_PI8 * big
+    num = small - big if upper else small
+    den = small + big if upper else big
+    t = num / den if den > 0.0 else 0.0
+    a = _atan_small(t)
+    a = _PIO4 + (a + 0.5 * _MOREBITS) if upper else a
     a = _PIO2 - a if ay > ax else a
     a = _PI - a if x < 0.0 else a
     return -a if y < 0.0 else a
