@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import time
 from collections.abc import Iterator
 
@@ -90,3 +91,12 @@ def test_dragging_an_obstacle_gizmo_moves_it(scene: Scene3D, triangle_plan: Plan
     moved = {o.name: (o.x, o.y) for o in scene.state().obstacles}
     assert moved["c2"] == (33.5, 47.25)
     assert moved["c1"] == (60.0, 20.0)
+
+
+def test_the_3d_view_and_the_web_client_colour_uavs_alike() -> None:
+    from gpso.viz import PALETTE
+    from tests.conftest import REPO
+
+    text = (REPO / "frontend/src/palette.js").read_text()
+    hexes = re.findall(r"'#([0-9a-f]{6})'", text)
+    assert [tuple(int(h[i : i + 2], 16) for i in (0, 2, 4)) for h in hexes] == PALETTE

@@ -74,7 +74,6 @@ export async function request(method, path, { body, as = 'json', retry = true } 
 export const get = (path, opts) => request('GET', path, opts);
 export const post = (path, body, opts) => request('POST', path, { ...opts, body });
 export const put = (path, body, opts) => request('PUT', path, { ...opts, body });
-export const del = (path, opts) => request('DELETE', path, opts);
 
 /**
  * Upload a file as multipart (field "file") with progress: onProgress(fraction 0..1).

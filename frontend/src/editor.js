@@ -257,7 +257,7 @@ export function render() {
 }
 
 /** Mark each problem at its input (or the nearest row/section holding it); the rest in a list. */
-export function showProblems() {
+function showProblems() {
   for (const el of root.querySelectorAll('[aria-invalid]')) el.removeAttribute('aria-invalid');
   for (const el of root.querySelectorAll('.err')) el.textContent = '';
   const slots = new Map([...root.querySelectorAll('.err[data-for]')].map((el) => [el.dataset.for, el]));

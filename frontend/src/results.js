@@ -61,11 +61,17 @@ function plotsOfPlan() {
     values: [...u.segment_speeds, u.segment_speeds[u.segment_speeds.length - 1]] })),
   { xLabel: 'segment k (waypoint k → k+1)', yLabel: 'speed (m/s)', steps: true });
   histFig.hidden = !plan.trials || plan.trials.length < 2;
+  const histEl = clear(document.getElementById('histogram-plot'));
   if (!histFig.hidden) {
-    const leaderId = plan.uavs.find((u) => u.role === 'leader').id;
-    const { centres, counts } = histogram(plan.trials.map((t) => Number(t.costs[leaderId])), 10);
-    chart(document.getElementById('histogram-plot'), centres, [{ label: 'trials', color: colorOf(0), values: counts }],
-      { xLabel: `final leader cost (${plan.trials.length} trials; ${plan.trials.filter((t) => t.feasible).length} feasible)`, yLabel: 'trials', bars: true });
+    // One histogram per UAV, as the paper's Fig. 7 (the costs of different UAVs differ in scale).
+    const feasible = plan.trials.filter((t) => t.feasible).length;
+    plan.uavs.forEach((u, n) => {
+      const el = h('div.plot', { dataset: { uav: u.id } });
+      histEl.append(el);
+      const { centres, counts } = histogram(plan.trials.map((t) => Number(t.costs[u.id])), 10);
+      chart(el, centres, [{ label: `${u.id}: trials`, color: colorOf(n), values: counts }],
+        { xLabel: `final cost of ${u.id} (${plan.trials.length} trials; ${feasible} feasible)`, yLabel: 'trials', bars: true, height: 180 });
+    });
   }
 }
 

@@ -93,7 +93,7 @@ async function finished(jobId, error) {
 }
 
 /** Put a plan on show (map, results, 3-D, fleet). */
-export function show(plan, jobId) {
+function show(plan, jobId) {
   state.plan = plan;
   state.planJobId = jobId;
   focusJob = jobId;
@@ -155,7 +155,7 @@ async function cancel(jobId) {
 }
 
 /** The focused job's convergence: its plan's history when shown, its live events otherwise. */
-export function plotConvergence() {
+function plotConvergence() {
   const job = state.jobs.get(focusJob);
   const plan = state.planJobId === focusJob ? state.plan : null;
   let x = [];

@@ -167,7 +167,7 @@ def test_trials_histogram_and_the_3d_view_with_obstacle_drags(page: Page, server
     page.click("#tab-results")
     expect(page.locator("#histogram-figure")).to_be_visible()
     expect(page.locator("#histogram-figure")).to_contain_text("4 trials")
-    expect(page.locator("#histogram-plot canvas")).to_have_count(1)
+    expect(page.locator("#histogram-plot canvas")).to_have_count(3)  # one per UAV
 
     page.click("#tab-3d")
     frame = page.frame_locator("#viz-frame")
