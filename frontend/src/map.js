@@ -23,6 +23,7 @@ const markers = new Map();
 let dragging = false;
 let backdropKey = null;
 let backdropUrl = null;
+let backdropTimer = null;
 let framedWindow = null;
 
 const ll = (x, y) => L.latLng(y, x);
@@ -46,9 +47,13 @@ async function drawBackdrop(s) {
   if (s.terrain.kind === 'flat') {
     drawGrid(w);
   } else {
+    // The hillshade is fetched once the window or terrain stops changing (e.g. while typing).
+    clearTimeout(backdropTimer);
+    await new Promise((r) => { backdropTimer = setTimeout(r, 200); });
+    if (key !== backdropKey) return; // changed meanwhile
     try {
       const blob = await post('/api/scenarios/terrain.png', { terrain: s.terrain, window: s.window }, { as: 'blob' });
-      if (key !== backdropKey) return; // changed meanwhile
+      if (key !== backdropKey) return;
       if (backdropUrl) URL.revokeObjectURL(backdropUrl);
       backdropUrl = URL.createObjectURL(blob);
       L.imageOverlay(backdropUrl, bounds, { interactive: false, className: 'terrain' }).addTo(backdrop).bringToBack();
