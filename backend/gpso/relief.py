@@ -19,8 +19,7 @@ import numpy as np
 import numpy.typing as npt
 from matplotlib.colors import LightSource
 
-from gpso.scenario import FlatTerrain
-from gpso.terrain import DemFolders, Sited, load_height_grid
+from gpso.terrain import DemFolders, HeightGrid, Sited, load_height_grid
 
 __all__ = ["WindowHeights", "hillshade_png", "terrain_mesh", "window_heights"]
 
@@ -29,11 +28,13 @@ Array = npt.NDArray[np.float64]
 
 @dataclass(frozen=True)
 class WindowHeights:
-    """Ground heights ``z[row, col]`` at ``xs[col]``, ``ys[row]`` covering the map window."""
+    """Ground heights ``z[row, col]`` at ``xs[col]``, ``ys[row]`` covering the map window,
+    sampled from ``grid`` (the planner's own height grid, for lookups elsewhere)."""
 
     xs: Array
     ys: Array
     z: Array
+    grid: HeightGrid
 
     @property
     def spacing(self) -> tuple[float, float]:
@@ -47,19 +48,14 @@ def window_heights(
     the window's longer side, edges included."""
     w = scenario.window
     width, height = w.x_max_m - w.x_min_m, w.y_max_m - w.y_min_m
-    if isinstance(scenario.terrain, FlatTerrain):
-        cells = 2  # a plane needs no more
-    else:
-        grid = load_height_grid(scenario, base_dir)
-        cells = int(min(max_cells, max(2, max(width, height) / grid.cell_m)))
+    grid = load_height_grid(scenario, base_dir)  # flat ground: one cell over the window
+    cells = int(min(max_cells, max(2, max(width, height) / grid.cell_m)))
     step = max(width, height) / (cells - 1)
     nx, ny = max(2, round(width / step) + 1), max(2, round(height / step) + 1)
     xs, ys = np.linspace(w.x_min_m, w.x_max_m, nx), np.linspace(w.y_min_m, w.y_max_m, ny)
-    if isinstance(scenario.terrain, FlatTerrain):
-        return WindowHeights(xs, ys, np.full((ny, nx), scenario.terrain.elevation_m))
     gx, gy = np.meshgrid(xs, ys)
     z = grid.sample(gx.ravel(), gy.ravel()).reshape(ny, nx)
-    return WindowHeights(xs, ys, z)
+    return WindowHeights(xs, ys, z, grid)
 
 
 def hillshade_png(z: Array, dx: float, dy: float, north_up_rows: bool = False) -> bytes:

@@ -32,7 +32,7 @@ from pydantic import BaseModel, Field
 
 from gpso.relief import terrain_mesh, window_heights
 from gpso.scenario import Obstacle, Plan, Scenario, UavPlan
-from gpso.terrain import DemFolders, load_height_grid
+from gpso.terrain import DemFolders, HeightGrid
 
 __all__ = ["Scene3D", "VizState", "positions_at", "true_waypoints"]
 
@@ -128,9 +128,10 @@ class Scene3D:
             self._z0 = float(np.min(heights.z))
             self._add_terrain(heights)
             self._add_obstacles(scenario, float(np.ptp(heights.z)))
-            self._add_endpoints(scenario)
+            marker_m = max(scenario.window.x_max_m - scenario.window.x_min_m, 10.0) / 120
+            self._add_endpoints(scenario, heights.grid, marker_m)
             if plan is not None:
-                self._add_paths(plan)
+                self._add_paths(plan, marker_m)
             duration = float(sum(plan.segment_times)) if plan is not None else 0.0
             self._time.max = max(math.ceil(duration * 10) / 10, 0.1)  # whole tenths of a second
             self._time.step = max(duration / 500, 0.01)
@@ -201,9 +202,7 @@ class Scene3D:
 
         return moved
 
-    def _add_endpoints(self, scenario: Scenario) -> None:
-        grid = load_height_grid(scenario, self._base_dir)
-        size = max(scenario.window.x_max_m - scenario.window.x_min_m, 10.0) / 120
+    def _add_endpoints(self, scenario: Scenario, grid: HeightGrid, size: float) -> None:
         for n, u in enumerate(scenario.uavs):
             color = PALETTE[n % len(PALETTE)]
             for kind, (x, y, z) in (("start", u.start), ("target", u.target)):
@@ -213,8 +212,7 @@ class Scene3D:
                     name, color=color, dimensions=(size * 2, size * 2, size * 2),
                     position=(x, y, g + z), opacity=0.6 if kind == "target" else 1.0))  # fmt: skip
 
-    def _add_paths(self, plan: Plan) -> None:
-        size = max(plan.scenario.window.x_max_m - plan.scenario.window.x_min_m, 10.0) / 120
+    def _add_paths(self, plan: Plan, size: float) -> None:
         body = {u.id: u.body_radius_m for u in plan.scenario.uavs}  # to scale where visible
         for n, u in enumerate(plan.uavs):
             color = PALETTE[n % len(PALETTE)]

@@ -21,6 +21,9 @@ export class ApiError extends Error {
   }
 }
 
+/** What went wrong, for a status line: the server's message and field problems, or the error's. */
+export const describe = (e) => (e instanceof ApiError ? e.describe() : e.message);
+
 /** The function that asks the operator for the token (returns it, or null if cancelled). */
 export function setTokenPrompt(fn) { promptForToken = fn; }
 

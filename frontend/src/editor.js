@@ -4,7 +4,7 @@
  * Every input is bound to the scenario (dom.bound); validation problems show next to the input
  * whose loc they name (or the row/section that holds it), as the operator edits.
  */
-import { get, upload } from './api.js';
+import { describe, get, upload } from './api.js';
 import { clear, field, h, bound, progressBar } from './dom.js';
 import { applyPreset, defaultWeights, PRESETS } from './formation.js';
 import { colorOf } from './palette.js';
@@ -92,7 +92,7 @@ async function uploadDem(file) {
       s.window = { x_min_m: 0, y_min_m: 0, x_max_m: Math.min(right - left, 100000), y_max_m: Math.min(top - bottom, 100000) };
     }, { structure: true });
   } catch (e) {
-    uploadState = { error: `DEM refused: ${e.describe ? e.describe() : e.message}` };
+    uploadState = { error: `DEM refused: ${describe(e)}` };
     render();
   }
 }

@@ -3,13 +3,12 @@
  * id, remembered per scenario in this browser), export the missions (.plan, WPL, zip), and upload
  * them all at once after a confirmation, with per-drone progress and the readback result.
  */
-import { get, post } from './api.js';
+import { describe, get, post } from './api.js';
 import { clear, h, progressBar } from './dom.js';
 import { on, state } from './state.js';
 
 const root = document.getElementById('fleet');
 const dialog = document.getElementById('upload-dialog');
-const CONNECTION = /^(udpin|udpout|udp|tcp):[A-Za-z0-9.-]+:\d{1,5}$|^\/dev\/tty[A-Za-z0-9]+(:\d+)?$/;
 const options = { autopilot: 'ardupilot', altitude_frame: 'relative' };
 let upload = null;
 let message = '';
@@ -25,13 +24,6 @@ function assignments() {
 
 function remember(list) {
   localStorage.setItem(storeKey(), JSON.stringify(Object.fromEntries(list.map((v) => [v.uav_id, v]))));
-}
-
-function problemsOf(v) {
-  const out = [];
-  if (!CONNECTION.test(v.connection)) out.push('connection: expected udpin:/udpout:/tcp:HOST:PORT or /dev/ttyXXX[:BAUD]');
-  if (!(Number.isInteger(v.system_id) && v.system_id >= 1 && v.system_id <= 255)) out.push('system id: 1–255');
-  return out;
 }
 
 function missionUrl(format, uav) {
@@ -101,7 +93,9 @@ function summary(u) {
 }
 
 function confirmUpload(list) {
-  const bad = list.flatMap((v) => problemsOf(v).map((p) => `${v.uav_id} ${p}`));
+  // The server checks the connection strings and system ids (its 422 names the field); here
+  // only that none is left empty, before the confirmation.
+  const bad = list.filter((v) => !v.connection).map((v) => `${v.uav_id}: no vehicle connection`);
   message = bad.join('; ');
   if (bad.length) { render(); return; }
   const items = clear(document.getElementById('upload-summary'));
@@ -116,7 +110,7 @@ async function start(list) {
   try {
     upload = await post(`/api/jobs/${state.planJobId}/fleet-upload`, { vehicles: list, ...options });
   } catch (e) {
-    message = `upload refused: ${e.describe ? e.describe() : e.message}`;
+    message = `upload refused: ${describe(e)}`;
     upload = null;
     render();
     return;

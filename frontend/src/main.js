@@ -4,7 +4,7 @@
  * prompt. Everything is served by the backend from frontend/dist; nothing comes from the network.
  */
 import './styles.css';
-import { ApiError, get, post, put, setTokenPrompt } from './api.js';
+import { describe, get, post, put, setTokenPrompt } from './api.js';
 import { download, h } from './dom.js';
 import { refreshDems, render as renderEditor } from './editor.js';
 import { resize as resizeMap } from './map.js';
@@ -16,7 +16,6 @@ import { emit, on, setScenario, state } from './state.js';
 
 const $ = (id) => document.getElementById(id);
 const status = (text) => { $('status').textContent = text; };
-const describe = (e) => (e instanceof ApiError ? e.describe() : e.message);
 
 // ----------------------------------------------------------------- tabs (arrow keys move)
 const tabs = [...document.querySelectorAll('[role="tab"]')];

@@ -7,7 +7,7 @@
  */
 import L from 'leaflet';
 import 'leaflet/dist/leaflet.css';
-import { post } from './api.js';
+import { describe, post } from './api.js';
 import { colorOf } from './palette.js';
 import { editScenario, on, state } from './state.js';
 import { problemsAt } from './validation.js';
@@ -59,7 +59,7 @@ async function drawBackdrop(s) {
       L.imageOverlay(backdropUrl, bounds, { interactive: false, className: 'terrain' }).addTo(backdrop).bringToBack();
     } catch (e) {
       drawGrid(w);
-      document.getElementById('status').textContent = `terrain not shown: ${e.describe ? e.describe() : e.message}`;
+      document.getElementById('status').textContent = `terrain not shown: ${describe(e)}`;
     }
   }
   const wkey = JSON.stringify(s.window);

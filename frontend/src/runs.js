@@ -3,7 +3,7 @@
  * scenario, the job list with a progress bar per job from its event stream, cancel, and the live
  * convergence plot (leader's best cost and the followers' costs per outer iteration, Fig. 6).
  */
-import { followJob, get, post } from './api.js';
+import { describe, followJob, get, post } from './api.js';
 import { budget } from './editor.js';
 import { clear, h, progressBar } from './dom.js';
 import { fmt, costValue } from './format.js';
@@ -43,7 +43,7 @@ async function run({ algorithms }) {
     status(`queued ${jobs.map((j) => j.algorithm).join(', ')} for ${s.name}`);
     emit('show-tab', { tab: 'runs' });
   } catch (e) {
-    status(`not submitted: ${e.describe ? e.describe() : e.message}`);
+    status(`not submitted: ${describe(e)}`);
     if (e.errors?.length) { state.problems = e.errors; emit('problems'); }
   }
 }
@@ -112,7 +112,7 @@ async function showJob(jobId) {
     show(plan, jobId);
     emit('show-tab', { tab: 'map' });
   } catch (e) {
-    status(`cannot show the plan: ${e.describe ? e.describe() : e.message}`);
+    status(`cannot show the plan: ${describe(e)}`);
   }
 }
 
@@ -150,7 +150,7 @@ async function cancel(jobId) {
     const job = await post(`/api/jobs/${jobId}/cancel`);
     track(job);
   } catch (e) {
-    status(`cancel failed: ${e.describe ? e.describe() : e.message}`);
+    status(`cancel failed: ${describe(e)}`);
   }
 }
 

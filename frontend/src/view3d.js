@@ -3,7 +3,7 @@
  * plan on show (or the edited scenario) there; while the tab is open the client polls the scene,
  * and obstacles dragged with the viewer's gizmos move in the editor.
  */
-import { get, post } from './api.js';
+import { describe, get, post } from './api.js';
 import { editScenario, on, state } from './state.js';
 
 const frame = document.getElementById('viz-frame');
@@ -19,7 +19,7 @@ async function open() {
   try {
     viz = await get('/api/viz');
   } catch (e) {
-    say(`The 3-D view is not available: ${e.describe ? e.describe() : e.message}`);
+    say(`The 3-D view is not available: ${describe(e)}`);
     return;
   }
   const src = `${location.protocol}//${location.hostname}:${viz.url_port}/`;
@@ -33,7 +33,7 @@ async function open() {
         ? `Plan ${state.planJobId.slice(0, 8)} (${state.plan.algorithm}): press Play or move the time slider in the viewer’s panel; drag an obstacle’s arrows to move it in the editor.`
         : 'The scenario (no plan on show): drag an obstacle’s arrows to move it in the editor.');
     } catch (e) {
-      say(`The scene could not be shown: ${e.describe ? e.describe() : e.message}`);
+      say(`The scene could not be shown: ${describe(e)}`);
       return;
     }
   }
