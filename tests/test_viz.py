@@ -73,6 +73,8 @@ def test_the_scene_has_the_plans_nodes_and_animates(scene: Scene3D, triangle_pla
                  "/uav/f1/body", "/uav/f1/start", "/uav/f1/target"):  # fmt: skip
         assert name in state.nodes
     assert state.duration_s == pytest.approx(sum(triangle_plan.segment_times))
+    camera = scene.server.initial_camera  # far enough for the whole window (100 m here)
+    assert camera.far >= 5 * 100 and camera.near <= 0.1
     scene.set_time(state.duration_s)
     body = scene._nodes["/uav/f1/body"]
     np.testing.assert_allclose(body.position, true_waypoints(triangle_plan.uavs[1])[-1], atol=1e-4)

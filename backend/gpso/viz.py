@@ -242,8 +242,14 @@ class Scene3D:
         w = scenario.window
         cx, cy = (w.x_min_m + w.x_max_m) / 2, (w.y_min_m + w.y_max_m) / 2
         span = max(w.x_max_m - w.x_min_m, w.y_max_m - w.y_min_m)
-        self.server.initial_camera.position = (cx - 0.55 * span, cy - 0.9 * span, 0.7 * span)
-        self.server.initial_camera.look_at = (cx, cy, 0.0)
+        # viser's default clipping planes (0.01 to 1000 scene units) would cut a kilometre-wide
+        # window in half: scale them with the window, for new viewers and connected ones alike.
+        cameras: list[Any] = [self.server.initial_camera]
+        cameras += [c.camera for c in self.server.get_clients().values()]
+        for cam in cameras:
+            cam.near, cam.far = span * 1e-4, span * 10.0
+            cam.position = (cx - 0.55 * span, cy - 0.9 * span, 0.7 * span)
+            cam.look_at = (cx, cy, 0.0)
 
     # ----------------------------------------------------------------- animation
     def _slide(self, t: float) -> None:
