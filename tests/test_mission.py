@@ -15,6 +15,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from gpso.geo import local_frame
 from gpso.mission import MissionSettings, build_missions, to_qgc_plan, to_wpl, zip_missions
 from gpso.planner import plan
+from gpso.safety import leg_commands
 from gpso.scenario import Plan, Scenario
 
 GPSO = shutil.which("gpso") or str(Path(__file__).resolve().parents[1] / ".venv/bin/gpso")
@@ -41,7 +42,15 @@ def test_ardupilot_mission_layout(triangle_plan: Plan) -> None:
     assert cmds[-1] == mavlink.MAV_CMD_NAV_LAND
     assert [it.seq for it in m.items] == list(range(len(m.items)))
     speeds = [it.param2 for it in m.items if it.command == mavlink.MAV_CMD_DO_CHANGE_SPEED]
-    np.testing.assert_allclose(speeds, np.clip(u.segment_speeds, 0.2, 15.0))
+    holds = [it.param1 for it in m.items[2:] if it.command == mavlink.MAV_CMD_NAV_WAYPOINT]
+    # The speeds and holds that keep the shared leg times (gpso.safety.timing), all horizontal
+    # (flat ground: x, y only) and within the vehicle's limits.
+    xyz = np.array([v.waypoints for v in triangle_plan.uavs])
+    want, wait = leg_commands(xyz, np.array(triangle_plan.segment_times),
+                              triangle_plan.scenario.safety.flight)  # fmt: skip
+    np.testing.assert_allclose(speeds, want[0])
+    np.testing.assert_allclose(holds, np.round(wait[0], 3))
+    assert min(speeds) >= 0.2 and max(speeds) <= 15.0
     nav = [it for it in m.items[2:] if it.command == mavlink.MAV_CMD_NAV_WAYPOINT]
     frame = local_frame(triangle_plan.scenario)
     pts = np.array(u.waypoints)
@@ -60,11 +69,32 @@ def test_px4_has_no_home_item_and_amsl_frame(triangle_plan: Plan) -> None:
     assert all(it.frame == mavlink.MAV_FRAME_GLOBAL_INT for it in m.items)
 
 
-def test_speeds_are_clamped_with_a_warning_naming_the_segment(triangle_plan: Plan) -> None:
+def test_a_leg_too_fast_for_the_vehicle_is_clamped_with_a_warning(triangle_plan: Plan) -> None:
     m = build_missions(triangle_plan, MissionSettings(max_speed_mps=0.5))[0]
     assert m.warnings
-    assert m.warnings[0].startswith("leader: segment 0 speed")
-    assert "clamped to 0.50 m/s" in m.warnings[0]
+    assert m.warnings[0].startswith("leader: segment ") and "above the 0.50 m/s" in m.warnings[0]
+    speeds = [it.param2 for it in m.items if it.command == mavlink.MAV_CMD_DO_CHANGE_SPEED]
+    assert max(speeds) == 0.5
+
+
+def test_a_uav_that_must_wait_gets_a_hold_and_the_formation_keeps_its_timing() -> None:
+    from gpso.safety import TimedPaths, certify
+    from gpso.terrain import load_height_grid
+    from tests.planner.helpers import two_uavs
+
+    # UAV b stays on its start for the first leg while a flies 20 m: its mission holds there
+    # for the leg's 20 s (at 1 m/s for a), then both fly on together.
+    sc = two_uavs()
+    pts = np.array([[(0, 0, 20), (20, 0, 20), (20, 0, 20)],
+                    [(0, 10, 20), (0, 10, 20), (20, 10, 20)]], dtype=float)  # fmt: skip
+    from gpso.planner.speeds import segment_lengths, speed_profiles
+
+    times, _ = speed_profiles(segment_lengths(pts, np.zeros((2, 3))), 1.0)
+    xyz = pts.copy()
+    speeds, holds = leg_commands(xyz, times, sc.safety.flight)
+    assert holds[1, 0] == pytest.approx(20.0) and speeds[1, 0] == 0.2
+    cert = certify(sc, TimedPaths(["a", "b"], pts, np.zeros((2, 3)), times), load_height_grid(sc))
+    assert cert.flown.arrival_spread_s[0] < 2.5  # both pass waypoint 1 within a radius
 
 
 def test_wpl_loads_in_pymavlink(triangle_plan: Plan, tmp_path: Path) -> None:
@@ -113,6 +143,25 @@ def test_zip_and_cli_export(triangle_plan: Plan, tmp_path: Path) -> None:
     assert r.returncode == 0, r.stderr
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [
         "f1.waypoints", "f2.waypoints", "leader.waypoints"]  # fmt: skip
+
+
+def test_export_refuses_a_plan_that_is_not_field_safe(tmp_path: Path) -> None:
+    from gpso.catalog import load_scenario
+    from tests.conftest import small_budget
+
+    sc = small_budget(load_scenario("triangle")[0], 10, 6)
+    paper = plan(sc.model_copy(update={"safety": sc.safety.model_copy(update={"mode": "paper"})}),
+                 seed=1)  # fmt: skip
+    plan_file = tmp_path / "paper.json"
+    plan_file.write_text(paper.model_dump_json())
+    out = tmp_path / "out"
+    args = [GPSO, "export", str(plan_file), "--format", "wpl", "--out", str(out)]
+    r = subprocess.run(args, capture_output=True, text=True)
+    assert r.returncode == 2
+    assert "planned in paper mode" in r.stderr and not out.exists()
+    r = subprocess.run([*args, "--accept-risk"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "risk accepted" in r.stderr and len(list(out.iterdir())) == 3
 
 
 def test_scenario_in_pixel_units_has_no_geographic_frame() -> None:

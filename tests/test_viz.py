@@ -72,6 +72,12 @@ def test_the_scene_has_the_plans_nodes_and_animates(scene: Scene3D, triangle_pla
                  "/obstacles/c1/safety", "/uav/leader/path", "/uav/f2/waypoints",
                  "/uav/f1/body", "/uav/f1/start", "/uav/f1/target"):  # fmt: skip
         assert name in state.nodes
+    # Where each safety margin is smallest, with its sentence.
+    assert triangle_plan.certificate is not None
+    for check in triangle_plan.certificate.checks:
+        assert f"/safety/{check.constraint}" in state.nodes
+        label = scene._nodes[f"/safety/{check.constraint}/label"]
+        assert label.text == check.message
     assert state.duration_s == pytest.approx(sum(triangle_plan.segment_times))
     camera = scene.server.initial_camera  # far enough for the whole window (100 m here)
     assert camera.far >= 5 * 100 and camera.near <= 0.1

@@ -6,7 +6,9 @@ Sections (docs/benchmarks.md explains each):
   b: the paper-scale budget end to end on all cores (triangle, diamond-s1);
   c: the quick preset against the paper budget: median final leader cost and evaluations;
   d: the authors' single-UAV SPSO problem (500 x 200) against their ~7 ms per evaluation;
-  quality: feasibility over many seeds (triangle), GPSO against the rigid body (diamonds);
+  field: field mode (the default safety model) against the paper's on the same budgets;
+  quality: feasibility over many seeds (triangle), GPSO against the rigid body (diamonds), in
+     the paper's model and in field mode;
   compile: numba's compile time, and that a second process loads the cache instead.
 Timing lives here, never in tests.
 """
@@ -37,7 +39,7 @@ from gpso.planner.game import best_response
 from gpso.planner.kernels.nash import score_swarm, scratch
 from gpso.planner.kernels.trig import atan2, sincos
 from gpso.planner.problem import build_problem
-from gpso.scenario import Plan, SwarmSettings
+from gpso.scenario import Plan, SafetyMode, Scenario, SwarmSettings
 from gpso.terrain import load_height_grid
 
 __all__ = ["run_benchmarks"]
@@ -109,14 +111,15 @@ def _per_eval_us(fn: Callable[[], object], evaluations: int, repeats: int = 5) -
     return statistics.median(times) / evaluations * 1e6
 
 
-def bench_eval_rate(particles: int = 150, iterations: int = 100) -> Section:
-    """(a): one follower swarm of diamond-s1 on one core, the others on straight lines."""
+def _eval_rates(mode: SafetyMode, particles: int, iterations: int) -> tuple[float, float]:
+    """µs per evaluation of one follower swarm of diamond-s1 on one core (with the swarm update,
+    and the evaluation alone: every constraint checked for every particle)."""
     sc, base = load_scenario("diamond-s1")
+    sc = _in_mode(sc, mode)
     prob = build_problem(sc, load_height_grid(sc, base))
     P, u = prob.arrays, 1
     pts, gnd = prob.decode_all(prob.straight)
     ref = prob.straight[u].copy()
-
     x = prob.straight.copy()
     swarm_settings = SwarmSettings(particles=particles, iterations=iterations)
 
@@ -128,17 +131,24 @@ def bench_eval_rate(particles: int = 150, iterations: int = 100) -> Section:
         cost = np.empty(particles)
         work = scratch(P, particles)
         pos = np.repeat(ref[:, None], particles, axis=1)
+        exact = np.full(particles, np.inf)
         for _ in range(iterations):
-            score_swarm(P, u, pos, pts, gnd, cost, work)
+            score_swarm(P, u, pos, pts, gnd, exact, cost, work)
 
     n_evals = particles * (iterations + 1) + 1
     previous = numba.get_num_threads()
     numba.set_num_threads(1)
     try:
-        full = _per_eval_us(swarm, n_evals)
-        cost_only = _per_eval_us(evaluate_only, particles * iterations)
+        return _per_eval_us(swarm, n_evals), _per_eval_us(evaluate_only, particles * iterations)
     finally:
         numba.set_num_threads(previous)
+
+
+def bench_eval_rate(particles: int = 150, iterations: int = 100) -> Section:
+    """(a): one follower swarm of diamond-s1 on one core, the others on straight lines, in the
+    paper's safety model and in field mode (continuous separation and terrain checks)."""
+    full, cost_only = _eval_rates("paper", particles, iterations)
+    field_full, field_only = _eval_rates("field", particles, iterations)
     cols = np.random.default_rng(0).uniform(-1.0, 1.0, (24, particles))
     acc = np.empty(particles)
 
@@ -152,8 +162,10 @@ def bench_eval_rate(particles: int = 150, iterations: int = 100) -> Section:
         ["measure", "µs / evaluation", "evaluations / s / core", "vs target 0.4 µs"],
     )
     for name, us in (
-        ("evaluation + swarm update", full),
-        ("evaluation only (decode + J1..J5)", cost_only),
+        ("paper model: evaluation + swarm update", full),
+        ("paper model: evaluation only (decode + J1..J5)", cost_only),
+        ("field mode: evaluation + swarm update", field_full),
+        ("field mode: evaluation only, every check for every particle", field_only),
         ("transcendentals alone, libm (20 sin/cos pairs, 21 atan2)", floor_libm),
         ("transcendentals alone, inlined polynomials (kernels/trig.py)", floor_poly),
     ):
@@ -161,15 +173,25 @@ def bench_eval_rate(particles: int = 150, iterations: int = 100) -> Section:
     s.notes.append(
         f"One swarm of {particles} particles, {iterations} iterations, K = 10, 4 UAVs, "
         "4 cylinders, bilinear DEM; numba threads = 1. The last two rows are the compute floor "
-        "counted for that evaluation: the time of its transcendental calls alone."
+        "counted for that evaluation: the time of its transcendental calls alone. Field mode "
+        f"costs {field_full / full:.2f}× the paper model's evaluation with the swarm update "
+        "(the terrain check runs only for particles that would beat their personal best; the "
+        "last field row checks every one)."
     )
     return s
 
 
 # ----------------------------------------------------------------------------- (b), (c)
-def _timed_plan(name: str, preset: str | None, seed: int, algorithm: str = "gpso") -> Plan:
+def _in_mode(sc: Scenario, mode: SafetyMode) -> Scenario:
+    return sc.model_copy(update={"safety": sc.safety.model_copy(update={"mode": mode})})
+
+
+def _timed_plan(
+    name: str, preset: str | None, seed: int, algorithm: str = "gpso", mode: SafetyMode = "paper"
+) -> Plan:
+    """A bundled scenario planned in ``mode``: the reproduction rows use the paper's model."""
     sc, base = load_scenario(name)
-    sc = apply_preset(sc, preset)  # type: ignore[arg-type]
+    sc = _in_mode(apply_preset(sc, preset), mode)  # type: ignore[arg-type]
     return plan(sc, algorithm, seed, base_dir=base)  # type: ignore[arg-type]
 
 
@@ -225,6 +247,61 @@ def bench_quick_vs_paper(seeds: int, reuse: dict[str, Plan]) -> Section:
     return s
 
 
+# ----------------------------------------------------------------------------- field
+def bench_field_mode() -> Section:
+    """Field mode (the default) against the paper's model: the same budgets, both models."""
+    s = Section(
+        "Field mode (separation and terrain along the segments, hard d_s) vs the paper's model",
+        ["scenario", "budget", "paper model (s)", "field mode (s)", "field / paper",
+         "target (s)", "met", "field-safe", "field length (m)"],
+    )  # fmt: skip
+    rows = (("triangle", "paper", 90.0), ("diamond-s1", "paper", 180.0),
+            ("diamond-s1", "quick", 10.0))  # fmt: skip
+    for name, preset, target in rows:
+        paper_plan = _timed_plan(name, preset, 0, mode="paper")
+        field_plan = _timed_plan(name, preset, 0, mode="field")
+        pw, fw = paper_plan.metrics.wall_s, field_plan.metrics.wall_s
+        safe = field_plan.certificate is not None and field_plan.certificate.field_safe
+        s.rows.append([
+            name, preset, f"{pw:.1f}", f"{fw:.1f}", f"{fw / pw:.2f}×", f"{target:.0f}",
+            "yes" if fw <= target else "no", str(safe), f"{field_plan.metrics.total_length_m:.1f}",
+        ])  # fmt: skip
+    s.notes.append(
+        f"{os.cpu_count()} cores; seed 0. The time targets are issue #9's, set on the machine of "
+        "the earlier (b) runs; the paper-model column is this machine's baseline."
+    )
+    return s
+
+
+def bench_field_quality(preset: str = "quick", seeds: int = 3) -> Section:
+    """Field mode on the diamonds: length against the straight lines and the rigid body."""
+    s = Section(
+        f"Field mode on the diamonds ({preset} budget, best of {seeds} seeds)",
+        ["scenario", "GPSO (m)", "rigid (m)", "straight lines (m)", "GPSO vs straight",
+         "target", "met", "field-safe GPSO / rigid"],
+    )  # fmt: skip
+    for name in ("diamond-s1", "diamond-s2"):
+        plans = [_timed_plan(name, preset, seed, mode="field") for seed in range(seeds)]
+        safe = [p for p in plans if p.feasible] or plans
+        g = min(safe, key=lambda p: p.metrics.total_length_m)
+        r = _timed_plan(name, preset, 0, "rigid", mode="field")
+        lg, lr = g.metrics.total_length_m, r.metrics.total_length_m
+        straight = sum(
+            float(np.linalg.norm(np.subtract(u.target, u.start))) for u in g.scenario.uavs
+        )
+        narrow = name == "diamond-s2"
+        target = "≤ +6 % of straight" + (", ≥ 10 % shorter than rigid" if narrow else "")
+        met = g.feasible and lg <= 1.06 * straight and (not narrow or lg <= 0.9 * lr)
+        over = (lg / straight - 1) * 100
+        s.rows.append([
+            name, f"{lg:.1f}", f"{lr:.1f}", f"{straight:.1f}", f"{over:+.1f} %",
+            target, "yes" if met else "no",
+            f"{sum(p.feasible for p in plans)}/{seeds} / {r.feasible}",
+        ])  # fmt: skip
+    s.notes.append("d_s = 5 m hard; the rigid body's obstacles are inflated by its radius.")
+    return s
+
+
 # ----------------------------------------------------------------------------- (d)
 def bench_authors_spso() -> Section:
     """(d): the authors' SPSO problem, 500 particles × 200 iterations."""
@@ -252,7 +329,9 @@ def bench_quality(trials: int, preset: str) -> Section:
         ["check", "result", "paper", "target", "met"],
     )
     sc, base = load_scenario("triangle")
-    sc = apply_preset(sc, preset).model_copy(update={"trials": trials})  # type: ignore[arg-type]
+    sc = _in_mode(apply_preset(sc, preset), "paper").model_copy(  # type: ignore[arg-type]
+        update={"trials": trials}
+    )
     t0 = time.perf_counter()
     multi = plan(sc, "gpso", 0, base_dir=base)
     feasible = sum(t.feasible for t in multi.trials or [])
@@ -282,6 +361,10 @@ def bench_quality(trials: int, preset: str) -> Section:
         ])  # fmt: skip
         s.rows.append([f"{name} max FFI (GPSO)", f"{g.metrics.max_ffi:.3f}",
                        "< 0.1" if name == "diamond-s1" else "0.28", "reported", "—"])  # fmt: skip
+    s.notes.append(
+        "Reproduction: planned in the paper's safety model (waypoint checks, soft d_s); the "
+        "default field mode is measured in its own section."
+    )
     s.notes.append(f"Wall time of this section: {time.perf_counter() - t0:.0f} s.")
     return s
 
@@ -308,6 +391,12 @@ def bench_compile() -> Section:
     return s
 
 
+def _joined(first: Section, second: Section) -> Section:
+    """Two tables reported as one section of the report."""
+    first.notes.append("\n" + second.markdown())
+    return first
+
+
 def _machine() -> str:
     cpu = platform.processor() or platform.machine()
     try:
@@ -324,7 +413,7 @@ def _machine() -> str:
     )
 
 
-ORDER = ["compile", "a", "b", "c", "d", "quality"]
+ORDER = ["compile", "a", "b", "c", "d", "field", "quality"]
 _MARK = "<!-- section: {} -->"
 
 
@@ -366,6 +455,7 @@ def run_benchmarks(
         "a": bench_eval_rate,
         "c": lambda: bench_quick_vs_paper(seeds, plans),
         "d": bench_authors_spso,
+        "field": lambda: _joined(bench_field_mode(), bench_field_quality()),
         "quality": lambda: bench_quality(quality_trials, quality_preset),
     }
     for key in ORDER:

@@ -60,12 +60,53 @@ def summary_table(plan: Plan) -> Table:
             _fmt(plan.equilibrium.follower_gaps.get(u.id), "", 2),
         )
     t.caption = (
+        f"{safety_verdict(plan)}\n"
         f"total {_fmt(m.total_length_m, ' m', 1)} · min clearance "
         f"{_fmt(m.min_obstacle_clearance_m, ' m')} · min separation "
         f"{_fmt(m.min_separation_m, ' m')} · min AGL {_fmt(m.min_agl_m, ' m')} · "
         f"ε-Nash gap {_fmt(m.nash_gap)} · {m.evaluations:,} evaluations · {m.wall_s:.1f} s"
     )
     return t
+
+
+def safety_verdict(plan: Plan) -> str:
+    """'field-safe', or which constraints fail and where (for the summary and the refusals)."""
+    cert = plan.certificate
+    if cert is None:
+        return "[red]not certified[/red] (planned before safety certificates)"
+    mode = (
+        ""
+        if cert.mode == "field"
+        else " [yellow](paper mode: never flown without an override)[/yellow]"
+    )
+    if cert.field_safe:
+        return f"[green]field-safe[/green] along the whole planned and flown trajectories{mode}"
+    return "[red]NOT field-safe[/red]" + mode + ": " + "; ".join(c.message for c in cert.failures())
+
+
+def _refuse_or_warn(plan: Plan, missions: list[Any], accept_risk: bool) -> None:
+    """The release rule (gpso.mission.release_check): refuse with exit 2, or with
+    ``--accept-risk`` go on and say what was accepted."""
+    from gpso.catalog import scenario_dir
+    from gpso.mission import release_check
+
+    refusals = release_check(plan, missions, base_dir=scenario_dir())
+    for r in refusals:
+        label = "[yellow]risk accepted[/yellow]" if accept_risk else "[red]refused[/red]"
+        console.print(f"{label} {r.what}: {r.message}")
+    if refusals and not accept_risk:
+        console.print("nothing was written or sent; --accept-risk overrides (at your risk)")
+        raise typer.Exit(2)
+
+
+AcceptRisk = Annotated[
+    bool,
+    typer.Option(
+        "--accept-risk",
+        help="Go on although the plan is not certified field-safe (paper mode, or a failing "
+        "margin): the reasons are printed as warnings.",
+    ),
+]
 
 
 @app.command()
@@ -112,13 +153,6 @@ def plan(
             console.print(f"[red]error[/red] {e}")
             raise typer.Exit(2) from None
     out.print(summary_table(result))
-    band = result.scenario.altitude
-    if result.metrics.min_agl_m < band.h_min_m:
-        out.print(
-            f"[yellow]warning[/yellow] the paths dip to {result.metrics.min_agl_m:.1f} m above "
-            f"the terrain between waypoints (band {band.h_min_m}-{band.h_max_m} m AGL is "
-            "enforced at waypoints only, as in the paper): check them before flying"
-        )
     if result.trials:
         feasible = sum(t.feasible for t in result.trials)
         out.print(f"trials: {feasible}/{len(result.trials)} feasible")
@@ -175,8 +209,11 @@ def export(
     altitude_frame: Annotated[Literal["relative", "terrain", "amsl"], typer.Option()] = (
         "relative"
     ),
+    accept_risk: AcceptRisk = False,
 ) -> None:
-    """Write each UAV's mission: QGroundControl .plan, QGC WPL 110 text, or a zip of both."""
+    """Write each UAV's mission: QGroundControl .plan, QGC WPL 110 text, or a zip of both.
+
+    Only for a plan certified field-safe, unless --accept-risk."""
     from gpso.catalog import scenario_dir
     from gpso.mission import MissionSettings, build_missions, to_qgc_plan, to_wpl, zip_missions
 
@@ -187,6 +224,7 @@ def export(
         raise typer.Exit(2) from None
     settings = MissionSettings(autopilot=autopilot, altitude_frame=altitude_frame)
     missions = build_missions(plan, settings, base_dir=scenario_dir())
+    _refuse_or_warn(plan, missions, accept_risk)
     out_dir.mkdir(parents=True, exist_ok=True)
     for m in missions:
         for w in m.warnings:
@@ -215,8 +253,11 @@ def upload(
     dry_run: Annotated[bool, typer.Option(help="Print the items; send nothing.")] = False,
     autopilot: Annotated[Literal["ardupilot", "px4"], typer.Option()] = "ardupilot",
     heartbeat_timeout: Annotated[float, typer.Option(help="Seconds to wait for a vehicle.")] = 5.0,
+    accept_risk: AcceptRisk = False,
 ) -> None:
-    """Upload every UAV's mission to its vehicle at once, and verify it by reading it back."""
+    """Upload every UAV's mission to its vehicle at once, and verify it by reading it back.
+
+    Only for a plan certified field-safe, unless --accept-risk."""
     from rich.live import Live
 
     from gpso.catalog import scenario_dir
@@ -235,6 +276,7 @@ def upload(
             console.print(f"[red]refused[/red] {p}")
         raise typer.Exit(2)
     missions = build_missions(plan, MissionSettings(autopilot=autopilot), base_dir=scenario_dir())
+    _refuse_or_warn(plan, missions, accept_risk)
     if dry_run:
         for m in missions:
             t = Table(title=f"{m.uav_id}: {len(m.items)} items")
@@ -292,8 +334,8 @@ def bench(
         "docs/benchmarks.md"
     ),
     only: Annotated[
-        str, typer.Option(help="Comma-separated sections: compile,a,b,c,d,quality.")
-    ] = "compile,a,b,c,d,quality",
+        str, typer.Option(help="Comma-separated sections: compile,a,b,c,d,field,quality.")
+    ] = "compile,a,b,c,d,field,quality",
     seeds: Annotated[int, typer.Option(help="Seeds per budget in (c).")] = 5,
     quality_trials: Annotated[int, typer.Option(help="Triangle seeds in the quality check.")] = 35,
     quality_preset: Annotated[PresetOpt, typer.Option(help="Budget of the quality check.")] = (

@@ -305,12 +305,10 @@ def upload_mission(
 
 
 def preflight(plan: Plan, vehicles: list[Vehicle]) -> list[str]:
-    """Reasons to refuse an upload: an infeasible plan, UAVs without a vehicle (or vehicles
-    without a UAV), two UAVs on one system id, waypoints outside the altitude band."""
+    """Reasons to refuse an upload that are about the fleet: UAVs without a vehicle (or vehicles
+    without a UAV), two UAVs on one system id, waypoints outside the altitude band. Whether the
+    plan is safe to fly is ``gpso.mission.release_check``'s question."""
     problems = []
-    if not plan.feasible:
-        bad = [u.id for u in plan.uavs if not u.feasible]
-        problems.append(f"the plan is infeasible (UAVs {', '.join(bad)}): it must not be flown")
     ids = {u.id for u in plan.uavs}
     mapped = [v.uav_id for v in vehicles]
     if missing := sorted(ids - set(mapped)):

@@ -1,12 +1,17 @@
 """Mission items per UAV from a plan, and the files ground stations read (.plan, QGC WPL 110).
 
 Per UAV: (optionally) a take-off to the start's altitude, then for every leg the
-``MAV_CMD_DO_CHANGE_SPEED`` of that leg (Algorithm 4's ν_n(k)) followed by the
-``MAV_CMD_NAV_WAYPOINT`` it flies to. A DO item acts from where it stands in the mission, so the
-speed set after reaching waypoint k−1 holds on the leg to waypoint k. The mission ends with a
-hold, a landing or a return to launch. ArduPilot reads item 0 as home: the start is written there
-and the mission begins at 1; PX4 has no home item. Speeds outside the vehicle's limits are
-clamped, with a warning naming the UAV and the segment.
+``MAV_CMD_DO_CHANGE_SPEED`` of that leg followed by the ``MAV_CMD_NAV_WAYPOINT`` it flies to.
+A DO item acts from where it stands in the mission, so the speed set after reaching waypoint
+k−1 holds on the leg to waypoint k. The speeds and holds keep Algorithm 4's shared leg times
+(``gpso.safety.timing``): the speed is the *horizontal* speed that covers the leg in T_k
+(ArduCopter and PX4 hold the horizontal speed a DO_CHANGE_SPEED asks for and climb as they
+must, so a 3-D speed would reach climbing waypoints early), and a leg slower than the minimum
+speed is flown at it and ends in a hold (NAV_WAYPOINT param1) for the rest of its T_k: an
+autopilot does not wait for the others, so without it a UAV meant to hover would run ahead of
+the formation. A leg that needs more than the maximum speed gets a warning naming the UAV and
+the segment. The mission ends with a hold, a landing or a return to launch. ArduPilot reads item
+0 as home: the start is written there and the mission begins at 1; PX4 has no home item.
 """
 
 from __future__ import annotations
@@ -21,14 +26,17 @@ from pydantic import BaseModel, Field
 from pymavlink.dialects.v20 import common as mavlink
 
 from gpso.geo import altitudes, local_frame
+from gpso.safety import MAX_SPEED_MPS, MIN_SPEED_MPS, leg_commands
+from gpso.safety.release import Refusal, mission_commands, release_problems
 from gpso.scenario import Plan
-from gpso.terrain import DemFolders
+from gpso.terrain import DemFolders, load_height_grid
 
 __all__ = [
     "Mission",
     "MissionItem",
     "MissionSettings",
     "build_missions",
+    "release_check",
     "to_qgc_plan",
     "to_wpl",
     "zip_missions",
@@ -59,8 +67,8 @@ class MissionSettings(BaseModel):
     acceptance_radius_m: float = Field(1.0, gt=0.0, le=100.0)
     hold_s: float = Field(0.0, ge=0.0, le=3600.0)
     end: Literal["hold", "land", "rtl"] = "land"
-    min_speed_mps: float = Field(0.2, ge=0.0, le=50.0)
-    max_speed_mps: float = Field(15.0, gt=0.0, le=100.0)
+    min_speed_mps: float = Field(MIN_SPEED_MPS, gt=0.0, le=50.0)
+    max_speed_mps: float = Field(MAX_SPEED_MPS, gt=0.0, le=100.0)
 
 
 class MissionItem(BaseModel):
@@ -102,8 +110,16 @@ def build_missions(
     settings = settings or MissionSettings()
     frame = local_frame(plan.scenario, base_dir)
     alt_frame = _FRAMES[settings.altitude_frame]
+    xyz = np.array([u.waypoints for u in plan.uavs], dtype=np.float64)
+    xyz[..., 2] += np.array([u.ground for u in plan.uavs], dtype=np.float64)
+    times = np.array(plan.segment_times, dtype=np.float64)
+    leg_speeds, holds = leg_commands(
+        xyz, times, plan.scenario.safety.flight, min_speed_mps=settings.min_speed_mps,
+        max_speed_mps=settings.max_speed_mps, extra_hold_s=settings.hold_s,
+    )  # fmt: skip
+    wanted = np.linalg.norm(np.diff(xyz[..., :2], axis=1), axis=2) / np.where(times > 0, times, 1)
     missions = []
-    for u in plan.uavs:
+    for n, u in enumerate(plan.uavs):
         pts = np.asarray(u.waypoints, dtype=np.float64)
         ground = np.asarray(u.ground, dtype=np.float64)
         lat, lon = frame.geodetic(pts[:, 0], pts[:, 1])
@@ -120,15 +136,16 @@ def build_missions(
         first = mavlink.MAV_CMD_NAV_TAKEOFF if settings.takeoff else mavlink.MAV_CMD_NAV_WAYPOINT
         items.append(_item(seq, alt_frame, first, lat_deg=lat[0], lon_deg=lon[0], alt_m=alt[0]))
         seq += 1
-        for k, speed in enumerate(u.segment_speeds):
-            clamped = min(max(speed, settings.min_speed_mps), settings.max_speed_mps)
-            if clamped != speed and speed > 0.0:
+        for k, speed in enumerate(leg_speeds[n].tolist()):
+            if wanted[n, k] > settings.max_speed_mps:
                 warnings.append(
-                    f"{u.id}: segment {k} speed {speed:.2f} m/s clamped to {clamped:.2f} m/s"
+                    f"{u.id}: segment {k} needs {wanted[n, k]:.2f} m/s, above the "
+                    f"{settings.max_speed_mps:.2f} m/s allowed: it will arrive late"
                 )
-            items.append(_item(seq, alt_frame, mavlink.MAV_CMD_DO_CHANGE_SPEED, 1.0, clamped, -1.0))
+            hold = round(float(holds[n, k]), 3)
+            items.append(_item(seq, alt_frame, mavlink.MAV_CMD_DO_CHANGE_SPEED, 1.0, speed, -1.0))
             items.append(
-                _item(seq + 1, alt_frame, mavlink.MAV_CMD_NAV_WAYPOINT, settings.hold_s,
+                _item(seq + 1, alt_frame, mavlink.MAV_CMD_NAV_WAYPOINT, hold,
                       settings.acceptance_radius_m, 0.0, float("nan"), lat_deg=lat[k + 1],
                       lon_deg=lon[k + 1], alt_m=alt[k + 1])
             )  # fmt: skip
@@ -138,6 +155,18 @@ def build_missions(
         start = (float(lat[0]), float(lon[0]), float(ground[0] + pts[0, 2]))
         missions.append(Mission(uav_id=u.id, home=start, items=items, warnings=warnings))
     return missions
+
+
+def release_check(
+    plan: Plan, missions: list[Mission], base_dir: DemFolders = None
+) -> list[Refusal]:
+    """Why these missions of ``plan`` must not leave the ground station (empty: they may):
+    ``gpso.safety.release``'s rule, with the speeds the missions really command."""
+    by_id = {m.uav_id: m for m in missions}
+    commands = mission_commands(
+        [[(it.command, it.param1, it.param2) for it in by_id[u.id].items] for u in plan.uavs]
+    )
+    return release_problems(plan, load_height_grid(plan.scenario, base_dir), commands)
 
 
 def _mission_items(mission: Mission, settings: MissionSettings) -> list[MissionItem]:

@@ -9,7 +9,9 @@
 - ``/uav/{id}/start``, ``/uav/{id}/target`` — the end points;
 - ``/uav/{id}/path``, ``/uav/{id}/waypoints`` — a plan's path and its waypoints;
 - ``/uav/{id}/body`` — the UAV at the time the slider shows; ``/formation/edges`` — the
-  formation graph's edges between the bodies at that time.
+  formation graph's edges between the bodies at that time;
+- ``/safety/{constraint}`` — where each margin of the plan's safety certificate is smallest
+  (red if it fails), with ``/safety/{constraint}/label`` saying the margin.
 
 The GUI has a time slider and a play button that animate every UAV along its timed trajectory
 (Algorithm 4 speeds: all UAVs reach waypoint k at the same time). Dragging an obstacle moves it in
@@ -132,6 +134,7 @@ class Scene3D:
             self._add_endpoints(scenario, heights.grid, marker_m)
             if plan is not None:
                 self._add_paths(plan, marker_m)
+                self._add_margins(plan, marker_m)
             duration = float(sum(plan.segment_times)) if plan is not None else 0.0
             self._time.max = max(math.ceil(duration * 10) / 10, 0.1)  # whole tenths of a second
             self._time.step = max(duration / 500, 0.01)
@@ -231,6 +234,18 @@ class Scene3D:
             self._add("/formation/edges", self.server.scene.add_line_segments(
                 "/formation/edges", self._edge_segments(plan, 0.0), colors=(20, 20, 20),
                 thickness=1.5, thickness_units="screen"))  # fmt: skip
+
+    def _add_margins(self, plan: Plan, size: float) -> None:
+        for c in plan.certificate.checks if plan.certificate else []:
+            if c.where is None:
+                continue
+            at = (c.where.x_m, c.where.y_m, c.where.alt_amsl_m - self._z0)
+            name = f"/safety/{c.constraint}"
+            self._add(name, self.server.scene.add_icosphere(
+                name, radius=size * 0.9, color=(200, 30, 30) if not c.passed else (208, 128, 32),
+                opacity=0.8, position=at))  # fmt: skip
+            self._add(f"{name}/label", self.server.scene.add_label(
+                f"{name}/label", c.message, position=(0.0, 0.0, size * 2.0)))  # fmt: skip
 
     def _edge_segments(self, plan: Plan, t: float) -> npt.NDArray[np.float32]:
         pos = positions_at(plan, t) - (0.0, 0.0, self._z0)

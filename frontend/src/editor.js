@@ -35,6 +35,9 @@ function generalSection(s) {
     h('div.row', {},
       field('Safety clearance dₛ', ['safety_clearance_m'], { unit: 'm', min: 0 }),
       field('Waypoints K', ['waypoints'], { step: 1, min: 1, max: 50 })),
+    field('Safety model', ['safety', 'mode'], { options: [
+      ['field', 'field: margins along the whole flight (flies)'],
+      ['paper', 'paper: waypoint checks, soft dₛ (reproduction only)']] }),
     field('Reference speed ν_ref', ['nu_ref_mps'], { unit: 'm/s', min: 0 }),
     s.geo_origin ? h('div.row', {},
       field('Origin lat', ['geo_origin', 'lat_deg'], { unit: '°' }),

@@ -10,6 +10,7 @@ import { refreshDems, render as renderEditor } from './editor.js';
 import { resize as resizeMap } from './map.js';
 import { refreshJobs } from './runs.js';
 import './results.js';
+import './safety.js';
 import './view3d.js';
 import './fleet.js';
 import { emit, on, setScenario, state } from './state.js';

@@ -3,7 +3,8 @@
  * lng = x east). The backdrop is the terrain's hillshade over exactly the map window (POST
  * /api/scenarios/terrain.png) or a metre grid for flat ground. Obstacles are circles with a
  * draggable centre and a radius handle; each UAV has a draggable start (●) and target (■).
- * A plan on show is drawn over it: per-UAV paths, numbered waypoints, and obstacle safety rings.
+ * A plan on show is drawn over it: per-UAV paths, numbered waypoints, obstacle safety rings, and
+ * where each margin of its safety certificate is smallest.
  */
 import L from 'leaflet';
 import 'leaflet/dist/leaflet.css';
@@ -148,11 +149,26 @@ function drawUavs(s) {
   });
 }
 
-/** The plan on show: paths, numbered waypoints (every waypoint of short plans). */
+/** Where each margin of the certificate is smallest: a marker per check, red if it fails. */
+function drawMargins(plan) {
+  for (const c of plan.certificate?.checks ?? []) {
+    const w = c.where;
+    if (!w) continue;
+    const text = `${c.message}`;
+    L.marker(ll(w.x_m, w.y_m), { title: text, alt: text, keyboard: false, zIndexOffset: 2000,
+      icon: L.divIcon({ className: '', iconSize: [0, 0],
+        html: `<div class="margin ${c.passed ? 'pass' : 'fail'}" data-constraint="${c.constraint}"><span>${c.passed ? '' : '!'}</span></div>` }) })
+      .bindTooltip(text).addTo(planLayer);
+  }
+}
+
+/** The plan on show: paths, numbered waypoints (every waypoint of short plans), and where each
+ * safety margin is smallest. */
 function drawPlan() {
   planLayer.clearLayers();
   const plan = state.plan;
   if (!plan) return;
+  drawMargins(plan);
   plan.uavs.forEach((u, n) => {
     const pts = u.waypoints.map(([x, y]) => ll(x, y));
     L.polyline(pts, { color: colorOf(n), weight: 3, className: `plan-path path-${u.id}` })

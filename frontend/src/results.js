@@ -7,6 +7,7 @@ import { clear, h } from './dom.js';
 import { duration, fmt } from './format.js';
 import { colorOf } from './palette.js';
 import { chart } from './plots.js';
+import { banner, checksTable, verdict } from './safety.js';
 import { histogram } from './stats.js';
 import { on, state } from './state.js';
 
@@ -22,7 +23,8 @@ function comparisonTable() {
   }
   const ids = plans.find(([, p]) => p)?.[1].uavs.map((u) => u.id) ?? [];
   const rows = [
-    ['Feasible', (p) => (p.feasible ? 'yes' : 'NO')],
+    ['Safety', (p) => { const v = verdict(p); return v.safe ? 'field-safe' : `NOT field-safe: ${v.reasons.join('; ')}`; }],
+    ['Optimiser feasible', (p) => (p.feasible ? 'yes' : 'NO')],
     ['Total length', (p) => fmt(p.metrics.total_length_m, 'm')],
     ...ids.map((id) => [`Length ${id}`, (p) => fmt(p.uavs.find((u) => u.id === id)?.length_m, 'm')]),
     ['Min obstacle clearance', (p) => fmt(p.metrics.min_obstacle_clearance_m, 'm', 2)],
@@ -75,7 +77,22 @@ function plotsOfPlan() {
   }
 }
 
-function render() { comparisonTable(); plotsOfPlan(); }
+function safetyOfPlan() {
+  const el = clear(document.getElementById('safety'));
+  const plan = state.plan;
+  document.getElementById('safety-title').textContent = plan
+    ? `Safety certificate — ${plan.algorithm}, ${plan.scenario.name}` : 'Safety certificate';
+  if (!plan) return;
+  el.append(banner(plan, 'results-verdict'), checksTable(plan));
+  const f = plan.certificate?.flown;
+  if (f) {
+    el.append(h('p.hint', {}, `As flown (point mass, ${f.model.acceleration_mps2} m/s², waypoint radius ${f.model.waypoint_radius_m} m): `
+      + `${duration(f.duration_s)} vs ${duration(f.planned_duration_s)} planned; largest arrival spread ${fmt(Math.max(...f.arrival_spread_s), 's', 1)}; `
+      + `farthest from the path ${fmt(f.max_deviation_m, 'm', 2)}.`));
+  }
+}
+
+function render() { comparisonTable(); plotsOfPlan(); safetyOfPlan(); }
 
 on('plan', render);
 on('tab', ({ tab }) => { if (tab === 'results') render(); });

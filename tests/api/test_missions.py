@@ -5,6 +5,7 @@ from __future__ import annotations
 import io
 import time
 import zipfile
+from itertools import pairwise
 from pathlib import Path
 
 from fastapi.testclient import TestClient
@@ -78,3 +79,75 @@ def test_fleet_upload_refusals(client: TestClient) -> None:
     r = client.post(f"/api/jobs/{job_id}/fleet-upload", json=one)
     assert r.status_code == 422 and "no vehicle given for UAV(s) f1, f2" in r.json()["message"]
     assert client.get("/api/uploads/nope").status_code == 404
+
+
+def test_a_plan_not_certified_field_safe_is_refused_unless_the_risk_is_accepted(
+    client: TestClient, tmp_path: Path
+) -> None:
+    paper = client.post("/api/jobs", json={
+        "scenario": small_triangle(safety={"mode": "paper"}), "seed": 1}).json()  # fmt: skip
+    assert wait_for(client, paper["id"])["status"] == "done"
+    r = client.get(f"/api/jobs/{paper['id']}/mission")
+    assert r.status_code == 409
+    body = r.json()
+    assert "planned in paper mode" in body["message"] and "accept_risk" in body["message"]
+    assert any(e["loc"] == "certificate.certificate" for e in body["errors"])
+    ok = client.get(f"/api/jobs/{paper['id']}/mission", params={"accept_risk": "true"})
+    assert ok.status_code == 200 and ok.headers["content-type"] == "application/zip"
+    # The fleet upload follows the same rule, and says what was accepted.
+    peers = [Peer(n, tmp_path / f"v{n}.jsonl") for n in (1, 2, 3)]
+    try:
+        vehicles = [{"uav_id": u, "connection": f"udpout:127.0.0.1:{p.port}", "system_id": p.sysid}
+                    for u, p in zip(("leader", "f1", "f2"), peers, strict=True)]  # fmt: skip
+        url = f"/api/jobs/{paper['id']}/fleet-upload"
+        r = client.post(url, json={"vehicles": vehicles, "heartbeat_timeout_s": 3})
+        assert r.status_code == 409 and "paper mode" in r.json()["message"]
+        assert not any(p.received() for p in peers)
+        r = client.post(url, json={"vehicles": vehicles, "heartbeat_timeout_s": 3,
+                                   "accept_risk": True})  # fmt: skip
+        assert r.status_code == 202, r.text
+        assert r.json()["warnings"] and r.json()["warnings"][0].startswith("risk accepted")
+        state = _wait_upload(client, r.json()["id"])
+        assert [d["status"] for d in state["drones"]] == ["verified"] * 3  # type: ignore[index]
+    finally:
+        for p in peers:
+            p.stop()
+
+
+def test_a_failing_margin_is_named_with_its_place(client: TestClient) -> None:
+    # A cylinder across the triangle's course and a budget too small to get round it.
+    blocked = small_triangle(particles=4, iterations=1, obstacles=[
+        {"name": "wall", "x": 50, "y": 50, "radius_m": 14}])  # fmt: skip
+    job = client.post("/api/jobs", json={"scenario": blocked, "seed": 3}).json()
+    assert wait_for(client, job["id"])["status"] == "done"
+    plan = client.get(f"/api/jobs/{job['id']}/plan").json()
+    assert plan["feasible"] is False and plan["certificate"]["field_safe"] is False
+    failing = [c for c in plan["certificate"]["checks"] if not c["passed"]]
+    assert failing and failing[0]["where"]["segment"] >= 0
+    r = client.get(f"/api/jobs/{job['id']}/mission")
+    assert r.status_code == 409
+    message = r.json()["message"]
+    assert "FAILS" in message and " leg " in message and "t = " in message
+    assert {e["loc"] for e in r.json()["errors"]} >= {f"certificate.{failing[0]['constraint']}"}
+
+
+def test_altitude_profiles_follow_the_paths_over_the_terrain(client: TestClient) -> None:
+    job_id = _done_job(client)
+    plan = client.get(f"/api/jobs/{job_id}/plan").json()
+    profiles = client.get(f"/api/jobs/{job_id}/profile").json()
+    assert [p["uav_id"] for p in profiles] == ["leader", "f1", "f2"]
+    band = plan["scenario"]["altitude"]
+    for p, u in zip(profiles, plan["uavs"], strict=True):
+        d = p["distance_m"]
+        assert d[0] == 0.0 and all(b >= a for a, b in pairwise(d))
+        assert len(p["waypoints_m"]) == len(u["waypoints"]) and p["waypoints_m"][-1] == d[-1]
+        # Flat ground at 0 m: the band is [h_min, h_max] and the path at the waypoints' heights.
+        assert set(p["ground_m"]) == {0.0}
+        assert set(p["band_low_m"]) == {band["h_min_m"]} and set(p["band_high_m"]) == {
+            band["h_max_m"]
+        }
+        assert (
+            p["altitude_m"][0] == u["waypoints"][0][2]
+            and p["altitude_m"][-1] == u["waypoints"][-1][2]
+        )
+    assert client.get("/api/jobs/nope/profile").status_code == 404

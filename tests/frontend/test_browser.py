@@ -151,7 +151,9 @@ def test_edit_validate_run_and_compare(page: Page) -> None:
     table = page.locator("#comparison-table")
     for algorithm in ("gpso", "rigid", "independent"):
         expect(table.locator("thead")).to_contain_text(algorithm)
-    expect(table.locator('td[data-alg="gpso"]').first).to_have_text("yes")  # feasible
+    expect(table.locator('td[data-alg="gpso"]').first).to_have_text("field-safe")
+    expect(page.locator("#results-verdict")).to_contain_text("Field-safe")
+    expect(page.locator("#safety-checks tbody tr")).to_have_count(7)
     total = table.locator("tr", has_text="Total length").locator("td")
     expect(total).to_have_count(3)
     for cell in total.all():
@@ -319,3 +321,45 @@ def test_store_export_import_and_dem_upload_with_the_token(
     expect(page.get_by_label("x max", exact=True)).to_have_value("800")  # the DEM's 800 m extent
     _shot(page, "editor-dem-uploaded")
     context.close()
+
+
+def test_a_paper_mode_plan_shows_what_fails_and_needs_the_override_to_fly(
+    page: Page, server: Server, tmp_path: Path
+) -> None:
+    job_id = _done_job(server, seed=5, safety={"mode": "paper"})
+    peers = [Peer(n, tmp_path / f"vehicle{n}.jsonl") for n in (1, 2, 3)]
+    try:
+        _show(page, job_id)
+        # Under the map: the verdict names the failing constraint, the altitude profile is drawn,
+        # and the map marks where each margin is smallest.
+        verdict = page.locator("#map-verdict")
+        expect(verdict).to_contain_text("NOT field-safe")
+        expect(verdict).to_contain_text("paper mode")
+        expect(page.locator("#profile-plot canvas")).to_have_count(1)
+        expect(page.locator(".margin").first).to_be_attached()
+        _shot(page, "map-unsafe-plan")
+        page.click("#tab-fleet")
+        expect(page.locator("#fleet-verdict")).to_contain_text("NOT field-safe")
+        expect(page.locator("#fleet-blocked")).to_contain_text("Blocked")
+        expect(page.locator("#upload-fleet")).to_be_disabled()
+        expect(page.locator("#fleet-table")).not_to_contain_text(".plan")  # no export either
+        for uav, p in zip(("leader", "f1", "f2"), peers, strict=True):
+            page.get_by_label(f"{uav} connection").fill(f"udpout:127.0.0.1:{p.port}")
+            page.get_by_label(f"{uav} system id").fill(str(p.sysid))
+        # The override names what is accepted; the confirmation says it again.
+        override = page.locator("label", has=page.locator("#accept-risk"))
+        expect(override).to_contain_text("planned in paper mode")
+        page.check("#accept-risk")
+        expect(page.locator("#upload-fleet")).to_be_enabled()
+        expect(page.locator("#fleet-table a", has_text=".plan")).to_have_count(3)
+        page.click("#upload-fleet")
+        expect(page.locator("#upload-risk")).to_contain_text("You accept the risk")
+        expect(page.locator("#upload-plan")).to_contain_text("gpso on triangle")
+        _shot(page, "fleet-override")
+        page.click("#upload-confirm")
+        expect(page.locator("#upload-result")).to_have_text("3 of 3 drones verified.",
+                                                            timeout=60_000)  # fmt: skip
+        expect(page.locator("#fleet p.warn")).to_contain_text("risk accepted")
+    finally:
+        for p in peers:
+            p.stop()

@@ -9,6 +9,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -23,6 +24,7 @@ from gpso.mavlink import (
 )
 from gpso.mission import Mission, build_missions
 from gpso.planner import plan
+from gpso.safety import leg_commands
 from gpso.scenario import Plan
 from tests.conftest import REPO, small_budget
 from tests.mavlink.peers import Peer, free_udp_port
@@ -69,11 +71,12 @@ def test_three_vehicles_receive_their_missions_concurrently(
     for peer, mission in zip(peers, missions, strict=True):
         (items,) = peer.received(at_least=1)
         _check_received(items, mission)
-    # The speeds the vehicles hold are Algorithm 4's, leg by leg.
+    # The speeds the vehicles hold keep Algorithm 4's shared leg times (gpso.safety.timing).
     speeds = [i["param2"] for i in peers[0].received()[0] if i["command"] == 178]
-    assert speeds == pytest.approx(
-        [min(max(v, 0.2), 15.0) for v in triangle_plan.uavs[0].segment_speeds], abs=1e-5
-    )
+    xyz = np.array([u.waypoints for u in triangle_plan.uavs])  # flat ground at 0 m
+    expected, _ = leg_commands(xyz, np.array(triangle_plan.segment_times),
+                               triangle_plan.scenario.safety.flight)  # fmt: skip
+    assert speeds == pytest.approx(expected[0].tolist(), abs=1e-5)
 
 
 def test_no_vehicle_on_a_port_times_out_and_the_others_are_verified(
@@ -151,8 +154,6 @@ def test_preflight_refuses_what_must_not_fly(triangle_plan: Plan) -> None:
     problems = preflight(triangle_plan, v)
     assert "no vehicle given for UAV(s) f2" in problems
     assert "each vehicle needs its own system id" in problems
-    infeasible = triangle_plan.model_copy(update={"feasible": False})
-    assert preflight(infeasible, v)[0].startswith("the plan is infeasible")
 
 
 def test_cli_upload_prints_a_verified_table(
@@ -175,3 +176,18 @@ def test_cli_upload_prints_a_verified_table(
     refused = subprocess.run([gpso, "upload", str(plan_file), args[0]], capture_output=True,
                              text=True)  # fmt: skip
     assert refused.returncode == 2 and "no vehicle given for UAV(s) f1, f2" in refused.stderr
+    # A plan that is not certified field-safe (here: planned in paper mode) is not sent...
+    sc = triangle_plan.scenario
+    paper = plan(sc.model_copy(update={"safety": sc.safety.model_copy(update={"mode": "paper"})}),
+                 seed=2)  # fmt: skip
+    paper_file = tmp_path / "paper.json"
+    paper_file.write_text(paper.model_dump_json())
+    before = [len(p.received()) for p in peers]
+    r = subprocess.run([gpso, "upload", str(paper_file), *args], capture_output=True, text=True)
+    assert r.returncode == 2 and "planned in paper mode" in r.stderr
+    assert [len(p.received()) for p in peers] == before
+    # ... unless the operator accepts the risk, which is said.
+    r = subprocess.run([gpso, "upload", str(paper_file), *args, "--accept-risk"],
+                       capture_output=True, text=True)  # fmt: skip
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "risk accepted" in r.stderr and r.stdout.count("verified") >= 3

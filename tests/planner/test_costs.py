@@ -9,8 +9,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gpso.planner.kernels.costs import cost_terms, obstacle_distances, uav_cost
-from gpso.planner.kernels.geometry import ProblemArrays
+from gpso.planner.kernels.costs import (
+    BIG,
+    cost_batch,
+    cost_terms,
+    obstacle_distances,
+    uav_cost,
+    work_size,
+)
+from gpso.planner.kernels.geometry import ProblemArrays, as_candidates
 from gpso.terrain import HeightGrid
 from tests.planner.helpers import paths, problem, two_uavs
 
@@ -54,6 +61,8 @@ def point_segment_distance(
 
 A = [(0, 0, 20), (10, 0, 20), (20, 0, 20)]
 B = [(0, 10, 20), (10, 10, 20), (20, 10, 20)]
+#: The paper's safety model: collisions at waypoints only, d_s a penalty band.
+PAPER = {"safety": {"mode": "paper"}}
 
 
 class TestPointSegmentDistance:
@@ -92,7 +101,7 @@ class TestFormation:
         assert j1_formation(prob.arrays, 1, pts, gnd) == pytest.approx(1.0 * 4.0)  # μ_b = 1
 
     def test_infinite_when_the_nearest_neighbour_is_within_ds_plus_2rn(self) -> None:
-        prob = problem(two_uavs())
+        prob = problem(two_uavs(**PAPER))
         pts, gnd = paths(A, [B[0], (10, 2.0, 20), B[2]])  # 2.0 m = d_s + 2 r_n
         assert j1_formation(prob.arrays, 0, pts, gnd) == math.inf
         pts, gnd = paths(A, [B[0], (10, 2.01, 20), B[2]])
@@ -165,7 +174,7 @@ class TestThreat:
     def test_three_bands(self) -> None:
         # r_n = 0.5, d_s = 1, r_τ = 1: ∞ within 1.5, linear intrusion up to 2.5, 0 beyond.
         def j3(cy: float) -> float:
-            sc = two_uavs(obstacles=[{"name": "o", "x": 10, "y": cy, "radius_m": 1}])
+            sc = two_uavs(**PAPER, obstacles=[{"name": "o", "x": 10, "y": cy, "radius_m": 1}])
             pts, gnd = paths(A, B)
             return j3_threat(problem(sc).arrays, 0, pts, gnd)
 
@@ -176,12 +185,12 @@ class TestThreat:
         assert j3(-1.5) == math.inf
 
     def test_nearer_end_point_when_the_foot_is_outside(self) -> None:
-        sc = two_uavs(obstacles=[{"name": "o", "x": 22, "y": 0, "radius_m": 0.1}])
+        sc = two_uavs(**PAPER, obstacles=[{"name": "o", "x": 22, "y": 0, "radius_m": 0.1}])
         pts, gnd = paths(A, B)
         # d = 2 from the end point (20, 0) of segment 2, 12 from segment 1; bands: ∞ within
         # 0.6, penalty up to 1.6: both 0. At x = 21 segment 2 is 1 m away: 1.6 − 1.
         assert j3_threat(problem(sc).arrays, 0, pts, gnd) == 0.0
-        sc = two_uavs(obstacles=[{"name": "o", "x": 21, "y": 0, "radius_m": 0.1}])
+        sc = two_uavs(**PAPER, obstacles=[{"name": "o", "x": 21, "y": 0, "radius_m": 0.1}])
         assert j3_threat(problem(sc).arrays, 0, pts, gnd) == pytest.approx(1.6 - 1.0)
 
 
@@ -225,7 +234,7 @@ class TestSmoothness:
 
 class TestTotal:
     def test_weighted_sum_of_terms(self) -> None:
-        sc = two_uavs(obstacles=[{"name": "o", "x": 10, "y": -2, "radius_m": 1}])
+        sc = two_uavs(**PAPER, obstacles=[{"name": "o", "x": 10, "y": -2, "radius_m": 1}])
         prob = problem(sc)
         pts, gnd = paths([(0, 0, 20), (10, 0, 30), (20, 0, 20)], [B[0], (10, 12, 20), B[2]])
         terms = np.empty(5)
@@ -236,7 +245,9 @@ class TestTotal:
         assert terms[3] == pytest.approx(10.0)
 
     def test_any_infinite_term_makes_the_path_infeasible(self) -> None:
-        prob = problem(two_uavs(obstacles=[{"name": "o", "x": 10, "y": -1, "radius_m": 1}]))
+        prob = problem(
+            two_uavs(**PAPER, obstacles=[{"name": "o", "x": 10, "y": -1, "radius_m": 1}])
+        )
         pts, gnd = paths(A, B)
         assert uav_cost(prob.arrays, 0, pts, gnd) == math.inf
 
@@ -245,7 +256,85 @@ class TestTotal:
         sc = two_uavs()
         uavs = [u.model_dump() for u in sc.uavs]
         uavs[0]["weights"] = w
-        prob = problem(two_uavs(uavs=uavs))
+        prob = problem(two_uavs(**PAPER, uavs=uavs))
         pts, gnd = paths(A, [B[0], (10, 1.0, 20), B[2]])  # a collision at waypoint 1
         assert j1_formation(prob.arrays, 0, pts, gnd) == math.inf
         assert uav_cost(prob.arrays, 0, pts, gnd) == pytest.approx(200.0)
+
+
+def field_cost(P: ProblemArrays, n: int, pts: np.ndarray, gnd: np.ndarray) -> float:
+    """The field-mode cost, and that it is BIG · (1 + violation) when infeasible."""
+    return float(uav_cost(P, n, pts, gnd))
+
+
+def violation(cost: float) -> float:
+    """The violation in metres an infeasible field-mode cost carries (0 when feasible)."""
+    return cost / BIG - 1.0 if cost >= BIG else 0.0
+
+
+class TestFieldMode:
+    """The field model: d_s hard, separation and terrain clearance along whole segments."""
+
+    def test_uavs_crossing_between_waypoints_break_the_separation(self) -> None:
+        # At the waypoints the UAVs are 10 m apart; halfway along both segments they meet.
+        a = [(0, 0, 20), (10, 10, 20), (20, 0, 20)]
+        b = [(0, 10, 20), (10, 0, 20), (20, 10, 20)]
+        pts, gnd = paths(a, b)
+        assert math.isfinite(uav_cost(problem(two_uavs(**PAPER)).arrays, 0, pts, gnd))
+        cost = field_cost(problem(two_uavs()).arrays, 0, pts, gnd)
+        # Two segments, each closest approach 0 against r_a + r_b + d_s = 2 m.
+        assert violation(cost) == pytest.approx(4.0)
+
+    def test_separation_is_the_closed_form_minimum_of_linear_motion(self) -> None:
+        # a flies (0,0) → (10,0), b (10, 1.5) → (0, 1.5): halfway they are 1.5 m apart.
+        sc = two_uavs(window={"x_min_m": -50, "x_max_m": 50, "y_min_m": -50, "y_max_m": 50})
+        pts, gnd = paths([(0, 0, 20), (10, 0, 20), (20, 0, 20)],
+                         [(0, 10, 20), (10, 10, 20), (20, 10, 20)])  # fmt: skip
+        pts[1, 1] = (0.0, 1.5, 20.0)
+        pts[1, 0] = (10.0, 1.5, 20.0)  # start moved for the hand computation only
+        cost = field_cost(problem(sc).arrays, 0, pts, gnd)
+        # Segment 0: relative motion (−10, −1.5) → (10, −1.5): closest 1.5 at s = ½ → 0.5 short.
+        # Segment 1: from (10, −1.5) to (0, −10): closest at the start, √102.25 > 2.
+        assert violation(cost) == pytest.approx(0.5)
+
+    def test_the_clearance_band_is_hard(self) -> None:
+        def cost(cy: float) -> float:
+            sc = two_uavs(obstacles=[{"name": "o", "x": 10, "y": cy, "radius_m": 1}])
+            pts, gnd = paths(A, B)
+            return field_cost(problem(sc).arrays, 0, pts, gnd)
+
+        assert cost(-2.5) < BIG  # exactly r_τ + r_n + d_s from both segments' shared end
+        # 0.5 m inside the band on both segments: infeasible by 2 × 0.5 m, not a penalty.
+        assert violation(cost(-2.0)) == pytest.approx(1.0)
+        assert violation(cost(-1.5)) == pytest.approx(2.0)  # touching: still graded, finite
+
+    def test_a_ridge_between_two_safe_waypoints(self) -> None:
+        xs = np.arange(-50.0, 51.0)
+
+        def over(spike_m: float) -> float:
+            ridge = np.where(np.abs(xs - 5.0) < 1e-9, spike_m, 0.0)
+            grid = HeightGrid(np.tile(ridge, (101, 1)), -50.0, -50.0, 1.0, 1.0)
+            pts, _ = paths(A, B)
+            gnd = np.zeros((2, 3))
+            return field_cost(problem(two_uavs(), grid).arrays, 0, pts, gnd)
+
+        assert over(15.0) < BIG  # 20 m over a 15 m spike: exactly h_min = 5 m
+        assert violation(over(16.5)) == pytest.approx(1.5)  # 3.5 m above it: 1.5 m short
+
+    def test_a_costly_candidate_skips_the_terrain_check_only_above_its_bound(self) -> None:
+        xs = np.arange(-50.0, 51.0)
+        grid = HeightGrid(np.tile(np.where(np.abs(xs - 5) < 1e-9, 18.0, 0.0), (101, 1)),
+                          -50.0, -50.0, 1.0, 1.0)  # fmt: skip
+        P = problem(two_uavs(), grid).arrays
+        pts, _ = paths(A, B)
+        gnd = np.zeros((2, 3))
+        cand = as_candidates(pts, gnd, 0)
+        work = np.empty(work_size(1, 1, 0))
+        out = np.empty(1)
+        cost_batch(P, 0, cand, pts, gnd, np.full(1, np.inf), out, work)
+        exact = out[0]
+        assert violation(exact) == pytest.approx(3.0)  # 2 m over an 18 m spike
+        cost_batch(P, 0, cand, pts, gnd, np.full(1, 1.0), out, work)  # bound below the cost
+        assert out[0] < BIG and out[0] <= exact  # the lower bound, terrain unchecked
+        cost_batch(P, 0, cand, pts, gnd, np.full(1, BIG * 3.0), out, work)  # feasible bound
+        assert out[0] >= BIG  # checked: infeasible, and its cost reaches the bound or more

@@ -7,6 +7,7 @@ outer iteration (never inside a kernel) with an ``OuterProgress``; returning Fal
 
 from __future__ import annotations
 
+import math
 import time
 from concurrent.futures import Executor
 from itertools import pairwise
@@ -17,15 +18,11 @@ import numpy.typing as npt
 from gpso.planner.baselines import BaselineResult, independent, rigid, spso
 from gpso.planner.game import Cancelled, OuterProgress, ProgressCallback, best_response, solve_game
 from gpso.planner.kernels.costs import cost_terms, uav_cost
-from gpso.planner.metrics import (
-    ffi,
-    min_agl_along_segments,
-    min_obstacle_clearance,
-    min_separation,
-)
+from gpso.planner.metrics import ffi, reported
 from gpso.planner.presets import PRESETS, Preset, apply_preset
 from gpso.planner.problem import Problem, build_problem
 from gpso.planner.speeds import segment_lengths, speed_profiles
+from gpso.safety import TimedPaths, certify
 from gpso.scenario import Algorithm, Equilibrium, History, Metrics, Plan, Scenario, UavPlan
 from gpso.terrain import DemFolders, load_height_grid
 
@@ -87,7 +84,8 @@ def _plan_gpso(prob: Problem, seed: int, progress: ProgressCallback | None, star
             continue
         _, br_cost, ev = best_response(prob, n, game.x, sc.pso.inner, seed)
         evaluations += ev
-        gaps[prob.ids[n]] = max(0.0, float(uav_cost(prob.arrays, n, pts, gnd)) - br_cost)
+        incumbent, best = reported(uav_cost(prob.arrays, n, pts, gnd)), reported(br_cost)
+        gaps[prob.ids[n]] = max(0.0, incumbent - best) if best < math.inf else 0.0
     history = History(
         leader=game.leader_history,
         followers=game.follower_history,
@@ -146,11 +144,13 @@ def _assemble(
     sc = prob.scenario
     lengths = segment_lengths(pts, gnd)
     times, speeds = speed_profiles(lengths, sc.nu_ref_mps)
+    certificate = certify(sc, TimedPaths(prob.ids, pts, gnd, times), prob.grid)
+    checks = {c.constraint: c for c in certificate.checks}
     ffis = ffi(sc, pts)
     terms = np.empty(5)
     uavs = []
     for n, u in enumerate(sc.uavs):
-        cost = float(uav_cost(prob.arrays, n, pts, gnd))
+        cost = reported(uav_cost(prob.arrays, n, pts, gnd))
         cost_terms(prob.arrays, n, pts, gnd, terms)
         uavs.append(
             UavPlan(
@@ -170,9 +170,9 @@ def _assemble(
     gaps = equilibrium.follower_gaps
     metrics = Metrics(
         total_length_m=float(lengths.sum()),
-        min_obstacle_clearance_m=min_obstacle_clearance(sc, pts),
-        min_separation_m=min_separation(pts, gnd),
-        min_agl_m=min_agl_along_segments(pts, gnd, prob.grid),
+        min_obstacle_clearance_m=checks["obstacle_clearance"].value_m,
+        min_separation_m=checks["separation"].value_m,
+        min_agl_m=float(checks["terrain_clearance"].value_m or 0.0),
         max_ffi=max((max(v) for v in ffis.values()), default=0.0),
         ffi=ffis,
         nash_gap=max(gaps.values()) if gaps else None,
@@ -181,11 +181,13 @@ def _assemble(
         leader_convergence_iteration=leader_iter,
         follower_convergence_iteration=inner_iter,
     )
+    optimised = all(u.feasible for u in uavs)
     return Plan(
         scenario=sc,
         algorithm=algorithm,
         seed=seed,
-        feasible=all(u.feasible for u in uavs),
+        feasible=optimised and (sc.safety.mode == "paper" or certificate.field_safe),
+        certificate=certificate,
         uavs=uavs,
         segment_times=times.tolist(),
         metrics=metrics,

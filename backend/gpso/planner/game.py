@@ -21,10 +21,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from gpso.planner.kernels.costs import uav_cost
+from gpso.planner.kernels.costs import BIG, uav_cost
 from gpso.planner.kernels.nash import nash_batch, score_swarm, scratch
 from gpso.planner.kernels.rng import stream_seed
 from gpso.planner.kernels.swarm import swarm_init, swarm_step, update_personal
+from gpso.planner.metrics import reported
 from gpso.planner.problem import Problem, swarm_settings_array
 from gpso.scenario import SwarmSettings
 
@@ -194,6 +195,7 @@ def _play(
     swarm_keys = [stream_seed(seed, 1, f) for f in range(F)]
     game_keys = [stream_seed(seed, 2, f) for f in range(F)]
     cost = np.empty(N)
+    unbounded = np.full(N, np.inf)
     work = scratch(prob.arrays, N)
     last_warm: list[Array | None] = [None] * F
 
@@ -201,7 +203,8 @@ def _play(
         u = int(players[f])
         if _is_leaf(prob, u):
             pts, gnd = prob.decode_all(ref)
-            score_swarm(prob.arrays, u, pos[f], pts, gnd, cost, work)
+            bound = pcost[f] if t > 0 else unbounded
+            score_swarm(prob.arrays, u, pos[f], pts, gnd, bound, cost, work)
             out.evaluations += N
             return
         candidates = np.ascontiguousarray(pos[f].T)
@@ -258,7 +261,7 @@ def _play(
                 out.improved_at = it
             out.hist[f, it] = gcost[f]
         w *= swarm.inertia_damping
-        stale = 0 if improved or np.isinf(gcost).any() else stale + 1
+        stale = 0 if improved or (gcost >= BIG).any() else stale + 1
         if observer is not None:
             _observe(out, sub_costs, sub_hist, int(best[0]) if improved else -1, gcost[0])
             if observer(it, out) is False:
@@ -310,8 +313,8 @@ def solve_game(
             OuterProgress(
                 iteration=t,
                 iterations=outer.iterations,
-                leader_cost=out.leader_history[-1],
-                follower_costs={fid: float(c) for fid, c in zip(followers, costs, strict=False)},
+                leader_cost=reported(out.leader_history[-1]),
+                follower_costs={fid: reported(c) for fid, c in zip(followers, costs, strict=False)},
                 evaluations=out.evaluations,
             )
         )
@@ -327,11 +330,14 @@ def solve_game(
 
 
 def _result(prob: Problem, out: _Outcome, followers: list[str]) -> GameResult:
+    """The outcome with its costs as plans report them (infeasible: ∞)."""
     hist = np.array(out.follower_history) if out.follower_history else np.empty((0, 0))
+    hist = np.where(hist >= BIG, np.inf, hist)
     inner = out.inner_hist
+    inner = None if inner is None else np.where(inner >= BIG, np.inf, inner)
     return GameResult(
         x=out.x,
-        leader_history=out.leader_history,
+        leader_history=[reported(c) for c in out.leader_history],
         follower_history={f: hist[:, j].tolist() for j, f in enumerate(followers)},
         inner_history={f: inner[j].tolist() for j, f in enumerate(followers)}
         if inner is not None

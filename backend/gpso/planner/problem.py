@@ -12,10 +12,14 @@ from gpso.planner.kernels.geometry import ProblemArrays, decode
 from gpso.scenario import Scenario, SwarmSettings
 from gpso.terrain import HeightGrid
 
-__all__ = ["ANGLE_RANGE", "Problem", "build_problem", "swarm_settings_array"]
+Array = npt.NDArray[np.float64]
+
+__all__ = ["ANGLE_RANGE", "Problem", "build_problem", "swarm_settings_array", "terrain_bounds"]
 
 #: ψ ∈ [−π/4, π/4] and φ ∈ [φ0 − π/4, φ0 + π/4], as the authors' SPSO code.
 ANGLE_RANGE = math.pi / 4
+#: The terrain check solves pieces of a segment this many cells long exactly (kernels.field).
+EXACT_PIECE_CELLS = 2.0
 
 
 @dataclass(frozen=True)
@@ -85,6 +89,8 @@ def build_problem(
     )
     if weights is None:
         weights = np.array([scenario.weights_of(u).as_tuple() for u in scenario.uavs])
+    # The largest box the terrain check bounds in one go: the longest free segment's.
+    limits, highest, log2 = terrain_bounds(grid, band.h_min_m, float(hi[:, 0::3].max()))
     arrays = ProblemArrays(
         start=start,
         target=target,
@@ -100,12 +106,49 @@ def build_problem(
         edges=edges,
         mu=mu,
         params=np.array(
-            [scenario.safety_clearance_m, scenario.smoothness.beta1, scenario.smoothness.beta2]
+            [
+                scenario.safety_clearance_m,
+                scenario.smoothness.beta1,
+                scenario.smoothness.beta2,
+                1.0 if scenario.safety.mode == "field" else 0.0,
+                1.0 if grid.heights.min() == grid.heights.max() else 0.0,
+            ]
         ),
         heights=grid.heights,
         grid=np.array([grid.x0, grid.y0, grid.dx, grid.dy]),
+        terrain_limits=limits,
+        highest=highest,
+        log2=log2,
     )
     return Problem(scenario, arrays, ids, grid, straight)
+
+
+def terrain_bounds(
+    grid: HeightGrid, h_min_m: float, reach_m: float
+) -> tuple[Array, Array, npt.NDArray[np.int64]]:
+    """What the field-mode terrain check (``kernels.field.terrain_violations``) reads:
+
+    - limits: h_min, the longest piece solved exactly (two cells), 1/dx, 1/dy;
+    - ``highest`` (L, ny, nx): a square sparse table of the grid nodes, level l at (iy, ix) the
+      highest node of iy .. iy + 2^l − 1 × ix .. ix + 2^l − 1 (clipped at the edge); levels go
+      up to boxes of ``reach_m`` (larger boxes are halved first), at most 10;
+    - ``log2`` (n,): ⌊log2 m⌋ for m = 1 .. max(ny, nx) + 1 (entry 0 unused).
+    """
+    h = grid.heights
+    side = min(max(h.shape), max(2, math.ceil(reach_m / grid.cell_m) + 2))
+    levels = min(10, int(math.log2(side)) + 1)
+    highest = np.empty((levels, *h.shape))
+    highest[0] = h
+    for level in range(1, levels):
+        span, prev = 2 ** (level - 1), highest[level - 1]
+        rows = prev.copy()
+        rows[:-span] = np.maximum(prev[:-span], prev[span:])
+        highest[level] = rows
+        highest[level][:, :-span] = np.maximum(rows[:, :-span], rows[:, span:])
+    log2 = np.zeros(max(h.shape) + 2, dtype=np.int64)
+    log2[1:] = np.floor(np.log2(np.arange(1, log2.size))).astype(np.int64)
+    limits = np.array([h_min_m, EXACT_PIECE_CELLS * grid.cell_m, 1.0 / grid.dx, 1.0 / grid.dy])
+    return limits, highest, log2
 
 
 def swarm_settings_array(s: SwarmSettings) -> npt.NDArray[np.float64]:

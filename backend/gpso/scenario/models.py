@@ -24,6 +24,7 @@ __all__ = [
     "AltitudeBand",
     "CostWeights",
     "FlatTerrain",
+    "FlightModel",
     "Formation",
     "GeoOrigin",
     "GeoTiffTerrain",
@@ -31,6 +32,8 @@ __all__ = [
     "Obstacle",
     "PsoSettings",
     "RoleWeights",
+    "Safety",
+    "SafetyMode",
     "Scenario",
     "Smoothness",
     "SwarmSettings",
@@ -222,6 +225,37 @@ class SwarmSettings(_Model):
     )
 
 
+SafetyMode = Literal["field", "paper"]
+
+
+class FlightModel(_Model):
+    """How a multicopter flies a waypoint mission, for the flown check of the safety certificate.
+
+    The defaults are ArduCopter's (AC_WPNav): WPNAV_ACCEL 2.5 m/s², WPNAV_RADIUS 2 m,
+    WPNAV_SPEED_UP 2.5 m/s, WPNAV_SPEED_DN 1.5 m/s. DO_CHANGE_SPEED sets the horizontal speed.
+    """
+
+    acceleration_mps2: float = Field(2.5, gt=0.0, le=50.0, description="WPNAV_ACCEL.")
+    waypoint_radius_m: float = Field(
+        2.0, gt=0.0, le=100.0, description="WPNAV_RADIUS: a waypoint counts as reached inside it."
+    )
+    climb_mps: float = Field(2.5, gt=0.0, le=50.0, description="WPNAV_SPEED_UP.")
+    descent_mps: float = Field(1.5, gt=0.0, le=50.0, description="WPNAV_SPEED_DN.")
+
+
+class Safety(_Model):
+    """Which safety model the planner optimises and certifies (docs/interpretation.md).
+
+    ``field`` (the default, the only one that flies without an override): along the whole timed
+    trajectories every UAV keeps d_s from every cylinder's surface (hard), every pair of UAVs
+    keeps r_i + r_j + d_s between their centres, and every point keeps h_min above the terrain.
+    ``paper``: the paper exactly: collisions checked at waypoints only, d_s a penalty zone.
+    """
+
+    mode: SafetyMode = "field"
+    flight: FlightModel = FlightModel()
+
+
 class PsoSettings(_Model):
     """The outer (leader, Stackelberg) and inner (followers, Nash) loops."""
 
@@ -245,7 +279,8 @@ class Scenario(_Model):
     obstacles: list[Obstacle] = Field(default_factory=list, max_length=LIMITS["obstacles"])
     uavs: list[Uav] = Field(min_length=1, max_length=LIMITS["uavs"])
     formation: Formation = Formation()
-    safety_clearance_m: float = Field(1.0, ge=0.0, description="d_s.")
+    safety_clearance_m: float = Field(1.0, ge=0.0, le=1000.0, description="d_s.")
+    safety: Safety = Safety()
     role_weights: RoleWeights = RoleWeights()
     smoothness: Smoothness = Smoothness()
     waypoints: int = Field(10, ge=1, le=LIMITS["waypoints"], description="K, free waypoints.")
@@ -292,6 +327,7 @@ class Scenario(_Model):
         yield from self._hierarchy_problems()
         yield from self._formation_problems()
         yield from self._endpoint_problems()
+        yield from self._obstacle_name_problems()
 
     def _hierarchy_problems(self) -> Iterator[tuple[tuple[str | int, ...], str]]:
         seen: dict[str, int] = {}
@@ -363,6 +399,8 @@ class Scenario(_Model):
 
     def _endpoint_problems(self) -> Iterator[tuple[tuple[str | int, ...], str]]:
         band = self.altitude
+        field_mode = self.safety.mode == "field"
+        d_s = self.safety_clearance_m
         for i, u in enumerate(self.uavs):
             for field in ("start", "target"):
                 x, y, z = getattr(u, field)
@@ -383,6 +421,33 @@ class Scenario(_Model):
                             f"inside obstacle {ob.name!r} ({d:.2f} m from its centre, "
                             f"radius {ob.radius_m} m + body {u.body_radius_m} m)",
                         )
+                    elif field_mode and d < ob.radius_m + u.body_radius_m + d_s:
+                        yield (
+                            loc,
+                            f"within the safety clearance of obstacle {ob.name!r}: "
+                            f"{d - ob.radius_m - u.body_radius_m:.2f} m from its surface, "
+                            f"d_s is {d_s} m",
+                        )
+        if field_mode:
+            yield from self._endpoint_separation_problems()
+
+    def _endpoint_separation_problems(self) -> Iterator[tuple[tuple[str | int, ...], str]]:
+        """Field mode: two UAVs whose starts (or targets) are closer than r_i + r_j + d_s break
+        the separation on every path. Measured with heights above ground: exact on flat terrain;
+        over a DEM the certificate measures true altitudes."""
+        for field in ("start", "target"):
+            for i, a in enumerate(self.uavs):
+                for b in self.uavs[:i]:
+                    d = math.dist(getattr(a, field), getattr(b, field))
+                    need = a.body_radius_m + b.body_radius_m + self.safety_clearance_m
+                    if d < need:
+                        yield (
+                            ("uavs", i, field),
+                            f"{d:.2f} m from {b.id!r}'s {field}; the bodies and d_s need "
+                            f"{need:.2f} m",
+                        )
+
+    def _obstacle_name_problems(self) -> Iterator[tuple[tuple[str | int, ...], str]]:
         names: dict[str, int] = {}
         for k, ob in enumerate(self.obstacles):
             if ob.name in names:

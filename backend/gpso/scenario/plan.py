@@ -10,6 +10,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from gpso.scenario.certificate import Certificate
 from gpso.scenario.models import Point3, Scenario
 
 __all__ = [
@@ -40,11 +41,13 @@ class UavPlan(_Out):
     ground: list[float] = Field(description="Ground elevation AMSL under each waypoint, metres.")
     segment_speeds: list[float] = Field(description="ν_n(k) per segment (Algorithm 4), m/s.")
     length_m: float = Field(description="True 3-D length, with the terrain under the path.")
-    cost: float = Field(description="J(X_n) of eq. 1 at the plan (∞ if infeasible).")
+    cost: float = Field(
+        description="J(X_n) of eq. 1 at the plan (∞ if infeasible, in either safety model)."
+    )
     cost_terms: tuple[float, float, float, float, float] = Field(
         description="Unweighted J1..J5 (formation, length², threat, altitude, smoothness)."
     )
-    feasible: bool
+    feasible: bool = Field(description="Its cost is finite: the optimiser's own verdict.")
     ffi: list[float] = Field(description="FFI ξ_n(k) of eq. 25 at every waypoint.")
     geo: list[Point3] | None = Field(None, description="[lat, lon, alt_amsl] once converted.")
 
@@ -58,10 +61,12 @@ class Metrics(_Out):
         "any segment; None without obstacles."
     )
     min_separation_m: float | None = Field(
-        description="Smallest centre distance between two UAVs along the timed trajectories "
-        "(continuous in time, not only at waypoints); None for one UAV."
+        description="Centre distance of the pair of UAVs closest to its separation limit, along "
+        "the timed trajectories (continuous in time, not only at waypoints); None for one UAV."
     )
-    min_agl_m: float = Field(description="Lowest height above the terrain along any segment.")
+    min_agl_m: float = Field(
+        description="Lowest height above the terrain anywhere along the paths (exact)."
+    )
     max_ffi: float
     ffi: dict[str, list[float]]
     nash_gap: float | None = Field(
@@ -116,6 +121,7 @@ class PlanSummary(_Out):
 
     algorithm: Algorithm
     feasible: bool
+    field_safe: bool | None
     total_length_m: float
     length_m: dict[str, float]
     min_obstacle_clearance_m: float | None
@@ -132,7 +138,16 @@ class Plan(_Out):
     scenario: Scenario
     algorithm: Algorithm
     seed: int
-    feasible: bool
+    feasible: bool = Field(
+        description="Field mode: every cost is finite and the certificate passes (safe along the "
+        "whole planned and flown trajectories). Paper mode: every cost is finite (the paper's "
+        "waypoint checks); such a plan is never uploaded without an override."
+    )
+    certificate: Certificate | None = Field(
+        None,
+        description="Every safety margin along the whole flight (None: planned before "
+        "certificates existed; such a plan is not certified).",
+    )
     uavs: list[UavPlan]
     segment_times: list[float] = Field(description="T_k per segment shared by all UAVs, s.")
     metrics: Metrics
@@ -146,6 +161,7 @@ class Plan(_Out):
         return PlanSummary(
             algorithm=self.algorithm,
             feasible=self.feasible,
+            field_safe=None if self.certificate is None else self.certificate.field_safe,
             total_length_m=m.total_length_m,
             length_m={u.id: u.length_m for u in self.uavs},
             min_obstacle_clearance_m=m.min_obstacle_clearance_m,

@@ -15,10 +15,21 @@ from gpso.api.errors import ApiError
 from gpso.api.routes.jobs import _job
 from gpso.api.routes.scenarios import dem_folders
 from gpso.api.schemas import ErrorBody
+from gpso.catalog import Problem
 from gpso.jobs.store import new_id
 from gpso.mavlink import Vehicle, preflight, upload_all
-from gpso.mission import MissionSettings, build_missions, to_qgc_plan, to_wpl, zip_missions
+from gpso.mission import (
+    Mission,
+    MissionSettings,
+    build_missions,
+    release_check,
+    to_qgc_plan,
+    to_wpl,
+    zip_missions,
+)
+from gpso.safety.profile import Profile, altitude_profiles
 from gpso.scenario import Plan
+from gpso.terrain import load_height_grid
 
 router = APIRouter(tags=["missions"])
 _ERRORS: dict[int | str, dict[str, Any]] = {
@@ -38,6 +49,24 @@ def finished_plan(store: StoreDep, job_id: str) -> Plan:
     return Plan.model_validate_json(job.plan)
 
 
+def released(
+    plan: Plan, missions: list[Mission], settings: SettingsDep, accept_risk: bool
+) -> list[str]:
+    """The release rule (gpso.mission.release_check): a 409 naming every failing constraint and
+    where it fails, unless the client accepts the risk; then the reasons come back as
+    warnings."""
+    refusals = release_check(plan, missions, base_dir=dem_folders(settings))
+    if refusals and not accept_risk:
+        raise ApiError(
+            409,
+            "refused: the plan is not certified field-safe: "
+            + "; ".join(r.message for r in refusals)
+            + " (accept_risk overrides)",
+            [Problem(f"certificate.{r.what}", r.message) for r in refusals],
+        )
+    return [f"risk accepted: {r.message}" for r in refusals]
+
+
 @router.get("/jobs/{job_id}/mission", responses=_ERRORS)
 def mission_files(
     job_id: str,
@@ -47,11 +76,15 @@ def mission_files(
     uav: Annotated[str | None, Query(max_length=32)] = None,
     autopilot: Literal["ardupilot", "px4"] = "ardupilot",
     altitude_frame: Literal["relative", "terrain", "amsl"] = "relative",
+    accept_risk: bool = False,
 ) -> Response:
     """The job's missions: a QGroundControl .plan or QGC WPL 110 file for one UAV (``uav``),
-    a zip of every drone's files, or the mission items as JSON."""
+    a zip of every drone's files, or the mission items as JSON. Only for a plan certified
+    field-safe (409 naming the failing constraints otherwise), unless ``accept_risk``."""
     ms = MissionSettings(autopilot=autopilot, altitude_frame=altitude_frame)
-    missions = build_missions(finished_plan(store, job_id), ms, base_dir=dem_folders(settings))
+    plan = finished_plan(store, job_id)
+    missions = build_missions(plan, ms, base_dir=dem_folders(settings))
+    released(plan, missions, settings, accept_risk)
     if fmt == "zip":
         disposition = f'attachment; filename="{job_id}.zip"'
         return Response(zip_missions(missions, ms), media_type="application/zip",
@@ -66,6 +99,14 @@ def mission_files(
         return Response(json.dumps(to_qgc_plan(chosen[0], ms), indent=2),
                         media_type="application/json")  # fmt: skip
     return Response(to_wpl(chosen[0]), media_type="text/plain")
+
+
+@router.get("/jobs/{job_id}/profile", responses=_ERRORS)
+def altitude_profile(job_id: str, store: StoreDep, settings: SettingsDep) -> list[Profile]:
+    """Terrain, path and band along each UAV's path (m AMSL), sampled at most half a DEM cell
+    apart: the picture of the terrain clearance."""
+    plan = finished_plan(store, job_id)
+    return altitude_profiles(plan, load_height_grid(plan.scenario, dem_folders(settings)))
 
 
 class VehicleSpec(BaseModel):
@@ -86,6 +127,11 @@ class FleetUpload(BaseModel):
     autopilot: Literal["ardupilot", "px4"] = "ardupilot"
     altitude_frame: Literal["relative", "terrain", "amsl"] = "relative"
     heartbeat_timeout_s: float = Field(5.0, gt=0, le=60)
+    accept_risk: bool = Field(
+        False,
+        description="Upload although the plan is not certified field-safe (the operator's "
+        "explicit override; the reasons come back as warnings).",
+    )
 
 
 class DroneProgress(BaseModel):
@@ -102,6 +148,9 @@ class UploadState(BaseModel):
     job_id: str
     done: bool
     drones: list[DroneProgress]
+    warnings: list[str] = Field(
+        default_factory=list, description="What the operator accepted with accept_risk."
+    )
 
 
 @router.post("/jobs/{job_id}/fleet-upload", status_code=202, responses=_ERRORS,
@@ -118,7 +167,8 @@ def fleet_upload(
         raise ApiError(422, "refused: " + "; ".join(problems))
     ms = MissionSettings(autopilot=body.autopilot, altitude_frame=body.altitude_frame)
     missions = build_missions(plan, ms, base_dir=dem_folders(settings))
-    state = UploadState(id=new_id(), job_id=job_id, done=False, drones=[
+    accepted = released(plan, missions, settings, body.accept_risk)
+    state = UploadState(id=new_id(), job_id=job_id, done=False, warnings=accepted, drones=[
         DroneProgress(uav_id=v.uav_id, total=len(next(m for m in missions
                       if m.uav_id == v.uav_id).items)) for v in vehicles])  # fmt: skip
     uploads: dict[str, UploadState] = request.app.state.uploads

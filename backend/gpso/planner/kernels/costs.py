@@ -1,5 +1,12 @@
 """The five cost terms of UAV n (eq. 1-13, as docs/interpretation.md states them) and their sum.
 
+Two safety models (``P.params[3]``): the paper's (0), where a collision is checked at waypoints
+and d_s is a penalty band around each cylinder; and field mode (1), where d_s is hard and the
+separation and terrain clearance hold along whole segments (``kernels.field``). In field mode an
+infeasible candidate costs ``BIG · (1 + violation in metres)``: more than any feasible one, and
+ordered by how far it misses, so that a swarm with no feasible particle still moves toward the
+feasible region (an exact penalty) instead of being drawn afresh.
+
 The terms are computed for a batch of N candidate paths of UAV n at once (``cand`` (4, K+2, N),
 see geometry.py) against everyone else's current paths ``pts`` (S, K+2, 3) / ``gnd`` (S, K+2).
 Every loop over candidates is innermost and branch-free, so it runs in SIMD lanes; a single path
@@ -10,18 +17,22 @@ every weighted term is finite.
 import numpy as np
 
 from gpso.jit import kernel
+from gpso.planner.kernels.field import BREAKS, STACK, separation_violation, terrain_violations
 from gpso.planner.kernels.geometry import as_candidates
 from gpso.planner.kernels.trig import atan2
 
 INF = np.inf
+#: Field mode: the cost of an infeasible candidate is BIG · (1 + violation); every feasible cost
+#: is far below it (the largest window's squared lengths times any sane weight).
+BIG = 1e30
 
 
 @kernel
 def work_size(K, N, T):
     """Scratch floats ``cost_batch`` needs for N candidates of K waypoints and T cylinders."""
     K1 = K + 1
-    per_term = max(2, 2 * K1 + 1 + T * K1, 7 * K1 + 4)
-    return (5 + per_term) * N
+    per_term = max(3, 2 * K1 + 1 + T * K1, 7 * K1 + 4)
+    return (5 + per_term) * N + 4 * STACK + BREAKS + 4
 
 
 @kernel
@@ -68,20 +79,22 @@ def obstacle_distances(obstacles, cand, out, work):
 
 @kernel
 def _j1_formation(P, n, cand, pts, gnd, out, work):
-    """Eq. 2-6: Σ_k Σ_e μ^(n)_e ‖(P_a(k) − P_b(k)) − (P_ar − P_br)‖², k = 1..K; ∞ if at some
-    waypoint UAV n's nearest neighbour (true 3-D distance) is ≤ d_s + 2 r_n."""
+    """Eq. 2-6: Σ_k Σ_e μ^(n)_e ‖(P_a(k) − P_b(k)) − (P_ar − P_br)‖², k = 1..K; in the paper's
+    model ∞ if at some waypoint UAV n's nearest neighbour (true 3-D distance) is ≤ d_s + 2 r_n
+    (field mode checks separation along the segments instead, ``field.separation_violation``)."""
     S = pts.shape[0]
     K = cand.shape[1] - 2
     N = cand.shape[2]
     d_min = P.params[0] + 2.0 * P.rbody[n]
     d2 = d_min * d_min
+    waypoint_check = P.params[3] == 0.0
     hit = work[:N]
     acc = work[N : 2 * N]
     hit[:] = 0.0
     acc[:] = 0.0
     for k in range(1, K + 1):
         for m in range(S):
-            if m == n:
+            if m == n or not waypoint_check:
                 continue
             mx = pts[m, k, 0]
             my = pts[m, k, 1]
@@ -140,10 +153,12 @@ def _j2_length(cand, out):
 @kernel
 def _j3_threat(P, n, cand, out, work):
     """Eq. 8-9 over all K+1 segments and all cylinders: 0 beyond d_s + r_n + r_τ, the
-    intrusion into that band inside it, ∞ at or within r_n + r_τ."""
+    intrusion into that band inside it, and in the paper's model ∞ at or within r_n + r_τ.
+    In field mode the whole band is forbidden: the term is the intrusion, a violation."""
     T = P.obstacles.shape[0]
     K1 = cand.shape[1] - 1
     N = cand.shape[2]
+    hard = INF if P.params[3] == 0.0 else 0.0
     dist = work[: T * K1 * N].reshape((T, K1, N))
     obstacle_distances(P.obstacles, cand, dist, work[T * K1 * N :])
     for i in range(N):
@@ -154,7 +169,7 @@ def _j3_threat(P, n, cand, out, work):
         for k in range(K1):
             for i in range(N):
                 d = dist[t, k, i]
-                v = (outer - d) if d > inner else INF
+                v = (outer - d) if d > inner else (outer - d) + hard
                 out[i] += 0.0 if d > outer else v
 
 
@@ -246,12 +261,14 @@ def _j5_smoothness(P, cand, out, work):
 def terms_batch(P, n, cand, pts, gnd, terms, all_terms, work):
     """The unweighted terms J1..J5 of UAV n for every candidate into ``terms`` (5, N).
 
-    Unless ``all_terms``, a term whose weight is 0 is skipped (left at 0). ``work`` is scratch
-    (``work_size`` floats, less the 5N of the terms), shared by the terms one after another."""
+    Unless ``all_terms``, a term whose weight is 0 is skipped (left at 0), except J3 in field
+    mode, which is a constraint. ``work`` is scratch (``work_size`` floats, less the 5N of the
+    terms), shared by the terms one after another."""
     w = P.weights[n]
     N = cand.shape[2]
+    field = P.params[3] != 0.0
     for j in range(5):
-        if all_terms or w[j] != 0.0:
+        if all_terms or w[j] != 0.0 or (field and j == 2):
             if j == 0:
                 _j1_formation(P, n, cand, pts, gnd, terms[0], work)
             elif j == 1:
@@ -268,20 +285,52 @@ def terms_batch(P, n, cand, pts, gnd, terms, all_terms, work):
 
 
 @kernel
-def cost_batch(P, n, cand, pts, gnd, out, work):
-    """J(X_n) = Σ ω_ni J_i (eq. 1) of every candidate into ``out`` (N,). A zero weight drops its
-    term (so ω1 = 0 also drops the separation check). ``work``: ``work_size`` floats of
-    scratch."""
+def cost_batch(P, n, cand, pts, gnd, bound, out, work):
+    """J(X_n) = Σ ω_ni J_i (eq. 1) of every candidate into ``out`` (N,). ``work``:
+    ``work_size`` floats of scratch.
+
+    Paper model: a zero weight drops its term (so ω1 = 0 also drops the waypoint separation
+    check). Field mode: J3 and the separation and terrain clearance along the segments are
+    constraints whatever the weights; a candidate that breaks them costs BIG · (1 + violation).
+
+    ``bound`` (N,): the terrain check, the one expensive constraint, is run only for a candidate
+    whose cost without it is below its bound (the caller's personal best: a candidate at or above
+    it changes nothing in the swarm), and only until its violation makes the candidate reach the
+    bound; the others get that lower bound of their cost. Pass ∞ for exact costs.
+    """
     N = cand.shape[2]
     terms = work[: 5 * N].reshape((5, N))
     terms_batch(P, n, cand, pts, gnd, terms, False, work[5 * N :])
     w = P.weights[n]
+    field = P.params[3] != 0.0
     for i in range(N):
         total = 0.0
         for j in range(5):
-            if w[j] != 0.0:
+            if w[j] != 0.0 and not (field and j == 2):
                 total += w[j] * terms[j, i]
         out[i] = total
+    if not field:
+        return
+    violation = work[5 * N : 6 * N]
+    enough = work[6 * N : 7 * N]
+    separation_violation(P, n, cand, pts, gnd, violation)
+    for i in range(N):
+        violation[i] += terms[2, i]
+        low = out[i] if violation[i] == 0.0 else BIG * (1.0 + violation[i])
+        # The terrain violation past which the candidate cannot beat its bound (< 0: it cannot
+        # already; 0: any violation is enough, the bound being feasible).
+        if low >= bound[i]:
+            enough[i] = -1.0
+        elif bound[i] < BIG:
+            enough[i] = 0.0
+        else:
+            enough[i] = bound[i] / BIG - 1.0 - violation[i]
+    if P.params[4] == 0.0:  # not flat: the terrain may rise between waypoints
+        terrain_violations(P.heights, P.grid, P.terrain_limits, P.highest, P.log2, cand, enough,
+                           violation, work[7 * N :])  # fmt: skip
+    for i in range(N):
+        if violation[i] > 0.0 and out[i] != INF:
+            out[i] = BIG * (1.0 + violation[i])
 
 
 @kernel
@@ -299,5 +348,5 @@ def uav_cost(P, n, pts, gnd):
     """J(X_n) of UAV n's path in ``pts``, everyone else as in ``pts``."""
     out = np.empty(1)
     work = np.empty(work_size(pts.shape[1] - 2, 1, P.obstacles.shape[0]))
-    cost_batch(P, n, as_candidates(pts, gnd, n), pts, gnd, out, work)
+    cost_batch(P, n, as_candidates(pts, gnd, n), pts, gnd, np.full(1, INF), out, work)
     return out[0]

@@ -24,7 +24,9 @@ class ProblemArrays(NamedTuple):
     start, target, ref: (S, 3) local (x, y, z_agl); lo, hi: (S, 3K) decision bounds;
     bounds: (xmin, xmax, ymin, ymax, hmin, hmax); obstacles: (T, 3) (x, y, radius);
     rbody: (S,); weights: (S, 5) ω; edges: (M, 2) int64 (head, tail); mu: (S, M) μ^(n);
-    params: (d_s, β1, β2); heights + grid (x0, y0, dx, dy): the terrain.
+    params: (d_s, β1, β2, field mode 0/1, flat terrain 0/1); heights + grid (x0, y0, dx, dy):
+    the terrain; terrain_limits, highest, log2: its bounds for the field-mode terrain
+    check (``problem.terrain_bounds``, ``kernels.field.terrain_violations``).
     """
 
     start: np.ndarray
@@ -41,6 +43,9 @@ class ProblemArrays(NamedTuple):
     params: np.ndarray
     heights: np.ndarray
     grid: np.ndarray
+    terrain_limits: np.ndarray
+    highest: np.ndarray
+    log2: np.ndarray
 
 
 @kernel
@@ -94,7 +99,7 @@ def decode_batch(P, n, X, cand):
             out_y[i] = y
             out_z[i] = z
     h = P.heights
-    if h.shape[0] == 2 and h.shape[1] == 2 and h.min() == h.max():  # flat ground
+    if P.params[4] != 0.0:  # flat ground
         cand[3] = h[0, 0]
         return
     # The end points are the same for every candidate: their ground is looked up once.

@@ -15,7 +15,7 @@ import numpy as np
 from numba import prange
 
 from gpso.jit import kernel, parallel_kernel
-from gpso.planner.kernels.costs import cost_batch, uav_cost, work_size
+from gpso.planner.kernels.costs import BIG, cost_batch, uav_cost, work_size
 from gpso.planner.kernels.geometry import decode, decode_batch
 from gpso.planner.kernels.rng import derive_seed
 from gpso.planner.kernels.swarm import swarm_init, swarm_step, update_personal
@@ -31,14 +31,15 @@ def scratch(P, N):
 
 
 @kernel
-def score_swarm(P, u, pos, pts, gnd, cost, work):
+def score_swarm(P, u, pos, pts, gnd, bound, cost, work):
     """Cost of UAV u at each particle of ``pos`` (3K, N), everyone else as in ``pts``;
-    ``work`` from ``scratch`` (the hot loop allocates nothing)."""
+    ``work`` from ``scratch`` (the hot loop allocates nothing). ``bound`` (N,): the particles'
+    personal best costs (see ``cost_batch``; ∞ for exact costs)."""
     K2 = pos.shape[0] // 3 + 2
     N = pos.shape[1]
     cand = work[: 4 * K2 * N].reshape((4, K2, N))
     decode_batch(P, u, pos, cand)
-    cost_batch(P, u, cand, pts, gnd, cost, work[4 * K2 * N :])
+    cost_batch(P, u, cand, pts, gnd, bound, cost, work[4 * K2 * N :])
 
 
 @kernel
@@ -46,7 +47,8 @@ def _play(P, players, pts, gnd, warm, use_warm, straight, seed, settings, hist, 
     """One Nash game; returns (iterations run, evaluations). Leaves ``pts`` at the equilibrium.
 
     Swarm f's random stream at iteration t is keyed by (seed, t, f). Stagnation (``patience``)
-    counts only iterations in which every player has a feasible best.
+    counts only iterations in which every player has a feasible best (∞, or ≥ BIG in field
+    mode, is not).
     """
     F = players.shape[0]
     D = P.lo.shape[1]
@@ -67,6 +69,7 @@ def _play(P, players, pts, gnd, warm, use_warm, straight, seed, settings, hist, 
     gcost = np.empty(F)
     vmax = np.empty((F, D))
     work = scratch(P, n_part)
+    unbounded = np.full(n_part, INF)
     evals = 0
     for f in range(F):
         u = players[f]
@@ -79,7 +82,7 @@ def _play(P, players, pts, gnd, warm, use_warm, straight, seed, settings, hist, 
         swarm_init(pos[f], vel[f], P.lo[u], P.hi[u], derive_seed(seed, 0, f))
         if use_warm:
             pos[f, :, 0] = warm[f]
-        score_swarm(P, u, pos[f], pts, gnd, cost, work)
+        score_swarm(P, u, pos[f], pts, gnd, unbounded, cost, work)
         pbest[f] = pos[f]
         pcost[f] = cost
     evals += F * n_part
@@ -102,7 +105,7 @@ def _play(P, players, pts, gnd, warm, use_warm, straight, seed, settings, hist, 
             else:
                 swarm_step(pos[f], vel[f], pbest[f], gbest[f], P.lo[u], P.hi[u], vmax[f], w, c1,
                            c2, key)  # fmt: skip
-            score_swarm(P, u, pos[f], pts, gnd, cost, work)
+            score_swarm(P, u, pos[f], pts, gnd, pcost[f], cost, work)
             new_best[f] = update_personal(pos[f], cost, pbest[f], pcost[f])
         evals += F * n_part
         improved = False
@@ -114,7 +117,7 @@ def _play(P, players, pts, gnd, warm, use_warm, straight, seed, settings, hist, 
                 decode(P, players[f], gbest[f], pts, gnd)
             hist[f, it] = gcost[f]
         w *= damping
-        stale = 0 if improved or gcost.max() == INF else stale + 1
+        stale = 0 if improved or gcost.max() >= BIG else stale + 1
         if patience > 0 and stale >= patience:
             break
     for f in range(F):

@@ -1,0 +1,80 @@
+"""How a plan's shared leg times T_k become mission commands an autopilot keeps.
+
+Algorithm 4 has every UAV fly leg k in T_k. An autopilot is told a horizontal speed per leg
+(DO_CHANGE_SPEED: ArduCopter and PX4 hold the horizontal speed and climb as they must) and may be
+told to hold at a waypoint (NAV_WAYPOINT param1, seconds). Two things it does on its own would
+break the shared timing:
+
+- it counts a waypoint reached once inside the waypoint radius R (WPNAV_RADIUS) and only then
+  runs the next DO_CHANGE_SPEED: the speed of leg k holds from R before waypoint k to R before
+  waypoint k + 1. So each leg's speed is the one that flies *that* stretch in the time the plan
+  gives it (R at the previous leg's planned speed, the rest at this leg's);
+- it does not wait for the others: a leg too slow for the minimum speed (a UAV that should hover
+  while the others move, for instance) would be flown early. Such a leg is flown at the minimum
+  and ends in a hold for what is left of its time (a hold stops the UAV on the waypoint, so the
+  next leg starts there, not R before).
+
+Every UAV then passes every waypoint at the planned time, up to the corner it cuts (late only
+where a leg needs more than the maximum speed, or its climb exceeds the vertical limits, which
+the flown check reports).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from gpso.scenario import FlightModel
+
+__all__ = ["MAX_SPEED_MPS", "MIN_SPEED_MPS", "leg_commands"]
+
+Array = npt.NDArray[np.float64]
+
+#: The slowest and fastest horizontal speeds a mission commands by default (m/s).
+MIN_SPEED_MPS = 0.2
+MAX_SPEED_MPS = 15.0
+
+
+def leg_commands(
+    xyz: Array,
+    times: Array,
+    model: FlightModel,
+    *,
+    min_speed_mps: float = MIN_SPEED_MPS,
+    max_speed_mps: float = MAX_SPEED_MPS,
+    extra_hold_s: float = 0.0,
+) -> tuple[Array, Array]:
+    """(horizontal speed (S, K+1), hold at the end of each leg (S, K+1)) for true-altitude
+    waypoints ``xyz`` (S, K+2, 3) and the shared leg times ``times`` (K+1,).
+
+    ``extra_hold_s``: a hold every UAV adds at every waypoint (the same for all, so the timing
+    stays shared; a hold also means the UAV stops there)."""
+    d = np.diff(xyz, axis=1)
+    horiz = np.linalg.norm(d[..., :2], axis=2)
+    rate = np.where(d[..., 2] >= 0.0, model.climb_mps, model.descent_mps)
+    S, legs = horiz.shape
+    speeds, holds = np.zeros((S, legs)), np.zeros((S, legs))
+    for n in range(S):
+        carried, before = 0.0, 0.0  # the stretch of the previous leg flown at this one's speed
+        for k in range(legs):
+            T, length = float(times[k]), float(horiz[n, k])
+            planned = length / T if T > 0 else 0.0
+            last = k == legs - 1
+            early = 0.0 if last or extra_hold_s > 0 else min(model.waypoint_radius_m, length)
+            # This leg's speed covers `carried` metres of the previous leg (planned in `before`
+            # seconds) and all of its own but the last `early` metres.
+            span = carried + length - early
+            budget = before + (length - early) / planned if planned > 0 else before + T
+            speed = span / budget if budget > 0 else min_speed_mps
+            hold = extra_hold_s
+            if speed < min_speed_mps or planned == 0.0:
+                # Too slow: fly the whole leg at the minimum and hold on its end for the rest.
+                early = 0.0
+                speed = min_speed_mps
+                flying = max((carried + length) / speed, abs(float(d[n, k, 2])) / rate[n, k])
+                hold += max(before + T - flying, 0.0)
+            speeds[n, k] = min(speed, max_speed_mps)
+            holds[n, k] = hold
+            carried = early
+            before = early / planned if planned > 0 and early > 0 else 0.0
+    return speeds, holds

@@ -1,0 +1,85 @@
+"""The safety certificate every plan carries (``Plan.certificate``, docs/plan-json.md).
+
+Each ``Check`` is one constraint measured along the whole trajectories by ``gpso.safety`` (plain
+NumPy, independent of the planner's kernels): its smallest margin, where that is, and whether it
+holds. ``margin_m`` ≥ 0 is a pass: for a lower limit (clearances) it is value − limit, for an
+upper one (the band's top at waypoints) limit − value.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from gpso.scenario.models import FlightModel, SafetyMode
+
+__all__ = ["Certificate", "Check", "Constraint", "FlownFlight", "Place"]
+
+Constraint = Literal[
+    "obstacle_clearance",
+    "separation",
+    "terrain_clearance",
+    "altitude_band",
+    "flown_separation",
+    "flown_obstacle_clearance",
+    "flown_terrain_clearance",
+]
+
+
+class _Out(BaseModel):
+    model_config = ConfigDict(extra="forbid", ser_json_inf_nan="strings")
+
+
+class Place(_Out):
+    """Where a check's smallest margin is."""
+
+    uavs: list[str] = Field(description="The UAV, or the pair of UAVs.")
+    obstacle: str | None = Field(None, description="The cylinder, for obstacle clearances.")
+    segment: int = Field(description="k: the leg from waypoint k to waypoint k + 1.")
+    time_s: float = Field(description="Mission time from leaving the starts.")
+    x_m: float
+    y_m: float
+    alt_amsl_m: float = Field(description="True altitude there (of the first UAV).")
+
+
+class Check(_Out):
+    """One constraint along the whole flight."""
+
+    constraint: Constraint
+    value_m: float | None = Field(description="The smallest (largest, for the band) value met.")
+    limit_m: float = Field(description="What the constraint requires of that value.")
+    margin_m: float | None = Field(description="≥ 0 passes; None: nothing to check.")
+    passed: bool
+    where: Place | None
+    message: str = Field(description="One sentence for the operator.")
+
+
+class FlownFlight(_Out):
+    """The missions as a multicopter flies them (point mass, ``model``), against the plan."""
+
+    model: FlightModel
+    duration_s: float = Field(description="Until the last UAV reaches its target.")
+    planned_duration_s: float = Field(description="Σ T_k of Algorithm 4.")
+    arrival_spread_s: list[float] = Field(
+        description="Per waypoint k = 1 .. K+1: latest minus earliest arrival of the UAVs."
+    )
+    arrival_delay_s: list[float] = Field(
+        description="Per waypoint k = 1 .. K+1: the latest arrival minus the planned time."
+    )
+    max_deviation_m: float = Field(description="Farthest any UAV gets from its planned path.")
+    min_separation_m: float | None
+    min_obstacle_clearance_m: float | None
+    min_agl_m: float
+
+
+class Certificate(_Out):
+    """Every safety constraint measured along the whole trajectories, planned and flown."""
+
+    mode: SafetyMode = Field(description="The safety model the plan was optimised under.")
+    field_safe: bool = Field(description="Every check passes.")
+    checks: list[Check]
+    flown: FlownFlight
+
+    def failures(self) -> list[Check]:
+        return [c for c in self.checks if not c.passed]

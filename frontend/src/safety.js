@@ -1,0 +1,114 @@
+/**
+ * Field safety of the plan on show: its verdict ("field-safe", or which constraint fails, where
+ * and when), the certificate's checks, and the altitude profile of each UAV under the map
+ * (terrain, path and altitude band along the path, as Mission Planner's elevation graph).
+ * The other views use `verdict` and `failures` to say the same thing everywhere.
+ */
+import { describe, get } from './api.js';
+import { clear, h } from './dom.js';
+import { fmt } from './format.js';
+import { colorOf } from './palette.js';
+import { chart } from './plots.js';
+import { on, state } from './state.js';
+
+/** The certificate's checks that fail ([] when field-safe or when there is no certificate). */
+export function failures(plan) {
+  return plan?.certificate?.checks.filter((c) => !c.passed) ?? [];
+}
+
+/**
+ * What the plan is safe for: {safe, text, reasons}. `safe` only for a plan certified field-safe
+ * in field mode; paper-mode and uncertified plans never are (the server refuses their missions
+ * without an explicit override).
+ */
+export function verdict(plan) {
+  const cert = plan?.certificate;
+  if (!cert) return { safe: false, text: 'Not certified (planned before safety certificates): plan it again', reasons: ['no safety certificate'] };
+  const reasons = failures(plan).map((c) => c.message);
+  if (cert.mode !== 'field') reasons.unshift('planned in paper mode (waypoint-only checks, soft dₛ): for reproduction, not for flight');
+  if (cert.field_safe && cert.mode === 'field') return { safe: true, text: 'Field-safe: every margin holds along the whole planned and flown trajectories', reasons };
+  return { safe: false, text: `NOT field-safe — ${reasons.join('; ')}`, reasons };
+}
+
+const NAMES = {
+  obstacle_clearance: 'Obstacle clearance (body to cylinder)',
+  separation: 'Separation (centres, timed motion)',
+  terrain_clearance: 'Height above terrain',
+  altitude_band: 'Top of the band at waypoints',
+  flown_separation: 'Separation as flown',
+  flown_obstacle_clearance: 'Obstacle contact as flown',
+  flown_terrain_clearance: 'Terrain contact as flown',
+};
+
+/** The certificate as a table: value, limit, margin, where and when, pass or fail. */
+export function checksTable(plan) {
+  const cert = plan?.certificate;
+  if (!cert) return h('p.hint', {}, 'This plan carries no safety certificate.');
+  const where = (w) => (w ? `${w.uavs.join(' & ')}${w.obstacle ? ` at ${w.obstacle}` : ''}, leg ${w.segment}, t = ${fmt(w.time_s, 's', 1)}` : '—');
+  return h('table.grid.checks', { id: 'safety-checks' },
+    h('thead', {}, h('tr', {}, ...['Constraint', 'Smallest', 'Limit', 'Margin', 'Where', ''].map((t) => h('th', { scope: 'col' }, t)))),
+    h('tbody', {}, cert.checks.map((c) => h('tr', { class: c.passed ? 'pass' : 'fail', dataset: { constraint: c.constraint } },
+      h('th', { scope: 'row' }, NAMES[c.constraint] ?? c.constraint),
+      h('td', {}, fmt(c.value_m, 'm', 2)), h('td', {}, fmt(c.limit_m, 'm', 2)),
+      h('td', {}, fmt(c.margin_m, 'm', 2)), h('td', {}, where(c.where)),
+      h('td', { class: c.passed ? 'good' : 'bad' }, c.passed ? 'holds' : 'FAILS')))));
+}
+
+/** The verdict as a banner: green when field-safe, red with the reasons otherwise. */
+export function banner(plan, id) {
+  const v = verdict(plan);
+  return h('div', { id, class: `safety ${v.safe ? 'safe' : 'unsafe'}`, role: v.safe ? 'status' : 'alert' },
+    h('strong', {}, v.safe ? 'Field-safe' : 'NOT field-safe'), ' ',
+    v.safe ? `— ${plan.algorithm}, ${plan.scenario.name}: every margin holds along the whole flight`
+      : `— ${plan.algorithm}, ${plan.scenario.name}: ${v.reasons.join('; ')}`);
+}
+
+// ----------------------------------------------------------------- under the map
+const strip = document.getElementById('map-safety');
+let profiles = null;
+let profileJob = null;
+let shownUav = null;
+
+async function loadProfiles() {
+  if (state.planJobId === profileJob) return;
+  profileJob = state.planJobId;
+  profiles = null;
+  if (!state.planJobId) return;
+  const job = state.planJobId;
+  try {
+    const got = await get(`/api/jobs/${job}/profile`);
+    if (job === state.planJobId) profiles = got;
+  } catch (e) {
+    profiles = { error: describe(e) };
+  }
+  render();
+}
+
+function render() {
+  clear(strip);
+  const plan = state.plan;
+  strip.hidden = !plan;
+  if (!plan) return;
+  strip.append(banner(plan, 'map-verdict'));
+  if (!profiles) { strip.append(h('p.hint', {}, 'Loading the altitude profiles…')); return; }
+  if (profiles.error) { strip.append(h('p.err', {}, `no altitude profile: ${profiles.error}`)); return; }
+  const ids = profiles.map((p) => p.uav_id);
+  if (!ids.includes(shownUav)) shownUav = ids[0];
+  const p = profiles.find((x) => x.uav_id === shownUav);
+  const n = plan.uavs.findIndex((u) => u.id === shownUav);
+  const plot = h('div.plot', { id: 'profile-plot' });
+  strip.append(h('div.row', {},
+    h('label.inline', {}, 'Altitude profile of ', h('select', { 'aria-label': 'Altitude profile of',
+      onchange: (e) => { shownUav = e.target.value; render(); } },
+    ids.map((id) => h('option', { value: id, selected: id === shownUav }, id)))),
+    h('span.hint', {}, `terrain, path and band [${plan.scenario.altitude.h_min_m}, ${plan.scenario.altitude.h_max_m}] m above it, m AMSL; lowest clearance ${fmt(Math.min(...p.altitude_m.map((a, i) => a - p.ground_m[i])), 'm', 2)}`)),
+  plot);
+  chart(plot, p.distance_m, [
+    { label: 'terrain', color: '#7a5a2f', values: p.ground_m },
+    { label: `h_min above terrain`, color: '#d08020', values: p.band_low_m },
+    { label: `h_max above terrain`, color: '#9aa5b1', values: p.band_high_m },
+    { label: `${p.uav_id} path`, color: colorOf(n), values: p.altitude_m },
+  ], { xLabel: 'distance along the path (m)', yLabel: 'altitude (m AMSL)', height: 180 });
+}
+
+on('plan', () => { render(); loadProfiles(); });

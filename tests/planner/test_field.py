@@ -1,0 +1,92 @@
+"""The field-mode kernels against the certificate's independent NumPy geometry.
+
+The planner's kernels decide feasibility during the search; ``gpso.safety`` measures the plan
+afterwards. Both are exact, so they must agree on every candidate: random legs over synthetic
+hilly terrain, random pairs of moving UAVs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from gpso.planner.kernels.field import BREAKS, STACK, separation_violation, terrain_violations
+from gpso.planner.problem import terrain_bounds
+from gpso.safety.geometry import closest_approach, lowest_above_terrain
+from gpso.terrain import HeightGrid
+from tests.planner.helpers import paths, problem, two_uavs
+
+H_MIN = 5.0
+
+
+def hills(seed: int, cells: int = 40, cell_m: float = 5.0) -> HeightGrid:
+    """A synthetic hilly DEM: Gaussian hills (some steep) on a slope, with 1 m noise."""
+    rng = np.random.default_rng(seed)
+    ys, xs = np.mgrid[0:cells, 0:cells].astype(np.float64)
+    h = 100.0 + 0.3 * xs + rng.uniform(-0.5, 0.5, xs.shape)
+    for _ in range(6):
+        cx, cy, w = rng.uniform(0, cells), rng.uniform(0, cells), rng.uniform(1.5, 8)
+        h += rng.uniform(5, 30) * np.exp(-((xs - cx) ** 2 + (ys - cy) ** 2) / (2 * w * w))
+    return HeightGrid(h, -10.0, -10.0, cell_m, cell_m)
+
+
+def kernel_violation(grid: HeightGrid, legs: np.ndarray) -> np.ndarray:
+    """The kernel's terrain violation of each one-leg candidate in ``legs`` (N, 2, 3) given as
+    x, y, z AGL."""
+    limits, highest, log2 = terrain_bounds(grid, H_MIN, 300.0)
+    N = legs.shape[0]
+    cand = np.empty((4, 2, N))
+    cand[:3] = legs.transpose(2, 1, 0)
+    cand[3] = grid.sample(cand[0], cand[1])
+    out = np.zeros(N)
+    terrain_violations(grid.heights, np.array([grid.x0, grid.y0, grid.dx, grid.dy]), limits,
+                       highest, log2, cand, np.full(N, np.inf), out,
+                       np.empty(4 * STACK + BREAKS + 4))  # fmt: skip
+    return out
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 100_000))
+def test_terrain_kernel_agrees_with_the_exact_lowest_point(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    grid = hills(seed % 17)
+    N = 64
+    legs = np.empty((N, 2, 3))
+    legs[:, :, :2] = rng.uniform(-20.0, 200.0, (N, 2, 2))
+    legs[:, :, 2] = rng.uniform(H_MIN, 35.0, (N, 2))
+    got = kernel_violation(grid, legs)
+    for i in range(N):
+        p, q = (legs[i, j] + (0.0, 0.0, grid.sample(*legs[i, j, :2])[()]) for j in (0, 1))
+        low, _ = lowest_above_terrain(grid, p, q)
+        if low >= H_MIN + 1e-9:
+            assert got[i] == 0.0, (i, low)
+        elif low < H_MIN - 1e-9:
+            # Short of h_min: the kernel says so, by no more than the deepest shortfall.
+            assert 0.0 < got[i] <= H_MIN - low + 1e-9, (i, low, got[i])
+
+
+def test_terrain_kernel_finds_a_spike_between_waypoints() -> None:
+    xs = np.arange(0.0, 41.0)
+    grid = HeightGrid(np.tile(np.where(np.abs(xs - 17) < 1e-9, 18.0, 0.0), (5, 1)),
+                      0.0, -2.0, 1.0, 1.0)  # fmt: skip
+    legs = np.array([[(0.0, 0.0, 20.0), (40.0, 0.0, 20.0)]])
+    assert kernel_violation(grid, legs)[0] == pytest.approx(H_MIN - 2.0)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.floats(-30.0, 30.0), min_size=12, max_size=12))
+def test_separation_kernel_is_the_closed_form_closest_approach(v: list[float]) -> None:
+    a = [(v[0], v[1], 20.0 + v[2] / 10), (v[3], v[4], 20.0 + v[5] / 10), (20, 0, 20)]
+    b = [(v[6], v[7], 20.0 + v[8] / 10), (v[9], v[10], 20.0 + v[11] / 10), (20, 10, 20)]
+    pts, gnd = paths(a, b)
+    prob = problem(two_uavs())
+    cand = np.empty((4, 3, 1))
+    cand[:3, :, 0] = pts[0].T
+    cand[3] = 0.0
+    out = np.empty(1)
+    separation_violation(prob.arrays, 0, cand, pts, gnd, out)
+    dist, _ = closest_approach(pts[0], pts[1])
+    need = 0.5 + 0.5 + 1.0
+    assert out[0] == pytest.approx(np.maximum(need - dist, 0.0).sum(), abs=1e-9)
