@@ -90,3 +90,22 @@ def test_separation_kernel_is_the_closed_form_closest_approach(v: list[float]) -
     dist, _ = closest_approach(pts[0], pts[1])
     need = 0.5 + 0.5 + 1.0
     assert out[0] == pytest.approx(np.maximum(need - dist, 0.0).sum(), abs=1e-9)
+
+
+def test_a_leader_path_through_an_obstacle_skips_its_followers_game() -> None:
+    """Field mode: no followers' equilibrium can make a leader path that hits an obstacle
+    feasible, so their game is not played for it (the search is spared, the verdict the same)."""
+    from gpso.planner.game import _followers_game
+    from gpso.planner.kernels.costs import BIG
+    from gpso.scenario import SwarmSettings
+
+    sc = two_uavs(obstacles=[{"name": "o", "x": 10, "y": 0, "radius_m": 2}], waypoints=1)
+    prob = problem(sc)
+    through = prob.straight[0].copy()  # straight through the cylinder at (10, 0)
+    around = through.copy()
+    around[2] += 0.7  # heading north-east first: waypoint 1 well clear of it
+    batch = _followers_game(prob, 0, np.array([through, around]), prob.straight.copy(),
+                            SwarmSettings(particles=8, iterations=5), None, 1)  # fmt: skip
+    assert batch.leader_cost[0] >= BIG  # infeasible, graded
+    np.testing.assert_array_equal(batch.x[0, 1], prob.straight[1])  # the follower not played
+    assert batch.evaluations < 2 * 8 * 6  # one candidate's game only

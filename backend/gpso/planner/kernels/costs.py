@@ -344,6 +344,20 @@ def cost_terms(P, n, pts, gnd, out):
 
 
 @kernel
+def solo_violation(P, n, pts, gnd):
+    """Field mode: how far UAV n's path in ``pts`` breaks the constraints that involve no other
+    UAV (obstacle clearance and terrain clearance), in metres; 0 if it keeps them."""
+    cand = as_candidates(pts, gnd, n)
+    work = np.empty(work_size(pts.shape[1] - 2, 1, P.obstacles.shape[0]))
+    out = np.zeros(1)
+    _j3_threat(P, n, cand, out, work)
+    if P.params[4] == 0.0:
+        terrain_violations(P.heights, P.grid, P.terrain_limits, P.highest, P.log2, cand,
+                           np.full(1, INF), out, work[1:])  # fmt: skip
+    return out[0]
+
+
+@kernel
 def uav_cost(P, n, pts, gnd):
     """J(X_n) of UAV n's path in ``pts``, everyone else as in ``pts``."""
     out = np.empty(1)

@@ -15,7 +15,7 @@ import numpy as np
 from numba import prange
 
 from gpso.jit import kernel, parallel_kernel
-from gpso.planner.kernels.costs import BIG, cost_batch, uav_cost, work_size
+from gpso.planner.kernels.costs import BIG, cost_batch, solo_violation, uav_cost, work_size
 from gpso.planner.kernels.geometry import decode, decode_batch
 from gpso.planner.kernels.rng import derive_seed
 from gpso.planner.kernels.swarm import swarm_init, swarm_step, update_personal
@@ -160,19 +160,31 @@ def nash_batch(
         gnd = base_gnd.copy()
         if parent >= 0:
             decode(P, parent, parent_x[b], pts, gnd)
-        it, ev = _play(
-            P,
-            players,
-            pts,
-            gnd,
-            warm[b],
-            use_warm,
-            straight,
-            seeds[b],
-            settings,
-            out_hist[b],
-            out_x[b],
-        )
+        if parent >= 0 and P.params[3] != 0.0 and solo_violation(P, parent, pts, gnd) > 0.0:
+            # Field mode: a parent path that hits an obstacle or the terrain on its own is
+            # infeasible whatever its followers do, so their game is not played: they keep their
+            # starting strategies and the parent is graded against them.
+            it, ev = 0, 0
+            for f in range(players.shape[0]):
+                u = players[f]
+                out_x[b, f] = warm[b, f] if use_warm else straight[u]
+                decode(P, u, out_x[b, f], pts, gnd)
+            for f in range(players.shape[0]):
+                out_hist[b, f, :] = uav_cost(P, players[f], pts, gnd)
+        else:
+            it, ev = _play(
+                P,
+                players,
+                pts,
+                gnd,
+                warm[b],
+                use_warm,
+                straight,
+                seeds[b],
+                settings,
+                out_hist[b],
+                out_x[b],
+            )
         for f in range(players.shape[0]):
             out_cost[b, f] = uav_cost(P, players[f], pts, gnd)
         out_parent_cost[b] = uav_cost(P, parent, pts, gnd) if parent >= 0 else INF
