@@ -472,7 +472,7 @@ def run_benchmarks(
             console.print(n)
         section.notes.append(
             f"Run: `{command}` on {datetime.now(UTC):%Y-%m-%d %H:%M} UTC "
-            f"({time.perf_counter() - started:.0f} s)."
+            f"({time.perf_counter() - started:.0f} s), Linux {platform.release()}."
         )
         sections[key] = "\n" + section.markdown()
     header = ["# Benchmarks", "", f"Machine: {_machine()}.", "",

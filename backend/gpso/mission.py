@@ -26,7 +26,7 @@ from pydantic import BaseModel, Field
 from pymavlink.dialects.v20 import common as mavlink
 
 from gpso.geo import altitudes, local_frame
-from gpso.safety import MAX_SPEED_MPS, MIN_SPEED_MPS, leg_commands
+from gpso.safety import MAX_SPEED_MPS, MIN_SPEED_MPS, TimedPaths, leg_commands
 from gpso.safety.release import Refusal, mission_commands, release_problems
 from gpso.scenario import Plan
 from gpso.terrain import DemFolders, load_height_grid
@@ -110,9 +110,8 @@ def build_missions(
     settings = settings or MissionSettings()
     frame = local_frame(plan.scenario, base_dir)
     alt_frame = _FRAMES[settings.altitude_frame]
-    xyz = np.array([u.waypoints for u in plan.uavs], dtype=np.float64)
-    xyz[..., 2] += np.array([u.ground for u in plan.uavs], dtype=np.float64)
-    times = np.array(plan.segment_times, dtype=np.float64)
+    paths = TimedPaths.of(plan)
+    xyz, times = paths.xyz, paths.times
     leg_speeds, holds = leg_commands(
         xyz, times, plan.scenario.safety.flight, min_speed_mps=settings.min_speed_mps,
         max_speed_mps=settings.max_speed_mps, extra_hold_s=settings.hold_s,

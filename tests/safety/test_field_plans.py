@@ -104,9 +104,7 @@ def test_field_safe_plans_are_safe_along_the_whole_flight(
     grid = load_height_grid(sc, tmp_path)
     assert p.certificate is not None and p.certificate.mode == "field"
     # The certificate in the plan is what the independent routine says now.
-    again = certify(sc, TimedPaths([u.id for u in p.uavs], np.array([u.waypoints for u in p.uavs]),
-                                   np.array([u.ground for u in p.uavs]),
-                                   np.array(p.segment_times)), grid)  # fmt: skip
+    again = certify(sc, TimedPaths.of(p), grid)
     assert again == p.certificate
     if p.feasible:
         assert p.certificate.field_safe

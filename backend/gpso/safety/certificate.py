@@ -18,7 +18,6 @@ the two cross-check each other.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from itertools import combinations
 
@@ -33,7 +32,7 @@ from gpso.safety.geometry import (
     lowest_above_terrain,
 )
 from gpso.safety.timing import leg_commands
-from gpso.scenario import Certificate, Check, Constraint, FlownFlight, Place, Scenario
+from gpso.scenario import Certificate, Check, Constraint, FlownFlight, Place, Plan, Scenario
 from gpso.terrain import HeightGrid
 
 __all__ = ["TimedPaths", "certify"]
@@ -50,6 +49,16 @@ class TimedPaths:
     pts: Array
     gnd: Array
     times: Array
+
+    @classmethod
+    def of(cls, plan: Plan) -> TimedPaths:
+        """The trajectories of a plan.json."""
+        return cls(
+            ids=[u.id for u in plan.uavs],
+            pts=np.array([u.waypoints for u in plan.uavs], dtype=np.float64),
+            gnd=np.array([u.ground for u in plan.uavs], dtype=np.float64),
+            times=np.array(plan.segment_times, dtype=np.float64),
+        )
 
     @property
     def xyz(self) -> Array:
@@ -79,18 +88,23 @@ def certify(
     model = scenario.safety.flight
     speeds, holds = leg_commands(xyz, paths.times, model) if commands is None else commands
     flight = fly(xyz, speeds, holds, model, float(paths.times.sum()))
+    flown = _Flown(
+        pairs=_flown_pairs(scenario, flight),
+        obstacles=_flown_obstacles(scenario, flight),
+        terrain=_flown_terrain(flight, terrain),
+    )
     checks = [
         _obstacles(scenario, paths, xyz),
         _separation(scenario, paths, xyz),
         _terrain(scenario, paths, xyz, terrain),
         _band(scenario, paths),
-        *_flown(scenario, paths, flight, terrain),
+        *_flown(paths, flight, flown),
     ]
     return Certificate(
         mode=scenario.safety.mode,
         field_safe=all(c.passed for c in checks),
         checks=checks,
-        flown=_flown_summary(scenario, paths, flight, terrain),
+        flown=_flown_summary(scenario, paths, flight, flown),
     )
 
 
@@ -220,17 +234,24 @@ def _flown_terrain(flight: Flight, terrain: HeightGrid) -> tuple[float, int, int
     return float(agl[n, step]), int(n), int(step)
 
 
-def _flown(
-    scenario: Scenario, paths: TimedPaths, flight: Flight, terrain: HeightGrid
-) -> list[Check]:
-    pairs = _flown_pairs(scenario, flight)
+@dataclass(frozen=True)
+class _Flown:
+    """The flight's worst places, measured once for the checks and the summary."""
+
+    pairs: tuple[float, float, int, int, int] | None  # margin, distance, a, b, step
+    obstacles: tuple[float, int, int, str] | None  # gap, UAV, step, obstacle
+    terrain: tuple[float, int, int]  # AGL, UAV, step
+
+
+def _flown(paths: TimedPaths, flight: Flight, flown: _Flown) -> list[Check]:
+    pairs = flown.pairs
     if pairs is None:
         sep = _check("flown_separation", None, 0.0, None, "separation as flown")
     else:
         margin, dist, a, b, step = pairs
         sep = _check("flown_separation", dist, dist - margin,
                      _flight_place(paths, flight, [a, b], step), "separation as flown")  # fmt: skip
-    obs = _flown_obstacles(scenario, flight)
+    obs = flown.obstacles
     if obs is None:
         clear = _check("flown_obstacle_clearance", None, 0.0, None, "obstacle contact as flown")
     else:
@@ -238,21 +259,20 @@ def _flown(
         clear = _check("flown_obstacle_clearance", gap, 0.0,
                        _flight_place(paths, flight, [n], step, obstacle=name),
                        "obstacle contact as flown")  # fmt: skip
-    low, n, step = _flown_terrain(flight, terrain)
+    low, n, step = flown.terrain
     ground = _check("flown_terrain_clearance", low, 0.0, _flight_place(paths, flight, [n], step),
                     "terrain contact as flown")  # fmt: skip
     return [sep, clear, ground]
 
 
 def _flown_summary(
-    scenario: Scenario, paths: TimedPaths, flight: Flight, terrain: HeightGrid
+    scenario: Scenario, paths: TimedPaths, flight: Flight, flown: _Flown
 ) -> FlownFlight:
     planned = np.cumsum(paths.times)
     arrivals = flight.arrivals
     spread = arrivals.max(axis=0) - arrivals.min(axis=0)
     delay = arrivals.max(axis=0) - planned
-    pairs = _flown_pairs(scenario, flight)
-    obs = _flown_obstacles(scenario, flight)
+    pairs, obs = flown.pairs, flown.obstacles
     return FlownFlight(
         model=scenario.safety.flight,
         duration_s=float(arrivals[:, -1].max()),
@@ -262,7 +282,7 @@ def _flown_summary(
         max_deviation_m=_max_deviation(paths.xyz, flight.xyz),
         min_separation_m=None if pairs is None else pairs[1],
         min_obstacle_clearance_m=None if obs is None else obs[0],
-        min_agl_m=_flown_terrain(flight, terrain)[0],
+        min_agl_m=flown.terrain[0],
     )
 
 
@@ -277,4 +297,4 @@ def _max_deviation(planned: Array, flown: Array) -> float:
                               where=dd > 0), 0.0, 1.0)  # fmt: skip
         dist = np.linalg.norm(rel - s[..., None] * d[None], axis=2).min(axis=1)
         worst = max(worst, float(dist.max()))
-    return worst if math.isfinite(worst) else math.inf
+    return worst

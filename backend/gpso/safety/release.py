@@ -53,15 +53,6 @@ def mission_commands(
     return np.array(speeds, dtype=np.float64), np.array(holds, dtype=np.float64)
 
 
-def _paths(plan: Plan) -> TimedPaths:
-    return TimedPaths(
-        ids=[u.id for u in plan.uavs],
-        pts=np.array([u.waypoints for u in plan.uavs], dtype=np.float64),
-        gnd=np.array([u.ground for u in plan.uavs], dtype=np.float64),
-        times=np.array(plan.segment_times, dtype=np.float64),
-    )
-
-
 def _refusal(check: Check) -> Refusal:
     return Refusal(check.constraint, check.message)
 
@@ -90,7 +81,7 @@ def release_problems(
         refusals.append(Refusal("certificate", "planned in paper mode (collisions checked at "
                                 "waypoints only, d_s soft): not certified for flight"))  # fmt: skip
     refusals += [_refusal(c) for c in cert.failures()]
-    paths = _paths(plan)
+    paths = TimedPaths.of(plan)
     assumed = leg_commands(paths.xyz, paths.times, plan.scenario.safety.flight)
     if commands is not None and not all(
         np.allclose(a, b, rtol=1e-6, atol=1e-6) for a, b in zip(commands, assumed, strict=True)
