@@ -63,6 +63,8 @@ A = [(0, 0, 20), (10, 0, 20), (20, 0, 20)]
 B = [(0, 10, 20), (10, 10, 20), (20, 10, 20)]
 #: The paper's safety model: collisions at waypoints only, d_s a penalty band.
 PAPER = {"safety": {"mode": "paper"}}
+#: Field mode with separation exactly r_i + r_j + d_s (no buffer for the flight's drift).
+NO_BUFFER = {"safety": {"separation_buffer_m": 0.0}}
 
 
 class TestPointSegmentDistance:
@@ -281,13 +283,25 @@ class TestFieldMode:
         b = [(0, 10, 20), (10, 0, 20), (20, 10, 20)]
         pts, gnd = paths(a, b)
         assert math.isfinite(uav_cost(problem(two_uavs(**PAPER)).arrays, 0, pts, gnd))
-        cost = field_cost(problem(two_uavs()).arrays, 0, pts, gnd)
+        cost = field_cost(problem(two_uavs(**NO_BUFFER)).arrays, 0, pts, gnd)
         # Two segments, each closest approach 0 against r_a + r_b + d_s = 2 m.
         assert violation(cost) == pytest.approx(4.0)
+        # The default 1 m buffer for the flight's drift: 3 m needed on each.
+        assert violation(field_cost(problem(two_uavs()).arrays, 0, pts, gnd)) == pytest.approx(6.0)
+
+    def test_the_buffer_is_no_larger_than_the_room_at_the_starts(self) -> None:
+        # Starts 2.5 m apart: r_a + r_b + d_s = 2 m leaves 0.5 m of buffer for this pair.
+        sc = two_uavs(uavs=[
+            {"id": "a", "role": "leader", "start": [0, 0, 20], "target": [20, 0, 20],
+             "edge_weights": [2.0]},
+            {"id": "b", "role": "follower", "leader": "a", "start": [0, 2.5, 20],
+             "target": [20, 10, 20], "edge_weights": [1.0]}])  # fmt: skip
+        assert problem(sc).arrays.separation[0, 1] == pytest.approx(2.5)
+        assert problem(two_uavs()).arrays.separation[0, 1] == pytest.approx(3.0)
 
     def test_separation_is_the_closed_form_minimum_of_linear_motion(self) -> None:
         # a flies (0,0) → (10,0), b (10, 1.5) → (0, 1.5): halfway they are 1.5 m apart.
-        sc = two_uavs(window={"x_min_m": -50, "x_max_m": 50, "y_min_m": -50, "y_max_m": 50})
+        sc = two_uavs(**NO_BUFFER)
         pts, gnd = paths([(0, 0, 20), (10, 0, 20), (20, 0, 20)],
                          [(0, 10, 20), (10, 10, 20), (20, 10, 20)])  # fmt: skip
         pts[1, 1] = (0.0, 1.5, 20.0)

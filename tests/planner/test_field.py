@@ -81,7 +81,7 @@ def test_separation_kernel_is_the_closed_form_closest_approach(v: list[float]) -
     a = [(v[0], v[1], 20.0 + v[2] / 10), (v[3], v[4], 20.0 + v[5] / 10), (20, 0, 20)]
     b = [(v[6], v[7], 20.0 + v[8] / 10), (v[9], v[10], 20.0 + v[11] / 10), (20, 10, 20)]
     pts, gnd = paths(a, b)
-    prob = problem(two_uavs())
+    prob = problem(two_uavs(safety={"separation_buffer_m": 0.0}))
     cand = np.empty((4, 3, 1))
     cand[:3, :, 0] = pts[0].T
     cand[3] = 0.0

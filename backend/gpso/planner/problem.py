@@ -89,6 +89,15 @@ def build_problem(
     )
     if weights is None:
         weights = np.array([scenario.weights_of(u).as_tuple() for u in scenario.uavs])
+    # Field mode's separation per pair: bodies, d_s and the buffer for the flight's drift, the
+    # buffer no larger than the pair's room at its starts and targets (where nobody drifts).
+    rb = np.array([u.body_radius_m for u in scenario.uavs], dtype=np.float64)
+    base = rb[:, None] + rb[None, :] + scenario.safety_clearance_m
+    room = np.minimum(
+        np.linalg.norm(start[:, None] - start[None], axis=2),
+        np.linalg.norm(target[:, None] - target[None], axis=2),
+    )
+    buffer = np.clip(room - base, 0.0, scenario.safety.separation_buffer_m)
     # The largest box the terrain check bounds in one go: the longest free segment's.
     limits, highest, log2 = terrain_bounds(grid, band.h_min_m, float(hi[:, 0::3].max()))
     arrays = ProblemArrays(
@@ -101,7 +110,8 @@ def build_problem(
         obstacles=np.array(
             [(o.x, o.y, o.radius_m) for o in scenario.obstacles], dtype=np.float64
         ).reshape(-1, 3),
-        rbody=np.array([u.body_radius_m for u in scenario.uavs], dtype=np.float64),
+        rbody=rb,
+        separation=np.ascontiguousarray(base + buffer),
         weights=np.ascontiguousarray(weights, dtype=np.float64),
         edges=edges,
         mu=mu,

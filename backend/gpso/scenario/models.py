@@ -254,6 +254,15 @@ class Safety(_Model):
 
     mode: SafetyMode = "field"
     flight: FlightModel = FlightModel()
+    separation_buffer_m: float = Field(
+        1.0,
+        ge=0.0,
+        le=50.0,
+        description="Field mode: the planner keeps this much more than r_i + r_j + d_s between "
+        "UAVs, so that the formation as flown (corner cutting inside the waypoint radius, speed "
+        "changes) still keeps r_i + r_j + d_s, which the certificate checks. Less for a pair "
+        "whose starts or targets are closer than that.",
+    )
 
 
 class PsoSettings(_Model):

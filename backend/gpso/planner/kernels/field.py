@@ -34,7 +34,8 @@ BREAKS = 10
 @kernel
 def separation_violation(P, n, cand, pts, gnd, out):
     """``out`` (N,): Σ over segments k = 0..K and every other UAV m of
-    max(0, r_n + r_m + d_s − closest approach of n and m on segment k), true altitudes."""
+    max(0, need − closest approach of n and m on segment k), true altitudes; need =
+    ``P.separation[n, m]`` (r_n + r_m + d_s and the flight buffer)."""
     S = pts.shape[0]
     K1 = cand.shape[1] - 1
     N = cand.shape[2]
@@ -43,7 +44,7 @@ def separation_violation(P, n, cand, pts, gnd, out):
     for m in range(S):
         if m == n:
             continue
-        need = P.rbody[n] + P.rbody[m] + P.params[0]
+        need = P.separation[n, m]
         need2 = need * need
         for k in range(K1):
             ax = pts[m, k, 0]

@@ -23,7 +23,8 @@ class ProblemArrays(NamedTuple):
 
     start, target, ref: (S, 3) local (x, y, z_agl); lo, hi: (S, 3K) decision bounds;
     bounds: (xmin, xmax, ymin, ymax, hmin, hmax); obstacles: (T, 3) (x, y, radius);
-    rbody: (S,); weights: (S, 5) ω; edges: (M, 2) int64 (head, tail); mu: (S, M) μ^(n);
+    rbody: (S,); separation: (S, S) field mode's centre distance per pair (r_n + r_m + d_s plus
+    the flight buffer); weights: (S, 5) ω; edges: (M, 2) int64 (head, tail); mu: (S, M) μ^(n);
     params: (d_s, β1, β2, field mode 0/1, flat terrain 0/1); heights + grid (x0, y0, dx, dy):
     the terrain; terrain_limits, highest, log2: its bounds for the field-mode terrain
     check (``problem.terrain_bounds``, ``kernels.field.terrain_violations``).
@@ -37,6 +38,7 @@ class ProblemArrays(NamedTuple):
     bounds: np.ndarray
     obstacles: np.ndarray
     rbody: np.ndarray
+    separation: np.ndarray
     weights: np.ndarray
     edges: np.ndarray
     mu: np.ndarray
