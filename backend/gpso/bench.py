@@ -32,20 +32,23 @@ import numpy as np
 from rich.console import Console
 from rich.table import Table
 
+from gpso.authors_spso import octave_available, run_authors_spso
 from gpso.catalog import load_scenario
 from gpso.jit import kernel
 from gpso.planner import apply_preset, plan
+from gpso.planner.equilibrium import GAP_METHOD
 from gpso.planner.game import best_response
 from gpso.planner.kernels.nash import score_swarm, scratch
 from gpso.planner.kernels.trig import atan2, sincos
 from gpso.planner.problem import build_problem
+from gpso.plotting import plot_gap_histograms
 from gpso.scenario import Plan, SafetyMode, Scenario, SwarmSettings
 from gpso.terrain import load_height_grid
 
 __all__ = ["run_benchmarks"]
 
-#: The authors' SPSO code under GNU Octave (issue #2's measurement on this machine kind).
-AUTHORS_MS_PER_EVAL = 7.0
+#: The authors' public SPSO code (run under GNU Octave in (d); never copied into the project).
+AUTHORS_CODE = Path(__file__).resolve().parents[3] / "shared" / "reference" / "spso-matlab"
 TARGET_US_PER_EVAL = 0.4
 TARGET_PAPER_S = {"triangle": 90.0, "diamond-s1": 180.0}
 
@@ -303,21 +306,43 @@ def bench_field_quality(preset: str = "quick", seeds: int = 3) -> Section:
 
 
 # ----------------------------------------------------------------------------- (d)
-def bench_authors_spso() -> Section:
-    """(d): the authors' SPSO problem, 500 particles × 200 iterations."""
-    p = _timed_plan("spso-christmas", None, 0, "spso")
+def bench_authors_spso(reference: Path) -> Section:
+    """(d): the authors' single-UAV problem with their cost (``cost_model: authors``), their
+    SPSO_MAIN under GNU Octave beside the project's ``spso``: same function, same budget, this
+    machine, one run."""
+    s = Section(
+        "(d) The authors' SPSO problem and cost (500 × 200, Christmas Island, pixel units): "
+        "their code and ours",
+        ["program", "wall (s)", "evaluations", "ms / evaluation", "best cost", "feasible"],
+    )
+    sc, base = load_scenario("spso-christmas")
+    p = plan(sc, "spso", 0, base_dir=base)
     m = p.metrics
     ours_ms = m.wall_s / m.evaluations * 1e3
-    s = Section(
-        "(d) The authors' single-UAV SPSO problem (500 × 200, Christmas Island, pixel units)",
-        ["wall (s)", "evaluations", "ms / evaluation", "authors' ms / evaluation", "speed-up",
-         "feasible", "length"],
-    )  # fmt: skip
     s.rows.append([
-        f"{m.wall_s:.2f}", f"{m.evaluations:,}", f"{ours_ms:.5f}", f"{AUTHORS_MS_PER_EVAL:.0f}",
-        f"{AUTHORS_MS_PER_EVAL / ours_ms:,.0f}×", str(p.feasible), f"{m.total_length_m:.1f}",
+        "gpso spso (numba, seed 0)", f"{m.wall_s:.2f}", f"{m.evaluations:,}", f"{ours_ms:.5f}",
+        f"{p.uavs[0].cost:.2f}", str(p.feasible),
     ])  # fmt: skip
-    s.notes.append("One swarm, one core's worth of work (a single swarm is not split).")
+    if not octave_available() or not (reference / "SPSO_MAIN.m").is_file():
+        why = "GNU Octave is not installed" if not octave_available() else f"no {reference}"
+        s.rows.append(["authors' SPSO_MAIN.m (Octave)", f"not run: {why}", "", "", "", ""])
+        return s
+    theirs = run_authors_spso(reference, load_height_grid(sc, base).heights)
+    their_ms = theirs.wall_s / theirs.evaluations * 1e3
+    s.rows.append([
+        "authors' SPSO_MAIN.m (GNU Octave, its own random stream)", f"{theirs.wall_s:.2f}",
+        f"{theirs.evaluations:,}", f"{their_ms:.5f}", f"{theirs.best_cost:.2f}",
+        str(np.isfinite(theirs.best_cost)),
+    ])  # fmt: skip
+    s.notes.append(
+        f"Speed-up, measured in this run: {their_ms / ours_ms:,.0f}× per evaluation, "
+        f"{theirs.wall_s / m.wall_s:,.0f}× in wall time; best costs {p.uavs[0].cost:.2f} (ours) "
+        f"vs {theirs.best_cost:.2f} (theirs) on the same function (tests/reference checks it "
+        "against their MyCost.m to 1e-9). Both on one core (one swarm is not split; Octave "
+        "is single-threaded). Their time runs from the swarm's start to the end of its loop, "
+        "ours is the whole plan; their paths are parametrised with sin and cos of the azimuth "
+        "swapped, ours from the east, over the same bounds."
+    )
     return s
 
 
@@ -342,7 +367,9 @@ def bench_quality(trials: int, preset: str) -> Section:
     ])  # fmt: skip
     m0 = multi.metrics  # the first seed's plan
     s.rows.append([
-        "triangle convergence iteration, leader / followers (seed 0)",
+        "triangle convergence iteration, leader / followers (seed 0): settled within 0.1 % of "
+        "the final cost (the paper's measure); last strict improvement",
+        f"{m0.leader_settled_iteration} / {m0.follower_settled_iteration}; "
         f"{m0.leader_convergence_iteration} / {m0.follower_convergence_iteration}",
         "50 / 55", "reported", "—",
     ])  # fmt: skip
@@ -366,6 +393,49 @@ def bench_quality(trials: int, preset: str) -> Section:
         "default field mode is measured in its own section."
     )
     s.notes.append(f"Wall time of this section: {time.perf_counter() - t0:.0f} s.")
+    return s
+
+
+# ----------------------------------------------------------------------------- equilibrium
+#: Issue #14's bound on each follower's ε-Nash gap, as a fraction of its cost, per budget.
+GAP_TARGET = {"paper": 0.01, "quick": 0.03}
+
+
+def bench_equilibrium(
+    preset: str, triangle_seeds: int, diamond_seeds: int, figure: Path
+) -> Section:
+    """Each follower's ε-Nash gap (equilibrium.method) over many seeds, in the default field
+    mode, as a distribution: quantiles in the table, histograms in ``figure``."""
+    target = GAP_TARGET[preset]
+    s = Section(
+        f"ε-Nash gap per follower ({preset} budget, field mode)",
+        ["scenario", "follower", "seeds", "min", "median", "90 %", "max", f"≤ {target:.0%}",
+         "met"],
+    )  # fmt: skip
+    gaps: dict[str, dict[str, list[float]]] = {}
+    for name, seeds in (("triangle", triangle_seeds), ("diamond-s1", diamond_seeds),
+                        ("diamond-s2", diamond_seeds)):  # fmt: skip
+        sc, base = load_scenario(name)
+        sc = apply_preset(sc, preset)  # type: ignore[arg-type]
+        per: dict[str, list[float]] = {}
+        for seed in range(seeds):
+            p = plan(sc, "gpso", seed, base_dir=base)
+            for fid, share in p.equilibrium.relative_gaps.items():
+                per.setdefault(fid, []).append(share)
+        gaps[name] = per
+        for fid, values in per.items():
+            v = np.array(values) * 100
+            inside = int((v <= target * 100).sum())
+            s.rows.append([
+                name, fid, str(len(v)), *(f"{q:.2f} %" for q in np.quantile(v, [0, 0.5, 0.9, 1])),
+                f"{inside}/{len(v)}", "yes" if inside == len(v) else "no",
+            ])  # fmt: skip
+    plot_gap_histograms(gaps, target, figure)
+    s.notes.append(
+        f"Gap: {GAP_METHOD}; shown as a share of that follower's cost at the plan. Followers' "
+        "equilibria refined by best-response rounds after the outer loop (`pso.equilibrium_rounds`"
+        f", docs/interpretation.md). Histograms: `{figure.as_posix()}`."
+    )
     return s
 
 
@@ -413,7 +483,7 @@ def _machine() -> str:
     )
 
 
-ORDER = ["compile", "a", "b", "c", "d", "field", "quality"]
+ORDER = ["compile", "a", "b", "c", "d", "field", "equilibrium", "quality"]
 _MARK = "<!-- section: {} -->"
 
 
@@ -439,6 +509,7 @@ def run_benchmarks(
     seeds: int = 5,
     quality_trials: int = 35,
     quality_preset: str = "paper",
+    equilibrium_preset: str = "quick",
     console: Console | None = None,
 ) -> Path:
     """Run the chosen sections, print each, and write them into the markdown report ``out``.
@@ -454,8 +525,14 @@ def run_benchmarks(
         "compile": bench_compile,
         "a": bench_eval_rate,
         "c": lambda: bench_quick_vs_paper(seeds, plans),
-        "d": bench_authors_spso,
+        "d": lambda: bench_authors_spso(AUTHORS_CODE),
         "field": lambda: _joined(bench_field_mode(), bench_field_quality()),
+        "equilibrium": lambda: bench_equilibrium(
+            equilibrium_preset,
+            quality_trials,
+            10,
+            out.parent / "figures" / f"equilibrium-gaps-{equilibrium_preset}.png",
+        ),
         "quality": lambda: bench_quality(quality_trials, quality_preset),
     }
     for key in ORDER:

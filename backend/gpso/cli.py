@@ -57,16 +57,30 @@ def summary_table(plan: Plan) -> Table:
             _fmt(u.cost, "", 2),
             "yes" if u.feasible else "[red]no[/red]",
             _fmt(max(u.ffi), "", 3),
-            _fmt(plan.equilibrium.follower_gaps.get(u.id), "", 2),
+            _gap(plan, u.id),
         )
     t.caption = (
         f"{safety_verdict(plan)}\n"
         f"total {_fmt(m.total_length_m, ' m', 1)} · min clearance "
         f"{_fmt(m.min_obstacle_clearance_m, ' m')} · min separation "
         f"{_fmt(m.min_separation_m, ' m')} · min AGL {_fmt(m.min_agl_m, ' m')} · "
-        f"ε-Nash gap {_fmt(m.nash_gap)} · {m.evaluations:,} evaluations · {m.wall_s:.1f} s"
+        f"ε-Nash gap {_fmt(m.nash_gap)}"
+        f"{_percent(m.nash_gap_relative)} · {m.evaluations:,} evaluations · {m.wall_s:.1f} s"
+        + (f"\nBR gap: {plan.equilibrium.method}" if plan.equilibrium.method else "")
     )
     return t
+
+
+def _percent(fraction: float | None) -> str:
+    return "" if fraction is None else f" ({100 * fraction:.1f} % of that follower's cost)"
+
+
+def _gap(plan: Plan, uav_id: str) -> str:
+    """A follower's gap and its share of its cost, e.g. '2.41 (0.8 %)'."""
+    gap = plan.equilibrium.follower_gaps.get(uav_id)
+    share = plan.equilibrium.relative_gaps.get(uav_id)
+    text = _fmt(gap, "", 2)
+    return text if share is None else f"{text} ({100 * share:.1f} %)"
 
 
 def safety_verdict(plan: Plan) -> str:
@@ -334,13 +348,19 @@ def bench(
         "docs/benchmarks.md"
     ),
     only: Annotated[
-        str, typer.Option(help="Comma-separated sections: compile,a,b,c,d,field,quality.")
-    ] = "compile,a,b,c,d,field,quality",
+        str,
+        typer.Option(help="Comma-separated sections: compile,a,b,c,d,field,equilibrium,quality."),
+    ] = "compile,a,b,c,d,field,equilibrium,quality",
     seeds: Annotated[int, typer.Option(help="Seeds per budget in (c).")] = 5,
-    quality_trials: Annotated[int, typer.Option(help="Triangle seeds in the quality check.")] = 35,
+    quality_trials: Annotated[
+        int, typer.Option(help="Triangle seeds in the quality check and the equilibrium section.")
+    ] = 35,
     quality_preset: Annotated[PresetOpt, typer.Option(help="Budget of the quality check.")] = (
         "paper"
     ),
+    equilibrium_preset: Annotated[
+        PresetOpt, typer.Option(help="Budget of the equilibrium section (10 seeds per diamond).")
+    ] = "quick",
 ) -> None:
     """Run the benchmarks (paper-scale by default: long) and write the report."""
     from gpso.bench import run_benchmarks
@@ -351,6 +371,7 @@ def bench(
         seeds=seeds,
         quality_trials=quality_trials,
         quality_preset=quality_preset,
+        equilibrium_preset=equilibrium_preset,
         console=out,
     )
 

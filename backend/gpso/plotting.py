@@ -22,7 +22,7 @@ from matplotlib.patches import Circle
 from gpso.scenario import Plan
 from gpso.terrain import HeightGrid
 
-__all__ = ["plot_plan"]
+__all__ = ["plot_gap_histograms", "plot_plan"]
 
 
 def _finite(values: list[float]) -> np.ndarray:
@@ -142,3 +142,23 @@ def _trial_histograms(plan: Plan, ax_leader: Axes, ax_followers: Axes, colors: l
     ax_followers.set(xlabel="final cost", ylabel="trials", title="Followers' final costs")
     if len(plan.uavs) > 1:
         ax_followers.legend(fontsize=8)
+
+
+def plot_gap_histograms(gaps: dict[str, dict[str, list[float]]], target: float, path: Path) -> Path:
+    """One panel per scenario: each follower's ε-Nash gap over the seeds, as a share of its cost
+    (``gaps[scenario][follower]`` fractions), with the target as a line."""
+    fig, axes = plt.subplots(1, len(gaps), figsize=(4.2 * len(gaps), 3.2), squeeze=False)
+    for ax, (name, per) in zip(axes[0], gaps.items(), strict=True):
+        for n, (fid, values) in enumerate(per.items(), start=1):
+            ax.hist(np.array(values) * 100, bins=12, alpha=0.6, color=plt.get_cmap("tab10")(n % 10),
+                    label=fid)  # fmt: skip
+        ax.axvline(target * 100, color="black", linestyle="--", linewidth=1, label="target")
+        seeds = max((len(v) for v in per.values()), default=0)
+        ax.set(xlabel="gap (% of the follower's cost)", ylabel="seeds",
+               title=f"{name} ({seeds} seeds)")  # fmt: skip
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

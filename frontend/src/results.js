@@ -31,7 +31,7 @@ function comparisonTable() {
     ['Min separation', (p) => fmt(p.metrics.min_separation_m, 'm', 2)],
     ['Min height above ground', (p) => fmt(p.metrics.min_agl_m, 'm', 1)],
     ['Max FFI', (p) => fmt(p.metrics.max_ffi, '', 3)],
-    ['Nash gap ε', (p) => fmt(p.metrics.nash_gap, '', 3)],
+    ['Nash gap ε', (p) => nashGap(p)],
     ['Flight time', (p) => `${duration(p.segment_times.reduce((a, b) => a + b, 0))} (m:ss)`],
     ['Evaluations', (p) => p.metrics.evaluations.toLocaleString('en')],
     ['Planning time', (p) => fmt(p.metrics.wall_s, 's', 1)],
@@ -40,6 +40,14 @@ function comparisonTable() {
     h('thead', {}, h('tr', {}, h('th', {}, ''), ...plans.map(([a]) => h('th', { scope: 'col' }, a)))),
     h('tbody', {}, rows.map(([label, f]) => h('tr', {}, h('th', { scope: 'row' }, label),
       ...plans.map(([a, p]) => (p ? h('td', { dataset: { alg: a } }, f(p)) : h('td.pending', {}, c.jobs[a]?.status ?? 'pending'))))))));
+}
+
+/** The ε-Nash gap with its share of the follower's cost, the search that measured it as a tooltip. */
+function nashGap(p) {
+  const m = p.metrics;
+  if (m.nash_gap == null) return h('span', {}, '—');
+  const share = m.nash_gap_relative == null ? '' : ` (${(100 * m.nash_gap_relative).toFixed(1)} % of the follower's cost)`;
+  return h('span', { title: p.equilibrium.method || '' }, `${fmt(m.nash_gap, '', 3)}${share}`);
 }
 
 function plotsOfPlan() {

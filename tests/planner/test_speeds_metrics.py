@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
-from gpso.planner.metrics import ffi
+from gpso.planner.metrics import ffi, settled_iteration
 from gpso.planner.speeds import segment_lengths, speed_profiles
 from tests.planner.helpers import paths, two_uavs
 
@@ -32,3 +34,12 @@ def test_ffi_hand_computed() -> None:
     # At waypoint 1 the edge is (0, -15, 0): error 25 over a reference of 100, for both UAVs.
     assert values["a"] == pytest.approx([0.0, 0.25, 0.0])
     assert values["b"] == pytest.approx([0.0, 0.25, 0.0])
+
+
+def test_the_papers_convergence_measure_is_where_the_cost_settles() -> None:
+    # Final 100; within 0.1 % (0.1) from index 3 on, though index 4 still improves a little.
+    assert settled_iteration([500.0, 200.0, 101.0, 100.08, 100.01, 100.0]) == 3
+    assert settled_iteration([7.0]) == 0
+    assert settled_iteration([math.inf, 5.0, 5.0]) == 1
+    assert settled_iteration([math.inf, math.inf]) is None and settled_iteration([]) is None
+    assert settled_iteration([10.0, 9.0, 8.0], tolerance=0.2) == 1

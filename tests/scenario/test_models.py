@@ -121,3 +121,18 @@ def test_json_schema_has_every_field() -> None:
     for key in ("window", "altitude", "terrain", "obstacles", "uavs", "formation", "pso",
                 "safety_clearance_m", "nu_ref_mps", "seed", "trials", "waypoints"):  # fmt: skip
         assert key in schema["properties"]
+
+
+def test_the_authors_cost_needs_one_uav_and_the_papers_safety_model() -> None:
+    d = _triangle()
+    d["cost_model"] = "authors"
+    with pytest.raises(ValidationError) as info:
+        Scenario.model_validate(d)
+    messages = [e["msg"] for e in info.value.errors() if format_loc(e["loc"]) == "cost_model"]
+    assert messages[0].startswith("the authors' cost plans one UAV (algorithm 'spso')")
+    d["uavs"] = d["uavs"][:1]
+    d["uavs"][0]["edge_weights"] = []
+    d["formation"] = {"edges": []}
+    assert "set safety.mode to 'paper'" in _errors(d)["cost_model"]
+    d["safety"] = {"mode": "paper"}
+    assert Scenario.model_validate(d).cost_model == "authors"

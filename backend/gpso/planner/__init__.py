@@ -7,7 +7,6 @@ outer iteration (never inside a kernel) with an ``OuterProgress``; returning Fal
 
 from __future__ import annotations
 
-import math
 import time
 from concurrent.futures import Executor
 from itertools import pairwise
@@ -16,9 +15,10 @@ import numpy as np
 import numpy.typing as npt
 
 from gpso.planner.baselines import BaselineResult, independent, rigid, spso
-from gpso.planner.game import Cancelled, OuterProgress, ProgressCallback, best_response, solve_game
+from gpso.planner.equilibrium import follower_gaps, refine
+from gpso.planner.game import Cancelled, OuterProgress, ProgressCallback, solve_game
 from gpso.planner.kernels.costs import cost_terms, uav_cost
-from gpso.planner.metrics import ffi, reported
+from gpso.planner.metrics import ffi, reported, settled_iteration
 from gpso.planner.presets import PRESETS, Preset, apply_preset
 from gpso.planner.problem import Problem, build_problem
 from gpso.planner.speeds import segment_lengths, speed_profiles
@@ -75,17 +75,9 @@ def _plan_gpso(prob: Problem, seed: int, progress: ProgressCallback | None, star
         prob, sc.pso.outer, sc.pso.inner, seed=seed, warm_start=sc.pso.warm_start,
         progress=progress,
     )  # fmt: skip
-    pts, gnd = prob.decode_all(game.x)
-    root = prob.ids.index(sc.root().id)
-    gaps: dict[str, float] = {}
-    evaluations = game.evaluations
-    for n in range(prob.S):
-        if n == root:
-            continue
-        _, br_cost, ev = best_response(prob, n, game.x, sc.pso.inner, seed)
-        evaluations += ev
-        incumbent, best = reported(uav_cost(prob.arrays, n, pts, gnd)), reported(br_cost)
-        gaps[prob.ids[n]] = max(0.0, incumbent - best) if best < math.inf else 0.0
+    x, refining = refine(prob, game.x, sc.pso.equilibrium_rounds, seed)
+    pts, gnd = prob.decode_all(x)
+    equilibrium, _ = follower_gaps(prob, x, seed)
     history = History(
         leader=game.leader_history,
         followers=game.follower_history,
@@ -95,8 +87,9 @@ def _plan_gpso(prob: Problem, seed: int, progress: ProgressCallback | None, star
     leader_profit = [0.0] + [a - b if b < a else 0.0 for a, b in pairwise(h)]
     inner_iter = _last_improvement(list(game.inner_history.values()))
     return _assemble(
-        prob, "gpso", seed, pts, gnd, history, Equilibrium(follower_gaps=gaps,
-        leader_profit=leader_profit), evaluations, started, game.leader_improved_at, inner_iter,
+        prob, "gpso", seed, pts, gnd, history,
+        equilibrium.model_copy(update={"leader_profit": leader_profit}),
+        game.evaluations + refining, started, game.leader_improved_at, inner_iter,
     )  # fmt: skip
 
 
@@ -176,10 +169,16 @@ def _assemble(
         max_ffi=max((max(v) for v in ffis.values()), default=0.0),
         ffi=ffis,
         nash_gap=max(gaps.values()) if gaps else None,
+        nash_gap_relative=max(equilibrium.relative_gaps.values(), default=None),
         evaluations=evaluations,
         wall_s=time.perf_counter() - started,
         leader_convergence_iteration=leader_iter,
         follower_convergence_iteration=inner_iter,
+        leader_settled_iteration=settled_iteration(history.leader),
+        follower_settled_iteration=max(
+            (t for h in history.inner.values() if (t := settled_iteration(h)) is not None),
+            default=None,
+        ),
     )
     optimised = all(u.feasible for u in uavs)
     return Plan(

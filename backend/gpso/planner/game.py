@@ -22,6 +22,7 @@ import numpy as np
 import numpy.typing as npt
 
 from gpso.planner.kernels.costs import BIG, uav_cost
+from gpso.planner.kernels.geometry import formation_seed
 from gpso.planner.kernels.nash import nash_batch, score_swarm, scratch
 from gpso.planner.kernels.rng import stream_seed
 from gpso.planner.kernels.swarm import swarm_init, swarm_step, update_personal
@@ -348,22 +349,34 @@ def _result(prob: Problem, out: _Outcome, followers: list[str]) -> GameResult:
 
 
 def best_response(
-    prob: Problem, n: int, x: Array, swarm: SwarmSettings, seed: int
+    prob: Problem, n: int, x: Array, swarm: SwarmSettings, seed: int, starts: int = 1
 ) -> tuple[Array, float, int]:
     """UAV n's best strategy with every other UAV fixed at ``x`` (single-player SPSO).
 
-    The incumbent ``x[n]`` seeds one particle, so the answer is never worse than it. Returns the
-    strategy, its cost and the evaluations used.
+    ``starts`` independent swarms (in parallel), each with its own random stream and one seeded
+    particle: the incumbent ``x[n]`` (start 0 and from 3 on, so the answer is never worse than
+    it), n's leader's path shifted by the formation offset (start 1; the straight line for the
+    root) and the straight line (start 2). Returns the best strategy, its cost and the
+    evaluations used.
     """
     D = x.shape[1]
     pts, gnd = prob.decode_all(x)
-    out_x, out_cost = np.empty((1, 1, D)), np.empty((1, 1))
-    out_evals = np.empty(1, dtype=np.int64)
+    leader = prob.scenario.uavs[n].leader
+    seeds = np.empty((starts, 1, D))
+    for j in range(starts):
+        seeds[j, 0] = x[n]
+        if j == 1 and leader is not None:
+            formation_seed(prob.arrays, n, prob.ids.index(leader), pts, seeds[j, 0])
+        elif j in (1, 2):
+            seeds[j, 0] = prob.straight[n]
+    out_x, out_cost = np.empty((starts, 1, D)), np.empty((starts, 1))
+    out_evals = np.empty(starts, dtype=np.int64)
     nash_batch(
-        prob.arrays, np.array([n], dtype=np.int64), -1, pts, gnd, np.empty((1, D)),
-        x[n][None, None, :].copy(), True, prob.straight,
-        np.array([stream_seed(seed, 3, n)], dtype=np.uint64), swarm_settings_array(swarm),
-        out_x, out_cost, np.empty(1), np.empty(1, dtype=np.int64), out_evals,
-        np.empty((1, 1, swarm.iterations + 1)),
+        prob.arrays, np.array([n], dtype=np.int64), -1, pts, gnd, np.empty((starts, D)),
+        seeds, True, prob.straight,
+        np.array([stream_seed(seed, 3 + j, n) for j in range(starts)], dtype=np.uint64),
+        swarm_settings_array(swarm), out_x, out_cost, np.empty(starts),
+        np.empty(starts, dtype=np.int64), out_evals, np.empty((starts, 1, swarm.iterations + 1)),
     )  # fmt: skip
-    return out_x[0, 0], float(out_cost[0, 0]), int(out_evals[0])
+    best = int(np.argmin(out_cost[:, 0]))
+    return out_x[best, 0], float(out_cost[best, 0]), int(out_evals.sum())

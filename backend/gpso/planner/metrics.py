@@ -1,5 +1,5 @@
 """Plan metrics beside the safety certificate (which measures the clearances, gpso.safety):
-reported costs and the FFI (eq. 25)."""
+reported costs, the FFI (eq. 25) and the paper's convergence measure."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import numpy.typing as npt
 from gpso.planner.kernels.costs import BIG
 from gpso.scenario import Scenario
 
-__all__ = ["ffi", "reported"]
+__all__ = ["SETTLED_TOLERANCE", "ffi", "reported", "settled_iteration"]
 
 Array = npt.NDArray[np.float64]
 
@@ -44,3 +44,19 @@ def ffi(scenario: Scenario, pts: Array) -> dict[str, list[float]]:
             den += mu * float(d_ref @ d_ref)
         out[uav.id] = (num / den).tolist() if den > 0 else [0.0] * pts.shape[1]
     return out
+
+
+#: The paper's convergence measure: a best cost within this fraction of its final value.
+SETTLED_TOLERANCE = 1e-3
+
+
+def settled_iteration(history: list[float], tolerance: float = SETTLED_TOLERANCE) -> int | None:
+    """The first iteration from which ``history`` stays within ``tolerance`` × |final| of its
+    final value (None for an empty or never finite history)."""
+    if not history or not math.isfinite(history[-1]):
+        return None
+    final = history[-1]
+    t = len(history) - 1
+    while t > 0 and abs(history[t - 1] - final) <= tolerance * abs(final):
+        t -= 1
+    return t

@@ -122,6 +122,7 @@ def build_problem(
                 scenario.smoothness.beta2,
                 1.0 if scenario.safety.mode == "field" else 0.0,
                 1.0 if grid.heights.min() == grid.heights.max() else 0.0,
+                1.0 if scenario.cost_model == "authors" else 0.0,
             ]
         ),
         heights=grid.heights,

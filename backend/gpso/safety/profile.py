@@ -39,13 +39,14 @@ def altitude_profiles(plan: Plan, grid: HeightGrid) -> list[Profile]:
         xyz = np.array(u.waypoints, dtype=np.float64)
         xyz[:, 2] += np.array(u.ground, dtype=np.float64)
         horiz = np.linalg.norm(np.diff(xyz[:, :2], axis=0), axis=1)
-        step = max(grid.cell_m / 2.0, float(horiz.sum()) / MAX_SAMPLES)
+        at = np.concatenate([[0.0], np.cumsum(horiz)])  # each waypoint's distance
+        step = max(grid.cell_m / 2.0, float(at[-1]) / MAX_SAMPLES)
         pieces, dist = [], [np.zeros(1)]
         for k in range(len(horiz)):
             n = max(1, math.ceil(horiz[k] / step))
             s = np.linspace(0.0, 1.0, n + 1)[(0 if k == 0 else 1) :]
             pieces.append(xyz[k][None] + s[:, None] * (xyz[k + 1] - xyz[k])[None])
-            dist.append(horiz[:k].sum() + s * horiz[k])
+            dist.append(at[k] + s * horiz[k])  # at[k + 1] exactly at s = 1
         line = np.concatenate(pieces)
         d = np.concatenate(dist[1:])
         ground = bilinear(grid, line[:, 0], line[:, 1])
@@ -53,6 +54,6 @@ def altitude_profiles(plan: Plan, grid: HeightGrid) -> list[Profile]:
             uav_id=u.id, distance_m=d.tolist(), ground_m=ground.tolist(),
             altitude_m=line[:, 2].tolist(), band_low_m=(ground + band.h_min_m).tolist(),
             band_high_m=(ground + band.h_max_m).tolist(),
-            waypoints_m=np.concatenate([[0.0], np.cumsum(horiz)]).tolist(),
+            waypoints_m=at.tolist(),
         ))  # fmt: skip
     return out

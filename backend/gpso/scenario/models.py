@@ -226,6 +226,7 @@ class SwarmSettings(_Model):
 
 
 SafetyMode = Literal["field", "paper"]
+CostModel = Literal["gpso", "authors"]
 
 
 class FlightModel(_Model):
@@ -274,6 +275,14 @@ class PsoSettings(_Model):
         False,
         description="Start each leader particle's inner game from its previous equilibrium.",
     )
+    equilibrium_rounds: int = Field(
+        10,
+        ge=0,
+        le=50,
+        description="After the outer loop, rounds of strong best responses of the followers to "
+        "each other at the leader's path, until none improves (gpso.planner.equilibrium); 0 = "
+        "the paper's Algorithm 1 output as is.",
+    )
 
 
 class Scenario(_Model):
@@ -290,6 +299,12 @@ class Scenario(_Model):
     formation: Formation = Formation()
     safety_clearance_m: float = Field(1.0, ge=0.0, le=1000.0, description="d_s.")
     safety: Safety = Safety()
+    cost_model: CostModel = Field(
+        "gpso",
+        description="'gpso': the paper's J1..J5 (docs/interpretation.md); 'authors': the cost of "
+        "the authors' public single-UAV SPSO code (MyCost.m: plain length, rounded DEM cells, "
+        "45°-thresholded degrees), for the 'spso' baseline on their problem.",
+    )
     role_weights: RoleWeights = RoleWeights()
     smoothness: Smoothness = Smoothness()
     waypoints: int = Field(10, ge=1, le=LIMITS["waypoints"], description="K, free waypoints.")
@@ -337,6 +352,19 @@ class Scenario(_Model):
         yield from self._formation_problems()
         yield from self._endpoint_problems()
         yield from self._obstacle_name_problems()
+        yield from self._cost_model_problems()
+
+    def _cost_model_problems(self) -> Iterator[tuple[tuple[str | int, ...], str]]:
+        if self.cost_model != "authors":
+            return
+        if len(self.uavs) != 1:
+            yield ("cost_model",), "the authors' cost plans one UAV (algorithm 'spso')"
+        if self.safety.mode != "paper":
+            yield (
+                ("cost_model",),
+                "the authors' cost has its own threat and terrain model: set safety.mode to "
+                "'paper' (its plans are never field-safe by construction)",
+            )
 
     def _hierarchy_problems(self) -> Iterator[tuple[tuple[str | int, ...], str]]:
         seen: dict[str, int] = {}

@@ -71,7 +71,11 @@ class Metrics(_Out):
     ffi: dict[str, list[float]]
     nash_gap: float | None = Field(
         description="ε of the ε-Nash equilibrium: the largest cost decrease a follower finds by a "
-        "fresh best-response search with the others fixed; None without followers."
+        "fresh best-response search with the others fixed (equilibrium.method); None without "
+        "followers."
+    )
+    nash_gap_relative: float | None = Field(
+        None, description="The largest follower gap as a fraction of that follower's cost."
     )
     evaluations: int = Field(description="Cost-function evaluations used by the optimiser.")
     wall_s: float = Field(description="Planning wall time; the only field that varies by run.")
@@ -80,6 +84,16 @@ class Metrics(_Out):
     )
     follower_convergence_iteration: int | None = Field(
         None, description="Last inner iteration that improved a follower's best cost."
+    )
+    leader_settled_iteration: int | None = Field(
+        None,
+        description="The paper's convergence measure (Fig. 6): the first outer iteration from "
+        "which the leader's best cost stays within SETTLED_TOLERANCE (0.1 %) of its final value.",
+    )
+    follower_settled_iteration: int | None = Field(
+        None,
+        description="The same for the followers' best costs in the inner game of the final leader "
+        "path (the latest of the followers).",
     )
 
 
@@ -102,6 +116,11 @@ class Equilibrium(_Out):
     follower_gaps: dict[str, float] = Field(
         description="Per follower: its cost at the plan minus its best response's cost (≥ 0)."
     )
+    relative_gaps: dict[str, float] = Field(
+        default_factory=dict,
+        description="Per follower: its gap as a fraction of its cost at the plan (0 for ∞).",
+    )
+    method: str = Field("", description="How the best responses were searched (budget, seeds).")
     leader_profit: list[float] = Field(
         description="Leader's cost decrease in each outer iteration (0 = no profit)."
     )

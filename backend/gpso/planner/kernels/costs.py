@@ -17,6 +17,7 @@ every weighted term is finite.
 import numpy as np
 
 from gpso.jit import kernel
+from gpso.planner.kernels.authors import authors_terms
 from gpso.planner.kernels.field import BREAKS, STACK, separation_violation, terrain_violations
 from gpso.planner.kernels.geometry import as_candidates
 from gpso.planner.kernels.trig import atan2
@@ -259,11 +260,15 @@ def _j5_smoothness(P, cand, out, work):
 
 @kernel
 def terms_batch(P, n, cand, pts, gnd, terms, all_terms, work):
-    """The unweighted terms J1..J5 of UAV n for every candidate into ``terms`` (5, N).
+    """The unweighted terms J1..J5 of UAV n for every candidate into ``terms`` (5, N); with
+    the authors' cost model (``P.params[5]``), their four terms in slots 1..4.
 
     Unless ``all_terms``, a term whose weight is 0 is skipped (left at 0), except J3 in field
     mode, which is a constraint. ``work`` is scratch (``work_size`` floats, less the 5N of the
     terms), shared by the terms one after another."""
+    if P.params[5] != 0.0:  # the authors' cost (kernels.authors)
+        authors_terms(P, n, cand, terms)
+        return
     w = P.weights[n]
     N = cand.shape[2]
     field = P.params[3] != 0.0

@@ -25,9 +25,10 @@ class ProblemArrays(NamedTuple):
     bounds: (xmin, xmax, ymin, ymax, hmin, hmax); obstacles: (T, 3) (x, y, radius);
     rbody: (S,); separation: (S, S) field mode's centre distance per pair (r_n + r_m + d_s plus
     the flight buffer); weights: (S, 5) ω; edges: (M, 2) int64 (head, tail); mu: (S, M) μ^(n);
-    params: (d_s, β1, β2, field mode 0/1, flat terrain 0/1); heights + grid (x0, y0, dx, dy):
-    the terrain; terrain_limits, highest, log2: its bounds for the field-mode terrain
-    check (``problem.terrain_bounds``, ``kernels.field.terrain_violations``).
+    params: (d_s, β1, β2, field mode 0/1, flat terrain 0/1, the authors' cost 0/1);
+    heights + grid (x0, y0, dx, dy): the terrain; terrain_limits, highest, log2: its bounds
+    for the field-mode terrain check (``problem.terrain_bounds``,
+    ``kernels.field.terrain_violations``).
     """
 
     start: np.ndarray
@@ -116,6 +117,48 @@ def decode_batch(P, n, X, cand):
         out_g = cand[3, k]
         for i in range(N):
             out_g[i] = ground_at(h, g[0], g[1], g[2], g[3], xs[i], ys[i])
+
+
+@kernel
+def formation_seed(P, n, leader, pts, out):
+    """The decision vector ``out`` (3K,) of UAV n that flies ``leader``'s waypoints in ``pts``
+    shifted by the formation offset ref_n − ref_leader: the path on which J1's term for the
+    edge between the two is zero. Each segment's (r, ψ, φ) is clamped to n's bounds, so the
+    path decodes to the shifted one wherever the bounds allow it.
+
+    The inner game and the best-response search seed a particle with it: with the leader's path
+    fixed, tracking it is the obvious strategy of a follower, and a random swarm seldom finds it
+    exactly (issue #14)."""
+    K = out.shape[0] // 3
+    px = P.start[n, 0]
+    py = P.start[n, 1]
+    pz = P.start[n, 2]
+    for k in range(K):
+        wx = pts[leader, k + 1, 0] + P.ref[n, 0] - P.ref[leader, 0]
+        wy = pts[leader, k + 1, 1] + P.ref[n, 1] - P.ref[leader, 1]
+        wz = pts[leader, k + 1, 2] + P.ref[n, 2] - P.ref[leader, 2]
+        dx = wx - px
+        dy = wy - py
+        dz = wz - pz
+        h = np.sqrt(dx * dx + dy * dy)
+        r = np.sqrt(h * h + dz * dz)
+        out[3 * k] = clamp(r, P.lo[n, 3 * k], P.hi[n, 3 * k])
+        out[3 * k + 1] = clamp(np.arctan2(dz, h), P.lo[n, 3 * k + 1], P.hi[n, 3 * k + 1])
+        # The azimuth nearest the bounds' centre among its 2π turns, then clamped.
+        mid = 0.5 * (P.lo[n, 3 * k + 2] + P.hi[n, 3 * k + 2])
+        phi = np.arctan2(dy, dx)
+        phi += 2.0 * np.pi * np.round((mid - phi) / (2.0 * np.pi))
+        phi = clamp(phi, P.lo[n, 3 * k + 2], P.hi[n, 3 * k + 2])
+        out[3 * k + 2] = phi
+        # Aim the next segment from where this one really ends (as ``decode_batch`` puts it),
+        # so that a clamped segment is made up for by the next ones.
+        r = out[3 * k]
+        s_psi, c_psi = sincos(out[3 * k + 1])
+        s_phi, c_phi = sincos(phi)
+        b = P.bounds
+        px = clamp(px + r * c_psi * c_phi, b[0], b[1])
+        py = clamp(py + r * c_psi * s_phi, b[2], b[3])
+        pz = clamp(pz + r * s_psi, b[4], b[5])
 
 
 @kernel

@@ -16,7 +16,7 @@ from numba import prange
 
 from gpso.jit import kernel, parallel_kernel
 from gpso.planner.kernels.costs import BIG, cost_batch, solo_violation, uav_cost, work_size
-from gpso.planner.kernels.geometry import decode, decode_batch
+from gpso.planner.kernels.geometry import decode, decode_batch, formation_seed
 from gpso.planner.kernels.rng import derive_seed
 from gpso.planner.kernels.swarm import swarm_init, swarm_step, update_personal
 
@@ -43,8 +43,12 @@ def score_swarm(P, u, pos, pts, gnd, bound, cost, work):
 
 
 @kernel
-def _play(P, players, pts, gnd, warm, use_warm, straight, seed, settings, hist, out_x):
+def _play(P, players, parent, pts, gnd, warm, use_warm, straight, seed, settings, hist, out_x):
     """One Nash game; returns (iterations run, evaluations). Leaves ``pts`` at the equilibrium.
+
+    Each player's initial swarm holds its warm start (if any) and, when the players follow
+    ``parent`` (≥ 0), one particle flying the parent's path in ``pts`` shifted by the formation
+    offset (``formation_seed``); the rest are drawn uniformly.
 
     Swarm f's random stream at iteration t is keyed by (seed, t, f). Stagnation (``patience``)
     counts only iterations in which every player has a feasible best (∞, or ≥ BIG in field
@@ -82,6 +86,8 @@ def _play(P, players, pts, gnd, warm, use_warm, straight, seed, settings, hist, 
         swarm_init(pos[f], vel[f], P.lo[u], P.hi[u], derive_seed(seed, 0, f))
         if use_warm:
             pos[f, :, 0] = warm[f]
+        if parent >= 0 and n_part > 1:
+            formation_seed(P, u, parent, pts, pos[f, :, 1 if use_warm else 0])
         score_swarm(P, u, pos[f], pts, gnd, unbounded, cost, work)
         pbest[f] = pos[f]
         pcost[f] = cost
@@ -175,6 +181,7 @@ def nash_batch(
             it, ev = _play(
                 P,
                 players,
+                parent,
                 pts,
                 gnd,
                 warm[b],
