@@ -62,6 +62,14 @@ def test_baseline_from_the_same_cli(small_triangle: Path, tmp_path: Path) -> Non
     assert json.loads(out.read_text())["algorithm"] == "rigid"
 
 
+def test_the_papers_safety_model_is_one_option_away(small_triangle: Path, tmp_path: Path) -> None:
+    out = tmp_path / "paper.json"
+    r = run("plan", str(small_triangle), "--safety-mode", "paper", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    p = json.loads(out.read_text())
+    assert p["scenario"]["safety"]["mode"] == "paper" and p["certificate"]["mode"] == "paper"
+
+
 def test_invalid_scenario_names_the_field(tmp_path: Path) -> None:
     data = json.loads((REPO / "scenarios/triangle.json").read_text())
     data["uavs"][1]["leader"] = "ghost"

@@ -41,7 +41,7 @@ from gpso.planner.game import best_response
 from gpso.planner.kernels.nash import score_swarm, scratch
 from gpso.planner.kernels.trig import atan2, sincos
 from gpso.planner.problem import build_problem
-from gpso.plotting import plot_gap_histograms
+from gpso.plotting import plot_gap_histograms, plot_plan
 from gpso.scenario import Plan, SafetyMode, Scenario, SwarmSettings
 from gpso.terrain import load_height_grid
 
@@ -316,6 +316,10 @@ def bench_authors_spso(reference: Path) -> Section:
         ["program", "wall (s)", "evaluations", "ms / evaluation", "best cost", "feasible"],
     )
     sc, base = load_scenario("spso-christmas")
+    # A tiny run first compiles the kernels, which is not part of the time.
+    tiny = sc.model_copy(update={"pso": sc.pso.model_copy(update={"outer": SwarmSettings(
+        particles=4, iterations=2)})})  # fmt: skip
+    plan(tiny, "spso", 0, base_dir=base)
     p = plan(sc, "spso", 0, base_dir=base)
     m = p.metrics
     ours_ms = m.wall_s / m.evaluations * 1e3
@@ -347,11 +351,19 @@ def bench_authors_spso(reference: Path) -> Section:
 
 
 # ----------------------------------------------------------------------------- quality
-def bench_quality(trials: int, preset: str) -> Section:
-    """Feasibility over many seeds (triangle) and GPSO against the rigid body (diamonds)."""
+#: Which inputs of the quality rows are the paper's (section IV) and which are chosen here.
+TRIANGLE_INPUTS = "the paper's (IV.A); d_s, r_n, h_min, β1, β2 chosen here"
+DIAMOND_INPUTS = (
+    "starts, targets, weights the paper's (IV.B); obstacles, DEM patch, d_s chosen here"
+)
+
+
+def bench_quality(trials: int, preset: str, figure: Path) -> Section:
+    """Feasibility and final costs over many seeds (triangle; their histograms, Fig. 7, into
+    ``figure``) and GPSO against the rigid body (diamonds)."""
     s = Section(
         f"Plan quality ({preset} budget)",
-        ["check", "result", "paper", "target", "met"],
+        ["check", "result", "paper", "inputs", "target", "met"],
     )
     sc, base = load_scenario("triangle")
     sc = _in_mode(apply_preset(sc, preset), "paper").model_copy(  # type: ignore[arg-type]
@@ -363,15 +375,24 @@ def bench_quality(trials: int, preset: str) -> Section:
     need = int(np.ceil(trials * 34 / 35))
     s.rows.append([
         f"triangle feasible over {trials} seeds", f"{feasible}/{trials}", "35 trials (Fig. 7)",
-        f"≥ {need}", "yes" if feasible >= need else "no",
+        TRIANGLE_INPUTS, f"≥ {need}", "yes" if feasible >= need else "no",
     ])  # fmt: skip
+    for uav_id, stats in trial_statistics(multi).items():
+        s.rows.append([
+            f"triangle {uav_id}: final cost over the feasible seeds (Fig. 7), mean ± std "
+            "[min, max]", stats, "histograms only", TRIANGLE_INPUTS, "reported", "—",
+        ])  # fmt: skip
+    plot_plan(multi, load_height_grid(sc, base), figure)
+    s.notes.append(
+        f"Fig. 7 as a picture (the histograms in the right-hand column): `{figure.as_posix()}`."
+    )
     m0 = multi.metrics  # the first seed's plan
     s.rows.append([
         "triangle convergence iteration, leader / followers (seed 0): settled within 0.1 % of "
         "the final cost (the paper's measure); last strict improvement",
         f"{m0.leader_settled_iteration} / {m0.follower_settled_iteration}; "
         f"{m0.leader_convergence_iteration} / {m0.follower_convergence_iteration}",
-        "50 / 55", "reported", "—",
+        "50 / 55", TRIANGLE_INPUTS, "reported", "—",
     ])  # fmt: skip
     for name, paper_g, paper_r in (("diamond-s1", 4391.0, 4397.8), ("diamond-s2", 4389.1, 5228.0)):
         g = _timed_plan(name, preset, 0)
@@ -384,10 +405,17 @@ def bench_quality(trials: int, preset: str) -> Section:
         s.rows.append([
             f"{name} total length GPSO / rigid (feasible {g.feasible} / {r.feasible})",
             f"{lg:.1f} / {lr:.1f} m ({(1 - lg / lr) * 100:+.1f} %)",
-            f"{paper_g} / {paper_r} m", target, "yes" if met and g.feasible else "no",
+            f"{paper_g} / {paper_r} m", DIAMOND_INPUTS, target,
+            "yes" if met and g.feasible else "no",
         ])  # fmt: skip
         s.rows.append([f"{name} max FFI (GPSO)", f"{g.metrics.max_ffi:.3f}",
-                       "< 0.1" if name == "diamond-s1" else "0.28", "reported", "—"])  # fmt: skip
+                       "< 0.1" if name == "diamond-s1" else "0.28", DIAMOND_INPUTS, "reported",
+                       "—"])  # fmt: skip
+    s.notes.append(
+        "Inputs: 'the paper's' where section IV gives them; 'chosen here' lists what it does "
+        "not give (docs/interpretation.md), so the numbers beside the paper's are our own "
+        "experiment on similar inputs, not a reproduction of the same run."
+    )
     s.notes.append(
         "Reproduction: planned in the paper's safety model (waypoint checks, soft d_s); the "
         "default field mode is measured in its own section."
@@ -437,6 +465,22 @@ def bench_equilibrium(
         f", docs/interpretation.md). Histograms: `{figure.as_posix()}`."
     )
     return s
+
+
+def trial_statistics(multi: Plan) -> dict[str, str]:
+    """Per UAV, 'mean ± std [min, max]' of the final costs of a multi-trial plan's feasible
+    seeds (the paper's Fig. 7 shows their histograms)."""
+    feasible = [t for t in multi.trials or [] if t.feasible]
+    out = {}
+    for u in multi.uavs:
+        c = np.array([t.costs[u.id] for t in feasible])
+        out[u.id] = (
+            f"{c.mean():.2f} ± {c.std(ddof=1) if c.size > 1 else 0.0:.2f} "
+            f"[{c.min():.2f}, {c.max():.2f}] over {c.size}"
+            if c.size
+            else "no feasible seed"
+        )
+    return out
 
 
 # ----------------------------------------------------------------------------- compile
@@ -533,7 +577,9 @@ def run_benchmarks(
             10,
             out.parent / "figures" / f"equilibrium-gaps-{equilibrium_preset}.png",
         ),
-        "quality": lambda: bench_quality(quality_trials, quality_preset),
+        "quality": lambda: bench_quality(
+            quality_trials, quality_preset, out.parent / "figures" / "fig7-triangle-trials.png"
+        ),
     }
     for key in ORDER:
         if key not in only:

@@ -16,7 +16,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from gpso.catalog import ScenarioError, load_scenario
-from gpso.scenario import Plan, Scenario
+from gpso.scenario import Plan, SafetyMode, Scenario
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__)
 console = Console(stderr=True)
@@ -132,6 +132,10 @@ def plan(
     preset: Annotated[PresetOpt | None, typer.Option(help="PSO budget preset.")] = None,
     out_path: Annotated[Path | None, typer.Option("--out", help="Write plan.json here.")] = None,
     plot: Annotated[Path | None, typer.Option(help="Write a picture of the plan (PNG).")] = None,
+    safety_mode: Annotated[
+        SafetyMode | None,
+        typer.Option(help="Safety model (default: the scenario's; 'paper' reproduces the paper)."),
+    ] = None,
 ) -> None:
     """Plan a scenario, with a progress bar and a summary table."""
     from gpso.planner import OuterProgress, apply_preset
@@ -139,6 +143,8 @@ def plan(
 
     sc, base_dir = _load(scenario)
     sc = apply_preset(sc, preset)
+    if safety_mode is not None:
+        sc = sc.model_copy(update={"safety": sc.safety.model_copy(update={"mode": safety_mode})})
     if trials is not None:
         sc = sc.model_copy(update={"trials": trials})
     total = sc.trials if sc.trials > 1 else sc.pso.outer.iterations + 1
