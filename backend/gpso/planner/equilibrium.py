@@ -63,12 +63,12 @@ def refine(
     evaluations = 0
     for r in range(rounds):
         improved = False
+        key = int(stream_seed(seed, 7, r)) % 2**62
         for n in range(prob.S):
             if n == root:
                 continue
             pts, gnd = prob.decode_all(x)
             current = float(uav_cost(prob.arrays, n, pts, gnd))
-            key = int(stream_seed(seed, 7, r)) % 2**62
             best_x, best, ev = best_response(prob, n, x, GAP_SEARCH, key, starts=REFINE_STARTS)
             evaluations += ev
             if best < current - REFINE_TOLERANCE * abs(current):

@@ -65,12 +65,12 @@ def _segment_distance(cx, cy, ax, ay, bx, by):
 
 
 @kernel
-def authors_terms(P, n, cand, terms):
+def authors_terms(P, n, cand, terms, work):
     """Their J1..J4 of UAV n's candidates ``cand`` (4, K+2, N) into ``terms[1..4]`` (5, N);
-    ``terms[0]`` (formation) is 0."""
+    ``terms[0]`` (formation) is 0. ``work``: at least K+2 floats of scratch."""
     K2 = cand.shape[1]
     N = cand.shape[2]
-    z_abs = np.empty(K2)
+    z_abs = work[:K2]
     size = P.rbody[n]
     danger = P.params[0]
     zmid = 0.5 * (P.bounds[4] + P.bounds[5])

@@ -267,7 +267,7 @@ def terms_batch(P, n, cand, pts, gnd, terms, all_terms, work):
     mode, which is a constraint. ``work`` is scratch (``work_size`` floats, less the 5N of the
     terms), shared by the terms one after another."""
     if P.params[5] != 0.0:  # the authors' cost (kernels.authors)
-        authors_terms(P, n, cand, terms)
+        authors_terms(P, n, cand, terms, work)
         return
     w = P.weights[n]
     N = cand.shape[2]
