@@ -10,7 +10,12 @@ NPM ?= npm
 DIST := frontend/dist/index.html
 MODULES := frontend/node_modules/.package-lock.json
 
-.PHONY: run demo test lint typecheck bench clean clean-cache frontend frontend-test
+.PHONY: help run demo check test system-deps lint typecheck bench clean clean-cache frontend \
+	frontend-test frontend-lint
+
+## help: this list
+help:
+	@grep -E '^## ' $(MAKEFILE_LIST) | sed 's/^## /  /'
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -39,17 +44,33 @@ demo: $(STAMP)
 	mkdir -p $(OUT)
 	$(BIN)/gpso plan demo-terrain --preset quick --out $(OUT)/demo-plan.json --plot $(OUT)/demo-plan.png
 
-## test: lint, type-check, the web client's unit tests, and the whole suite (browser included)
-test: lint typecheck frontend-test $(DIST)
+## test: system packages if missing, lint, types, the web client's lint and unit tests, and the
+##       whole suite (browser, PostgreSQL, MAVSDK vehicles, Octave reference included)
+test: system-deps
+	$(MAKE) lint typecheck frontend-lint frontend-test $(DIST)
 	$(BIN)/pytest
+
+## check: the fast tier (under 90 s): lint, types, the web client's lint and the unit tests; no
+##        browser, no PostgreSQL, no servers or vehicles (pytest markers in tests/conftest.py)
+check: lint typecheck frontend-lint
+	$(BIN)/pytest -m "not integration and not browser and not postgres and not slow" -q
+
+## system-deps: install the Debian packages the suite needs (as root), or name the command
+system-deps:
+	.ci/system-deps
 
 frontend-test: $(MODULES)
 	cd frontend && $(NPM) test --silent
 
+frontend-lint: $(MODULES)
+	cd frontend && $(NPM) run --silent lint
+
+## lint: ruff (lint and format) over the Python
 lint: $(STAMP)
 	$(BIN)/ruff check backend tests
 	$(BIN)/ruff format --check backend tests
 
+## typecheck: mypy over the package and the tests
 typecheck: $(STAMP)
 	$(BIN)/mypy
 
@@ -57,9 +78,11 @@ typecheck: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/gpso bench --out docs/benchmarks.md
 
+## clean-cache: drop numba's compiled kernels (they recompile at next use)
 clean-cache:
 	find backend -name "*.nbi" -delete -o -name "*.nbc" -delete
 
+## clean: remove .venv, builds and caches
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache .mypy_cache .ruff_cache test-output frontend/dist \
 		frontend/node_modules

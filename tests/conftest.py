@@ -12,6 +12,29 @@ from gpso.scenario import PsoSettings, Scenario, SwarmSettings
 
 REPO = Path(__file__).resolve().parents[1]
 
+#: The slow tiers by where the tests live (``make check`` leaves them out; ``make test`` runs
+#: everything): ``integration`` starts servers, worker processes, the console script, MAVSDK
+#: vehicles or GNU Octave; ``browser`` drives Chromium; ``postgres`` starts a PostgreSQL
+#: cluster. A single planning test of more than ~10 s is marked ``slow`` where it stands.
+TIERS = {
+    "tests/test_cli.py": ("integration",),
+    "tests/api/test_postgres.py": ("integration", "postgres"),
+    "tests/api": ("integration",),
+    "tests/frontend": ("integration", "browser"),
+    "tests/mavlink/test_upload.py": ("integration",),
+    "tests/reference": ("integration",),
+}
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    for item in items:
+        where = Path(str(item.path)).relative_to(REPO).as_posix()
+        for prefix, marks in TIERS.items():
+            if where.startswith(prefix):
+                for mark in marks:
+                    item.add_marker(mark)
+                break
+
 
 def small_budget(scenario: Scenario, particles: int = 20, iterations: int = 20) -> Scenario:
     """The scenario with a test-sized PSO budget in both loops (about a second of work)."""

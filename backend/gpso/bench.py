@@ -213,7 +213,7 @@ def bench_paper_scale(names: list[str]) -> tuple[Section, dict[str, Plan]]:
         s.rows.append([
             name, f"{m.wall_s:.1f}", f"{TARGET_PAPER_S[name]:.0f}",
             f"{m.wall_s / TARGET_PAPER_S[name]:.2f}×", f"{m.evaluations:,}",
-            f"{m.wall_s / m.evaluations * 1e6:.3f}", str(p.feasible), f"{p.uavs[0].cost:.2f}",
+            f"{m.wall_s / m.evaluations * 1e6:.3f}", str(p.feasible), f"{p.root.cost:.2f}",
         ])  # fmt: skip
     s.notes.append(f"{os.cpu_count()} cores; seed 0.")
     return s, plans
@@ -233,10 +233,10 @@ def bench_quick_vs_paper(seeds: int, reuse: dict[str, Plan]) -> Section:
             cached = reuse.get("triangle") if preset == "paper" and seed == 0 else None
             runs.append(cached or _timed_plan("triangle", preset, seed))
         results[preset] = runs
-    paper_cost = statistics.median(p.uavs[0].cost for p in results["paper"])
+    paper_cost = statistics.median(p.root.cost for p in results["paper"])
     paper_work = statistics.median(p.metrics.evaluations for p in results["paper"])
     for preset, runs in results.items():
-        cost = statistics.median(p.uavs[0].cost for p in runs)
+        cost = statistics.median(p.root.cost for p in runs)
         work = statistics.median(p.metrics.evaluations for p in runs)
         s.rows.append([
             preset, str(len(runs)), f"{cost:.2f}", f"{work:,.0f}",
@@ -325,7 +325,7 @@ def bench_authors_spso(reference: Path) -> Section:
     ours_ms = m.wall_s / m.evaluations * 1e3
     s.rows.append([
         "gpso spso (numba, seed 0)", f"{m.wall_s:.2f}", f"{m.evaluations:,}", f"{ours_ms:.5f}",
-        f"{p.uavs[0].cost:.2f}", str(p.feasible),
+        f"{p.root.cost:.2f}", str(p.feasible),
     ])  # fmt: skip
     if not octave_available() or not (reference / "SPSO_MAIN.m").is_file():
         why = "GNU Octave is not installed" if not octave_available() else f"no {reference}"
@@ -340,7 +340,7 @@ def bench_authors_spso(reference: Path) -> Section:
     ])  # fmt: skip
     s.notes.append(
         f"Speed-up, measured in this run: {their_ms / ours_ms:,.0f}× per evaluation, "
-        f"{theirs.wall_s / m.wall_s:,.0f}× in wall time; best costs {p.uavs[0].cost:.2f} (ours) "
+        f"{theirs.wall_s / m.wall_s:,.0f}× in wall time; best costs {p.root.cost:.2f} (ours) "
         f"vs {theirs.best_cost:.2f} (theirs) on the same function (tests/reference checks it "
         "against their MyCost.m to 1e-9). Both on one core (one swarm is not split; Octave "
         "is single-threaded). Their time runs from the swarm's start to the end of its loop, "

@@ -8,7 +8,6 @@ covers the window), so a scenario that loads is one the planner can plan.
 from __future__ import annotations
 
 import json
-import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,6 +16,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from gpso.scenario import GeoTiffTerrain, Scenario
+from gpso.settings import Folders
 from gpso.terrain import DemFolders, dem_problems
 
 __all__ = [
@@ -25,11 +25,10 @@ __all__ = [
     "bundled_scenarios",
     "format_loc",
     "load_scenario",
+    "require_valid",
     "scenario_dir",
     "validate_scenario",
 ]
-
-_REPO_ROOT = Path(__file__).resolve().parents[2]
 
 
 @dataclass(frozen=True)
@@ -63,8 +62,8 @@ def format_loc(loc: tuple[Any, ...]) -> str:
 
 
 def scenario_dir() -> Path:
-    """Where bundled scenarios live ($GPSO_SCENARIO_DIR overrides the repository's)."""
-    return Path(os.environ.get("GPSO_SCENARIO_DIR", _REPO_ROOT / "scenarios"))
+    """Where bundled scenarios live (``Folders.scenario_dir``, $GPSO_SCENARIO_DIR)."""
+    return Folders().scenario_dir
 
 
 def bundled_scenarios() -> list[str]:
@@ -100,6 +99,14 @@ def validate_scenario(
     return (scenario if not problems else None), problems
 
 
+def require_valid(data: Any, base_dir: DemFolders = None, *, trusted: bool = True) -> Scenario:
+    """``validate_scenario``'s model, or a ScenarioError naming every problem."""
+    scenario, problems = validate_scenario(data, base_dir, trusted=trusted)
+    if scenario is None:
+        raise ScenarioError(problems)
+    return scenario
+
+
 def _resolve(name_or_path: str) -> Path:
     p = Path(name_or_path)
     if p.suffix == ".json" or p.is_file():
@@ -120,7 +127,4 @@ def load_scenario(name_or_path: str) -> tuple[Scenario, Path]:
         data = json.loads(path.read_text())
     except json.JSONDecodeError as e:
         raise ScenarioError([Problem("", f"{path.name} is not valid JSON: {e}")]) from None
-    scenario, problems = validate_scenario(data, path.parent)
-    if scenario is None:
-        raise ScenarioError(problems)
-    return scenario, path.parent
+    return require_valid(data, path.parent), path.parent

@@ -17,13 +17,11 @@ from rich.table import Table
 
 from gpso.catalog import ScenarioError, load_scenario
 from gpso.scenario import Plan, SafetyMode, Scenario
+from gpso.types import Algorithm, AltitudeFrame, Autopilot, Preset
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__)
 console = Console(stderr=True)
 out = Console()
-
-AlgorithmOpt = Literal["gpso", "rigid", "independent", "spso"]
-PresetOpt = Literal["paper", "quick"]
 
 
 def _load(name: str) -> tuple[Scenario, Path]:
@@ -101,10 +99,10 @@ def safety_verdict(plan: Plan) -> str:
 def _refuse_or_warn(plan: Plan, missions: list[Any], accept_risk: bool) -> None:
     """The release rule (gpso.mission.release_check): refuse with exit 2, or with
     ``--accept-risk`` go on and say what was accepted."""
-    from gpso.catalog import scenario_dir
     from gpso.mission import release_check
+    from gpso.settings import Folders
 
-    refusals = release_check(plan, missions, base_dir=scenario_dir())
+    refusals = release_check(plan, missions, base_dir=Folders().dem_folders)
     for r in refusals:
         label = "[yellow]risk accepted[/yellow]" if accept_risk else "[red]refused[/red]"
         console.print(f"{label} {r.what}: {r.message}")
@@ -126,10 +124,10 @@ AcceptRisk = Annotated[
 @app.command()
 def plan(
     scenario: Annotated[str, typer.Argument(help="Bundled scenario name or path to a JSON file.")],
-    algorithm: Annotated[AlgorithmOpt, typer.Option(help="Planner.")] = "gpso",
+    algorithm: Annotated[Algorithm, typer.Option(help="Planner.")] = "gpso",
     seed: Annotated[int | None, typer.Option(help="Seed (default: the scenario's).")] = None,
     trials: Annotated[int | None, typer.Option(help="Run this many seeds in parallel.")] = None,
-    preset: Annotated[PresetOpt | None, typer.Option(help="PSO budget preset.")] = None,
+    preset: Annotated[Preset | None, typer.Option(help="PSO budget preset.")] = None,
     out_path: Annotated[Path | None, typer.Option("--out", help="Write plan.json here.")] = None,
     plot: Annotated[Path | None, typer.Option(help="Write a picture of the plan (PNG).")] = None,
     safety_mode: Annotated[
@@ -225,17 +223,15 @@ def export(
         Literal["plan", "wpl", "zip"], typer.Option("--format", help="File format.")
     ] = "plan",
     out_dir: Annotated[Path, typer.Option("--out", help="Folder for the files.")] = Path("."),
-    autopilot: Annotated[Literal["ardupilot", "px4"], typer.Option()] = "ardupilot",
-    altitude_frame: Annotated[Literal["relative", "terrain", "amsl"], typer.Option()] = (
-        "relative"
-    ),
+    autopilot: Annotated[Autopilot, typer.Option()] = "ardupilot",
+    altitude_frame: Annotated[AltitudeFrame, typer.Option()] = ("relative"),
     accept_risk: AcceptRisk = False,
 ) -> None:
     """Write each UAV's mission: QGroundControl .plan, QGC WPL 110 text, or a zip of both.
 
     Only for a plan certified field-safe, unless --accept-risk."""
-    from gpso.catalog import scenario_dir
     from gpso.mission import MissionSettings, build_missions, to_qgc_plan, to_wpl, zip_missions
+    from gpso.settings import Folders
 
     try:
         plan = Plan.model_validate_json(plan_file.read_text())
@@ -243,7 +239,7 @@ def export(
         console.print(f"[red]error[/red] {plan_file}: {e}")
         raise typer.Exit(2) from None
     settings = MissionSettings(autopilot=autopilot, altitude_frame=altitude_frame)
-    missions = build_missions(plan, settings, base_dir=scenario_dir())
+    missions = build_missions(plan, settings, base_dir=Folders().dem_folders)
     _refuse_or_warn(plan, missions, accept_risk)
     out_dir.mkdir(parents=True, exist_ok=True)
     for m in missions:
@@ -271,7 +267,7 @@ def upload(
         list[str], typer.Option(help="UAV=CONNECTION@SYSID, e.g. leader=udpout:127.0.0.1:14551@1")
     ],
     dry_run: Annotated[bool, typer.Option(help="Print the items; send nothing.")] = False,
-    autopilot: Annotated[Literal["ardupilot", "px4"], typer.Option()] = "ardupilot",
+    autopilot: Annotated[Autopilot, typer.Option()] = "ardupilot",
     heartbeat_timeout: Annotated[float, typer.Option(help="Seconds to wait for a vehicle.")] = 5.0,
     accept_risk: AcceptRisk = False,
 ) -> None:
@@ -280,9 +276,10 @@ def upload(
     Only for a plan certified field-safe, unless --accept-risk."""
     from rich.live import Live
 
-    from gpso.catalog import scenario_dir
-    from gpso.mavlink import Timeouts, Vehicle, preflight, upload_all
+    from gpso.fleet import FleetUpload, UploadState
+    from gpso.mavlink import Timeouts, Vehicle, preflight
     from gpso.mission import MissionSettings, build_missions
+    from gpso.settings import Folders
 
     try:
         plan = Plan.model_validate_json(plan_file.read_text())
@@ -295,7 +292,9 @@ def upload(
         for p in problems:
             console.print(f"[red]refused[/red] {p}")
         raise typer.Exit(2)
-    missions = build_missions(plan, MissionSettings(autopilot=autopilot), base_dir=scenario_dir())
+    missions = build_missions(
+        plan, MissionSettings(autopilot=autopilot), base_dir=Folders().dem_folders
+    )
     _refuse_or_warn(plan, missions, accept_risk)
     if dry_run:
         for m in missions:
@@ -308,34 +307,26 @@ def upload(
                           f"{it.alt_m:.2f}")  # fmt: skip
             out.print(t)
         return
-    state = {v.uav_id: (0, len(next(m for m in missions if m.uav_id == v.uav_id).items), "…")
-             for v in vehicles}  # fmt: skip
+    labels = {"verified": "[green]verified[/green]", "failed": "[red]failed[/red]",
+              "unknown": "[yellow]unknown[/yellow]"}  # fmt: skip
 
-    def table() -> Table:
+    def table(state: UploadState) -> Table:
         t = Table(title="Upload to the fleet")
         for col in ("UAV", "items", "status"):
             t.add_column(col)
-        for uav, (sent, total, status) in state.items():
-            t.add_row(uav, f"{sent}/{total}", status)
+        for d in state.drones:
+            t.add_row(d.uav_id, f"{d.sent}/{d.total}",
+                      f"{labels.get(d.status, d.status)} {d.message}".strip())  # fmt: skip
         return t
 
-    with Live(table(), console=out, refresh_per_second=8) as live:
-
-        def progress(uav: str, sent: int, total: int) -> None:
-            state[uav] = (sent, total, "uploading")
-            live.update(table())
-
-        results = upload_all(vehicles, missions, timeouts=Timeouts(heartbeat_s=heartbeat_timeout),
-                             progress=progress)  # fmt: skip
-        for r in results:
-            label = {"verified": "[green]verified[/green]", "failed": "[red]failed[/red]",
-                     "unknown": "[yellow]unknown[/yellow]"}[r.status]  # fmt: skip
-            state[r.uav_id] = (r.sent, r.total, f"{label} {r.message}".strip())
-        live.update(table())
-    for r in results:
-        for w in r.warnings:
+    upload = FleetUpload(plan_file.name, vehicles, missions, [])
+    with Live(table(upload.state), console=out, refresh_per_second=8) as live:
+        upload.on_change = lambda state: live.update(table(state))
+        final = upload.run(Timeouts(heartbeat_s=heartbeat_timeout))
+    for d in final.drones:
+        for w in d.warnings:
             console.print(f"[yellow]warning[/yellow] {w}")
-    if any(r.status != "verified" for r in results):
+    if any(d.status != "verified" for d in final.drones):
         raise typer.Exit(1)
 
 
@@ -361,11 +352,11 @@ def bench(
     quality_trials: Annotated[
         int, typer.Option(help="Triangle seeds in the quality check and the equilibrium section.")
     ] = 35,
-    quality_preset: Annotated[PresetOpt, typer.Option(help="Budget of the quality check.")] = (
+    quality_preset: Annotated[Preset, typer.Option(help="Budget of the quality check.")] = (
         "paper"
     ),
     equilibrium_preset: Annotated[
-        PresetOpt, typer.Option(help="Budget of the equilibrium section (10 seeds per diamond).")
+        Preset, typer.Option(help="Budget of the equilibrium section (10 seeds per diamond).")
     ] = "quick",
 ) -> None:
     """Run the benchmarks (paper-scale by default: long) and write the report."""

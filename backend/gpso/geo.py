@@ -12,7 +12,6 @@ launch point), which on flat ground is the AGL height itself.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -21,11 +20,11 @@ from pyproj import Transformer
 
 from gpso.scenario import GeoTiffTerrain, Plan, Scenario
 from gpso.terrain import DemFolders, resolve_dem
+from gpso.types import AltitudeFrame
 
-__all__ = ["AltitudeFrame", "LocalFrame", "altitudes", "local_frame", "plan_to_geo"]
+__all__ = ["LocalFrame", "altitudes", "local_frame", "plan_to_geo"]
 
 Array = npt.NDArray[np.float64]
-AltitudeFrame = Literal["relative", "terrain", "amsl"]
 
 
 @dataclass(frozen=True)

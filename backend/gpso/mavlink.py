@@ -27,16 +27,19 @@ import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Protocol
 
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
 
 from gpso.mission import Mission, MissionItem
 from gpso.scenario import Plan
+from gpso.types import UploadOutcome
 
 __all__ = [
     "HeartbeatTimeout",
+    "Link",
+    "MavlinkLink",
     "MissionUploadError",
     "ProtocolTimeout",
     "Rejected",
@@ -93,16 +96,13 @@ class Vehicle:
         return cls(uav_id, conn, int(sysid))
 
 
-Status = Literal["verified", "failed", "unknown"]
-
-
 @dataclass
 class UploadResult:
     """How one vehicle's upload ended: ``verified``, ``failed`` (nothing accepted) or
     ``unknown`` (it failed after the vehicle had accepted part of the mission)."""
 
     uav_id: str
-    status: Status
+    status: UploadOutcome
     sent: int
     total: int
     message: str = ""
@@ -130,7 +130,22 @@ def _nack_name(code: int) -> str:
     return _NACK.get(code, f"code {code}")
 
 
-class _Link:
+class Link(Protocol):
+    """What the upload needs from a connection to one vehicle: send a message by its pymavlink
+    name (``"mission_count"`` → ``mav.mission_count_send``), receive the next message of some
+    types from that vehicle (None after the timeout), close. ``MavlinkLink`` in production; the
+    unit tests script a vehicle behind it."""
+
+    vehicle: Vehicle
+
+    def send(self, name: str, *args: Any) -> None: ...
+
+    def recv(self, types: list[str], timeout: float) -> Any: ...
+
+    def close(self) -> None: ...
+
+
+class MavlinkLink:
     """One pymavlink connection with our heartbeat running beside it."""
 
     def __init__(self, vehicle: Vehicle) -> None:
@@ -180,7 +195,7 @@ def _to_msg_fields(item: MissionItem) -> tuple[Any, ...]:
 
 
 def _send_items(
-    link: _Link, items: list[MissionItem], t: Timeouts, progress: Callable[[int, int], None]
+    link: Link, items: list[MissionItem], t: Timeouts, progress: Callable[[int, int], None]
 ) -> int:
     v = link.vehicle
     n = len(items)
@@ -216,7 +231,7 @@ def _send_items(
         progress(len(sent), n)
 
 
-def _read_back(link: _Link, t: Timeouts) -> list[Any]:
+def _read_back(link: Link, t: Timeouts) -> list[Any]:
     v = link.vehicle
     count = None
     for _ in range(t.retries + 1):
@@ -267,8 +282,10 @@ def upload_mission(
     clear: bool = True,
     timeouts: Timeouts | None = None,
     progress: Callable[[int, int], None] | None = None,
+    connect: Callable[[Vehicle], Link] = MavlinkLink,
 ) -> UploadResult:
-    """Upload one mission and verify it by reading it back; never raises, never hangs."""
+    """Upload one mission over ``connect(vehicle)`` and verify it by reading it back; never
+    raises, never hangs."""
     t = timeouts or Timeouts()
     report = progress or (lambda _sent, _total: None)
     total, sent = len(mission.items), 0
@@ -279,7 +296,7 @@ def upload_mission(
         report(done, n)
 
     try:
-        link = _Link(vehicle)
+        link = connect(vehicle)
     except Exception as e:  # a bad connection string, a missing serial port
         reason = f"cannot open {vehicle.connection}: {e}"
         return UploadResult(vehicle.uav_id, "failed", 0, total, reason)
@@ -297,7 +314,7 @@ def upload_mission(
         _compare(mission.items, _read_back(link, t))
         return UploadResult(vehicle.uav_id, "verified", sent, total, "", mission.warnings)
     except MissionUploadError as e:
-        status: Status = "unknown" if e.partial else "failed"
+        status: UploadOutcome = "unknown" if e.partial else "failed"
         message = str(e) + (" (vehicle mission state unknown)" if e.partial else "")
         return UploadResult(vehicle.uav_id, status, sent, total, message, mission.warnings)
     finally:
@@ -337,6 +354,7 @@ def upload_all(
     clear: bool = True,
     timeouts: Timeouts | None = None,
     progress: Callable[[str, int, int], None] | None = None,
+    connect: Callable[[Vehicle], Link] = MavlinkLink,
 ) -> list[UploadResult]:
     """Upload every UAV's mission to its vehicle, all at once; results in vehicle order."""
     by_id = {m.uav_id: m for m in missions}
@@ -344,7 +362,8 @@ def upload_all(
 
     def one(v: Vehicle) -> UploadResult:
         return upload_mission(v, by_id[v.uav_id], clear=clear, timeouts=timeouts,
-                              progress=lambda s, n: report(v.uav_id, s, n))  # fmt: skip
+                              progress=lambda s, n: report(v.uav_id, s, n),
+                              connect=connect)  # fmt: skip
 
     with ThreadPoolExecutor(max(1, len(vehicles))) as pool:
         return list(pool.map(one, vehicles))

@@ -30,6 +30,7 @@ from gpso.safety import MAX_SPEED_MPS, MIN_SPEED_MPS, TimedPaths, leg_commands
 from gpso.safety.release import Refusal, mission_commands, release_problems
 from gpso.scenario import Plan
 from gpso.terrain import DemFolders, load_height_grid
+from gpso.types import AltitudeFrame, Autopilot
 
 __all__ = [
     "Mission",
@@ -59,8 +60,8 @@ _FIRMWARE = {"ardupilot": mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, "px4": mavlink.MA
 class MissionSettings(BaseModel):
     """How plans become missions; the defaults suit ArduCopter as in the paper's experiment."""
 
-    autopilot: Literal["ardupilot", "px4"] = "ardupilot"
-    altitude_frame: Literal["relative", "terrain", "amsl"] = Field(
+    autopilot: Autopilot = "ardupilot"
+    altitude_frame: AltitudeFrame = Field(
         "relative", description="relative: above the UAV's start; terrain: AGL; amsl."
     )
     takeoff: bool = True

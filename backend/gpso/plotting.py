@@ -131,12 +131,13 @@ def _trial_histograms(plan: Plan, ax_leader: Axes, ax_followers: Axes, colors: l
     """Fig. 7: the final costs of every trial, the leader's and the followers'."""
     trials = plan.trials or []
     feasible = [t for t in trials if t.feasible]
-    leader = plan.uavs[0].id
+    leader = plan.root.id
     ax_leader.hist([t.costs[leader] for t in feasible], bins=15, color=colors[0])
     ax_leader.set(xlabel="final cost", ylabel="trials",
                   title=f"{leader}: final cost over {len(trials)} trials "
                   f"({len(feasible)} feasible)")  # fmt: skip
-    for n, u in enumerate(plan.uavs[1:], start=1):
+    followers = [u for u in plan.uavs if u.id != leader]
+    for n, u in enumerate(followers, start=1):
         ax_followers.hist([t.costs[u.id] for t in feasible], bins=15, alpha=0.6,
                           color=colors[n % 10], label=u.id)  # fmt: skip
     ax_followers.set(xlabel="final cost", ylabel="trials", title="Followers' final costs")

@@ -1,6 +1,7 @@
-"""The service's configuration: one pydantic-settings object, read from ``GPSO_*`` variables.
-
-Nothing else in the package reads ``os.environ`` for the service.
+"""The configuration, read from ``GPSO_*`` variables: ``Folders`` (where DEMs, scenarios, the
+web client and the data live; the CLI and the planner use it too) and ``Settings`` (the
+service's options on top). Nothing else in the package reads ``os.environ`` or builds a folder
+from its own location.
 """
 
 from __future__ import annotations
@@ -11,21 +12,49 @@ from pathlib import Path
 from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-__all__ = ["Settings"]
+__all__ = ["Folders", "Settings"]
 
 _LOOPBACK = {"127.0.0.1", "localhost", "::1"}
-#: The web client's build (``make frontend`` writes it), beside the package in a source checkout.
-_FRONTEND_DIST = Path(__file__).resolve().parents[2] / "frontend" / "dist"
+#: The source checkout the package runs from (an installed wheel sets the folders instead, as
+#: the Dockerfile does).
+_CHECKOUT = Path(__file__).resolve().parents[2]
 
 
-class Settings(BaseSettings):
-    """``gpso serve`` options; every field can be set as ``GPSO_<NAME>``."""
+class Folders(BaseSettings):
+    """Where things are; every field can be set as ``GPSO_<NAME>``."""
 
     model_config = SettingsConfigDict(env_prefix="GPSO_", extra="ignore")
 
+    data_dir: Path = Field(Path("data"), description="The job store and the uploaded DEMs.")
+    dem_dir: Path = Field(
+        _CHECKOUT.parent / "shared" / "dem",
+        description="Read-only DEMs named by file name (the Christmas Island DEM); default: "
+        "../shared/dem beside the checkout.",
+    )
+    scenario_dir: Path = Field(
+        _CHECKOUT / "scenarios", description="The bundled scenarios and their DEMs."
+    )
+    frontend_dir: Path = Field(
+        _CHECKOUT / "frontend" / "dist", description="The built web client served at /."
+    )
+
+    @property
+    def dem_store(self) -> Path:
+        """Uploaded DEMs, stored by content hash."""
+        return self.data_dir / "dems"
+
+    @property
+    def dem_folders(self) -> list[Path]:
+        """Where a DEM named by a scenario is looked up, in order: the read-only DEM folder,
+        the upload store, the bundled scenarios' folder."""
+        return [self.dem_dir, self.dem_store, self.scenario_dir]
+
+
+class Settings(Folders):
+    """``gpso serve`` options; every field can be set as ``GPSO_<NAME>``."""
+
     host: str = "127.0.0.1"
     port: int = Field(8000, ge=0, le=65535)
-    data_dir: Path = Path("data")
     database_url: str | None = Field(
         None, description="Any SQLAlchemy URL; default: a SQLite file in the data dir."
     )
@@ -52,7 +81,6 @@ class Settings(BaseSettings):
         description="Port of the 3-D view (a viser server on the same host); 0: any free port; "
         "-1: no 3-D view.",
     )
-    frontend_dir: Path = Field(_FRONTEND_DIST, description="The built web client served at /.")
 
     @model_validator(mode="after")
     def _token_off_loopback(self) -> Settings:
@@ -62,11 +90,6 @@ class Settings(BaseSettings):
                 "GPSO_API_TOKEN (every mutating request must then carry it)"
             )
         return self
-
-    @property
-    def dem_dir(self) -> Path:
-        """Uploaded DEMs, stored by content hash."""
-        return self.data_dir / "dems"
 
     @property
     def db_url(self) -> str:

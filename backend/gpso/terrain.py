@@ -12,7 +12,6 @@ masked and, like negative elevations (sea), set to 0 m, as the authors' SPSO cod
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,6 +25,7 @@ from rasterio.windows import Window
 
 from gpso.jit import kernel
 from gpso.scenario import FlatTerrain, GeoTiffTerrain, MapWindow
+from gpso.settings import Folders
 
 __all__ = [
     "DemFolders",
@@ -43,7 +43,6 @@ __all__ = [
 
 #: Cells of margin read around the window so that bilinear sampling at its edge is exact.
 MARGIN_CELLS = 2
-_REPO_ROOT = Path(__file__).resolve().parents[2]
 
 
 #: Extra folders where DEM file names are looked up (a scenario's folder, the DEM store).
@@ -122,12 +121,10 @@ def _sample_many(heights, x0, y0, dx, dy, xs, ys, out):  # type: ignore[no-untyp
 
 
 def dem_search_path(base_dir: DemFolders = None) -> list[Path]:
-    """Folders searched for a DEM given by file name, in order: $GPSO_DEM_DIR, ../shared/dem
-    beside the repository, then ``base_dir`` (one folder or several)."""
-    folders = []
-    if env := os.environ.get("GPSO_DEM_DIR"):
-        folders.append(Path(env))
-    folders.append(_REPO_ROOT.parent / "shared" / "dem")
+    """Folders searched for a DEM given by file name, in order: the read-only DEM folder
+    (``Folders.dem_dir``: $GPSO_DEM_DIR, default ../shared/dem), then ``base_dir`` (one folder
+    or several)."""
+    folders = [Folders().dem_dir]
     if isinstance(base_dir, Path):
         folders.append(base_dir)
     elif base_dir is not None:
@@ -145,8 +142,8 @@ def resolve_dem(path: str, base_dir: DemFolders = None) -> Path:
     for folder in dem_search_path(base_dir):
         if (folder / p).is_file():
             return folder / p
-    searched = ", ".join(str(f) for f in dem_search_path(base_dir))
-    raise TerrainError(("terrain", "path"), f"DEM {path!r} not found (searched {searched})")
+    # The folders are the server's business: a client is told the name only.
+    raise TerrainError(("terrain", "path"), f"no DEM named {path!r} in the DEM folders")
 
 
 def _window_in_dem(
@@ -206,8 +203,9 @@ def dem_problems(scenario: Sited, base_dir: DemFolders = None) -> list[tuple[tup
             dl, db, dr, dt = _pixel_bounds(ds, terrain)
     except TerrainError as e:
         return [(e.loc, e.message)]
-    except RasterioIOError as e:
-        return [(("terrain", "path"), f"cannot read DEM: {e}")]
+    except RasterioIOError as e:  # GDAL's text names the file by its full path: not for clients
+        reason = str(e).replace(str(path), path.name)
+        return [(("terrain", "path"), f"cannot read DEM {terrain.path!r}: {reason}")]
     if left < dl or bottom < db or right > dr or top > dt:
         return [
             (

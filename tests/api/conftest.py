@@ -44,7 +44,7 @@ def wait_for(client: httpx.Client, job_id: str, timeout: float = 180.0) -> dict[
     while time.monotonic() < deadline:
         job = client.get(f"/api/jobs/{job_id}").json()
         if job["status"] in ("done", "failed", "cancelled"):
-            return job  # type: ignore[no-any-return]
+            return job
         time.sleep(0.1)
     raise AssertionError(f"job {job_id} did not finish in {timeout} s")
 

@@ -25,7 +25,9 @@ def _upload(client: TestClient, path: Path, name: str | None = None) -> object:
 
 
 def _store_files(settings: Settings) -> list[str]:
-    return sorted(p.name for p in settings.dem_dir.glob("*")) if settings.dem_dir.exists() else []
+    return (
+        sorted(p.name for p in settings.dem_store.glob("*")) if settings.dem_store.exists() else []
+    )
 
 
 def _raster(path: Path, data: np.ndarray, crs: str, nodata: float | None = -9999.0) -> Path:
@@ -139,7 +141,8 @@ def test_rest_client_flow_on_the_christmas_island_dem(client: TestClient) -> Non
     ).json()
     plans = {}
     for algorithm, job in comparison["jobs"].items():
-        assert wait_for(client, job["id"])["status"] == "done"
+        final = wait_for(client, job["id"])
+        assert final["status"] == "done", final["error"]
         plans[algorithm] = client.get(f"/api/jobs/{job['id']}/plan").json()
     assert set(plans) == {"gpso", "rigid"}
     for p in plans.values():

@@ -4,6 +4,7 @@ every response matches its documented schema."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any, cast
 
 import schemathesis
 from hypothesis import HealthCheck, given, settings
@@ -17,7 +18,7 @@ def test_api_conforms_to_its_schema(tmp_path: Path) -> None:
     try:
         schema = schemathesis.openapi.from_url(f"{server.url}/openapi.json")
         failures: list[str] = []
-        operations = [r.ok() for r in schema.get_all_operations()]
+        operations = [cast(Any, r).ok() for r in schema.get_all_operations()]
         assert len(operations) >= 15
         for op in operations:
 

@@ -7,9 +7,12 @@ import time
 import zipfile
 from itertools import pairwise
 from pathlib import Path
+from typing import Any
 
 from fastapi.testclient import TestClient
 
+from gpso.api import create_app
+from gpso.settings import Settings
 from tests.api.conftest import small_triangle, wait_for
 from tests.mavlink.peers import Peer, free_udp_port
 
@@ -34,11 +37,11 @@ def test_mission_files(client: TestClient) -> None:
     assert r.status_code == 422 and "give uav=" in r.json()["message"]
 
 
-def _wait_upload(client: TestClient, upload_id: str) -> dict[str, object]:
+def _wait_upload(client: TestClient, upload_id: str) -> dict[str, Any]:
     for _ in range(300):
         state = client.get(f"/api/uploads/{upload_id}").json()
         if state["done"]:
-            return state  # type: ignore[no-any-return]
+            return state
         time.sleep(0.1)
     raise AssertionError("upload did not finish")
 
@@ -55,16 +58,16 @@ def test_fleet_upload_three_successes_then_one_drone_down(
                         json={"vehicles": vehicles, "heartbeat_timeout_s": 3})  # fmt: skip
         assert r.status_code == 202, r.text
         state = _wait_upload(client, r.json()["id"])
-        assert [d["status"] for d in state["drones"]] == ["verified"] * 3  # type: ignore[index]
-        assert all(d["sent"] == d["total"] == 25 for d in state["drones"])  # type: ignore[union-attr]
+        assert [d["status"] for d in state["drones"]] == ["verified"] * 3
+        assert all(d["sent"] == d["total"] == 25 for d in state["drones"])
         peers[2].stop()
         vehicles[2]["connection"] = f"udpout:127.0.0.1:{free_udp_port()}"
         state = _wait_upload(client, client.post(
             f"/api/jobs/{job_id}/fleet-upload",
             json={"vehicles": vehicles, "heartbeat_timeout_s": 2}).json()["id"])  # fmt: skip
-        statuses = [d["status"] for d in state["drones"]]  # type: ignore[index]
+        statuses = [d["status"] for d in state["drones"]]
         assert statuses == ["verified", "verified", "failed"]
-        assert "no heartbeat" in state["drones"][2]["message"]  # type: ignore[index]
+        assert "no heartbeat" in state["drones"][2]["message"]
     finally:
         for p in peers[:2]:
             p.stop()
@@ -108,7 +111,7 @@ def test_a_plan_not_certified_field_safe_is_refused_unless_the_risk_is_accepted(
         assert r.status_code == 202, r.text
         assert r.json()["warnings"] and r.json()["warnings"][0].startswith("risk accepted")
         state = _wait_upload(client, r.json()["id"])
-        assert [d["status"] for d in state["drones"]] == ["verified"] * 3  # type: ignore[index]
+        assert [d["status"] for d in state["drones"]] == ["verified"] * 3
     finally:
         for p in peers:
             p.stop()
@@ -151,3 +154,22 @@ def test_altitude_profiles_follow_the_paths_over_the_terrain(client: TestClient)
             and p["altitude_m"][-1] == u["waypoints"][-1][2]
         )
     assert client.get("/api/jobs/nope/profile").status_code == 404
+
+
+def test_an_upload_interrupted_by_a_restart_is_still_listed(settings: Settings) -> None:
+    """The server stops while a vehicle has not answered yet: after the restart the upload is
+    still there, done, with that drone ``interrupted`` (what it holds is unknown)."""
+    silent = {"vehicles": [{"uav_id": u, "connection": f"udpout:127.0.0.1:{free_udp_port()}",
+                            "system_id": n} for n, u in enumerate(("leader", "f1", "f2"), 1)],
+              "heartbeat_timeout_s": 60}  # fmt: skip
+    with TestClient(create_app(settings)) as client:
+        job_id = _done_job(client)
+        r = client.post(f"/api/jobs/{job_id}/fleet-upload", json=silent)
+        assert r.status_code == 202, r.text
+        upload_id = r.json()["id"]
+        assert client.get(f"/api/uploads/{upload_id}").json()["done"] is False
+    with TestClient(create_app(settings)) as client:
+        state = client.get(f"/api/uploads/{upload_id}").json()
+    assert state["done"] is True and state["job_id"] == job_id
+    assert [d["status"] for d in state["drones"]] == ["interrupted"] * 3
+    assert "what the vehicle holds is unknown" in state["drones"][0]["message"]

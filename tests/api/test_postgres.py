@@ -15,9 +15,12 @@ import pytest
 from fastapi.testclient import TestClient
 
 from gpso.api import create_app
+from gpso.catalog import load_scenario
+from gpso.jobs.store import JobRow, Store
 from gpso.scenario import Plan
 from gpso.settings import Settings
 from tests.api.conftest import small_triangle, wait_for
+from tests.jobs.test_service import assert_fifo_and_exact_limit
 
 
 def _pg_bin(name: str) -> str | None:
@@ -74,3 +77,14 @@ def test_jobs_on_postgresql(postgres_url: str, tmp_path: Path) -> None:
         victim = client.post("/api/jobs", json={"scenario": slow}).json()
         client.post(f"/api/jobs/{victim['id']}/cancel")
         assert wait_for(client, victim["id"])["status"] == "cancelled"
+
+
+def test_concurrent_submissions_on_postgresql(postgres_url: str) -> None:
+    """The queue lock is the queue row FOR UPDATE here: the limit and FIFO hold as on SQLite."""
+    store = Store(postgres_url)
+    try:
+        with store.session() as s:  # the module's other test left its jobs
+            s.query(JobRow).delete()
+        assert_fifo_and_exact_limit(store, load_scenario("triangle")[0])
+    finally:
+        store.dispose()

@@ -36,7 +36,7 @@ class Peer:
     def vehicle(self, uav_id: str) -> Vehicle:
         return Vehicle(uav_id, f"udpout:127.0.0.1:{self.port}", self.sysid)
 
-    def received(self, at_least: int = 0, timeout_s: float = 5.0) -> list[dict[str, Any]]:
+    def received(self, at_least: int = 0, timeout_s: float = 5.0) -> list[list[dict[str, Any]]]:
         """The missions received so far, waiting up to ``timeout_s`` for ``at_least`` of them:
         MAVSDK reports a mission to its subscriber a moment after the protocol completes."""
         deadline = time.monotonic() + timeout_s

@@ -1,5 +1,5 @@
-"""Uploads through gpso.mavlink to real vehicle-side peers (MAVSDK's mission server) on loopback,
-and the protocol's error paths with a scripted link."""
+"""Uploads through gpso.mavlink to real vehicle-side peers (MAVSDK's mission server) on loopback;
+the protocol's error paths are in test_protocol.py."""
 
 from __future__ import annotations
 
@@ -14,14 +14,7 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
 from gpso.catalog import load_scenario
-from gpso.mavlink import (
-    Rejected,
-    Timeouts,
-    Vehicle,
-    _send_items,
-    preflight,
-    upload_all,
-)
+from gpso.mavlink import Timeouts, Vehicle, preflight, upload_all
 from gpso.mission import Mission, build_missions
 from gpso.planner import plan
 from gpso.safety import leg_commands
@@ -106,47 +99,6 @@ def test_vehicle_killed_mid_upload_reports_an_unknown_state(
     assert results[0].status == "verified" and results[2].status == "verified"
     assert results[1].status == "unknown"
     assert "vehicle mission state unknown" in results[1].message
-
-
-class _ScriptedLink:
-    """A link that answers from a script: for the protocol's NACK and retry paths."""
-
-    def __init__(self, replies: list[Any]) -> None:
-        self.vehicle = Vehicle("x", "scripted", 1)
-        self.replies, self.sent = replies, []
-
-    def send(self, name: str, *args: Any) -> None:
-        self.sent.append(name)
-
-    def recv(self, types: list[str], timeout: float) -> Any:
-        return self.replies.pop(0) if self.replies else None
-
-
-class _Msg:
-    def __init__(self, kind: str, **fields: Any) -> None:
-        self.kind, self.__dict__ = kind, {**fields, "kind": kind}
-
-    def get_type(self) -> str:
-        return self.kind
-
-
-def test_a_nack_is_reported_by_name(triangle_plan: Plan) -> None:
-    mission = build_missions(triangle_plan)[0]
-    link = _ScriptedLink([_Msg("MISSION_REQUEST_INT", seq=0),
-                          _Msg("MISSION_ACK", type=mavlink.MAV_MISSION_NO_SPACE)])  # fmt: skip
-    with pytest.raises(Rejected, match="vehicle rejected the mission: no space") as info:
-        _send_items(link, mission.items, FAST, lambda s, n: None)  # type: ignore[arg-type]
-    assert info.value.partial  # item 0 had been accepted
-
-
-def test_a_lost_count_is_sent_again(triangle_plan: Plan) -> None:
-    mission = build_missions(triangle_plan)[0]
-    n = len(mission.items)
-    script = [None, *[_Msg("MISSION_REQUEST_INT", seq=i) for i in range(n)],
-              _Msg("MISSION_ACK", type=mavlink.MAV_MISSION_ACCEPTED)]  # fmt: skip
-    link = _ScriptedLink(script)
-    assert _send_items(link, mission.items, FAST, lambda s, k: None) == n  # type: ignore[arg-type]
-    assert link.sent[:2] == ["mission_count", "mission_count"]
 
 
 def test_preflight_refuses_what_must_not_fly(triangle_plan: Plan) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -32,7 +33,7 @@ def problem(scenario: Scenario, grid: HeightGrid | None = None) -> Problem:
     return build_problem(scenario, grid or load_height_grid(scenario))
 
 
-def paths(*uavs: list[tuple[float, float, float]]) -> tuple[np.ndarray, np.ndarray]:
+def paths(*uavs: Sequence[tuple[float, float, float]]) -> tuple[np.ndarray, np.ndarray]:
     """pts (S, K+2, 3) from per-UAV point lists, on flat ground at 0 m."""
     pts = np.array(uavs, dtype=np.float64)
     return pts, np.zeros(pts.shape[:2])

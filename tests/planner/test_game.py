@@ -90,6 +90,7 @@ def test_progress_after_every_outer_iteration_and_costs_never_rise(triangle: Sce
 def test_cancel_keeps_the_partial_history(triangle: Scenario) -> None:
     with pytest.raises(Cancelled) as info:
         solve_game(problem(triangle), SMALL, SMALL, seed=1, progress=lambda e: e.iteration < 3)
+    assert info.value.partial is not None
     assert len(info.value.partial.leader_history) == 4
     assert info.value.partial.x.shape == (3, 30)
 

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from gpso.catalog import load_scenario
-from gpso.planner import apply_preset, plan
+from gpso.planner import OuterProgress, apply_preset, plan
 from gpso.planner.baselines import formation_offsets
 from gpso.scenario import Plan, Scenario
 from tests.conftest import needs_dem, small_budget
@@ -95,6 +96,7 @@ def test_quick_preset_plans_the_triangle_feasibly(seed: int) -> None:
 
 
 @needs_dem
+@pytest.mark.slow
 def test_diamond_s2_gpso_squeezes_through_where_the_rigid_body_goes_around() -> None:
     # Field mode (d_s = 5 m hard) on the quick budget; three seeds, as an operator would run
     # trials (the quick budget's outer swarm can settle on the way round: seed 0 does).
@@ -105,3 +107,32 @@ def test_diamond_s2_gpso_squeezes_through_where_the_rigid_body_goes_around() -> 
     best = min(t.total_length_m for t in g.trials or [] if t.feasible)
     assert best < 0.9 * r.metrics.total_length_m
     assert best < 1.06 * 4 * 1060.66  # within 6 % of the four straight lines
+
+
+def test_the_root_uav_listed_last_works_everywhere(triangle: Scenario, tmp_path: Path) -> None:
+    """The model lets the root UAV sit anywhere in the list: with the leader listed last the
+    plan, its trials, its root and its picture all treat it as the leader."""
+    from gpso.plotting import plot_plan
+    from gpso.terrain import load_height_grid
+
+    reordered = triangle.model_copy(update={"uavs": [*triangle.uavs[1:], triangle.uavs[0]],
+                                            "trials": 3})  # fmt: skip
+    events: list[OuterProgress] = []
+
+    def record(e: OuterProgress) -> bool:
+        events.append(e)
+        return True
+
+    p = plan(reordered, "gpso", seed=0, progress=record)
+    assert [u.id for u in p.uavs] == ["f1", "f2", "leader"]
+    assert p.root.id == "leader" and p.root.role == "leader" and p.root.leader is None
+    assert {u.leader for u in p.uavs if u.id != "leader"} == {"leader"}
+    assert p.trials is not None and len(p.trials) == 3
+    # trial progress reports the leader's cost, not the first-listed UAV's
+    costs = {t.seed: t.costs["leader"] for t in p.trials}
+    assert [e.leader_cost for e in events] and all(e.leader_cost in costs.values() for e in events)
+    # followers follow the leader's path with their offsets, as with the leader first
+    first = plan(triangle.model_copy(update={"trials": 1}), "gpso", seed=0)
+    assert p.feasible == first.feasible
+    out = plot_plan(p, load_height_grid(reordered), tmp_path / "plan.png")
+    assert out.stat().st_size > 10_000

@@ -82,13 +82,18 @@ def fit_atan_coefficients(terms: int = 10, nodes: int = 300) -> list[float]:
                 n += 1
             return total
 
-        rows, rhs = [], []
+        rows: list[list[Decimal]] = []
+        rhs: list[Decimal] = []
         for k in range(nodes):
             t = top * (Decimal(math.cos(math.pi * (k + 0.5) / nodes)) + 1) / 2
             rows.append([t**3 * (t * t) ** j for j in range(terms)])
             rhs.append(atan(t) - t)
-        a = [[sum(r[i] * r[j] for r in rows) for j in range(terms)] for i in range(terms)]
-        b = [sum(r[i] * y for r, y in zip(rows, rhs, strict=True)) for i in range(terms)]
+        a: list[list[Decimal]] = [
+            [sum((r[i] * r[j] for r in rows), Decimal(0)) for j in range(terms)]
+            for i in range(terms)
+        ]
+        b: list[Decimal] = [sum((r[i] * y for r, y in zip(rows, rhs, strict=True)), Decimal(0))
+                            for i in range(terms)]  # fmt: skip
         for i in range(terms):  # Gaussian elimination with partial pivoting
             p = max(range(i, terms), key=lambda r: abs(a[r][i]))
             a[i], a[p], b[i], b[p] = a[p], a[i], b[p], b[i]
@@ -98,7 +103,8 @@ def fit_atan_coefficients(terms: int = 10, nodes: int = 300) -> list[float]:
                 b[r] -= f * b[i]
         x = [Decimal(0)] * terms
         for i in reversed(range(terms)):
-            x[i] = (b[i] - sum(a[i][j] * x[j] for j in range(i + 1, terms))) / a[i][i]
+            tail = sum((a[i][j] * x[j] for j in range(i + 1, terms)), Decimal(0))
+            x[i] = (b[i] - tail) / a[i][i]
         return [float(v) for v in x]
 
 

@@ -57,11 +57,14 @@ def random_paths(rng: np.random.Generator, sc: Scenario, around: np.ndarray) -> 
     w, band = sc.window, sc.altitude
     n = around.shape[0]
     rows = []
+    x: np.ndarray
+    y: np.ndarray
+    z: np.ndarray
     for i in range(PATHS):
         if i % 5 == 0:
-            x = rng.uniform(w.x_min_m, w.x_max_m, n)
-            y = rng.uniform(w.y_min_m, w.y_max_m, n)
-            z = rng.uniform(band.h_min_m, band.h_max_m, n)
+            x = rng.uniform(w.x_min_m, w.x_max_m, size=(n,))
+            y = rng.uniform(w.y_min_m, w.y_max_m, size=(n,))
+            z = rng.uniform(band.h_min_m, band.h_max_m, size=(n,))
         else:
             x = around[:, 0] + rng.normal(0, 4, n)
             y = around[:, 1] + rng.normal(0, 4, n)

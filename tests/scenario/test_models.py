@@ -108,12 +108,16 @@ def test_window_not_covered_by_dem() -> None:
     assert "the DEM covers" in problems[0].message
 
 
-def test_missing_dem_names_the_path() -> None:
+def test_missing_dem_names_the_file_never_a_server_folder() -> None:
     d = json.loads((REPO / "scenarios" / "demo-terrain.json").read_text())
     d["terrain"]["path"] = "nowhere.tif"
     _, problems = validate_scenario(d, REPO / "scenarios")
     assert problems[0].loc == "terrain.path"
-    assert "'nowhere.tif' not found" in problems[0].message
+    assert problems[0].message == "no DEM named 'nowhere.tif' in the DEM folders"
+    # a file GDAL cannot read is named by its name, not by where the server keeps it
+    d["terrain"]["path"] = "triangle.json"
+    _, problems = validate_scenario(d, REPO / "scenarios")
+    assert "triangle.json" in problems[0].message and str(REPO) not in problems[0].message
 
 
 def test_json_schema_has_every_field() -> None:

@@ -13,9 +13,10 @@ from fastapi.staticfiles import StaticFiles
 from gpso import __version__
 from gpso.api.errors import install_error_handlers, problems_response
 from gpso.api.routes import comparisons, dems, jobs, meta, missions, scenarios, viz
-from gpso.api.routes.scenarios import dem_folders
 from gpso.catalog import bundled_scenarios, load_scenario
+from gpso.fleet import Uploads
 from gpso.jobs.runner import DaskRunner, LocalRunner, Runner
+from gpso.jobs.service import Jobs
 from gpso.jobs.store import ScenarioRow, Store
 from gpso.settings import Settings
 
@@ -36,7 +37,7 @@ def _seed_demos(store: Store) -> None:
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
-    """The app, its store and its runner (started and stopped with the app)."""
+    """The app, its store, its services and its runner (started and stopped with the app)."""
     settings = settings or Settings()
 
     @asynccontextmanager
@@ -45,18 +46,21 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         store = Store(settings.db_url)
         if settings.seed_demos:
             _seed_demos(store)
+        jobs = Jobs(store, dem_folders=settings.dem_folders, queue_limit=settings.queue_limit)
+        uploads = Uploads(store)
+        uploads.recover()
         runner: Runner
         if settings.dask_scheduler:
-            runner = DaskRunner(store, settings.dask_scheduler, dem_folders(settings))
+            runner = DaskRunner(jobs, settings.dask_scheduler, settings.dem_folders)
         else:
-            runner = LocalRunner(store, settings.workers, dem_folders(settings))
+            runner = LocalRunner(jobs, settings.workers, settings.dem_folders)
         app.state.settings, app.state.store, app.state.runner = settings, store, runner
-        app.state.uploads = {}
+        app.state.jobs, app.state.uploads = jobs, uploads
         app.state.scene = None
         if settings.viz_port >= 0:
             from gpso.viz import Scene3D  # viser starts its own server thread
 
-            app.state.scene = Scene3D(settings.host, settings.viz_port, dem_folders(settings))
+            app.state.scene = Scene3D(settings.host, settings.viz_port, settings.dem_folders)
         runner.start()
         try:
             yield

@@ -1,4 +1,5 @@
-"""Shared dependencies of the routes: the store, the runner, the settings, the token check."""
+"""Shared dependencies of the routes: the services, the store, the runner, the settings, the
+token check."""
 
 from __future__ import annotations
 
@@ -9,11 +10,21 @@ from fastapi import Depends, Request
 from sqlalchemy.orm import Session
 
 from gpso.api.errors import ApiError
+from gpso.fleet import Uploads
 from gpso.jobs.runner import Runner
+from gpso.jobs.service import Jobs
 from gpso.jobs.store import Store
 from gpso.settings import Settings
 
-__all__ = ["RunnerDep", "SettingsDep", "StoreDep", "found", "require_token"]
+__all__ = [
+    "JobsDep",
+    "RunnerDep",
+    "SettingsDep",
+    "StoreDep",
+    "UploadsDep",
+    "found",
+    "require_token",
+]
 
 T = TypeVar("T")
 
@@ -38,7 +49,17 @@ def _runner(request: Request) -> Runner:
     return request.app.state.runner
 
 
+def _jobs(request: Request) -> Jobs:
+    return request.app.state.jobs
+
+
+def _uploads(request: Request) -> Uploads:
+    return request.app.state.uploads
+
+
 SettingsDep = Annotated[Settings, Depends(_settings)]
+JobsDep = Annotated[Jobs, Depends(_jobs)]
+UploadsDep = Annotated[Uploads, Depends(_uploads)]
 StoreDep = Annotated[Store, Depends(_store)]
 RunnerDep = Annotated[Runner, Depends(_runner)]
 

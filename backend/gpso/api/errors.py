@@ -14,7 +14,8 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from gpso.api.schemas import ErrorBody, FieldProblem
-from gpso.catalog import Problem, format_loc
+from gpso.catalog import Problem, ScenarioError, format_loc
+from gpso.jobs.errors import Conflict, NotFound, QueueFull, ServiceError
 from gpso.terrain import TerrainError
 
 __all__ = ["ApiError", "install_error_handlers", "problems_response", "terrain_refused"]
@@ -43,8 +44,14 @@ def _body(message: str, problems: list[Problem]) -> dict[str, object]:
     ).model_dump()
 
 
-def problems_response(status: int, message: str, problems: list[Problem]) -> JSONResponse:
-    return JSONResponse(_body(message, problems), status_code=status)
+def problems_response(
+    status: int, message: str, problems: list[Problem], headers: dict[str, str] | None = None
+) -> JSONResponse:
+    return JSONResponse(_body(message, problems), status_code=status, headers=headers)
+
+
+#: The HTTP status of each refusal of the services.
+_SERVICE_STATUS: dict[type[ServiceError], int] = {NotFound: 404, Conflict: 409, QueueFull: 429}
 
 
 def _strip_body(loc: tuple[object, ...]) -> tuple[object, ...]:
@@ -55,6 +62,15 @@ def install_error_handlers(app: FastAPI) -> None:
     @app.exception_handler(ApiError)
     async def _api_error(_: Request, exc: ApiError) -> JSONResponse:
         return problems_response(exc.status, exc.message, exc.problems)
+
+    @app.exception_handler(ServiceError)
+    async def _refused(_: Request, exc: ServiceError) -> JSONResponse:
+        headers = {"Retry-After": str(exc.retry_after_s)} if isinstance(exc, QueueFull) else None
+        return problems_response(_SERVICE_STATUS[type(exc)], exc.message, [], headers)
+
+    @app.exception_handler(ScenarioError)
+    async def _invalid_scenario(_: Request, exc: ScenarioError) -> JSONResponse:
+        return problems_response(422, "the scenario is invalid", exc.problems)
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(_: Request, exc: RequestValidationError) -> JSONResponse:

@@ -7,7 +7,9 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from gpso.scenario import LIMITS, Algorithm, Scenario
+from gpso.jobs.store import JobRow
+from gpso.scenario import LIMITS, Scenario
+from gpso.types import Algorithm, JobStatus, Preset
 
 __all__ = [
     "ErrorBody",
@@ -70,7 +72,7 @@ class JobCreate(BaseModel):
     algorithm: Algorithm = "gpso"
     seed: int | None = Field(None, ge=0, lt=2**63, description="Default: the scenario's.")
     trials: int | None = Field(None, ge=1, le=LIMITS["trials"])
-    preset: Literal["quick", "paper"] | None = Field(
+    preset: Preset | None = Field(
         None, description="Budget preset; absent: the scenario's own PSO settings."
     )
 
@@ -79,9 +81,6 @@ class JobCreate(BaseModel):
         if (self.scenario_id is None) == (self.scenario is None):
             raise ValueError("give exactly one of scenario_id and scenario")
         return self
-
-
-JobState = Literal["queued", "running", "done", "failed", "cancelled"]
 
 
 class JobPublic(BaseModel):
@@ -101,11 +100,11 @@ class JobPublic(BaseModel):
     )  # fmt: skip
 
     id: str
-    status: JobState
+    status: JobStatus
     algorithm: Algorithm
     seed: int
     trials: int
-    preset: Literal["quick", "paper"] | None
+    preset: Preset | None
     scenario_id: str | None
     comparison_id: str | None = Field(None, description="The comparison this job belongs to.")
     scenario_name: str
@@ -119,6 +118,18 @@ class JobPublic(BaseModel):
     created_at: datetime
     started_at: datetime | None
     finished_at: datetime | None
+
+    @classmethod
+    def of(cls, row: JobRow) -> JobPublic:
+        return cls(
+            id=row.id, status=row.status, algorithm=row.algorithm, seed=row.seed,
+            trials=row.trials, preset=row.preset, scenario_id=row.scenario_id,
+            comparison_id=row.comparison_id,
+            scenario_name=row.scenario.get("name", ""), progress=row.progress,
+            iteration=row.iteration, iterations=row.iterations, best_costs=row.best_costs or {},
+            history=row.history or {}, error=row.error, attempts=row.attempts,
+            created_at=row.created_at, started_at=row.started_at, finished_at=row.finished_at,
+        )  # fmt: skip
 
 
 class JobList(BaseModel):

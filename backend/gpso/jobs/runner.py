@@ -3,10 +3,10 @@
 Jobs are rows in the store. The dispatcher takes queued jobs in submission order (FIFO) while
 fewer than the runner's capacity run, starts each (``worker.run_job`` writes its own progress and
 result to the store), and reaps them: a job whose process or task ended without finishing it
-(killed, crashed) is marked failed with the reason, and the others carry on. At start-up it
-recovers from a previous server's death: jobs that were running are queued again once, then
-failed. Cancellation is a flag in the job's row that the worker reads after every outer
-iteration, so it works wherever the job runs.
+(killed, crashed) is failed with the reason, and the others carry on. At start-up it recovers
+from a previous server's death. Every change of a job's state is a transition of
+``gpso.jobs.service.Jobs``; the runner only decides when. Cancellation is a flag in the job's
+row that the worker reads, so it works wherever the job runs.
 
 - ``LocalRunner``: one spawned process per job on this machine (a crash or a kill touches no
   other job; the ~1 s start-up with numba's cache is small next to a plan).
@@ -26,22 +26,18 @@ from multiprocessing.process import BaseProcess
 from pathlib import Path
 from typing import Any
 
-from sqlalchemy import func, select, update
-
-from gpso.jobs.store import JobRow, Store, now
+from gpso.jobs.service import Jobs
 from gpso.jobs.worker import run_job, run_job_in_child
 
-__all__ = ["MAX_ATTEMPTS", "DaskRunner", "LocalRunner", "Runner"]
-
-#: A job interrupted by server restarts this many times is failed instead of run again.
-MAX_ATTEMPTS = 2
+__all__ = ["DaskRunner", "LocalRunner", "Runner"]
 
 
 class Runner:
     """The dispatcher shared by both runners; subclasses launch and watch the jobs."""
 
-    def __init__(self, store: Store, dem_folders: list[Path], poll_s: float = 0.2) -> None:
-        self.store = store
+    def __init__(self, jobs: Jobs, dem_folders: list[Path], poll_s: float = 0.2) -> None:
+        self.jobs = jobs
+        self.db_url = jobs.store.url
         self.dem_folders = [str(f) for f in dem_folders]
         self.poll_s = poll_s
         self._handles: dict[str, Any] = {}
@@ -67,7 +63,8 @@ class Runner:
 
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> None:
-        self.recover()
+        self.jobs.recover()
+        self.jobs.on_change(self._wake.set)
         self._thread.start()
 
     def stop(self) -> None:
@@ -77,41 +74,8 @@ class Runner:
         self._thread.join(timeout=5)
         self._shutdown()
 
-    def recover(self) -> None:
-        """Jobs left running by a server that died: queue them again once, then fail them."""
-        with self.store.session() as s:
-            for job in s.scalars(select(JobRow).where(JobRow.status == "running")):
-                if job.attempts < MAX_ATTEMPTS:
-                    job.status, job.progress, job.iteration = "queued", 0.0, 0
-                    self.store.add_event(s, job.id, "requeued", {"attempts": job.attempts})
-                else:
-                    job.status, job.finished_at = "failed", now()
-                    job.error = f"interrupted {job.attempts} times by server restarts"
-                    self.store.add_event(s, job.id, "failed", {"error": job.error})
-
-    def notify(self) -> None:
-        """Wake the dispatcher (a job was queued or cancelled)."""
-        self._wake.set()
-
-    # ------------------------------------------------------------------ control
-    def cancel(self, job_id: str) -> None:
-        """A queued job is cancelled now; a running one at its next outer iteration."""
-        with self.store.session() as s:
-            job = s.get(JobRow, job_id)
-            if job is None:
-                return
-            if job.status == "queued":
-                job.status, job.finished_at = "cancelled", now()
-                self.store.add_event(s, job_id, "cancelled", {"status": "cancelled"})
-            elif job.status == "running":
-                job.cancel_requested = True
-
     def running(self) -> int:
         return len(self._handles)
-
-    def queued(self) -> int:
-        with self.store.session() as s:
-            return int(s.scalar(select(func.count()).where(JobRow.status == "queued")) or 0)
 
     # ------------------------------------------------------------------ dispatcher
     def _loop(self) -> None:
@@ -123,14 +87,9 @@ class Runner:
 
     def _dispatch(self) -> None:
         while len(self._handles) < self.workers and not self._stop.is_set():
-            with self.store.session() as s:
-                job = s.scalars(
-                    select(JobRow).where(JobRow.status == "queued").order_by(JobRow.number)
-                ).first()
-                if job is None:
-                    return
-                job.status, job.started_at, job.attempts = "running", now(), job.attempts + 1
-                job_id = job.id
+            job_id = self.jobs.claim_next()
+            if job_id is None:
+                return
             self._handles[job_id] = self._launch(job_id)
 
     def _reap(self) -> None:
@@ -139,25 +98,17 @@ class Runner:
             if reason is None:
                 continue
             del self._handles[job_id]
-            if not reason:
-                continue
-            with self.store.session() as s:
-                updated = s.execute(
-                    update(JobRow)
-                    .where(JobRow.id == job_id, JobRow.status == "running")
-                    .values(status="failed", error=reason, finished_at=now())
-                ).rowcount  # type: ignore[attr-defined]
-                if updated:
-                    self.store.add_event(s, job_id, "failed", {"error": reason})
+            if reason:
+                self.jobs.fail_ended(job_id, reason)
 
 
 class LocalRunner(Runner):
     """Runs jobs in worker processes on this machine, ``workers`` at a time."""
 
     def __init__(
-        self, store: Store, workers: int, dem_folders: list[Path], poll_s: float = 0.2
+        self, jobs: Jobs, workers: int, dem_folders: list[Path], poll_s: float = 0.2
     ) -> None:
-        super().__init__(store, dem_folders, poll_s)
+        super().__init__(jobs, dem_folders, poll_s)
         self._workers = workers
         self.threads = max(1, (os.cpu_count() or 1) // workers)
         self._ctx = multiprocessing.get_context("spawn")
@@ -169,7 +120,7 @@ class LocalRunner(Runner):
     def _launch(self, job_id: str) -> BaseProcess:
         p = self._ctx.Process(
             target=run_job_in_child,
-            args=(job_id, self.store.url, self.threads, self.dem_folders),
+            args=(job_id, self.db_url, self.threads, self.dem_folders),
             # Not daemonic: a multi-trial job starts its own process pool, which a daemonic
             # process may not. It still dies with the server (PR_SET_PDEATHSIG, _shutdown).
             daemon=False,
@@ -205,8 +156,8 @@ class LocalRunner(Runner):
 class DaskRunner(Runner):
     """Runs jobs as tasks on the dask.distributed scheduler at ``address``."""
 
-    def __init__(self, store: Store, address: str, dem_folders: list[Path], poll_s: float = 0.2):
-        super().__init__(store, dem_folders, poll_s)
+    def __init__(self, jobs: Jobs, address: str, dem_folders: list[Path], poll_s: float = 0.2):
+        super().__init__(jobs, dem_folders, poll_s)
         from distributed import Client
 
         self.client = Client(address, timeout=30)
@@ -217,7 +168,7 @@ class DaskRunner(Runner):
         return max(1, sum(self.client.nthreads().values()))
 
     def _launch(self, job_id: str) -> Any:
-        return self.client.submit(run_job, job_id, self.store.url, 1, self.dem_folders, pure=False)
+        return self.client.submit(run_job, job_id, self.db_url, 1, self.dem_folders, pure=False)
 
     def _ended(self, handle: Any) -> str | None:
         if not handle.done():

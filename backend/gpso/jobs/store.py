@@ -12,12 +12,13 @@ import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
 from datetime import UTC, datetime
-from typing import Any, ClassVar, Literal
+from typing import Any, ClassVar
 
 from sqlalchemy import (
     JSON,
     DateTime,
     Engine,
+    Enum,
     Float,
     ForeignKey,
     Integer,
@@ -26,26 +27,24 @@ from sqlalchemy import (
     TypeDecorator,
     create_engine,
     event,
+    func,
     select,
 )
 from sqlalchemy.orm import DeclarativeBase, Mapped, Session, mapped_column, sessionmaker
 
+from gpso.types import Algorithm, JobStatus, Preset, values
+
 __all__ = [
-    "ACTIVE",
-    "FINISHED",
     "DemRow",
     "EventRow",
     "JobRow",
-    "JobStatus",
+    "QueueRow",
     "ScenarioRow",
     "Store",
+    "UploadRow",
     "new_id",
     "now",
 ]
-
-JobStatus = Literal["queued", "running", "done", "failed", "cancelled"]
-FINISHED = ("done", "failed", "cancelled")
-ACTIVE = ("queued", "running")
 
 
 def now() -> datetime:
@@ -70,6 +69,12 @@ class UtcDateTime(TypeDecorator[datetime]):
         if value is None:
             return None
         return value.replace(tzinfo=UTC) if value.tzinfo is None else value.astimezone(UTC)
+
+
+def _choice(kind: Any, name: str) -> Enum:
+    """A column holding one value of the ``Literal`` type ``kind``: a VARCHAR on every database
+    (no native enum type to migrate), checked by SQLAlchemy on every write."""
+    return Enum(*values(kind), name=name, native_enum=False, length=16, validate_strings=True)
 
 
 class Base(DeclarativeBase):
@@ -104,11 +109,14 @@ class JobRow(Base):
     scenario_id: Mapped[str | None] = mapped_column(String(64), nullable=True)
     #: Jobs submitted together to compare algorithms on one scenario share this id.
     comparison_id: Mapped[str | None] = mapped_column(String(32), nullable=True, index=True)
-    algorithm: Mapped[str] = mapped_column(String(16))
+    algorithm: Mapped[Algorithm] = mapped_column(_choice(Algorithm, "algorithm"))
     seed: Mapped[int] = mapped_column(Integer)
     trials: Mapped[int] = mapped_column(Integer, default=1)
-    preset: Mapped[str | None] = mapped_column(String(16), nullable=True)
-    status: Mapped[str] = mapped_column(String(16), default="queued", index=True)
+    preset: Mapped[Preset | None] = mapped_column(_choice(Preset, "preset"), nullable=True)
+    #: Written only by gpso.jobs.service's transitions.
+    status: Mapped[JobStatus] = mapped_column(
+        _choice(JobStatus, "job_status"), default="queued", index=True
+    )
     progress: Mapped[float] = mapped_column(Float, default=0.0)
     iteration: Mapped[int] = mapped_column(Integer, default=0)
     iterations: Mapped[int] = mapped_column(Integer, default=0)
@@ -133,12 +141,45 @@ class EventRow(Base):
     data: Mapped[dict[str, Any]]
 
 
+class QueueRow(Base):
+    """The queue's one row: the last job number handed out. Submissions lock it, so numbers are
+    distinct and in commit order, and the queue limit is counted under the same lock."""
+
+    __tablename__ = "job_queue"
+
+    id: Mapped[int] = mapped_column(Integer, primary_key=True)
+    last_number: Mapped[int] = mapped_column(Integer, default=0)
+
+
+class UploadRow(Base):
+    """A fleet upload (gpso.fleet): its job, each drone's progress, what the operator accepted."""
+
+    __tablename__ = "uploads"
+
+    id: Mapped[str] = mapped_column(String(32), primary_key=True, default=new_id)
+    job_id: Mapped[str] = mapped_column(String(32), index=True)
+    done: Mapped[bool] = mapped_column(default=False)
+    drones: Mapped[list[Any]]  # gpso.fleet.DroneProgress, in the vehicles' order
+    warnings: Mapped[list[Any]]
+    created_at: Mapped[datetime] = mapped_column(UtcDateTime, default=now, index=True)
+
+
 def _sqlite_pragmas(dbapi_conn: Any, _record: Any) -> None:
     cur = dbapi_conn.cursor()
     cur.execute("PRAGMA journal_mode=WAL")
     cur.execute("PRAGMA busy_timeout=10000")
     cur.execute("PRAGMA foreign_keys=ON")
     cur.close()
+    # Transactions are begun by _sqlite_begin, not by the driver (which begins them only at the
+    # first write, leaving a transaction's reads outside it).
+    dbapi_conn.isolation_level = None
+
+
+def _sqlite_begin(conn: Any) -> None:
+    """BEGIN IMMEDIATE: a transaction takes the write lock when it starts (waiting for it up to
+    the busy timeout), so that what it reads cannot change before it writes. A deferred one that
+    read and then wrote would fail at once whenever another connection wrote in between."""
+    conn.exec_driver_sql("BEGIN IMMEDIATE")
 
 
 class Store:
@@ -149,8 +190,13 @@ class Store:
         self.engine: Engine = create_engine(url, future=True)
         if self.engine.dialect.name == "sqlite":
             event.listen(self.engine, "connect", _sqlite_pragmas)
+            event.listen(self.engine, "begin", _sqlite_begin)
         Base.metadata.create_all(self.engine)
         self._sessions = sessionmaker(self.engine, expire_on_commit=False)
+        with self.session() as s:  # the queue row, numbered past any job already stored
+            if s.get(QueueRow, 1) is None:
+                last = s.scalar(select(func.max(JobRow.number))) or 0
+                s.add(QueueRow(id=1, last_number=last))
 
     @contextmanager
     def session(self) -> Iterator[Session]:
@@ -158,9 +204,21 @@ class Store:
         with self._sessions.begin() as s:
             yield s
 
+    @contextmanager
+    def locked(self) -> Iterator[Session]:
+        """A transaction that holds the queue lock from its start (the queue row FOR UPDATE;
+        on SQLite every transaction already holds the write lock): transitions that read,
+        decide and write (submit, claim) run one at a time across threads and processes."""
+        with self._sessions.begin() as s:
+            s.scalar(select(QueueRow).where(QueueRow.id == 1).with_for_update())
+            yield s
+
     def next_number(self, s: Session) -> int:
-        last = s.scalar(select(JobRow.number).order_by(JobRow.number.desc()).limit(1))
-        return (last or 0) + 1
+        """The next job number, inside a ``locked()`` transaction."""
+        row = s.get(QueueRow, 1)
+        assert row is not None  # created with the tables
+        row.last_number += 1
+        return row.last_number
 
     def add_event(self, s: Session, job_id: str, kind: str, data: dict[str, Any]) -> None:
         s.add(EventRow(job_id=job_id, kind=kind, data=data))

@@ -1,8 +1,9 @@
 """What runs inside a worker process: one plan job, start to finish.
 
-The worker opens its own connection to the job store, writes one progress row and one event per
-outer iteration, polls the job's cancel flag at the same moments (a cancelled job stops at its
-next outer iteration and keeps its partial history), and stores the plan or the error. It asks
+The worker opens its own connection to the job store and, through the lifecycle's transitions
+(gpso.jobs.service), writes one progress row and one event per outer iteration, reads the job's
+cancel flag at the same moments (a cancelled job stops at its next outer iteration and keeps its
+partial history), and stores the plan or the error. It asks
 the kernel to kill it if the server dies (Linux ``PR_SET_PDEATHSIG``), so that a job re-queued
 after a server crash never runs twice.
 """
@@ -16,9 +17,10 @@ import sys
 from concurrent.futures import Executor
 from contextlib import ExitStack
 from pathlib import Path
-from typing import Any
 
-from gpso.jobs.store import JobRow, Store, now
+from gpso.jobs.errors import NotFound
+from gpso.jobs.service import Jobs, Progress
+from gpso.jobs.store import Store
 from gpso.planner import Cancelled, OuterProgress, apply_preset, plan
 from gpso.scenario import Scenario
 
@@ -56,19 +58,19 @@ def _trial_executor(stack: ExitStack) -> Executor | None:
 
 def run_job(job_id: str, db_url: str, threads: int, dem_folders: list[str]) -> None:
     """Run job ``job_id`` from the store at ``db_url`` with ``threads`` numba threads, finding
-    DEMs in ``dem_folders``."""
+    DEMs in ``dem_folders``; progress and the end go through the lifecycle's transitions."""
     import numba
 
     numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))  # type: ignore[attr-defined]
     store = Store(db_url)
-    with store.session() as s:
-        job = s.get(JobRow, job_id)
-        if job is None:
-            return
-        scenario = Scenario.model_validate(job.scenario)
-        algorithm, seed, trials, preset = job.algorithm, job.seed, job.trials, job.preset
-    scenario = apply_preset(scenario, preset)  # type: ignore[arg-type]
-    scenario = scenario.model_copy(update={"trials": trials})
+    jobs = Jobs(store)
+    try:
+        job = jobs.get(job_id)
+    except NotFound:  # deleted before it started
+        store.dispose()
+        return
+    scenario = apply_preset(Scenario.model_validate(job.scenario), job.preset)
+    scenario = scenario.model_copy(update={"trials": job.trials})
     leader: list[float | None] = []
 
     def progress(p: OuterProgress) -> bool:
@@ -76,46 +78,21 @@ def run_job(job_id: str, db_url: str, threads: int, dem_folders: list[str]) -> N
         costs = {"leader": finite_or_none(p.leader_cost)} | {
             k: finite_or_none(v) for k, v in p.follower_costs.items()
         }
-        data: dict[str, Any] = {
-            "iteration": p.iteration,
-            "iterations": p.iterations,
-            "best_costs": costs,
-            "evaluations": p.evaluations,
-        }
-        with store.session() as s:
-            row = s.get(JobRow, job_id)
-            if row is None:  # deleted meanwhile
-                return False
-            row.iteration, row.iterations = p.iteration, p.iterations
-            row.progress = min(1.0, (p.iteration + 1) / (p.iterations + 1))
-            row.best_costs = costs
-            row.history = {"leader": list(leader)}
-            store.add_event(s, job_id, "progress", data)
-            return not row.cancel_requested
+        return jobs.record_progress(
+            job_id, Progress(p.iteration, p.iterations, costs, leader, p.evaluations)
+        )
 
     try:
         folders = [Path(f) for f in dem_folders]
         with ExitStack() as stack:
-            executor = _trial_executor(stack) if trials > 1 else None
-            result = plan(scenario, algorithm, seed, progress, base_dir=folders, executor=executor)  # type: ignore[arg-type]
+            executor = _trial_executor(stack) if job.trials > 1 else None
+            result = plan(scenario, job.algorithm, job.seed, progress, base_dir=folders,
+                          executor=executor)  # fmt: skip
     except Cancelled:
-        _finish(store, job_id, "cancelled", None, f"cancelled at iteration {len(leader) - 1}")
+        jobs.finish(job_id, "cancelled", None, f"cancelled at iteration {len(leader) - 1}")
     except Exception as e:  # the job fails, the worker reports why
-        _finish(store, job_id, "failed", None, f"{type(e).__name__}: {e}")
+        jobs.finish(job_id, "failed", None, f"{type(e).__name__}: {e}")
     else:
-        _finish(store, job_id, "done", result.model_dump_json(), None)
+        jobs.finish(job_id, "done", result.model_dump_json(), None)
     finally:
         store.dispose()
-
-
-def _finish(
-    store: Store, job_id: str, status: str, plan_json: str | None, error: str | None
-) -> None:
-    with store.session() as s:
-        row = s.get(JobRow, job_id)
-        if row is None:
-            return
-        row.status, row.plan, row.error, row.finished_at = status, plan_json, error, now()
-        if status == "done":
-            row.progress = 1.0
-        store.add_event(s, job_id, status, {"status": status, "error": error})

@@ -19,18 +19,18 @@ from gpso.planner.equilibrium import follower_gaps, refine
 from gpso.planner.game import Cancelled, OuterProgress, ProgressCallback, solve_game
 from gpso.planner.kernels.costs import cost_terms, uav_cost
 from gpso.planner.metrics import ffi, reported, settled_iteration
-from gpso.planner.presets import PRESETS, Preset, apply_preset
+from gpso.planner.presets import PRESETS, apply_preset
 from gpso.planner.problem import Problem, build_problem
 from gpso.planner.speeds import segment_lengths, speed_profiles
 from gpso.safety import TimedPaths, certify
-from gpso.scenario import Algorithm, Equilibrium, History, Metrics, Plan, Scenario, UavPlan
+from gpso.scenario import Equilibrium, History, Metrics, Plan, Scenario, UavPlan
 from gpso.terrain import DemFolders, load_height_grid
+from gpso.types import Algorithm
 
 __all__ = [
     "PRESETS",
     "Cancelled",
     "OuterProgress",
-    "Preset",
     "ProgressCallback",
     "apply_preset",
     "plan",

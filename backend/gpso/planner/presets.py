@@ -2,15 +2,12 @@
 
 from __future__ import annotations
 
-from typing import Literal
-
 from gpso.scenario import PsoSettings, Scenario, SwarmSettings
+from gpso.types import Preset
 
-__all__ = ["PRESETS", "Preset", "apply_preset"]
+__all__ = ["PRESETS", "apply_preset"]
 
-Preset = Literal["paper", "quick"]
-
-PRESETS: dict[str, PsoSettings] = {
+PRESETS: dict[Preset, PsoSettings] = {
     # 150 particles x 100 iterations in both loops, c0 = 0.98, c1 = c2 = 1.5 (section IV.A).
     "paper": PsoSettings(outer=SwarmSettings(), inner=SwarmSettings(), warm_start=False),
     # Equal quality for a fraction of the work (docs/benchmarks.md, (c)): each leader particle's

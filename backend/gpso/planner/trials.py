@@ -13,8 +13,9 @@ from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from contextlib import ExitStack
 
 from gpso.planner.game import Cancelled, OuterProgress, ProgressCallback
-from gpso.scenario import Algorithm, Plan, Scenario, TrialResult
+from gpso.scenario import Plan, Scenario, TrialResult
 from gpso.terrain import DemFolders
+from gpso.types import Algorithm
 
 __all__ = ["run_trials"]
 
@@ -81,7 +82,7 @@ def _collect(
     for done, fut in enumerate(as_completed(futures), start=1):
         p = fut.result()
         plans[p.seed] = p
-        event = OuterProgress(done, len(seeds), p.uavs[0].cost, {}, 0)
+        event = OuterProgress(done, len(seeds), p.root.cost, {}, 0)
         if progress is not None and progress(event) is False:
             for f in futures:
                 f.cancel()

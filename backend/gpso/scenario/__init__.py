@@ -23,7 +23,6 @@ from gpso.scenario.models import (
     Uav,
 )
 from gpso.scenario.plan import (
-    Algorithm,
     Equilibrium,
     History,
     Metrics,
@@ -35,7 +34,6 @@ from gpso.scenario.plan import (
 
 __all__ = [
     "LIMITS",
-    "Algorithm",
     "AltitudeBand",
     "Certificate",
     "Check",

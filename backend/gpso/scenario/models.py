@@ -115,8 +115,9 @@ class GeoTiffTerrain(_Model):
 
     kind: Literal["geotiff"] = "geotiff"
     path: str = Field(
-        description="File name or path; a relative one is looked up in $GPSO_DEM_DIR, "
-        "../shared/dem (beside the repository) and the scenario file's folder, in that order.",
+        description="File name or path; a relative one is looked up in $GPSO_DEM_DIR "
+        "(default ../shared/dem beside the checkout), the uploaded DEMs and the scenario "
+        "file's folder, in that order. Through the API: a file name only.",
         examples=["ChrismasTerrain.tif"],
     )
     origin: tuple[float, float] = Field(

@@ -12,9 +12,9 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from gpso.scenario.certificate import Certificate
 from gpso.scenario.models import Point3, Scenario
+from gpso.types import Algorithm
 
 __all__ = [
-    "Algorithm",
     "Equilibrium",
     "History",
     "Metrics",
@@ -23,8 +23,6 @@ __all__ = [
     "TrialResult",
     "UavPlan",
 ]
-
-Algorithm = Literal["gpso", "rigid", "independent", "spso"]
 
 
 class _Out(BaseModel):
@@ -173,6 +171,12 @@ class Plan(_Out):
     history: History
     equilibrium: Equilibrium
     trials: list[TrialResult] | None = None
+
+    @property
+    def root(self) -> UavPlan:
+        """The formation's root UAV (the top leader), wherever it is listed."""
+        root_id = self.scenario.root().id
+        return next(u for u in self.uavs if u.id == root_id)
 
     def summary(self) -> PlanSummary:
         """The numbers a comparison shows side by side."""

@@ -6,18 +6,18 @@ from typing import Any
 
 from fastapi import APIRouter, Depends
 from pydantic import BaseModel, ConfigDict, Field, model_validator
-from sqlalchemy import select
 
-from gpso.api.deps import RunnerDep, SettingsDep, StoreDep, require_token
-from gpso.api.errors import ApiError
-from gpso.api.routes.jobs import public, queue_jobs, resolve_scenario
+from gpso.api.deps import JobsDep, require_token
 from gpso.api.schemas import ErrorBody, JobPublic
-from gpso.jobs.store import JobRow, new_id
-from gpso.scenario import Algorithm, Plan, PlanSummary, Scenario
+from gpso.jobs.service import Comparison as Compared
+from gpso.scenario import PlanSummary, Scenario
+from gpso.types import Algorithm, Preset
 
 router = APIRouter(prefix="/comparisons", tags=["comparisons"])
 DEFAULT_ALGORITHMS: tuple[Algorithm, ...] = ("gpso", "rigid", "independent")
-_ERRORS: dict[int | str, dict[str, Any]] = {404: {"model": ErrorBody}, 422: {"model": ErrorBody}}
+_ERRORS: dict[int | str, dict[str, Any]] = {
+    404: {"model": ErrorBody}, 422: {"model": ErrorBody}, 429: {"model": ErrorBody}
+}  # fmt: skip
 
 
 class ComparisonCreate(BaseModel):
@@ -32,7 +32,7 @@ class ComparisonCreate(BaseModel):
         default_factory=lambda: list(DEFAULT_ALGORITHMS), min_length=1, max_length=4
     )
     seed: int | None = Field(None, ge=0, lt=2**63)
-    preset: str | None = Field(None, pattern="^(quick|paper)$")
+    preset: Preset | None = None
 
     @model_validator(mode="after")
     def _one_scenario(self) -> ComparisonCreate:
@@ -51,30 +51,23 @@ class Comparison(BaseModel):
     rows: list[PlanSummary]
     done: bool
 
+    @classmethod
+    def of(cls, c: Compared) -> Comparison:
+        jobs = {r.algorithm: JobPublic.of(r) for r in c.jobs}
+        return cls(id=c.id, jobs=jobs, rows=c.rows, done=c.done)
+
 
 @router.post("", status_code=202, responses=_ERRORS, dependencies=[Depends(require_token)])
-def compare(
-    body: ComparisonCreate, store: StoreDep, runner: RunnerDep, settings: SettingsDep
-) -> Comparison:
+def compare(body: ComparisonCreate, jobs: JobsDep) -> Comparison:
     """Queue the same scenario and seed with each algorithm (default GPSO, rigid, independent)."""
-    scenarios = [resolve_scenario(store, settings, body.scenario_id, body.scenario, a)
-                 for a in body.algorithms]  # fmt: skip
-    cid = new_id()
-    jobs = queue_jobs(store, settings, scenarios[0], body.scenario_id, list(body.algorithms),
-                      body.seed, None, body.preset, comparison_id=cid)  # fmt: skip
-    runner.notify()
-    return Comparison(id=cid, jobs={j.algorithm: j for j in jobs}, rows=[], done=False)
+    scenario = jobs.scenario(body.scenario_id, body.scenario)
+    rows = jobs.submit(scenario, body.scenario_id, body.algorithms, body.seed, None, body.preset,
+                       comparison=True)  # fmt: skip
+    comparison_id = rows[0].comparison_id
+    assert comparison_id is not None
+    return Comparison.of(Compared(comparison_id, rows, [], False))
 
 
 @router.get("/{comparison_id}", responses=_ERRORS)
-def get_comparison(comparison_id: str, store: StoreDep) -> Comparison:
-    with store.session() as s:
-        rows = s.scalars(
-            select(JobRow).where(JobRow.comparison_id == comparison_id).order_by(JobRow.number)
-        ).all()
-        if not rows:
-            raise ApiError(404, f"no comparison {comparison_id!r}")
-        jobs = {r.algorithm: public(r) for r in rows}
-        summaries = [Plan.model_validate_json(r.plan).summary() for r in rows if r.plan]
-        finished = all(r.status in ("done", "failed", "cancelled") for r in rows)
-    return Comparison(id=comparison_id, jobs=jobs, rows=summaries, done=finished)
+def get_comparison(comparison_id: str, jobs: JobsDep) -> Comparison:
+    return Comparison.of(jobs.comparison(comparison_id))

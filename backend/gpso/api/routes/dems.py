@@ -35,7 +35,7 @@ async def upload(
 ) -> DemInfo:
     """Upload a GeoTIFF DEM (multipart field ``file``); 422 says why a file is refused."""
     limit = int(settings.max_request_mb * 1024 * 1024)
-    folder = settings.dem_dir
+    folder = settings.dem_store
     folder.mkdir(parents=True, exist_ok=True)
     part = folder / f"upload-{uuid.uuid4().hex}.part"
     size = 0
@@ -70,7 +70,7 @@ def get_dem(store: StoreDep, dem_id: str) -> DemInfo:
 
 
 def _path(settings: Settings, info: DemInfo) -> Any:
-    return settings.dem_dir / info.file_name
+    return settings.dem_store / info.file_name
 
 
 @router.get("/{dem_id}/preview.png", responses={**_ERRORS, 200: {"content": {"image/png": {}}}})

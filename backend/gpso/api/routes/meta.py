@@ -9,17 +9,17 @@ import numpy as np
 from fastapi import APIRouter
 
 from gpso import __version__
-from gpso.api.deps import RunnerDep
+from gpso.api.deps import JobsDep, RunnerDep
 from gpso.api.schemas import Health, Version
 
 router = APIRouter(tags=["meta"])
 
 
 @router.get("/health")
-def health(runner: RunnerDep) -> Health:
+def health(runner: RunnerDep, jobs: JobsDep) -> Health:
     """Liveness, and how busy the workers are."""
     return Health(status="ok", workers=runner.workers, running=runner.running(),
-                  queued=runner.queued())  # fmt: skip
+                  queued=jobs.count("queued"))  # fmt: skip
 
 
 @router.get("/version")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import re
-from pathlib import Path
 from typing import Any
 
 from fastapi import APIRouter, Body, Depends, Response
@@ -11,7 +10,7 @@ from pydantic import BaseModel, ConfigDict
 from sqlalchemy import select
 
 from gpso.api.deps import SettingsDep, StoreDep, found, require_token
-from gpso.api.errors import ApiError, terrain_refused
+from gpso.api.errors import terrain_refused
 from gpso.api.schemas import (
     ErrorBody,
     FieldProblem,
@@ -19,7 +18,7 @@ from gpso.api.schemas import (
     ScenarioSummary,
     ValidationReport,
 )
-from gpso.catalog import scenario_dir, validate_scenario
+from gpso.catalog import require_valid, validate_scenario
 from gpso.jobs.store import ScenarioRow, now
 from gpso.relief import hillshade_png, window_heights
 from gpso.scenario import MapWindow, Scenario, Terrain
@@ -38,19 +37,10 @@ ScenarioBody = Body(
 )  # fmt: skip
 
 
-def dem_folders(settings: Settings) -> list[Path]:
-    """Where a client's scenario may find its DEM: the upload store, then the bundled ones."""
-    return [settings.dem_dir, scenario_dir()]
-
-
-def checked(data: Scenario | dict[str, Any], settings: Settings) -> Scenario:
-    """The scenario, or a 422 naming every problem (field path and reason)."""
-    if isinstance(data, Scenario):
-        data = data.model_dump(mode="json")
-    scenario, problems = validate_scenario(data, dem_folders(settings), trusted=False)
-    if scenario is None:
-        raise ApiError(422, "the scenario is invalid", problems)
-    return scenario
+def checked(data: Scenario, settings: Settings) -> Scenario:
+    """The scenario with its DEM checked, or a 422 naming every problem (field path and
+    reason)."""
+    return require_valid(data.model_dump(mode="json"), settings.dem_folders, trusted=False)
 
 
 def _public(row: ScenarioRow) -> ScenarioPublic:
@@ -83,7 +73,7 @@ def scenario_schema() -> dict[str, Any]:
 @router.post("/validate")
 def validate(settings: SettingsDep, data: dict[str, Any] = ScenarioBody) -> ValidationReport:
     """All problems of a scenario, without storing it."""
-    _, problems = validate_scenario(data, dem_folders(settings), trusted=False)
+    _, problems = validate_scenario(data, settings.dem_folders, trusted=False)
     return ValidationReport(
         valid=not problems, problems=[FieldProblem(loc=p.loc, message=p.message) for p in problems]
     )
@@ -103,7 +93,7 @@ def terrain_png(body: TerrainRequest, settings: SettingsDep) -> Response:
     """A hillshade of the terrain over exactly the map window, north up (the editor's backdrop;
     uniformly grey for flat terrain)."""
     try:
-        heights = window_heights(body, dem_folders(settings), max_cells=800)
+        heights = window_heights(body, settings.dem_folders, max_cells=800)
     except TerrainError as e:
         raise terrain_refused(e) from None
     dx, dy = heights.spacing
@@ -125,12 +115,6 @@ def create_scenario(
         s.add(row)
         s.flush()
         return _public(row)
-
-
-def get_row(store: StoreDep, scenario_id: str) -> dict[str, Any]:
-    """The stored scenario's data, or a 404."""
-    with store.session() as s:
-        return dict(found(s, ScenarioRow, scenario_id, "scenario").data)
 
 
 @router.get("/{scenario_id}", responses=_ERRORS)

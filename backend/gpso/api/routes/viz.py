@@ -7,9 +7,8 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Depends, Request
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from gpso.api.deps import StoreDep
+from gpso.api.deps import JobsDep
 from gpso.api.errors import ApiError, terrain_refused
-from gpso.api.routes.missions import finished_plan
 from gpso.api.schemas import ErrorBody
 from gpso.scenario import Scenario
 from gpso.terrain import TerrainError
@@ -54,11 +53,11 @@ def viz_state(scene: SceneDep) -> VizState:
 
 
 @router.post("/show", responses=_ERRORS)
-def viz_show(body: VizShow, scene: SceneDep, store: StoreDep) -> VizState:
+def viz_show(body: VizShow, scene: SceneDep, jobs: JobsDep) -> VizState:
     """Replace the 3-D scene; a plan gets its paths, bodies and the time slider."""
     try:
         if body.job_id is not None:
-            plan = finished_plan(store, body.job_id)
+            plan = jobs.plan(body.job_id)
             scene.show(plan.scenario, plan, body.job_id)
         else:
             assert body.scenario is not None

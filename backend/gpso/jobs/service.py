@@ -1,0 +1,306 @@
+"""The job lifecycle: the one place that submits, starts, cancels, requeues, fails and finishes
+plan jobs and comparisons. Routes, the runner and the worker call these transitions; nothing
+else writes a job's status.
+
+    submit            → queued
+    claim             queued → running                (the runner's dispatcher, FIFO)
+    cancel            queued → cancelled              (at once)
+                      running: cancel flag            (the worker stops at its next check)
+    finish            running → done | failed | cancelled   (the worker, with plan or reason)
+    fail_ended        running → failed                (its process or task ended without finishing)
+    recover           running → queued, once; then → failed   (a server died while it ran)
+
+Submissions and claims run under the store's queue lock (``Store.locked``): job numbers are
+distinct and in order, the queue limit holds exactly under concurrent submissions, and the
+dispatcher starts jobs in the order they were numbered.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from sqlalchemy import func, select, update
+from sqlalchemy.orm import Session
+
+from gpso.catalog import Problem, ScenarioError, require_valid
+from gpso.jobs.errors import Conflict, NotFound, QueueFull
+from gpso.jobs.store import EventRow, JobRow, ScenarioRow, Store, new_id, now
+from gpso.scenario import Plan, PlanSummary, Scenario
+from gpso.terrain import DemFolders
+from gpso.types import FINISHED, Algorithm, JobStatus, Preset
+
+__all__ = ["MAX_ATTEMPTS", "Comparison", "Jobs", "Progress"]
+
+#: A job interrupted by server restarts this many times is failed instead of run again.
+MAX_ATTEMPTS = 2
+
+
+@dataclass(frozen=True)
+class Progress:
+    """One outer iteration of a running job, as the worker reports it."""
+
+    iteration: int
+    iterations: int
+    best_costs: dict[str, float | None]
+    leader_history: list[float | None]
+    evaluations: int
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """The jobs of one comparison in submission order, the summaries of those done, and whether
+    all have finished."""
+
+    id: str
+    jobs: list[JobRow]
+    rows: list[PlanSummary]
+    done: bool
+
+
+def _detached(s: Session, row: JobRow) -> JobRow:
+    s.flush()
+    s.expunge(row)
+    return row
+
+
+class Jobs:
+    """The lifecycle of plan jobs in ``store``. ``dem_folders`` and ``queue_limit`` matter only
+    for submissions (a worker process builds one without them)."""
+
+    def __init__(
+        self, store: Store, *, dem_folders: DemFolders = None, queue_limit: int = 100
+    ) -> None:
+        self.store = store
+        self.dem_folders = dem_folders
+        self.queue_limit = queue_limit
+        self._listeners: list[Callable[[], None]] = []
+
+    def on_change(self, listener: Callable[[], None]) -> None:
+        """Call ``listener`` after a job is queued or cancelled (the runner wakes on it)."""
+        self._listeners.append(listener)
+
+    def _changed(self) -> None:
+        for listener in self._listeners:
+            listener()
+
+    # ------------------------------------------------------------------ reading
+    def get(self, job_id: str) -> JobRow:
+        with self.store.session() as s:
+            row = s.get(JobRow, job_id)
+            if row is None:
+                raise NotFound("job", job_id)
+            return _detached(s, row)
+
+    def page(self, status: JobStatus | None, limit: int, offset: int) -> tuple[list[JobRow], int]:
+        """Jobs newest first, optionally of one status, and how many there are in all."""
+        with self.store.session() as s:
+            q = select(JobRow)
+            count = select(func.count()).select_from(JobRow)
+            if status is not None:
+                q, count = q.where(JobRow.status == status), count.where(JobRow.status == status)
+            rows = s.scalars(q.order_by(JobRow.number.desc()).limit(limit).offset(offset)).all()
+            for r in rows:
+                s.expunge(r)
+            return list(rows), int(s.scalar(count) or 0)
+
+    def count(self, status: JobStatus) -> int:
+        with self.store.session() as s:
+            return int(s.scalar(select(func.count()).where(JobRow.status == status)) or 0)
+
+    def plan_json(self, job_id: str) -> str:
+        """The plan.json of a finished job, or a Conflict saying why there is none."""
+        job = self.get(job_id)
+        if job.status != "done" or job.plan is None:
+            why = f" ({job.error})" if job.error else ""
+            raise Conflict(f"job {job_id} is {job.status}: no plan{why}")
+        return job.plan
+
+    def plan(self, job_id: str) -> Plan:
+        return Plan.model_validate_json(self.plan_json(job_id))
+
+    def events_after(self, job_id: str, after: int) -> tuple[list[EventRow], JobStatus | None]:
+        """The job's events after id ``after``, and its status (None once deleted)."""
+        with self.store.session() as s:
+            rows = s.scalars(
+                select(EventRow).where(EventRow.job_id == job_id, EventRow.id > after)
+                .order_by(EventRow.id)
+            ).all()  # fmt: skip
+            job = s.get(JobRow, job_id)
+            for r in rows:
+                s.expunge(r)
+            return list(rows), (job.status if job is not None else None)
+
+    def comparison(self, comparison_id: str) -> Comparison:
+        with self.store.session() as s:
+            rows = list(s.scalars(
+                select(JobRow).where(JobRow.comparison_id == comparison_id)
+                .order_by(JobRow.number)
+            ).all())  # fmt: skip
+            for r in rows:
+                s.expunge(r)
+        if not rows:
+            raise NotFound("comparison", comparison_id)
+        summaries = [Plan.model_validate_json(r.plan).summary() for r in rows if r.plan]
+        done = all(r.status in FINISHED for r in rows)
+        return Comparison(comparison_id, rows, summaries, done)
+
+    # ------------------------------------------------------------------ submitting
+    def scenario(self, scenario_id: str | None, data: Scenario | None) -> Scenario:
+        """The job's scenario, stored (by id) or given, validated as a network client's
+        (catalog.require_valid: ScenarioError names every problem)."""
+        if scenario_id is not None:
+            with self.store.session() as s:
+                row = s.get(ScenarioRow, scenario_id)
+                if row is None:
+                    raise NotFound("scenario", scenario_id)
+                raw: dict[str, Any] = dict(row.data)
+            return require_valid(raw, self.dem_folders, trusted=False)
+        assert data is not None  # the request models guarantee one of the two
+        return require_valid(data.model_dump(mode="json"), self.dem_folders, trusted=False)
+
+    def submit(
+        self,
+        scenario: Scenario,
+        scenario_id: str | None,
+        algorithms: Sequence[Algorithm],
+        seed: int | None = None,
+        trials: int | None = None,
+        preset: Preset | None = None,
+        comparison: bool = False,
+    ) -> list[JobRow]:
+        """Queue one job per algorithm, all or none: QueueFull past the queue limit. With
+        ``comparison`` the jobs share a new comparison id."""
+        if "spso" in algorithms and len(scenario.uavs) != 1:
+            reason = (f"'spso' plans one UAV; this scenario has {len(scenario.uavs)} "
+                      "(use 'independent')")  # fmt: skip
+            raise ScenarioError([Problem("algorithm", reason)])
+        cid = new_id() if comparison else None
+        with self.store.locked() as s:
+            queued = int(s.scalar(select(func.count()).where(JobRow.status == "queued")) or 0)
+            if queued + len(algorithms) > self.queue_limit:
+                raise QueueFull(f"{queued} jobs are queued (limit {self.queue_limit}): retry "
+                                "later", retry_after_s=10)  # fmt: skip
+            rows = [self._new_row(s, scenario, scenario_id, cid, a, seed, trials, preset)
+                    for a in algorithms]  # fmt: skip
+            s.add_all(rows)
+            s.flush()
+            for r in rows:
+                s.expunge(r)
+        self._changed()
+        return rows
+
+    def _new_row(
+        self,
+        s: Session,
+        scenario: Scenario,
+        scenario_id: str | None,
+        comparison_id: str | None,
+        algorithm: Algorithm,
+        seed: int | None,
+        trials: int | None,
+        preset: Preset | None,
+    ) -> JobRow:
+        return JobRow(
+            number=self.store.next_number(s), scenario=scenario.model_dump(mode="json"),
+            scenario_id=scenario_id, comparison_id=comparison_id, algorithm=algorithm,
+            seed=scenario.seed if seed is None else seed, trials=trials or scenario.trials,
+            preset=preset, status="queued", best_costs={}, history={},
+        )  # fmt: skip
+
+    # ------------------------------------------------------------------ operator's control
+    def cancel(self, job_id: str) -> JobRow:
+        """A queued job is cancelled at once; a running one is flagged and its worker stops at
+        its next check. Conflict if it has already finished."""
+        with self.store.session() as s:
+            job = s.get(JobRow, job_id)
+            if job is None:
+                raise NotFound("job", job_id)
+            if job.status in FINISHED:
+                raise Conflict(f"job {job_id} is already {job.status}")
+            if job.status == "queued":
+                job.status, job.finished_at = "cancelled", now()
+                self.store.add_event(s, job_id, "cancelled", {"status": "cancelled"})
+            else:
+                job.cancel_requested = True
+            row = _detached(s, job)
+        self._changed()
+        return row
+
+    def delete(self, job_id: str) -> None:
+        """Delete a job that is not running (Conflict: cancel it first)."""
+        with self.store.session() as s:
+            row = s.get(JobRow, job_id)
+            if row is None:
+                raise NotFound("job", job_id)
+            if row.status == "running":
+                raise Conflict(f"job {job_id} is running: cancel it first")
+            s.delete(row)
+
+    # ------------------------------------------------------------------ the runner's
+    def claim_next(self) -> str | None:
+        """The first queued job by number, now running (None if none is queued)."""
+        with self.store.locked() as s:
+            job = s.scalars(
+                select(JobRow).where(JobRow.status == "queued").order_by(JobRow.number).limit(1)
+            ).first()
+            if job is None:
+                return None
+            job.status, job.started_at, job.attempts = "running", now(), job.attempts + 1
+            return job.id
+
+    def fail_ended(self, job_id: str, reason: str) -> None:
+        """A job whose process or task ended while it was still running is failed with
+        ``reason``; one that finished meanwhile keeps its state."""
+        with self.store.session() as s:
+            updated = s.execute(
+                update(JobRow)
+                .where(JobRow.id == job_id, JobRow.status == "running")
+                .values(status="failed", error=reason, finished_at=now())
+            )
+            if getattr(updated, "rowcount", 0):
+                self.store.add_event(s, job_id, "failed", {"error": reason})
+
+    def recover(self) -> None:
+        """Jobs left running by a server that died: queued again once, then failed."""
+        with self.store.session() as s:
+            for job in s.scalars(select(JobRow).where(JobRow.status == "running")):
+                if job.attempts < MAX_ATTEMPTS:
+                    job.status, job.progress, job.iteration = "queued", 0.0, 0
+                    self.store.add_event(s, job.id, "requeued", {"attempts": job.attempts})
+                else:
+                    job.status, job.finished_at = "failed", now()
+                    job.error = f"interrupted {job.attempts} times by server restarts"
+                    self.store.add_event(s, job.id, "failed", {"error": job.error})
+
+    # ------------------------------------------------------------------ the worker's
+    def record_progress(self, job_id: str, p: Progress) -> bool:
+        """Store one outer iteration and its event; False if the job should stop (cancel
+        requested, or the job deleted meanwhile)."""
+        with self.store.session() as s:
+            row = s.get(JobRow, job_id)
+            if row is None:
+                return False
+            row.iteration, row.iterations = p.iteration, p.iterations
+            row.progress = min(1.0, (p.iteration + 1) / (p.iterations + 1))
+            row.best_costs = p.best_costs
+            row.history = {"leader": list(p.leader_history)}
+            data = {"iteration": p.iteration, "iterations": p.iterations,
+                    "best_costs": p.best_costs, "evaluations": p.evaluations}  # fmt: skip
+            self.store.add_event(s, job_id, "progress", data)
+            return not row.cancel_requested
+
+    def finish(
+        self, job_id: str, status: JobStatus, plan_json: str | None, error: str | None
+    ) -> None:
+        """The worker's end of a job: done with its plan, failed or cancelled with the reason."""
+        assert status in FINISHED
+        with self.store.session() as s:
+            row = s.get(JobRow, job_id)
+            if row is None:
+                return
+            row.status, row.plan, row.error, row.finished_at = status, plan_json, error, now()
+            if status == "done":
+                row.progress = 1.0
+            self.store.add_event(s, job_id, status, {"status": status, "error": error})
