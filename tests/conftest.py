@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import pytest
 
 from gpso.catalog import load_scenario
 from gpso.scenario import PsoSettings, Scenario, SwarmSettings
+from gpso.settings import Folders
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -48,11 +48,9 @@ def triangle() -> Scenario:
 
 
 def christmas_dem() -> Path | None:
-    """The real Christmas Island DEM, if this machine has it."""
-    for folder in (os.environ.get("GPSO_DEM_DIR"), REPO.parent / "shared" / "dem"):
-        if folder and (Path(folder) / "ChrismasTerrain.tif").is_file():
-            return Path(folder) / "ChrismasTerrain.tif"
-    return None
+    """The real Christmas Island DEM, if this machine has it (in ``Folders.dem_dir``)."""
+    path = Folders().dem_dir / "ChrismasTerrain.tif"
+    return path if path.is_file() else None
 
 
 needs_dem = pytest.mark.skipif(

@@ -43,12 +43,12 @@ from gpso.planner.kernels.trig import atan2, sincos
 from gpso.planner.problem import build_problem
 from gpso.plotting import plot_gap_histograms, plot_plan
 from gpso.scenario import Plan, SafetyMode, Scenario, SwarmSettings
+from gpso.settings import Folders
 from gpso.terrain import load_height_grid
+from gpso.types import Algorithm, Preset
 
 __all__ = ["run_benchmarks"]
 
-#: The authors' public SPSO code (run under GNU Octave in (d); never copied into the project).
-AUTHORS_CODE = Path(__file__).resolve().parents[3] / "shared" / "reference" / "spso-matlab"
 TARGET_US_PER_EVAL = 0.4
 TARGET_PAPER_S = {"triangle": 90.0, "diamond-s1": 180.0}
 
@@ -190,12 +190,16 @@ def _in_mode(sc: Scenario, mode: SafetyMode) -> Scenario:
 
 
 def _timed_plan(
-    name: str, preset: str | None, seed: int, algorithm: str = "gpso", mode: SafetyMode = "paper"
+    name: str,
+    preset: Preset | None,
+    seed: int,
+    algorithm: Algorithm = "gpso",
+    mode: SafetyMode = "paper",
 ) -> Plan:
     """A bundled scenario planned in ``mode``: the reproduction rows use the paper's model."""
     sc, base = load_scenario(name)
-    sc = _in_mode(apply_preset(sc, preset), mode)  # type: ignore[arg-type]
-    return plan(sc, algorithm, seed, base_dir=base)  # type: ignore[arg-type]
+    sc = _in_mode(apply_preset(sc, preset), mode)
+    return plan(sc, algorithm, seed, base_dir=base)
 
 
 def bench_paper_scale(names: list[str]) -> tuple[Section, dict[str, Plan]]:
@@ -258,8 +262,9 @@ def bench_field_mode() -> Section:
         ["scenario", "budget", "paper model (s)", "field mode (s)", "field / paper",
          "target (s)", "met", "field-safe", "field length (m)"],
     )  # fmt: skip
-    rows = (("triangle", "paper", 90.0), ("diamond-s1", "paper", 180.0),
-            ("diamond-s1", "quick", 10.0))  # fmt: skip
+    rows: tuple[tuple[str, Preset, float], ...] = (
+        ("triangle", "paper", 90.0), ("diamond-s1", "paper", 180.0), ("diamond-s1", "quick", 10.0)
+    )  # fmt: skip
     for name, preset, target in rows:
         paper_plan = _timed_plan(name, preset, 0, mode="paper")
         field_plan = _timed_plan(name, preset, 0, mode="field")
@@ -276,7 +281,7 @@ def bench_field_mode() -> Section:
     return s
 
 
-def bench_field_quality(preset: str = "quick", seeds: int = 3) -> Section:
+def bench_field_quality(preset: Preset = "quick", seeds: int = 3) -> Section:
     """Field mode on the diamonds: length against the straight lines and the rigid body."""
     s = Section(
         f"Field mode on the diamonds ({preset} budget, best of {seeds} seeds)",
@@ -358,7 +363,7 @@ DIAMOND_INPUTS = (
 )
 
 
-def bench_quality(trials: int, preset: str, figure: Path) -> Section:
+def bench_quality(trials: int, preset: Preset, figure: Path) -> Section:
     """Feasibility and final costs over many seeds (triangle; their histograms, Fig. 7, into
     ``figure``) and GPSO against the rigid body (diamonds)."""
     s = Section(
@@ -366,9 +371,7 @@ def bench_quality(trials: int, preset: str, figure: Path) -> Section:
         ["check", "result", "paper", "inputs", "target", "met"],
     )
     sc, base = load_scenario("triangle")
-    sc = _in_mode(apply_preset(sc, preset), "paper").model_copy(  # type: ignore[arg-type]
-        update={"trials": trials}
-    )
+    sc = _in_mode(apply_preset(sc, preset), "paper").model_copy(update={"trials": trials})
     t0 = time.perf_counter()
     multi = plan(sc, "gpso", 0, base_dir=base)
     feasible = sum(t.feasible for t in multi.trials or [])
@@ -430,7 +433,7 @@ GAP_TARGET = {"paper": 0.01, "quick": 0.03}
 
 
 def bench_equilibrium(
-    preset: str, triangle_seeds: int, diamond_seeds: int, figure: Path
+    preset: Preset, triangle_seeds: int, diamond_seeds: int, figure: Path
 ) -> Section:
     """Each follower's ε-Nash gap (equilibrium.method) over many seeds, in the default field
     mode, as a distribution: quantiles in the table, histograms in ``figure``."""
@@ -444,7 +447,7 @@ def bench_equilibrium(
     for name, seeds in (("triangle", triangle_seeds), ("diamond-s1", diamond_seeds),
                         ("diamond-s2", diamond_seeds)):  # fmt: skip
         sc, base = load_scenario(name)
-        sc = apply_preset(sc, preset)  # type: ignore[arg-type]
+        sc = apply_preset(sc, preset)
         per: dict[str, list[float]] = {}
         for seed in range(seeds):
             p = plan(sc, "gpso", seed, base_dir=base)
@@ -552,8 +555,8 @@ def run_benchmarks(
     only: list[str],
     seeds: int = 5,
     quality_trials: int = 35,
-    quality_preset: str = "paper",
-    equilibrium_preset: str = "quick",
+    quality_preset: Preset = "paper",
+    equilibrium_preset: Preset = "quick",
     console: Console | None = None,
 ) -> Path:
     """Run the chosen sections, print each, and write them into the markdown report ``out``.
@@ -569,7 +572,7 @@ def run_benchmarks(
         "compile": bench_compile,
         "a": bench_eval_rate,
         "c": lambda: bench_quick_vs_paper(seeds, plans),
-        "d": lambda: bench_authors_spso(AUTHORS_CODE),
+        "d": lambda: bench_authors_spso(Folders().authors_spso_dir),
         "field": lambda: _joined(bench_field_mode(), bench_field_quality()),
         "equilibrium": lambda: bench_equilibrium(
             equilibrium_preset,

@@ -37,6 +37,11 @@ class Folders(BaseSettings):
     frontend_dir: Path = Field(
         _CHECKOUT / "frontend" / "dist", description="The built web client served at /."
     )
+    authors_spso_dir: Path = Field(
+        _CHECKOUT.parent / "shared" / "reference" / "spso-matlab",
+        description="The authors' public SPSO code, run under GNU Octave by `gpso bench` (d); "
+        "never copied into the project.",
+    )
 
     @property
     def dem_store(self) -> Path:

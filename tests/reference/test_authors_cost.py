@@ -21,10 +21,11 @@ from gpso.planner import plan
 from gpso.planner.kernels.costs import cost_terms, uav_cost
 from gpso.planner.problem import build_problem
 from gpso.scenario import Scenario
+from gpso.settings import Folders
 from gpso.terrain import load_height_grid
-from tests.conftest import REPO, needs_dem, small_budget
+from tests.conftest import needs_dem, small_budget
 
-REFERENCE = REPO.parent / "shared" / "reference" / "spso-matlab"
+REFERENCE = Folders().authors_spso_dir
 PATHS = 120
 
 pytestmark = [
