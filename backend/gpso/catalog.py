@@ -15,7 +15,7 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from gpso.scenario import GeoTiffTerrain, Scenario
+from gpso.scenario import FlatTerrain, GeoTiffTerrain, Scenario
 from gpso.settings import Folders
 from gpso.terrain import DemFolders, dem_problems
 
@@ -23,6 +23,7 @@ __all__ = [
     "Problem",
     "ScenarioError",
     "bundled_scenarios",
+    "client_dem_problem",
     "format_loc",
     "load_scenario",
     "require_valid",
@@ -71,7 +72,20 @@ def bundled_scenarios() -> list[str]:
     return sorted(p.stem for p in scenario_dir().glob("*.json"))
 
 
-_SAFE_DEM_NAME = re.compile(r"^(?:[A-Za-z0-9_-][A-Za-z0-9_.-]*/)?[A-Za-z0-9_-][A-Za-z0-9_.-]*$")
+#: A DEM as a network client may name it: a plain file name (no folder, no "..", not absolute).
+_DEM_NAME = re.compile(r"^[A-Za-z0-9_-][A-Za-z0-9_.-]{0,127}$")
+
+
+def client_dem_problem(terrain: FlatTerrain | GeoTiffTerrain) -> Problem | None:
+    """Why a network client's terrain may not be used, before any file is touched (None: it may).
+    The answer is the same whether or not a file of that name exists anywhere: a client can
+    learn nothing about the server's files from it."""
+    if not isinstance(terrain, GeoTiffTerrain):
+        return None
+    if _DEM_NAME.match(terrain.path) and ".." not in terrain.path:
+        return None
+    return Problem("terrain.path", "must be the file name of a DEM in the DEM store or the "
+                   "bundled DEMs (letters, digits, '._-'; no folder)")  # fmt: skip
 
 
 def validate_scenario(
@@ -88,13 +102,8 @@ def validate_scenario(
     except ValidationError as e:
         problems = [Problem(format_loc(err["loc"]), err["msg"]) for err in e.errors()]
         return None, problems
-    terrain = scenario.terrain
-    unsafe = isinstance(terrain, GeoTiffTerrain) and not (
-        _SAFE_DEM_NAME.match(terrain.path) and ".." not in terrain.path
-    )
-    if not trusted and unsafe:
-        reason = "must be a DEM file name (letters, digits, '._-', one folder at most)"
-        return None, [Problem("terrain.path", reason)]
+    if not trusted and (refused := client_dem_problem(scenario.terrain)):
+        return None, [refused]
     problems = [Problem(format_loc(loc), msg) for loc, msg in dem_problems(scenario, base_dir)]
     return (scenario if not problems else None), problems
 

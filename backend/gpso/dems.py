@@ -24,11 +24,32 @@ from rasterio.windows import from_bounds
 from gpso.relief import hillshade_png
 from gpso.terrain import TerrainError, check_dem
 
-__all__ = ["DemError", "DemInfo", "HeightsGrid", "heights", "ingest", "preview_png"]
+__all__ = [
+    "MAX_CELLS",
+    "MAX_HEIGHT_CELLS",
+    "DemError",
+    "DemInfo",
+    "HeightsGrid",
+    "heights",
+    "ingest",
+    "preview_png",
+]
+
+#: The largest DEM accepted, in cells (e.g. 7000 × 7000; ~0.45 GB as float64 with its mask
+#: when read whole on upload): refused by its declared size before a cell is read, so that a
+#: small file declaring a huge (sparse) raster cannot take the server's memory.
+MAX_CELLS = 50_000_000
+#: The most cells one ``heights`` answer holds (about 20 MB of JSON).
+MAX_HEIGHT_CELLS = 1_000_000
 
 
 class DemError(ValueError):
-    """An upload that is not a usable DEM; the message says why."""
+    """An upload that is not a usable DEM, or a request it cannot answer; the message says why
+    and ``loc`` names the request's field (``file``, ``bbox``, ``step``)."""
+
+    def __init__(self, message: str, loc: str = "file") -> None:
+        super().__init__(message)
+        self.loc = loc
 
 
 class DemInfo(BaseModel):
@@ -72,6 +93,7 @@ def ingest(upload: Path, store_dir: Path, original_name: str) -> DemInfo:
                 ds = rasterio.open(upload)
             with ds:
                 check_dem(ds)
+                _check_declared_size(ds)
                 data = ds.read(1, masked=True)
                 info = _describe(ds, data, digest.hexdigest(), original_name, upload)
         except TerrainError as e:
@@ -84,6 +106,16 @@ def ingest(upload: Path, store_dir: Path, original_name: str) -> DemInfo:
         return info
     finally:
         upload.unlink(missing_ok=True)
+
+
+def _check_declared_size(ds: rasterio.DatasetReader) -> None:
+    """Refuse a raster by its header alone: more cells than the server reads whole."""
+    cells = ds.width * ds.height
+    if cells > MAX_CELLS:
+        raise DemError(
+            f"the raster declares {ds.width} × {ds.height} = {cells:,} cells; the limit is "
+            f"{MAX_CELLS:,} (crop it: gdal_translate -projwin)"
+        )
 
 
 def _describe(
@@ -134,12 +166,15 @@ def heights(
         left, bottom = max(left, b.left), max(bottom, b.bottom)
         right, top = min(right, b.right), min(top, b.top)
         if not (right > left and top > bottom):
-            raise DemError("the bbox does not overlap the DEM")
+            raise DemError("the bbox does not overlap the DEM", "bbox")
         win = from_bounds(left, bottom, right, top, ds.transform).round_offsets().round_lengths()
         cell = ds.transform.a
         every = max(1, round(step_m / cell))
         rows = max(1, int(win.height) // every)
         cols = max(1, int(win.width) // every)
+        if rows * cols > MAX_HEIGHT_CELLS:
+            raise DemError(f"{cols} × {rows} samples exceed the limit of {MAX_HEIGHT_CELLS:,}: "
+                           "use a larger step or a smaller bbox", "step")  # fmt: skip
         data = ds.read(1, window=win, masked=True, out_shape=(rows, cols)).astype(np.float64)
         t = ds.window_transform(win)
         xs = [t.c + (j + 0.5) * t.a * win.width / cols for j in range(cols)]

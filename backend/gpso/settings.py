@@ -51,8 +51,8 @@ class Folders(BaseSettings):
     @property
     def dem_folders(self) -> list[Path]:
         """Where a DEM named by a scenario is looked up, in order: the read-only DEM folder,
-        the upload store, the bundled scenarios' folder."""
-        return [self.dem_dir, self.dem_store, self.scenario_dir]
+        the upload store, the bundled DEMs (``scenario_dir/dem``)."""
+        return [self.dem_dir, self.dem_store, self.scenario_dir / "dem"]
 
 
 class Settings(Folders):
@@ -76,7 +76,21 @@ class Settings(Folders):
         None, description="Bearer token for every mutating request; required off loopback."
     )
     cors_origins: list[str] = Field(default_factory=list)
+    allowed_hosts: list[str] = Field(
+        default_factory=list,
+        description="Host names the service answers to besides loopback and the bound host "
+        "(DNS rebinding protection; binding 0.0.0.0 without any accepts every name).",
+    )
     queue_limit: int = Field(100, ge=1, le=100_000, description="Queued jobs before 429.")
+    max_job_evaluations: int = Field(
+        10_000_000_000,
+        ge=1,
+        description="A job's work budget in cost evaluations (planner.budget; all trials): about "
+        "an hour of field-mode planning on 2 cores. A job estimated beyond it is refused (422).",
+    )
+    job_timeout_s: float = Field(
+        7200.0, gt=0, le=7 * 86400, description="Wall-clock limit of a running job; then it fails."
+    )
     max_request_mb: float = Field(200.0, gt=0, description="Largest request body (DEM uploads).")
     seed_demos: bool = Field(True, description="Store the bundled scenarios at first start.")
     viz_port: int = Field(

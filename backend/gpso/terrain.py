@@ -121,10 +121,10 @@ def _sample_many(heights, x0, y0, dx, dy, xs, ys, out):  # type: ignore[no-untyp
 
 
 def dem_search_path(base_dir: DemFolders = None) -> list[Path]:
-    """Folders searched for a DEM given by file name, in order: the read-only DEM folder
-    (``Folders.dem_dir``: $GPSO_DEM_DIR, default ../shared/dem), then ``base_dir`` (one folder
-    or several)."""
-    folders = [Folders().dem_dir]
+    """Folders searched for a DEM given by file name, in order: ``Folders.dem_folders`` (the
+    read-only DEM folder $GPSO_DEM_DIR, the upload store, the bundled DEMs), then ``base_dir``
+    (one folder or several: e.g. a scenario file's own folder)."""
+    folders = list(Folders().dem_folders)
     if isinstance(base_dir, Path):
         folders.append(base_dir)
     elif base_dir is not None:

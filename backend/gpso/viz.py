@@ -194,10 +194,16 @@ class Scene3D:
             control.on_update(self._on_obstacle_drag(k, control))
 
     def _on_obstacle_drag(self, k: int, control: Any) -> Any:
-        """Record the gizmo's position at every step of a drag (the editor polls the latest)."""
+        """Record the gizmo's position at every step of a drag (the editor polls the latest),
+        clamped into the map window: a websocket message is input like any other."""
 
         def moved(_event: Any) -> None:
-            x, y = (round(float(v), 3) for v in control.position[:2])
+            x, y = (float(v) for v in control.position[:2])
+            if not (math.isfinite(x) and math.isfinite(y)) or self._scenario is None:
+                return
+            w = self._scenario.window
+            x = round(min(max(x, w.x_min_m), w.x_max_m), 3)
+            y = round(min(max(y, w.y_min_m), w.y_max_m), 3)
             with self._lock:
                 if k < len(self._obstacles):
                     self._obstacles[k] = self._obstacles[k].model_copy(update={"x": x, "y": y})

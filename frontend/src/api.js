@@ -1,7 +1,10 @@
 /**
  * The REST API of gpso-gcs, same origin. Every error becomes an ApiError carrying the server's
  * message and its field problems ({loc, message}), so that views can show them next to fields.
- * A 401 asks for the API token once (see setTokenPrompt) and retries.
+ * A 401 asks for the API token once (see setTokenPrompt), opens a session with it (the server
+ * sets a same-site cookie that EventSource streams and download links carry) and retries.
+ * Every request carries X-GPSO-Client: the server refuses mutating requests that are neither
+ * JSON nor marked so (no cross-site form can reach it).
  */
 
 const TOKEN_KEY = 'gpso-token';
@@ -34,7 +37,38 @@ export const token = {
 
 function headers(extra = {}) {
   const t = token.get();
-  return t ? { ...extra, Authorization: `Bearer ${t}` } : extra;
+  const all = { ...extra, 'X-GPSO-Client': 'web' };
+  return t ? { ...all, Authorization: `Bearer ${t}` } : all;
+}
+
+let asking = null;
+
+/**
+ * The token to retry a request with after a 401, or null. Requests that fail together (the
+ * first load) share one prompt; one that was sent before another got the token just retries.
+ */
+async function tokenAfter401(sent) {
+  const current = token.get();
+  if (current && current !== sent) return current;
+  asking ??= (async () => {
+    const given = await promptForToken();
+    if (given && await openSession(given)) {
+      token.set(given);
+      return given;
+    }
+    return null;
+  })().finally(() => { asking = null; });
+  return asking;
+}
+
+/** Trade the token for the session cookie; false if the server refuses it. */
+async function openSession(given) {
+  const response = await fetch('/api/session', {
+    method: 'POST',
+    headers: { 'Content-Type': 'application/json', 'X-GPSO-Client': 'web' },
+    body: JSON.stringify({ token: given }),
+  });
+  return response.ok;
 }
 
 async function failure(response) {
@@ -49,6 +83,7 @@ async function failure(response) {
  * @returns {Promise<any>}
  */
 export async function request(method, path, { body, as = 'json', retry = true } = {}) {
+  const sent = token.get();
   let response;
   try {
     response = await fetch(path, {
@@ -59,12 +94,8 @@ export async function request(method, path, { body, as = 'json', retry = true } 
   } catch (e) {
     throw new ApiError(0, `the server does not answer (${e.message}): is gpso serve running?`);
   }
-  if (response.status === 401 && retry) {
-    const given = await promptForToken();
-    if (given) {
-      token.set(given);
-      return request(method, path, { body, as, retry: false });
-    }
+  if (response.status === 401 && retry && await tokenAfter401(sent)) {
+    return request(method, path, { body, as, retry: false });
   }
   if (!response.ok) throw await failure(response);
   if (as === 'response') return response;
@@ -86,8 +117,7 @@ export function upload(path, file, onProgress) {
   return new Promise((resolve, reject) => {
     const xhr = new XMLHttpRequest();
     xhr.open('POST', path);
-    const t = token.get();
-    if (t) xhr.setRequestHeader('Authorization', `Bearer ${t}`);
+    for (const [name, value] of Object.entries(headers())) xhr.setRequestHeader(name, value);
     xhr.upload.onprogress = (e) => { if (e.lengthComputable) onProgress(e.loaded / e.total); };
     xhr.onerror = () => reject(new ApiError(0, 'the upload was interrupted'));
     xhr.onload = () => {

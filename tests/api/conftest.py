@@ -31,9 +31,19 @@ def settings(tmp_path: Path) -> Settings:
     return Settings(data_dir=tmp_path / "data", workers=2, viz_port=-1)
 
 
+#: What a REST client sends with a mutating request that is not JSON (a multipart upload, an
+#: empty-bodied cancel): the service refuses such requests without it (gpso.api.guard).
+CLIENT = {"X-GPSO-Client": "tests"}
+
+
+def api_client(settings: Settings) -> TestClient:
+    """The app behind a TestClient addressed as a loopback client addresses it."""
+    return TestClient(create_app(settings), base_url="http://127.0.0.1", headers=CLIENT)
+
+
 @pytest.fixture
 def client(settings: Settings) -> Iterator[TestClient]:
-    with TestClient(create_app(settings)) as c:
+    with api_client(settings) as c:
         yield c
 
 

@@ -10,11 +10,10 @@ import pytest
 from distributed import LocalCluster
 from fastapi.testclient import TestClient
 
-from gpso.api import create_app
 from gpso.planner import plan
 from gpso.scenario import Plan, Scenario
 from gpso.settings import Settings
-from tests.api.conftest import small_triangle, wait_for, without_wall_time
+from tests.api.conftest import api_client, small_triangle, wait_for, without_wall_time
 
 
 @pytest.fixture(scope="module")
@@ -27,7 +26,7 @@ def cluster() -> Iterator[LocalCluster]:
 @pytest.fixture
 def dask_client(cluster: LocalCluster, tmp_path: Path) -> Iterator[TestClient]:
     settings = Settings(data_dir=tmp_path / "data", dask_scheduler=cluster.scheduler_address)
-    with TestClient(create_app(settings)) as c:
+    with api_client(settings) as c:
         yield c
 
 

@@ -12,10 +12,9 @@ import rasterio
 from fastapi.testclient import TestClient
 from PIL import Image
 
-from gpso.api import create_app
 from gpso.settings import Settings
 from gpso.terrain import write_synthetic_dem
-from tests.api.conftest import wait_for
+from tests.api.conftest import api_client, wait_for
 from tests.conftest import REPO, christmas_dem, needs_dem
 
 
@@ -113,7 +112,7 @@ def test_bad_files_are_refused_and_leave_the_store_unchanged(
 
 def test_over_the_size_limit(tmp_path: Path) -> None:
     settings = Settings(data_dir=tmp_path / "d", workers=1, max_request_mb=0.01)
-    with TestClient(create_app(settings)) as client:
+    with api_client(settings) as client:
         path = write_synthetic_dem(tmp_path / "big.tif")  # about 85 kB > 10 kB
         r = _upload(client, path)
         assert r.status_code == 413  # type: ignore[attr-defined]

@@ -8,11 +8,10 @@ import time
 import pytest
 from fastapi.testclient import TestClient
 
-from gpso.api import create_app
 from gpso.planner import plan
 from gpso.scenario import Plan, Scenario
 from gpso.settings import Settings
-from tests.api.conftest import small_triangle, wait_for, without_wall_time
+from tests.api.conftest import api_client, small_triangle, wait_for, without_wall_time
 
 
 def test_job_plans_like_the_planner_bit_for_bit(client: TestClient) -> None:
@@ -86,26 +85,32 @@ def test_cancel_stops_at_the_next_outer_iteration_and_keeps_history(client: Test
     assert client.delete(f"/api/jobs/{job['id']}").status_code == 204
 
 
-def test_a_killed_worker_fails_its_job_and_the_next_job_runs(client: TestClient) -> None:
+def test_a_killed_worker_is_retried_once_then_fails_and_the_next_job_runs(
+    client: TestClient,
+) -> None:
     big = small_triangle(particles=60, iterations=3000)
     victim = client.post("/api/jobs", json={"scenario": big}).json()
     runner = client.app.state.runner  # type: ignore[attr-defined]
-    for _ in range(600):
-        if client.get(f"/api/jobs/{victim['id']}").json()["status"] == "running" and runner.kill(
-            victim["id"]
-        ):
-            break
-        time.sleep(0.05)
+    for attempt in (1, 2):
+        for _ in range(600):
+            job = client.get(f"/api/jobs/{victim['id']}").json()
+            if job["status"] == "running" and job["attempts"] == attempt and runner.kill(
+                victim["id"]
+            ):
+                break
+            time.sleep(0.05)
     failed = wait_for(client, victim["id"])
-    assert failed["status"] == "failed"
+    assert failed["status"] == "failed" and failed["attempts"] == 2
     assert failed["error"] == "worker process killed by signal 9"
+    events = client.get(f"/api/jobs/{victim['id']}/events").text
+    assert "event: requeued" in events
     nxt = client.post("/api/jobs", json={"scenario": small_triangle()}).json()
     assert wait_for(client, nxt["id"])["status"] == "done"
 
 
 def test_queue_limit_answers_429(tmp_path: object) -> None:
     settings = Settings(data_dir=tmp_path / "d", workers=1, queue_limit=2)  # type: ignore[operator]
-    with TestClient(create_app(settings)) as client:
+    with api_client(settings) as client:
         slow = small_triangle(particles=60, iterations=3000)
         codes = [client.post("/api/jobs", json={"scenario": slow}).status_code for _ in range(6)]
         assert 429 in codes
@@ -118,13 +123,13 @@ def test_queue_limit_answers_429(tmp_path: object) -> None:
 
 
 @pytest.mark.parametrize("header", [None, "Bearer wrong"])
-def test_token_guards_mutating_requests(tmp_path: object, header: str | None) -> None:
+def test_token_guards_every_request(tmp_path: object, header: str | None) -> None:
     settings = Settings(data_dir=tmp_path / "d", workers=1, api_token="s3cret")  # type: ignore[operator]
-    with TestClient(create_app(settings)) as client:
+    with api_client(settings) as client:
         headers = {"Authorization": header} if header else {}
         r = client.post("/api/jobs", json={"scenario_id": "triangle"}, headers=headers)
         assert r.status_code == 401
-        assert client.get("/api/scenarios").status_code == 200  # reading needs no token
+        assert client.get("/api/scenarios").status_code == 401  # reads need it too
         ok = client.post("/api/scenarios", json=small_triangle(name="t"),
                          headers={"Authorization": "Bearer s3cret"})  # fmt: skip
         assert ok.status_code == 201
@@ -160,7 +165,7 @@ def test_comparison_runs_gpso_rigid_and_independent_on_one_scenario(client: Test
 
 def test_jobs_start_in_submission_order(tmp_path: object) -> None:
     settings = Settings(data_dir=tmp_path / "d", workers=1)  # type: ignore[operator]
-    with TestClient(create_app(settings)) as client:
+    with api_client(settings) as client:
         ids = [client.post("/api/jobs", json={"scenario": small_triangle(6, 3), "seed": n})
                .json()["id"] for n in range(4)]  # fmt: skip
         jobs = [wait_for(client, i) for i in ids]

@@ -11,9 +11,8 @@ from typing import Any
 
 from fastapi.testclient import TestClient
 
-from gpso.api import create_app
 from gpso.settings import Settings
-from tests.api.conftest import small_triangle, wait_for
+from tests.api.conftest import api_client, small_triangle, wait_for
 from tests.mavlink.peers import Peer, free_udp_port
 
 
@@ -162,13 +161,13 @@ def test_an_upload_interrupted_by_a_restart_is_still_listed(settings: Settings) 
     silent = {"vehicles": [{"uav_id": u, "connection": f"udpout:127.0.0.1:{free_udp_port()}",
                             "system_id": n} for n, u in enumerate(("leader", "f1", "f2"), 1)],
               "heartbeat_timeout_s": 60}  # fmt: skip
-    with TestClient(create_app(settings)) as client:
+    with api_client(settings) as client:
         job_id = _done_job(client)
         r = client.post(f"/api/jobs/{job_id}/fleet-upload", json=silent)
         assert r.status_code == 202, r.text
         upload_id = r.json()["id"]
         assert client.get(f"/api/uploads/{upload_id}").json()["done"] is False
-    with TestClient(create_app(settings)) as client:
+    with api_client(settings) as client:
         state = client.get(f"/api/uploads/{upload_id}").json()
     assert state["done"] is True and state["job_id"] == job_id
     assert [d["status"] for d in state["drones"]] == ["interrupted"] * 3

@@ -12,14 +12,12 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from fastapi.testclient import TestClient
 
-from gpso.api import create_app
 from gpso.catalog import load_scenario
 from gpso.jobs.store import JobRow, Store
 from gpso.scenario import Plan
 from gpso.settings import Settings
-from tests.api.conftest import small_triangle, wait_for
+from tests.api.conftest import api_client, small_triangle, wait_for
 from tests.jobs.test_service import assert_fifo_and_exact_limit
 
 
@@ -65,7 +63,7 @@ def postgres_url() -> Iterator[str]:
 
 def test_jobs_on_postgresql(postgres_url: str, tmp_path: Path) -> None:
     settings = Settings(data_dir=tmp_path / "data", workers=2, database_url=postgres_url)
-    with TestClient(create_app(settings)) as client:
+    with api_client(settings) as client:
         assert {s["id"] for s in client.get("/api/scenarios").json()} >= {"triangle"}
         job = client.post("/api/jobs", json={"scenario": small_triangle()}).json()
         done = wait_for(client, job["id"])

@@ -11,7 +11,7 @@ from pathlib import Path
 import httpx
 import pytest
 
-from tests.api.conftest import small_triangle, wait_for
+from tests.api.conftest import CLIENT, small_triangle, wait_for
 from tests.serving import GPSO, Server
 
 
@@ -84,7 +84,7 @@ def test_server_stays_responsive_while_both_cores_plan(server: Server) -> None:
     for _ in range(20):
         assert httpx.get(f"{server.url}/api/health", timeout=5).json()["running"] == 2
     for i in ids:
-        httpx.post(f"{server.url}/api/jobs/{i}/cancel")
+        httpx.post(f"{server.url}/api/jobs/{i}/cancel", headers=CLIENT)
 
 
 def test_load_50_submissions_and_20_pollers(server: Server) -> None:

@@ -10,15 +10,14 @@ import matplotlib.image as mpimg
 import pytest
 from fastapi.testclient import TestClient
 
-from gpso.api import create_app
 from gpso.settings import Settings
-from tests.api.conftest import small_triangle, wait_for
+from tests.api.conftest import api_client, small_triangle, wait_for
 
 
 @pytest.fixture
 def viz_client(tmp_path: Path) -> Iterator[TestClient]:
     settings = Settings(data_dir=tmp_path / "data", workers=1, viz_port=0)
-    with TestClient(create_app(settings)) as c:
+    with api_client(settings) as c:
         yield c
 
 
@@ -46,7 +45,7 @@ def test_show_refusals(viz_client: TestClient, client: TestClient) -> None:
 
 def test_terrain_backdrop(client: TestClient) -> None:
     window = {"x_min_m": 0, "x_max_m": 600, "y_min_m": 0, "y_max_m": 300}
-    dem = {"kind": "geotiff", "path": "dem/synthetic-hills.tif", "origin": [334100.0, 6250100.0]}
+    dem = {"kind": "geotiff", "path": "synthetic-hills.tif", "origin": [334100.0, 6250100.0]}
     r = client.post("/api/scenarios/terrain.png", json={"terrain": dem, "window": window})
     assert r.status_code == 200 and r.headers["content-type"] == "image/png"
     img = mpimg.imread(io.BytesIO(r.content))

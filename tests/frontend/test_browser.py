@@ -269,18 +269,20 @@ def test_store_export_import_and_dem_upload_with_the_token(
     context = browser.new_context(viewport={"width": 1366, "height": 768}, accept_downloads=True)
     page = context.new_page()
     page.goto(token_server.url)
-    _ready(page)
-    _load(page, "triangle")
-    page.get_by_label("Name", exact=True).fill("my flight")
-
-    # Storing needs the token: the client asks for it once, then retries.
-    page.click("#save-as-scenario")
+    # Every request needs the token, reads included: the client asks for it once at load (the
+    # requests that failed together share the prompt), opens a session, and retries them.
     expect(page.locator("#token-dialog")).to_be_visible()
     page.fill("#token-input", "field-secret")
     page.locator("#token-dialog button[value=ok]").click()
+    _ready(page)
+    _load(page, "triangle")
+    page.get_by_label("Name", exact=True).fill("my flight")
+    page.click("#save-as-scenario")
     expect(page.locator("#status")).to_have_text("stored as my-flight")
     expect(page.locator("#scenario-select")).to_have_value("my-flight")
-    stored = httpx.get(f"{token_server.url}/api/scenarios/my-flight").json()
+    expect(page.locator("#token-dialog")).not_to_be_visible()
+    auth = {"Authorization": "Bearer field-secret"}
+    stored = httpx.get(f"{token_server.url}/api/scenarios/my-flight", headers=auth).json()
     assert stored["scenario"]["name"] == "my flight"
 
     with page.expect_download() as info:

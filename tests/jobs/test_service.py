@@ -4,6 +4,7 @@ and the queue limit under concurrent submissions, recovery after a server's deat
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -13,6 +14,8 @@ from gpso.catalog import ScenarioError, load_scenario
 from gpso.jobs.errors import Conflict, NotFound, QueueFull
 from gpso.jobs.service import MAX_ATTEMPTS, Jobs, Progress
 from gpso.jobs.store import EventRow, Store
+from gpso.planner.budget import evaluations_estimate
+from gpso.planner.presets import PRESETS
 from gpso.scenario import Scenario
 
 SUBMITTERS = 50
@@ -88,15 +91,13 @@ def test_each_transition_and_its_refusals(store: Store, triangle_scenario: Scena
     assert jobs.cancel(b.id).status == "cancelled"
     with pytest.raises(Conflict, match="already cancelled"):
         jobs.cancel(b.id)
-    # claim → running; deleting a running job is refused; cancelling it only flags it
+    # claim → running; cancelling a running job only flags it
     assert jobs.claim_next() == a.id and jobs.claim_next() is None
-    with pytest.raises(Conflict, match="running: cancel it first"):
-        jobs.delete(a.id)
     assert jobs.cancel(a.id).status == "running"
     report = Progress(0, 10, {"leader": 1.0}, [1.0], 100)
     assert jobs.record_progress(a.id, report) is False  # the worker is told to stop
     jobs.finish(a.id, "cancelled", None, "cancelled at iteration 0")
-    jobs.fail_ended(a.id, "worker process killed by signal 9")  # too late: it had finished
+    jobs.ended(a.id, "worker process killed by signal 9", killed=True)  # too late: finished
     assert jobs.get(a.id).status == "cancelled"
     with pytest.raises(Conflict, match="is cancelled: no plan"):
         jobs.plan_json(a.id)
@@ -118,11 +119,70 @@ def test_recovery_requeues_once_then_fails(store: Store, triangle_scenario: Scen
         expected = "queued" if attempt < MAX_ATTEMPTS else "failed"
         assert jobs.get(job.id).status == expected
     assert "interrupted 2 times" in (jobs.get(job.id).error or "")
-    # a process that ended without finishing its job fails it with the reason
+    # a process killed by a signal: its job is queued again once, then failed with the reason
     (other,) = jobs.submit(triangle_scenario, None, ["gpso"])
-    assert jobs.claim_next() == other.id
-    jobs.fail_ended(other.id, "worker process killed by signal 9")
+    for attempt in range(1, MAX_ATTEMPTS + 1):
+        assert jobs.claim_next() == other.id
+        jobs.ended(other.id, "worker process killed by signal 9", killed=True)
+        assert jobs.get(other.id).status == ("queued" if attempt < MAX_ATTEMPTS else "failed")
     assert jobs.get(other.id).error == "worker process killed by signal 9"
+    # a process that exited with an error is failed at once
+    (third,) = jobs.submit(triangle_scenario, None, ["gpso"])
+    assert jobs.claim_next() == third.id
+    jobs.ended(third.id, "worker process exited with code 1")
+    assert jobs.get(third.id).status == "failed"
+
+
+def test_a_cancel_survives_a_restart_and_delete_cancels_first(
+    store: Store, triangle_scenario: Scenario
+) -> None:
+    jobs = Jobs(store)
+    (job,) = jobs.submit(triangle_scenario, None, ["gpso"])
+    assert jobs.claim_next() == job.id
+    jobs.cancel(job.id)
+    assert jobs.cancel_requested(job.id)
+    jobs.recover()  # the server died before the worker saw the flag: never run again
+    assert jobs.get(job.id).status == "cancelled" and jobs.claim_next() is None
+    # deleting a running job cancels it, and deletes it once its worker has stopped
+    (running,) = jobs.submit(triangle_scenario, None, ["gpso"])
+    assert jobs.claim_next() == running.id
+
+    def worker() -> None:
+        while not jobs.cancel_requested(running.id):
+            time.sleep(0.01)
+        jobs.finish(running.id, "cancelled", None, "cancelled at iteration 3")
+
+    t = threading.Thread(target=worker)
+    t.start()
+    jobs.delete(running.id)
+    t.join()
+    with pytest.raises(NotFound):
+        jobs.get(running.id)
+    # a worker that does not stop in time: Conflict, and the job is still there
+    (stuck,) = jobs.submit(triangle_scenario, None, ["gpso"])
+    assert jobs.claim_next() == stuck.id
+    with pytest.raises(Conflict, match="still stopping"):
+        jobs.delete(stuck.id, wait_s=0.2)
+    assert jobs.get(stuck.id).status == "running" and jobs.cancel_requested(stuck.id)
+
+
+def test_the_work_budget_names_the_estimate(store: Store, triangle_scenario: Scenario) -> None:
+    """The paper's triangle at its own budget: 150 × 101 leader strategies, each a game of two
+    followers at 150 × 101, plus the refinement (10 rounds × 4 starts) and the gap search (4
+    starts) of 150 × 101 per follower: 15150 × 30301 + 30300 × 44 = 460,393,350 evaluations."""
+    paper = triangle_scenario.model_copy(update={"pso": PRESETS["paper"]})
+    assert evaluations_estimate(paper, "gpso") == 15150 * 30301 + 30300 * 44
+    assert evaluations_estimate(paper, "rigid") == 15150
+    assert evaluations_estimate(paper, "independent") == 3 * 15150
+    jobs = Jobs(store, max_evaluations=460_000_000)
+    with pytest.raises(ScenarioError) as e:
+        jobs.submit(paper, None, ["gpso"])
+    (problem,) = e.value.problems
+    assert problem.loc == "pso" and "460,393,350" in problem.message
+    assert "460,000,000" in problem.message
+    assert jobs.submit(paper, None, ["rigid"])  # within it
+    with pytest.raises(ScenarioError):  # trials multiply the work
+        jobs.submit(paper, None, ["rigid"], trials=40_000)
 
 
 def test_spso_on_a_formation_names_the_algorithm(store: Store, triangle_scenario: Scenario) -> None:

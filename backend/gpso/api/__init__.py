@@ -5,13 +5,14 @@ from __future__ import annotations
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 
-from fastapi import FastAPI, Request
+from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import HTMLResponse
 from fastapi.staticfiles import StaticFiles
 
 from gpso import __version__
-from gpso.api.errors import install_error_handlers, problems_response
+from gpso.api.errors import install_error_handlers
+from gpso.api.guard import Guard
 from gpso.api.routes import comparisons, dems, jobs, meta, missions, scenarios, viz
 from gpso.catalog import bundled_scenarios, load_scenario
 from gpso.fleet import Uploads
@@ -46,21 +47,25 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         store = Store(settings.db_url)
         if settings.seed_demos:
             _seed_demos(store)
-        jobs = Jobs(store, dem_folders=settings.dem_folders, queue_limit=settings.queue_limit)
+        jobs = Jobs(store, dem_folders=settings.dem_folders, queue_limit=settings.queue_limit,
+                    max_evaluations=settings.max_job_evaluations)  # fmt: skip
         uploads = Uploads(store)
         uploads.recover()
         runner: Runner
         if settings.dask_scheduler:
-            runner = DaskRunner(jobs, settings.dask_scheduler, settings.dem_folders)
+            runner = DaskRunner(jobs, settings.dask_scheduler, settings.dem_folders,
+                                timeout_s=settings.job_timeout_s)  # fmt: skip
         else:
-            runner = LocalRunner(jobs, settings.workers, settings.dem_folders)
+            runner = LocalRunner(jobs, settings.workers, settings.dem_folders,
+                                 timeout_s=settings.job_timeout_s)  # fmt: skip
         app.state.settings, app.state.store, app.state.runner = settings, store, runner
         app.state.jobs, app.state.uploads = jobs, uploads
         app.state.scene = None
         if settings.viz_port >= 0:
             from gpso.viz import Scene3D  # viser starts its own server thread
 
-            app.state.scene = Scene3D(settings.host, settings.viz_port, settings.dem_folders)
+            # Loopback only, whatever the API binds: viser has no token of its own.
+            app.state.scene = Scene3D("127.0.0.1", settings.viz_port, settings.dem_folders)
         runner.start()
         try:
             yield
@@ -77,19 +82,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         lifespan=lifespan,
     )
     install_error_handlers(app)
-    if settings.cors_origins:
+    app.add_middleware(Guard, settings=settings)
+    if settings.cors_origins:  # outside the guard: a preflight is answered before it
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
                            allow_methods=["*"], allow_headers=["*"])  # fmt: skip
-    limit = int(settings.max_request_mb * 1024 * 1024)
-
-    @app.middleware("http")
-    async def _size_limit(request: Request, call_next):  # type: ignore[no-untyped-def]
-        length = request.headers.get("content-length")
-        if length is not None and length.isdigit() and int(length) > limit:
-            return problems_response(
-                413, f"request body of {int(length)} bytes exceeds {settings.max_request_mb} MB", []
-            )
-        return await call_next(request)
 
     routers = (meta.router, scenarios.router, dems.router, jobs.router, comparisons.router,
                missions.router, viz.router)  # fmt: skip

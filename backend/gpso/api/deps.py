@@ -1,9 +1,8 @@
-"""Shared dependencies of the routes: the services, the store, the runner, the settings, the
-token check."""
+"""Shared dependencies of the routes: the services, the store, the runner, the settings (the
+token is checked for every route in gpso.api.guard)."""
 
 from __future__ import annotations
 
-import hmac
 from typing import Annotated, TypeVar
 
 from fastapi import Depends, Request
@@ -23,7 +22,6 @@ __all__ = [
     "StoreDep",
     "UploadsDep",
     "found",
-    "require_token",
 ]
 
 T = TypeVar("T")
@@ -62,13 +60,3 @@ JobsDep = Annotated[Jobs, Depends(_jobs)]
 UploadsDep = Annotated[Uploads, Depends(_uploads)]
 StoreDep = Annotated[Store, Depends(_store)]
 RunnerDep = Annotated[Runner, Depends(_runner)]
-
-
-def require_token(request: Request, settings: SettingsDep) -> None:
-    """Mutating requests need ``Authorization: Bearer <GPSO_API_TOKEN>`` when a token is set."""
-    if not settings.api_token:
-        return
-    header = request.headers.get("authorization", "")
-    scheme, _, token = header.partition(" ")
-    if scheme.lower() != "bearer" or not hmac.compare_digest(token, settings.api_token):
-        raise ApiError(401, "this server requires 'Authorization: Bearer <token>'")

@@ -14,11 +14,18 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from gpso.api.schemas import ErrorBody, FieldProblem
-from gpso.catalog import Problem, ScenarioError, format_loc
+from gpso.catalog import Problem, ScenarioError, client_dem_problem, format_loc
 from gpso.jobs.errors import Conflict, NotFound, QueueFull, ServiceError
+from gpso.scenario import FlatTerrain, GeoTiffTerrain
 from gpso.terrain import TerrainError
 
-__all__ = ["ApiError", "install_error_handlers", "problems_response", "terrain_refused"]
+__all__ = [
+    "ApiError",
+    "client_terrain",
+    "install_error_handlers",
+    "problems_response",
+    "terrain_refused",
+]
 
 log = logging.getLogger("gpso.api")
 
@@ -36,6 +43,13 @@ class ApiError(Exception):
 def terrain_refused(e: TerrainError) -> ApiError:
     """A 422 for a terrain that cannot be read or does not cover the window, naming the field."""
     return ApiError(422, "the terrain cannot be shown", [Problem(format_loc(e.loc), e.message)])
+
+
+def client_terrain(terrain: FlatTerrain | GeoTiffTerrain) -> None:
+    """A 422 on ``terrain.path`` unless a client's terrain names its DEM by a plain file name
+    (catalog.client_dem_problem), before any file is touched."""
+    if refused := client_dem_problem(terrain):
+        raise ApiError(422, "the terrain cannot be shown", [refused])
 
 
 def _body(message: str, problems: list[Problem]) -> dict[str, object]:

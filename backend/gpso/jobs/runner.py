@@ -35,10 +35,13 @@ __all__ = ["DaskRunner", "LocalRunner", "Runner"]
 class Runner:
     """The dispatcher shared by both runners; subclasses launch and watch the jobs."""
 
-    def __init__(self, jobs: Jobs, dem_folders: list[Path], poll_s: float = 0.2) -> None:
+    def __init__(
+        self, jobs: Jobs, dem_folders: list[Path], poll_s: float = 0.2, timeout_s: float = 7200.0
+    ) -> None:
         self.jobs = jobs
         self.db_url = jobs.store.url
         self.dem_folders = [str(f) for f in dem_folders]
+        self.timeout_s = timeout_s
         self.poll_s = poll_s
         self._handles: dict[str, Any] = {}
         self._stop = threading.Event()
@@ -54,8 +57,9 @@ class Runner:
     def _launch(self, job_id: str) -> Any:
         raise NotImplementedError
 
-    def _ended(self, handle: Any) -> str | None:
-        """None while the job runs; else why its process or task ended ("" if normally)."""
+    def _ended(self, handle: Any) -> tuple[str, bool] | None:
+        """None while the job runs; else why its process or task ended ("" if normally) and
+        whether a signal killed it."""
         raise NotImplementedError
 
     def _shutdown(self) -> None:
@@ -94,21 +98,27 @@ class Runner:
 
     def _reap(self) -> None:
         for job_id, handle in list(self._handles.items()):
-            reason = self._ended(handle)
-            if reason is None:
+            ended = self._ended(handle)
+            if ended is None:
                 continue
             del self._handles[job_id]
+            reason, killed = ended
             if reason:
-                self.jobs.fail_ended(job_id, reason)
+                self.jobs.ended(job_id, reason, killed=killed)
 
 
 class LocalRunner(Runner):
     """Runs jobs in worker processes on this machine, ``workers`` at a time."""
 
     def __init__(
-        self, jobs: Jobs, workers: int, dem_folders: list[Path], poll_s: float = 0.2
+        self,
+        jobs: Jobs,
+        workers: int,
+        dem_folders: list[Path],
+        poll_s: float = 0.2,
+        timeout_s: float = 7200.0,
     ) -> None:
-        super().__init__(jobs, dem_folders, poll_s)
+        super().__init__(jobs, dem_folders, poll_s, timeout_s)
         self._workers = workers
         self.threads = max(1, (os.cpu_count() or 1) // workers)
         self._ctx = multiprocessing.get_context("spawn")
@@ -120,7 +130,7 @@ class LocalRunner(Runner):
     def _launch(self, job_id: str) -> BaseProcess:
         p = self._ctx.Process(
             target=run_job_in_child,
-            args=(job_id, self.db_url, self.threads, self.dem_folders),
+            args=(job_id, self.db_url, self.threads, self.dem_folders, self.timeout_s),
             # Not daemonic: a multi-trial job starts its own process pool, which a daemonic
             # process may not. It still dies with the server (PR_SET_PDEATHSIG, _shutdown).
             daemon=False,
@@ -128,19 +138,20 @@ class LocalRunner(Runner):
         p.start()
         return p
 
-    def _ended(self, handle: BaseProcess) -> str | None:
+    def _ended(self, handle: BaseProcess) -> tuple[str, bool] | None:
         if handle.is_alive():
             return None
         handle.join()
         code = handle.exitcode
         if code == 0:
-            return ""
+            return "", False
         if code is not None and code < 0:
-            return f"worker process killed by signal {-code}"
-        return f"worker process exited with code {code}"
+            return f"worker process killed by signal {-code}", True
+        return f"worker process exited with code {code}", False
 
     def kill(self, job_id: str) -> bool:
-        """Kill a job's worker process (tests and operators); the job ends failed."""
+        """Kill a job's worker process (tests and operators): the job is queued again once,
+        then failed (Jobs.ended)."""
         p = self._handles.get(job_id)
         if p is None or p.pid is None:
             return False
@@ -156,8 +167,15 @@ class LocalRunner(Runner):
 class DaskRunner(Runner):
     """Runs jobs as tasks on the dask.distributed scheduler at ``address``."""
 
-    def __init__(self, jobs: Jobs, address: str, dem_folders: list[Path], poll_s: float = 0.2):
-        super().__init__(jobs, dem_folders, poll_s)
+    def __init__(
+        self,
+        jobs: Jobs,
+        address: str,
+        dem_folders: list[Path],
+        poll_s: float = 0.2,
+        timeout_s: float = 7200.0,
+    ) -> None:
+        super().__init__(jobs, dem_folders, poll_s, timeout_s)
         from distributed import Client
 
         self.client = Client(address, timeout=30)
@@ -168,14 +186,15 @@ class DaskRunner(Runner):
         return max(1, sum(self.client.nthreads().values()))
 
     def _launch(self, job_id: str) -> Any:
-        return self.client.submit(run_job, job_id, self.db_url, 1, self.dem_folders, pure=False)
+        return self.client.submit(run_job, job_id, self.db_url, 1, self.dem_folders,
+                                  self.timeout_s, pure=False)  # fmt: skip
 
-    def _ended(self, handle: Any) -> str | None:
+    def _ended(self, handle: Any) -> tuple[str, bool] | None:
         if not handle.done():
             return None
         if handle.status == "finished":
-            return ""
-        return f"dask task {handle.status}: {handle.exception()!r}"
+            return "", False
+        return f"dask task {handle.status}: {handle.exception()!r}", False
 
     def _shutdown(self) -> None:
         self.client.cancel(list(self._handles.values()), force=True)

@@ -2,13 +2,16 @@
 plan jobs and comparisons. Routes, the runner and the worker call these transitions; nothing
 else writes a job's status.
 
-    submit            → queued
+    submit            → queued                        (within the queue limit and work budget)
     claim             queued → running                (the runner's dispatcher, FIFO)
     cancel            queued → cancelled              (at once)
-                      running: cancel flag            (the worker stops at its next check)
+                      running: cancel flag            (the worker's watcher stops the kernels)
+    delete            a running job is cancelled first, then deleted once it has stopped
     finish            running → done | failed | cancelled   (the worker, with plan or reason)
-    fail_ended        running → failed                (its process or task ended without finishing)
-    recover           running → queued, once; then → failed   (a server died while it ran)
+    ended             running → queued once if its process was killed by a signal; else and
+                      then → failed                   (its process or task ended unfinished)
+    recover           running → cancelled if a cancel was requested; else → queued once, then
+                      → failed                        (a server died while it ran)
 
 Submissions and claims run under the store's queue lock (``Store.locked``): job numbers are
 distinct and in order, the queue limit holds exactly under concurrent submissions, and the
@@ -17,16 +20,19 @@ dispatcher starts jobs in the order they were numbered.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from sqlalchemy import func, select, update
+from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
 from gpso.catalog import Problem, ScenarioError, require_valid
 from gpso.jobs.errors import Conflict, NotFound, QueueFull
 from gpso.jobs.store import EventRow, JobRow, ScenarioRow, Store, new_id, now
+from gpso.planner.budget import evaluations_estimate
+from gpso.planner.presets import apply_preset
 from gpso.scenario import Plan, PlanSummary, Scenario
 from gpso.terrain import DemFolders
 from gpso.types import FINISHED, Algorithm, JobStatus, Preset
@@ -66,15 +72,22 @@ def _detached(s: Session, row: JobRow) -> JobRow:
 
 
 class Jobs:
-    """The lifecycle of plan jobs in ``store``. ``dem_folders`` and ``queue_limit`` matter only
-    for submissions (a worker process builds one without them)."""
+    """The lifecycle of plan jobs in ``store``. ``dem_folders``, ``queue_limit`` and
+    ``max_evaluations`` (the work budget per job, planner.budget) matter only for submissions (a
+    worker process builds one without them)."""
 
     def __init__(
-        self, store: Store, *, dem_folders: DemFolders = None, queue_limit: int = 100
+        self,
+        store: Store,
+        *,
+        dem_folders: DemFolders = None,
+        queue_limit: int = 100,
+        max_evaluations: int | None = None,
     ) -> None:
         self.store = store
         self.dem_folders = dem_folders
         self.queue_limit = queue_limit
+        self.max_evaluations = max_evaluations
         self._listeners: list[Callable[[], None]] = []
 
     def on_change(self, listener: Callable[[], None]) -> None:
@@ -176,6 +189,7 @@ class Jobs:
             reason = (f"'spso' plans one UAV; this scenario has {len(scenario.uavs)} "
                       "(use 'independent')")  # fmt: skip
             raise ScenarioError([Problem("algorithm", reason)])
+        self._within_budget(scenario, algorithms, trials, preset)
         cid = new_id() if comparison else None
         with self.store.locked() as s:
             queued = int(s.scalar(select(func.count()).where(JobRow.status == "queued")) or 0)
@@ -190,6 +204,28 @@ class Jobs:
                 s.expunge(r)
         self._changed()
         return rows
+
+    def _within_budget(
+        self,
+        scenario: Scenario,
+        algorithms: Sequence[Algorithm],
+        trials: int | None,
+        preset: Preset | None,
+    ) -> None:
+        """ScenarioError naming ``pso`` if a job would exceed the work budget."""
+        if self.max_evaluations is None:
+            return
+        sized = apply_preset(scenario, preset).model_copy(
+            update={"trials": trials or scenario.trials}
+        )
+        for a in algorithms:
+            estimate = evaluations_estimate(sized, a)
+            if estimate > self.max_evaluations:
+                raise ScenarioError([Problem("pso", (
+                    f"{a} would take up to {estimate:,} cost evaluations (particles × iterations "
+                    f"of every swarm, nested games and trials included); this server's budget "
+                    f"per job is {self.max_evaluations:,} (GPSO_MAX_JOB_EVALUATIONS): lower "
+                    "the particles, iterations, trials or use the quick preset"))])  # fmt: skip
 
     def _new_row(
         self,
@@ -228,15 +264,28 @@ class Jobs:
         self._changed()
         return row
 
-    def delete(self, job_id: str) -> None:
-        """Delete a job that is not running (Conflict: cancel it first)."""
+    def cancel_requested(self, job_id: str) -> bool:
+        """Whether the job's worker should stop (cancel requested, or the job deleted)."""
         with self.store.session() as s:
             row = s.get(JobRow, job_id)
-            if row is None:
-                raise NotFound("job", job_id)
-            if row.status == "running":
-                raise Conflict(f"job {job_id} is running: cancel it first")
-            s.delete(row)
+            return row is None or row.cancel_requested
+
+    def delete(self, job_id: str, wait_s: float = 5.0) -> None:
+        """Delete a job; a running one is cancelled first and deleted once it has stopped
+        (within ``wait_s``: its kernels stop within about a second; Conflict if not yet)."""
+        deadline = time.monotonic() + wait_s
+        while True:
+            with self.store.session() as s:
+                row = s.get(JobRow, job_id)
+                if row is None:
+                    raise NotFound("job", job_id)
+                if row.status != "running":
+                    s.delete(row)
+                    return
+                row.cancel_requested = True
+            if time.monotonic() > deadline:
+                raise Conflict(f"job {job_id} is still stopping: delete it again in a moment")
+            time.sleep(0.1)
 
     # ------------------------------------------------------------------ the runner's
     def claim_next(self) -> str | None:
@@ -250,23 +299,31 @@ class Jobs:
             job.status, job.started_at, job.attempts = "running", now(), job.attempts + 1
             return job.id
 
-    def fail_ended(self, job_id: str, reason: str) -> None:
-        """A job whose process or task ended while it was still running is failed with
-        ``reason``; one that finished meanwhile keeps its state."""
+    def ended(self, job_id: str, reason: str, *, killed: bool = False) -> None:
+        """A job whose process or task ended while it was still running: queued again once if a
+        signal killed its process (e.g. the machine ran out of memory) and no cancel was asked,
+        else failed with ``reason``. One that finished meanwhile keeps its state."""
         with self.store.session() as s:
-            updated = s.execute(
-                update(JobRow)
-                .where(JobRow.id == job_id, JobRow.status == "running")
-                .values(status="failed", error=reason, finished_at=now())
-            )
-            if getattr(updated, "rowcount", 0):
-                self.store.add_event(s, job_id, "failed", {"error": reason})
+            job = s.get(JobRow, job_id)
+            if job is None or job.status != "running":
+                return
+            if killed and job.attempts < MAX_ATTEMPTS and not job.cancel_requested:
+                job.status, job.progress, job.iteration = "queued", 0.0, 0
+                self.store.add_event(s, job_id, "requeued", {"attempts": job.attempts,
+                                                             "reason": reason})  # fmt: skip
+                return
+            job.status, job.error, job.finished_at = "failed", reason, now()
+            self.store.add_event(s, job_id, "failed", {"error": reason})
 
     def recover(self) -> None:
         """Jobs left running by a server that died: queued again once, then failed."""
         with self.store.session() as s:
             for job in s.scalars(select(JobRow).where(JobRow.status == "running")):
-                if job.attempts < MAX_ATTEMPTS:
+                if job.cancel_requested:  # asked before the server died: never run again
+                    job.status, job.finished_at = "cancelled", now()
+                    job.error = "cancelled (the server stopped before the job did)"
+                    self.store.add_event(s, job.id, "cancelled", {"status": "cancelled"})
+                elif job.attempts < MAX_ATTEMPTS:
                     job.status, job.progress, job.iteration = "queued", 0.0, 0
                     self.store.add_event(s, job.id, "requeued", {"attempts": job.attempts})
                 else:

@@ -10,18 +10,18 @@ after a server crash never runs twice.
 
 from __future__ import annotations
 
-import ctypes
 import math
-import signal
-import sys
+import time
 from concurrent.futures import Executor
 from contextlib import ExitStack
 from pathlib import Path
+from threading import Event, Thread
 
 from gpso.jobs.errors import NotFound
 from gpso.jobs.service import Jobs, Progress
 from gpso.jobs.store import Store
-from gpso.planner import Cancelled, OuterProgress, apply_preset, plan
+from gpso.planner import Cancelled, OuterProgress, StopSignal, apply_preset, plan
+from gpso.procs import die_with_parent
 from gpso.scenario import Scenario
 
 __all__ = ["finite_or_none", "run_job", "run_job_in_child"]
@@ -32,16 +32,12 @@ def finite_or_none(v: float) -> float | None:
     return v if math.isfinite(v) else None
 
 
-def _die_with_parent() -> None:
-    if sys.platform.startswith("linux"):
-        libc = ctypes.CDLL("libc.so.6", use_errno=True)
-        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-
-
-def run_job_in_child(job_id: str, db_url: str, threads: int, dem_folders: list[str]) -> None:
+def run_job_in_child(
+    job_id: str, db_url: str, threads: int, dem_folders: list[str], timeout_s: float
+) -> None:
     """``run_job`` in a process of the local runner, which dies if the server dies."""
-    _die_with_parent()
-    run_job(job_id, db_url, threads, dem_folders)
+    die_with_parent()
+    run_job(job_id, db_url, threads, dem_folders, timeout_s)
 
 
 def _trial_executor(stack: ExitStack) -> Executor | None:
@@ -56,9 +52,30 @@ def _trial_executor(stack: ExitStack) -> Executor | None:
     return stack.enter_context(worker_client()).get_executor()
 
 
-def run_job(job_id: str, db_url: str, threads: int, dem_folders: list[str]) -> None:
+#: How often the watcher reads the job's cancel flag (s).
+WATCH_S = 0.5
+
+
+def _watch(jobs: Jobs, job_id: str, stop: StopSignal, timeout_s: float, done: Event) -> None:
+    """Until ``done``: stop the plan when its cancel is requested or its time is up."""
+    deadline = time.monotonic() + timeout_s
+    while not done.wait(WATCH_S):
+        if jobs.cancel_requested(job_id):
+            stop.set("cancelled")
+        elif time.monotonic() > deadline:
+            stop.set(f"exceeded the wall-clock limit of {timeout_s:g} s (GPSO_JOB_TIMEOUT_S)")
+        if stop.is_set():
+            return
+
+
+def run_job(
+    job_id: str, db_url: str, threads: int, dem_folders: list[str], timeout_s: float
+) -> None:
     """Run job ``job_id`` from the store at ``db_url`` with ``threads`` numba threads, finding
-    DEMs in ``dem_folders``; progress and the end go through the lifecycle's transitions."""
+    DEMs in ``dem_folders``, for at most ``timeout_s``; progress and the end go through the
+    lifecycle's transitions. A watcher thread reads the cancel flag every WATCH_S and sets the
+    plan's StopSignal, which the kernels read: a job stops within about a second at any
+    budget."""
     import numba
 
     numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))  # type: ignore[attr-defined]
@@ -82,17 +99,26 @@ def run_job(job_id: str, db_url: str, threads: int, dem_folders: list[str]) -> N
             job_id, Progress(p.iteration, p.iterations, costs, leader, p.evaluations)
         )
 
+    stop, done = StopSignal(), Event()
+    watcher = Thread(target=_watch, args=(jobs, job_id, stop, timeout_s, done), daemon=True)
+    watcher.start()
     try:
         folders = [Path(f) for f in dem_folders]
         with ExitStack() as stack:
             executor = _trial_executor(stack) if job.trials > 1 else None
             result = plan(scenario, job.algorithm, job.seed, progress, base_dir=folders,
-                          executor=executor)  # fmt: skip
+                          executor=executor, stop=stop)  # fmt: skip
     except Cancelled:
-        jobs.finish(job_id, "cancelled", None, f"cancelled at iteration {len(leader) - 1}")
+        if stop.reason.startswith("exceeded"):
+            jobs.finish(job_id, "failed", None, stop.reason)
+        else:
+            where = f"at iteration {len(leader) - 1}" if leader else "before its first iteration"
+            jobs.finish(job_id, "cancelled", None, f"cancelled {where}")
     except Exception as e:  # the job fails, the worker reports why
         jobs.finish(job_id, "failed", None, f"{type(e).__name__}: {e}")
     else:
         jobs.finish(job_id, "done", result.model_dump_json(), None)
     finally:
+        done.set()
+        watcher.join()
         store.dispose()

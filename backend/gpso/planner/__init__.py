@@ -16,7 +16,7 @@ import numpy.typing as npt
 
 from gpso.planner.baselines import BaselineResult, independent, rigid, spso
 from gpso.planner.equilibrium import follower_gaps, refine
-from gpso.planner.game import Cancelled, OuterProgress, ProgressCallback, solve_game
+from gpso.planner.game import Cancelled, OuterProgress, ProgressCallback, StopSignal, solve_game
 from gpso.planner.kernels.costs import cost_terms, uav_cost
 from gpso.planner.metrics import ffi, reported, settled_iteration
 from gpso.planner.presets import PRESETS, apply_preset
@@ -32,6 +32,7 @@ __all__ = [
     "Cancelled",
     "OuterProgress",
     "ProgressCallback",
+    "StopSignal",
     "apply_preset",
     "plan",
 ]
@@ -47,26 +48,36 @@ def plan(
     *,
     base_dir: DemFolders = None,
     executor: Executor | None = None,
+    stop: StopSignal | None = None,
 ) -> Plan:
     """Plan ``scenario`` with ``algorithm`` (seed: the scenario's unless given).
 
     With ``scenario.trials > 1`` the seeds seed, seed+1, ... run in parallel, in local processes
     or on ``executor``; the plan returned is the first seed's, with every trial's final costs
-    attached.
+    attached. Raises Cancelled when ``progress`` returns False or ``stop`` is set (from another
+    thread: the kernels read it, so the plan stops within about one inner iteration).
     """
     seed = scenario.seed if seed is None else seed
     if scenario.trials > 1:
         from gpso.planner.trials import run_trials
 
-        return run_trials(scenario, algorithm, seed, progress, base_dir=base_dir, executor=executor)
+        return run_trials(scenario, algorithm, seed, progress, base_dir=base_dir,
+                          executor=executor, stop=stop)  # fmt: skip
     grid = load_height_grid(scenario, base_dir)
     started = time.perf_counter()
-    prob = build_problem(scenario, grid)
+    flag = None if stop is None else stop.flag
+    prob = build_problem(scenario, grid, stop=flag)
     if algorithm == "gpso":
         return _plan_gpso(prob, seed, progress, started)
     runner = {"rigid": rigid, "independent": independent, "spso": spso}[algorithm]
-    result = runner(scenario, grid, seed, progress)
+    result = runner(scenario, grid, seed, progress, flag)
     return _plan_baseline(prob, algorithm, seed, result, started)
+
+
+def _stop_here(prob: Problem) -> None:
+    """After a stage that ran the kernels: stop if the plan was told to (its result is void)."""
+    if prob.arrays.stop[0]:
+        raise Cancelled(None)
 
 
 def _plan_gpso(prob: Problem, seed: int, progress: ProgressCallback | None, started: float) -> Plan:
@@ -76,8 +87,10 @@ def _plan_gpso(prob: Problem, seed: int, progress: ProgressCallback | None, star
         progress=progress,
     )  # fmt: skip
     x, refining = refine(prob, game.x, sc.pso.equilibrium_rounds, seed)
+    _stop_here(prob)
     pts, gnd = prob.decode_all(x)
     equilibrium, _ = follower_gaps(prob, x, seed)
+    _stop_here(prob)
     history = History(
         leader=game.leader_history,
         followers=game.follower_history,

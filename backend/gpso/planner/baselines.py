@@ -53,9 +53,13 @@ def _solo(scenario: Scenario, n: int, *, formation_weight: bool) -> Scenario:
 
 
 def _run_single(
-    scenario: Scenario, grid: HeightGrid, seed: int, progress: ProgressCallback | None
+    scenario: Scenario,
+    grid: HeightGrid,
+    seed: int,
+    progress: ProgressCallback | None,
+    stop: npt.NDArray[np.int64] | None,
 ) -> tuple[GameResult, Array, Array]:
-    prob = build_problem(scenario, grid)
+    prob = build_problem(scenario, grid, stop=stop)
     s = scenario.pso.outer
     result = solve_game(prob, s, scenario.pso.inner, seed=seed, progress=progress)
     pts, gnd = prob.decode_all(result.x)
@@ -63,7 +67,11 @@ def _run_single(
 
 
 def spso(
-    scenario: Scenario, grid: HeightGrid, seed: int, progress: ProgressCallback | None = None
+    scenario: Scenario,
+    grid: HeightGrid,
+    seed: int,
+    progress: ProgressCallback | None = None,
+    stop: npt.NDArray[np.int64] | None = None,
 ) -> BaselineResult:
     """Single-UAV SPSO; the scenario must have exactly one UAV."""
     if len(scenario.uavs) != 1:
@@ -71,7 +79,7 @@ def spso(
             f"algorithm 'spso' plans one UAV; this scenario has {len(scenario.uavs)} "
             "(use 'independent' to plan each UAV alone)"
         )
-    result, pts, gnd = _run_single(scenario, grid, seed, progress)
+    result, pts, gnd = _run_single(scenario, grid, seed, progress, stop)
     return BaselineResult(pts, gnd, {scenario.uavs[0].id: result})
 
 
@@ -90,7 +98,11 @@ def _offset_progress(
 
 
 def independent(
-    scenario: Scenario, grid: HeightGrid, seed: int, progress: ProgressCallback | None = None
+    scenario: Scenario,
+    grid: HeightGrid,
+    seed: int,
+    progress: ProgressCallback | None = None,
+    stop: npt.NDArray[np.int64] | None = None,
 ) -> BaselineResult:
     """Each UAV planned alone by SPSO, without the formation term."""
     S, K = len(scenario.uavs), scenario.waypoints
@@ -100,7 +112,7 @@ def independent(
     for n, uav in enumerate(scenario.uavs):
         relay = _offset_progress(progress, n * iters, S * iters)
         result, p, g = _run_single(
-            _solo(scenario, n, formation_weight=False), grid, seed + n, relay
+            _solo(scenario, n, formation_weight=False), grid, seed + n, relay, stop
         )
         pts[n], gnd[n] = p[0], g[0]
         runs[uav.id] = result
@@ -114,7 +126,11 @@ def formation_offsets(scenario: Scenario) -> Array:
 
 
 def rigid(
-    scenario: Scenario, grid: HeightGrid, seed: int, progress: ProgressCallback | None = None
+    scenario: Scenario,
+    grid: HeightGrid,
+    seed: int,
+    progress: ProgressCallback | None = None,
+    stop: npt.NDArray[np.int64] | None = None,
 ) -> BaselineResult:
     """The formation as a rigid body around a virtual centroid UAV."""
     offsets = formation_offsets(scenario)
@@ -149,7 +165,7 @@ def rigid(
             ],
         }
     )
-    result, cpts, _ = _run_single(virtual, grid, seed, progress)
+    result, cpts, _ = _run_single(virtual, grid, seed, progress, stop)
     S, K = len(scenario.uavs), scenario.waypoints
     pts = np.zeros((S, K + 2, 3))
     for n, uav in enumerate(scenario.uavs):

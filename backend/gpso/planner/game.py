@@ -15,6 +15,7 @@ only on the scenario and the seed.
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -30,18 +31,46 @@ from gpso.planner.metrics import reported
 from gpso.planner.problem import Problem, swarm_settings_array
 from gpso.scenario import SwarmSettings
 
-__all__ = ["Cancelled", "GameResult", "OuterProgress", "best_response", "solve_game"]
+__all__ = [
+    "Cancelled",
+    "GameResult",
+    "OuterProgress",
+    "StopSignal",
+    "best_response",
+    "solve_game",
+]
 
 Array = npt.NDArray[np.float64]
 
 
 class Cancelled(Exception):
-    """Raised when the progress callback asks to stop; carries the partial result (None for a
-    multi-trial run)."""
+    """Raised when the progress callback or a StopSignal asks to stop; carries the partial
+    result (None for a multi-trial run, or a stop after the outer loop)."""
 
     def __init__(self, partial: GameResult | None) -> None:
         super().__init__("planning cancelled")
         self.partial = partial
+
+
+class StopSignal:
+    """A request to stop a plan, set from another thread (a job's cancel watcher, its wall-clock
+    limit). The kernels read ``flag`` once per leader candidate and once per inner iteration, so
+    a plan at any budget stops within about one inner iteration; ``reason`` says why."""
+
+    def __init__(self) -> None:
+        self.flag = np.zeros(1, dtype=np.int64)
+        self.reason = ""
+
+    def set(self, reason: str) -> None:
+        self.reason = reason
+        self.flag[0] = 1
+
+    def is_set(self) -> bool:
+        return bool(self.flag[0])
+
+
+class _Interrupted(Exception):
+    """A nested game saw the stop flag; the root level turns it into its partial result."""
 
 
 @dataclass(frozen=True)
@@ -218,6 +247,16 @@ def _play(
             last_warm[f] = batch.x
         out.evaluations += batch.evaluations
 
+    def scored(f: int, t: int) -> None:
+        """``score``, then honour a stop request: the root ends with what it has (``_Stop``),
+        a nested game hands the request up."""
+        with contextlib.suppress(_Interrupted):
+            score(f, t)
+        if prob.arrays.stop[0]:
+            if observer is not None:
+                raise _Stop(out)
+            raise _Interrupted
+
     def adopt(f: int, i: int) -> None:
         """Make particle i's personal best player f's best strategy, with its followers."""
         u = int(players[f])
@@ -230,7 +269,7 @@ def _play(
         swarm_init(pos[f], vel[f], lo[u], hi[u], stream_seed(swarm_keys[f], 0, 0))
         if warm_profile is not None:
             pos[f, :, 0] = warm_profile[u]
-        score(f, 0)
+        scored(f, 0)
         pbest[f], pcost[f], sub_best[f] = pos[f], cost, sub[f].copy()
     for f in range(F):
         adopt(f, int(np.argmin(pcost[f])))
@@ -250,7 +289,7 @@ def _play(
             else:
                 swarm_step(pos[f], vel[f], pbest[f], gbest[f], lo[u], hi[u], vmax[f], w,
                            swarm.c1, swarm.c2, key)  # fmt: skip
-            score(f, it)
+            scored(f, it)
             improved_particles = cost < pcost[f]
             sub_best[f][improved_particles] = sub[f][improved_particles]
             best[f] = update_personal(pos[f], cost, pbest[f], pcost[f])
@@ -325,8 +364,9 @@ def solve_game(
     try:
         out = _play(prob, players, x0, outer, inner, None, stream_seed(seed, 0, 0), observer,
                     warm_start)  # fmt: skip
-    except _Stop as stop:
-        raise Cancelled(_result(prob, stop.outcome, followers)) from None
+    except _Stop as stop:  # stopped before its first outer iteration: no partial result
+        partial = _result(prob, stop.outcome, followers) if stop.outcome.leader_history else None
+        raise Cancelled(partial) from None
     return _result(prob, out, followers)
 
 

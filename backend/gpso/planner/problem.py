@@ -57,8 +57,10 @@ def build_problem(
     grid: HeightGrid,
     *,
     weights: npt.NDArray[np.float64] | None = None,
+    stop: npt.NDArray[np.int64] | None = None,
 ) -> Problem:
-    """Pack ``scenario`` for the kernels; ``weights`` (S, 5) overrides every UAV's ω."""
+    """Pack ``scenario`` for the kernels; ``weights`` (S, 5) overrides every UAV's ω; ``stop``
+    (a ``game.StopSignal``'s flag) lets another thread end its game early."""
     K = scenario.waypoints
     S = len(scenario.uavs)
     start = np.array([u.start for u in scenario.uavs], dtype=np.float64)
@@ -130,6 +132,7 @@ def build_problem(
         terrain_limits=limits,
         highest=highest,
         log2=log2,
+        stop=np.zeros(1, dtype=np.int64) if stop is None else stop,
     )
     return Problem(scenario, arrays, ids, grid, straight)
 

@@ -9,10 +9,12 @@ from __future__ import annotations
 
 import multiprocessing
 import os
-from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from contextlib import ExitStack
+from typing import NoReturn
 
-from gpso.planner.game import Cancelled, OuterProgress, ProgressCallback
+from gpso.planner.game import Cancelled, OuterProgress, ProgressCallback, StopSignal
+from gpso.procs import die_with_parent
 from gpso.scenario import Plan, Scenario, TrialResult
 from gpso.terrain import DemFolders
 from gpso.types import Algorithm
@@ -23,6 +25,7 @@ __all__ = ["run_trials"]
 def _init_worker() -> None:
     import numba
 
+    die_with_parent()
     numba.set_num_threads(1)
 
 
@@ -50,11 +53,13 @@ def run_trials(
     *,
     base_dir: DemFolders = None,
     executor: Executor | None = None,
+    stop: StopSignal | None = None,
 ) -> Plan:
     """Plan seeds seed .. seed + trials − 1; the first seed's plan, with all trials attached.
 
     Trials run on ``executor`` (e.g. a dask cluster's, ``Client.get_executor()``), by default
-    on a local pool of one process per core. Raises Cancelled if ``progress`` asks to stop.
+    on a local pool of one process per core. Raises Cancelled if ``progress`` or ``stop`` asks
+    to stop (running trials are ended with their processes).
     """
     seeds = [seed + i for i in range(scenario.trials)]
     with ExitStack() as stack:
@@ -64,7 +69,7 @@ def run_trials(
             executor = stack.enter_context(
                 ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker)
             )
-        plans = _collect(executor, scenario, algorithm, seeds, base_dir, progress)
+        plans = _collect(executor, scenario, algorithm, seeds, base_dir, progress, stop)
     trials = [summarize(plans[s]) for s in seeds]
     return plans[seed].model_copy(update={"trials": trials})
 
@@ -76,15 +81,32 @@ def _collect(
     seeds: list[int],
     base_dir: DemFolders,
     progress: ProgressCallback | None,
+    stop: StopSignal | None,
 ) -> dict[int, Plan]:
     futures = [executor.submit(_one, scenario, algorithm, s, base_dir) for s in seeds]
     plans: dict[int, Plan] = {}
-    for done, fut in enumerate(as_completed(futures), start=1):
-        p = fut.result()
-        plans[p.seed] = p
-        event = OuterProgress(done, len(seeds), p.root.cost, {}, 0)
-        if progress is not None and progress(event) is False:
-            for f in futures:
-                f.cancel()
-            raise Cancelled(None)
+    pending = set(futures)
+    while pending:
+        # Trials run in other processes, where the job's StopSignal cannot reach: it is polled
+        # here, and a stop ends the running trials with their processes.
+        finished, pending = wait(pending, timeout=0.25, return_when=FIRST_COMPLETED)
+        for fut in finished:
+            p = fut.result()
+            plans[p.seed] = p
+            event = OuterProgress(len(plans), len(seeds), p.root.cost, {}, 0)
+            if progress is not None and progress(event) is False:
+                _abandon(executor, futures)
+        if stop is not None and stop.is_set():
+            _abandon(executor, futures)
     return plans
+
+
+def _abandon(executor: Executor, futures: list[Future[Plan]]) -> NoReturn:
+    """Cancel what has not started and end the processes running the rest."""
+    for f in futures:
+        f.cancel()
+    # ProcessPoolExecutor has no public way to end running workers before Python 3.14
+    # (terminate_workers); a dask executor's tasks are cancelled above.
+    for process in getattr(executor, "_processes", {}).values():
+        process.terminate()
+    raise Cancelled(None)

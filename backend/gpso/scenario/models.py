@@ -57,7 +57,7 @@ UavId = Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]{1,32}$", examples=["leade
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class MapWindow(_Model):

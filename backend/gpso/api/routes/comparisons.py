@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from fastapi import APIRouter, Depends
+from fastapi import APIRouter
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from gpso.api.deps import JobsDep, require_token
+from gpso.api.deps import JobsDep
 from gpso.api.schemas import ErrorBody, JobPublic
 from gpso.jobs.service import Comparison as Compared
 from gpso.scenario import PlanSummary, Scenario
@@ -57,7 +57,7 @@ class Comparison(BaseModel):
         return cls(id=c.id, jobs=jobs, rows=c.rows, done=c.done)
 
 
-@router.post("", status_code=202, responses=_ERRORS, dependencies=[Depends(require_token)])
+@router.post("", status_code=202, responses=_ERRORS)
 def compare(body: ComparisonCreate, jobs: JobsDep) -> Comparison:
     """Queue the same scenario and seed with each algorithm (default GPSO, rigid, independent)."""
     scenario = jobs.scenario(body.scenario_id, body.scenario)

@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
+import math
 import uuid
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Depends, File, Query, Response, UploadFile
+from fastapi import APIRouter, File, Query, Response, UploadFile
 from sqlalchemy import select
 
-from gpso.api.deps import SettingsDep, StoreDep, found, require_token
+from gpso.api.deps import SettingsDep, StoreDep, found
 from gpso.api.errors import ApiError
 from gpso.api.schemas import ErrorBody
+from gpso.catalog import Problem
 from gpso.dems import DemError, DemInfo, HeightsGrid, heights, ingest, preview_png
 from gpso.jobs.store import DemRow
 from gpso.settings import Settings
@@ -29,7 +31,7 @@ def _info(store: StoreDep, dem_id: str) -> DemInfo:
         return DemInfo.model_validate(found(s, DemRow, dem_id, "DEM").data)
 
 
-@router.post("", status_code=201, responses=_ERRORS, dependencies=[Depends(require_token)])
+@router.post("", status_code=201, responses=_ERRORS)
 async def upload(
     store: StoreDep, settings: SettingsDep, file: Annotated[UploadFile, File()]
 ) -> DemInfo:
@@ -95,10 +97,11 @@ def dem_heights(
             parts = tuple(float(v) for v in bbox.split(","))
         except ValueError:
             parts = ()
-        if len(parts) != 4:
-            raise ApiError(422, "bbox must be four numbers: left,bottom,right,top")
+        if len(parts) != 4 or not all(math.isfinite(v) for v in parts):
+            raise ApiError(422, "the request is invalid", [
+                Problem("bbox", "must be four finite numbers: left,bottom,right,top")])  # fmt: skip
         box = (parts[0], parts[1], parts[2], parts[3])
     try:
         return heights(_path(settings, info), box, step)
     except DemError as e:
-        raise ApiError(422, str(e)) from None
+        raise ApiError(422, "the request is invalid", [Problem(e.loc, str(e))]) from None

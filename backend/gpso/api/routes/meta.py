@@ -1,4 +1,4 @@
-"""Health and version."""
+"""Health, version, and the web client's session (the token as a same-site cookie)."""
 
 from __future__ import annotations
 
@@ -6,10 +6,13 @@ import platform
 
 import numba
 import numpy as np
-from fastapi import APIRouter
+from fastapi import APIRouter, Response
+from pydantic import BaseModel, Field
 
 from gpso import __version__
-from gpso.api.deps import JobsDep, RunnerDep
+from gpso.api.deps import JobsDep, RunnerDep, SettingsDep
+from gpso.api.errors import ApiError
+from gpso.api.guard import SESSION_COOKIE, token_matches
 from gpso.api.schemas import Health, Version
 
 router = APIRouter(tags=["meta"])
@@ -26,3 +29,21 @@ def health(runner: RunnerDep, jobs: JobsDep) -> Health:
 def version() -> Version:
     return Version(version=__version__, python=platform.python_version(), numpy=np.__version__,
                    numba=numba.__version__)  # fmt: skip
+
+
+class SessionCreate(BaseModel):
+    token: str = Field(max_length=512)
+
+
+@router.post("/session", status_code=204)
+def open_session(body: SessionCreate, settings: SettingsDep) -> Response:
+    """Exchange the API token for the ``gpso_session`` cookie (HttpOnly, SameSite=Strict, path
+    /api), which the web client's EventSource streams and download links carry. 401 for a wrong
+    token; nothing to do when the server has none."""
+    response = Response(status_code=204)
+    if settings.api_token:
+        if not token_matches(body.token, settings.api_token):
+            raise ApiError(401, "wrong token")
+        response.set_cookie(SESSION_COOKIE, body.token, httponly=True, samesite="strict",
+                            path="/api")  # fmt: skip
+    return response

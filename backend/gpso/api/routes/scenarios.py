@@ -5,12 +5,12 @@ from __future__ import annotations
 import re
 from typing import Any
 
-from fastapi import APIRouter, Body, Depends, Response
+from fastapi import APIRouter, Body, Response
 from pydantic import BaseModel, ConfigDict
 from sqlalchemy import select
 
-from gpso.api.deps import SettingsDep, StoreDep, found, require_token
-from gpso.api.errors import terrain_refused
+from gpso.api.deps import SettingsDep, StoreDep, found
+from gpso.api.errors import client_terrain, terrain_refused
 from gpso.api.schemas import (
     ErrorBody,
     FieldProblem,
@@ -92,6 +92,7 @@ class TerrainRequest(BaseModel):
 def terrain_png(body: TerrainRequest, settings: SettingsDep) -> Response:
     """A hillshade of the terrain over exactly the map window, north up (the editor's backdrop;
     uniformly grey for flat terrain)."""
+    client_terrain(body.terrain)
     try:
         heights = window_heights(body, settings.dem_folders, max_cells=800)
     except TerrainError as e:
@@ -100,7 +101,7 @@ def terrain_png(body: TerrainRequest, settings: SettingsDep) -> Response:
     return Response(hillshade_png(heights.z, dx, dy), media_type="image/png")
 
 
-@router.post("", status_code=201, responses=_ERRORS, dependencies=[Depends(require_token)])
+@router.post("", status_code=201, responses=_ERRORS)
 def create_scenario(
     store: StoreDep, settings: SettingsDep, data: Scenario = ScenarioBody
 ) -> ScenarioPublic:
@@ -123,7 +124,7 @@ def get_scenario(store: StoreDep, scenario_id: str) -> ScenarioPublic:
         return _public(found(s, ScenarioRow, scenario_id, "scenario"))
 
 
-@router.put("/{scenario_id}", responses=_ERRORS, dependencies=[Depends(require_token)])
+@router.put("/{scenario_id}", responses=_ERRORS)
 def replace_scenario(
     store: StoreDep, settings: SettingsDep, scenario_id: str, data: Scenario = ScenarioBody
 ) -> ScenarioPublic:
@@ -135,9 +136,7 @@ def replace_scenario(
         return _public(row)
 
 
-@router.delete(
-    "/{scenario_id}", status_code=204, responses=_ERRORS, dependencies=[Depends(require_token)]
-)
+@router.delete("/{scenario_id}", status_code=204, responses=_ERRORS)
 def delete_scenario(store: StoreDep, scenario_id: str) -> Response:
     with store.session() as s:
         s.delete(found(s, ScenarioRow, scenario_id, "scenario"))

@@ -8,7 +8,7 @@ from fastapi import APIRouter, Depends, Request
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from gpso.api.deps import JobsDep
-from gpso.api.errors import ApiError, terrain_refused
+from gpso.api.errors import ApiError, client_terrain, terrain_refused
 from gpso.api.schemas import ErrorBody
 from gpso.scenario import Scenario
 from gpso.terrain import TerrainError
@@ -61,6 +61,7 @@ def viz_show(body: VizShow, scene: SceneDep, jobs: JobsDep) -> VizState:
             scene.show(plan.scenario, plan, body.job_id)
         else:
             assert body.scenario is not None
+            client_terrain(body.scenario.terrain)
             scene.show(body.scenario)
     except TerrainError as e:
         raise terrain_refused(e) from None

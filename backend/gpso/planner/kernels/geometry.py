@@ -28,7 +28,9 @@ class ProblemArrays(NamedTuple):
     params: (d_s, β1, β2, field mode 0/1, flat terrain 0/1, the authors' cost 0/1);
     heights + grid (x0, y0, dx, dy): the terrain; terrain_limits, highest, log2: its bounds
     for the field-mode terrain check (``problem.terrain_bounds``,
-    ``kernels.field.terrain_violations``).
+    ``kernels.field.terrain_violations``); stop: (1,) int64, set non-zero by another thread to
+    end the game early (``game.StopSignal``; ``kernels.nash`` reads it per leader candidate and
+    per inner iteration).
     """
 
     start: np.ndarray
@@ -49,6 +51,7 @@ class ProblemArrays(NamedTuple):
     terrain_limits: np.ndarray
     highest: np.ndarray
     log2: np.ndarray
+    stop: np.ndarray
 
 
 @kernel

@@ -103,6 +103,8 @@ def _play(P, players, parent, pts, gnd, warm, use_warm, straight, seed, settings
     it = 0
     new_best = np.empty(F, dtype=np.int64)
     for it in range(1, n_iter + 1):
+        if P.stop[0] != 0:  # stopped from outside (game.StopSignal): the caller discards this
+            break
         for f in range(F):
             u = players[f]
             key = derive_seed(seed, it, f)
@@ -162,6 +164,10 @@ def nash_batch(
     """
     B = seeds.shape[0]
     for b in prange(B):
+        if P.stop[0] != 0:  # stopped from outside: the caller discards the whole batch
+            out_iters[b] = 0
+            out_evals[b] = 0
+            continue
         pts = base_pts.copy()
         gnd = base_gnd.copy()
         if parent >= 0:

@@ -1,0 +1,52 @@
+"""The work a plan may take, counted before it runs: cost evaluations at the full budget.
+
+The service refuses a job whose estimate exceeds its budget (``Settings.max_job_evaluations``)
+with a 422 naming both, so that no accepted job runs for years. The count is the budget's
+ceiling (patience may stop a swarm earlier):
+
+- a player's swarm of N particles over I iterations evaluates N (I + 1) strategies, and each
+  strategy of a player with followers starts its followers' game at the inner budget, level by
+  level (the paper's Algorithm 1: the work multiplies with every layer);
+- GPSO then refines the followers' equilibrium (``pso.equilibrium_rounds`` rounds of
+  ``REFINE_STARTS`` best responses per follower) and measures their gaps (``GAP_STARTS``
+  searches per follower), each at ``GAP_SEARCH``;
+- the baselines run one swarm at the outer budget (per UAV for ``independent``);
+- trials multiply it all.
+"""
+
+from __future__ import annotations
+
+from gpso.planner.equilibrium import GAP_SEARCH, GAP_STARTS, REFINE_STARTS
+from gpso.scenario import Scenario, SwarmSettings
+from gpso.types import Algorithm
+
+__all__ = ["evaluations_estimate"]
+
+
+def _swarm(s: SwarmSettings) -> int:
+    return s.particles * (s.iterations + 1)
+
+
+def _game(scenario: Scenario, players: list[str], swarm: SwarmSettings) -> int:
+    """Evaluations of one game of ``players`` at ``swarm``, their followers' games included."""
+    total = 0
+    for p in players:
+        children = scenario.children(p)
+        per_strategy = 1 + (_game(scenario, children, scenario.pso.inner) if children else 0)
+        total += _swarm(swarm) * per_strategy
+    return total
+
+
+def evaluations_estimate(scenario: Scenario, algorithm: Algorithm) -> int:
+    """The most cost evaluations ``algorithm`` spends on ``scenario`` (all trials)."""
+    outer = scenario.pso.outer
+    if algorithm == "gpso":
+        followers = len(scenario.uavs) - 1
+        search = _swarm(GAP_SEARCH) * followers
+        after = search * (scenario.pso.equilibrium_rounds * REFINE_STARTS + GAP_STARTS)
+        one = _game(scenario, [scenario.root().id], outer) + after
+    elif algorithm == "independent":
+        one = _swarm(outer) * len(scenario.uavs)
+    else:
+        one = _swarm(outer)
+    return one * scenario.trials

@@ -1,0 +1,240 @@
+"""The service under hostile input, as a tester from the same machine would probe it: one auth
+rule for every route (swept from the OpenAPI), trusted hosts, no cross-site forms, DEM names
+that are never paths, finite numbers in every field, bounded bodies, rasters and answers, bad
+event ids, and a huge job that cancels in seconds. Every refusal is a clean 4xx naming the
+field; no probe gets a 5xx."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import rasterio
+from fastapi.testclient import TestClient
+from rasterio.transform import from_origin
+
+from gpso.settings import Settings
+from gpso.terrain import write_synthetic_dem
+from tests.api.conftest import CLIENT, api_client, small_triangle, wait_for
+from tests.conftest import REPO
+
+TOKEN = "s3cret-token"
+
+
+@pytest.fixture
+def guarded(tmp_path: Path) -> Iterator[TestClient]:
+    """A server with a token (the client sends none unless a test says so)."""
+    settings = Settings(data_dir=tmp_path / "data", workers=1, viz_port=0, api_token=TOKEN)
+    with api_client(settings) as c:
+        yield c
+
+
+def _operations(client: TestClient) -> list[tuple[str, str]]:
+    """Every (method, path) of the OpenAPI, path parameters filled with 'x'."""
+    ops = []
+    for path, item in client.get("/openapi.json").json()["paths"].items():
+        filled = path
+        for name in [p.split("}")[0] for p in path.split("{")[1:]]:
+            filled = filled.replace("{" + name + "}", "x")
+        ops += [(method.upper(), filled) for method in item if method in ("get", "post", "put",
+                                                                          "delete")]  # fmt: skip
+    return ops
+
+
+def test_every_route_but_health_and_version_needs_the_token(guarded: TestClient) -> None:
+    ops = _operations(guarded)
+    assert len(ops) >= 25
+    open_routes = {"/api/health", "/api/version", "/api/session"}
+    with_token = {"Authorization": f"bearer {TOKEN}"}  # the scheme in any case (RFC 9110)
+    for method, path in ops:
+        body: dict[str, Any] = {"json": {}} if method in ("POST", "PUT") else {}
+        bare = guarded.request(method, path, **body)
+        if path in open_routes:
+            assert bare.status_code != 401, (method, path)
+        else:
+            assert bare.status_code == 401, (method, path, bare.status_code)
+            assert bare.headers["www-authenticate"] == "Bearer"
+            wrong = guarded.request(method, path, headers={"Authorization": "Bearer no"}, **body)
+            assert wrong.status_code == 401, (method, path)
+        ok = guarded.request(method, path, headers=with_token, **body)
+        assert ok.status_code != 401 and ok.status_code < 500, (method, path, ok.text)
+    # The web client trades the token for a same-site cookie that streams and links carry.
+    assert guarded.post("/api/session", json={"token": "no"}).status_code == 401
+    r = guarded.post("/api/session", json={"token": TOKEN})
+    assert r.status_code == 204
+    cookie = r.headers["set-cookie"].lower()
+    assert "httponly" in cookie and "samesite=strict" in cookie and "path=/api" in cookie
+    assert guarded.get("/api/jobs").status_code == 200  # the cookie alone
+
+
+def test_untrusted_hosts_and_cross_site_requests_are_refused(client: TestClient) -> None:
+    r = client.get("/api/scenarios", headers={"Host": "evil.example"})
+    assert r.status_code == 400 and "untrusted Host" in r.json()["message"]
+    assert client.get("/api/scenarios", headers={"Host": "localhost:8000"}).status_code == 200
+    # What any web page may send without a preflight: a form post, a text/plain body.
+    plain = {"Content-Type": "text/plain"}
+    no_marker = TestClient(client.app, base_url="http://127.0.0.1")
+    r = no_marker.post("/api/jobs/x/cancel", content=b"", headers=plain)
+    assert r.status_code == 403 and "X-GPSO-Client" in r.json()["message"]
+    dem = REPO / "scenarios/dem/synthetic-hills.tif"
+    with dem.open("rb") as f:
+        r = no_marker.post("/api/dems", files={"file": ("a.tif", f, "image/tiff")})
+    assert r.status_code == 403
+    assert no_marker.get("/api/dems").status_code == 200  # reads are not mutating
+
+
+@pytest.mark.parametrize(
+    "path",
+    [
+        str(REPO / "scenarios/dem/synthetic-hills.tif"),  # exists
+        "/nowhere/at/all.tif",  # does not
+        "../dem/synthetic-hills.tif",
+        "dem/synthetic-hills.tif",
+        "file:///etc/passwd",
+        "..",
+    ],
+)
+def test_a_dem_is_named_never_pathed(client: TestClient, path: str) -> None:
+    """The same 422 on terrain.path whether or not a file exists there: nothing is touched."""
+    terrain = {"kind": "geotiff", "path": path, "origin": [334100.0, 6250100.0]}
+    window = {"x_min_m": 0, "x_max_m": 100, "y_min_m": 0, "y_max_m": 100}
+    answers = [
+        client.post("/api/scenarios/terrain.png", json={"terrain": terrain, "window": window}),
+        client.post("/api/scenarios", json=small_triangle(terrain=terrain)),
+        client.post("/api/jobs", json={"scenario": small_triangle(terrain=terrain)}),
+    ]
+    for r in answers:
+        assert r.status_code == 422, r.text
+        (problem,) = r.json()["errors"]
+        assert problem["loc"] == "terrain.path"
+        assert problem["message"].startswith("must be the file name of a DEM")
+    report = client.post("/api/scenarios/validate", json=small_triangle(terrain=terrain)).json()
+    assert [p["loc"] for p in report["problems"]] == ["terrain.path"]
+
+
+def _numeric_leaves(data: Any, loc: str = "") -> Iterator[str]:
+    if isinstance(data, dict):
+        for k, v in data.items():
+            yield from _numeric_leaves(v, f"{loc}.{k}" if loc else k)
+    elif isinstance(data, list):
+        for i, v in enumerate(data):
+            yield from _numeric_leaves(v, f"{loc}[{i}]")
+    elif isinstance(data, (int, float)) and not isinstance(data, bool):
+        yield loc
+
+
+def _set(data: Any, loc: str, value: float) -> None:
+    parts = loc.replace("[", ".[").split(".")
+    for p in parts[:-1]:
+        data = data[int(p[1:-1])] if p.startswith("[") else data[p]
+    last = parts[-1]
+    if last.startswith("["):
+        data[int(last[1:-1])] = value
+    else:
+        data[last] = value
+
+
+def test_every_number_must_be_finite(client: TestClient) -> None:
+    """Each numeric field of a full scenario (every section filled), set to NaN or ±Infinity:
+    a 422 naming that very field, and nothing stored."""
+    base = json.loads((REPO / "scenarios/demo-terrain.json").read_text())
+    small = {"particles": 8, "iterations": 4}
+    base["pso"] = {"outer": small, "inner": small}
+    schema_numbers = json.dumps(client.get("/api/scenarios/schema").json()).count('"number"')
+    leaves = list(_numeric_leaves(base))
+    assert len(leaves) >= 40 and schema_numbers >= 20
+    before = client.get("/api/scenarios").json()
+    tried = 0
+    for loc in leaves:
+        for bad in (math.nan, math.inf, -math.inf):
+            data = json.loads(json.dumps(base))
+            _set(data, loc, bad)
+            r = client.post("/api/scenarios", content=json.dumps(data),
+                            headers={"Content-Type": "application/json"})  # fmt: skip
+            tried += 1
+            assert r.status_code == 422, (loc, bad, r.text)
+            # the discriminated terrain union names its tag in the path: terrain.geotiff.origin
+            locs = [e["loc"].replace(".geotiff", "") for e in r.json()["errors"]]
+            assert loc in locs, (loc, locs)
+    assert client.get("/api/scenarios").json() == before
+    assert tried == 3 * len(leaves)
+
+
+def test_bodies_rasters_and_answers_are_bounded(tmp_path: Path) -> None:
+    settings = Settings(data_dir=tmp_path / "data", workers=1, viz_port=-1, max_request_mb=0.05)
+    with api_client(settings) as client:
+        # A chunked body (no Content-Length) is counted as it streams.
+        def chunks() -> Iterator[bytes]:
+            for _ in range(100):
+                yield b" " * 4096
+
+        r = client.post("/api/scenarios/validate", content=chunks(),
+                        headers={"Content-Type": "application/json"})  # fmt: skip
+        assert r.status_code == 413 and "exceeds 0.05 MB" in r.json()["message"]
+    settings = Settings(data_dir=tmp_path / "data2", workers=1, viz_port=-1)
+    with api_client(settings) as client:
+        # A small file declaring 10 000 × 10 000 cells is refused by its header.
+        sparse = tmp_path / "sparse.tif"
+        with rasterio.open(sparse, "w", driver="GTiff", width=10_000, height=10_000, count=1,
+                           dtype="float32", crs="EPSG:32756", tiled=True, compress="deflate",
+                           sparse_ok=True,
+                           transform=from_origin(334000, 6300000, 5, 5)) as ds:  # fmt: skip
+            ds.write(np.ones((1, 256, 256), dtype=np.float32),
+                     window=rasterio.windows.Window(0, 0, 256, 256))  # fmt: skip
+        assert sparse.stat().st_size < 200_000
+        with sparse.open("rb") as f:
+            r = client.post("/api/dems", files={"file": ("sparse.tif", f, "image/tiff")})
+        assert r.status_code == 422 and "declares 10000 × 10000" in r.json()["message"]
+        # /heights at a tiny step would be ~10⁸ samples: a 422 naming step.
+        dem = REPO / "scenarios/dem/synthetic-hills.tif"
+        with dem.open("rb") as f:
+            info = client.post("/api/dems", files={"file": ("h.tif", f, "image/tiff")}).json()
+        r = client.get(f"/api/dems/{info['id']}/heights", params={"step": 0.001})
+        assert r.status_code == 200  # one sample per cell at the finest: 160 × 160
+        wide = write_synthetic_dem(tmp_path / "wide.tif", size=(1100, 1000))
+        with wide.open("rb") as f:
+            info = client.post("/api/dems", files={"file": ("w.tif", f, "image/tiff")}).json()
+        r = client.get(f"/api/dems/{info['id']}/heights", params={"step": 0.001})
+        assert r.status_code == 422 and r.json()["errors"][0]["loc"] == "step"
+        assert "1,000,000" in r.json()["errors"][0]["message"]
+        r = client.get(f"/api/dems/{info['id']}/heights", params={"bbox": "nan,0,1,1"})
+        assert r.status_code == 422 and r.json()["errors"][0]["loc"] == "bbox"
+
+
+def test_bad_event_ids_start_from_the_beginning(client: TestClient) -> None:
+    job = client.post("/api/jobs", json={"scenario": small_triangle()}).json()
+    wait_for(client, job["id"])
+    for bad in ("abc", "9" * 30, "-1", ""):
+        r = client.get(f"/api/jobs/{job['id']}/events", headers={"Last-Event-ID": bad})
+        assert r.status_code == 200, bad
+        assert "event: progress" in r.text and "event: done" in r.text
+
+
+def test_the_work_budget_and_a_huge_job_that_cancels_in_seconds(client: TestClient) -> None:
+    over = small_triangle(particles=150, iterations=1000)
+    r = client.post("/api/jobs", json={"scenario": over})
+    assert r.status_code == 422
+    (problem,) = r.json()["errors"]
+    assert problem["loc"] == "pso" and "10,000,000,000" in problem["message"]
+    # Just within the budget: ~8·10⁹ evaluations, hours of work.
+    huge = small_triangle()
+    huge["pso"] = {"outer": {"particles": 150, "iterations": 600},
+                   "inner": {"particles": 150, "iterations": 300}}  # fmt: skip
+    job = client.post("/api/jobs", json={"scenario": huge}).json()
+    deadline = time.monotonic() + 120
+    while client.get(f"/api/jobs/{job['id']}").json()["status"] != "running":
+        assert time.monotonic() < deadline
+        time.sleep(0.1)
+    time.sleep(3.0)  # well inside its first outer iteration's inner games
+    asked = time.monotonic()
+    assert client.post(f"/api/jobs/{job['id']}/cancel", headers=CLIENT).status_code == 200
+    final = wait_for(client, job["id"], timeout=30)
+    assert final["status"] == "cancelled", final
+    assert time.monotonic() - asked < 5.0
+    assert client.delete(f"/api/jobs/{job['id']}").status_code == 204
