@@ -49,7 +49,7 @@ def test_trials_spread_over_the_cluster_and_cancel_works(dask_client: TestClient
     assert done["status"] == "done", done["error"]
     trials = Plan.model_validate_json(dask_client.get(f"/api/jobs/{job['id']}/plan").content).trials
     assert [t.seed for t in trials or []] == [0, 1, 2, 3]
-    slow = small_triangle(particles=60, iterations=3000)
+    slow = small_triangle(particles=60, iterations=1000)
     job = dask_client.post("/api/jobs", json={"scenario": slow}).json()
     for _ in range(600):
         if dask_client.get(f"/api/jobs/{job['id']}").json()["iteration"] >= 1:

@@ -10,6 +10,7 @@ import schemathesis
 from hypothesis import HealthCheck, given, settings
 from schemathesis.specs.openapi.checks import positive_data_acceptance
 
+from tests.api.conftest import CLIENT
 from tests.serving import Server
 
 
@@ -28,7 +29,8 @@ def test_api_conforms_to_its_schema(tmp_path: Path) -> None:
             def check(case: schemathesis.Case) -> None:
                 # Semantic rules (a start inside an obstacle, a disconnected formation graph...)
                 # are beyond JSON Schema: a schema-valid scenario may rightly get a 422.
-                case.call_and_validate(timeout=30, excluded_checks=[positive_data_acceptance])
+                case.call_and_validate(timeout=30, excluded_checks=[positive_data_acceptance],
+                                       headers=CLIENT)  # fmt: skip
 
             try:
                 check()

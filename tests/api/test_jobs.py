@@ -68,7 +68,7 @@ def test_rejected_before_queueing(client: TestClient) -> None:
 
 
 def test_cancel_stops_at_the_next_outer_iteration_and_keeps_history(client: TestClient) -> None:
-    big = small_triangle(particles=60, iterations=3000)
+    big = small_triangle(particles=60, iterations=1000)
     big["pso"]["inner"] = {"particles": 20, "iterations": 10}
     job = client.post("/api/jobs", json={"scenario": big}).json()
     for _ in range(600):
@@ -88,14 +88,16 @@ def test_cancel_stops_at_the_next_outer_iteration_and_keeps_history(client: Test
 def test_a_killed_worker_is_retried_once_then_fails_and_the_next_job_runs(
     client: TestClient,
 ) -> None:
-    big = small_triangle(particles=60, iterations=3000)
+    big = small_triangle(particles=60, iterations=1000)
     victim = client.post("/api/jobs", json={"scenario": big}).json()
     runner = client.app.state.runner  # type: ignore[attr-defined]
     for attempt in (1, 2):
         for _ in range(600):
             job = client.get(f"/api/jobs/{victim['id']}").json()
-            if job["status"] == "running" and job["attempts"] == attempt and runner.kill(
-                victim["id"]
+            if (
+                job["status"] == "running"
+                and job["attempts"] == attempt
+                and runner.kill(victim["id"])
             ):
                 break
             time.sleep(0.05)
@@ -111,7 +113,7 @@ def test_a_killed_worker_is_retried_once_then_fails_and_the_next_job_runs(
 def test_queue_limit_answers_429(tmp_path: object) -> None:
     settings = Settings(data_dir=tmp_path / "d", workers=1, queue_limit=2)  # type: ignore[operator]
     with api_client(settings) as client:
-        slow = small_triangle(particles=60, iterations=3000)
+        slow = small_triangle(particles=60, iterations=1000)
         codes = [client.post("/api/jobs", json={"scenario": slow}).status_code for _ in range(6)]
         assert 429 in codes
         assert codes.count(202) <= 3  # one running, two queued

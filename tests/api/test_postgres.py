@@ -71,7 +71,7 @@ def test_jobs_on_postgresql(postgres_url: str, tmp_path: Path) -> None:
         assert done["created_at"].endswith("Z") or "+00:00" in done["created_at"]
         plan = Plan.model_validate_json(client.get(f"/api/jobs/{job['id']}/plan").content)
         assert plan.feasible
-        slow = small_triangle(particles=60, iterations=3000)
+        slow = small_triangle(particles=60, iterations=1000)
         victim = client.post("/api/jobs", json={"scenario": slow}).json()
         client.post(f"/api/jobs/{victim['id']}/cancel")
         assert wait_for(client, victim["id"])["status"] == "cancelled"

@@ -12,7 +12,7 @@ from fastapi.staticfiles import StaticFiles
 
 from gpso import __version__
 from gpso.api.errors import install_error_handlers
-from gpso.api.guard import Guard
+from gpso.api.guard import GUARD_RESPONSES, Guard
 from gpso.api.routes import comparisons, dems, jobs, meta, missions, scenarios, viz
 from gpso.catalog import bundled_scenarios, load_scenario
 from gpso.fleet import Uploads
@@ -90,7 +90,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     routers = (meta.router, scenarios.router, dems.router, jobs.router, comparisons.router,
                missions.router, viz.router)  # fmt: skip
     for router in routers:
-        app.include_router(router, prefix="/api")
+        app.include_router(router, prefix="/api", responses=GUARD_RESPONSES)
     _serve_frontend(app, settings)
     return app
 

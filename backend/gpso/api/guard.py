@@ -27,9 +27,17 @@ from starlette.exceptions import HTTPException
 from starlette.requests import cookie_parser
 
 from gpso.api.errors import problems_response
+from gpso.api.schemas import ErrorBody
 from gpso.settings import Settings
 
-__all__ = ["CLIENT_HEADER", "OPEN_ROUTES", "SESSION_COOKIE", "BodyTooLarge", "Guard"]
+__all__ = [
+    "CLIENT_HEADER",
+    "GUARD_RESPONSES",
+    "OPEN_ROUTES",
+    "SESSION_COOKIE",
+    "BodyTooLarge",
+    "Guard",
+]
 
 Scope = MutableMapping[str, Any]
 Message = MutableMapping[str, Any]
@@ -43,6 +51,16 @@ CLIENT_HEADER = "x-gpso-client"
 _MUTATING = frozenset({"POST", "PUT", "PATCH", "DELETE"})
 _LOOPBACK_NAMES = frozenset({"127.0.0.1", "localhost", "::1"})
 _ANY_INTERFACE = frozenset({"0.0.0.0", "::", ""})
+
+
+#: What the guard may answer instead of a route, documented on every route of the OpenAPI.
+GUARD_RESPONSES: dict[int | str, dict[str, Any]] = {
+    400: {"model": ErrorBody, "description": "Untrusted Host header."},
+    401: {"model": ErrorBody, "description": "The token is missing or wrong."},
+    403: {"model": ErrorBody, "description": "A mutating request neither JSON nor marked "
+          "X-GPSO-Client (a cross-site form)."},
+    413: {"model": ErrorBody, "description": "The request body exceeds the size limit."},
+}  # fmt: skip
 
 
 class BodyTooLarge(HTTPException):
