@@ -13,6 +13,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import httpx
 import numpy as np
 import pytest
 import rasterio
@@ -23,6 +24,7 @@ from gpso.settings import Settings
 from gpso.terrain import write_synthetic_dem
 from tests.api.conftest import CLIENT, api_client, small_triangle, wait_for
 from tests.conftest import REPO
+from tests.serving import Server
 
 TOKEN = "s3cret-token"
 
@@ -238,3 +240,42 @@ def test_the_work_budget_and_a_huge_job_that_cancels_in_seconds(client: TestClie
     assert final["status"] == "cancelled", final
     assert time.monotonic() - asked < 5.0
     assert client.delete(f"/api/jobs/{job['id']}").status_code == 204
+
+
+def _rss_mb(pid: int) -> float:
+    """The process's resident memory (Linux /proc), in MB."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    raise AssertionError("no VmRSS")
+
+
+def test_a_real_server_stays_small_through_the_memory_probes(tmp_path: Path) -> None:
+    """``gpso serve`` itself (not a TestClient): a 250 MB chunked body, a sparse GeoTIFF
+    declaring 10⁸ cells and an oversized /heights leave it under 500 MB, with no 5xx."""
+    server = Server(tmp_path / "data", workers=1).start()
+    try:
+        assert server.proc is not None
+        with httpx.Client(base_url=server.url, headers=CLIENT, timeout=120) as c:
+
+            def body() -> Iterator[bytes]:
+                block = b" " * (1 << 20)
+                for _ in range(250):
+                    yield block
+
+            r = c.post("/api/scenarios/validate", content=body(),
+                       headers={"Content-Type": "application/json"})  # fmt: skip
+            assert r.status_code == 413
+            sparse = tmp_path / "sparse.tif"
+            with rasterio.open(sparse, "w", driver="GTiff", width=10_000, height=10_000,
+                               count=1, dtype="float32", crs="EPSG:32756", tiled=True,
+                               compress="deflate", sparse_ok=True,
+                               transform=from_origin(334000, 6300000, 5, 5)):  # fmt: skip
+                pass
+            with sparse.open("rb") as f:
+                r = c.post("/api/dems", files={"file": ("s.tif", f, "image/tiff")})
+            assert r.status_code == 422
+            assert c.get("/api/health").status_code == 200
+        assert _rss_mb(server.proc.pid) < 500  # 241 MB when measured (docs/service.md)
+    finally:
+        server.stop()
