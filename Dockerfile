@@ -18,14 +18,12 @@ ENV PYTHONUNBUFFERED=1 \
     GPSO_HOST=0.0.0.0 \
     GPSO_PORT=8000 \
     GPSO_DATA_DIR=/data \
-    GPSO_SCENARIO_DIR=/app/scenarios \
     GPSO_FRONTEND_DIR=/app/frontend/dist \
     NUMBA_CACHE_DIR=/tmp/numba-cache
 
 WORKDIR /app
 COPY pyproject.toml README.md ./
 COPY backend ./backend
-COPY scenarios ./scenarios
 COPY --from=frontend /frontend/dist ./frontend/dist
 RUN pip install . && useradd --create-home --uid 1000 gpso && mkdir -p /data \
     && chown gpso /data

@@ -7,6 +7,7 @@ from its own location.
 from __future__ import annotations
 
 import os
+from importlib.resources import files
 from pathlib import Path
 
 from pydantic import Field, model_validator
@@ -15,9 +16,13 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 __all__ = ["Folders", "Settings"]
 
 _LOOPBACK = {"127.0.0.1", "localhost", "::1"}
-#: The source checkout the package runs from (an installed wheel sets the folders instead, as
-#: the Dockerfile does).
+#: The source checkout the package runs from (an installed wheel sets the folders it needs
+#: instead, as the Dockerfile does).
 _CHECKOUT = Path(__file__).resolve().parents[2]
+#: The bundled scenarios and their DEMs: package data (``gpso/scenarios``; the checkout's
+#: top-level ``scenarios/`` links to it), found by importlib.resources in a checkout and in a
+#: wheel alike.
+_BUNDLED = Path(str(files("gpso") / "scenarios"))
 
 
 class Folders(BaseSettings):
@@ -32,7 +37,8 @@ class Folders(BaseSettings):
         "../shared/dem beside the checkout.",
     )
     scenario_dir: Path = Field(
-        _CHECKOUT / "scenarios", description="The bundled scenarios and their DEMs."
+        _BUNDLED, description="The scenarios served and planned by name, and their DEMs "
+        "(default: the bundled ones, package data)."
     )
     frontend_dir: Path = Field(
         _CHECKOUT / "frontend" / "dist", description="The built web client served at /."
