@@ -37,8 +37,9 @@ class Folders(BaseSettings):
         "../shared/dem beside the checkout.",
     )
     scenario_dir: Path = Field(
-        _BUNDLED, description="The scenarios served and planned by name, and their DEMs "
-        "(default: the bundled ones, package data)."
+        _BUNDLED,
+        description="The scenarios served and planned by name, and their DEMs "
+        "(default: the bundled ones, package data).",
     )
     frontend_dir: Path = Field(
         _CHECKOUT / "frontend" / "dist", description="The built web client served at /."

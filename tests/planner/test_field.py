@@ -47,14 +47,18 @@ def kernel_violation(grid: HeightGrid, legs: np.ndarray) -> np.ndarray:
     return out
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=300, deadline=None)
 @given(seed=st.integers(0, 100_000))
 def test_terrain_kernel_agrees_with_the_exact_lowest_point(seed: int) -> None:
     rng = np.random.default_rng(seed)
     grid = hills(seed % 17)
     N = 64
     legs = np.empty((N, 2, 3))
-    legs[:, :, :2] = rng.uniform(-20.0, 200.0, (N, 2, 2))
+    # Legs up to ~100 m (20 cells): within the PIECES halvings the kernel's answer is exact;
+    # a longer leg grazing h_min over a long stretch may end on the conservative bound
+    # (kernels.field), which this equality cannot allow.
+    legs[:, 0, :2] = rng.uniform(-20.0, 200.0, (N, 2))
+    legs[:, 1, :2] = np.clip(legs[:, 0, :2] + rng.uniform(-70.0, 70.0, (N, 2)), -20.0, 200.0)
     legs[:, :, 2] = rng.uniform(H_MIN, 35.0, (N, 2))
     got = kernel_violation(grid, legs)
     for i in range(N):
