@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import shutil
 import subprocess
 from pathlib import Path
@@ -12,20 +13,20 @@ import pytest
 from pymavlink import mavwp
 from pymavlink.dialects.v20 import common as mavlink
 
+from gpso.catalog import load_scenario
 from gpso.geo import local_frame
 from gpso.mission import MissionSettings, build_missions, to_qgc_plan, to_wpl, zip_missions
 from gpso.planner import plan
 from gpso.safety import leg_commands
 from gpso.scenario import Plan, Scenario
+from gpso.types import AltitudeFrame
+from tests.conftest import needs_dem, small_budget
 
 GPSO = shutil.which("gpso") or str(Path(__file__).resolve().parents[1] / ".venv/bin/gpso")
 
 
 @pytest.fixture(scope="module")
 def triangle_plan() -> Plan:
-    from gpso.catalog import load_scenario
-    from tests.conftest import small_budget
-
     return plan(small_budget(load_scenario("triangle")[0], 10, 6), seed=1)
 
 
@@ -58,7 +59,11 @@ def test_ardupilot_mission_layout(triangle_plan: Plan) -> None:
     np.testing.assert_allclose([it.lat_deg for it in nav], lat, atol=1e-9)
     np.testing.assert_allclose([it.lon_deg for it in nav], lon, atol=1e-9)
     np.testing.assert_allclose([it.alt_m for it in nav], pts[1:, 2], atol=1e-9)  # flat: AGL
-    assert all(it.frame == mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT for it in m.items[1:])
+    assert all(it.frame == mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT for it in nav)
+    speed_items = [it for it in m.items if it.command == mavlink.MAV_CMD_DO_CHANGE_SPEED]
+    assert all(it.frame == mavlink.MAV_FRAME_MISSION for it in speed_items)  # no position
+    assert math.isnan(m.items[1].param4) and math.isnan(m.items[-1].param4)  # keep the yaw
+    assert m.items[0].alt_m == m.home[2] == u.ground[0]  # home: the ground at the start
 
 
 def test_px4_has_no_home_item_and_amsl_frame(triangle_plan: Plan) -> None:
@@ -66,7 +71,11 @@ def test_px4_has_no_home_item_and_amsl_frame(triangle_plan: Plan) -> None:
     m = build_missions(triangle_plan, s)[1]
     assert m.items[0].seq == 0 and m.items[0].command == mavlink.MAV_CMD_NAV_WAYPOINT
     assert m.items[-1].command == mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH
-    assert all(it.frame == mavlink.MAV_FRAME_GLOBAL_INT for it in m.items)
+    positioned = [it for it in m.items if it.command != mavlink.MAV_CMD_DO_CHANGE_SPEED]
+    assert all(it.frame == mavlink.MAV_FRAME_GLOBAL_INT for it in positioned)
+    # PX4 refuses DO_CHANGE_SPEED in a positional frame (MAV_MISSION_UNSUPPORTED)
+    assert all(it.frame == mavlink.MAV_FRAME_MISSION for it in m.items
+               if it.command == mavlink.MAV_CMD_DO_CHANGE_SPEED)  # fmt: skip
 
 
 def test_a_leg_too_fast_for_the_vehicle_is_clamped_with_a_warning(triangle_plan: Plan) -> None:
@@ -187,3 +196,47 @@ def test_docs_examples_are_what_export_writes_today() -> None:
         assert json.loads((folder / f"{m.uav_id}.plan").read_text()) == json.loads(
             json.dumps(to_qgc_plan(m))
         )
+
+
+def _qgc_altitude_amsl(item: dict[str, object], home_amsl: float, ground: float) -> float:
+    """The AMSL altitude QGroundControl reads from a .plan item, by its documented fields
+    (docs.qgroundcontrol.com, Plan File Format): AltitudeMode 1 relative to the planned home,
+    2 AMSL, 4 terrain frame (above the ground), each with its own frame."""
+    mode, frame, alt = item["AltitudeMode"], item["frame"], item["Altitude"]
+    assert isinstance(alt, float) and item["AMSLAltAboveTerrain"] is None
+    assert item["params"][6] == alt  # type: ignore[index]
+    if mode == 1:
+        assert frame == mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT
+        return home_amsl + alt
+    if mode == 2:
+        assert frame == mavlink.MAV_FRAME_GLOBAL
+        return alt
+    assert mode == 4 and frame == mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT
+    return ground + alt
+
+
+@needs_dem
+@pytest.mark.parametrize("altitude_frame", ["relative", "amsl", "terrain"])
+def test_a_plan_file_reads_back_the_altitudes_the_plan_means(
+    altitude_frame: AltitudeFrame,
+) -> None:
+    """Over the diamond's rising terrain, QGroundControl's reading of each exported .plan item
+    gives the waypoint's true altitude: ground + AGL."""
+    sc, base = load_scenario("diamond-s1")
+    p = plan(small_budget(sc, 6, 3), seed=0)
+    settings = MissionSettings(altitude_frame=altitude_frame)
+    for m, u in zip(build_missions(p, settings, base_dir=base), p.uavs, strict=True):
+        doc = json.loads(json.dumps(to_qgc_plan(m, settings)))
+        home = doc["mission"]["plannedHomePosition"]
+        assert home[2] == pytest.approx(u.ground[0])  # the ground at the start
+        positioned = [it for it in doc["mission"]["items"] if "AltitudeMode" in it]
+        others = [it for it in doc["mission"]["items"] if "AltitudeMode" not in it]
+        assert all(it["frame"] == mavlink.MAV_FRAME_MISSION for it in others)
+        # take-off at the start, then each waypoint, then the landing at the target
+        wanted = [u.ground[0] + u.waypoints[0][2]] + [
+            g + w[2] for g, w in zip(u.ground[1:], u.waypoints[1:], strict=True)] + [
+            u.ground[-1] + u.waypoints[-1][2]]  # fmt: skip
+        grounds = [u.ground[0], *u.ground[1:], u.ground[-1]]
+        read = [_qgc_altitude_amsl(it, home[2], g)
+                for it, g in zip(positioned, grounds, strict=True)]  # fmt: skip
+        np.testing.assert_allclose(read, wanted, atol=0.01)

@@ -268,6 +268,13 @@ def upload(
     ],
     dry_run: Annotated[bool, typer.Option(help="Print the items; send nothing.")] = False,
     autopilot: Annotated[Autopilot, typer.Option()] = "ardupilot",
+    altitude_frame: Annotated[
+        AltitudeFrame,
+        typer.Option(
+            help="relative: above each UAV's start; terrain: above the ground (the "
+            "autopilot's own terrain data between waypoints); amsl. As gpso export."
+        ),
+    ] = "relative",
     heartbeat_timeout: Annotated[float, typer.Option(help="Seconds to wait for a vehicle.")] = 5.0,
     accept_risk: AcceptRisk = False,
 ) -> None:
@@ -292,9 +299,8 @@ def upload(
         for p in problems:
             console.print(f"[red]refused[/red] {p}")
         raise typer.Exit(2)
-    missions = build_missions(
-        plan, MissionSettings(autopilot=autopilot), base_dir=Folders().dem_folders
-    )
+    ms = MissionSettings(autopilot=autopilot, altitude_frame=altitude_frame)
+    missions = build_missions(plan, ms, base_dir=Folders().dem_folders)
     _refuse_or_warn(plan, missions, accept_risk)
     if dry_run:
         for m in missions:

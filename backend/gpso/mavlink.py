@@ -2,17 +2,25 @@
 
 Per vehicle: open the connection (``udpin:``, ``udpout:``, ``tcp:``, ``/dev/tty…:baud``), send
 the ground station's own 1 Hz HEARTBEAT (a vehicle listening with ``udpin`` learns our address
-from it), wait for the vehicle's heartbeat, optionally clear its mission, then run the mission
-protocol: MISSION_COUNT → answer each MISSION_REQUEST_INT / MISSION_REQUEST with its
-MISSION_ITEM_INT → MISSION_ACK; and read the mission back (MISSION_REQUEST_LIST → MISSION_COUNT
-→ MISSION_REQUEST_INT per item) to compare it item by item. Every wait has a timeout; lost
-messages are sent again a bounded number of times.
+from it), wait for the vehicle's heartbeat (it names the autopilot), optionally clear its
+mission, then run the mission protocol: MISSION_COUNT → answer each MISSION_REQUEST_INT (or the
+legacy MISSION_REQUEST, with MISSION_ITEM) → MISSION_ACK; and read the mission back
+(MISSION_REQUEST_LIST → MISSION_COUNT → one request per item) to compare it as the autopilot
+keeps it (gpso.readback: ArduPilot's own home in slot 0, normalised frames, kept parameters).
+
+Made for real links and real autopilots: duplicates and stale messages are answered or skipped
+by sequence, never counted as failures; ArduPilot's INVALID_SEQUENCE NACK for a duplicate is
+tolerated; silence re-sends the count or the last item; a lost final ACK is resolved by the
+readback; a stalled readback starts again from the list and goes on where it stalled; one item
+is sent at most ``Timeouts.sends_per_item`` times and one vehicle's whole upload and readback
+takes at most ``Timeouts.total_s`` (60 s by default). The ``Link`` seam carries the messages
+(``MavlinkLink`` in production; scripted vehicles in the tests).
 
 Errors (``MissionUploadError`` and below):
 
     MissionUploadError
     ├── HeartbeatTimeout    no heartbeat from the vehicle in time (nothing was sent)
-    ├── ProtocolTimeout     the vehicle stopped answering mid-upload or mid-readback
+    ├── ProtocolTimeout     the vehicle stopped answering, or the bounds were reached
     ├── Rejected            the vehicle answered MISSION_ACK with an error (the NACK's name)
     └── VerifyMismatch      the mission read back differs from the one sent
 
@@ -33,6 +41,7 @@ from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
 
 from gpso.mission import Mission, MissionItem
+from gpso.readback import autopilot_of, difference
 from gpso.scenario import Plan
 from gpso.types import UploadOutcome
 
@@ -111,12 +120,15 @@ class UploadResult:
 
 @dataclass(frozen=True)
 class Timeouts:
-    """How long to wait for the vehicle's heartbeat and for each reply, and how often to send
-    a lost message again."""
+    """How long to wait for the vehicle's heartbeat and for each reply, how many silent waits a
+    stage allows, how often one item may be sent, and the bound on one vehicle's whole upload
+    and readback."""
 
     heartbeat_s: float = 5.0
     reply_s: float = 1.5
     retries: int = 5
+    sends_per_item: int = 10
+    total_s: float = 60.0
 
 
 _NACK = {
@@ -194,85 +206,161 @@ def _to_msg_fields(item: MissionItem) -> tuple[Any, ...]:
     )  # fmt: skip
 
 
+def _to_legacy_fields(item: MissionItem) -> tuple[Any, ...]:
+    """MISSION_ITEM's fields: the position in degrees and metres as floats."""
+    return (
+        item.seq, item.frame, item.command, item.current, item.autocontinue, item.param1,
+        item.param2, item.param3, item.param4, item.lat_deg, item.lon_deg, item.alt_m,
+    )  # fmt: skip
+
+
+class _Clock:
+    """The one bound on a vehicle's whole upload and readback (Timeouts.total_s)."""
+
+    def __init__(self, t: Timeouts) -> None:
+        self.total_s = t.total_s
+        self.end = time.monotonic() + t.total_s
+        self.reply_s = t.reply_s
+
+    def wait(self) -> float:
+        """How long the next receive may wait; ProtocolTimeout once the bound is reached."""
+        left = self.end - time.monotonic()
+        if left <= 0:
+            raise ProtocolTimeout(f"no verified mission within {self.total_s:g} s", partial=True)
+        return min(self.reply_s, left)
+
+
+def _send_item(link: Link, item: MissionItem, legacy: bool) -> None:
+    v = link.vehicle
+    name, fields = ("mission_item", _to_legacy_fields(item)) if legacy else (
+        "mission_item_int", _to_msg_fields(item))  # fmt: skip
+    link.send(name, v.system_id, v.component_id, *fields, mavlink.MAV_MISSION_TYPE_MISSION)
+
+
 def _send_items(
-    link: Link, items: list[MissionItem], t: Timeouts, progress: Callable[[int, int], None]
-) -> int:
+    link: Link,
+    items: list[MissionItem],
+    t: Timeouts,
+    progress: Callable[[int, int], None],
+    clock: _Clock,
+) -> bool:
+    """Run the upload half of the mission protocol; True if the vehicle acknowledged it, False
+    if every item went but the final ACK never came (the readback then decides).
+
+    Robust to a lossy, duplicating link and to ArduPilot's ways: a request is answered again
+    whenever it comes (a duplicate or a re-request is never a failure), in the form it came in
+    (MISSION_REQUEST → MISSION_ITEM for vehicles without the INT messages); an INVALID_SEQUENCE
+    NACK (ArduPilot's answer to a duplicate item) is ignored while the vehicle keeps
+    requesting; silence re-sends the count or the last item, and only progress (a new item
+    requested) resets the count of silent waits, so a vehicle that keeps re-requesting cannot
+    hold the upload past ``sends_per_item`` or the clock.
+    """
     v = link.vehicle
     n = len(items)
-    link.send("mission_count", v.system_id, v.component_id, n, mavlink.MAV_MISSION_TYPE_MISSION)
-    sent: set[int] = set()
-    misses = 0
+
+    def send_count() -> None:
+        link.send("mission_count", v.system_id, v.component_id, n,
+                  mavlink.MAV_MISSION_TYPE_MISSION)  # fmt: skip
+
+    send_count()
+    sends = [0] * n
+    highest, silent, legacy = -1, 0, False
     while True:
-        msg = link.recv(["MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"], t.reply_s)
+        msg = link.recv(["MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"], clock.wait())
         if msg is None:
-            misses += 1
-            if misses > t.retries:
-                raise ProtocolTimeout(
-                    f"no answer after {len(sent)} of {n} items", partial=bool(sent)
-                )
-            if not sent:  # the count was lost: send it again
-                link.send("mission_count", v.system_id, v.component_id, n,
-                          mavlink.MAV_MISSION_TYPE_MISSION)  # fmt: skip
+            silent += 1
+            if silent > t.retries:
+                if highest == n - 1:
+                    return False
+                held = max(highest, 0)
+                raise ProtocolTimeout(f"no answer after {held} of {n} items",
+                                      partial=highest >= 0)  # fmt: skip
+            if highest < 0:
+                send_count()  # the count was lost
+            elif sends[highest] < t.sends_per_item:
+                _send_item(link, items[highest], legacy)  # the item (or its request) was lost
+                sends[highest] += 1
             continue
-        misses = 0
         if msg.get_type() == "MISSION_ACK":
-            if msg.type == mavlink.MAV_MISSION_ACCEPTED and len(sent) == n:
-                return n
             if msg.type == mavlink.MAV_MISSION_ACCEPTED:
-                continue  # an ACK of something earlier (e.g. the clear)
+                if highest == n - 1:
+                    return True
+                continue  # an ACK of something earlier (the clear, a previous upload)
+            if msg.type == mavlink.MAV_MISSION_INVALID_SEQUENCE:
+                continue  # a duplicate item was refused; the vehicle asks again for what it needs
             raise Rejected(f"vehicle rejected the mission: {_nack_name(msg.type)}",
-                           partial=bool(sent))  # fmt: skip
+                           partial=highest >= 0)  # fmt: skip
         seq = msg.seq
         if not 0 <= seq < n:
-            raise Rejected(f"vehicle asked for item {seq} of {n}", partial=bool(sent))
-        link.send("mission_item_int", v.system_id, v.component_id, *_to_msg_fields(items[seq]),
-                  mavlink.MAV_MISSION_TYPE_MISSION)  # fmt: skip
-        sent.add(seq)
-        progress(len(sent), n)
+            raise Rejected(f"vehicle asked for item {seq} of {n}", partial=highest >= 0)
+        if sends[seq] >= t.sends_per_item:
+            raise ProtocolTimeout(f"item {seq} was requested {sends[seq]} times: the link loses "
+                                  "too much", partial=True)  # fmt: skip
+        legacy = msg.get_type() == "MISSION_REQUEST"
+        _send_item(link, items[seq], legacy)
+        sends[seq] += 1
+        if seq > highest:
+            highest, silent = seq, 0
+            progress(seq + 1, n)
 
 
-def _read_back(link: Link, t: Timeouts) -> list[Any]:
+class _Stalled(Exception):
+    """One readback pass stopped getting answers; it is started again from the list."""
+
+    def __init__(self, seq: int) -> None:
+        super().__init__(f"item {seq} did not come back")
+        self.seq = seq
+
+
+def _read_pass(link: Link, t: Timeouts, clock: _Clock, items: list[Any]) -> None:
+    """One readback pass: MISSION_REQUEST_LIST, then the items from ``len(items)`` on (a new
+    count starts over), appended to ``items``; _Stalled if an item does not come back."""
     v = link.vehicle
     count = None
     for _ in range(t.retries + 1):
         link.send("mission_request_list", v.system_id, v.component_id,
                   mavlink.MAV_MISSION_TYPE_MISSION)  # fmt: skip
-        count = link.recv(["MISSION_COUNT"], t.reply_s)
+        count = link.recv(["MISSION_COUNT"], clock.wait())
         if count is not None:
             break
     if count is None:
         raise ProtocolTimeout("no MISSION_COUNT when reading the mission back", partial=True)
-    items = []
-    for seq in range(count.count):
-        for _ in range(t.retries + 1):
-            link.send("mission_request_int", v.system_id, v.component_id, seq,
-                      mavlink.MAV_MISSION_TYPE_MISSION)  # fmt: skip
-            msg = link.recv(["MISSION_ITEM_INT"], t.reply_s)
-            if msg is not None and msg.seq == seq:
+    if len(items) > count.count:
+        items.clear()
+    legacy = bool(items) and items[0].get_type() == "MISSION_ITEM"
+    for seq in range(len(items), count.count):
+        for attempt in range(t.retries + 1):
+            if seq == 0 and attempt == (t.retries + 1) // 2:
+                legacy = True  # no MISSION_ITEM_INT yet: try the vehicle in the legacy form
+            name = "mission_request" if legacy else "mission_request_int"
+            link.send(name, v.system_id, v.component_id, seq, mavlink.MAV_MISSION_TYPE_MISSION)
+            msg = link.recv(["MISSION_ITEM_INT", "MISSION_ITEM"], clock.wait())
+            while msg is not None and msg.seq != seq:  # a stale or duplicate answer
+                msg = link.recv(["MISSION_ITEM_INT", "MISSION_ITEM"], clock.wait())
+            if msg is not None:
                 items.append(msg)
                 break
         else:
-            raise ProtocolTimeout(f"item {seq} did not come back", partial=True)
+            raise _Stalled(seq)
+
+
+def _read_back(link: Link, t: Timeouts, clock: _Clock) -> list[Any]:
+    """The vehicle's mission, item by item. A stalled pass starts again from
+    MISSION_REQUEST_LIST and goes on from the item it stalled at (``retries`` times), all
+    within the clock; the readback is acknowledged at the end."""
+    items: list[Any] = []
+    for restart in range(t.retries + 1):
+        try:
+            _read_pass(link, t, clock, items)
+            break
+        except _Stalled as e:
+            if restart == t.retries:
+                raise ProtocolTimeout(f"{e} (in {t.retries + 1} readbacks)",
+                                      partial=True) from None  # fmt: skip
+    v = link.vehicle
     link.send("mission_ack", v.system_id, v.component_id, mavlink.MAV_MISSION_ACCEPTED,
               mavlink.MAV_MISSION_TYPE_MISSION)  # fmt: skip
     return items
-
-
-def _compare(sent: list[MissionItem], got: list[Any]) -> None:
-    if len(got) != len(sent):
-        raise VerifyMismatch(f"read back {len(got)} items, sent {len(sent)}", partial=True)
-    for it, msg in zip(sent, got, strict=True):
-        want = _to_msg_fields(it)
-        have = (msg.seq, msg.frame, msg.command, msg.current, msg.autocontinue, msg.param1,
-                msg.param2, msg.param3, msg.param4, msg.x, msg.y, msg.z)  # fmt: skip
-        for name, a, b in zip(("seq", "frame", "command"), want[:3], have[:3], strict=True):
-            if a != b:
-                message = f"item {it.seq}: {name} {b} read back, {a} sent"
-                raise VerifyMismatch(message, partial=True)
-        if want[9:11] != have[9:11] or abs(want[11] - have[11]) > 0.01:
-            raise VerifyMismatch(f"item {it.seq}: position differs when read back", partial=True)
-        if abs(want[6] - have[6]) > 1e-4:
-            raise VerifyMismatch(f"item {it.seq}: param2 differs when read back", partial=True)
 
 
 def upload_mission(
@@ -283,9 +371,11 @@ def upload_mission(
     timeouts: Timeouts | None = None,
     progress: Callable[[int, int], None] | None = None,
     connect: Callable[[Vehicle], Link] = MavlinkLink,
+    autopilot: str | None = None,
 ) -> UploadResult:
-    """Upload one mission over ``connect(vehicle)`` and verify it by reading it back; never
-    raises, never hangs."""
+    """Upload one mission over ``connect(vehicle)`` and verify it by reading it back, compared
+    as ``autopilot`` keeps it (default: the one the vehicle's heartbeat names; gpso.readback);
+    never raises, never runs past ``timeouts.total_s``."""
     t = timeouts or Timeouts()
     report = progress or (lambda _sent, _total: None)
     total, sent = len(mission.items), 0
@@ -301,17 +391,22 @@ def upload_mission(
         reason = f"cannot open {vehicle.connection}: {e}"
         return UploadResult(vehicle.uav_id, "failed", 0, total, reason)
     try:
-        if link.recv(["HEARTBEAT"], t.heartbeat_s) is None:
+        heartbeat = link.recv(["HEARTBEAT"], t.heartbeat_s)
+        if heartbeat is None:
             raise HeartbeatTimeout(
                 f"no heartbeat from system {vehicle.system_id} on {vehicle.connection} within "
                 f"{t.heartbeat_s:g} s"
             )
+        clock = _Clock(t)
         if clear:
             link.send("mission_clear_all", vehicle.system_id, vehicle.component_id,
                       mavlink.MAV_MISSION_TYPE_MISSION)  # fmt: skip
-            link.recv(["MISSION_ACK"], t.reply_s)
-        _send_items(link, mission.items, t, counted)
-        _compare(mission.items, _read_back(link, t))
+            link.recv(["MISSION_ACK"], clock.wait())
+        _send_items(link, mission.items, t, counted, clock)
+        kept_by = autopilot or autopilot_of(heartbeat)
+        if problem := difference(mission.items, _read_back(link, t, clock), kept_by):
+            raise VerifyMismatch(problem, partial=True)
+        counted(total, total)
         return UploadResult(vehicle.uav_id, "verified", sent, total, "", mission.warnings)
     except MissionUploadError as e:
         status: UploadOutcome = "unknown" if e.partial else "failed"

@@ -11,7 +11,14 @@ speed is flown at it and ends in a hold (NAV_WAYPOINT param1) for the rest of it
 autopilot does not wait for the others, so without it a UAV meant to hover would run ahead of
 the formation. A leg that needs more than the maximum speed gets a warning naming the UAV and
 the segment. The mission ends with a hold, a landing or a return to launch. ArduPilot reads item
-0 as home: the start is written there and the mission begins at 1; PX4 has no home item.
+0 as home: the ground at the start is written there (the vehicle keeps its own) and the mission
+begins at 1; PX4 has no home item. Commands without a position are in MAV_FRAME_MISSION, and
+take-off and landing keep the heading (yaw NaN).
+
+A .plan is written as QGroundControl writes one: positioned items in frame 3 (relative), 0
+(AMSL) or 10 (terrain) with ``Altitude``, ``AltitudeMode`` and ``AMSLAltAboveTerrain``, the
+others in frame 2, and the planned home at the ground of the start, so that QGC computes each
+waypoint's altitude as the plan means it.
 """
 
 from __future__ import annotations
@@ -53,6 +60,13 @@ _END = {
     "land": mavlink.MAV_CMD_NAV_LAND,
     "rtl": mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH,
 }
+#: How QGroundControl writes each altitude frame in a .plan: the frame of a positioned item and
+#: its ``AltitudeMode`` (QGC's AltMode: 1 relative to home, 2 AMSL, 4 the terrain frame).
+_QGC_FRAME = {"relative": (mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, 1),
+              "amsl": (mavlink.MAV_FRAME_GLOBAL, 2),
+              "terrain": (mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT, 4)}  # fmt: skip
+#: Commands with a position (MAVLink's NAV commands); the others go in MAV_FRAME_MISSION.
+_NAV = range(16, 96)
 #: QGroundControl's firmwareType values (MAV_AUTOPILOT).
 _FIRMWARE = {"ardupilot": mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, "px4": mavlink.MAV_AUTOPILOT_PX4}
 
@@ -127,14 +141,16 @@ def build_missions(
         warnings: list[str] = []
         items: list[MissionItem] = []
         seq = 0
-        if settings.autopilot == "ardupilot":  # item 0 is home (absolute altitude)
+        if settings.autopilot == "ardupilot":  # item 0 is home: the ground at the start (AMSL)
             home = _item(0, mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_CMD_NAV_WAYPOINT,
-                         lat_deg=lat[0], lon_deg=lon[0], alt_m=ground[0] + pts[0, 2])  # fmt: skip
+                         lat_deg=lat[0], lon_deg=lon[0], alt_m=ground[0])  # fmt: skip
             home.current = 1
             items.append(home)
             seq = 1
         first = mavlink.MAV_CMD_NAV_TAKEOFF if settings.takeoff else mavlink.MAV_CMD_NAV_WAYPOINT
-        items.append(_item(seq, alt_frame, first, lat_deg=lat[0], lon_deg=lon[0], alt_m=alt[0]))
+        # yaw (param4) NaN: "keep the heading" (PX4 reads 0 as "face north")
+        items.append(_item(seq, alt_frame, first, 0.0, 0.0, 0.0, float("nan"), lat_deg=lat[0],
+                           lon_deg=lon[0], alt_m=alt[0]))  # fmt: skip
         seq += 1
         for k, speed in enumerate(leg_speeds[n].tolist()):
             if wanted[n, k] > settings.max_speed_mps:
@@ -143,7 +159,9 @@ def build_missions(
                     f"{settings.max_speed_mps:.2f} m/s allowed: it will arrive late"
                 )
             hold = round(float(holds[n, k]), 3)
-            items.append(_item(seq, alt_frame, mavlink.MAV_CMD_DO_CHANGE_SPEED, 1.0, speed, -1.0))
+            # A command without a position goes in MAV_FRAME_MISSION (PX4 refuses others).
+            items.append(_item(seq, mavlink.MAV_FRAME_MISSION, mavlink.MAV_CMD_DO_CHANGE_SPEED,
+                               1.0, speed, -1.0))  # fmt: skip
             items.append(
                 _item(seq + 1, alt_frame, mavlink.MAV_CMD_NAV_WAYPOINT, hold,
                       settings.acceptance_radius_m, 0.0, float("nan"), lat_deg=lat[k + 1],
@@ -151,8 +169,9 @@ def build_missions(
             )  # fmt: skip
             seq += 2
         end = _END[settings.end]
-        items.append(_item(seq, alt_frame, end, lat_deg=lat[-1], lon_deg=lon[-1], alt_m=alt[-1]))
-        start = (float(lat[0]), float(lon[0]), float(ground[0] + pts[0, 2]))
+        items.append(_item(seq, alt_frame, end, 0.0, 0.0, 0.0, float("nan"), lat_deg=lat[-1],
+                           lon_deg=lon[-1], alt_m=alt[-1]))  # fmt: skip
+        start = (float(lat[0]), float(lon[0]), float(ground[0]))
         missions.append(Mission(uav_id=u.id, home=start, items=items, warnings=warnings))
     return missions
 
@@ -177,16 +196,20 @@ def _mission_items(mission: Mission, settings: MissionSettings) -> list[MissionI
 def to_qgc_plan(mission: Mission, settings: MissionSettings | None = None) -> dict[str, Any]:
     """A QGroundControl ``.plan`` document (JSON) for one UAV."""
     settings = settings or MissionSettings()
+    frame, mode = _QGC_FRAME[settings.altitude_frame]
     items = []
     for n, it in enumerate(_mission_items(mission, settings), start=1):
         params = [it.param1, it.param2, it.param3, it.param4, it.lat_deg, it.lon_deg, it.alt_m]
-        if it.command == mavlink.MAV_CMD_DO_CHANGE_SPEED:
+        item: dict[str, Any] = {"type": "SimpleItem", "autoContinue": bool(it.autocontinue),
+                                "command": it.command, "doJumpId": n}  # fmt: skip
+        if it.command in _NAV:
+            item |= {"frame": frame, "AltitudeMode": mode, "Altitude": it.alt_m,
+                     "AMSLAltAboveTerrain": None}  # fmt: skip
+        else:
+            item["frame"] = mavlink.MAV_FRAME_MISSION
             params[4:] = [0.0, 0.0, 0.0]
-        items.append({
-            "type": "SimpleItem", "autoContinue": bool(it.autocontinue), "command": it.command,
-            "doJumpId": n, "frame": it.frame,
-            "params": [None if p != p else p for p in params],  # NaN (unset yaw) → null
-        })  # fmt: skip
+        item["params"] = [None if p != p else p for p in params]  # NaN (keep yaw) → null
+        items.append(item)
     return {
         "fileType": "Plan",
         "version": 1,

@@ -252,7 +252,7 @@ def test_cancel_a_paper_scale_run(page: Page) -> None:
     expect(row.get_by_role("progressbar")).to_contain_text("iterations")
     row.get_by_role("button", name="Cancel").click()
     expect(row).to_have_attribute("data-status", "cancelled", timeout=60_000)
-    expect(row).to_contain_text("cancelled at iteration")
+    expect(row).to_contain_text(re.compile(r"cancelled after \d+ outer iterations"))
 
 
 @pytest.fixture(scope="module")

@@ -14,12 +14,15 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
 from gpso.catalog import load_scenario
-from gpso.mavlink import Timeouts, UploadResult, Vehicle, upload_mission
+from gpso.mavlink import Timeouts, UploadResult, Vehicle, upload_all, upload_mission
 from gpso.mission import Mission, build_missions
 from gpso.planner import plan
 from tests.conftest import small_budget
+from tests.mavlink.ardupilot import ArduCopter, LossyLink
 
 FAST = Timeouts(heartbeat_s=0.5, reply_s=0.05, retries=3)
+#: The default retries over a lossy link (the scripted vehicles answer at once: short waits).
+LOSSY = Timeouts(heartbeat_s=3.0, reply_s=0.05)
 MISSION = mavlink.MAV_MISSION_TYPE_MISSION
 
 
@@ -159,9 +162,10 @@ def test_a_request_outside_the_mission_is_rejected(mission: Mission) -> None:
 
 
 def test_a_vehicle_that_stops_answering_mid_upload_times_out(mission: Mission) -> None:
-    result, _ = _upload(mission, stall_at=4)
-    assert result.status == "unknown" and result.sent == 5
-    assert "no answer after 5 of" in result.message
+    result, v = _upload(mission, stall_at=4)
+    assert result.status == "unknown" and result.sent == 5  # item 4 went, never acknowledged
+    assert "no answer after 4 of" in result.message  # items 0..3 held
+    assert v.sent.count("mission_item_int") == 5 + FAST.retries  # item 4 re-sent on silence
 
 
 def test_a_readback_without_a_count_times_out(mission: Mission) -> None:
@@ -171,10 +175,16 @@ def test_a_readback_without_a_count_times_out(mission: Mission) -> None:
     assert v.sent.count("mission_request_list") == FAST.retries + 1
 
 
-def test_an_item_lost_on_readback_times_out(mission: Mission) -> None:
+def test_an_item_lost_on_readback_restarts_the_readback_then_times_out(
+    mission: Mission,
+) -> None:
     result, v = _upload(mission, lose_item_on_readback=2)
-    assert result.status == "unknown" and "item 2 did not come back" in result.message
-    assert v.sent.count("mission_request_int") == 2 + FAST.retries + 1
+    passes = FAST.retries + 1
+    assert result.status == "unknown"
+    assert f"item 2 did not come back (in {passes} readbacks)" in result.message
+    assert v.sent.count("mission_request_list") == passes
+    # each pass goes on from item 2: items 0 and 1 are read once
+    assert v.sent.count("mission_request_int") == 2 + passes * (FAST.retries + 1)
 
 
 @pytest.mark.parametrize(
@@ -185,7 +195,8 @@ def test_an_item_lost_on_readback_times_out(mission: Mission) -> None:
         ({"alter": _altered("command", lambda c: c + 1)}, "command"),
         ({"alter": _altered("x", lambda x: x + 100)}, "position differs"),
         ({"alter": _altered("z", lambda z: z + 0.5)}, "position differs"),
-        ({"alter": _altered("param2", lambda p: p + 0.1)}, "param2 differs"),
+        ({"alter": _altered("param2", lambda p: p + 0.1)}, "param2"),  # a speed
+        ({"alter": _altered("param1", lambda p: p + 1.0)}, "param1"),  # a hold time
     ],
 )
 def test_a_mission_read_back_different_is_a_mismatch(
@@ -195,3 +206,100 @@ def test_a_mission_read_back_different_is_a_mismatch(
     n = len(mission.items)
     assert result.status == "unknown"
     assert words.format(n=n, n1=n + 1) in result.message
+
+
+# ----------------------------------------------------------------------------- ArduCopter
+def _holds(vehicle: ArduCopter, mission: Mission) -> bool:
+    """Whether the vehicle holds the mission (checked on what it stored, not on a readback):
+    every item's command and position, slot 0 included."""
+    if len(vehicle.stored) != len(mission.items):
+        return False
+    return all(
+        (row[0], row[2], row[9], row[10]) == (it.seq, it.command, round(it.lat_deg * 1e7),
+                                              round(it.lon_deg * 1e7))
+        and abs(row[11] - it.alt_m) <= 0.01
+        for row, it in zip(vehicle.stored, mission.items, strict=True)
+    )  # fmt: skip
+
+
+def _the(vehicle: ArduCopter) -> Callable[[Vehicle], ArduCopter]:
+    """``connect`` for one scripted vehicle."""
+    return lambda _v: vehicle
+
+
+def _fleet(
+    missions: list[Mission], seed: int, drop: float, duplicate: float, legacy: bool = False
+) -> tuple[list[UploadResult], list[ArduCopter]]:
+    vehicles = [Vehicle(m.uav_id, f"scripted-{n}", n + 1) for n, m in enumerate(missions)]
+    made: dict[str, ArduCopter] = {}
+
+    def connect(v: Vehicle) -> LossyLink:
+        made[v.uav_id] = ArduCopter(v, legacy=legacy)
+        return LossyLink(made[v.uav_id], seed * 31 + v.system_id, drop, duplicate)
+
+    results = upload_all(vehicles, missions, timeouts=LOSSY, connect=connect)
+    return results, [made[v.uav_id] for v in vehicles]
+
+
+@pytest.fixture(scope="module")
+def missions() -> list[Mission]:
+    return build_missions(plan(small_budget(load_scenario("triangle")[0], 8, 4), seed=1))
+
+
+def test_an_arducopter_is_verified_as_it_keeps_the_mission(mission: Mission) -> None:
+    """Home in slot 0, frames normalised, waypoint param2 dropped: verified; compared item by
+    item as sent (as if it were a verbatim store), the same vehicle would never verify."""
+    for legacy in (False, True):
+        copter = ArduCopter(Vehicle("leader", "scripted", 1), legacy=legacy)
+        r = upload_mission(copter.vehicle, mission, timeouts=FAST, connect=_the(copter))
+        assert r.status == "verified", (legacy, r.message)
+        assert _holds(copter, mission)
+    verbatim = ArduCopter(Vehicle("leader", "scripted", 1))
+    r = upload_mission(verbatim.vehicle, mission, timeouts=FAST, connect=_the(verbatim),
+                       autopilot="generic")  # fmt: skip
+    assert r.status == "unknown" and "item 0" in r.message
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_three_arducopters_behind_lossy_duplicating_links_all_verify(
+    missions: list[Mission], seed: int
+) -> None:
+    results, copters = _fleet(missions, seed, drop=0.10, duplicate=0.10)
+    assert [r.status for r in results] == ["verified"] * 3, [r.message for r in results]
+    assert all(_holds(c, m) for c, m in zip(copters, missions, strict=True))
+
+
+def test_at_30_percent_loss_nearly_all_verify_and_none_falsely(missions: list[Mission]) -> None:
+    verified = held = 0
+    for seed in range(3):  # nine vehicles
+        results, copters = _fleet(missions, 100 + seed, drop=0.30, duplicate=0.10)
+        for r, c, m in zip(results, copters, missions, strict=True):
+            verified += r.status == "verified"
+            held += _holds(c, m)
+            assert r.status != "verified" or _holds(c, m), r  # never a false "verified"
+    assert verified >= 8, (verified, held)
+
+
+def test_a_legacy_vehicle_and_a_vehicle_that_keeps_re_requesting_are_bounded(
+    missions: list[Mission],
+) -> None:
+    results, copters = _fleet(missions, 7, drop=0.10, duplicate=0.10, legacy=True)
+    assert [r.status for r in results] == ["verified"] * 3, [r.message for r in results]
+    assert all(_holds(c, m) for c, m in zip(copters, missions, strict=True))
+    # A vehicle that asks for item 0 again and again: at most sends_per_item answers, then a
+    # clear reason, not a hang.
+    stuck = ScriptedVehicle(Vehicle("leader", "scripted", 1))
+    sent_items = []
+
+    def nagging(name: str, *args: Any) -> None:
+        stuck.sent.append(name)
+        if name in ("mission_count", "mission_item_int"):
+            sent_items.append(name)
+            stuck._request(0)
+        elif name == "mission_clear_all":
+            stuck._ack(mavlink.MAV_MISSION_ACCEPTED)
+
+    stuck.send = nagging  # type: ignore[method-assign]
+    r = upload_mission(stuck.vehicle, missions[0], timeouts=FAST, connect=lambda _v: stuck)
+    assert r.status == "unknown" and "requested 10 times" in r.message
+    assert stuck.sent.count("mission_item_int") == FAST.sends_per_item

@@ -122,6 +122,12 @@ def test_cli_upload_prints_a_verified_table(
                          capture_output=True, text=True)  # fmt: skip
     assert dry.returncode == 0 and "leader: 25 items" in dry.stdout
     assert not any(p.received() for p in peers)  # a dry run sends nothing
+    # --altitude-frame as in export: AMSL waypoints in frame 5 (GLOBAL_INT; home in 0), not 6
+    amsl = subprocess.run([gpso, "upload", str(plan_file), *args, "--dry-run",
+                           "--altitude-frame", "amsl"], capture_output=True, text=True)  # fmt: skip
+    frames = {line.split("│")[2].strip() for line in amsl.stdout.splitlines()
+              if line.count("│") > 8 and line.split("│")[3].strip() == "16"}  # fmt: skip
+    assert amsl.returncode == 0 and frames == {"0", "5"}, amsl.stdout
     r = subprocess.run([gpso, "upload", str(plan_file), *args], capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
     assert r.stdout.count("verified") >= 3
@@ -143,3 +149,46 @@ def test_cli_upload_prints_a_verified_table(
                        capture_output=True, text=True)  # fmt: skip
     assert r.returncode == 0, r.stdout + r.stderr
     assert "risk accepted" in r.stderr and r.stdout.count("verified") >= 3
+
+
+def test_gpso_upload_verifies_three_arducopters_behind_lossy_udp_links(
+    triangle_plan: Plan, tmp_path: Path
+) -> None:
+    """The issue's bar over real UDP: three ArduCopter-like vehicles (tests/mavlink/ardupilot.py,
+    from ArduPilot's documented mission behaviour), each behind a relay that drops 10 % and
+    duplicates 10 % of the datagrams both ways: one ``gpso upload`` verifies all three within
+    60 s, and each vehicle holds its mission."""
+    import shutil
+
+    from tests.mavlink.ardupilot import LossyProxy, UdpArduCopter
+    from tests.mavlink.peers import free_udp_port
+
+    gpso = shutil.which("gpso") or str(REPO / ".venv/bin/gpso")
+    plan_file = tmp_path / "p.json"
+    plan_file.write_text(triangle_plan.model_dump_json())
+    copters, proxies = [], []
+    try:
+        for n in (1, 2, 3):
+            port = free_udp_port()
+            copters.append(UdpArduCopter(n, port))
+            proxies.append(LossyProxy(port, seed=n, drop=0.10, duplicate=0.10))
+        uavs = ("leader", "f1", "f2")
+        args = [f"--vehicle={uavs[n - 1]}=udpout:127.0.0.1:{p.port}@{n}"
+                for n, p in enumerate(proxies, 1)]  # fmt: skip
+        started = time.monotonic()
+        r = subprocess.run([gpso, "upload", str(plan_file), *args], capture_output=True,
+                           text=True, timeout=120)  # fmt: skip
+        took = time.monotonic() - started
+        assert r.returncode == 0, r.stdout + r.stderr
+        assert r.stdout.count("verified") >= 3 and took < 60
+        for c, m in zip(copters, build_missions(triangle_plan), strict=True):
+            stored = c.copter.stored
+            assert [row[2] for row in stored] == [it.command for it in m.items]
+            assert [(row[9], row[10]) for row in stored[1:]] == [
+                (round(it.lat_deg * 1e7), round(it.lon_deg * 1e7)) for it in m.items[1:]
+            ]
+    finally:
+        for p in proxies:
+            p.stop()
+        for c in copters:
+            c.stop()

@@ -1,11 +1,12 @@
 """What runs inside a worker process: one plan job, start to finish.
 
 The worker opens its own connection to the job store and, through the lifecycle's transitions
-(gpso.jobs.service), writes one progress row and one event per outer iteration, reads the job's
-cancel flag at the same moments (a cancelled job stops at its next outer iteration and keeps its
-partial history), and stores the plan or the error. It asks
-the kernel to kill it if the server dies (Linux ``PR_SET_PDEATHSIG``), so that a job re-queued
-after a server crash never runs twice.
+(gpso.jobs.service), writes one progress row and one event per outer iteration and stores the
+plan or the error. A watcher thread reads the job's cancel flag every WATCH_S and sets the
+plan's StopSignal on cancel or at the wall-clock limit: the kernels read it, so a job stops
+within about a second and keeps the history of its completed outer iterations. The process
+asks the kernel to kill it if the server dies (Linux ``PR_SET_PDEATHSIG``, gpso.procs), so that
+a job re-queued after a server crash never runs twice.
 """
 
 from __future__ import annotations
@@ -112,8 +113,10 @@ def run_job(
         if stop.reason.startswith("exceeded"):
             jobs.finish(job_id, "failed", None, stop.reason)
         else:
-            where = f"at iteration {len(leader) - 1}" if leader else "before its first iteration"
-            jobs.finish(job_id, "cancelled", None, f"cancelled {where}")
+            # leader[0] is the initial swarm's; the kernels stop mid-iteration too
+            completed = max(len(leader) - 1, 0)
+            reason = f"cancelled after {completed} outer iterations"
+            jobs.finish(job_id, "cancelled", None, reason)
     except Exception as e:  # the job fails, the worker reports why
         jobs.finish(job_id, "failed", None, f"{type(e).__name__}: {e}")
     else:

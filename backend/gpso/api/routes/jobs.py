@@ -55,7 +55,7 @@ def get_job(job_id: str, jobs: JobsDep) -> JobPublic:
 
 @router.post("/{job_id}/cancel", responses=_ERRORS)
 def cancel(job_id: str, jobs: JobsDep) -> JobPublic:
-    """A queued job is cancelled at once; a running one stops at its next outer iteration."""
+    """A queued job is cancelled at once; a running one stops within about a second."""
     return JobPublic.of(jobs.cancel(job_id))
 
 
