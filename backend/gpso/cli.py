@@ -261,6 +261,44 @@ def export(
 
 
 @app.command()
+def vehicles(
+    vehicle: Annotated[
+        list[str], typer.Option(help="UAV=CONNECTION@SYSID, e.g. leader=udpout:127.0.0.1:14551@1")
+    ],
+    listen: Annotated[float, typer.Option(help="Seconds to listen to each link.")] = 3.0,
+) -> None:
+    """Which vehicles answer, and whether each is ready for an upload (exit 1 if one is not)."""
+    from gpso.mavlink import Vehicle
+    from gpso.probe import probe_all
+
+    try:
+        fleet = [Vehicle.parse(v) for v in vehicle]
+    except ValueError as e:
+        console.print(f"[red]error[/red] {e}")
+        raise typer.Exit(2) from None
+    t = Table(title="Vehicles")
+    for col in ("UAV", "system", "autopilot", "type", "armed", "GPS", "home", "battery", "ready"):
+        t.add_column(col)
+    states = probe_all(fleet, listen)
+    for s in states:
+        gps = "—" if s.gps_fix is None else f"fix {s.gps_fix}, {s.satellites} sats"
+        battery = "—" if s.battery_percent is None else f"{s.battery_percent} %"
+        ready = "[green]ready[/green]" if s.ready else "[red]not ready[/red]"
+        t.add_row(s.uav_id, str(s.system_id), s.autopilot or "—", s.vehicle_type or "—",
+                  _yes(s.armed), gps, _yes(s.home_set), battery, ready)  # fmt: skip
+    out.print(t)
+    for s in states:
+        for p in s.problems:
+            console.print(f"[red]{s.uav_id}[/red] {p}", soft_wrap=True)
+    if not all(s.ready for s in states):
+        raise typer.Exit(1)
+
+
+def _yes(v: bool | None) -> str:
+    return "—" if v is None else ("yes" if v else "no")
+
+
+@app.command()
 def upload(
     plan_file: Annotated[Path, typer.Argument(help="A plan.json (gpso plan --out).")],
     vehicle: Annotated[

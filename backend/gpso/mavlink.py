@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -56,6 +56,7 @@ __all__ = [
     "UploadResult",
     "Vehicle",
     "VerifyMismatch",
+    "heard_note",
     "preflight",
     "upload_all",
     "upload_mission",
@@ -138,6 +139,15 @@ _NACK = {
 }
 
 
+def heard_note(system_id: int, heard: Iterable[int]) -> str:
+    """`` (heard system 2: is the system id right?)`` when other systems answer on a link where
+    ``system_id`` does not; empty otherwise."""
+    others = sorted(set(heard) - {system_id})
+    if not others:
+        return ""
+    return f" (heard system {', '.join(map(str, others))}: is the system id right?)"
+
+
 def _nack_name(code: int) -> str:
     return _NACK.get(code, f"code {code}")
 
@@ -149,6 +159,8 @@ class Link(Protocol):
     unit tests script a vehicle behind it."""
 
     vehicle: Vehicle
+    #: System ids heard on the link (from their heartbeats), for a clear "no heartbeat".
+    heard: set[int]
 
     def send(self, name: str, *args: Any) -> None: ...
 
@@ -167,6 +179,7 @@ class MavlinkLink:
             source_component=mavlink.MAV_COMP_ID_MISSIONPLANNER, autoreconnect=False,
             dialect="common",
         )  # fmt: skip
+        self.heard: set[int] = set()
         self._stop = threading.Event()
         self._lock = threading.Lock()
         self._beat = threading.Thread(target=self._heartbeat, daemon=True)
@@ -188,7 +201,11 @@ class MavlinkLink:
         deadline = time.monotonic() + timeout
         while (left := deadline - time.monotonic()) > 0:
             msg = self.conn.recv_match(type=types, blocking=True, timeout=min(left, 0.2))
-            if msg is not None and msg.get_srcSystem() == self.vehicle.system_id:
+            if msg is None:
+                continue
+            if msg.get_type() == "HEARTBEAT":
+                self.heard.add(msg.get_srcSystem())
+            if msg.get_srcSystem() == self.vehicle.system_id:
                 return msg
         return None
 
@@ -395,7 +412,7 @@ def upload_mission(
         if heartbeat is None:
             raise HeartbeatTimeout(
                 f"no heartbeat from system {vehicle.system_id} on {vehicle.connection} within "
-                f"{t.heartbeat_s:g} s"
+                f"{t.heartbeat_s:g} s{heard_note(vehicle.system_id, link.heard)}"
             )
         clock = _Clock(t)
         if clear:

@@ -172,3 +172,28 @@ def test_an_upload_interrupted_by_a_restart_is_still_listed(settings: Settings) 
     assert state["done"] is True and state["job_id"] == job_id
     assert [d["status"] for d in state["drones"]] == ["interrupted"] * 3
     assert "what the vehicle holds is unknown" in state["drones"][0]["message"]
+
+
+def test_the_fleet_is_probed_before_an_upload(client: TestClient) -> None:
+    """``POST /api/vehicles/probe`` over real UDP to the scripted ArduCopter
+    (tests/mavlink/ardupilot.py): the ready vehicle and the one that does not answer."""
+    from tests.mavlink.ardupilot import UdpArduCopter
+
+    port = free_udp_port()
+    copter = UdpArduCopter(1, port)
+    try:
+        body = {"vehicles": [
+            {"uav_id": "leader", "connection": f"udpout:127.0.0.1:{port}", "system_id": 1},
+            {"uav_id": "f1", "connection": f"udpout:127.0.0.1:{free_udp_port()}",
+             "system_id": 2}], "listen_s": 2.5}  # fmt: skip
+        r = client.post("/api/vehicles/probe", json=body)
+        assert r.status_code == 200, r.text
+        ready, silent = r.json()
+        assert ready["ready"] and ready["autopilot"] == "ardupilot" and ready["satellites"] == 12
+        assert not silent["ready"] and silent["problems"] == ["no heartbeat from system 2"]
+        bad = {"vehicles": [{"uav_id": "x", "connection": "udpout:127.0.0.1:99999",
+                             "system_id": 1}]}  # fmt: skip
+        r = client.post("/api/vehicles/probe", json=bad)
+        assert r.status_code == 422 and r.json()["errors"][0]["loc"] == "vehicles[0].connection"
+    finally:
+        copter.stop()

@@ -4,7 +4,8 @@ loses and duplicates messages.
 Written from ArduPilot's documented mission behaviour (``MissionItemProtocol.cpp``,
 ``AP_Mission.cpp``; ArduPilot's "Mission Protocol" developer page), not from its code:
 
-- it sends a HEARTBEAT every second (autopilot ARDUPILOTMEGA);
+- it sends a HEARTBEAT every second (autopilot ARDUPILOTMEGA, armed or not), with its GPS
+  (GPS_RAW_INT) and battery (SYS_STATUS), and answers MAV_CMD_REQUEST_MESSAGE for HOME_POSITION;
 - it asks for items with MISSION_REQUEST_INT (MISSION_REQUEST when ``legacy``), one after
   another, and asks again for the one it waits for about every second of silence;
 - an item other than the one it waits for (a duplicate, a stale one) gets an INVALID_SEQUENCE
@@ -49,9 +50,13 @@ class ArduCopter:
     """One vehicle; ``stored`` is what it holds, as (seq, frame, command, current,
     autocontinue, p1..p4, x, y, z) tuples."""
 
-    def __init__(self, vehicle: Vehicle, legacy: bool = False) -> None:
+    def __init__(
+        self, vehicle: Vehicle, legacy: bool = False, armed: bool = False, satellites: int = 12
+    ) -> None:
         self.vehicle, self.legacy = vehicle, legacy
+        self.armed, self.satellites = armed, satellites
         self.inbox: deque[Any] = deque()
+        self.heard: set[int] = set()
         self.stored: list[tuple[Any, ...]] = []
         self.receiving: list[tuple[Any, ...]] | None = None
         self.count = 0
@@ -87,7 +92,13 @@ class ArduCopter:
             self._handle(name, args)
 
     def _handle(self, name: str, args: tuple[Any, ...]) -> None:
-        if name == "mission_clear_all":
+        if name == "command_long" and args[2] == mavlink.MAV_CMD_REQUEST_MESSAGE:
+            if args[4] == mavlink.MAVLINK_MSG_ID_HOME_POSITION:
+                lat, lon, alt = HOME
+                self.inbox.append(mavlink.MAVLink_home_position_message(
+                    round(lat * 1e7), round(lon * 1e7), round(alt * 1000), 0, 0, 0,
+                    [1, 0, 0, 0], 0, 0, 0))  # fmt: skip
+        elif name == "mission_clear_all":
             self.stored = []
             self._ack(mavlink.MAV_MISSION_ACCEPTED)
         elif name == "mission_count":
@@ -134,10 +145,20 @@ class ArduCopter:
         """What it does every second: its heartbeat, and the request for the item it waits
         for."""
         with self.lock:
+            mode = mavlink.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0
             beat = mavlink.MAVLink_heartbeat_message(
-                mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 0, 4, 3
+                mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, mode, 0, 4, 3
             )
-            self.inbox.append(beat)
+            fix = (
+                mavlink.GPS_FIX_TYPE_3D_FIX if self.satellites >= 6 else mavlink.GPS_FIX_TYPE_NO_FIX
+            )
+            lat, lon, alt = (round(HOME[0] * 1e7), round(HOME[1] * 1e7), round(HOME[2] * 1000))
+            gps = mavlink.MAVLink_gps_raw_int_message(0, fix, lat, lon, alt, 80, 120, 0, 0,
+                                                      self.satellites)  # fmt: skip
+            battery = mavlink.MAVLink_sys_status_message(
+                0, 0, 0, 0, 15800, 120, 87, 0, 0, 0, 0, 0, 0
+            )
+            self.inbox.extend([beat, gps, battery])
             if self.receiving is not None:
                 self._request(len(self.receiving))
 
@@ -165,7 +186,7 @@ class LossyLink:
     """``inner`` behind a link that drops and duplicates messages both ways (seeded)."""
 
     def __init__(self, inner: Link, seed: int, drop: float, duplicate: float) -> None:
-        self.inner, self.vehicle = inner, inner.vehicle
+        self.inner, self.vehicle, self.heard = inner, inner.vehicle, inner.heard
         self.rng = random.Random(seed)
         self.drop, self.duplicate = drop, duplicate
         self.late: deque[Any] = deque()

@@ -38,6 +38,7 @@ class ScriptedVehicle:
     def __init__(self, vehicle: Vehicle, **faults: Any) -> None:
         self.vehicle, self.faults = vehicle, faults
         self.inbox: deque[Any] = deque()
+        self.heard: set[int] = set()
         self.stored: list[Any] = []
         self.sent: list[str] = []
         self.closed = False

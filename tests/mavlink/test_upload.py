@@ -82,7 +82,20 @@ def test_no_vehicle_on_a_port_times_out_and_the_others_are_verified(
     results = upload_all(vehicles, missions, timeouts=FAST)
     assert [r.status for r in results] == ["verified", "verified", "failed"]
     assert "no heartbeat from system 9" in results[2].message
+    assert "heard" not in results[2].message  # nothing there at all
     assert time.monotonic() - started < 60  # bounded by the timeouts, never hangs
+
+
+def test_a_vehicle_answering_as_another_system_is_named(
+    peers: list[Peer], triangle_plan: Plan
+) -> None:
+    """The operator configured system 7, the vehicle on that link is system 1: the failure says
+    which system was heard (MAVSDK's vehicle stands for the misconfigured autopilot)."""
+    wrong = Vehicle("leader", peers[0].vehicle("leader").connection, 7)
+    result = upload_all([wrong], build_missions(triangle_plan)[:1], timeouts=FAST)[0]
+    assert result.status == "failed"
+    assert "no heartbeat from system 7" in result.message
+    assert f"(heard system {peers[0].sysid}: is the system id right?)" in result.message
 
 
 def test_vehicle_killed_mid_upload_reports_an_unknown_state(

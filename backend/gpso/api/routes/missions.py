@@ -24,6 +24,7 @@ from gpso.mission import (
     to_wpl,
     zip_missions,
 )
+from gpso.probe import VehicleState, probe_all
 from gpso.safety.profile import Profile, altitude_profiles
 from gpso.scenario import Plan
 from gpso.terrain import load_height_grid
@@ -153,3 +154,16 @@ def upload_state(upload_id: str, uploads: UploadsDep) -> UploadState:
     """Per-drone progress (items sent / total) and result: verified, failed, unknown, or
     interrupted (the server stopped during the upload)."""
     return uploads.get(upload_id)
+
+
+class ProbeRequest(BaseModel):
+    vehicles: list[VehicleSpec] = Field(min_length=1, max_length=32)
+    listen_s: float = Field(3.0, gt=0, le=30, description="How long to listen to each link.")
+
+
+@router.post("/vehicles/probe", responses=_ERRORS)
+def probe_vehicles(body: ProbeRequest) -> list[VehicleState]:
+    """Which vehicles answer on their links, and whether each is ready for an upload
+    (heartbeat from the right system id, disarmed, 3-D GPS fix, home set; battery shown)."""
+    vehicles = [Vehicle(v.uav_id, v.connection, v.system_id) for v in body.vehicles]
+    return probe_all(vehicles, body.listen_s)
