@@ -22,6 +22,7 @@ TIERS = {
     "tests/api": ("integration",),
     "tests/frontend": ("integration", "browser"),
     "tests/mavlink/test_upload.py": ("integration",),
+    "tests/mavlink/test_probe.py": ("integration",),
     "tests/reference": ("integration",),
 }
 
