@@ -15,7 +15,7 @@ REPO = Path(__file__).resolve().parents[1]
 #: The slow tiers by where the tests live (``make check`` leaves them out; ``make test`` runs
 #: everything): ``integration`` starts servers, worker processes, the console script, MAVSDK
 #: vehicles or GNU Octave; ``browser`` drives Chromium; ``postgres`` starts a PostgreSQL
-#: cluster. A single planning test of more than ~10 s is marked ``slow`` where it stands.
+#: cluster. A planning test of more than ~5 s is marked ``slow`` where it stands.
 TIERS = {
     "tests/test_cli.py": ("integration",),
     "tests/api/test_postgres.py": ("integration", "postgres"),

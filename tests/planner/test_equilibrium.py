@@ -72,6 +72,7 @@ def quick_triangle() -> tuple:
     return sc, plan(sc, "gpso", seed=0)
 
 
+@pytest.mark.slow
 def test_no_follower_does_more_than_3_percent_better_by_differential_evolution(
     quick_triangle: tuple,
 ) -> None:

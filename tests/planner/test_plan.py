@@ -85,6 +85,7 @@ def test_trials_run_every_seed(triangle: Scenario) -> None:
     assert p.uavs == single.uavs  # trial 0 in a worker process == the same seed here
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [0, 1])
 def test_quick_preset_plans_the_triangle_feasibly(seed: int) -> None:
     sc = apply_preset(load_scenario("triangle")[0], "quick")
@@ -109,6 +110,7 @@ def test_diamond_s2_gpso_squeezes_through_where_the_rigid_body_goes_around() -> 
     assert best < 1.06 * 4 * 1060.66  # within 6 % of the four straight lines
 
 
+@pytest.mark.slow
 def test_the_root_uav_listed_last_works_everywhere(triangle: Scenario, tmp_path: Path) -> None:
     """The model lets the root UAV sit anywhere in the list: with the leader listed last the
     plan, its trials, its root and its picture all treat it as the leader."""
