@@ -63,7 +63,8 @@ def format_loc(loc: tuple[Any, ...]) -> str:
 
 
 def scenario_dir() -> Path:
-    """Where bundled scenarios live (``Folders.scenario_dir``, $GPSO_SCENARIO_DIR)."""
+    """Where the scenarios planned by name live (``Folders.scenario_dir``: the bundled ones,
+    package data, unless $GPSO_SCENARIO_DIR says otherwise)."""
     return Folders().scenario_dir
 
 
