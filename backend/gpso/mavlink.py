@@ -215,19 +215,14 @@ class MavlinkLink:
         self.conn.close()
 
 
-def _to_msg_fields(item: MissionItem) -> tuple[Any, ...]:
+def _item_fields(item: MissionItem, legacy: bool) -> tuple[Any, ...]:
+    """MISSION_ITEM_INT's fields (latitude and longitude in 1e-7°), or the legacy
+    MISSION_ITEM's (degrees as floats)."""
+    lat, lon = (item.lat_deg, item.lon_deg) if legacy else (
+        round(item.lat_deg * 1e7), round(item.lon_deg * 1e7))  # fmt: skip
     return (
         item.seq, item.frame, item.command, item.current, item.autocontinue, item.param1,
-        item.param2, item.param3, item.param4, round(item.lat_deg * 1e7),
-        round(item.lon_deg * 1e7), item.alt_m,
-    )  # fmt: skip
-
-
-def _to_legacy_fields(item: MissionItem) -> tuple[Any, ...]:
-    """MISSION_ITEM's fields: the position in degrees and metres as floats."""
-    return (
-        item.seq, item.frame, item.command, item.current, item.autocontinue, item.param1,
-        item.param2, item.param3, item.param4, item.lat_deg, item.lon_deg, item.alt_m,
+        item.param2, item.param3, item.param4, lat, lon, item.alt_m,
     )  # fmt: skip
 
 
@@ -249,9 +244,9 @@ class _Clock:
 
 def _send_item(link: Link, item: MissionItem, legacy: bool) -> None:
     v = link.vehicle
-    name, fields = ("mission_item", _to_legacy_fields(item)) if legacy else (
-        "mission_item_int", _to_msg_fields(item))  # fmt: skip
-    link.send(name, v.system_id, v.component_id, *fields, mavlink.MAV_MISSION_TYPE_MISSION)
+    name = "mission_item" if legacy else "mission_item_int"
+    link.send(name, v.system_id, v.component_id, *_item_fields(item, legacy),
+              mavlink.MAV_MISSION_TYPE_MISSION)  # fmt: skip
 
 
 def _send_items(

@@ -40,6 +40,7 @@ from gpso.terrain import DemFolders, load_height_grid
 from gpso.types import AltitudeFrame, Autopilot
 
 __all__ = [
+    "POSITIONED",
     "Mission",
     "MissionItem",
     "MissionSettings",
@@ -66,7 +67,7 @@ _QGC_FRAME = {"relative": (mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, 1),
               "amsl": (mavlink.MAV_FRAME_GLOBAL, 2),
               "terrain": (mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT, 4)}  # fmt: skip
 #: Commands with a position (MAVLink's NAV commands); the others go in MAV_FRAME_MISSION.
-_NAV = range(16, 96)
+POSITIONED = range(16, 96)
 #: QGroundControl's firmwareType values (MAV_AUTOPILOT).
 _FIRMWARE = {"ardupilot": mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, "px4": mavlink.MAV_AUTOPILOT_PX4}
 
@@ -202,7 +203,7 @@ def to_qgc_plan(mission: Mission, settings: MissionSettings | None = None) -> di
         params = [it.param1, it.param2, it.param3, it.param4, it.lat_deg, it.lon_deg, it.alt_m]
         item: dict[str, Any] = {"type": "SimpleItem", "autoContinue": bool(it.autocontinue),
                                 "command": it.command, "doJumpId": n}  # fmt: skip
-        if it.command in _NAV:
+        if it.command in POSITIONED:
             item |= {"frame": frame, "AltitudeMode": mode, "Altitude": it.alt_m,
                      "AMSLAltAboveTerrain": None}  # fmt: skip
         else:

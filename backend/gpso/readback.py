@@ -23,7 +23,7 @@ from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from gpso.mission import MissionItem
+from gpso.mission import POSITIONED, MissionItem
 
 __all__ = ["HOME_SLOT_AUTOPILOTS", "autopilot_of", "difference"]
 
@@ -37,8 +37,6 @@ _SAME_FRAME = {
 }
 #: The parameters each command keeps (1-based), beyond the position.
 _KEPT = {mavlink.MAV_CMD_NAV_WAYPOINT: (1,), mavlink.MAV_CMD_DO_CHANGE_SPEED: (2,)}
-#: Commands with a position: MAVLink's NAV commands (16..95).
-_NAV = range(16, 96)
 
 
 def autopilot_of(heartbeat: Any) -> str:
@@ -76,7 +74,7 @@ def difference(sent: list[MissionItem], got: list[Any], autopilot: str) -> str |
             return f"item {it.seq}: seq {msg.seq} read back"
         if msg.command != it.command:
             return f"item {it.seq}: command {msg.command} read back, {it.command} sent"
-        if it.command in _NAV:
+        if it.command in POSITIONED:
             if _frame(msg.frame) != _frame(it.frame):
                 return f"item {it.seq}: frame {msg.frame} read back, {it.frame} sent"
             lat, lon, alt = _position(msg)
