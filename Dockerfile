@@ -1,6 +1,6 @@
 # gpso-gcs: the ground-control service and its web client in a slim image.
 #   docker build -t gpso-gcs .
-#   docker run -p 8000:8000 -p 8080:8080 -e GPSO_API_TOKEN=<secret> -v gpso-data:/data gpso-gcs
+#   docker run -p 8000:8000 -e GPSO_API_TOKEN=<secret> -v gpso-data:/data gpso-gcs
 # Inside the container the service binds 0.0.0.0, so it refuses to start without a token.
 
 # The web client, built once with the locked npm packages.
@@ -29,6 +29,6 @@ RUN pip install . && useradd --create-home --uid 1000 gpso && mkdir -p /data \
     && chown gpso /data
 USER gpso
 VOLUME ["/data"]
-EXPOSE 8000 8080
+EXPOSE 8000
 # DEMs outside the image (e.g. the Christmas Island DEM): mount them and set GPSO_DEM_DIR.
 CMD ["gpso", "serve"]

@@ -35,7 +35,7 @@ $(DIST): $(MODULES) frontend/index.html frontend/vite.config.js $(wildcard front
 ## frontend: build the web client into frontend/dist
 frontend: $(DIST)
 
-## run: the web client and REST API on http://127.0.0.1:8000, the 3-D view on :8080
+## run: the web client, the REST API and the 3-D view on http://127.0.0.1:8000
 run: $(STAMP) $(DIST)
 	$(BIN)/gpso serve --data-dir data
 

@@ -24,14 +24,14 @@ def free_port() -> int:
 
 class Server:
     """``gpso serve`` on 127.0.0.1:<free port> with its own data dir; the 3-D view off unless
-    ``viz`` (then on another free port)."""
+    ``viz`` (its internal viser server then on any free port of a private loopback address)."""
 
     def __init__(
         self, data_dir: Path, workers: int = 2, viz: bool = False, env: dict[str, str] | None = None
     ) -> None:
         self.data_dir, self.workers = data_dir, workers
         self.port = free_port()
-        self.viz_port = free_port() if viz else -1
+        self.viz_port = 0 if viz else -1
         self.url = f"http://127.0.0.1:{self.port}"
         self.env = {**os.environ, **(env or {})}
         self.proc: subprocess.Popen[bytes] | None = None

@@ -15,11 +15,19 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from gpso.catalog import load_scenario
 from gpso.geo import local_frame
-from gpso.mission import MissionSettings, build_missions, to_qgc_plan, to_wpl, zip_missions
+from gpso.mission import (
+    POSITIONED,
+    Mission,
+    MissionSettings,
+    build_missions,
+    to_qgc_plan,
+    to_wpl,
+    zip_missions,
+)
 from gpso.planner import plan
 from gpso.safety import leg_commands
 from gpso.scenario import Plan, Scenario
-from gpso.types import AltitudeFrame
+from gpso.types import AltitudeFrame, Autopilot
 from tests.conftest import needs_dem, small_budget
 
 GPSO = shutil.which("gpso") or str(Path(__file__).resolve().parents[1] / ".venv/bin/gpso")
@@ -71,11 +79,14 @@ def test_px4_has_no_home_item_and_amsl_frame(triangle_plan: Plan) -> None:
     m = build_missions(triangle_plan, s)[1]
     assert m.items[0].seq == 0 and m.items[0].command == mavlink.MAV_CMD_NAV_WAYPOINT
     assert m.items[-1].command == mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH
-    positioned = [it for it in m.items if it.command != mavlink.MAV_CMD_DO_CHANGE_SPEED]
+    positioned = [it for it in m.items if it.command in POSITIONED]
     assert all(it.frame == mavlink.MAV_FRAME_GLOBAL_INT for it in positioned)
-    # PX4 refuses DO_CHANGE_SPEED in a positional frame (MAV_MISSION_UNSUPPORTED)
-    assert all(it.frame == mavlink.MAV_FRAME_MISSION for it in m.items
-               if it.command == mavlink.MAV_CMD_DO_CHANGE_SPEED)  # fmt: skip
+    # PX4 refuses DO_CHANGE_SPEED and the return to launch in a global frame
+    # (MAV_MISSION_UNSUPPORTED): both go without a position.
+    others = [it for it in m.items if it not in positioned]
+    assert {it.command for it in others} == {mavlink.MAV_CMD_DO_CHANGE_SPEED,
+                                             mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH}  # fmt: skip
+    assert all(it.frame == mavlink.MAV_FRAME_MISSION and it.lat_deg == 0.0 for it in others)
 
 
 def test_a_leg_too_fast_for_the_vehicle_is_clamped_with_a_warning(triangle_plan: Plan) -> None:
@@ -106,19 +117,58 @@ def test_a_uav_that_must_wait_gets_a_hold_and_the_formation_keeps_its_timing() -
     assert cert.flown.arrival_spread_s[0] < 2.5  # both pass waypoint 1 within a radius
 
 
-def test_wpl_loads_in_pymavlink(triangle_plan: Plan, tmp_path: Path) -> None:
-    m = build_missions(triangle_plan)[2]
-    path = tmp_path / "f2.waypoints"
+def _wpl_items(m: Mission, tmp_path: Path) -> mavwp.MAVWPLoader:
+    path = tmp_path / f"{m.uav_id}.waypoints"
     path.write_text(to_wpl(m))
     loader = mavwp.MAVWPLoader()
     assert loader.load(str(path)) == len(m.items)
-    for n, it in enumerate(m.items):
-        w = loader.wp(n)
-        assert (w.seq, w.frame, w.command) == (it.seq, it.frame, it.command)
-        assert w.x == pytest.approx(it.lat_deg, abs=1e-8)
-        assert w.y == pytest.approx(it.lon_deg, abs=1e-8)
-        assert w.z == pytest.approx(it.alt_m, abs=1e-6)
-        assert w.param2 == pytest.approx(it.param2, abs=1e-8)
+    return loader
+
+
+@pytest.mark.parametrize("autopilot", ["ardupilot", "px4"])
+@pytest.mark.parametrize("altitude_frame", ["relative", "amsl", "terrain"])
+def test_wpl_loads_in_pymavlink_in_every_frame(
+    triangle_plan: Plan, tmp_path: Path, autopilot: Autopilot, altitude_frame: AltitudeFrame
+) -> None:
+    """pymavlink's own loader reads every item as written, with the plain frames a WPL file
+    carries (3 relative, 0 AMSL, 10 terrain; 2 for commands without a position)."""
+    settings = MissionSettings(autopilot=autopilot, altitude_frame=altitude_frame)
+    plain = {"relative": 3, "amsl": 0, "terrain": 10}[altitude_frame]
+    for m in build_missions(triangle_plan, settings):
+        loader = _wpl_items(m, tmp_path)
+        for n, it in enumerate(m.items):
+            w = loader.wp(n)
+            assert (w.seq, w.command) == (it.seq, it.command)
+            if it.command in POSITIONED and not (autopilot == "ardupilot" and n == 0):
+                assert w.frame == plain
+            elif it.command not in POSITIONED:
+                assert w.frame == mavlink.MAV_FRAME_MISSION
+            assert w.x == pytest.approx(it.lat_deg, abs=1e-8)
+            assert w.y == pytest.approx(it.lon_deg, abs=1e-8)
+            assert w.z == pytest.approx(it.alt_m, abs=1e-6)
+            assert w.param2 == pytest.approx(it.param2, abs=1e-8)
+
+
+@needs_dem
+@pytest.mark.parametrize("altitude_frame", ["relative", "amsl", "terrain"])
+def test_a_wpl_file_reads_back_the_altitudes_the_plan_means(
+    tmp_path: Path, altitude_frame: AltitudeFrame
+) -> None:
+    """Over the diamond's rising terrain, each waypoint loaded by pymavlink from the exported
+    WPL file, read in its frame (relative: above the home in item 0), is ground + AGL."""
+    sc, base = load_scenario("diamond-s1")
+    p = plan(small_budget(sc, 6, 3), seed=0)
+    settings = MissionSettings(altitude_frame=altitude_frame)
+    for m, u in zip(build_missions(p, settings, base_dir=base), p.uavs, strict=True):
+        loader = _wpl_items(m, tmp_path)
+        home = loader.wp(0)
+        assert home.frame == mavlink.MAV_FRAME_GLOBAL and home.z == pytest.approx(u.ground[0])
+        nav = [loader.wp(n) for n in range(1, loader.count())
+               if loader.wp(n).command == mavlink.MAV_CMD_NAV_WAYPOINT]  # fmt: skip
+        grounds = np.asarray(u.ground[1:])
+        wanted = grounds + np.asarray(u.waypoints)[1:, 2]
+        base_alt = {"relative": home.z, "amsl": 0.0, "terrain": grounds}[altitude_frame]
+        np.testing.assert_allclose(np.array([w.z for w in nav]) + base_alt, wanted, atol=1e-4)
 
 
 def test_qgc_plan_has_the_documented_fields(triangle_plan: Plan) -> None:

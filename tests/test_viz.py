@@ -92,7 +92,7 @@ def test_the_scene_has_the_plans_nodes_and_animates(scene: Scene3D, triangle_pla
 def test_dragging_an_obstacle_gizmo_moves_it(scene: Scene3D, triangle_plan: Plan) -> None:
     scene.show(triangle_plan.scenario, triangle_plan, "job1")
     before = scene.state().revision
-    drag_gizmo(scene.port, "/obstacles/c2", (33.5, 47.25, 45.0))
+    drag_gizmo(scene.internal_url, "/obstacles/c2", (33.5, 47.25, 45.0))
     deadline = time.monotonic() + 5
     while scene.state().revision == before and time.monotonic() < deadline:
         time.sleep(0.05)

@@ -194,7 +194,7 @@ def serve(
     workers: Annotated[int | None, typer.Option(help="Worker processes (default: cores).")] = None,
     dask: Annotated[str | None, typer.Option(help="dask.distributed scheduler address.")] = None,
     viz_port: Annotated[
-        int | None, typer.Option(help="3-D view port (default 8080; 0: any free; -1: off).")
+        int | None, typer.Option(help="Internal 3-D view port (default 0: any free; -1: off).")
     ] = None,
 ) -> None:
     """Run the ground-control service: the web client at /, the REST API (/docs), the 3-D view."""

@@ -30,6 +30,7 @@ state, and the result says so.
 
 from __future__ import annotations
 
+import re
 import threading
 import time
 from collections.abc import Callable, Iterable
@@ -87,6 +88,32 @@ class VerifyMismatch(MissionUploadError):
     """The mission read back is not the one sent."""
 
 
+#: Serial baud rates a telemetry radio or autopilot port uses.
+BAUDS = (9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 921600, 1500000)
+_PORT = r"([1-9][0-9]{0,3}|[1-5][0-9]{4}|6[0-4][0-9]{3}|65[0-4][0-9]{2}|655[0-2][0-9]|6553[0-5])"
+#: The connection strings a vehicle may have: a network endpoint with a port in 1..65535, or a
+#: serial device with an optional baud rate from ``BAUDS``. One rule for the CLI, the API and the
+#: web client, which reads it from the API's JSON Schema (``VehicleSpec.connection``); written
+#: for both Python's and JavaScript's regular expressions.
+CONNECTION_PATTERN = (
+    rf"^(udpin|udpout|udp|tcp):[A-Za-z0-9.-]+:{_PORT}$"
+    rf"|^/dev/tty[A-Za-z0-9]+(:({'|'.join(map(str, BAUDS))}))?$"
+)
+_CONNECTION = re.compile(CONNECTION_PATTERN)
+
+
+def connection_problem(text: str) -> str | None:
+    """Why ``text`` is not a connection string ``CONNECTION_PATTERN`` accepts (None if it is)."""
+    if _CONNECTION.match(text):
+        return None
+    number = text.rpartition(":")[2]
+    if text.startswith("/dev/tty") and number.isdigit():
+        return f"baud rate {number} is not one of {', '.join(map(str, BAUDS))}"
+    if re.match(r"^(udpin|udpout|udp|tcp):[A-Za-z0-9.-]+:\d+$", text):
+        return f"port {number} is outside 1..65535"
+    return "expected udpin:/udpout:/tcp:HOST:PORT or /dev/ttyXXX[:BAUD]"
+
+
 @dataclass(frozen=True)
 class Vehicle:
     """Where one UAV's autopilot is: a pymavlink connection string and its system id."""
@@ -103,6 +130,10 @@ class Vehicle:
         conn, at, sysid = rest.rpartition("@")
         if not sep or not at or not uav_id or not conn or not sysid.isdigit():
             raise ValueError(f"vehicle {spec!r}: expected UAV=CONNECTION@SYSID")
+        if problem := connection_problem(conn):
+            raise ValueError(f"vehicle {spec!r}: {problem}")
+        if not 1 <= int(sysid) <= 255:
+            raise ValueError(f"vehicle {spec!r}: system id {sysid} is outside 1..255")
         return cls(uav_id, conn, int(sysid))
 
 
@@ -146,6 +177,12 @@ def heard_note(system_id: int, heard: Iterable[int]) -> str:
     if not others:
         return ""
     return f" (heard system {', '.join(map(str, others))}: is the system id right?)"
+
+
+#: NACKs a vehicle sends for a stray message and then goes on with the transfer: ArduPilot's
+#: INVALID_SEQUENCE for a duplicate item; PX4's ERROR for a MISSION_COUNT while it receives, or
+#: for an item once the transfer is complete (mavlink_mission.cpp).
+_STRAY_NACKS = frozenset({mavlink.MAV_MISSION_INVALID_SEQUENCE, mavlink.MAV_MISSION_ERROR})
 
 
 def _nack_name(code: int) -> str:
@@ -259,11 +296,13 @@ def _send_items(
     """Run the upload half of the mission protocol; True if the vehicle acknowledged it, False
     if every item went but the final ACK never came (the readback then decides).
 
-    Robust to a lossy, duplicating link and to ArduPilot's ways: a request is answered again
-    whenever it comes (a duplicate or a re-request is never a failure), in the form it came in
-    (MISSION_REQUEST → MISSION_ITEM for vehicles without the INT messages); an INVALID_SEQUENCE
-    NACK (ArduPilot's answer to a duplicate item) is ignored while the vehicle keeps
-    requesting; silence re-sends the count or the last item, and only progress (a new item
+    Robust to a lossy, duplicating, reordering link and to the autopilots' ways: a request is
+    answered again whenever it comes (a duplicate or a re-request is never a failure), in the
+    form it came in (MISSION_REQUEST → MISSION_ITEM for vehicles without the INT messages); the
+    NACKs a vehicle sends for a stray message and then goes on (``_STRAY_NACKS``: ArduPilot's
+    INVALID_SEQUENCE for a duplicate item, PX4's ERROR for a late duplicate of the count or an
+    item after the transfer) are ignored while it keeps requesting, and named if it then falls
+    silent; silence re-sends the count or the last item, and only progress (a new item
     requested) resets the count of silent waits, so a vehicle that keeps re-requesting cannot
     hold the upload past ``sends_per_item`` or the clock.
     """
@@ -277,6 +316,7 @@ def _send_items(
     send_count()
     sends = [0] * n
     highest, silent, legacy = -1, 0, False
+    stray = ""  # the last NACK ignored, named if the vehicle then falls silent
     while True:
         msg = link.recv(["MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"], clock.wait())
         if msg is None:
@@ -285,7 +325,7 @@ def _send_items(
                 if highest == n - 1:
                     return False
                 held = max(highest, 0)
-                raise ProtocolTimeout(f"no answer after {held} of {n} items",
+                raise ProtocolTimeout(f"no answer after {held} of {n} items{stray}",
                                       partial=highest >= 0)  # fmt: skip
             if highest < 0:
                 send_count()  # the count was lost
@@ -298,8 +338,9 @@ def _send_items(
                 if highest == n - 1:
                     return True
                 continue  # an ACK of something earlier (the clear, a previous upload)
-            if msg.type == mavlink.MAV_MISSION_INVALID_SEQUENCE:
-                continue  # a duplicate item was refused; the vehicle asks again for what it needs
+            if msg.type in _STRAY_NACKS:  # a stray message refused; the vehicle asks again
+                stray = f" (last answer: {_nack_name(msg.type)})"
+                continue
             raise Rejected(f"vehicle rejected the mission: {_nack_name(msg.type)}",
                            partial=highest >= 0)  # fmt: skip
         seq = msg.seq

@@ -40,6 +40,7 @@ from gpso.terrain import DemFolders, load_height_grid
 from gpso.types import AltitudeFrame, Autopilot
 
 __all__ = [
+    "PLAIN_FRAME",
     "POSITIONED",
     "Mission",
     "MissionItem",
@@ -66,8 +67,17 @@ _END = {
 _QGC_FRAME = {"relative": (mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT, 1),
               "amsl": (mavlink.MAV_FRAME_GLOBAL, 2),
               "terrain": (mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT, 4)}  # fmt: skip
-#: Commands with a position (MAVLink's NAV commands); the others go in MAV_FRAME_MISSION.
-POSITIONED = range(16, 96)
+#: The plain frame of each ``_INT`` frame: what files with float coordinates (WPL, .plan) carry
+#: and what ArduPilot stores.
+PLAIN_FRAME = {
+    mavlink.MAV_FRAME_GLOBAL_INT: mavlink.MAV_FRAME_GLOBAL,
+    mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+    mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT,
+}
+#: Commands with a position (MAVLink's NAV commands but the return to launch, whose place is the
+#: vehicle's home); the others go in MAV_FRAME_MISSION, as QGroundControl writes them and PX4
+#: requires (it refuses a return to launch in a global frame: MAV_MISSION_UNSUPPORTED).
+POSITIONED = frozenset(range(16, 96)) - {mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH}
 #: QGroundControl's firmwareType values (MAV_AUTOPILOT).
 _FIRMWARE = {"ardupilot": mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, "px4": mavlink.MAV_AUTOPILOT_PX4}
 
@@ -170,8 +180,11 @@ def build_missions(
             )  # fmt: skip
             seq += 2
         end = _END[settings.end]
-        items.append(_item(seq, alt_frame, end, 0.0, 0.0, 0.0, float("nan"), lat_deg=lat[-1],
-                           lon_deg=lon[-1], alt_m=alt[-1]))  # fmt: skip
+        if end in POSITIONED:
+            items.append(_item(seq, alt_frame, end, 0.0, 0.0, 0.0, float("nan"),
+                               lat_deg=lat[-1], lon_deg=lon[-1], alt_m=alt[-1]))  # fmt: skip
+        else:  # the return to launch: no place of its own
+            items.append(_item(seq, mavlink.MAV_FRAME_MISSION, end))
         start = (float(lat[0]), float(lon[0]), float(ground[0]))
         missions.append(Mission(uav_id=u.id, home=start, items=items, warnings=warnings))
     return missions
@@ -230,12 +243,15 @@ def to_qgc_plan(mission: Mission, settings: MissionSettings | None = None) -> di
 
 
 def to_wpl(mission: Mission) -> str:
-    """The mission as ``QGC WPL 110`` text (the format of ArduPilot's ground stations)."""
+    """The mission as ``QGC WPL 110`` text (the format of ArduPilot's ground stations): float
+    coordinates, so the plain frames (3 relative, 0 AMSL, 10 terrain), as Mission Planner writes
+    them."""
     lines = ["QGC WPL 110"]
     for it in mission.items:
         p4 = 0.0 if it.param4 != it.param4 else it.param4  # NaN is not a valid WPL number
         lines.append("\t".join([
-            str(it.seq), str(it.current), str(it.frame), str(it.command),
+            str(it.seq), str(it.current), str(PLAIN_FRAME.get(it.frame, it.frame)),
+            str(it.command),
             *(f"{v:.8f}" for v in (it.param1, it.param2, it.param3, p4)),
             f"{it.lat_deg:.8f}", f"{it.lon_deg:.8f}", f"{it.alt_m:.6f}", str(it.autocontinue),
         ]))  # fmt: skip

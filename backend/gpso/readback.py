@@ -23,18 +23,12 @@ from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink
 
-from gpso.mission import POSITIONED, MissionItem
+from gpso.mission import PLAIN_FRAME, POSITIONED, MissionItem
 
 __all__ = ["HOME_SLOT_AUTOPILOTS", "autopilot_of", "difference"]
 
 #: Autopilots that put their own home in slot 0.
 HOME_SLOT_AUTOPILOTS = frozenset({"ardupilot"})
-#: ``_INT`` frames and the frame an autopilot may store them as.
-_SAME_FRAME = {
-    mavlink.MAV_FRAME_GLOBAL_INT: mavlink.MAV_FRAME_GLOBAL,
-    mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
-    mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT,
-}
 #: The parameters each command keeps (1-based), beyond the position.
 _KEPT = {mavlink.MAV_CMD_NAV_WAYPOINT: (1,), mavlink.MAV_CMD_DO_CHANGE_SPEED: (2,)}
 
@@ -47,7 +41,7 @@ def autopilot_of(heartbeat: Any) -> str:
 
 
 def _frame(f: int) -> int:
-    return _SAME_FRAME.get(f, f)
+    return PLAIN_FRAME.get(f, f)
 
 
 def _position(msg: Any) -> tuple[int, int, float]:

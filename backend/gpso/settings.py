@@ -101,11 +101,11 @@ class Settings(Folders):
     max_request_mb: float = Field(200.0, gt=0, description="Largest request body (DEM uploads).")
     seed_demos: bool = Field(True, description="Store the bundled scenarios at first start.")
     viz_port: int = Field(
-        8080,
+        0,
         ge=-1,
         le=65535,
-        description="Port of the 3-D view (a viser server on the same host); 0: any free port; "
-        "-1: no 3-D view.",
+        description="Port of the 3-D view's internal viser server (on a private loopback "
+        "address; browsers reach it through /api/viz/scene/); 0: any free port; -1: no 3-D view.",
     )
 
     @model_validator(mode="after")

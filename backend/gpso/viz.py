@@ -1,5 +1,11 @@
 """The 3-D view: a viser server whose scene shows a scenario or a plan, embedded by the web client.
 
+The viser server is internal: it listens on a random address of the loopback network
+(127.0.0.0/8, see ``private_loopback``) and a free port, and browsers reach it only through the
+API (``/api/viz/scene/``, ``gpso.api.viz_relay``), behind the same token, Host and Origin checks as
+every other route. Viser has no authentication of its own; an address no other program is told
+keeps web pages from finding it.
+
 ``Scene3D`` owns the server and every node name:
 
 - ``/terrain`` — the DEM heights over the map window as a mesh (a plane for flat maps);
@@ -23,6 +29,8 @@ so that a DEM 300 m above the sea does not put the scene far from the camera's o
 from __future__ import annotations
 
 import math
+import secrets
+import socket
 import threading
 import time
 from typing import Any
@@ -36,7 +44,7 @@ from gpso.relief import terrain_mesh, window_heights
 from gpso.scenario import Obstacle, Plan, Scenario, UavPlan
 from gpso.terrain import DemFolders, HeightGrid
 
-__all__ = ["Scene3D", "VizState", "positions_at", "true_waypoints"]
+__all__ = ["Scene3D", "VizState", "positions_at", "private_loopback", "true_waypoints"]
 
 Array = npt.NDArray[np.float64]
 #: One colour per UAV, the same order as the web client's palette (frontend/src/palette.js).
@@ -50,7 +58,7 @@ _FRAME_S = 1 / 30
 class VizState(BaseModel):
     """What the 3-D view shows, for the web client and the tests."""
 
-    url_port: int = Field(description="The viser server's port on this host.")
+    url: str = Field(description="The 3-D viewer's page, on this server (behind the token).")
     job_id: str | None
     scenario_name: str | None
     nodes: list[str] = Field(description="Scene node names (see gpso.viz).")
@@ -83,11 +91,33 @@ def true_waypoints(uav: UavPlan) -> Array:
     return xyz
 
 
-class Scene3D:
-    """The viser server and its scene (node names in the module docstring)."""
+def private_loopback() -> str:
+    """A random address of the loopback network 127.0.0.0/8, or 127.0.0.1 where only that one
+    can be bound (macOS configures no other): the internal viser server's address.
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 8080, base_dir: DemFolders = None):
-        self.server = viser.ViserServer(host=host, port=port, label="gpso-gcs 3-D", verbose=False)
+    Any web page can open a websocket to a loopback port; one it cannot name (2^24 addresses
+    times the free ports) it cannot find."""
+    address = "127." + ".".join(str(secrets.randbelow(254) + 1) for _ in range(3))
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        try:
+            probe.bind((address, 0))
+        except OSError:
+            return "127.0.0.1"
+    return address
+
+
+class Scene3D:
+    """The viser server and its scene (node names in the module docstring).
+
+    ``host`` and ``port``: where the internal viser server listens (default: a private loopback
+    address and any free port); ``page_url``: the viewer's page as the API serves it."""
+
+    def __init__(self, host: str | None = None, port: int = 0, base_dir: DemFolders = None,
+                 page_url: str = "/api/viz/scene/") -> None:  # fmt: skip
+        self.host = host or private_loopback()
+        self.server = viser.ViserServer(host=self.host, port=port, label="gpso-gcs 3-D",
+                                        verbose=False)  # fmt: skip
+        self.page_url = page_url
         self._base_dir = base_dir
         self._lock = threading.RLock()
         self._nodes: dict[str, Any] = {}
@@ -109,6 +139,11 @@ class Scene3D:
     @property
     def port(self) -> int:
         return self.server.get_port()
+
+    @property
+    def internal_url(self) -> str:
+        """The viser server's websocket, for the API's relay only."""
+        return f"ws://{self.host}:{self.port}"
 
     def close(self) -> None:
         self._stop.set()
@@ -148,7 +183,7 @@ class Scene3D:
         with self._lock:
             plan = self._plan
             return VizState(
-                url_port=self.port,
+                url=self.page_url,
                 job_id=self._job_id,
                 scenario_name=self._scenario.name if self._scenario else None,
                 nodes=sorted(self._nodes),

@@ -3,6 +3,11 @@
  * id, remembered per scenario in this browser), export the missions (.plan, WPL, zip), and upload
  * them all at once after a confirmation, with per-drone progress and the readback result.
  *
+ * While the tab is open, every assigned vehicle is probed live (POST /api/vehicles/probe, one
+ * round after another): heartbeat from the right system id, autopilot, armed, GPS, home, battery.
+ * The upload is enabled once every vehicle is ready; otherwise only with a second override that
+ * names what is not ready. No probe runs during an upload (it would share the links).
+ *
  * Only a plan certified field-safe goes without more ado. For any other (paper mode, a failing
  * margin, no certificate) exports and the upload are blocked until the operator ticks the
  * override, which names what is accepted; the confirmation repeats it and the server is told
@@ -20,8 +25,41 @@ const options = { autopilot: 'ardupilot', altitude_frame: 'relative' };
 let acceptRisk = false;
 let upload = null;
 let message = '';
+/** The latest probe per UAV id (gpso.probe.VehicleState), and the override for vehicles that
+ * are not ready. */
+let probes = new Map();
+let probeError = '';
+let acceptNotReady = false;
+let fleetOpen = false;
+let probing = null;
+/** Set while an upload is confirmed or running: the probe rounds stop so as not to share links. */
+let holdProbes = false;
+/** How long each probe round listens to the links, and the pause between rounds (s). */
+const LISTEN_S = 2;
+const PAUSE_MS = 1500;
 
 const storeKey = () => `gpso-fleet:${state.plan?.scenario.name ?? ''}`;
+
+/** The server's rule for a connection string (gpso.mavlink.CONNECTION_PATTERN), read once from
+ * its JSON Schema so that the field is checked as it is typed by the very rule the upload obeys. */
+let connectionRule = null;
+async function loadConnectionRule() {
+  if (connectionRule) return;
+  try {
+    const spec = await get('/openapi.json');
+    connectionRule = new RegExp(spec.components.schemas.VehicleSpec.properties.connection.pattern);
+  } catch { connectionRule = null; }
+}
+
+/** Why a connection string is refused (empty if it is not), as the server says it. */
+function connectionProblem(text) {
+  if (!text) return 'no vehicle connection';
+  if (!connectionRule || connectionRule.test(text)) return '';
+  const number = text.split(':').pop();
+  if (text.startsWith('/dev/tty') && /^\d+$/.test(number)) return `baud rate ${number} is not a serial rate the server accepts`;
+  if (/^(udpin|udpout|udp|tcp):[A-Za-z0-9.-]+:\d+$/.test(text)) return `port ${number} is outside 1..65535`;
+  return 'expected udpin:/udpout:/tcp:HOST:PORT or /dev/ttyXXX[:BAUD]';
+}
 
 function assignments() {
   let saved = {};
@@ -39,6 +77,57 @@ function missionUrl(format, uav) {
   if (uav) q.set('uav', uav);
   if (acceptRisk) q.set('accept_risk', 'true');
   return `/api/jobs/${state.planJobId}/mission?${q}`;
+}
+
+/** The readiness cell of one vehicle: what its link shows, or why it is not ready. */
+function readyCell(v) {
+  const p = probes.get(v.uav_id);
+  const bad = connectionProblem(v.connection);
+  if (bad) return h('td.ready', { dataset: { uav: v.uav_id, ready: 'no' } }, h('span.hint', {}, 'not checked: fix the connection'));
+  const stale = p && (p.connection !== v.connection || p.system_id !== v.system_id);
+  if (!p || stale) return h('td.ready', { dataset: { uav: v.uav_id, ready: 'checking' } }, h('span.hint', {}, 'checking…'));
+  const fix = p.gps_fix == null ? null : p.gps_fix >= 3 ? 'GPS 3-D fix' : p.gps_fix === 2 ? 'GPS 2-D fix' : 'no GPS fix';
+  const facts = [p.autopilot, p.vehicle_type, fix && `${fix}, ${p.satellites ?? '?'} sats`,
+    p.home_set ? 'home set' : null, p.battery_percent != null ? `battery ${p.battery_percent} %` : null]
+    .filter(Boolean).join(' · ');
+  return h('td.ready', { dataset: { uav: v.uav_id, ready: p.ready ? 'yes' : 'no' } },
+    h('span', { class: p.ready ? 'badge good' : 'badge bad' }, p.ready ? 'ready' : 'not ready'),
+    facts ? h('p.detail', {}, facts) : null,
+    p.problems.length ? h('p.err', {}, p.problems.join('; ')) : null);
+}
+
+/** The vehicles that are not ready, each with its reasons (empty when all are). */
+function notReady(list) {
+  return list.flatMap((v) => {
+    const p = probes.get(v.uav_id);
+    const bad = connectionProblem(v.connection);
+    if (bad) return [`${v.uav_id}: ${bad}`];
+    if (!p || p.connection !== v.connection || p.system_id !== v.system_id) return [`${v.uav_id}: not checked yet`];
+    return p.ready ? [] : [`${v.uav_id}: ${p.problems.join('; ')}`];
+  });
+}
+
+/** Probe rounds while the tab is open and no upload runs; one round at a time. */
+async function probeLoop() {
+  while (fleetOpen && state.planJobId && !holdProbes) {
+    const list = assignments().filter((v) => !connectionProblem(v.connection));
+    if (list.length) {
+      try {
+        const states = await post('/api/vehicles/probe', { vehicles: list, listen_s: LISTEN_S });
+        probes = new Map(states.map((st) => [st.uav_id, st]));
+        probeError = '';
+      } catch (e) {
+        probeError = `vehicle check refused: ${describe(e)}`;
+      }
+      if (fleetOpen) renderLive();
+    }
+    await new Promise((r) => { setTimeout(r, PAUSE_MS); });
+  }
+  probing = null;
+}
+
+function startProbing() {
+  if (!probing) probing = probeLoop();
 }
 
 function droneCell(uavId) {
@@ -63,6 +152,28 @@ function advice(d) {
   return 'Upload again once the vehicle is reachable.';
 }
 
+/** The connection field of vehicle ``n``, checked as it is typed (its message under it). */
+function connectionCell(list, n) {
+  const v = list[n];
+  const id = `conn-err-${v.uav_id}`;
+  const problem = v.connection ? connectionProblem(v.connection) : '';
+  const err = h('span.err', { id, role: 'alert' }, problem);
+  const input = h('input', { type: 'text', value: v.connection, placeholder: 'udpout:127.0.0.1:14550',
+    'aria-label': `${v.uav_id} connection`, 'aria-describedby': id, 'aria-invalid': problem ? 'true' : 'false', size: 26,
+    oninput: (e) => {
+      list[n].connection = e.target.value.trim();
+      remember(list);
+      const now = list[n].connection ? connectionProblem(list[n].connection) : '';
+      err.textContent = now;
+      e.target.setAttribute('aria-invalid', now ? 'true' : 'false');
+      renderLive();
+    } });
+  return h('td', {}, input, err);
+}
+
+/** The vehicle list on screen (render builds it; the live parts and the inputs share it). */
+let current = [];
+
 function render() {
   clear(root);
   if (!state.plan || !state.planJobId) {
@@ -70,6 +181,7 @@ function render() {
     return;
   }
   const list = assignments();
+  current = list;
   const safety = verdict(state.plan);
   const blocked = !safety.safe && !acceptRisk;
   const exportCell = (uav) => (blocked ? h('span.hint', {}, 'blocked')
@@ -77,10 +189,10 @@ function render() {
       h('a', { href: missionUrl('wpl', uav), download: `${uav}.waypoints` }, 'WPL')]);
   const rows = list.map((v, n) => h('tr', { dataset: { uav: v.uav_id } },
     h('th', { scope: 'row' }, v.uav_id),
-    h('td', {}, h('input', { type: 'text', value: v.connection, placeholder: 'udpout:127.0.0.1:14550', 'aria-label': `${v.uav_id} connection`,
-      size: 26, oninput: (e) => { list[n].connection = e.target.value.trim(); remember(list); } })),
+    connectionCell(list, n),
     h('td', {}, h('input', { type: 'number', value: v.system_id, min: 1, max: 255, step: 1, 'aria-label': `${v.uav_id} system id`,
-      style: 'width:5em', oninput: (e) => { list[n].system_id = Number(e.target.value); remember(list); } })),
+      style: 'width:5em', oninput: (e) => { list[n].system_id = Number(e.target.value); remember(list); renderLive(); } })),
+    readyCell(v),
     h('td', {}, exportCell(v.uav_id)),
     droneCell(v.uav_id)));
   const select = (key, choices, label) => h('label.inline', {}, `${label} `, h('select', { 'aria-label': label,
@@ -101,10 +213,35 @@ function render() {
       select('altitude_frame', [['relative', 'relative to home'], ['terrain', 'above terrain'], ['amsl', 'AMSL']], 'Altitude frame'),
       blocked ? null : h('a.button', { href: missionUrl('zip'), download: `${state.planJobId}.zip` }, 'Download all (zip)')),
     h('table.grid', { id: 'fleet-table' }, h('thead', {}, h('tr', {}, h('th', {}, 'UAV'), h('th', {}, 'Vehicle connection'),
-      h('th', {}, 'System id'), h('th', {}, 'Export'), h('th', {}, 'Upload'))), h('tbody', {}, rows)),
-    h('div.row.actions', {}, h('button.primary', { type: 'button', id: 'upload-fleet', disabled: blocked || Boolean(upload && !upload.done),
+      h('th', {}, 'System id'), h('th', {}, 'Vehicle state'), h('th', {}, 'Export'), h('th', {}, 'Upload'))), h('tbody', {}, rows)),
+    h('div', { id: 'fleet-live' }),
+  ].filter(Boolean));
+  renderLive();
+}
+
+/** What changes without the operator: each vehicle's state, what is not ready, the upload
+ * button, messages and the result. Redrawn alone, it never takes a field from under the cursor. */
+function renderLive() {
+  const live = document.getElementById('fleet-live');
+  if (!live) return;
+  const list = current;
+  for (const v of list) root.querySelector(`td.ready[data-uav="${v.uav_id}"]`)?.replaceWith(readyCell(v));
+  const blocked = !verdict(state.plan).safe && !acceptRisk;
+  const waiting = notReady(list);
+  const running = Boolean(upload && !upload.done);
+  const unready = waiting.length ? h('div.override', { id: 'fleet-not-ready' },
+    h('p', { role: 'status', class: 'warn' }, `Not every vehicle is ready: ${waiting.join(' · ')}`),
+    h('label', {}, h('input', { type: 'checkbox', id: 'accept-not-ready', checked: acceptNotReady,
+      onchange: (e) => { acceptNotReady = e.target.checked; renderLive(); } }),
+    ' Upload anyway to the vehicles as they are')) : null;
+  clear(live).append(...[
+    probeError ? h('p', { role: 'alert', class: 'err', id: 'probe-error' }, probeError) : null,
+    unready,
+    h('div.row.actions', {}, h('button.primary', { type: 'button', id: 'upload-fleet',
+      disabled: blocked || running || list.some((v) => connectionProblem(v.connection))
+        || (waiting.length > 0 && !acceptNotReady),
       onclick: () => confirmUpload(list) }, 'Upload to fleet')),
-    upload?.warnings?.length ? h('p.warn', {}, upload.warnings.join('; ')) : null,
+    upload?.warnings?.length ? h('p.warn', { id: 'upload-warnings' }, upload.warnings.join('; ')) : null,
     message ? h('p', { role: 'alert', class: 'err' }, message) : null,
     upload?.done ? h('p', { role: 'status', id: 'upload-result' }, summary(upload)) : null,
   ].filter(Boolean));
@@ -116,13 +253,18 @@ function summary(u) {
 }
 
 function confirmUpload(list) {
-  // The server checks the connection strings and system ids (its 422 names the field); here
-  // only that none is left empty, before the confirmation.
-  const bad = list.filter((v) => !v.connection).map((v) => `${v.uav_id}: no vehicle connection`);
+  // The connection strings are checked as typed, by the server's rule; none that breaks it
+  // reaches the confirmation (the override covers vehicles that are not ready, not this).
+  const bad = list.map((v) => [v.uav_id, connectionProblem(v.connection)]).filter(([, p]) => p)
+    .map(([uav, p]) => `${uav}: ${p}`);
   message = bad.join('; ');
   if (bad.length) { render(); return; }
   const items = clear(document.getElementById('upload-summary'));
-  items.append(...list.map((v) => h('li', {}, `${v.uav_id} → ${v.connection} (system ${v.system_id})`)));
+  items.append(...list.map((v) => {
+    const p = probes.get(v.uav_id);
+    const how = p?.ready ? 'ready' : `NOT READY: ${p ? p.problems.join('; ') : 'not checked'}`;
+    return h('li', {}, `${v.uav_id} → ${v.connection} (system ${v.system_id}): ${how}`);
+  }));
   const plan = state.plan;
   const safety = verdict(plan);
   const about = clear(document.getElementById('upload-plan'));
@@ -137,12 +279,16 @@ function confirmUpload(list) {
 
 async function start(list) {
   message = '';
+  holdProbes = true;
+  if (probing) await probing;
   try {
     upload = await post(`/api/jobs/${state.planJobId}/fleet-upload`, { vehicles: list, ...options, accept_risk: acceptRisk });
   } catch (e) {
     message = `upload refused: ${describe(e)}`;
     upload = null;
+    holdProbes = false;
     render();
+    if (fleetOpen) startProbing();
     return;
   }
   render();
@@ -152,11 +298,22 @@ async function start(list) {
     try { upload = await get(`/api/uploads/${id}`); } catch (e) { message = e.message; break; }
     render();
   }
+  holdProbes = false;
+  if (fleetOpen) startProbing();
 }
 
 let shownJob = null;
 on('plan', () => {
-  if (state.planJobId !== shownJob) { shownJob = state.planJobId; upload = null; message = ''; acceptRisk = false; }
+  if (state.planJobId !== shownJob) {
+    shownJob = state.planJobId; upload = null; message = ''; acceptRisk = false; acceptNotReady = false;
+  }
   render();
+  if (fleetOpen) startProbing();
 });
-on('tab', ({ tab }) => { if (tab === 'fleet') render(); });
+on('tab', async ({ tab }) => {
+  fleetOpen = tab === 'fleet';
+  if (!fleetOpen) return;
+  await loadConnectionRule();
+  render();
+  startProbing();
+});

@@ -13,7 +13,7 @@ import './results.js';
 import './safety.js';
 import './view3d.js';
 import './fleet.js';
-import { emit, on, setScenario, state } from './state.js';
+import { canRedo, canUndo, discardOk, emit, keptWork, markSaved, on, redo, setScenario, state, undo, unsaved } from './state.js';
 
 const $ = (id) => document.getElementById(id);
 const status = (text) => { $('status').textContent = text; };
@@ -88,19 +88,30 @@ async function load(id) {
   } catch (e) { status(`cannot load: ${describe(e)}`); }
 }
 
-$('load-scenario').addEventListener('click', () => load($('scenario-select').value));
+$('load-scenario').addEventListener('click', () => {
+  if (discardOk('Load another scenario')) load($('scenario-select').value);
+});
 $('save-scenario').addEventListener('click', async () => {
   if (!state.storedId) { $('save-as-scenario').click(); return; }
   try {
     await put(`/api/scenarios/${encodeURIComponent(state.storedId)}`, state.scenario);
+    markSaved();
     status(`saved ${state.storedId}`);
     await listScenarios(state.storedId);
   } catch (e) { status(`not saved: ${describe(e)}`); }
 });
 $('save-as-scenario').addEventListener('click', async () => {
+  // A new stored scenario gets a name the operator chooses, and never one already taken.
+  const name = window.prompt('Name of the new scenario', state.scenario.name)?.trim();
+  if (!name) { status('not saved: no name given'); return; }
   try {
+    const taken = (await get('/api/scenarios')).some((s) => s.name === name);
+    if (taken) { status(`not saved: a scenario named “${name}” exists; choose another name`); return; }
+    state.scenario = { ...state.scenario, name };
     const stored = await post('/api/scenarios', state.scenario);
     state.storedId = stored.id;
+    markSaved();
+    emit('scenario', { structure: true });
     await listScenarios(stored.id);
     status(`stored as ${stored.id}`);
   } catch (e) { status(`not saved: ${describe(e)}`); }
@@ -115,7 +126,8 @@ $('import-file').addEventListener('change', async (e) => {
   try {
     const data = JSON.parse(await file.text());
     if (typeof data !== 'object' || !Array.isArray(data.uavs)) throw new Error('not a scenario: it has no "uavs" list');
-    setScenario(data, null);
+    if (!discardOk(`Import ${file.name}`)) return;
+    setScenario(data, null, { saved: null });
     status(`imported ${file.name} (not stored yet: Save as new)`);
   } catch (err) { status(`cannot import ${file.name}: ${err.message}`); }
   e.target.value = '';
@@ -123,6 +135,22 @@ $('import-file').addEventListener('change', async (e) => {
 
 on('scenario', (d) => {
   if (d.loaded) $('scenario-select').value = state.storedId ?? ''; // blank: not stored
+});
+
+// ----------------------------------------------------------------- undo, redo, unsaved changes
+$('undo').addEventListener('click', () => undo());
+$('redo').addEventListener('click', () => redo());
+on('history', () => {
+  $('undo').disabled = !canUndo();
+  $('redo').disabled = !canRedo();
+  $('unsaved').hidden = !unsaved();
+});
+document.addEventListener('keydown', (e) => {
+  if (!(e.ctrlKey || e.metaKey) || e.key.toLowerCase() !== 'z') return;
+  // In a text field the browser's own undo edits the text (and each change is an edit here).
+  if (e.target.matches?.('input[type=text], input[type=number], textarea')) return;
+  e.preventDefault();
+  if (e.shiftKey) redo(); else undo();
 });
 
 // ----------------------------------------------------------------- server health
@@ -138,7 +166,12 @@ async function boot() {
   await refreshDems();
   const items = await listScenarios();
   const first = items.find((s) => s.id === 'demo-terrain') ?? items[0];
-  if (first) {
+  const kept = keptWork();
+  if (kept?.scenario) {  // what the operator was working on, as it was (saved or not)
+    setScenario(kept.scenario, kept.storedId, { saved: kept.savedJson });
+    $('scenario-select').value = kept.storedId ?? '';
+    status(unsaved() ? 'restored your working scenario, with its unsaved changes' : `restored ${kept.storedId ?? kept.scenario.name}`);
+  } else if (first) {
     $('scenario-select').value = first.id;
     await load(first.id);
   } else {

@@ -9,7 +9,7 @@ import { clear, h, progressBar } from './dom.js';
 import { fmt, costValue } from './format.js';
 import { colorOf } from './palette.js';
 import { chart } from './plots.js';
-import { emit, on, setScenario, state } from './state.js';
+import { discardOk, emit, on, setScenario, state } from './state.js';
 
 const tbody = document.querySelector('#job-table tbody');
 const plotEl = document.getElementById('convergence-plot');
@@ -106,7 +106,10 @@ async function showJob(jobId) {
     const job = state.jobs.get(jobId);
     const plan = await get(`/api/jobs/${jobId}/plan`);
     // A plan of another scenario brings its scenario into the editor (as it was planned).
-    if (plan.scenario.name !== state.scenario?.name) setScenario(plan.scenario, job.scenario_id);
+    if (plan.scenario.name !== state.scenario?.name) {
+      if (!discardOk(`Show the plan of “${plan.scenario.name}”`)) return;
+      setScenario(plan.scenario, job.scenario_id);
+    }
     state.comparison = { id: null, jobs: { [job.algorithm]: job }, plans: { [job.algorithm]: plan } };
     if (job.comparison_id) await loadComparison(job.comparison_id);
     show(plan, jobId);

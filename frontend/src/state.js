@@ -33,24 +33,103 @@ export function emit(topic, detail = {}) {
   for (const fn of listeners.get(topic) ?? []) fn(detail);
 }
 
+/** Undo and redo: the scenarios before each edit (bounded), and the ones undone. Edits of one
+ * field or one drag within MERGE_MS are one step, so that undo takes back a typed number or a
+ * dragged marker at once, not a keystroke or a pixel at a time. */
+const HISTORY = 200;
+const MERGE_MS = 800;
+const undone = [];
+const done = [];
+let lastEdit = { key: null, at: 0 };
+/** Where the working scenario is kept in this browser, so that a reload or a closed tab loses
+ * nothing. */
+const WORKING_KEY = 'gpso-working-scenario';
+
+/** The scenario as last loaded or saved (JSON), to tell whether there are unsaved changes. */
+let savedJson = null;
+
+function keep() {
+  try {
+    localStorage.setItem(WORKING_KEY, JSON.stringify({ scenario: state.scenario, storedId: state.storedId, savedJson }));
+  } catch { /* storage full or off: the work is still on screen */ }
+}
+
 /**
  * Change the scenario through `mutate(copy)` (a deep copy, so the old one stays intact for the
  * views that compare) and announce it. `detail.source` lets the view that made the change skip
- * re-rendering itself (e.g. the map while a marker is dragged).
+ * re-rendering itself (e.g. the map while a marker is dragged); `detail.path` (a form field) or
+ * `detail.source` groups quick successive edits into one undo step.
  */
 export function editScenario(mutate, detail = {}) {
-  const copy = structuredClone(state.scenario);
+  const before = state.scenario;
+  const copy = structuredClone(before);
   mutate(copy);
+  const key = detail.path ? JSON.stringify(detail.path) : detail.source ?? null;
+  const now = Date.now();
+  if (!(key && key === lastEdit.key && now - lastEdit.at < MERGE_MS)) {
+    done.push(before);
+    if (done.length > HISTORY) done.shift();
+  }
+  lastEdit = { key, at: now };
+  undone.length = 0;
   state.scenario = copy;
+  keep();
   emit('scenario', detail);
+  emit('history');
 }
 
-/** A scenario loaded or imported: it replaces the edited one, and no plan of it is on show. */
-export function setScenario(scenario, storedId = null) {
+function step(from, to) {
+  if (!from.length) return false;
+  to.push(state.scenario);
+  state.scenario = from.pop();
+  lastEdit = { key: null, at: 0 };
+  keep();
+  emit('scenario', { structure: true });
+  emit('history');
+  return true;
+}
+
+/** Take back the last edit (Ctrl+Z); false when there is none. */
+export const undo = () => step(done, undone);
+/** Redo the last edit taken back (Ctrl+Shift+Z); false when there is none. */
+export const redo = () => step(undone, done);
+export const canUndo = () => done.length > 0;
+export const canRedo = () => undone.length > 0;
+
+/** The scenario is not what the store holds: never stored (imported), or edited since it was
+ * loaded or saved. */
+export const unsaved = () => state.scenario !== null && (savedJson === null || JSON.stringify(state.scenario) !== savedJson);
+
+/** The scenario as it is now is what the store holds (after a save). */
+export function markSaved() {
+  savedJson = JSON.stringify(state.scenario);
+  keep();
+  emit('history');
+}
+
+/** Ask before replacing a scenario with unsaved changes by ``what`` (true: go ahead). */
+export function discardOk(what) {
+  return !unsaved() || window.confirm(`“${state.scenario.name}” has unsaved changes. ${what} and lose them?`);
+}
+
+/** The working scenario this browser kept (null if none): {scenario, storedId, savedJson}. */
+export function keptWork() {
+  try { return JSON.parse(localStorage.getItem(WORKING_KEY) ?? 'null'); } catch { return null; }
+}
+
+/** A scenario loaded or imported: it replaces the edited one, and no plan of it is on show.
+ * ``saved``: the stored form it came from (default: this one; null for one never stored). */
+export function setScenario(scenario, storedId = null, { saved = scenario } = {}) {
   state.scenario = structuredClone(scenario);
   state.storedId = storedId;
   state.plan = null;
   state.planJobId = null;
+  savedJson = saved === null ? null : typeof saved === 'string' ? saved : JSON.stringify(saved);
+  done.length = 0;
+  undone.length = 0;
+  lastEdit = { key: null, at: 0 };
+  keep();
   emit('scenario', { structure: true, loaded: true });
   emit('plan');
+  emit('history');
 }

@@ -1,5 +1,6 @@
 /**
- * The 3-D view: the backend's viser server (gpso.viz) in an iframe. Opening the tab shows the
+ * The 3-D view: the backend's viser scene (gpso.viz) in an iframe, served and relayed by the API on
+ * this page's own origin (behind the same token as every route). Opening the tab shows the
  * plan on show (or the edited scenario) there; while the tab is open the client polls the scene,
  * and obstacles dragged with the viewer's gizmos move in the editor.
  */
@@ -22,8 +23,7 @@ async function open() {
     say(`The 3-D view is not available: ${describe(e)}`);
     return;
   }
-  const src = `${location.protocol}//${location.hostname}:${viz.url_port}/`;
-  if (frame.dataset.src !== src) { frame.dataset.src = src; frame.src = src; }
+  if (frame.dataset.src !== viz.url) { frame.dataset.src = viz.url; frame.src = viz.url; }
   const key = state.planJobId ? `job:${state.planJobId}` : `scenario:${JSON.stringify(state.scenario)}`;
   if (key !== shownKey) {
     try {

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -120,18 +121,36 @@ def test_a_dem_is_named_never_pathed(client: TestClient, path: str) -> None:
     assert [p["loc"] for p in report["problems"]] == ["terrain.path"]
 
 
-def _numeric_leaves(data: Any, loc: str = "") -> Iterator[str]:
-    if isinstance(data, dict):
-        for k, v in data.items():
-            yield from _numeric_leaves(v, f"{loc}.{k}" if loc else k)
-    elif isinstance(data, list):
-        for i, v in enumerate(data):
-            yield from _numeric_leaves(v, f"{loc}[{i}]")
-    elif isinstance(data, (int, float)) and not isinstance(data, bool):
-        yield loc
+def _numeric_fields(schema: dict[str, Any], node: dict[str, Any], data: Any, loc: str = "",
+                    path: str = "") -> Iterator[tuple[str, str | None]]:  # fmt: skip
+    """Every numeric field of the JSON Schema ``node`` as (its schema path, the place of one
+    such number in the instance ``data``, or None where the instance has none): walked in the
+    schema and the instance together, so that a field the instance leaves out is seen, not
+    skipped. Schema paths write list items as ``[]`` and map keys (UAV ids) as ``*``."""
+    if "$ref" in node:
+        target = schema["$defs"][node["$ref"].split("/")[-1]]
+        yield from _numeric_fields(schema, target, data, loc, path)
+        return
+    for branch in node.get("anyOf", []) + node.get("oneOf", []):
+        yield from _numeric_fields(schema, branch, data, loc, path)
+    if node.get("type") in ("number", "integer"):
+        found = isinstance(data, (int, float)) and not isinstance(data, bool)
+        yield path, loc if found else None
+    items = node.get("prefixItems", []) + ([node["items"]] if "items" in node else [])
+    for i, sub in enumerate(items):
+        here = data[i] if isinstance(data, list) and len(data) > i else None
+        yield from _numeric_fields(schema, sub, here, f"{loc}[{i}]", f"{path}[]")
+    for sub in node.get("patternProperties", {}).values():  # maps by UAV id
+        key = next(iter(data)) if isinstance(data, dict) and data else "*"
+        here = data.get(key) if isinstance(data, dict) else None
+        yield from _numeric_fields(schema, sub, here, f"{loc}.{key}", f"{path}.*")
+    for name, sub in node.get("properties", {}).items():
+        here = data.get(name) if isinstance(data, dict) else None
+        dot = "." if loc else ""
+        yield from _numeric_fields(schema, sub, here, f"{loc}{dot}{name}", f"{path}{dot}{name}")
 
 
-def _set(data: Any, loc: str, value: float) -> None:
+def _set(data: Any, loc: str, value: Any) -> None:
     parts = loc.replace("[", ".[").split(".")
     for p in parts[:-1]:
         data = data[int(p[1:-1])] if p.startswith("[") else data[p]
@@ -142,30 +161,52 @@ def _set(data: Any, loc: str, value: float) -> None:
         data[last] = value
 
 
-def test_every_number_must_be_finite(client: TestClient) -> None:
-    """Each numeric field of a full scenario (every section filled), set to NaN or ±Infinity:
-    a 422 naming that very field, and nothing stored."""
-    base = json.loads((REPO / "scenarios/demo-terrain.json").read_text())
+def _full_scenarios() -> list[dict[str, Any]]:
+    """Two scenarios that between them hold every field of the schema: the DEM demo with every
+    default written out, a per-UAV weight override and a formation reference, and its flat-map
+    twin (the flat terrain's elevation and the geographic origin)."""
+    from gpso.scenario import Scenario
+
+    demo = json.loads((REPO / "scenarios/demo-terrain.json").read_text())
     small = {"particles": 8, "iterations": 4}
-    base["pso"] = {"outer": small, "inner": small}
-    schema_numbers = json.dumps(client.get("/api/scenarios/schema").json()).count('"number"')
-    leaves = list(_numeric_leaves(base))
-    assert len(leaves) >= 40 and schema_numbers >= 20
+    demo["pso"] = {"outer": small, "inner": small}
+    full = Scenario.model_validate(demo).model_dump(mode="json")
+    full["uavs"][0]["weights"] = full["role_weights"]["leader"]
+    full["formation"]["reference"] = {u["id"]: u["target"] for u in full["uavs"]}
+    flat = json.loads(json.dumps(full))
+    flat["terrain"] = {"kind": "flat", "elevation_m": 12.0}
+    return [full, flat]
+
+
+#: What every number is tried with: not finite, beyond any bound, not a number at all.
+HOSTILE_NUMBERS: tuple[Any, ...] = (math.nan, math.inf, -math.inf, 1e300, -1e300, "twelve", [1])
+
+
+def test_every_numeric_field_of_the_schema_refuses_hostile_numbers(client: TestClient) -> None:
+    """Each numeric field of the scenario's JSON Schema (the one the API serves), set to NaN,
+    ±Infinity, ±10³⁰⁰ or a string: a 422 naming that very field, and nothing stored."""
+    schema = client.get("/api/scenarios/schema").json()
+    bases = _full_scenarios()
+    where: dict[str, tuple[dict[str, Any], str]] = {}
+    for base in bases:
+        for path, loc in _numeric_fields(schema, schema, base):
+            if loc is not None:
+                where.setdefault(path, (base, loc))
+    every = {path for path, _ in _numeric_fields(schema, schema, {})}
+    assert every == set(where), f"fields no base scenario holds: {sorted(every - set(where))}"
+    assert len(every) >= 60  # the scenario's numeric fields, tuples' members counted apiece
     before = client.get("/api/scenarios").json()
-    tried = 0
-    for loc in leaves:
-        for bad in (math.nan, math.inf, -math.inf):
+    for path, (base, loc) in sorted(where.items()):
+        for bad in HOSTILE_NUMBERS:
             data = json.loads(json.dumps(base))
             _set(data, loc, bad)
             r = client.post("/api/scenarios", content=json.dumps(data),
                             headers={"Content-Type": "application/json"})  # fmt: skip
-            tried += 1
-            assert r.status_code == 422, (loc, bad, r.text)
+            assert r.status_code == 422, (path, bad, r.text)
             # the discriminated terrain union names its tag in the path: terrain.geotiff.origin
-            locs = [e["loc"].replace(".geotiff", "") for e in r.json()["errors"]]
-            assert loc in locs, (loc, locs)
+            locs = [re.sub(r"\.(geotiff|flat)\b", "", e["loc"]) for e in r.json()["errors"]]
+            assert loc in locs, (path, bad, locs)
     assert client.get("/api/scenarios").json() == before
-    assert tried == 3 * len(leaves)
 
 
 def test_bodies_rasters_and_answers_are_bounded(tmp_path: Path) -> None:

@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import io
+import re
 import time
 import zipfile
 from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
+import pytest
 from fastapi.testclient import TestClient
 
+from gpso.mavlink import CONNECTION_PATTERN, Vehicle
 from gpso.settings import Settings
 from tests.api.conftest import api_client, small_triangle, wait_for
 from tests.mavlink.peers import Peer, free_udp_port
@@ -81,6 +84,34 @@ def test_fleet_upload_refusals(client: TestClient) -> None:
     r = client.post(f"/api/jobs/{job_id}/fleet-upload", json=one)
     assert r.status_code == 422 and "no vehicle given for UAV(s) f1, f2" in r.json()["message"]
     assert client.get("/api/uploads/nope").status_code == 404
+
+
+@pytest.mark.parametrize(("connection", "problem"), [
+    ("udpout:127.0.0.1:14550", None), ("tcp:drone-2.local:5760", None), ("/dev/ttyUSB0", None),
+    ("/dev/ttyUSB0:57600", None), ("udpout:127.0.0.1:70000", "port 70000 is outside 1..65535"),
+    ("udp:10.0.0.2:0", "port 0 is outside 1..65535"),
+    ("/dev/ttyUSB0:1234", "baud rate 1234 is not one of 9600, 19200"),
+    ("udpout:127.0.0.1:14550@1", "expected udpin:/udpout:/tcp:HOST:PORT"),
+    ("file:/etc/passwd", "expected udpin:/udpout:/tcp:HOST:PORT"),
+])  # fmt: skip
+def test_one_connection_rule_for_the_api_the_cli_and_the_client(
+    client: TestClient, connection: str, problem: str | None
+) -> None:
+    """The API refuses what ``gpso.mavlink.connection_problem`` refuses, with its words, and
+    publishes the same rule as the JSON Schema pattern the web client checks as it is typed."""
+    spec = client.get("/openapi.json").json()["components"]["schemas"]["VehicleSpec"]
+    pattern = spec["properties"]["connection"]["pattern"]
+    assert pattern == CONNECTION_PATTERN
+    assert (re.match(pattern, connection) is None) == (problem is not None)
+    if problem is None:  # accepted (nothing is opened here: all traffic stays on loopback)
+        assert Vehicle.parse(f"leader={connection}@1").connection == connection
+        return
+    one = {"uav_id": "leader", "connection": connection, "system_id": 1}
+    r = client.post("/api/vehicles/probe", json={"vehicles": [one], "listen_s": 0.1})
+    assert r.status_code == 422 and r.json()["errors"][0]["loc"] == "vehicles[0].connection"
+    assert problem in r.json()["errors"][0]["message"]
+    with pytest.raises(ValueError, match=re.escape(problem)):  # gpso upload --vehicle
+        Vehicle.parse(f"leader={connection}@1")
 
 
 def test_a_plan_not_certified_field_safe_is_refused_unless_the_risk_is_accepted(

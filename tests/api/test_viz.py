@@ -23,7 +23,7 @@ def viz_client(tmp_path: Path) -> Iterator[TestClient]:
 
 def test_show_a_plan_then_a_scenario(viz_client: TestClient) -> None:
     state = viz_client.get("/api/viz").json()
-    assert state["url_port"] > 0 and state["nodes"] == []
+    assert state["url"] == "/api/viz/scene/" and state["nodes"] == []
     job = viz_client.post("/api/jobs", json={"scenario": small_triangle()}).json()
     assert wait_for(viz_client, job["id"])["status"] == "done"
     shown = viz_client.post("/api/viz/show", json={"job_id": job["id"]}).json()

@@ -17,9 +17,12 @@ import httpx
 import pytest
 from playwright.sync_api import Browser, Page, expect, sync_playwright
 
+from gpso.mission import build_missions
+from gpso.scenario import Plan
 from tests.api.conftest import small_triangle, wait_for
 from tests.conftest import REPO
-from tests.mavlink.peers import Peer
+from tests.mavlink.ardupilot import UdpArduCopter
+from tests.mavlink.peers import Peer, free_udp_port
 from tests.serving import Server
 from tests.viser_client import drag_gizmo
 
@@ -194,7 +197,8 @@ def test_trials_histogram_and_the_3d_view_with_obstacle_drags(page: Page, server
     _shot(page, "3d-view")
 
     # The operator drags obstacle c2's gizmo in the viewer; the editor takes the new position.
-    drag_gizmo(viz["url_port"], "/obstacles/c2", (33.5, 47.25, 40.0))
+    relay = server.url.replace("http://", "ws://") + "/api/viz/scene"
+    drag_gizmo(relay, "/obstacles/c2", (33.5, 47.25, 40.0), {"Origin": server.url})
     expect(page.get_by_label("c2 x (m)")).to_have_value("33.5", timeout=10_000)
     expect(page.get_by_label("c2 y (m)")).to_have_value("47.25")
     expect(page.locator("#viz-status")).to_contain_text("Moved in the 3-D view: c2")
@@ -203,30 +207,55 @@ def test_trials_histogram_and_the_3d_view_with_obstacle_drags(page: Page, server
 def test_upload_to_a_fleet_of_three_then_with_one_drone_down(
     page: Page, server: Server, tmp_path: Path
 ) -> None:
+    """The fleet panel against three vehicles that behave as ArduCopter does on real UDP ports
+    (tests/mavlink/ardupilot.py): each shows ready live before the upload is enabled; with one
+    gone, it says so and the upload needs the operator's second override."""
     job_id = _done_job(server, seed=5)
-    peers = [Peer(n, tmp_path / f"vehicle{n}.jsonl") for n in (1, 2, 3)]
+    ports = [free_udp_port() for _ in range(3)]
+    copters = [UdpArduCopter(n, port) for n, port in zip((1, 2, 3), ports, strict=True)]
     try:
         _show(page, job_id)
         page.click("#tab-fleet")
-        for uav, p in zip(("leader", "f1", "f2"), peers, strict=True):
-            page.get_by_label(f"{uav} connection").fill(f"udpout:127.0.0.1:{p.port}")
-            page.get_by_label(f"{uav} system id").fill(str(p.sysid))
+        # Each connection is checked as it is typed, by the server's own rule.
+        page.get_by_label("leader connection").fill("udpout:127.0.0.1:70000")
+        expect(page.locator("#conn-err-leader")).to_have_text("port 70000 is outside 1..65535")
+        page.get_by_label("leader connection").fill("udpout:127.0.0.1:14550@1")
+        expect(page.locator("#conn-err-leader")).to_contain_text("expected udpin:/udpout:/tcp")
+        page.get_by_label("leader connection").press("Tab")
+        expect(page.locator("#upload-fleet")).to_be_disabled()
+        for uav, n, port in zip(("leader", "f1", "f2"), (1, 2, 3), ports, strict=True):
+            page.get_by_label(f"{uav} connection").fill(f"udpout:127.0.0.1:{port}")
+            page.get_by_label(f"{uav} system id").fill(str(n))
+        ready = page.locator('td.ready[data-ready="yes"]')
+        expect(ready).to_have_count(3, timeout=30_000)  # probed live: heartbeat, GPS, home
+        expect(page.locator('td.ready[data-uav="f1"]')).to_contain_text("ardupilot")
+        expect(page.locator("#upload-fleet")).to_be_enabled()
         page.click("#upload-fleet")
         expect(page.locator("#upload-dialog")).to_be_visible()
         expect(page.locator("#upload-summary li")).to_have_count(3)
+        expect(page.locator("#upload-summary")).to_contain_text("(system 2): ready")
         page.click("#upload-confirm")
         expect(page.locator('td.drone[data-status="verified"]')).to_have_count(3, timeout=60_000)
         expect(page.locator("#upload-result")).to_have_text("3 of 3 drones verified.")
-        assert all(len(p.received(at_least=1)) == 1 for p in peers)
+        plan = Plan.model_validate(httpx.get(f"{server.url}/api/jobs/{job_id}/plan").json())
+        for c, m in zip(copters, build_missions(plan), strict=True):
+            assert [row[2] for row in c.copter.stored] == [it.command for it in m.items]
         _shot(page, "fleet-verified")
 
-        peers[1].stop()  # f1's vehicle is gone
+        copters[1].stop()  # f1's vehicle is gone
         page.reload()  # the assignments are remembered for this scenario
         _show(page, job_id)
         page.click("#tab-fleet")
-        remembered = f"udpout:127.0.0.1:{peers[1].port}"
-        expect(page.get_by_label("f1 connection")).to_have_value(remembered)
+        expect(page.get_by_label("f1 connection")).to_have_value(f"udpout:127.0.0.1:{ports[1]}")
+        gone = page.locator('td.ready[data-uav="f1"]')
+        expect(gone).to_have_attribute("data-ready", "no", timeout=30_000)
+        expect(gone).to_contain_text("no heartbeat from system 2")
+        expect(page.locator("#fleet-not-ready")).to_contain_text("f1: no heartbeat")
+        expect(page.locator("#upload-fleet")).to_be_disabled()
+        page.check("#accept-not-ready")
         page.click("#upload-fleet")
+        expect(page.locator("#upload-summary")).to_contain_text("f1 → ")
+        expect(page.locator("#upload-summary")).to_contain_text("NOT READY")
         page.click("#upload-confirm")
         result = page.locator("#upload-result")
         expect(result).to_contain_text("2 of 3 drones verified", timeout=60_000)
@@ -237,8 +266,57 @@ def test_upload_to_a_fleet_of_three_then_with_one_drone_down(
         expect(page.locator('td.drone[data-status="verified"]')).to_have_count(2)
         _shot(page, "fleet-one-down")
     finally:
-        for p in peers:
-            p.stop()
+        for c in copters:
+            c.stop()
+
+
+def test_undo_redo_reload_and_the_unsaved_changes_prompt(page: Page) -> None:
+    """Nothing is lost: every edit can be undone and redone (buttons and keys), a reload brings
+    back the working scenario with its unsaved changes, and loading another one over unsaved
+    changes asks first."""
+    _load(page, "triangle")
+    expect(page.locator("#undo")).to_be_disabled()
+    expect(page.locator("#unsaved")).to_be_hidden()
+    x = page.get_by_label("c1 x (m)")
+    x.fill("61.5")  # one field typed: one step
+    page.get_by_label("h max", exact=True).fill("30")
+    expect(page.locator("#unsaved")).to_be_visible()
+    page.click("#undo")
+    expect(page.get_by_label("h max", exact=True)).to_have_value("35")
+    expect(x).to_have_value("61.5")
+    page.click("#undo")
+    expect(page.get_by_label("c1 x (m)")).to_have_value("60")
+    expect(page.locator("#unsaved")).to_be_hidden()  # back to what is stored
+    page.click("#redo")
+    expect(page.get_by_label("c1 x (m)")).to_have_value("61.5")
+    page.locator("body").press("Control+Shift+Z")
+    expect(page.get_by_label("h max", exact=True)).to_have_value("30")
+    page.locator("body").press("Control+z")
+    expect(page.get_by_label("h max", exact=True)).to_have_value("35")
+    page.locator("body").press("Control+Shift+Z")
+    # A reload keeps the work, unsaved changes included.
+    page.reload()
+    expect(page.locator("body")).to_have_attribute("data-ready", "true")
+    expect(page.locator("#status")).to_contain_text("restored your working scenario")
+    expect(page.get_by_label("c1 x (m)")).to_have_value("61.5")
+    expect(page.get_by_label("h max", exact=True)).to_have_value("30")
+    expect(page.locator("#unsaved")).to_be_visible()
+    # Loading another scenario over unsaved changes asks; declined, nothing changes.
+    asked: list[str] = []
+
+    def decline(d: Any) -> None:
+        asked.append(d.message)
+        d.dismiss()
+
+    page.once("dialog", decline)
+    page.select_option("#scenario-select", "demo-terrain")
+    page.click("#load-scenario")
+    expect(page.get_by_label("h max", exact=True)).to_have_value("30")
+    assert asked and "unsaved changes" in asked[0]
+    page.once("dialog", lambda d: d.accept())
+    page.click("#load-scenario")
+    expect(page.locator("#status")).to_have_text("loaded demo-terrain")
+    expect(page.locator("#undo")).to_be_disabled()
 
 
 def test_cancel_a_paper_scale_run(page: Page) -> None:
@@ -257,7 +335,7 @@ def test_cancel_a_paper_scale_run(page: Page) -> None:
 
 @pytest.fixture(scope="module")
 def token_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
-    s = Server(tmp_path_factory.mktemp("ui-token") / "data", workers=1,
+    s = Server(tmp_path_factory.mktemp("ui-token") / "data", workers=1, viz=True,
                env={"GPSO_API_TOKEN": "field-secret"}).start()  # fmt: skip
     yield s
     s.stop()
@@ -276,9 +354,14 @@ def test_store_export_import_and_dem_upload_with_the_token(
     page.locator("#token-dialog button[value=ok]").click()
     _ready(page)
     _load(page, "triangle")
-    page.get_by_label("Name", exact=True).fill("my flight")
+    # Save as new asks for the name (offering the scenario's), and refuses one already taken.
+    page.once("dialog", lambda d: d.accept("triangle"))
+    page.click("#save-as-scenario")
+    expect(page.locator("#status")).to_contain_text("a scenario named “triangle” exists")
+    page.once("dialog", lambda d: d.accept("my flight"))
     page.click("#save-as-scenario")
     expect(page.locator("#status")).to_have_text("stored as my-flight")
+    expect(page.get_by_label("Name", exact=True)).to_have_value("my flight")
     expect(page.locator("#scenario-select")).to_have_value("my-flight")
     expect(page.locator("#token-dialog")).not_to_be_visible()
     auth = {"Authorization": "Bearer field-secret"}
@@ -322,6 +405,14 @@ def test_store_export_import_and_dem_upload_with_the_token(
     expect(page.get_by_label("DEM file")).to_have_value(re.compile(r"^[0-9a-f]{64}\.tif$"))
     expect(page.get_by_label("x max", exact=True)).to_have_value("800")  # the DEM's 800 m extent
     _shot(page, "editor-dem-uploaded")
+    # The 3-D view comes through the API's relay on the same session: page and websocket.
+    page.click("#tab-3d")
+    expect(page.frame_locator("#viz-frame").locator("canvas").first).to_be_visible(timeout=30_000)
+    for _ in range(100):
+        if httpx.get(f"{token_server.url}/api/viz", headers=auth).json()["clients"] >= 1:
+            break
+        page.wait_for_timeout(200)
+    assert httpx.get(f"{token_server.url}/api/viz", headers=auth).json()["clients"] >= 1
     context.close()
 
 
@@ -352,8 +443,12 @@ def test_a_paper_mode_plan_shows_what_fails_and_needs_the_override_to_fly(
         override = page.locator("label", has=page.locator("#accept-risk"))
         expect(override).to_contain_text("planned in paper mode")
         page.check("#accept-risk")
-        expect(page.locator("#upload-fleet")).to_be_enabled()
         expect(page.locator("#fleet-table a", has_text=".plan")).to_have_count(3)
+        # MAVSDK's vehicle (the second peer) reports no GPS and no home: not ready, named.
+        expect(page.locator("#fleet-not-ready")).to_contain_text("no GPS report", timeout=30_000)
+        expect(page.locator("#upload-fleet")).to_be_disabled()
+        page.check("#accept-not-ready")
+        expect(page.locator("#upload-fleet")).to_be_enabled()
         page.click("#upload-fleet")
         expect(page.locator("#upload-risk")).to_contain_text("You accept the risk")
         expect(page.locator("#upload-plan")).to_contain_text("gpso on triangle")
@@ -361,7 +456,7 @@ def test_a_paper_mode_plan_shows_what_fails_and_needs_the_override_to_fly(
         page.click("#upload-confirm")
         expect(page.locator("#upload-result")).to_have_text("3 of 3 drones verified.",
                                                             timeout=60_000)  # fmt: skip
-        expect(page.locator("#fleet p.warn")).to_contain_text("risk accepted")
+        expect(page.locator("#upload-warnings")).to_contain_text("risk accepted")
     finally:
         for p in peers:
             p.stop()

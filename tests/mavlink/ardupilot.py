@@ -1,5 +1,5 @@
-"""A vehicle behind the ``Link`` seam that keeps a mission as ArduCopter does, and a link that
-loses and duplicates messages.
+"""A vehicle behind the ``Link`` seam that keeps a mission as ArduCopter does, and links that
+lose, duplicate and reorder messages.
 
 Written from ArduPilot's documented mission behaviour (``MissionItemProtocol.cpp``,
 ``AP_Mission.cpp``; ArduPilot's "Mission Protocol" developer page), not from its code:
@@ -50,6 +50,9 @@ class ArduCopter:
     """One vehicle; ``stored`` is what it holds, as (seq, frame, command, current,
     autocontinue, p1..p4, x, y, z) tuples."""
 
+    #: What its HEARTBEAT says it is (the PX4 vehicle of tests/mavlink/px4.py says PX4).
+    AUTOPILOT = mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
+
     def __init__(
         self, vehicle: Vehicle, legacy: bool = False, armed: bool = False, satellites: int = 12
     ) -> None:
@@ -62,11 +65,9 @@ class ArduCopter:
         self.count = 0
         self.closed = False
         self.lock = threading.Lock()
-        self.inbox.append(
-            mavlink.MAVLink_heartbeat_message(
-                mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 0, 4, 3
-            )
-        )
+        beat = mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_QUADROTOR, self.AUTOPILOT,
+                                                 0, 0, 4, 3)  # fmt: skip
+        self.inbox.append(beat)
 
     def _request(self, seq: int) -> None:
         if self.legacy:
@@ -147,7 +148,7 @@ class ArduCopter:
         with self.lock:
             mode = mavlink.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0
             beat = mavlink.MAVLink_heartbeat_message(
-                mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, mode, 0, 4, 3
+                mavlink.MAV_TYPE_QUADROTOR, self.AUTOPILOT, mode, 0, 4, 3
             )
             fix = (
                 mavlink.GPS_FIX_TYPE_3D_FIX if self.satellites >= 6 else mavlink.GPS_FIX_TYPE_NO_FIX
@@ -183,20 +184,30 @@ class ArduCopter:
 
 
 class LossyLink:
-    """``inner`` behind a link that drops and duplicates messages both ways (seeded)."""
+    """``inner`` behind a link that drops, duplicates and reorders messages both ways (seeded):
+    a reordered message arrives after the one sent next."""
 
-    def __init__(self, inner: Link, seed: int, drop: float, duplicate: float) -> None:
+    def __init__(
+        self, inner: Link, seed: int, drop: float, duplicate: float, reorder: float = 0.0
+    ) -> None:
         self.inner, self.vehicle, self.heard = inner, inner.vehicle, inner.heard
         self.rng = random.Random(seed)
-        self.drop, self.duplicate = drop, duplicate
+        self.drop, self.duplicate, self.reorder = drop, duplicate, reorder
         self.late: deque[Any] = deque()
+        self.held: tuple[str, tuple[Any, ...]] | None = None
 
     def send(self, name: str, *args: Any) -> None:
         if self.rng.random() < self.drop:
             return
+        if self.held is None and self.rng.random() < self.reorder:
+            self.held = (name, args)  # overtaken by the next message
+            return
         self.inner.send(name, *args)
         if self.rng.random() < self.duplicate:
             self.inner.send(name, *args)
+        if self.held is not None:
+            late, self.held = self.held, None
+            self.inner.send(late[0], *late[1])
 
     def recv(self, types: list[str], timeout: float) -> Any:
         while self.late:
@@ -208,7 +219,13 @@ class LossyLink:
                 continue
             if self.rng.random() < self.duplicate:
                 self.late.append(msg)
+            if self.rng.random() < self.reorder:  # comes after the next one
+                self.late.append(msg)
+                continue
             return msg
+        if self.held is not None:  # nothing followed it: it arrives late, but arrives
+            late, self.held = self.held, None
+            self.inner.send(late[0], *late[1])
         return None
 
     def close(self) -> None:
@@ -216,13 +233,15 @@ class LossyLink:
 
 
 class UdpArduCopter:
-    """The same vehicle on a real UDP socket (pymavlink ``udpin``), ticking every second: the
-    peer ``gpso upload`` talks to over loopback, through a LossyProxy."""
+    """The same vehicle (or another scripted one: ``kind``) on a real UDP socket (pymavlink
+    ``udpin``), ticking every second: the peer ``gpso upload`` talks to over loopback, through
+    a LossyProxy."""
 
-    def __init__(self, system_id: int, port: int) -> None:
+    def __init__(self, system_id: int, port: int, kind: type[ArduCopter] | None = None) -> None:
         from pymavlink import mavutil
 
-        self.copter = ArduCopter(Vehicle(f"v{system_id}", f"udpin:127.0.0.1:{port}", system_id))
+        vehicle = Vehicle(f"v{system_id}", f"udpin:127.0.0.1:{port}", system_id)
+        self.copter = (kind or ArduCopter)(vehicle)
         self.conn = mavutil.mavlink_connection(
             f"udpin:127.0.0.1:{port}", source_system=system_id, dialect="common"
         )
@@ -253,13 +272,17 @@ class UdpArduCopter:
 
 
 class LossyProxy:
-    """A UDP relay on 127.0.0.1 that drops and duplicates datagrams both ways (seeded), between
-    a ground station sending to ``port`` and a vehicle listening on ``vehicle_port``."""
+    """A UDP relay on 127.0.0.1 that drops, duplicates and reorders datagrams both ways
+    (seeded), between a ground station sending to ``port`` and a vehicle listening on
+    ``vehicle_port``. A reordered datagram is sent after the next one in its direction (or
+    after 0.1 s of silence)."""
 
-    def __init__(self, vehicle_port: int, seed: int, drop: float, duplicate: float) -> None:
+    def __init__(
+        self, vehicle_port: int, seed: int, drop: float, duplicate: float, reorder: float = 0.0
+    ) -> None:
         self.rng = random.Random(seed)
         self.lock = threading.Lock()
-        self.drop, self.duplicate = drop, duplicate
+        self.drop, self.duplicate, self.reorder = drop, duplicate, reorder
         self.outer = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.outer.bind(("127.0.0.1", 0))
         self.port = self.outer.getsockname()[1]
@@ -275,23 +298,35 @@ class LossyProxy:
 
     def _pump(self, up: bool) -> None:
         source = self.outer if up else self.inner
+        sink = self.inner if up else self.outer
         source.settimeout(0.1)
+        held: bytes | None = None
         while not self._stop.is_set():
+            target = self.vehicle if up else self.station
             try:
                 data, addr = source.recvfrom(65536)
             except (TimeoutError, OSError):
+                if held is not None and target is not None:
+                    sink.sendto(held, target)
+                held = None
                 continue
             if up:
                 self.station = addr
             target = self.vehicle if up else self.station
-            sink = self.inner if up else self.outer
             with self.lock:
                 lost = self.rng.random() < self.drop
                 copies = 2 if self.rng.random() < self.duplicate else 1
+                late = held is None and self.rng.random() < self.reorder
             if target is None or lost:
+                continue
+            if late:
+                held = data
                 continue
             for _ in range(copies):
                 sink.sendto(data, target)
+            if held is not None:
+                sink.sendto(held, target)
+                held = None
 
     def stop(self) -> None:
         self._stop.set()

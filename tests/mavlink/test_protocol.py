@@ -229,14 +229,19 @@ def _the(vehicle: ArduCopter) -> Callable[[Vehicle], ArduCopter]:
 
 
 def _fleet(
-    missions: list[Mission], seed: int, drop: float, duplicate: float, legacy: bool = False
+    missions: list[Mission],
+    seed: int,
+    drop: float,
+    duplicate: float,
+    legacy: bool = False,
+    reorder: float = 0.0,
 ) -> tuple[list[UploadResult], list[ArduCopter]]:
     vehicles = [Vehicle(m.uav_id, f"scripted-{n}", n + 1) for n, m in enumerate(missions)]
     made: dict[str, ArduCopter] = {}
 
     def connect(v: Vehicle) -> LossyLink:
         made[v.uav_id] = ArduCopter(v, legacy=legacy)
-        return LossyLink(made[v.uav_id], seed * 31 + v.system_id, drop, duplicate)
+        return LossyLink(made[v.uav_id], seed * 31 + v.system_id, drop, duplicate, reorder)
 
     results = upload_all(vehicles, missions, timeouts=LOSSY, connect=connect)
     return results, [made[v.uav_id] for v in vehicles]
@@ -262,10 +267,10 @@ def test_an_arducopter_is_verified_as_it_keeps_the_mission(mission: Mission) -> 
 
 
 @pytest.mark.parametrize("seed", range(5))
-def test_three_arducopters_behind_lossy_duplicating_links_all_verify(
+def test_three_arducopters_behind_lossy_duplicating_reordering_links_all_verify(
     missions: list[Mission], seed: int
 ) -> None:
-    results, copters = _fleet(missions, seed, drop=0.10, duplicate=0.10)
+    results, copters = _fleet(missions, seed, drop=0.10, duplicate=0.10, reorder=0.10)
     assert [r.status for r in results] == ["verified"] * 3, [r.message for r in results]
     assert all(_holds(c, m) for c, m in zip(copters, missions, strict=True))
 

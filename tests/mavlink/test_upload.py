@@ -168,9 +168,9 @@ def test_gpso_upload_verifies_three_arducopters_behind_lossy_udp_links(
     triangle_plan: Plan, tmp_path: Path
 ) -> None:
     """The issue's bar over real UDP: three ArduCopter-like vehicles (tests/mavlink/ardupilot.py,
-    from ArduPilot's documented mission behaviour), each behind a relay that drops 10 % and
-    duplicates 10 % of the datagrams both ways: one ``gpso upload`` verifies all three within
-    60 s, and each vehicle holds its mission."""
+    from ArduPilot's documented mission behaviour), each behind a relay that drops 10 %,
+    duplicates 10 % and reorders 10 % of the datagrams both ways: one ``gpso upload`` verifies
+    all three within 60 s, and each vehicle holds its mission."""
     import shutil
 
     from tests.mavlink.ardupilot import LossyProxy, UdpArduCopter
@@ -184,7 +184,7 @@ def test_gpso_upload_verifies_three_arducopters_behind_lossy_udp_links(
         for n in (1, 2, 3):
             port = free_udp_port()
             copters.append(UdpArduCopter(n, port))
-            proxies.append(LossyProxy(port, seed=n, drop=0.10, duplicate=0.10))
+            proxies.append(LossyProxy(port, seed=n, drop=0.10, duplicate=0.10, reorder=0.10))
         uavs = ("leader", "f1", "f2")
         args = [f"--vehicle={uavs[n - 1]}=udpout:127.0.0.1:{p.port}@{n}"
                 for n, p in enumerate(proxies, 1)]  # fmt: skip

@@ -64,8 +64,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         if settings.viz_port >= 0:
             from gpso.viz import Scene3D  # viser starts its own server thread
 
-            # Loopback only, whatever the API binds: viser has no token of its own.
-            app.state.scene = Scene3D("127.0.0.1", settings.viz_port, settings.dem_folders)
+            # Internal, on a private loopback address whatever the API binds: viser has no token
+            # of its own, so browsers reach it only through /api/viz/scene (api.viz_relay).
+            app.state.scene = Scene3D(port=settings.viz_port, base_dir=settings.dem_folders)
         runner.start()
         try:
             yield

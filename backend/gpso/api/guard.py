@@ -14,6 +14,11 @@
    neither without a CORS preflight, which this server does not grant unless configured.
 4. **Bounded bodies**: the size limit is counted as the body streams (chunked bodies too), not
    read from ``Content-Length`` alone.
+5. **Websockets** (the 3-D view's relay, ``gpso.api.viz_relay``) pass the Host check and the
+   auth rule too, and a browser's upgrade must come from this server's own origin (its
+   ``Origin`` header names the same host as ``Host``, or one of ``Settings.cors_origins``):
+   browsers let any page open a websocket anywhere, with the cookies of the target. A refused
+   upgrade gets the same JSON error as an HTTP request (403 where the server cannot send one).
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ from typing import Any
 from starlette.datastructures import Headers
 from starlette.exceptions import HTTPException
 from starlette.requests import cookie_parser
+from starlette.websockets import WebSocket
 
 from gpso.api.errors import problems_response
 from gpso.api.schemas import ErrorBody
@@ -58,7 +64,7 @@ GUARD_RESPONSES: dict[int | str, dict[str, Any]] = {
     400: {"model": ErrorBody, "description": "Untrusted Host header."},
     401: {"model": ErrorBody, "description": "The token is missing or wrong."},
     403: {"model": ErrorBody, "description": "A mutating request neither JSON nor marked "
-          "X-GPSO-Client (a cross-site form)."},
+          "X-GPSO-Client (a cross-site form), or a websocket from another origin."},
     413: {"model": ErrorBody, "description": "The request body exceeds the size limit."},
 }  # fmt: skip
 
@@ -92,14 +98,26 @@ class Guard:
         names = set(_LOOPBACK_NAMES) | {settings.host} | set(settings.allowed_hosts)
         self.any_host = settings.host in _ANY_INTERFACE and not settings.allowed_hosts
         self.hosts = {n.lower() for n in names}
+        self.origins = {o.rstrip("/").lower() for o in settings.cors_origins}
+
+    def foreign_origin(self, headers: Headers) -> bool:
+        """A websocket upgrade sent by a page of another origin (no Origin: not a browser)."""
+        origin = headers.get("origin", "").rstrip("/").lower()
+        if not origin or origin in self.origins:
+            return False
+        return origin.partition("://")[2] != headers.get("host", "").lower()
 
     def refusal(self, scope: Scope) -> tuple[int, str, dict[str, str]] | None:
         headers = Headers(scope=scope)
         if not self.any_host and _host_name(headers.get("host", "")).lower() not in self.hosts:
             return 400, "untrusted Host header: this server answers to " + ", ".join(
                 sorted(self.hosts)) + " (GPSO_ALLOWED_HOSTS adds names)", {}  # fmt: skip
+        socket = scope["type"] == "websocket"
+        if socket and self.foreign_origin(headers):
+            return 403, f"websocket from another origin ({headers['origin']}) refused", {}
         path: str = scope["path"]
-        if not path.startswith("/api/") or path in OPEN_ROUTES or scope["method"] == "OPTIONS":
+        method = "GET" if socket else scope["method"]
+        if not path.startswith("/api/") or path in OPEN_ROUTES or method == "OPTIONS":
             return None
         token = self.settings.api_token
         if token:
@@ -109,7 +127,7 @@ class Guard:
             if not by_header and not (cookie and token_matches(cookie, token)):
                 return 401, "this server requires 'Authorization: Bearer <token>'", {
                     "WWW-Authenticate": "Bearer"}  # fmt: skip
-        if scope["method"] in _MUTATING:
+        if method in _MUTATING:
             kind = headers.get("content-type", "").split(";")[0].strip().lower()
             if kind != "application/json" and CLIENT_HEADER not in headers:
                 return 403, ("a mutating request must be JSON (Content-Type: application/json)"
@@ -121,6 +139,9 @@ class Guard:
         return None
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] == "websocket":
+            await self._websocket(scope, receive, send)
+            return
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
@@ -152,3 +173,14 @@ class Guard:
             if started:
                 raise
             await problems_response(413, str(e.detail), [])(scope, receive, send)
+
+    async def _websocket(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if not (refused := self.refusal(scope)):
+            await self.app(scope, receive, send)
+            return
+        status, message, headers = refused
+        socket = WebSocket(scope, receive, send)
+        if "websocket.http.response" in scope.get("extensions", {}):
+            await socket.send_denial_response(problems_response(status, message, [], headers))
+        else:  # the server turns a close before the handshake into a bare 403
+            await socket.close(1008, message[:120])

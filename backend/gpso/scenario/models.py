@@ -50,9 +50,22 @@ LIMITS: dict[str, int] = {
     "iterations": 5000,
     "trials": 1000,
     "window_m": 100_000,
+    # Every other number has a bound too, generous for any real use:
+    "coordinate_m": 10_000_000,  # |local x, y| (the window, obstacles): 10,000 km
+    "crs_coordinate_m": 100_000_000,  # |DEM origin| in its CRS
+    "elevation_m": 10_000,  # |ground or origin elevation| above mean sea level
+    "agl_m": 10_000,  # the altitude band's top
+    "weight": 1_000_000,  # ω, μ and β
 }
 
-Point3 = tuple[float, float, float]
+#: A local coordinate (metres), a cost weight: bounded as ``LIMITS`` says.
+Coordinate = Annotated[float, Field(ge=-LIMITS["coordinate_m"], le=LIMITS["coordinate_m"])]
+Elevation = Annotated[float, Field(ge=-LIMITS["elevation_m"], le=LIMITS["elevation_m"])]
+Weight = Annotated[float, Field(ge=0.0, le=LIMITS["weight"])]
+CrsCoordinate = Annotated[
+    float, Field(ge=-LIMITS["crs_coordinate_m"], le=LIMITS["crs_coordinate_m"])
+]
+Point3 = tuple[Coordinate, Coordinate, Coordinate]
 UavId = Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]{1,32}$", examples=["leader"])]
 
 
@@ -63,10 +76,10 @@ class _Model(BaseModel):
 class MapWindow(_Model):
     """The planning window in the local frame; waypoints are clamped into it."""
 
-    x_min_m: float = 0.0
-    x_max_m: float = Field(100.0, description="East extent of the window.")
-    y_min_m: float = 0.0
-    y_max_m: float = Field(100.0, description="North extent of the window.")
+    x_min_m: Coordinate = 0.0
+    x_max_m: Coordinate = Field(100.0, description="East extent of the window.")
+    y_min_m: Coordinate = 0.0
+    y_max_m: Coordinate = Field(100.0, description="North extent of the window.")
 
     @model_validator(mode="after")
     def _ordered(self) -> Self:
@@ -85,8 +98,8 @@ class MapWindow(_Model):
 class AltitudeBand(_Model):
     """The AGL band [h_min, h_max]; the desired height is its middle (eq. 10)."""
 
-    h_min_m: float = Field(5.0, ge=0.0)
-    h_max_m: float = Field(35.0, gt=0.0)
+    h_min_m: float = Field(5.0, ge=0.0, le=LIMITS["agl_m"])
+    h_max_m: float = Field(35.0, gt=0.0, le=LIMITS["agl_m"])
 
     @model_validator(mode="after")
     def _not_empty(self) -> Self:
@@ -102,7 +115,7 @@ class FlatTerrain(_Model):
     """Flat ground at one elevation above mean sea level."""
 
     kind: Literal["flat"] = "flat"
-    elevation_m: float = 0.0
+    elevation_m: Elevation = 0.0
 
 
 class GeoTiffTerrain(_Model):
@@ -120,7 +133,7 @@ class GeoTiffTerrain(_Model):
         "file's folder, in that order. Through the API: a file name only.",
         examples=["ChrismasTerrain.tif"],
     )
-    origin: tuple[float, float] = Field(
+    origin: tuple[CrsCoordinate, CrsCoordinate] = Field(
         (0.0, 0.0), description="The local frame's origin (x=0, y=0) in the DEM's CRS."
     )
     units: Literal["crs", "pixels"] = "crs"
@@ -134,26 +147,26 @@ class GeoOrigin(_Model):
 
     lat_deg: float = Field(-33.87645951, ge=-90.0, le=90.0)
     lon_deg: float = Field(151.1918842, ge=-180.0, le=180.0)
-    alt_m: float = 0.0
+    alt_m: Elevation = 0.0
 
 
 class Obstacle(_Model):
     """A threat: a vertical cylinder of unlimited height (eq. 8-9)."""
 
     name: str = Field(min_length=1, max_length=64)
-    x: float
-    y: float
-    radius_m: float = Field(gt=0.0)
+    x: Coordinate
+    y: Coordinate
+    radius_m: float = Field(gt=0.0, le=LIMITS["window_m"])
 
 
 class CostWeights(_Model):
     """ω of eq. 1, in the order J1 (formation) .. J5 (smoothness). A zero weight drops its term."""
 
-    formation: float = Field(ge=0.0)
-    length: float = Field(ge=0.0)
-    threat: float = Field(ge=0.0)
-    altitude: float = Field(ge=0.0)
-    smoothness: float = Field(ge=0.0)
+    formation: Weight
+    length: Weight
+    threat: Weight
+    altitude: Weight
+    smoothness: Weight
 
     def as_tuple(self) -> tuple[float, float, float, float, float]:
         return (self.formation, self.length, self.threat, self.altitude, self.smoothness)
@@ -173,8 +186,8 @@ class RoleWeights(_Model):
 class Smoothness(_Model):
     """β1 (turning) and β2 (climbing) of eq. 13."""
 
-    beta1: float = Field(1.0, ge=0.0)
-    beta2: float = Field(1.0, ge=0.0)
+    beta1: Weight = 1.0
+    beta2: Weight = 1.0
 
 
 class Uav(_Model):
@@ -189,7 +202,7 @@ class Uav(_Model):
     target: Point3 = Field(description="(x, y, z_agl) in metres.")
     body_radius_m: float = Field(0.5, gt=0.0, le=50.0)
     weights: CostWeights | None = Field(None, description="Overrides the role's weights.")
-    edge_weights: list[float] = Field(
+    edge_weights: list[Weight] = Field(
         default_factory=list,
         description="μ^(n): one non-negative weight per formation edge, in edge order.",
     )
@@ -417,8 +430,6 @@ class Scenario(_Model):
                     ("uavs", i, "edge_weights"),
                     f"{len(u.edge_weights)} weights for {len(edges)} formation edges",
                 )
-            if any(not (math.isfinite(w) and w >= 0.0) for w in u.edge_weights):
-                yield ("uavs", i, "edge_weights"), "weights must be finite and non-negative"
         ref = self.formation.reference
         if ref is not None and set(ref) != ids:
             missing, extra = sorted(ids - set(ref)), sorted(set(ref) - ids)

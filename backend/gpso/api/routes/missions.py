@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import re
 from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Query, Response
@@ -14,7 +13,7 @@ from gpso.api.errors import ApiError
 from gpso.api.schemas import ErrorBody
 from gpso.catalog import Problem
 from gpso.fleet import FleetUpload, UploadState
-from gpso.mavlink import Timeouts, Vehicle, preflight
+from gpso.mavlink import CONNECTION_PATTERN, Timeouts, Vehicle, connection_problem, preflight
 from gpso.mission import (
     Mission,
     MissionSettings,
@@ -34,12 +33,6 @@ router = APIRouter(tags=["missions"])
 _ERRORS: dict[int | str, dict[str, Any]] = {
     404: {"model": ErrorBody}, 409: {"model": ErrorBody}, 422: {"model": ErrorBody}
 }  # fmt: skip
-#: Serial baud rates a telemetry radio or autopilot port uses.
-_BAUDS = frozenset({9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 921600, 1500000})
-#: Connection strings the fleet upload accepts: network endpoints, or a serial device.
-_CONNECTION = re.compile(
-    r"^(udpin|udpout|udp|tcp):[A-Za-z0-9.\-]+:\d{1,5}$|^/dev/tty[A-Za-z0-9]+(:\d+)?$"
-)
 
 
 def released(
@@ -104,20 +97,20 @@ def altitude_profile(job_id: str, jobs: JobsDep, settings: SettingsDep) -> list[
 
 class VehicleSpec(BaseModel):
     uav_id: str = Field(max_length=32)
-    connection: str = Field(max_length=128, examples=["udpout:127.0.0.1:14551"])
+    connection: str = Field(
+        max_length=128,
+        examples=["udpout:127.0.0.1:14551"],
+        description="A network endpoint (port 1..65535) or a serial device (baud rate one of "
+        "gpso.mavlink.BAUDS); the web client checks the pattern as it is typed.",
+        json_schema_extra={"pattern": CONNECTION_PATTERN},
+    )
     system_id: int = Field(ge=1, le=255)
 
     @field_validator("connection")
     @classmethod
     def _known_kind(cls, v: str) -> str:
-        if not _CONNECTION.match(v):
-            raise ValueError("expected udpin:/udpout:/tcp:HOST:PORT or /dev/ttyXXX[:BAUD]")
-        number = v.rpartition(":")[2]
-        if v.startswith("/dev/"):
-            if ":" in v and int(number) not in _BAUDS:
-                raise ValueError(f"baud rate {number} is not one of {sorted(_BAUDS)}")
-        elif not 1 <= int(number) <= 65535:
-            raise ValueError(f"port {number} is outside 1..65535")
+        if problem := connection_problem(v):
+            raise ValueError(problem)
         return v
 
 

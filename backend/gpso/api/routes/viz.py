@@ -4,12 +4,14 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Depends, Request
+from fastapi import APIRouter, Depends, Request, WebSocket
+from fastapi.responses import FileResponse
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from gpso.api.deps import JobsDep
 from gpso.api.errors import ApiError, client_terrain, terrain_refused
 from gpso.api.schemas import ErrorBody
+from gpso.api.viz_relay import VIEWER_PAGE, relay
 from gpso.scenario import Scenario
 from gpso.terrain import TerrainError
 from gpso.viz import Scene3D, VizState
@@ -48,8 +50,29 @@ class VizShow(BaseModel):
 
 @router.get("", responses=_ERRORS)
 def viz_state(scene: SceneDep) -> VizState:
-    """The viser server's port, the scene's node names, and obstacles as dragged there."""
+    """The viewer's page, the scene's node names, and obstacles as dragged there."""
     return scene.state()
+
+
+@router.get("/scene/", response_class=FileResponse, responses={503: {"model": ErrorBody}})
+def viz_page(scene: SceneDep) -> FileResponse:
+    """The 3-D viewer (viser's browser client), for an iframe of this server's own pages; its
+    websocket opens at ``/api/viz/scene`` (the relay)."""
+    return FileResponse(
+        VIEWER_PAGE,
+        media_type="text/html",
+        headers={"X-Frame-Options": "SAMEORIGIN", "Cache-Control": "no-store"},
+    )
+
+
+@router.websocket("/scene")
+async def viz_socket(websocket: WebSocket) -> None:
+    """The viewer's websocket, relayed to the internal viser server (behind the guard)."""
+    scene: Scene3D | None = websocket.app.state.scene
+    if scene is None:
+        await websocket.close(1011, "the 3-D view is off on this server")
+        return
+    await relay(websocket, scene.internal_url)
 
 
 @router.post("/show", responses=_ERRORS)

@@ -1,0 +1,119 @@
+"""The 3-D view through a real ``gpso serve`` with a token: viser's page and websocket only through
+the API's relay, behind the token and the Origin check; the viser server itself unannounced on a
+private loopback address. The peer is viser's own server (the one the product runs) and its
+message protocol as its browser client speaks it (tests/viser_client.py)."""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import httpx
+import pytest
+from websockets.exceptions import InvalidStatus
+from websockets.sync.client import connect
+
+from gpso.viz import private_loopback
+from tests.api.conftest import small_triangle
+from tests.serving import Server
+from tests.viser_client import PROTOCOL, drag_gizmo
+
+TOKEN = "relay-token-1"
+AUTH = {"Authorization": f"Bearer {TOKEN}", "X-GPSO-Client": "test"}
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
+    s = Server(tmp_path_factory.mktemp("relay"), workers=1, viz=True,
+               env={"GPSO_API_TOKEN": TOKEN}).start()  # fmt: skip
+    try:
+        yield s
+    finally:
+        s.stop()
+
+
+def _relay(server: Server) -> str:
+    return server.url.replace("http://", "ws://") + "/api/viz/scene"
+
+
+def _refused_status(url: str, headers: dict[str, str]) -> int:
+    with (
+        pytest.raises(InvalidStatus) as refused,
+        connect(url, subprotocols=[PROTOCOL], additional_headers=headers),  # type: ignore[list-item]
+    ):
+        pass
+    return refused.value.response.status_code
+
+
+def test_the_viewer_page_needs_the_token_and_refuses_foreign_frames(server: Server) -> None:
+    assert httpx.get(f"{server.url}/api/viz/scene/").status_code == 401
+    r = httpx.get(f"{server.url}/api/viz/scene/", headers=AUTH)
+    assert r.status_code == 200 and r.headers["content-type"].startswith("text/html")
+    assert r.headers["x-frame-options"] == "SAMEORIGIN" and "<html" in r.text[:200].lower()
+    state = httpx.get(f"{server.url}/api/viz", headers=AUTH).json()
+    assert state["url"] == "/api/viz/scene/" and "port" not in str(sorted(state))
+
+
+def test_websocket_refusals_name_the_reason(server: Server) -> None:
+    url = _relay(server)
+    assert _refused_status(url, {"Origin": server.url}) == 401  # no token
+    assert _refused_status(url, {**AUTH, "Origin": "http://evil.example"}) == 403
+    assert _refused_status(url, {**AUTH, "Host": "rebound.example"}) == 400
+    # A web page of the server's own origin without the session cookie gets no scene either.
+    assert _refused_status(url, {"Origin": server.url, "Cookie": "gpso_session=wrong"}) == 401
+
+
+def test_the_browser_path_relays_the_scene_and_its_gizmo_drags(server: Server) -> None:
+    # The web client's session cookie, as the browser sends it with the iframe's websocket.
+    r = httpx.post(f"{server.url}/api/session", json={"token": TOKEN})
+    cookie = {"Cookie": f"gpso_session={r.cookies['gpso_session']}", "Origin": server.url}
+    shown = httpx.post(f"{server.url}/api/viz/show", headers=AUTH,
+                       json={"scenario": small_triangle()}).json()  # fmt: skip
+    before = shown["revision"]
+    with connect(_relay(server), subprotocols=[PROTOCOL], additional_headers=cookie) as ws:  # type: ignore[list-item]
+        assert ws.subprotocol == PROTOCOL
+        first = ws.recv(timeout=10)  # viser sends the scene as soon as a client connects
+        assert isinstance(first, bytes) and len(first) > 1000  # (compressed msgpack)
+    # A gizmo drag relayed upstream moves the obstacle, as the editor then sees it.
+    drag_gizmo(_relay(server), "/obstacles/c2", (33.5, 47.25, 40.0), cookie)
+    deadline, state = time.monotonic() + 10, shown
+    while state["revision"] == before and time.monotonic() < deadline:
+        time.sleep(0.1)
+        state = httpx.get(f"{server.url}/api/viz", headers=AUTH).json()
+    moved = {o["name"]: (o["x"], o["y"]) for o in state["obstacles"]}
+    assert moved["c2"] == (33.5, 47.25)
+
+
+def _listening(pid: int) -> set[tuple[str, int]]:
+    """(address, port) of every IPv4 TCP socket process ``pid`` listens on (/proc, Linux)."""
+    inodes = set()
+    for fd in Path(f"/proc/{pid}/fd").iterdir():
+        target = os.readlink(fd) if fd.is_symlink() else ""
+        if target.startswith("socket:["):
+            inodes.add(target[8:-1])
+    found = set()
+    for line in Path(f"/proc/{pid}/net/tcp").read_text().splitlines()[1:]:
+        fields = line.split()
+        if fields[3] == "0A" and fields[9] in inodes:  # state 0A: LISTEN
+            hex_ip, hex_port = fields[1].split(":")
+            ip = ".".join(str(int(hex_ip[i : i + 2], 16)) for i in (6, 4, 2, 0))
+            found.add((ip, int(hex_port, 16)))
+    return found
+
+
+@pytest.mark.skipif(not Path("/proc/self/net/tcp").is_file(), reason="reads Linux's /proc")
+def test_viser_listens_only_on_a_private_loopback_address(server: Server) -> None:
+    assert server.proc is not None
+    sockets = _listening(server.proc.pid)
+    assert ("127.0.0.1", server.port) in sockets  # the API
+    viewer = sockets - {("127.0.0.1", server.port)}
+    assert len(viewer) == 1
+    ((address, _port),) = viewer
+    assert address.startswith("127.") and address != "127.0.0.1"
+
+
+def test_private_loopback_addresses_are_bindable_and_vary() -> None:
+    seen = {private_loopback() for _ in range(5)}
+    assert all(a.startswith("127.") for a in seen) and len(seen) > 1
