@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from gpso.catalog import load_scenario
 from gpso.planner import plan
 from gpso.scenario import Plan
-from gpso.viz import Scene3D, positions_at, true_waypoints
+from gpso.viz import SPEEDS, Scene3D, clock_text, positions_at, true_waypoints
 from tests.conftest import small_budget
 from tests.viser_client import drag_gizmo
 
@@ -87,6 +87,44 @@ def test_the_scene_has_the_plans_nodes_and_animates(scene: Scene3D, triangle_pla
     # A scenario without a plan: no paths, no bodies, the slider off.
     scene.show(triangle_plan.scenario)
     assert not [n for n in scene.state().nodes if n.endswith(("/path", "/body"))]
+
+
+def test_each_uav_is_labelled_and_the_clock_says_where_the_flight_is(
+    scene: Scene3D, triangle_plan: Plan
+) -> None:
+    scene.show(triangle_plan.scenario, triangle_plan, "job1")
+    for u in triangle_plan.uavs:
+        assert scene._nodes[f"/uav/{u.id}/body/label"].text == u.id
+    times = np.cumsum(triangle_plan.segment_times)
+    total, k = float(times[-1]), len(times)
+    # Hand-computed: just after the end of segment 1 is segment 2; the end is the last segment.
+    assert clock_text(triangle_plan, float(times[0]) + 1e-6) == (
+        f"**t = {times[0]:.1f} s** of {total:.1f} s · segment 2 of {k}"
+    )
+    assert (
+        clock_text(triangle_plan, total + 50)
+        == f"**t = {total:.1f} s** of {total:.1f} s · segment {k} of {k}"
+    )
+    scene.set_time(float(times[0]) + 1e-6)
+    assert scene._clock.content == clock_text(triangle_plan, float(times[0]) + 1e-6)
+
+
+def test_playback_runs_at_the_speed_chosen(scene: Scene3D, triangle_plan: Plan) -> None:
+    scene.show(triangle_plan.scenario, triangle_plan, "job1")
+    assert list(SPEEDS)[:2] == ["auto", "1×"] and SPEEDS["100×"] == 100.0
+    scene._speed.value = "1×"  # type: ignore[misc]  # (viser types it read-only; it is settable)
+    started = time.monotonic()
+    scene._toggle_play()
+    time.sleep(0.5)
+    scene._toggle_play()
+    # At 1× the flight clock never runs ahead of the wall clock.
+    assert 0.0 < scene.state().time_s <= time.monotonic() - started + 0.05
+    scene.set_time(0.0)
+    scene._speed.value = "100×"  # type: ignore[misc]
+    scene._toggle_play()
+    time.sleep(0.5)
+    scene._toggle_play()
+    assert scene.state().time_s > 5.0  # 100 flight seconds per second, for half a second
 
 
 def test_dragging_an_obstacle_gizmo_moves_it(scene: Scene3D, triangle_plan: Plan) -> None:

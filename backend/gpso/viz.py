@@ -14,16 +14,19 @@ keeps web pages from finding it.
   d_s, translucent);
 - ``/uav/{id}/start``, ``/uav/{id}/target`` — the end points;
 - ``/uav/{id}/path``, ``/uav/{id}/waypoints`` — a plan's path and its waypoints;
-- ``/uav/{id}/body`` — the UAV at the time the slider shows; ``/formation/edges`` — the
+- ``/uav/{id}/body`` — the UAV at the time the slider shows, labelled with its id
+  (``/uav/{id}/body/label``); ``/formation/edges`` — the
   formation graph's edges between the bodies at that time;
 - ``/safety/{constraint}`` — where each margin of the plan's safety certificate is smallest
   (red if it fails), with ``/safety/{constraint}/label`` saying the margin.
 
-The GUI has a time slider and a play button that animate every UAV along its timed trajectory
-(Algorithm 4 speeds: all UAVs reach waypoint k at the same time). Dragging an obstacle moves it in
-``obstacles`` and bumps ``revision``; the editor polls ``GET /api/viz`` and takes the new
-position. Heights in the scene are true altitudes (ground + AGL) minus the window's lowest ground,
-so that a DEM 300 m above the sea does not put the scene far from the camera's origin.
+The GUI has a time slider, a play button and a playback speed (1×–100×, or auto: about 20 s for
+any plan) that animate every UAV along its timed trajectory (Algorithm 4 speeds: all UAVs reach
+waypoint k at the same time), with a readout of the flight time and the segment flown.
+Dragging an obstacle moves it in ``obstacles`` and bumps ``revision``; the editor polls
+``GET /api/viz`` and takes the new position. Heights in the scene are true altitudes (ground +
+AGL) minus the window's lowest ground, so that a DEM 300 m above the sea does not put the scene
+far from the camera's origin.
 """
 
 from __future__ import annotations
@@ -44,7 +47,14 @@ from gpso.relief import terrain_mesh, window_heights
 from gpso.scenario import Obstacle, Plan, Scenario, UavPlan
 from gpso.terrain import DemFolders, HeightGrid
 
-__all__ = ["Scene3D", "VizState", "positions_at", "private_loopback", "true_waypoints"]
+__all__ = [
+    "Scene3D",
+    "VizState",
+    "clock_text",
+    "positions_at",
+    "private_loopback",
+    "true_waypoints",
+]
 
 Array = npt.NDArray[np.float64]
 #: One colour per UAV, the same order as the web client's palette (frontend/src/palette.js).
@@ -53,6 +63,9 @@ PALETTE = [
     (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207),
 ]  # fmt: skip
 _FRAME_S = 1 / 30
+#: Playback speeds (flight seconds per real second); "auto" plays any plan in about 20 s.
+SPEEDS = {"auto": 0.0, "1×": 1.0, "2×": 2.0, "5×": 5.0, "10×": 10.0, "20×": 20.0, "50×": 50.0,
+          "100×": 100.0}  # fmt: skip
 
 
 class VizState(BaseModel):
@@ -82,6 +95,14 @@ def positions_at(plan: Plan, t: float) -> Array:
         xyz = true_waypoints(u)
         out[n] = xyz[k] + f * (xyz[k + 1] - xyz[k])
     return out
+
+
+def clock_text(plan: Plan, t: float) -> str:
+    """The time readout: flight time, the whole flight's, and the segment flown."""
+    times = np.concatenate([[0.0], np.cumsum(plan.segment_times)])
+    t = float(np.clip(t, 0.0, times[-1]))
+    k = min(int(np.searchsorted(times, t, side="right")) - 1, len(plan.segment_times) - 1)
+    return f"**t = {t:.1f} s** of {times[-1]:.1f} s · segment {k + 1} of {len(plan.segment_times)}"
 
 
 def true_waypoints(uav: UavPlan) -> Array:
@@ -131,6 +152,10 @@ class Scene3D:
         self._stop = threading.Event()
         self._time = self.server.gui.add_slider("time (s)", 0.0, 1.0, 0.1, 0.0, disabled=True)
         self._play = self.server.gui.add_button("Play", disabled=True)
+        self._speed = self.server.gui.add_dropdown(
+            "playback", list(SPEEDS), initial_value="auto", disabled=True,
+            hint="Flight time per real second; auto: the whole flight in about 20 s")  # fmt: skip
+        self._clock = self.server.gui.add_markdown("No plan on show.")
         self._time.on_update(lambda _: self._draw_time())
         self._play.on_click(lambda _: self._toggle_play())
         self._player = threading.Thread(target=self._run_player, name="viz-player", daemon=True)
@@ -174,7 +199,7 @@ class Scene3D:
             self._time.max = max(math.ceil(duration * 10) / 10, 0.1)  # whole tenths of a second
             self._time.step = max(duration / 500, 0.01)
             self._slide(0.0)
-            self._time.disabled = self._play.disabled = plan is None
+            self._time.disabled = self._play.disabled = self._speed.disabled = plan is None
             self._play.label = "Play"
             self._frame_camera(scenario)
         self._draw_time()
@@ -271,6 +296,9 @@ class Scene3D:
             self._add(f"/uav/{u.id}/body", self.server.scene.add_icosphere(
                 f"/uav/{u.id}/body", radius=max(body[u.id], size), color=color,
                 position=tuple(xyz[0])))  # fmt: skip
+            self._add(f"/uav/{u.id}/body/label", self.server.scene.add_label(
+                f"/uav/{u.id}/body/label", u.id, position=(0.0, 0.0, size * 2.5),
+                anchor="bottom-center"))  # fmt: skip
         if plan.scenario.formation.edges:
             self._add("/formation/edges", self.server.scene.add_line_segments(
                 "/formation/edges", self._edge_segments(plan, 0.0), colors=(20, 20, 20),
@@ -319,6 +347,7 @@ class Scene3D:
                 return
             t = float(self._time.value)
             pos = positions_at(plan, t) - (0.0, 0.0, self._z0)
+            self._clock.content = clock_text(plan, t)
             with self.server.atomic():
                 for n, u in enumerate(plan.uavs):
                     self._nodes[f"/uav/{u.id}/body"].position = tuple(pos[n])
@@ -343,7 +372,7 @@ class Scene3D:
             dt, last = now - last, now
             if not self._playing.is_set():
                 continue
-            speedup = max(self._time.max / 20.0, 1.0)
+            speedup = SPEEDS.get(self._speed.value, 0.0) or max(self._time.max / 20.0, 1.0)
             value = min(self._time.value + dt * speedup, self._time.max)
             self._slide(value)
             self._draw_time()

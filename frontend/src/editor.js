@@ -6,10 +6,10 @@
  */
 import { describe, get, upload } from './api.js';
 import { clear, field, h, bound, progressBar } from './dom.js';
-import { applyPreset, defaultWeights, PRESETS } from './formation.js';
+import { applyPreset, defaultWeights, MAX_UAVS, PRESETS, presetCount } from './formation.js';
 import { colorOf } from './palette.js';
 import { editScenario, emit, on, state } from './state.js';
-import { owner } from './validation.js';
+import { owner, placeName } from './validation.js';
 
 const root = document.getElementById('editor');
 /** The run budget: "quick" and "paper" are the server's presets, "custom" the fields below. */
@@ -61,6 +61,8 @@ function terrainSection(s) {
     if (t.path && !names.has(t.path)) names.set(t.path, t.path);
     body.push(
       field('DEM file', ['terrain', 'path'], { options: [...names.entries()] }),
+      h('button', { type: 'button', id: 'fit-window', title: 'Make the map window the whole DEM (the origin moves to its corner)',
+        onclick: fitWindowToDem }, 'Fit window to DEM'),
       h('div.row', {},
         field('Origin E', ['terrain', 'origin', 0], { unit: t.units === 'pixels' ? 'px' : 'm' }),
         field('Origin N', ['terrain', 'origin', 1], { unit: t.units === 'pixels' ? 'px' : 'm' })),
@@ -73,7 +75,8 @@ function terrainSection(s) {
   body.push(h('label.field', {}, h('span.name', {}, 'Upload DEM'), file));
   if (uploadState) {
     body.push(uploadState.error ? h('p.err', { role: 'alert' }, uploadState.error)
-      : progressBar(uploadState.fraction, uploadState.text, 'DEM upload'));
+      : progressBar(uploadState.fraction, uploadState.text, 'DEM upload'),
+    uploadState.detail ? h('p.hint', { id: 'dem-upload-detail', role: 'status' }, uploadState.detail) : null);
   }
   return section('Terrain', ...body);
 }
@@ -87,17 +90,33 @@ async function uploadDem(file) {
       const bar = root.querySelector('[aria-label="DEM upload"]');
       if (bar) bar.replaceWith(progressBar(f, uploadState.text, 'DEM upload'));
     });
-    uploadState = { fraction: 1, text: `${file.name}: stored (${info.size[0]}×${info.size[1]} cells, ${info.min_m.toFixed(0)}–${info.max_m.toFixed(0)} m)` };
+    uploadState = { fraction: 1, text: `${file.name}: stored`,
+      detail: `${file.name}: ${info.size[0]} × ${info.size[1]} cells of ${info.resolution_m[0]} m, ground ${info.min_m.toFixed(0)}–${info.max_m.toFixed(0)} m. `
+        + 'The map window stays as it was, centred on the DEM; “Fit window to DEM” uses all of it.' };
     dems = await get('/api/dems');
     const [left, bottom, right, top] = info.bounds;
+    // The window (and everything placed in it) keeps its size and place in the local frame; the
+    // origin puts it over the middle of the DEM.
     editScenario((s) => {
-      s.terrain = { kind: 'geotiff', path: info.file_name, origin: [left, bottom], units: 'crs' };
-      s.window = { x_min_m: 0, y_min_m: 0, x_max_m: Math.min(right - left, 100000), y_max_m: Math.min(top - bottom, 100000) };
+      const w = s.window;
+      const origin = [(left + right) / 2 - (w.x_min_m + w.x_max_m) / 2, (bottom + top) / 2 - (w.y_min_m + w.y_max_m) / 2];
+      s.terrain = { kind: 'geotiff', path: info.file_name, origin: origin.map((v) => Math.round(v * 100) / 100), units: 'crs' };
     }, { structure: true });
   } catch (e) {
     uploadState = { error: `DEM refused: ${describe(e)}` };
     render();
   }
+}
+
+/** The operator's explicit choice: the map window becomes the DEM's whole extent. */
+function fitWindowToDem() {
+  const dem = dems.find((d) => d.file_name === state.scenario.terrain.path);
+  if (!dem) return;
+  const [left, bottom, right, top] = dem.bounds;
+  editScenario((s) => {
+    s.terrain = { ...s.terrain, origin: [left, bottom], units: 'crs' };
+    s.window = { x_min_m: 0, y_min_m: 0, x_max_m: Math.min(right - left, 100000), y_max_m: Math.min(top - bottom, 100000) };
+  }, { structure: true });
 }
 
 function obstacleSection(s) {
@@ -182,9 +201,26 @@ function formationSection(s) {
   const spacing = h('input', { type: 'number', value: 10, min: 0, step: 'any', 'aria-label': 'Formation spacing (m)', id: 'formation-spacing' });
   const orient = h('select', { 'aria-label': 'Formation orientation' },
     h('option', { value: 'north' }, 'north-up (as the paper)'), h('option', { value: 'track' }, 'along the leader’s track'));
-  const apply = () => editScenario((sc) => {
-    Object.assign(sc, applyPreset(sc, presetSel.value, { spacing: Number(spacing.value), orientation: orient.value }));
-  }, { structure: true });
+  const count = h('input', { type: 'number', value: s.uavs.length, min: 2, max: MAX_UAVS, step: 1, 'aria-label': 'Formation UAVs', id: 'formation-count', style: 'width:4em' });
+  const syncCount = () => {
+    const fixed = PRESETS[presetSel.value].count;
+    count.disabled = Boolean(fixed) || presetSel.value === 'starts';
+    if (count.disabled) count.value = presetCount(presetSel.value, state.scenario.uavs.length);
+  };
+  presetSel.addEventListener('change', syncCount);
+  syncCount();
+  const apply = () => {
+    // A preset that adds or removes UAVs says which, and asks first.
+    const before = state.scenario.uavs.map((u) => u.id);
+    const next = applyPreset(state.scenario, presetSel.value, { spacing: Number(spacing.value), orientation: orient.value, count: Number(count.value) });
+    const after = next.uavs.map((u) => u.id);
+    const added = after.slice(before.length);
+    const removed = before.filter((id) => !after.includes(id));
+    const change = [added.length ? `add ${added.length} UAV${added.length > 1 ? 's' : ''} (${added.join(', ')})` : '',
+      removed.length ? `remove ${removed.length} UAV${removed.length > 1 ? 's' : ''} (${removed.join(', ')})` : ''].filter(Boolean).join(' and ');
+    if (change && !window.confirm(`${PRESETS[presetSel.value].label}: this will ${change}. Go ahead?`)) return;
+    editScenario((sc) => { Object.assign(sc, next); }, { structure: true });
+  };
   const ids = s.uavs.map((u) => u.id);
   const idOptions = (value) => ids.map((id) => h('option', { value: id, selected: id === value }, id));
   const setEnd = (j, end) => (e) => editScenario((sc) => { sc.formation.edges[j][end] = e.target.value; });
@@ -207,7 +243,7 @@ function formationSection(s) {
     defaultWeights(sc.uavs, sc.formation.edges).forEach((w, n) => { sc.uavs[n].edge_weights = w; });
   }, { structure: true });
   return section('Formation',
-    h('div.row', {}, presetSel, h('label.inline', {}, 'spacing ', spacing, ' m'), orient,
+    h('div.row', {}, presetSel, h('label.inline', {}, 'UAVs ', count), h('label.inline', {}, 'spacing ', spacing, ' m'), orient,
       h('button', { type: 'button', onclick: apply, id: 'apply-formation' }, 'Apply')),
     h('p.hint', {}, 'Edges of the formation graph and each UAV’s weight vector μ⁽ⁿ⁾ (one column per UAV).'),
     h('div.scroll', {}, h('table.grid.compact', {}, h('thead', {}, h('tr', {}, h('th', {}, 'From'), h('th', {}, 'To'),
@@ -239,11 +275,36 @@ function budgetSection() {
       h('option', { value: 'paper', selected: budget.preset === 'paper' }, 'Paper: outer 150×100, inner 150×100'),
       h('option', { value: 'custom', selected: budget.preset === 'custom' }, 'Custom (below)'))),
     custom ? [loop('Leader (outer loop)', 'outer'), loop('Followers (inner loop)', 'inner')] : null,
-    h('div.row', {}, field('Seed', ['seed'], { step: 1, min: 0 }), field('Trials', ['trials'], { step: 1, min: 1 })),
-    h('div.row.actions', {},
-      h('button.primary', { type: 'button', id: 'run-gpso', onclick: () => emit('run', { algorithms: ['gpso'] }) }, 'Run GPSO'),
-      h('button', { type: 'button', id: 'run-compare', onclick: () => emit('run', { algorithms: ['gpso', 'rigid', 'independent'] }) },
-        'Compare GPSO · rigid · independent')));
+    h('div.row', {}, field('Seed', ['seed'], { step: 1, min: 0 }), field('Trials', ['trials'], { step: 1, min: 1 })));
+}
+
+/** The live jobs (queued or running), newest first. */
+const liveJobs = () => [...state.jobs.values()].filter((j) => ['queued', 'running'].includes(j.status))
+  .sort((a, b) => (a.created_at < b.created_at ? 1 : -1));
+
+/** The actions, always in view at the foot of the panel: Run and Compare (off while the scenario
+ * has problems, with the reason beside them) and Cancel for the newest live job. */
+function runBar() {
+  const bar = h('div.runbar', { id: 'run-bar', role: 'group', 'aria-label': 'Run' },
+    h('button.primary', { type: 'button', id: 'run-gpso', onclick: () => emit('run', { algorithms: ['gpso'] }) }, 'Run GPSO'),
+    h('button', { type: 'button', id: 'run-compare', onclick: () => emit('run', { algorithms: ['gpso', 'rigid', 'independent'] }) },
+      'Compare GPSO · rigid · independent'),
+    h('button', { type: 'button', id: 'run-cancel', onclick: () => { const j = liveJobs()[0]; if (j) emit('cancel', { jobId: j.id }); } }, 'Cancel'),
+    h('p.hint', { id: 'run-why', 'aria-live': 'polite' }));
+  return bar;
+}
+
+/** Run is off while the scenario has problems, and says why; Cancel only while a job runs. */
+function updateRunBar() {
+  const n = state.problems.length;
+  const why = root.querySelector('#run-why');
+  if (!why) return;
+  for (const id of ['#run-gpso', '#run-compare']) root.querySelector(id).disabled = n > 0;
+  why.textContent = n ? `Fix ${n === 1 ? 'the problem' : `the ${n} problems`} first: ${state.problems[0].message}${n > 1 ? ' …' : ''}` : '';
+  const live = liveJobs();
+  const cancel = root.querySelector('#run-cancel');
+  cancel.hidden = live.length === 0;
+  cancel.textContent = live.length ? `Cancel ${live[0].algorithm} ${live[0].id.slice(0, 8)}` : 'Cancel';
 }
 
 /** Re-render the whole panel (after structural changes, loads and drags elsewhere). */
@@ -254,9 +315,10 @@ export function render() {
   clear(root).append(
     h('ul.problems', { id: 'editor-problems', 'aria-live': 'polite' }),
     generalSection(s), terrainSection(s), obstacleSection(s), uavSection(s), formationSection(s),
-    budgetSection());
+    budgetSection(), runBar());
   if (focused) root.querySelector(`[aria-label="${CSS.escape(focused)}"]`)?.focus();
   showProblems();
+  updateRunBar();
 }
 
 /** Mark each problem at its input (or the nearest row/section holding it); the rest in a list. */
@@ -272,9 +334,11 @@ function showProblems() {
     const slot = owner(p.loc, [...slots.keys()]);
     if (slot !== null) {
       const el = slots.get(slot);
-      el.textContent = el.textContent ? `${el.textContent}; ${p.message}` : `${p.loc}: ${p.message}`;
+      const said = `${placeName(p.loc, state.scenario)}: ${p.message}`;
+      el.textContent = el.textContent ? `${el.textContent}; ${p.message}` : said;
+      el.title = p.loc;  // the field path, as REST clients see it
     } else if (summary) {
-      summary.append(h('li', {}, `${p.loc || 'scenario'}: ${p.message}`));
+      summary.append(h('li', { title: p.loc }, `${placeName(p.loc, state.scenario)}: ${p.message}`));
     }
   }
 }
@@ -285,3 +349,5 @@ export async function refreshDems() {
 
 on('scenario', (d) => { if (d.source !== 'form' || d.structure) render(); });
 on('problems', showProblems);
+on('problems', updateRunBar);
+on('jobs', updateRunBar);

@@ -25,6 +25,15 @@ export function duration(seconds) {
   return h > 0 ? `${h}:${String(m).padStart(2, '0')}:${ss}` : `${m}:${ss}`;
 }
 
+/** "1:05 elapsed · ~2:10 left" for a job ``fraction`` done that started at ``startedIso``
+ * (the remaining time from the pace so far, once there is some progress to go by). */
+export function timing(startedIso, fraction, now = Date.now()) {
+  if (!startedIso) return '';
+  const elapsed = Math.max(0, (now - Date.parse(startedIso)) / 1000);
+  const left = fraction > 0.02 && fraction < 1 ? elapsed * (1 - fraction) / fraction : null;
+  return `${duration(elapsed)} elapsed${left !== null ? ` · ~${duration(left)} left` : ''}`;
+}
+
 /** A cost as the API sends it (number, null, or "Infinity") as a number for plots (null = gap). */
 export function costValue(value) {
   if (value === null || value === undefined) return null;

@@ -9,14 +9,24 @@
 
 const SQRT3_2 = Math.sqrt(3) / 2;
 
-/** Presets: name → {label, uavs (fixed count, or null = keep the current count ≥ 2), offsets}. */
+/** Presets: name → {label, count (fixed, or null: any count from 2 to MAX_UAVS)}. */
 export const PRESETS = {
   triangle: { label: 'Triangle (3)', count: 3 },
   diamond: { label: 'Diamond (4)', count: 4 },
-  line: { label: 'Line abreast', count: null },
-  v: { label: 'V', count: null },
+  line: { label: 'Line abreast (2–32)', count: null },
+  v: { label: 'V (2–32)', count: null },
   starts: { label: 'From the current starts', count: null },
 };
+/** The most UAVs a scenario may have (gpso.scenario.LIMITS["uavs"]). */
+export const MAX_UAVS = 32;
+
+/** How many UAVs ``preset`` makes when the operator asks for ``wanted`` (the current count by
+ * default); "starts" keeps the UAVs there are. */
+export function presetCount(preset, current, wanted = current) {
+  if (PRESETS[preset].count) return PRESETS[preset].count;
+  if (preset === 'starts') return current;
+  return Math.min(Math.max(2, Math.round(wanted)), MAX_UAVS);
+}
 
 /**
  * Offsets (right, forward) of n UAVs for a preset with spacing s; index 0 is the leader.
@@ -88,14 +98,15 @@ const round = (v) => Math.round(v * 1000) / 1000;
  * "starts" keeps every start and puts each target at the leader's target plus its start offset.
  * @param {object} scenario - a Scenario (JSON), not modified
  * @param {string} preset - a key of PRESETS
- * @param {{spacing?: number, orientation?: 'north'|'track'}} [options]
+ * @param {{spacing?: number, orientation?: 'north'|'track', count?: number}} [options] count:
+ *   the UAVs wanted, for the presets of any count
  * @returns {object} the new scenario
  */
-export function applyPreset(scenario, preset, { spacing = 10, orientation = 'north' } = {}) {
+export function applyPreset(scenario, preset, { spacing = 10, orientation = 'north', count: wanted } = {}) {
   const current = scenario.uavs;
   const root = current.find((u) => !u.leader) ?? current[0];
   const others = current.filter((u) => u !== root);
-  const count = PRESETS[preset].count ?? Math.max(2, current.length);
+  const count = presetCount(preset, current.length, wanted ?? current.length);
   const template = (j) => others[j - 1] ?? {
     id: `f${j}`, role: 'follower', start: root.start, target: root.target,
     body_radius_m: root.body_radius_m ?? 0.5, weights: null, edge_weights: [],

@@ -11,7 +11,7 @@ import 'leaflet/dist/leaflet.css';
 import { describe, post } from './api.js';
 import { colorOf } from './palette.js';
 import { editScenario, on, state } from './state.js';
-import { problemsAt } from './validation.js';
+import { placeName, problemsAt } from './validation.js';
 import { clear, h } from './dom.js';
 
 const map = L.map('map', { crs: L.CRS.Simple, minZoom: -6, maxZoom: 6, zoomSnap: 0.25,
@@ -79,11 +79,11 @@ function drawGrid(w) {
   const style = { color: '#999', weight: 0.5, interactive: false };
   for (let x = Math.ceil(w.x_min_m / step) * step; x <= w.x_max_m; x += step) {
     L.polyline([ll(x, w.y_min_m), ll(x, w.y_max_m)], style).addTo(backdrop);
-    L.marker(ll(x, w.y_min_m), { interactive: false, icon: L.divIcon({ className: 'grid-label', html: `${round(x)} m`, iconSize: [0, 0] }) }).addTo(backdrop);
+    L.marker(ll(x, w.y_min_m), { interactive: false, keyboard: false, icon: L.divIcon({ className: 'grid-label', html: `${round(x)} m`, iconSize: [0, 0] }) }).addTo(backdrop);
   }
   for (let y = Math.ceil(w.y_min_m / step) * step; y <= w.y_max_m; y += step) {
     L.polyline([ll(w.x_min_m, y), ll(w.x_max_m, y)], style).addTo(backdrop);
-    L.marker(ll(w.x_min_m, y), { interactive: false, icon: L.divIcon({ className: 'grid-label', html: `${round(y)} m`, iconSize: [0, 0] }) }).addTo(backdrop);
+    L.marker(ll(w.x_min_m, y), { interactive: false, keyboard: false, icon: L.divIcon({ className: 'grid-label', html: `${round(y)} m`, iconSize: [0, 0] }) }).addTo(backdrop);
   }
 }
 
@@ -183,7 +183,7 @@ function drawPlan() {
 
 function listProblems() {
   const list = clear(document.getElementById('map-problems'));
-  for (const p of state.problems) list.append(h('li', {}, `${p.loc}: ${p.message}`));
+  for (const p of state.problems) list.append(h('li', { title: p.loc }, `${placeName(p.loc, state.scenario)}: ${p.message}`));
 }
 
 /**

@@ -6,7 +6,7 @@
 import { describe, followJob, get, post } from './api.js';
 import { budget } from './editor.js';
 import { clear, h, progressBar } from './dom.js';
-import { fmt, costValue } from './format.js';
+import { costValue, fmt, timing } from './format.js';
 import { colorOf } from './palette.js';
 import { chart } from './plots.js';
 import { discardOk, emit, on, setScenario, state } from './state.js';
@@ -129,9 +129,11 @@ async function loadComparison(id) {
 }
 
 function renderJobs() {
+  emit('jobs');
   const jobs = [...state.jobs.values()].sort((a, b) => (a.created_at < b.created_at ? 1 : -1)).slice(0, 30);
   clear(tbody).append(...jobs.map((j) => {
-    const text = j.status === 'running' ? `${j.iteration + 1} / ${j.iterations + 1} iterations`
+    const text = j.status === 'running'
+      ? [`${j.iteration + 1} / ${j.iterations + 1} iterations`, timing(j.started_at, j.progress ?? 0)].filter(Boolean).join(' · ')
       : j.status === 'done' ? 'done' : j.status;
     const live = ['queued', 'running'].includes(j.status);
     return h('tr', { dataset: { job: j.id, status: j.status } },
@@ -192,4 +194,5 @@ export async function refreshJobs() {
 }
 
 on('run', run);
+on('cancel', ({ jobId }) => cancel(jobId));
 on('tab', ({ tab }) => { if (tab === 'runs') plotConvergence(); });

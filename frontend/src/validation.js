@@ -34,3 +34,38 @@ export function byLoc(problems) {
   }
   return out;
 }
+
+/** Names of the scenario's parts as the operator calls them. */
+const PARTS = {
+  window: 'map window', altitude: 'altitude band', terrain: 'terrain', 'terrain.path': 'DEM file',
+  'terrain.origin': 'DEM origin', formation: 'formation', safety_clearance_m: 'safety clearance dₛ',
+  waypoints: 'waypoints K', pso: 'budget', seed: 'seed', trials: 'trials', name: 'name',
+};
+const ENDS = { start: 'start', target: 'target', edge_weights: 'edge weights μ', body_radius_m: 'body radius', weights: 'weights' };
+
+/**
+ * A problem's place as the operator names it: "leader's start", "obstacle c2", "edge leader–f1"
+ * (the field path stays in `loc` for REST clients and the inputs).
+ */
+export function placeName(loc, scenario) {
+  if (!loc) return 'scenario';
+  const uav = /^uavs\[(\d+)\](?:\.(\w+))?/.exec(loc);
+  if (uav) {
+    const id = scenario?.uavs?.[Number(uav[1])]?.id ?? `UAV ${Number(uav[1]) + 1}`;
+    return uav[2] ? `${id}'s ${ENDS[uav[2]] ?? uav[2].replace(/_/g, ' ')}` : `UAV ${id}`;
+  }
+  const obstacle = /^obstacles\[(\d+)\](?:\.(\w+))?/.exec(loc);
+  if (obstacle) {
+    const name = scenario?.obstacles?.[Number(obstacle[1])]?.name ?? `${Number(obstacle[1]) + 1}`;
+    return `obstacle ${name}${obstacle[2] ? ` ${obstacle[2].replace('_m', '').replace(/_/g, ' ')}` : ''}`;
+  }
+  const edge = /^formation\.edges\[(\d+)\]/.exec(loc);
+  if (edge) {
+    const e = scenario?.formation?.edges?.[Number(edge[1])];
+    return e ? `edge ${e[0]}–${e[1]}` : `edge ${Number(edge[1]) + 1}`;
+  }
+  for (const [path, name] of Object.entries(PARTS).sort((a, b) => b[0].length - a[0].length)) {
+    if (loc === path || loc.startsWith(`${path}.`) || loc.startsWith(`${path}[`)) return name;
+  }
+  return loc;
+}

@@ -1,5 +1,5 @@
 import { describe, expect, it } from 'vitest';
-import { applyPreset, defaultWeights, presetEdges, shapeOffsets } from '../src/formation.js';
+import { applyPreset, defaultWeights, MAX_UAVS, presetCount, presetEdges, shapeOffsets } from '../src/formation.js';
 
 const base = {
   name: 't',
@@ -41,6 +41,20 @@ describe('formation presets', () => {
     const s = applyPreset({ ...base, uavs }, 'starts');
     expect(s.uavs[1].start).toEqual([5, 5, 10]);
     expect(s.uavs[1].target).toEqual([75, 75, 10]);
+  });
+
+  it('a V or a line of any count from 2 to 32, asked for', () => {
+    const nine = applyPreset(base, 'v', { spacing: 10, count: 9 });
+    expect(nine.uavs).toHaveLength(9);
+    expect(nine.formation.edges).toHaveLength(8 + (8 * 7) / 2);
+    expect(new Set(nine.uavs.map((u) => u.start.join())).size).toBe(9);
+    expect(presetCount('line', 3, 40)).toBe(MAX_UAVS);
+    expect(presetCount('line', 3, 1)).toBe(2);
+    expect(presetCount('diamond', 3, 9)).toBe(4);
+    expect(presetCount('starts', 5, 9)).toBe(5);
+    // Fewer than there are: the last followers go.
+    const two = applyPreset(nine, 'line', { spacing: 5, count: 2 });
+    expect(two.uavs.map((u) => u.id)).toEqual(['leader', 'f1']);
   });
 
   it('V and line shapes place n UAVs without overlap', () => {

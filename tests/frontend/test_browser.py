@@ -114,15 +114,25 @@ def test_edit_validate_run_and_compare(page: Page) -> None:
     home = _marker(page, "obstacle c1")
     _drag(page, home, _marker(page, "f2 start"))
     # The inline error at the UAV's row, on the marker, and in the header's count.
-    expect(page.locator('#editor .err[data-for="uavs[2]"]')).to_contain_text("inside obstacle 'c1'")
+    # Named as the operator names it (the field path stays in the title, for REST clients).
+    inline = page.locator('#editor .err[data-for="uavs[2]"]')
+    expect(inline).to_contain_text("f2's start: inside obstacle 'c1'")
+    expect(inline).to_have_attribute("title", "uavs[2].start")
     expect(page.locator(".problem-tip")).to_contain_text("f2 start: inside obstacle 'c1'")
     expect(page.locator("#validity")).to_have_text("1 problem")
     start_x = page.locator('[data-loc="uavs[2].start"]').first
     expect(start_x).to_have_attribute("aria-invalid", "true")
+    # Run stays in view at 1366×768 (the sidebar's foot) and is off, saying why.
+    expect(page.locator("#run-gpso")).to_be_disabled()
+    expect(page.locator("#run-why")).to_contain_text("Fix the problem first: inside obstacle 'c1'")
+    bar = page.locator("#run-bar").bounding_box()
+    assert bar is not None and bar["y"] + bar["height"] <= 768
     _shot(page, "editor-invalid")
 
     _drag(page, _marker(page, "obstacle c1"), home)
     expect(page.locator("#validity")).to_have_text("valid")
+    expect(page.locator("#run-gpso")).to_be_enabled()
+    expect(page.locator("#run-why")).to_have_text("")
     x_text = page.get_by_label("c1 x (m)").input_value()
     y_text = page.get_by_label("c1 y (m)").input_value()
     x, y = float(x_text), float(y_text)
@@ -319,6 +329,28 @@ def test_undo_redo_reload_and_the_unsaved_changes_prompt(page: Page) -> None:
     expect(page.locator("#undo")).to_be_disabled()
 
 
+def test_the_keyboard_reaches_the_views_and_run_first(page: Page) -> None:
+    """Skip links are the first Tab stops; the views come before the sidebar in the focus
+    order (the sidebar stays on the left); the map's axis labels are not Tab stops."""
+    page.keyboard.press("Tab")
+    expect(page.get_by_role("link", name="Skip to the map and views")).to_be_focused()
+    page.keyboard.press("Tab")
+    skip_run = page.get_by_role("link", name="Skip to Run")
+    expect(skip_run).to_be_focused()
+    skip_run.press("Enter")
+    expect(page.locator("#run-gpso")).to_be_focused()
+    views_first = page.evaluate("""() => Boolean(document.querySelector('main')
+        .compareDocumentPosition(document.getElementById('editor'))
+        & Node.DOCUMENT_POSITION_FOLLOWING)""")
+    assert views_first
+    main_box = page.locator("main").bounding_box()
+    editor_box = page.locator("#editor").bounding_box()
+    assert main_box is not None and editor_box is not None and editor_box["x"] < main_box["x"]
+    _load(page, "triangle")  # a flat map: the metre grid and its axis labels
+    expect(page.locator(".grid-label").first).to_be_attached()
+    assert page.locator(".grid-label[tabindex]").count() == 0
+
+
 def test_cancel_a_paper_scale_run(page: Page) -> None:
     _load(page, "triangle")
     page.select_option("#budget-preset", "paper")
@@ -381,8 +413,19 @@ def test_store_export_import_and_dem_upload_with_the_token(
     expect(page.locator(".leaflet-marker-icon[title^='obstacle']")).to_have_count(2)
     # A preset rebuilds the formation: four UAVs in a diamond, its six edges, the paper's weights.
     page.select_option("#formation-preset", "diamond")
+    expect(page.locator("#formation-count")).to_have_value("4")
+    expect(page.locator("#formation-count")).to_be_disabled()
     page.fill("#formation-spacing", "10")
+    asked: list[str] = []
+
+    def accept(d: Any) -> None:
+        asked.append(d.message)
+        d.accept()
+
+    page.once("dialog", accept)  # the preset adds a UAV: it asks first
     page.click("#apply-formation")
+    expect(page.locator("#editor tr[data-loc^='uavs[']")).to_have_count(4)
+    assert asked and "add 1 UAV (f3)" in asked[0]
     expect(page.locator("#editor tr[data-loc^='uavs[']")).to_have_count(4)
     expect(page.locator("#editor tr[data-loc^='formation.edges[']")).to_have_count(6)
     expect(page.get_by_label("μ of f3 on edge leader–f3")).to_have_value("1")
@@ -403,6 +446,11 @@ def test_store_export_import_and_dem_upload_with_the_token(
     expect(page.get_by_label("Terrain kind")).to_have_value("geotiff")
     expect(page.locator("img.leaflet-image-layer")).to_have_count(1)
     expect(page.get_by_label("DEM file")).to_have_value(re.compile(r"^[0-9a-f]{64}\.tif$"))
+    # The window stays as the operator made it (centred on the DEM), until asked to fit it.
+    expect(page.get_by_label("x max", exact=True)).to_have_value("100")
+    expect(page.locator("#dem-upload-detail")).to_contain_text("The map window stays as it was")
+    expect(page.locator("#validity")).to_have_text("valid")
+    page.click("#fit-window")
     expect(page.get_by_label("x max", exact=True)).to_have_value("800")  # the DEM's 800 m extent
     _shot(page, "editor-dem-uploaded")
     # The 3-D view comes through the API's relay on the same session: page and websocket.
