@@ -16,7 +16,7 @@ from gpso.planner import plan
 from gpso.scenario import Plan
 from gpso.viz import SPEEDS, Scene3D, clock_text, positions_at, true_waypoints
 from tests.conftest import small_budget
-from tests.viser_client import drag_gizmo
+from tests.viser_client import click_node, drag_gizmo
 
 
 @pytest.fixture(scope="module")
@@ -127,9 +127,20 @@ def test_playback_runs_at_the_speed_chosen(scene: Scene3D, triangle_plan: Plan) 
     assert scene.state().time_s > 5.0  # 100 flight seconds per second, for half a second
 
 
-def test_dragging_an_obstacle_gizmo_moves_it(scene: Scene3D, triangle_plan: Plan) -> None:
+def test_only_the_selected_obstacle_has_arrows_and_moves(
+    scene: Scene3D, triangle_plan: Plan
+) -> None:
     scene.show(triangle_plan.scenario, triangle_plan, "job1")
+    assert scene.state().selected is None
+    assert all(scene._nodes[f"/obstacles/{o.name}"].active_axes == (False, False, False)
+               for o in triangle_plan.scenario.obstacles)  # fmt: skip
     before = scene.state().revision
+    drag_gizmo(scene.internal_url, "/obstacles/c2", (33.5, 47.25, 45.0))  # no arrows: ignored
+    assert scene.state().revision == before
+    click_node(scene.internal_url, "/obstacles/c2/cylinder")  # the operator clicks c2
+    assert scene.state().selected == "c2"
+    assert scene._nodes["/obstacles/c2"].active_axes == (True, True, False)
+    assert scene._nodes["/obstacles/c1"].active_axes == (False, False, False)
     drag_gizmo(scene.internal_url, "/obstacles/c2", (33.5, 47.25, 45.0))
     deadline = time.monotonic() + 5
     while scene.state().revision == before and time.monotonic() < deadline:
@@ -137,6 +148,8 @@ def test_dragging_an_obstacle_gizmo_moves_it(scene: Scene3D, triangle_plan: Plan
     moved = {o.name: (o.x, o.y) for o in scene.state().obstacles}
     assert moved["c2"] == (33.5, 47.25)
     assert moved["c1"] == (60.0, 20.0)
+    scene.select(None)
+    assert scene._nodes["/obstacles/c2"].active_axes == (False, False, False)
 
 
 def test_the_3d_view_and_the_web_client_colour_uavs_alike() -> None:

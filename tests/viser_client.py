@@ -26,3 +26,22 @@ def drag_gizmo(url: str, name: str, xyz: tuple[float, float, float],
         ):  # fmt: skip
             ws.send(msgspec.msgpack.encode(message))
         time.sleep(0.5)  # the server handles messages of a connection while it is open
+
+
+def click_node(url: str, name: str, headers: dict[str, str] | None = None) -> None:
+    """Click the scene node ``name`` (e.g. an obstacle's cylinder), as the viewer does: viser
+    counts a viewer as connected (and dispatches its clicks) once it has reported its camera."""
+    with connect(url, subprotocols=[PROTOCOL], additional_headers=headers) as ws:  # type: ignore[list-item]
+        ws.send(msgspec.msgpack.encode({
+            "type": "ViewerCameraMessage", "wxyz": [1.0, 0.0, 0.0, 0.0],
+            "position": [0.0, 0.0, 100.0], "fov": 1.0, "near": 0.01, "far": 1000.0,
+            "image_height": 600, "image_width": 800, "look_at": [0.0, 0.0, 0.0],
+            "up_direction": [0.0, 0.0, 1.0],
+        }))  # fmt: skip
+        time.sleep(0.2)
+        ws.send(msgspec.msgpack.encode({
+            "type": "SceneNodeClickMessage", "name": name, "instance_index": None,
+            "ray_origin": [0.0, 0.0, 100.0], "ray_direction": [0.0, 0.0, -1.0],
+            "screen_pos": [0.5, 0.5], "modifier": None, "owner": "",
+        }))  # fmt: skip
+        time.sleep(0.5)

@@ -12,13 +12,14 @@ launch point), which on flat ground is the AGL height itself.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
 import rasterio
 from pyproj import Transformer
 
-from gpso.scenario import GeoTiffTerrain, Plan, Scenario
+from gpso.scenario import FlatTerrain, GeoOrigin, GeoTiffTerrain, Plan
 from gpso.terrain import DemFolders, resolve_dem
 from gpso.types import AltitudeFrame
 
@@ -61,7 +62,16 @@ def _enu_pipeline(lat0: float, lon0: float, h0: float, inverse: bool) -> Transfo
     return Transformer.from_pipeline(f"+proj=pipeline {steps}")
 
 
-def local_frame(scenario: Scenario, base_dir: DemFolders = None) -> LocalFrame:
+class Placed(Protocol):
+    """What places a local frame on Earth: a Scenario, or the editor's cursor request."""
+
+    @property
+    def terrain(self) -> FlatTerrain | GeoTiffTerrain: ...
+    @property
+    def geo_origin(self) -> GeoOrigin: ...
+
+
+def local_frame(scenario: Placed, base_dir: DemFolders = None) -> LocalFrame:
     """The scenario's local frame: the DEM's CRS when it has a DEM in CRS units, else a local
     tangent plane at ``scenario.geo_origin``."""
     terrain = scenario.terrain

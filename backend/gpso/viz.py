@@ -9,7 +9,8 @@ keeps web pages from finding it.
 ``Scene3D`` owns the server and every node name:
 
 - ``/terrain`` — the DEM heights over the map window as a mesh (a plane for flat maps);
-- ``/obstacles/{name}`` — transform controls (drag in the horizontal plane) holding
+- ``/obstacles/{name}`` — transform controls (drag in the horizontal plane; the arrows show on
+  the selected obstacle only: click it, or pick it in the GUI) holding
   ``/obstacles/{name}/cylinder`` (the threat) and ``/obstacles/{name}/safety`` (its radius plus
   d_s, translucent);
 - ``/uav/{id}/start``, ``/uav/{id}/target`` — the end points;
@@ -63,6 +64,10 @@ PALETTE = [
     (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207),
 ]  # fmt: skip
 _FRAME_S = 1 / 30
+#: Move arrows: horizontal on the selected obstacle, none on the others.
+_MOVE_AXES, _HIDDEN_AXES = (True, True, False), (False, False, False)
+#: The move-obstacle choice meaning "none".
+NO_OBSTACLE = "(none)"
 #: Playback speeds (flight seconds per real second); "auto" plays any plan in about 20 s.
 SPEEDS = {"auto": 0.0, "1×": 1.0, "2×": 2.0, "5×": 5.0, "10×": 10.0, "20×": 20.0, "50×": 50.0,
           "100×": 100.0}  # fmt: skip
@@ -80,6 +85,10 @@ class VizState(BaseModel):
     time_s: float
     duration_s: float
     clients: int = Field(description="Browsers connected to the scene.")
+    selected: str | None = Field(
+        None,
+        description="The obstacle whose move gizmo is shown (click it, or pick it in the GUI).",
+    )
 
 
 def positions_at(plan: Plan, t: float) -> Array:
@@ -147,6 +156,7 @@ class Scene3D:
         self._job_id: str | None = None
         self._obstacles: list[Obstacle] = []
         self._revision = 0
+        self._selected: str | None = None
         self._z0 = 0.0
         self._playing = threading.Event()
         self._stop = threading.Event()
@@ -156,6 +166,11 @@ class Scene3D:
             "playback", list(SPEEDS), initial_value="auto", disabled=True,
             hint="Flight time per real second; auto: the whole flight in about 20 s")  # fmt: skip
         self._clock = self.server.gui.add_markdown("No plan on show.")
+        self._pick = self.server.gui.add_dropdown(
+            "move obstacle", [NO_OBSTACLE], initial_value=NO_OBSTACLE,
+            hint="Shows the move arrows on one obstacle (or click it in the scene)")  # fmt: skip
+        self._pick.on_update(lambda _: self.select(None if self._pick.value == NO_OBSTACLE
+                                                   else str(self._pick.value)))  # fmt: skip
         self._time.on_update(lambda _: self._draw_time())
         self._play.on_click(lambda _: self._toggle_play())
         self._player = threading.Thread(target=self._run_player, name="viz-player", daemon=True)
@@ -187,6 +202,9 @@ class Scene3D:
             self._nodes.clear()
             self._scenario, self._plan, self._job_id = scenario, plan, job_id
             self._obstacles = list(scenario.obstacles)
+            self._selected = None
+            self._pick.options = [NO_OBSTACLE, *(o.name for o in scenario.obstacles)]
+            self._pick.value = NO_OBSTACLE  # type: ignore[misc]  # settable, typed read-only
             self._z0 = float(np.min(heights.z))
             self._add_terrain(heights)
             self._add_obstacles(scenario, float(np.ptp(heights.z)))
@@ -217,6 +235,7 @@ class Scene3D:
                 time_s=float(self._time.value),
                 duration_s=float(sum(plan.segment_times)) if plan else 0.0,
                 clients=len(self.server.get_clients()),
+                selected=self._selected,
             )
 
     def set_time(self, t: float) -> None:
@@ -243,11 +262,12 @@ class Scene3D:
         for k, ob in enumerate(scenario.obstacles):
             name = f"/obstacles/{ob.name}"
             control = self._add(name, self.server.scene.add_transform_controls(
-                name, scale=max(ob.radius_m * 2.5, span / 25), active_axes=(True, True, False),
+                name, scale=max(ob.radius_m * 2.5, span / 25), active_axes=_HIDDEN_AXES,
                 disable_rotations=True, depth_test=False, position=(ob.x, ob.y, top)))  # fmt: skip
-            self._add(f"{name}/cylinder", self.server.scene.add_cylinder(
+            cylinder = self._add(f"{name}/cylinder", self.server.scene.add_cylinder(
                 f"{name}/cylinder", radius=ob.radius_m, height=top, color=(200, 60, 50),
                 position=(0.0, 0.0, -top / 2)))  # fmt: skip
+            cylinder.on_click(lambda _event, which=ob.name: self.select(which))
             self._add(f"{name}/safety", self.server.scene.add_cylinder(
                 f"{name}/safety", radius=ob.radius_m + scenario.safety_clearance_m, height=top,
                 color=(230, 160, 60), opacity=0.25, position=(0.0, 0.0, -top / 2)))  # fmt: skip
@@ -261,6 +281,8 @@ class Scene3D:
             x, y = (float(v) for v in control.position[:2])
             if not (math.isfinite(x) and math.isfinite(y)) or self._scenario is None:
                 return
+            if k >= len(self._obstacles) or self._obstacles[k].name != self._selected:
+                return  # no arrows shown on it: not a move the operator made
             w = self._scenario.window
             x = round(min(max(x, w.x_min_m), w.x_max_m), 3)
             y = round(min(max(y, w.y_min_m), w.y_max_m), 3)
@@ -270,6 +292,20 @@ class Scene3D:
                     self._revision += 1
 
         return moved
+
+    def select(self, name: str | None) -> None:
+        """Show the move arrows on obstacle ``name`` only (None: on none); a click on an
+        obstacle or the GUI's choice calls it."""
+        with self._lock:
+            names = {o.name for o in self._obstacles}
+            self._selected = name if name in names else None
+            for o in self._obstacles:
+                control = self._nodes.get(f"/obstacles/{o.name}")
+                if control is not None:
+                    control.active_axes = _MOVE_AXES if o.name == self._selected else _HIDDEN_AXES
+            chosen = self._selected or NO_OBSTACLE
+            if self._pick.value != chosen:
+                self._pick.value = chosen  # type: ignore[misc]  # settable, typed read-only
 
     def _add_endpoints(self, scenario: Scenario, grid: HeightGrid, size: float) -> None:
         for n, u in enumerate(scenario.uavs):

@@ -4,7 +4,7 @@
  * Every input is bound to the scenario (dom.bound); validation problems show next to the input
  * whose loc they name (or the row/section that holds it), as the operator edits.
  */
-import { describe, get, upload } from './api.js';
+import { describe, get, post, upload } from './api.js';
 import { clear, field, h, bound, progressBar } from './dom.js';
 import { applyPreset, defaultWeights, MAX_UAVS, PRESETS, presetCount } from './formation.js';
 import { colorOf } from './palette.js';
@@ -39,9 +39,24 @@ function generalSection(s) {
       ['field', 'field: margins along the whole flight (flies)'],
       ['paper', 'paper: waypoint checks, soft dₛ (reproduction only)']] }),
     field('Reference speed ν_ref', ['nu_ref_mps'], { unit: 'm/s', min: 0 }),
-    s.geo_origin ? h('div.row', {},
-      field('Origin lat', ['geo_origin', 'lat_deg'], { unit: '°' }),
-      field('Origin lon', ['geo_origin', 'lon_deg'], { unit: '°' })) : null);
+    originRow(s));
+}
+
+/** The geographic origin: editable for a flat map (it places the tangent plane); for a DEM in
+ * its CRS it follows from the DEM's projection, so it is shown read-only, as the exports and the
+ * drones will use it (POST /api/scenarios/where at the local origin). */
+function originRow(s) {
+  if (s.terrain.kind === 'geotiff' && s.terrain.units === 'crs') {
+    const el = h('p.hint', { id: 'derived-origin' }, 'Origin: from the DEM’s projection…');
+    post('/api/scenarios/where', { terrain: s.terrain, window: s.window, points: [[0, 0]] })
+      .then(([p]) => { el.textContent = `Origin (0, 0): ${p.lat_deg.toFixed(6)}°, ${p.lon_deg.toFixed(6)}°, from the DEM’s projection (read-only)`; })
+      .catch(() => { el.textContent = 'Origin: from the DEM’s projection (the DEM is not readable yet)'; });
+    return el;
+  }
+  if (!s.geo_origin || s.terrain.kind === 'geotiff') return null;  // DEM pixels: no geography
+  return h('div.row', {},
+    field('Origin lat', ['geo_origin', 'lat_deg'], { unit: '°', width: '10em' }),
+    field('Origin lon', ['geo_origin', 'lon_deg'], { unit: '°', width: '10em' }));
 }
 
 function terrainSection(s) {
@@ -64,8 +79,8 @@ function terrainSection(s) {
       h('button', { type: 'button', id: 'fit-window', title: 'Make the map window the whole DEM (the origin moves to its corner)',
         onclick: fitWindowToDem }, 'Fit window to DEM'),
       h('div.row', {},
-        field('Origin E', ['terrain', 'origin', 0], { unit: t.units === 'pixels' ? 'px' : 'm' }),
-        field('Origin N', ['terrain', 'origin', 1], { unit: t.units === 'pixels' ? 'px' : 'm' })),
+        field('Origin E', ['terrain', 'origin', 0], { unit: t.units === 'pixels' ? 'px' : 'm', width: '9em' }),
+        field('Origin N', ['terrain', 'origin', 1], { unit: t.units === 'pixels' ? 'px' : 'm', width: '9em' })),
       h('span.err', { dataset: { for: 'terrain.origin' } }),
       field('Units', ['terrain', 'units'], { options: [['crs', 'DEM CRS metres'], ['pixels', 'pixels (authors’ code)']] }),
     );

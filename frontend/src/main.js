@@ -42,6 +42,17 @@ tabs.forEach((t, i) => {
 });
 on('show-tab', ({ tab }) => showTab(tab));
 
+// ----------------------------------------------------------------- the sidebar's width
+// The operator widens or narrows the sidebar by its corner (CSS resize); the width is kept.
+const SIDEBAR_KEY = 'gpso-sidebar-width';
+const sidebar = $('editor');
+const keptWidth = Number(localStorage.getItem(SIDEBAR_KEY));
+if (keptWidth >= 300) sidebar.style.width = `${keptWidth}px`;
+new ResizeObserver(() => {
+  localStorage.setItem(SIDEBAR_KEY, String(Math.round(sidebar.getBoundingClientRect().width)));
+  resizeMap();
+}).observe(sidebar);
+
 // ----------------------------------------------------------------- token prompt
 setTokenPrompt(() => new Promise((resolve) => {
   const dialog = $('token-dialog');

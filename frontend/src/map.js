@@ -16,6 +16,13 @@ import { clear, h } from './dom.js';
 
 const map = L.map('map', { crs: L.CRS.Simple, minZoom: -6, maxZoom: 6, zoomSnap: 0.25,
   attributionControl: false, keyboard: true });
+// A scale bar at every zoom (the map's units are local metres, so Leaflet's metric scale reads
+// true distances in CRS.Simple) and a north arrow (the local frame is north-up: grid north of the
+// DEM's projection, or true north of the tangent plane for flat maps).
+L.control.scale({ imperial: false, maxWidth: 160, position: 'bottomleft' }).addTo(map);
+const north = L.control({ position: 'topleft' });
+north.onAdd = () => h('div.leaflet-control.north-arrow', { title: 'North (the map is north-up)', role: 'img', 'aria-label': 'north arrow' }, '▲', h('span', {}, 'N'));
+north.addTo(map);
 const backdrop = L.layerGroup().addTo(map);
 const editLayer = L.layerGroup().addTo(map);
 const planLayer = L.layerGroup().addTo(map);
@@ -164,10 +171,54 @@ function drawMargins(plan) {
 
 /** The plan on show: paths, numbered waypoints (every waypoint of short plans), and where each
  * safety margin is smallest. */
+/** Line styles of the plans compared with the one on show, and the ones the operator hid. */
+const DASHES = { gpso: null, rigid: '10 6', independent: '2 6', spso: '6 3 2 3' };
+const SWATCH = { gpso: 'solid', rigid: 'dashed', independent: 'dotted', spso: 'dashed' };
+const hiddenPlans = new Set();
+
+/** The plans of the comparison on show, by algorithm (the shown one first). */
+function plansOnMap() {
+  const plan = state.plan;
+  const others = Object.entries(state.comparison?.plans ?? {})
+    .filter(([alg, p]) => p && alg !== plan.algorithm && p.scenario.name === plan.scenario.name);
+  return [[plan.algorithm, plan, true], ...others.map(([alg, p]) => [alg, p, false])];
+}
+
+/** A legend with one toggle per plan: the one on show solid, the others dashed. */
+function legend(entries) {
+  const box = h('div.map-legend', { role: 'group', 'aria-label': 'Plans on the map' },
+    ...entries.map(([alg, , shown]) => h('label', {},
+      h('input', { type: 'checkbox', checked: !hiddenPlans.has(alg), 'aria-label': `show the ${alg} plan`,
+        onchange: (e) => { if (e.target.checked) hiddenPlans.delete(alg); else hiddenPlans.add(alg); drawPlan(); } }),
+      h('span.swatch', { 'aria-hidden': 'true', style: `border-top-style:${SWATCH[alg] ?? 'dashed'}` }),
+      ` ${alg}${shown ? ' (on show)' : ''}`)));
+  return box;
+}
+
+const legendControl = L.control({ position: 'topright' });
+legendControl.onAdd = () => h('div.leaflet-control');
+
 function drawPlan() {
   planLayer.clearLayers();
+  legendControl.remove();
   const plan = state.plan;
   if (!plan) return;
+  const entries = plansOnMap();
+  if (entries.length > 1) {
+    legendControl.addTo(map);
+    const el = legendControl.getContainer();
+    clear(el).append(legend(entries));
+    L.DomEvent.disableClickPropagation(el);
+  }
+  for (const [alg, other, shown] of entries) {
+    if (shown || hiddenPlans.has(alg)) continue;
+    other.uavs.forEach((u, n) => {
+      L.polyline(u.waypoints.map(([x, y]) => ll(x, y)), { color: colorOf(n), weight: 2, opacity: 0.8,
+        dashArray: DASHES[alg] ?? '4 4', className: `overlay-path overlay-${alg}` })
+        .bindTooltip(`${u.id} (${alg}): ${u.length_m.toFixed(1)} m`).addTo(planLayer);
+    });
+  }
+  if (hiddenPlans.has(plan.algorithm)) return;
   drawMargins(plan);
   plan.uavs.forEach((u, n) => {
     const pts = u.waypoints.map(([x, y]) => ll(x, y));
@@ -232,6 +283,54 @@ function render() {
 on('scenario', (d) => { if (d.loaded) framedWindow = null; render(); });
 on('problems', () => { if (!dragging) markProblems(); listProblems(); });
 on('plan', drawPlan);
+
+// ----------------------------------------------------------------- where the cursor is
+// Latitude/longitude and ground height come from the server (POST /api/scenarios/where: the
+// frame the exports and uploads use, the terrain the planner reads); one request at a time, the
+// latest cursor position next.
+const readout = document.getElementById('cursor-readout');
+let asking = false;
+let nextPoint = null;
+
+const hemi = (v, pos, neg) => `${Math.abs(v).toFixed(6)}° ${v >= 0 ? pos : neg}`;
+
+/** The plan's waypoint nearest (horizontally) to (x, y): its UAV, index and AGL. */
+function nearestWaypoint(x, y) {
+  let best = null;
+  for (const u of state.plan?.uavs ?? []) {
+    u.waypoints.forEach(([wx, wy, z], k) => {
+      const d = Math.hypot(wx - x, wy - y);
+      if (!best || d < best.d) best = { d, id: u.id, k, z };
+    });
+  }
+  return best;
+}
+
+async function ask(x, y) {
+  if (asking) { nextPoint = [x, y]; return; }
+  asking = true;
+  try {
+    const s = state.scenario;
+    const [p] = await post('/api/scenarios/where', { terrain: s.terrain, window: s.window,
+      geo_origin: s.geo_origin ?? undefined, points: [[x, y]] });
+    const where = p.lat_deg === null ? 'no geographic frame (DEM pixels)'
+      : `${hemi(p.lat_deg, 'N', 'S')}, ${hemi(p.lon_deg, 'E', 'W')}`;
+    const near = nearestWaypoint(x, y);
+    const path = near ? ` · nearest path point: ${near.id} waypoint ${near.k}, ${near.z.toFixed(1)} m AGL (${near.d.toFixed(0)} m away)` : '';
+    readout.textContent = `x ${p.x_m.toFixed(1)} m, y ${p.y_m.toFixed(1)} m · ${where} · ground ${p.ground_m.toFixed(1)} m AMSL${path}`;
+    readout.dataset.lat = p.lat_deg ?? '';
+    readout.dataset.lon = p.lon_deg ?? '';
+    readout.dataset.x = p.x_m;
+    readout.dataset.y = p.y_m;
+  } catch { /* mid-edit terrain the server refuses: the validation says why */ }
+  asking = false;
+  if (nextPoint) { const [nx, ny] = nextPoint; nextPoint = null; ask(nx, ny); }
+}
+
+map.on('mousemove', (e) => {
+  if (!state.scenario) return;
+  ask(Math.round(e.latlng.lng * 10) / 10, Math.round(e.latlng.lat * 10) / 10);
+});
 
 /** Leaflet measures its container: call when the map's tab becomes visible. */
 export function resize() { map.invalidateSize(); }

@@ -4,7 +4,7 @@
  * waypoint, speed per UAV and segment, and for multi-trial jobs the histogram of final costs.
  */
 import { clear, h } from './dom.js';
-import { duration, fmt } from './format.js';
+import { costValue, duration, fmt } from './format.js';
 import { colorOf } from './palette.js';
 import { chart } from './plots.js';
 import { banner, checksTable, verdict } from './safety.js';
@@ -27,6 +27,7 @@ function comparisonTable() {
     ['Optimiser feasible', (p) => (p.feasible ? 'yes' : 'NO')],
     ['Total length', (p) => fmt(p.metrics.total_length_m, 'm')],
     ...ids.map((id) => [`Length ${id}`, (p) => fmt(p.uavs.find((u) => u.id === id)?.length_m, 'm')]),
+    ...ids.map((id) => [`Cost ${id}`, (p) => costCell(p, id)]),
     ['Min obstacle clearance', (p) => fmt(p.metrics.min_obstacle_clearance_m, 'm', 2)],
     ['Min separation', (p) => fmt(p.metrics.min_separation_m, 'm', 2)],
     ['Min height above ground', (p) => fmt(p.metrics.min_agl_m, 'm', 1)],
@@ -37,9 +38,22 @@ function comparisonTable() {
     ['Planning time', (p) => fmt(p.metrics.wall_s, 's', 1)],
   ];
   el.append(h('table.grid', { id: 'comparison-table' },
-    h('thead', {}, h('tr', {}, h('th', {}, ''), ...plans.map(([a]) => h('th', { scope: 'col' }, a)))),
+    h('thead', {}, h('tr', {}, h('th', {}, ''), ...plans.map(([a]) => h('th', { scope: 'col' }, a,
+      c.jobs[a]?.id ? h('span.hint', {}, ` job ${c.jobs[a].id.slice(0, 8)}`) : null)))),
     h('tbody', {}, rows.map(([label, f]) => h('tr', {}, h('th', { scope: 'row' }, label),
       ...plans.map(([a, p]) => (p ? h('td', { dataset: { alg: a } }, f(p)) : h('td.pending', {}, c.jobs[a]?.status ?? 'pending'))))))));
+}
+
+const TERMS = ['formation', 'length', 'threat', 'altitude', 'smoothness'];
+
+/** A UAV's cost J = Σ ω_i J_i, its five terms and their weights on hover (eq. 1). */
+function costCell(p, id) {
+  const u = p.uavs.find((x) => x.id === id);
+  if (!u) return '—';
+  const su = p.scenario.uavs.find((x) => x.id === id);
+  const w = su?.weights ?? p.scenario.role_weights[su?.role ?? 'follower'];
+  const terms = TERMS.map((t, i) => `J${i + 1} ${t} ${fmt(u.cost_terms[i], '', 3)} × ω ${w[t]} = ${fmt(u.cost_terms[i] * w[t], '', 2)}`);
+  return h('span', { title: terms.join('\n'), dataset: { terms: id } }, fmt(costValue(u.cost), '', 2));
 }
 
 /** The ε-Nash gap with its share of the follower's cost, the search that measured it as a tooltip. */
@@ -61,6 +75,10 @@ function plotsOfPlan() {
     histFig.hidden = true;
     return;
   }
+  // Every picture says whose it is: the algorithm and the job.
+  const whose = `${plan.algorithm}, job ${state.planJobId?.slice(0, 8) ?? '—'}`;
+  ffiEl.closest('figure').querySelector('figcaption').textContent = `FFI per waypoint (eq. 25) — ${whose}`;
+  speedEl.closest('figure').querySelector('figcaption').textContent = `Speed per segment (Algorithm 4) — ${whose}`;
   const k = plan.uavs[0].waypoints.map((_, i) => i);
   chart(ffiEl, k, plan.uavs.map((u, n) => ({ label: u.id, color: colorOf(n), values: u.ffi })),
     { xLabel: 'waypoint k', yLabel: 'FFI ξ (–)' });

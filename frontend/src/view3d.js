@@ -30,8 +30,8 @@ async function open() {
       viz = await post('/api/viz/show', state.planJobId ? { job_id: state.planJobId } : { scenario: state.scenario });
       shownKey = key;
       say(state.planJobId
-        ? `Plan ${state.planJobId.slice(0, 8)} (${state.plan.algorithm}): press Play or move the time slider in the viewer’s panel; drag an obstacle’s arrows to move it in the editor.`
-        : 'The scenario (no plan on show): drag an obstacle’s arrows to move it in the editor.');
+        ? `Plan ${state.planJobId.slice(0, 8)} (${state.plan.algorithm}): press Play or move the time slider in the viewer’s panel; click an obstacle to show its arrows, and drag them to move it in the editor.`
+        : 'The scenario (no plan on show): click an obstacle to show its arrows, and drag them to move it in the editor.');
     } catch (e) {
       say(`The scene could not be shown: ${describe(e)}`);
       return;

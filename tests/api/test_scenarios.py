@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from typing import Any
+
+import pytest
 from fastapi.testclient import TestClient
 
 from tests.api.conftest import small_triangle
@@ -74,3 +77,31 @@ def test_malformed_body_names_the_field(client: TestClient) -> None:
     r = client.post("/api/scenarios", json=data)
     assert r.status_code == 422
     assert r.json()["errors"][0]["loc"] == "uavs[0].start"
+
+
+def test_where_the_cursor_is(client: TestClient) -> None:
+    """The editor's cursor readout: lat/lon by the frame the exports use, the ground height by
+    the terrain the planner reads; a DEM in pixels has no geographic frame; bounded input."""
+    from gpso.catalog import load_scenario
+    from gpso.geo import local_frame
+    from gpso.terrain import load_height_grid
+
+    sc, base = load_scenario("demo-terrain")
+    body: dict[str, Any] = {"terrain": sc.terrain.model_dump(), "window": sc.window.model_dump(),
+            "geo_origin": sc.geo_origin.model_dump(),
+            "points": [[10.0, 20.0], [300.0, 150.0]]}  # fmt: skip
+    got = client.post("/api/scenarios/where", json=body).json()
+    lat, lon = local_frame(sc, base).geodetic([10.0, 300.0], [20.0, 150.0])
+    ground = load_height_grid(sc, base).sample([10.0, 300.0], [20.0, 150.0])
+    for n, p in enumerate(got):
+        assert p["lat_deg"] == pytest.approx(lat[n], abs=1e-12)
+        assert p["lon_deg"] == pytest.approx(lon[n], abs=1e-12)
+        assert p["ground_m"] == pytest.approx(ground[n], abs=1e-9)
+    small = {"x_min_m": 1, "x_max_m": 50, "y_min_m": 1, "y_max_m": 50}
+    pixels = {**body, "terrain": {**body["terrain"], "units": "pixels"}, "window": small}
+    r = client.post("/api/scenarios/where", json=pixels)
+    assert r.status_code == 200 and r.json()[0]["lat_deg"] is None, r.text
+    r = client.post("/api/scenarios/where", json={**body, "points": [[0.0, 0.0]] * 65})
+    assert r.status_code == 422 and r.json()["errors"][0]["loc"] == "points"
+    r = client.post("/api/scenarios/where", json={**body, "points": [[1e12, 0.0]]})
+    assert r.status_code == 422 and r.json()["errors"][0]["loc"].startswith("points[0]")

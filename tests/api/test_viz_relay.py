@@ -18,7 +18,7 @@ from websockets.sync.client import connect
 from gpso.viz import private_loopback
 from tests.api.conftest import small_triangle
 from tests.serving import Server
-from tests.viser_client import PROTOCOL, drag_gizmo
+from tests.viser_client import PROTOCOL, click_node, drag_gizmo
 
 TOKEN = "relay-token-1"
 AUTH = {"Authorization": f"Bearer {TOKEN}", "X-GPSO-Client": "test"}
@@ -77,6 +77,7 @@ def test_the_browser_path_relays_the_scene_and_its_gizmo_drags(server: Server) -
         first = ws.recv(timeout=10)  # viser sends the scene as soon as a client connects
         assert isinstance(first, bytes) and len(first) > 1000  # (compressed msgpack)
     # A gizmo drag relayed upstream moves the obstacle, as the editor then sees it.
+    click_node(_relay(server), "/obstacles/c2/cylinder", cookie)  # its arrows show
     drag_gizmo(_relay(server), "/obstacles/c2", (33.5, 47.25, 40.0), cookie)
     deadline, state = time.monotonic() + 10, shown
     while state["revision"] == before and time.monotonic() < deadline:

@@ -17,6 +17,8 @@ import httpx
 import pytest
 from playwright.sync_api import Browser, Page, expect, sync_playwright
 
+from gpso.catalog import load_scenario
+from gpso.geo import local_frame
 from gpso.mission import build_missions
 from gpso.scenario import Plan
 from tests.api.conftest import small_triangle, wait_for
@@ -24,7 +26,7 @@ from tests.conftest import REPO
 from tests.mavlink.ardupilot import UdpArduCopter
 from tests.mavlink.peers import Peer, free_udp_port
 from tests.serving import Server
-from tests.viser_client import drag_gizmo
+from tests.viser_client import click_node, drag_gizmo
 
 CHROMIUM = "/usr/bin/chromium"
 FLAGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
@@ -158,6 +160,15 @@ def test_edit_validate_run_and_compare(page: Page) -> None:
     page.click("#tab-map")
     expect(page.locator("path.plan-path")).to_have_count(3)
     expect(page.locator(".wp")).to_have_count(3 * 10)  # K = 10 numbered waypoints per UAV
+    # The compared plans on the same map, dashed, with a legend that toggles each.
+    legend = page.get_by_role("group", name="Plans on the map")
+    for algorithm in ("gpso", "rigid", "independent"):
+        expect(legend).to_contain_text(algorithm)
+    expect(page.locator("path.overlay-path")).to_have_count(2 * 3)
+    page.get_by_label("show the rigid plan").uncheck()
+    expect(page.locator("path.overlay-rigid")).to_have_count(0)
+    expect(page.locator("path.overlay-path")).to_have_count(3)
+    page.get_by_label("show the rigid plan").check()
     _shot(page, "editor-with-plan")
 
     page.click("#tab-results")
@@ -171,6 +182,15 @@ def test_edit_validate_run_and_compare(page: Page) -> None:
     expect(total).to_have_count(3)
     for cell in total.all():
         assert cell.inner_text().endswith(" m") and float(cell.inner_text()[:-2]) > 200
+    # Each cost carries its five terms and weights on hover (eq. 1); each picture says whose.
+    cost = table.locator("tr", has_text="Cost leader").locator('td[data-alg="gpso"] span')
+    expect(cost).to_have_attribute(
+        "title", re.compile(r"J1 formation .* × ω 0\.01 = .*J5 smoothness", re.S)
+    )
+    expect(table.locator("thead")).to_contain_text("job ")
+    expect(page.locator("figure", has=page.locator("#ffi-plot"))).to_contain_text(
+        re.compile(r"FFI per waypoint \(eq\. 25\) — \w+, job [0-9a-f]{8}")
+    )
     expect(page.locator("#ffi-plot canvas")).to_have_count(1)
     expect(page.locator("#speed-plot canvas")).to_have_count(1)
     _shot(page, "results")
@@ -208,6 +228,8 @@ def test_trials_histogram_and_the_3d_view_with_obstacle_drags(page: Page, server
 
     # The operator drags obstacle c2's gizmo in the viewer; the editor takes the new position.
     relay = server.url.replace("http://", "ws://") + "/api/viz/scene"
+    click_node(relay, "/obstacles/c2/cylinder", {"Origin": server.url})  # its arrows show
+    assert httpx.get(f"{server.url}/api/viz").json()["selected"] == "c2"
     drag_gizmo(relay, "/obstacles/c2", (33.5, 47.25, 40.0), {"Origin": server.url})
     expect(page.get_by_label("c2 x (m)")).to_have_value("33.5", timeout=10_000)
     expect(page.get_by_label("c2 y (m)")).to_have_value("47.25")
@@ -304,6 +326,9 @@ def test_undo_redo_reload_and_the_unsaved_changes_prompt(page: Page) -> None:
     page.locator("body").press("Control+z")
     expect(page.get_by_label("h max", exact=True)).to_have_value("35")
     page.locator("body").press("Control+Shift+Z")
+    # The sidebar widened by its corner keeps its width, like the work.
+    page.evaluate("document.getElementById('editor').style.width = '600px'")
+    page.wait_for_timeout(200)  # the resize observer stores it
     # A reload keeps the work, unsaved changes included.
     page.reload()
     expect(page.locator("body")).to_have_attribute("data-ready", "true")
@@ -311,6 +336,8 @@ def test_undo_redo_reload_and_the_unsaved_changes_prompt(page: Page) -> None:
     expect(page.get_by_label("c1 x (m)")).to_have_value("61.5")
     expect(page.get_by_label("h max", exact=True)).to_have_value("30")
     expect(page.locator("#unsaved")).to_be_visible()
+    width = page.locator("#editor").bounding_box()
+    assert width is not None and abs(width["width"] - 600) < 2
     # Loading another scenario over unsaved changes asks; declined, nothing changes.
     asked: list[str] = []
 
@@ -349,6 +376,26 @@ def test_the_keyboard_reaches_the_views_and_run_first(page: Page) -> None:
     _load(page, "triangle")  # a flat map: the metre grid and its axis labels
     expect(page.locator(".grid-label").first).to_be_attached()
     assert page.locator(".grid-label[tabindex]").count() == 0
+    # Where on Earth: a metric scale bar at every zoom, and a north arrow.
+    scale = page.locator(".leaflet-control-scale-line")
+    expect(scale).to_have_text(re.compile(r"^\d+ (m|km)$"))
+    page.locator(".leaflet-control-zoom-in").click()
+    expect(scale).to_have_text(re.compile(r"^\d+ (m|km)$"))
+    expect(page.get_by_role("img", name="north arrow")).to_be_visible()
+    # The cursor's latitude and longitude, as pyproj computes them for the scenario's frame.
+    box = page.locator("#map").bounding_box()
+    assert box is not None
+    page.mouse.move(box["x"] + box["width"] * 0.5, box["y"] + box["height"] * 0.5)
+    readout = page.locator("#cursor-readout")
+    expect(readout).to_have_attribute("data-lat", re.compile(r"^-?\d"))
+    expect(readout).to_contain_text("ground 0.0 m AMSL")
+    x, y = (
+        float(readout.get_attribute("data-x") or "nan"),
+        float(readout.get_attribute("data-y") or "nan"),
+    )
+    lat, lon = local_frame(load_scenario("triangle")[0]).geodetic([x], [y])
+    assert float(readout.get_attribute("data-lat") or "nan") == pytest.approx(lat[0], abs=1e-9)
+    assert float(readout.get_attribute("data-lon") or "nan") == pytest.approx(lon[0], abs=1e-9)
 
 
 def test_cancel_a_paper_scale_run(page: Page) -> None:
@@ -452,6 +499,11 @@ def test_store_export_import_and_dem_upload_with_the_token(
     expect(page.locator("#validity")).to_have_text("valid")
     page.click("#fit-window")
     expect(page.get_by_label("x max", exact=True)).to_have_value("800")  # the DEM's 800 m extent
+    # With a DEM the geographic origin follows from its projection: shown, not editable.
+    expect(page.locator("#derived-origin")).to_contain_text(
+        re.compile(r"Origin \(0, 0\): -?\d+\.\d{6}°, -?\d+\.\d{6}°, from the DEM’s projection")
+    )
+    expect(page.get_by_label("Origin lat")).to_have_count(0)
     _shot(page, "editor-dem-uploaded")
     # The 3-D view comes through the API's relay on the same session: page and websocket.
     page.click("#tab-3d")

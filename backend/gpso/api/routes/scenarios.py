@@ -5,8 +5,9 @@ from __future__ import annotations
 import re
 from typing import Any
 
+import numpy as np
 from fastapi import APIRouter, Body, Response
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, Field
 from sqlalchemy import select
 
 from gpso.api.deps import SettingsDep, StoreDep, found
@@ -19,11 +20,13 @@ from gpso.api.schemas import (
     ValidationReport,
 )
 from gpso.catalog import require_valid, validate_scenario
+from gpso.geo import local_frame
 from gpso.jobs.store import ScenarioRow, now
 from gpso.relief import hillshade_png, window_heights
-from gpso.scenario import MapWindow, Scenario, Terrain
+from gpso.scenario import GeoOrigin, GeoTiffTerrain, MapWindow, Scenario, Terrain
+from gpso.scenario.models import Coordinate
 from gpso.settings import Settings
-from gpso.terrain import TerrainError
+from gpso.terrain import TerrainError, load_height_grid
 
 router = APIRouter(prefix="/scenarios", tags=["scenarios"])
 _ERRORS: dict[int | str, dict[str, Any]] = {
@@ -99,6 +102,44 @@ def terrain_png(body: TerrainRequest, settings: SettingsDep) -> Response:
         raise terrain_refused(e) from None
     dx, dy = heights.spacing
     return Response(hillshade_png(heights.z, dx, dy), media_type="image/png")
+
+
+class WhereRequest(TerrainRequest):
+    """Local points of the editor's map (the cursor), with what places the frame on Earth."""
+
+    geo_origin: GeoOrigin = GeoOrigin()
+    points: list[tuple[Coordinate, Coordinate]] = Field(min_length=1, max_length=64)
+
+
+class Where(BaseModel):
+    """One local point on Earth: latitude and longitude (WGS84, as the missions are written;
+    None for a map in DEM pixels) and the ground's height above sea level there."""
+
+    x_m: float
+    y_m: float
+    lat_deg: float | None
+    lon_deg: float | None
+    ground_m: float
+
+
+@router.post("/where", responses=_ERRORS)
+def where(body: WhereRequest, settings: SettingsDep) -> list[Where]:
+    """Where the editor's cursor is: lat/lon by the same frame the exports and uploads use
+    (gpso.geo.local_frame), and the ground height from the same terrain the planner reads."""
+    client_terrain(body.terrain)
+    xs = np.array([p[0] for p in body.points])
+    ys = np.array([p[1] for p in body.points])
+    try:
+        ground = load_height_grid(body, settings.dem_folders).sample(xs, ys)
+        pixels = isinstance(body.terrain, GeoTiffTerrain) and body.terrain.units == "pixels"
+        frame = None if pixels else local_frame(body, settings.dem_folders)
+    except TerrainError as e:
+        raise terrain_refused(e) from None
+    lat, lon = frame.geodetic(xs, ys) if frame is not None else (None, None)
+    return [Where(x_m=float(x), y_m=float(y), ground_m=float(g),
+                  lat_deg=None if lat is None else float(lat[i]),
+                  lon_deg=None if lon is None else float(lon[i]))
+            for i, (x, y, g) in enumerate(zip(xs, ys, ground, strict=True))]  # fmt: skip
 
 
 @router.post("", status_code=201, responses=_ERRORS)
