@@ -226,7 +226,7 @@ function drawPlan() {
       .bindTooltip(`${u.id}: ${u.length_m.toFixed(1)} m`).addTo(planLayer);
     pts.forEach((p, k) => {
       if (k === 0 || k === pts.length - 1) return;
-      L.marker(p, { interactive: false, icon: L.divIcon({ className: '', iconSize: [0, 0],
+      L.marker(p, { interactive: false, keyboard: false, icon: L.divIcon({ className: '', iconSize: [0, 0],
         html: `<div class="wp" style="--c:${colorOf(n)}">${k}</div>` }) }).addTo(planLayer);
     });
   });

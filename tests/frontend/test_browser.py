@@ -389,13 +389,43 @@ def test_the_keyboard_reaches_the_views_and_run_first(page: Page) -> None:
     readout = page.locator("#cursor-readout")
     expect(readout).to_have_attribute("data-lat", re.compile(r"^-?\d"))
     expect(readout).to_contain_text("ground 0.0 m AMSL")
-    x, y = (
-        float(readout.get_attribute("data-x") or "nan"),
-        float(readout.get_attribute("data-y") or "nan"),
-    )
+    page.wait_for_timeout(500)  # the last answer in (one request at a time, the latest next)
+    got = readout.evaluate("(el) => [el.dataset.x, el.dataset.y, el.dataset.lat, el.dataset.lon]")
+    x, y, lat_read, lon_read = (float(v) for v in got)  # one reading: the four agree
     lat, lon = local_frame(load_scenario("triangle")[0]).geodetic([x], [y])
-    assert float(readout.get_attribute("data-lat") or "nan") == pytest.approx(lat[0], abs=1e-9)
-    assert float(readout.get_attribute("data-lon") or "nan") == pytest.approx(lon[0], abs=1e-9)
+    assert lat_read == pytest.approx(lat[0], abs=1e-9)
+    assert lon_read == pytest.approx(lon[0], abs=1e-9)
+
+
+AXE = REPO / "frontend/node_modules/axe-core/axe.min.js"
+
+
+@pytest.mark.parametrize("size", [(1366, 768), (1920, 1080)])
+def test_no_serious_accessibility_violations_with_a_plan_on_show(
+    browser: Browser, server: Server, size: tuple[int, int]
+) -> None:
+    """axe-core (from npm, injected from node_modules: no network) over every tab of the client
+    with a plan on show, at both screen sizes: no serious or critical violation."""
+    job_id = _done_job(server)
+    context = browser.new_context(viewport={"width": size[0], "height": size[1]})
+    page = context.new_page()
+    page.goto(server.url)
+    _ready(page)
+    _show(page, job_id)
+    found: dict[str, list[str]] = {}
+    for tab in ("map", "runs", "results", "fleet"):
+        page.click(f"#tab-{tab}")
+        page.wait_for_timeout(300)
+        page.add_script_tag(path=str(AXE))
+        violations = page.evaluate("""async () => (await axe.run(document, {
+            runOnly: ['wcag2a', 'wcag2aa', 'best-practice'], exclude: [['#viz-frame']]}))
+            .violations.filter((v) => ['serious', 'critical'].includes(v.impact))
+            .map((v) => `${v.id}: ${v.nodes.map((n) => n.target.join(' ')).join(', ')}`)""")
+        if violations:
+            found[tab] = violations
+        _shot(page, f"tab-{tab}-{size[0]}x{size[1]}")
+    context.close()
+    assert found == {}
 
 
 def test_cancel_a_paper_scale_run(page: Page) -> None:
