@@ -42,15 +42,24 @@ function generalSection(s) {
     originRow(s));
 }
 
+/** The last derived origin shown: {key: the DEM and window it is of, text}. */
+let derivedOrigin = { key: null, text: '' };
+
 /** The geographic origin: editable for a flat map (it places the tangent plane); for a DEM in
  * its CRS it follows from the DEM's projection, so it is shown read-only, as the exports and the
  * drones will use it (POST /api/scenarios/where at the local origin). */
 function originRow(s) {
   if (s.terrain.kind === 'geotiff' && s.terrain.units === 'crs') {
-    const el = h('p.hint', { id: 'derived-origin' }, 'Origin: from the DEM’s projection…');
-    post('/api/scenarios/where', { terrain: s.terrain, window: s.window, points: [[0, 0]] })
-      .then(([p]) => { el.textContent = `Origin (0, 0): ${p.lat_deg.toFixed(6)}°, ${p.lon_deg.toFixed(6)}°, from the DEM’s projection (read-only)`; })
-      .catch(() => { el.textContent = 'Origin: from the DEM’s projection (the DEM is not readable yet)'; });
+    const key = JSON.stringify([s.terrain, s.window]);
+    const el = h('p.hint', { id: 'derived-origin' }, derivedOrigin.key === key ? derivedOrigin.text : 'Origin: from the DEM’s projection…');
+    if (derivedOrigin.key !== key) {  // asked once per DEM and window, not at every render
+      post('/api/scenarios/where', { terrain: s.terrain, window: s.window, points: [[0, 0]] })
+        .then(([p]) => {
+          derivedOrigin = { key, text: `Origin (0, 0): ${p.lat_deg.toFixed(6)}°, ${p.lon_deg.toFixed(6)}°, from the DEM’s projection (read-only)` };
+          el.textContent = derivedOrigin.text;
+        })
+        .catch(() => { el.textContent = 'Origin: from the DEM’s projection (the DEM is not readable yet)'; });
+    }
     return el;
   }
   if (!s.geo_origin || s.terrain.kind === 'geotiff') return null;  // DEM pixels: no geography

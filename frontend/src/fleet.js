@@ -79,13 +79,18 @@ function missionUrl(format, uav) {
   return `/api/jobs/${state.planJobId}/mission?${q}`;
 }
 
+/** The latest probe of vehicle ``v`` as it is assigned now (null if none, or of an older link). */
+function probeOf(v) {
+  const p = probes.get(v.uav_id);
+  return p && p.connection === v.connection && p.system_id === v.system_id ? p : null;
+}
+
 /** The readiness cell of one vehicle: what its link shows, or why it is not ready. */
 function readyCell(v) {
-  const p = probes.get(v.uav_id);
+  const p = probeOf(v);
   const bad = connectionProblem(v.connection);
   if (bad) return h('td.ready', { dataset: { uav: v.uav_id, ready: 'no' } }, h('span.hint', {}, 'not checked: fix the connection'));
-  const stale = p && (p.connection !== v.connection || p.system_id !== v.system_id);
-  if (!p || stale) return h('td.ready', { dataset: { uav: v.uav_id, ready: 'checking' } }, h('span.hint', {}, 'checking…'));
+  if (!p) return h('td.ready', { dataset: { uav: v.uav_id, ready: 'checking' } }, h('span.hint', {}, 'checking…'));
   const fix = p.gps_fix == null ? null : p.gps_fix >= 3 ? 'GPS 3-D fix' : p.gps_fix === 2 ? 'GPS 2-D fix' : 'no GPS fix';
   const facts = [p.autopilot, p.vehicle_type, fix && `${fix}, ${p.satellites ?? '?'} sats`,
     p.home_set ? 'home set' : null, p.battery_percent != null ? `battery ${p.battery_percent} %` : null]
@@ -99,10 +104,10 @@ function readyCell(v) {
 /** The vehicles that are not ready, each with its reasons (empty when all are). */
 function notReady(list) {
   return list.flatMap((v) => {
-    const p = probes.get(v.uav_id);
+    const p = probeOf(v);
     const bad = connectionProblem(v.connection);
     if (bad) return [`${v.uav_id}: ${bad}`];
-    if (!p || p.connection !== v.connection || p.system_id !== v.system_id) return [`${v.uav_id}: not checked yet`];
+    if (!p) return [`${v.uav_id}: not checked yet`];
     return p.ready ? [] : [`${v.uav_id}: ${p.problems.join('; ')}`];
   });
 }
@@ -261,7 +266,7 @@ function confirmUpload(list) {
   if (bad.length) { render(); return; }
   const items = clear(document.getElementById('upload-summary'));
   items.append(...list.map((v) => {
-    const p = probes.get(v.uav_id);
+    const p = probeOf(v);
     const how = p?.ready ? 'ready' : `NOT READY: ${p ? p.problems.join('; ') : 'not checked'}`;
     return h('li', {}, `${v.uav_id} → ${v.connection} (system ${v.system_id}): ${how}`);
   }));
