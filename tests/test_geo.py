@@ -69,3 +69,23 @@ def test_altitude_frames() -> None:
     np.testing.assert_allclose(altitudes(z, ground, 50.0, "relative"), [20.0, 33.0])
     flat = np.zeros(2)
     np.testing.assert_allclose(altitudes(z, flat, 0.0, "relative"), z)  # flat: the AGL height
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.floats(-5000, 5000), st.floats(-5000, 5000), st.floats(-80, 80), st.floats(0, 3000))
+def test_the_frames_crs_is_its_tangent_plane(x: float, y: float, lat0: float, alt: float) -> None:
+    """GDAL warps basemaps into ``frame.crs``: a local point must land where the frame (and so
+    every export and upload) puts it, within 1 cm over 5 km, at any latitude and origin height."""
+    sc = load_scenario("triangle")[0]
+    sc = sc.model_copy(update={"geo_origin": sc.geo_origin.model_copy(
+        update={"lat_deg": lat0, "alt_m": alt})})  # fmt: skip
+    frame = local_frame(sc)
+    lat, lon = frame.geodetic(x, y)
+    e, n = Transformer.from_crs("EPSG:4326", frame.crs, always_xy=True).transform(lon, lat)
+    assert math.hypot(float(e) - x, float(n) - y) < 0.01
+
+
+@needs_dem
+def test_a_dem_frames_crs_is_the_dems() -> None:
+    sc, base = load_scenario("diamond-s1")
+    assert local_frame(sc, base).crs.to_epsg() == 28348

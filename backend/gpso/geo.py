@@ -5,6 +5,8 @@ All geodesy is pyproj's:
   origin in that CRS, then the DEM's CRS → EPSG:4326 (Christmas Island: EPSG:28348);
 - without a DEM: a local tangent plane (east-north-up) at the scenario's geographic origin, as a
   PROJ pipeline (inverse topocentric → inverse geocentric → degrees).
+``LocalFrame.crs`` names the same plane as a CRS for GDAL's warper (basemaps): the DEM's CRS, or
+the ellipsoidal orthographic projection at the origin (``_tangent_crs``).
 Altitudes: AMSL = ground + AGL; relative to home = AMSL − the ground under the UAV's start (its
 launch point), which on flat ground is the AGL height itself.
 """
@@ -17,7 +19,7 @@ from typing import Protocol
 import numpy as np
 import numpy.typing as npt
 import rasterio
-from pyproj import Transformer
+from pyproj import CRS, Transformer
 
 from gpso.scenario import FlatTerrain, GeoOrigin, GeoTiffTerrain, Plan
 from gpso.terrain import DemFolders, resolve_dem
@@ -35,6 +37,7 @@ class LocalFrame:
     to_geo: Transformer  # local (x, y) → (lon, lat)
     to_local: Transformer  # (lon, lat) → local (x, y)
     offset: tuple[float, float]  # added to local (x, y) before ``to_geo`` (the DEM origin)
+    crs: CRS  # the plane of local (x, y) + offset, for GDAL (see the module's docstring)
 
     def geodetic(self, x: npt.ArrayLike, y: npt.ArrayLike) -> tuple[Array, Array]:
         """(lat_deg, lon_deg) of local points."""
@@ -82,6 +85,7 @@ def local_frame(scenario: Placed, base_dir: DemFolders = None) -> LocalFrame:
             Transformer.from_crs(crs, "EPSG:4326", always_xy=True),
             Transformer.from_crs("EPSG:4326", crs, always_xy=True),
             terrain.origin,
+            CRS.from_user_input(crs),
         )
     if isinstance(terrain, GeoTiffTerrain):
         raise ValueError("a map in DEM pixel units has no geographic frame")
@@ -90,6 +94,17 @@ def local_frame(scenario: Placed, base_dir: DemFolders = None) -> LocalFrame:
         _enu_pipeline(o.lat_deg, o.lon_deg, o.alt_m, inverse=False),
         _enu_pipeline(o.lat_deg, o.lon_deg, o.alt_m, inverse=True),
         (0.0, 0.0),
+        _tangent_crs(o),
+    )
+
+
+def _tangent_crs(o: GeoOrigin) -> CRS:
+    """The tangent plane at ``o`` as a CRS: the orthographic projection of the WGS84 ellipsoid
+    grown by the origin's height, whose east/north are the topocentric ones of points at that
+    height (within 1 cm over 10 km; tests/test_geo.py)."""
+    a, b = 6378137.0 + o.alt_m, 6356752.314245179 + o.alt_m
+    return CRS.from_proj4(
+        f"+proj=ortho +lat_0={o.lat_deg!r} +lon_0={o.lon_deg!r} +a={a!r} +b={b!r} +units=m"
     )
 
 

@@ -30,7 +30,9 @@ class Folders(BaseSettings):
 
     model_config = SettingsConfigDict(env_prefix="GPSO_", extra="ignore")
 
-    data_dir: Path = Field(Path("data"), description="The job store and the uploaded DEMs.")
+    data_dir: Path = Field(
+        Path("data"), description="The job store, the uploaded DEMs and basemaps."
+    )
     dem_dir: Path = Field(
         _CHECKOUT.parent / "shared" / "dem",
         description="Read-only DEMs named by file name (the Christmas Island DEM); default: "
@@ -54,6 +56,11 @@ class Folders(BaseSettings):
     def dem_store(self) -> Path:
         """Uploaded DEMs, stored by content hash."""
         return self.data_dir / "dems"
+
+    @property
+    def basemap_store(self) -> Path:
+        """Uploaded basemaps (orthophotos, MBTiles), stored by content hash."""
+        return self.data_dir / "basemaps"
 
     @property
     def dem_folders(self) -> list[Path]:

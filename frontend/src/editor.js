@@ -252,7 +252,7 @@ function formationSection(s) {
     h('tr', { dataset: { loc: `formation.edges[${j}]` } },
       h('td', {}, h('select', { 'aria-label': `edge ${j + 1} head`, onchange: setEnd(j, 0) }, idOptions(a))),
       h('td', {}, h('select', { 'aria-label': `edge ${j + 1} tail`, onchange: setEnd(j, 1) }, idOptions(b))),
-      ...s.uavs.map((u, n) => h('td', {}, bound(['uavs', n, 'edge_weights', j], { label: `μ of ${u.id} on edge ${a}–${b}`, min: 0, width: '4em' }))),
+      ...s.uavs.map((u, n) => h('td', {}, bound(['uavs', n, 'edge_weights', j], { label: `μ of ${u.id} on edge ${a}–${b}`, min: 0, width: '4.6em' }))),
       h('td', {}, h('button.icon', { type: 'button', 'aria-label': `delete edge ${a}–${b}`, onclick: () => editScenario((sc) => {
         sc.formation.edges.splice(j, 1);
         for (const u of sc.uavs) u.edge_weights.splice(j, 1);
@@ -323,8 +323,9 @@ function updateRunBar() {
   const n = state.problems.length;
   const why = root.querySelector('#run-why');
   if (!why) return;
-  for (const id of ['#run-gpso', '#run-compare']) root.querySelector(id).disabled = n > 0;
-  why.textContent = n ? `Fix ${n === 1 ? 'the problem' : `the ${n} problems`} first: ${state.problems[0].message}${n > 1 ? ' …' : ''}` : '';
+  for (const id of ['#run-gpso', '#run-compare']) root.querySelector(id).disabled = n > 0 || Boolean(state.viewing);
+  why.textContent = state.viewing ? 'Viewing a job’s scenario: “Edit a copy” to change or plan it.'
+    : n ? `Fix ${n === 1 ? 'the problem' : `the ${n} problems`} first: ${state.problems[0].message}${n > 1 ? ' …' : ''}` : '';
   const live = liveJobs();
   const cancel = root.querySelector('#run-cancel');
   cancel.hidden = live.length === 0;
@@ -340,9 +341,22 @@ export function render() {
     h('ul.problems', { id: 'editor-problems', 'aria-live': 'polite' }),
     generalSection(s), terrainSection(s), obstacleSection(s), uavSection(s), formationSection(s),
     budgetSection(), runBar());
+  if (state.viewing) readOnly();
   if (focused) root.querySelector(`[aria-label="${CSS.escape(focused)}"]`)?.focus();
   showProblems();
   updateRunBar();
+}
+
+/** A job's scenario on show: every control but Cancel off, said at the top (the values stay
+ * readable and focusable for screen readers through their labels). */
+function readOnly() {
+  for (const el of root.querySelectorAll('input, select, button, textarea')) {
+    if (el.id !== 'run-cancel') el.disabled = true;
+  }
+  // A wide table scrolls: with its fields off, the region itself takes the keyboard's focus.
+  for (const el of root.querySelectorAll('.scroll')) el.tabIndex = 0;
+  root.prepend(h('p.hint.read-only', { id: 'read-only-note' },
+    'Read-only: the scenario the job on show was planned with. “Edit a copy” (above the map) to change it.'));
 }
 
 /** Mark each problem at its input (or the nearest row/section holding it); the rest in a list. */
@@ -372,6 +386,7 @@ export async function refreshDems() {
 }
 
 on('scenario', (d) => { if (d.source !== 'form' || d.structure) render(); });
+on('viewing', render);
 on('problems', showProblems);
 on('problems', updateRunBar);
 on('jobs', updateRunBar);

@@ -5,7 +5,8 @@
  */
 import './styles.css';
 import { describe, get, post, put, setTokenPrompt } from './api.js';
-import { download, h } from './dom.js';
+import { initBasemaps } from './basemap.js';
+import { clear, download, h } from './dom.js';
 import { refreshDems, render as renderEditor } from './editor.js';
 import { resize as resizeMap } from './map.js';
 import { refreshJobs } from './runs.js';
@@ -13,7 +14,7 @@ import './results.js';
 import './safety.js';
 import './view3d.js';
 import './fleet.js';
-import { canRedo, canUndo, discardOk, emit, keptWork, markSaved, on, redo, setScenario, state, undo, unsaved } from './state.js';
+import { backToMine, canRedo, canUndo, discardOk, emit, keptWork, markSaved, myScenario, on, redo, setScenario, state, undo, unsaved } from './state.js';
 
 const $ = (id) => document.getElementById(id);
 const status = (text) => { $('status').textContent = text; };
@@ -148,13 +149,28 @@ on('scenario', (d) => {
   if (d.loaded) $('scenario-select').value = state.storedId ?? ''; // blank: not stored
 });
 
+// ----------------------------------------------------------------- viewing a job's scenario
+// A job shown from the Runs tab with a scenario other than the one being edited puts that
+// scenario on show read-only, named in a banner, with the two ways out.
+on('viewing', () => {
+  const v = state.viewing;
+  const el = clear($('viewing'));
+  el.hidden = !v;
+  $('save-scenario').disabled = Boolean(v);
+  if (!v) return;
+  el.append(h('span', {}, h('strong', {}, `Viewing job ${v.jobId.slice(0, 8)}`),
+    ` (${v.algorithm}) of “${state.scenario.name}”, read-only. Your scenario “${myScenario().name}” is kept.`),
+  h('button', { type: 'button', id: 'edit-copy', onclick: () => emit('edit-copy') }, 'Edit a copy'),
+  h('button', { type: 'button', id: 'back-to-mine', onclick: backToMine }, 'Back to my scenario'));
+});
+
 // ----------------------------------------------------------------- undo, redo, unsaved changes
 $('undo').addEventListener('click', () => undo());
 $('redo').addEventListener('click', () => redo());
 on('history', () => {
   $('undo').disabled = !canUndo();
   $('redo').disabled = !canRedo();
-  $('unsaved').hidden = !unsaved();
+  $('unsaved').hidden = !unsaved() || Boolean(state.viewing); // the banner speaks for it then
 });
 document.addEventListener('keydown', (e) => {
   if (!(e.ctrlKey || e.metaKey) || e.key.toLowerCase() !== 'z') return;
@@ -174,7 +190,7 @@ async function health() {
 
 async function boot() {
   showTab('map');
-  await refreshDems();
+  await Promise.all([refreshDems(), initBasemaps()]);
   const items = await listScenarios();
   const first = items.find((s) => s.id === 'demo-terrain') ?? items[0];
   const kept = keptWork();

@@ -1,7 +1,8 @@
 /**
  * The 2-D map: Leaflet with CRS.Simple, so that a map unit is a local metre (lat = y north,
  * lng = x east). The backdrop is the terrain's hillshade over exactly the map window (POST
- * /api/scenarios/terrain.png) or a metre grid for flat ground. Obstacles are circles with a
+ * /api/scenarios/terrain.png) or a metre grid for flat ground, over the operator's basemap
+ * imagery when one is chosen (basemap.js; the hillshade then multiplies onto it). Obstacles are circles with a
  * draggable centre and a radius handle; each UAV has a draggable start (●) and target (■).
  * A plan on show is drawn over it: per-UAV paths, numbered waypoints, obstacle safety rings, and
  * where each margin of its safety certificate is smallest.
@@ -9,6 +10,7 @@
 import L from 'leaflet';
 import 'leaflet/dist/leaflet.css';
 import { describe, post } from './api.js';
+import { basemapChoice, basemapProblem, onBasemapChange } from './basemap.js';
 import { colorOf } from './palette.js';
 import { editScenario, on, state } from './state.js';
 import { placeName, problemsAt } from './validation.js';
@@ -33,6 +35,7 @@ let backdropKey = null;
 let backdropUrl = null;
 let backdropTimer = null;
 let framedWindow = null;
+let imagery = null; // { overlay, url } of the basemap on show
 
 const ll = (x, y) => L.latLng(y, x);
 const round = (v) => Math.round(v * 100) / 100;
@@ -43,39 +46,64 @@ function icon(kind, color, label) {
     html: `<div class="${cls}" style="--c:${color}"><span>${label}</span></div>` });
 }
 
-/** The terrain backdrop, fetched again only when the terrain or the window changes. */
+/** The terrain backdrop (and the basemap), fetched again only when the terrain, the window or
+ * the basemap changes. */
 async function drawBackdrop(s) {
-  const key = JSON.stringify([s.terrain, s.window]);
+  const { id } = basemapChoice();
+  const key = JSON.stringify([s.terrain, s.window, s.geo_origin, id]);
   if (key === backdropKey) return;
   backdropKey = key;
   const w = s.window;
   const bounds = L.latLngBounds(ll(w.x_min_m, w.y_min_m), ll(w.x_max_m, w.y_max_m));
   backdrop.clearLayers();
+  dropImagery();
   L.rectangle(bounds, { color: '#333', weight: 1, fill: false, interactive: false }).addTo(backdrop);
-  if (s.terrain.kind === 'flat') {
-    drawGrid(w);
-  } else {
-    // The hillshade is fetched once the window or terrain stops changing (e.g. while typing).
-    clearTimeout(backdropTimer);
-    await new Promise((r) => { backdropTimer = setTimeout(r, 200); });
-    if (key !== backdropKey) return; // changed meanwhile
-    try {
-      const blob = await post('/api/scenarios/terrain.png', { terrain: s.terrain, window: s.window }, { as: 'blob' });
-      if (key !== backdropKey) return;
-      if (backdropUrl) URL.revokeObjectURL(backdropUrl);
-      backdropUrl = URL.createObjectURL(blob);
-      L.imageOverlay(backdropUrl, bounds, { interactive: false, className: 'terrain' }).addTo(backdrop).bringToBack();
-    } catch (e) {
-      drawGrid(w);
-      document.getElementById('status').textContent = `terrain not shown: ${describe(e)}`;
-    }
-  }
+  if (s.terrain.kind === 'flat') drawGrid(w);
   const wkey = JSON.stringify(s.window);
   if (wkey !== framedWindow) {
     framedWindow = wkey;
     map.fitBounds(bounds.pad(0.05), { animate: false });
   }
+  if (s.terrain.kind === 'flat' && !id) return;
+  // Pictures are fetched once the window or terrain stops changing (e.g. while typing).
+  clearTimeout(backdropTimer);
+  await new Promise((r) => { backdropTimer = setTimeout(r, 200); });
+  if (key !== backdropKey) return; // changed meanwhile
+  const placed = { terrain: s.terrain, window: s.window, geo_origin: s.geo_origin ?? undefined };
+  const [shade, photo] = await Promise.allSettled([
+    s.terrain.kind === 'flat' ? null : post('/api/scenarios/terrain.png', { terrain: s.terrain, window: s.window }, { as: 'blob' }),
+    id ? post(`/api/basemaps/${id}/window.png?size=1024`, placed, { as: 'blob' }) : null]);
+  if (key !== backdropKey) return;
+  if (shade.status === 'fulfilled' && shade.value) {
+    if (backdropUrl) URL.revokeObjectURL(backdropUrl);
+    backdropUrl = URL.createObjectURL(shade.value);
+    L.imageOverlay(backdropUrl, bounds, { interactive: false, className: 'terrain' }).addTo(backdrop).bringToBack();
+  } else if (shade.status === 'rejected') {
+    drawGrid(w);
+    document.getElementById('status').textContent = `terrain not shown: ${describe(shade.reason)}`;
+  }
+  if (photo.status === 'fulfilled' && photo.value) {
+    const url = URL.createObjectURL(photo.value);
+    const overlay = L.imageOverlay(url, bounds, { interactive: false, className: 'basemap',
+      opacity: basemapChoice().opacity, alt: 'basemap imagery' }).addTo(backdrop).bringToBack();
+    imagery = { overlay, url };
+    basemapProblem(null);
+  } else if (photo.status === 'rejected') {
+    basemapProblem(`basemap not shown: ${describe(photo.reason)}`);
+  }
+  document.getElementById('map').classList.toggle('with-basemap', imagery !== null);
 }
+
+function dropImagery() {
+  if (imagery) URL.revokeObjectURL(imagery.url);
+  imagery = null;
+  document.getElementById('map').classList.remove('with-basemap');
+}
+
+onBasemapChange((choice, { opacityOnly }) => {
+  if (opacityOnly && imagery) imagery.overlay.setOpacity(choice.opacity);
+  else if (state.scenario) drawBackdrop(state.scenario);
+});
 
 /** Grid lines every "nice" spacing (1, 2 or 5 × 10ⁿ m, about ten lines across). */
 function drawGrid(w) {
@@ -100,14 +128,14 @@ function drawObstacles(s) {
       weight: 1, dashArray: '4 3', fill: false, interactive: false }).addTo(editLayer);
     const circle = L.circle(ll(o.x, o.y), { radius: o.radius_m, color: '#a33',
       weight: 2, fillOpacity: 0.35, interactive: false }).addTo(editLayer);
-    const centre = L.marker(ll(o.x, o.y), { draggable: true, keyboard: true, title: `obstacle ${o.name}`,
+    const centre = L.marker(ll(o.x, o.y), { draggable: !state.viewing, keyboard: true, title: `obstacle ${o.name}`,
       alt: `obstacle ${o.name}`, icon: icon('obstacle', '#a33', o.name), zIndexOffset: 1000 }).addTo(editLayer);
     markers.set(`obstacles[${k}]`, { marker: centre, label: `obstacle ${o.name}` });
     keyboardMovable(centre, (dx, dy) => editScenario((sc) => {
       sc.obstacles[k].x = round(sc.obstacles[k].x + dx);
       sc.obstacles[k].y = round(sc.obstacles[k].y + dy);
     }));
-    const handle = L.marker(ll(o.x + o.radius_m, o.y), { draggable: true, title: `radius of ${o.name}`,
+    const handle = L.marker(ll(o.x + o.radius_m, o.y), { draggable: !state.viewing, title: `radius of ${o.name}`,
       alt: `radius of ${o.name}`, icon: icon('handle', '#a33', '', false) }).addTo(editLayer);
     centre.on('drag', (e) => {
       const p = e.target.getLatLng();
@@ -139,7 +167,7 @@ function drawUavs(s) {
   s.uavs.forEach((u, n) => {
     for (const end of ['start', 'target']) {
       const [x, y] = u[end];
-      const marker = L.marker(ll(x, y), { draggable: true, keyboard: true, title: `${u.id} ${end}`,
+      const marker = L.marker(ll(x, y), { draggable: !state.viewing, keyboard: true, title: `${u.id} ${end}`,
         alt: `${u.id} ${end}`, icon: icon(end, colorOf(n), u.id) }).addTo(editLayer);
       markers.set(`uavs[${n}].${end}`, { marker, label: `${u.id} ${end}` });
       keyboardMovable(marker, (dx, dy) => editScenario((sc) => {

@@ -9,7 +9,7 @@ import { clear, h, progressBar } from './dom.js';
 import { costValue, fmt, timing } from './format.js';
 import { colorOf } from './palette.js';
 import { chart } from './plots.js';
-import { discardOk, emit, on, setScenario, state } from './state.js';
+import { backToMine, discardOk, emit, myScenario, on, sameScenario, setScenario, state, viewJobScenario } from './state.js';
 
 const tbody = document.querySelector('#job-table tbody');
 const plotEl = document.getElementById('convergence-plot');
@@ -105,11 +105,11 @@ async function showJob(jobId) {
   try {
     const job = state.jobs.get(jobId);
     const plan = await get(`/api/jobs/${jobId}/plan`);
-    // A plan of another scenario brings its scenario into the editor (as it was planned).
-    if (plan.scenario.name !== state.scenario?.name) {
-      if (!discardOk(`Show the plan of “${plan.scenario.name}”`)) return;
-      setScenario(plan.scenario, job.scenario_id);
-    }
+    // A plan of the scenario being edited is shown over it; a plan of any other scenario (or
+    // of this one before later edits) brings its own, read-only ("viewing job …"), and the
+    // operator's work is kept aside for "back to my scenario".
+    if (sameScenario(plan.scenario, myScenario())) backToMine();
+    else viewJobScenario(plan.scenario, { jobId, algorithm: job.algorithm });
     state.comparison = { id: null, jobs: { [job.algorithm]: job }, plans: { [job.algorithm]: plan } };
     if (job.comparison_id) await loadComparison(job.comparison_id);
     show(plan, jobId);
@@ -118,6 +118,18 @@ async function showJob(jobId) {
     status(`cannot show the plan: ${describe(e)}`);
   }
 }
+
+/** The job's scenario on show becomes the operator's own: a new, unsaved scenario (Save as
+ * new stores it), with the plan still on show. */
+function editCopy() {
+  if (!state.viewing || !discardOk('Edit a copy of the job’s scenario')) return;
+  const { scenario, plan, planJobId } = state;
+  setScenario(scenario, null, { saved: null });
+  show(plan, planJobId);
+  status(`editing a copy of “${scenario.name}” (not stored yet: Save as new)`);
+}
+
+on('edit-copy', editCopy);
 
 async function loadComparison(id) {
   const c = await get(`/api/comparisons/${id}`);

@@ -4,6 +4,7 @@
  *   "problems"  – the validation result of the current scenario
  *   "jobs"      – the job list or a job's progress
  *   "plan"      – the plan shown as result (state.plan) or the comparison changed
+ *   "viewing"   – a job's scenario went on show read-only, or the operator's own came back
  */
 
 export const state = {
@@ -20,6 +21,9 @@ export const state = {
   planJobId: null,
   /** The comparison being filled: {id, jobs: {algorithm: job}, plans: {algorithm: plan}}. */
   comparison: null,
+  /** A job's scenario on show read-only ({jobId, algorithm}), the operator's own kept aside;
+   * null while editing. */
+  viewing: null,
 };
 
 const listeners = new Map();
@@ -48,9 +52,13 @@ const WORKING_KEY = 'gpso-working-scenario';
 /** The scenario as last loaded or saved (JSON), to tell whether there are unsaved changes. */
 let savedJson = null;
 
+/** The operator's own work while a job's scenario is on show: what `backToMine` restores. */
+let mine = null;
+
 function keep() {
+  const own = mine ?? { scenario: state.scenario, storedId: state.storedId, savedJson };
   try {
-    localStorage.setItem(WORKING_KEY, JSON.stringify({ scenario: state.scenario, storedId: state.storedId, savedJson }));
+    localStorage.setItem(WORKING_KEY, JSON.stringify({ scenario: own.scenario, storedId: own.storedId, savedJson: own.savedJson }));
   } catch { /* storage full or off: the work is still on screen */ }
 }
 
@@ -61,6 +69,7 @@ function keep() {
  * `detail.source` groups quick successive edits into one undo step.
  */
 export function editScenario(mutate, detail = {}) {
+  if (state.viewing) return; // read-only: "edit a copy" first
   const before = state.scenario;
   const copy = structuredClone(before);
   mutate(copy);
@@ -79,7 +88,7 @@ export function editScenario(mutate, detail = {}) {
 }
 
 function step(from, to) {
-  if (!from.length) return false;
+  if (!from.length || state.viewing) return false;
   to.push(state.scenario);
   state.scenario = from.pop();
   lastEdit = { key: null, at: 0 };
@@ -93,12 +102,15 @@ function step(from, to) {
 export const undo = () => step(done, undone);
 /** Redo the last edit taken back (Ctrl+Shift+Z); false when there is none. */
 export const redo = () => step(undone, done);
-export const canUndo = () => done.length > 0;
-export const canRedo = () => undone.length > 0;
+export const canUndo = () => done.length > 0 && !state.viewing;
+export const canRedo = () => undone.length > 0 && !state.viewing;
 
 /** The scenario is not what the store holds: never stored (imported), or edited since it was
  * loaded or saved. */
-export const unsaved = () => state.scenario !== null && (savedJson === null || JSON.stringify(state.scenario) !== savedJson);
+export const unsaved = () => {
+  const own = mine ?? { scenario: state.scenario, savedJson };
+  return own.scenario !== null && (own.savedJson === null || JSON.stringify(own.scenario) !== own.savedJson);
+};
 
 /** The scenario as it is now is what the store holds (after a save). */
 export function markSaved() {
@@ -109,7 +121,8 @@ export function markSaved() {
 
 /** Ask before replacing a scenario with unsaved changes by ``what`` (true: go ahead). */
 export function discardOk(what) {
-  return !unsaved() || window.confirm(`“${state.scenario.name}” has unsaved changes. ${what} and lose them?`);
+  const name = (mine ?? state).scenario.name;
+  return !unsaved() || window.confirm(`“${name}” has unsaved changes. ${what} and lose them?`);
 }
 
 /** The working scenario this browser kept (null if none): {scenario, storedId, savedJson}. */
@@ -120,6 +133,9 @@ export function keptWork() {
 /** A scenario loaded or imported: it replaces the edited one, and no plan of it is on show.
  * ``saved``: the stored form it came from (default: this one; null for one never stored). */
 export function setScenario(scenario, storedId = null, { saved = scenario } = {}) {
+  const wasViewing = state.viewing !== null;
+  mine = null;
+  state.viewing = null;
   state.scenario = structuredClone(scenario);
   state.storedId = storedId;
   state.plan = null;
@@ -132,4 +148,51 @@ export function setScenario(scenario, storedId = null, { saved = scenario } = {}
   emit('scenario', { structure: true, loaded: true });
   emit('plan');
   emit('history');
+  if (wasViewing) emit('viewing');
+}
+
+/** Key order aside, the same scenario (a plan's copy of it, say). */
+export function sameScenario(a, b) {
+  const canon = (v) => (Array.isArray(v) ? v.map(canon)
+    : v && typeof v === 'object' ? Object.fromEntries(Object.keys(v).sort().map((k) => [k, canon(v[k])])) : v);
+  return JSON.stringify(canon(a)) === JSON.stringify(canon(b));
+}
+
+/** The operator's own scenario (the one kept aside while viewing a job's). */
+export const myScenario = () => (mine ?? state).scenario;
+
+/** Put a job's scenario on show read-only (its plan is then shown by the caller); the operator's
+ * own scenario, its undo history and unsaved changes are kept aside, and in the browser. */
+export function viewJobScenario(scenario, { jobId, algorithm }) {
+  mine ??= { scenario: state.scenario, storedId: state.storedId, savedJson, done: [...done], undone: [...undone] };
+  state.viewing = { jobId, algorithm };
+  state.scenario = structuredClone(scenario);
+  state.storedId = null;
+  state.plan = null;
+  state.planJobId = null;
+  keep();
+  emit('scenario', { structure: true, loaded: true });
+  emit('plan');
+  emit('history');
+  emit('viewing');
+}
+
+/** Leave the job's scenario: the operator's own comes back as it was, undo history included. */
+export function backToMine() {
+  if (!mine) return;
+  const own = mine;
+  mine = null;
+  state.viewing = null;
+  state.scenario = own.scenario;
+  state.storedId = own.storedId;
+  savedJson = own.savedJson;
+  done.splice(0, done.length, ...own.done);
+  undone.splice(0, undone.length, ...own.undone);
+  state.plan = null;
+  state.planJobId = null;
+  keep();
+  emit('scenario', { structure: true, loaded: true });
+  emit('plan');
+  emit('history');
+  emit('viewing');
 }

@@ -48,6 +48,12 @@ async function poll() {
   try { viz = await get('/api/viz'); } catch { return; }
   if (seenRevision === null || viz.revision === seenRevision) return;
   seenRevision = viz.revision;
+  if (state.viewing) {  // a job's scenario is read-only: the move is undone in the scene, said
+    shownKey = null;
+    await open();
+    say('Moves in the 3-D view are not taken while a job’s scenario is on show read-only: “Edit a copy” (above the map) first.');
+    return;
+  }
   const moved = [];
   editScenario((s) => {
     for (const o of viz.obstacles) {

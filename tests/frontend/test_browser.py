@@ -14,8 +14,12 @@ from pathlib import Path
 from typing import Any
 
 import httpx
+import numpy as np
 import pytest
+import rasterio
+from PIL import Image
 from playwright.sync_api import Browser, Page, expect, sync_playwright
+from rasterio.transform import from_origin
 
 from gpso.catalog import load_scenario
 from gpso.geo import local_frame
@@ -109,6 +113,37 @@ def _show(page: Page, job_id: str) -> None:
     page.click("#tab-runs")
     page.locator(f'#job-table tr[data-job="{job_id}"] button', has_text="Show").click()
     expect(page.locator("path.plan-path")).to_have_count(3)
+
+
+def _orthophoto(path: Path, red_at: tuple[float, float]) -> Path:
+    """An RGB orthophoto of 1 m pixels over the synthetic DEM (UTM 56S, E 334000-334800,
+    N 6250000-6250800): green, with a 40 m red square centred at ``red_at`` (E, N)."""
+    data = np.zeros((3, 800, 800), dtype=np.uint8)
+    data[1] = 170
+    col, row = round(red_at[0] - 334000.0), round(6250800.0 - red_at[1])
+    data[:, row - 20 : row + 20, col - 20 : col + 20] = np.array([240, 10, 10])[:, None, None]
+    with rasterio.open(path, "w", driver="GTiff", width=800, height=800, count=3, dtype="uint8",
+                       crs="EPSG:32756",
+                       transform=from_origin(334000.0, 6250800.0, 1.0, 1.0)) as dst:  # fmt: skip
+        dst.write(data)
+    return path
+
+
+def _expect_colour_at(page: Page, tmp_path: Path, local: tuple[float, float], red: bool) -> None:
+    """The screen colour at local (x, y) of the map window (the basemap image spans it exactly)
+    is red-dominated or green-dominated (the hillshade only shades it)."""
+    box = page.locator("img.basemap").bounding_box()
+    assert box is not None
+    w = json.loads(page.evaluate("localStorage.getItem('gpso-working-scenario')"))["scenario"][
+        "window"
+    ]
+    fx = (local[0] - w["x_min_m"]) / (w["x_max_m"] - w["x_min_m"])
+    fy = (w["y_max_m"] - local[1]) / (w["y_max_m"] - w["y_min_m"])
+    x, y = box["x"] + fx * box["width"], box["y"] + fy * box["height"]
+    shot = tmp_path / "pixel.png"
+    page.screenshot(path=shot, clip={"x": x - 2, "y": y - 2, "width": 4, "height": 4})
+    r, g, b = (int(v) for v in np.asarray(Image.open(shot).convert("RGB"))[2, 2])
+    assert (r > g + 60 and r > b + 60) if red else (g > r + 60), (local, (r, g, b))
 
 
 def test_edit_validate_run_and_compare(page: Page) -> None:
@@ -226,10 +261,16 @@ def test_trials_histogram_and_the_3d_view_with_obstacle_drags(page: Page, server
     page.wait_for_timeout(1000)  # let the software renderer draw a few frames
     _shot(page, "3d-view")
 
-    # The operator drags obstacle c2's gizmo in the viewer; the editor takes the new position.
+    # The operator drags obstacle c2's gizmo in the viewer. The job's scenario is on show
+    # read-only, so the move is refused and said; on an editable copy the editor takes it.
     relay = server.url.replace("http://", "ws://") + "/api/viz/scene"
     click_node(relay, "/obstacles/c2/cylinder", {"Origin": server.url})  # its arrows show
     assert httpx.get(f"{server.url}/api/viz").json()["selected"] == "c2"
+    drag_gizmo(relay, "/obstacles/c2", (30.0, 45.0, 40.0), {"Origin": server.url})
+    expect(page.locator("#viz-status")).to_contain_text("not taken while a job’s scenario")
+    expect(page.get_by_label("c2 x (m)")).to_have_value("40")
+    page.click("#edit-copy")
+    click_node(relay, "/obstacles/c2/cylinder", {"Origin": server.url})  # the scene was reset
     drag_gizmo(relay, "/obstacles/c2", (33.5, 47.25, 40.0), {"Origin": server.url})
     expect(page.get_by_label("c2 x (m)")).to_have_value("33.5", timeout=10_000)
     expect(page.get_by_label("c2 y (m)")).to_have_value("47.25")
@@ -356,6 +397,80 @@ def test_undo_redo_reload_and_the_unsaved_changes_prompt(page: Page) -> None:
     expect(page.locator("#undo")).to_be_disabled()
 
 
+def test_show_opens_a_job_read_only_and_the_own_scenario_comes_back(
+    page: Page, server: Server
+) -> None:
+    """*Show* of a job planned with another scenario (the small-budget triangle) never replaces
+    the operator's work: the job's scenario is on show read-only, named, and "back to my
+    scenario" or a reload brings the own one back with its unsaved edits and undo history;
+    "edit a copy" makes the job's scenario a new, unsaved one."""
+    job_id = _done_job(server)
+    _load(page, "triangle")
+    page.get_by_label("c1 x (m)").fill("61.5")
+    expect(page.locator("#unsaved")).to_be_visible()
+    _show(page, job_id)
+    banner = page.locator("#viewing")
+    expect(banner).to_contain_text(f"Viewing job {job_id[:8]}")
+    expect(banner).to_contain_text("read-only. Your scenario “triangle” is kept.")
+    expect(page.get_by_label("c1 x (m)")).to_have_value("60")  # the job's scenario
+    expect(page.get_by_label("c1 x (m)")).to_be_disabled()
+    expect(page.locator("#read-only-note")).to_be_visible()
+    expect(page.locator("#run-gpso")).to_be_disabled()
+    expect(page.locator("#run-why")).to_contain_text("Edit a copy")
+    expect(page.locator("#save-scenario")).to_be_disabled()
+    expect(page.locator("#undo")).to_be_disabled()
+    before = _marker(page, "obstacle c4")
+    box = page.locator("#map").bounding_box()
+    assert box is not None and box["y"] < before[1] < box["y"] + box["height"]  # on the map
+    other = _marker(page, "obstacle c3")
+    _drag(page, before, (before[0] - 40, before[1] + 20))  # it pans the map, moves no marker
+    after, other_after = _marker(page, "obstacle c4"), _marker(page, "obstacle c3")
+    assert (after[0] - other_after[0], after[1] - other_after[1]) == (
+        before[0] - other[0], before[1] - other[1])  # fmt: skip
+    expect(page.get_by_label("c4 x (m)")).to_have_value("80")
+    _shot(page, "viewing-job")
+    # A reload comes back to the operator's own work (what this browser keeps).
+    page.reload()
+    _ready(page)
+    expect(banner).to_be_hidden()
+    expect(page.get_by_label("c1 x (m)")).to_have_value("61.5")
+    expect(page.locator("#unsaved")).to_be_visible()
+    # Back to my scenario: as it was, undo history included, no plan of another on show.
+    page.get_by_label("c1 x (m)").fill("62")
+    page.click("#tab-runs")
+    page.locator(f'#job-table tr[data-job="{job_id}"] button', has_text="Show").click()
+    expect(banner).to_be_visible()
+    page.click("#back-to-mine")
+    expect(banner).to_be_hidden()
+    expect(page.get_by_label("c1 x (m)")).to_be_enabled()
+    expect(page.locator("#unsaved")).to_be_visible()
+    expect(page.get_by_label("c1 x (m)")).to_have_value("62")
+    expect(page.locator("path.plan-path")).to_have_count(0)
+    page.click("#undo")
+    expect(page.get_by_label("c1 x (m)")).to_have_value("61.5")
+    # Edit a copy: asks first (the own scenario has unsaved changes), then the job's scenario is
+    # the working one, unsaved and editable, with its plan still on show.
+    page.click("#tab-runs")
+    page.locator(f'#job-table tr[data-job="{job_id}"] button', has_text="Show").click()
+    expect(banner).to_be_visible()
+    asked: list[str] = []
+
+    def accept(d: Any) -> None:
+        asked.append(d.message)
+        d.accept()
+
+    page.once("dialog", accept)
+    page.click("#edit-copy")
+    expect(banner).to_be_hidden()
+    assert asked and "unsaved changes" in asked[0]
+    expect(page.get_by_label("c1 x (m)")).to_be_enabled()
+    expect(page.get_by_label("c1 x (m)")).to_have_value("60")
+    expect(page.locator("#unsaved")).to_be_visible()
+    expect(page.locator("#status")).to_contain_text("editing a copy")
+    expect(page.locator("path.plan-path")).to_have_count(3)
+    expect(page.locator("#run-gpso")).to_be_enabled()
+
+
 def test_the_keyboard_reaches_the_views_and_run_first(page: Page) -> None:
     """Skip links are the first Tab stops; the views come before the sidebar in the focus
     order (the sidebar stays on the left); the map's axis labels are not Tab stops."""
@@ -400,17 +515,45 @@ def test_the_keyboard_reaches_the_views_and_run_first(page: Page) -> None:
 AXE = REPO / "frontend/node_modules/axe-core/axe.min.js"
 
 
+#: The fields on screen whose value is wider than the room its field gives it (selects by the
+#: chosen option's text, number fields less their spin buttons), measured in the field's font.
+TRUNCATED = """() => {
+  const ctx = document.createElement('canvas').getContext('2d');
+  const out = [];
+  const fields = 'input:not([type=file]):not([type=checkbox]):not([type=range]), select';
+  for (const el of document.querySelectorAll(fields)) {
+    if (el.offsetParent === null) continue;
+    const cs = getComputedStyle(el);
+    ctx.font = `${cs.fontWeight} ${cs.fontSize} ${cs.fontFamily}`;
+    const text = el.tagName === 'SELECT' ? (el.selectedOptions[0]?.textContent ?? '') : el.value;
+    const chrome = el.tagName === 'SELECT' ? 20 : el.type === 'number' ? 16 : 0;
+    const room = el.clientWidth - parseFloat(cs.paddingLeft) - parseFloat(cs.paddingRight) - chrome;
+    const name = el.getAttribute('aria-label') || el.id;
+    if (ctx.measureText(text).width > room + 0.5) out.push(`${name}: ${text}`);
+  }
+  return out;
+}"""
+
+
 @pytest.mark.parametrize("size", [(1366, 768), (1920, 1080)])
 def test_no_serious_accessibility_violations_with_a_plan_on_show(
     browser: Browser, server: Server, size: tuple[int, int]
 ) -> None:
     """axe-core (from npm, injected from node_modules: no network) over every tab of the client
-    with a plan on show, at both screen sizes: no serious or critical violation."""
+    with a plan on show, at both screen sizes: no serious or critical violation; and no field
+    too narrow for its value."""
     job_id = _done_job(server)
     context = browser.new_context(viewport={"width": size[0], "height": size[1]})
     page = context.new_page()
     page.goto(server.url)
     _ready(page)
+    # No value is cut off in its field (the custom budget shows every field there is).
+    for scenario in ("triangle", "demo-terrain"):
+        _load(page, scenario)
+        page.select_option("#budget-preset", "custom")
+        for tab in ("map", "fleet"):
+            page.click(f"#tab-{tab}")
+            assert page.evaluate(TRUNCATED) == [], (scenario, tab)
     _show(page, job_id)
     found: dict[str, list[str]] = {}
     for tab in ("map", "runs", "results", "fleet"):
@@ -535,6 +678,27 @@ def test_store_export_import_and_dem_upload_with_the_token(
     )
     expect(page.get_by_label("Origin lat")).to_have_count(0)
     _shot(page, "editor-dem-uploaded")
+    # An orthophoto the operator brings: uploaded with its progress, drawn under the hillshade
+    # where the DEM's frame puts it (a red square at E 334300, N 6250500), its opacity adjustable,
+    # and still chosen after a reload.
+    photo = _orthophoto(tmp_path / "ortho.tif", red_at=(334300.0, 6250500.0))
+    page.set_input_files("#basemap-file", str(photo))
+    expect(page.locator("#basemap-status")).to_contain_text("stored, shown under the map")
+    expect(page.locator("img.basemap")).to_have_count(1)
+    expect(page.locator("#map")).to_have_class(re.compile("with-basemap"))
+    page.fill("#basemap-opacity", "1")
+    expect(page.locator("img.basemap")).to_have_css("opacity", "1")
+    _expect_colour_at(page, tmp_path, (300.0, 500.0), red=True)
+    _expect_colour_at(page, tmp_path, (600.0, 200.0), red=False)
+    page.fill("#basemap-opacity", "0.4")
+    expect(page.locator("img.basemap")).to_have_css("opacity", "0.4")
+    _shot(page, "editor-basemap")
+    page.reload()
+    _ready(page)
+    expect(page.locator("img.basemap")).to_have_count(1)
+    expect(page.locator("#basemap-opacity")).to_have_value("0.4")
+    page.select_option("#basemap-select", "")
+    expect(page.locator("img.basemap")).to_have_count(0)
     # The 3-D view comes through the API's relay on the same session: page and websocket.
     page.click("#tab-3d")
     expect(page.frame_locator("#viz-frame").locator("canvas").first).to_be_visible(timeout=30_000)

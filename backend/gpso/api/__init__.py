@@ -13,7 +13,7 @@ from fastapi.staticfiles import StaticFiles
 from gpso import __version__
 from gpso.api.errors import install_error_handlers
 from gpso.api.guard import GUARD_RESPONSES, Guard
-from gpso.api.routes import comparisons, dems, jobs, meta, missions, scenarios, viz
+from gpso.api.routes import basemaps, comparisons, dems, jobs, meta, missions, scenarios, viz
 from gpso.catalog import bundled_scenarios, load_scenario
 from gpso.fleet import Uploads
 from gpso.jobs.runner import DaskRunner, LocalRunner, Runner
@@ -88,8 +88,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
                            allow_methods=["*"], allow_headers=["*"])  # fmt: skip
 
-    routers = (meta.router, scenarios.router, dems.router, jobs.router, comparisons.router,
-               missions.router, viz.router)  # fmt: skip
+    routers = (meta.router, scenarios.router, dems.router, basemaps.router, jobs.router,
+               comparisons.router, missions.router, viz.router)  # fmt: skip
     for router in routers:
         app.include_router(router, prefix="/api", responses=GUARD_RESPONSES)
     _serve_frontend(app, settings)

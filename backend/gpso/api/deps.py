@@ -3,9 +3,11 @@ token is checked for every route in gpso.api.guard)."""
 
 from __future__ import annotations
 
+import uuid
+from pathlib import Path
 from typing import Annotated, TypeVar
 
-from fastapi import Depends, Request
+from fastapi import Depends, Request, UploadFile
 from sqlalchemy.orm import Session
 
 from gpso.api.errors import ApiError
@@ -22,6 +24,7 @@ __all__ = [
     "StoreDep",
     "UploadsDep",
     "found",
+    "received",
 ]
 
 T = TypeVar("T")
@@ -33,6 +36,25 @@ def found(s: Session, model: type[T], key: str, what: str) -> T:
     if row is None:
         raise ApiError(404, f"no {what} {key!r}")
     return row
+
+
+async def received(file: UploadFile, folder: Path, limit_mb: float, what: str) -> Path:
+    """The upload streamed into a new part file in ``folder`` (the caller checks, stores and
+    deletes it); a 413 naming the limit once it is passed, with nothing left behind."""
+    folder.mkdir(parents=True, exist_ok=True)
+    part = folder / f"upload-{uuid.uuid4().hex}.part"
+    limit, size = int(limit_mb * 1024 * 1024), 0
+    try:
+        with part.open("wb") as out:
+            while chunk := await file.read(1 << 20):
+                size += len(chunk)
+                if size > limit:
+                    raise ApiError(413, f"the {what} exceeds the upload limit of {limit_mb:g} MB")
+                out.write(chunk)
+    except BaseException:
+        part.unlink(missing_ok=True)
+        raise
+    return part
 
 
 def _settings(request: Request) -> Settings:

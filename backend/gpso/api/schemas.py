@@ -8,7 +8,8 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from gpso.jobs.store import JobRow
-from gpso.scenario import LIMITS, Scenario
+from gpso.scenario import LIMITS, GeoOrigin, MapWindow, Scenario, Terrain
+from gpso.scenario.models import Coordinate
 from gpso.types import Algorithm, JobStatus, Preset
 
 __all__ = [
@@ -37,6 +38,28 @@ class ErrorBody(BaseModel):
 
     message: str
     errors: list[FieldProblem] = Field(default_factory=list)
+
+
+class TerrainRequest(BaseModel):
+    """The part of a scenario the editor's backdrop needs (the rest may be mid-edit)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    terrain: Terrain
+    window: MapWindow
+
+
+class PlacedWindow(TerrainRequest):
+    """The map window with what places the local frame on Earth (the DEM's CRS, or the
+    geographic origin of a flat map): for lat/lon readouts and basemaps."""
+
+    geo_origin: GeoOrigin = GeoOrigin()
+
+
+class WhereRequest(PlacedWindow):
+    """Local points of the editor's map (the cursor), with what places the frame on Earth."""
+
+    points: list[tuple[Coordinate, Coordinate]] = Field(min_length=1, max_length=64)
 
 
 class ScenarioSummary(BaseModel):

@@ -35,6 +35,7 @@ from sqlalchemy.orm import DeclarativeBase, Mapped, Session, mapped_column, sess
 from gpso.types import Algorithm, JobStatus, Preset, values
 
 __all__ = [
+    "BasemapRow",
     "DemRow",
     "EventRow",
     "JobRow",
@@ -96,6 +97,14 @@ class DemRow(Base):
 
     id: Mapped[str] = mapped_column(String(64), primary_key=True)  # sha256 of the file
     data: Mapped[dict[str, Any]]  # gpso.dems.DemInfo
+    created_at: Mapped[datetime] = mapped_column(UtcDateTime, default=now)
+
+
+class BasemapRow(Base):
+    __tablename__ = "basemaps"
+
+    id: Mapped[str] = mapped_column(String(64), primary_key=True)  # sha256 of the file
+    data: Mapped[dict[str, Any]]  # gpso.basemaps.BasemapInfo
     created_at: Mapped[datetime] = mapped_column(UtcDateTime, default=now)
 
 

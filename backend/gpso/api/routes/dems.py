@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import math
-import uuid
 from typing import Annotated, Any
 
 from fastapi import APIRouter, File, Query, Response, UploadFile
 from sqlalchemy import select
 
-from gpso.api.deps import SettingsDep, StoreDep, found
+from gpso.api.deps import SettingsDep, StoreDep, found, received
 from gpso.api.errors import ApiError
 from gpso.api.schemas import ErrorBody
 from gpso.catalog import Problem
@@ -23,7 +22,6 @@ _ERRORS: dict[int | str, dict[str, Any]] = {
     413: {"model": ErrorBody},
     422: {"model": ErrorBody},
 }
-_CHUNK = 1 << 20
 
 
 def _info(store: StoreDep, dem_id: str) -> DemInfo:
@@ -36,24 +34,11 @@ async def upload(
     store: StoreDep, settings: SettingsDep, file: Annotated[UploadFile, File()]
 ) -> DemInfo:
     """Upload a GeoTIFF DEM (multipart field ``file``); 422 says why a file is refused."""
-    limit = int(settings.max_request_mb * 1024 * 1024)
-    folder = settings.dem_store
-    folder.mkdir(parents=True, exist_ok=True)
-    part = folder / f"upload-{uuid.uuid4().hex}.part"
-    size = 0
+    part = await received(file, settings.dem_store, settings.max_request_mb, "DEM")
     try:
-        with part.open("wb") as out:
-            while chunk := await file.read(_CHUNK):
-                size += len(chunk)
-                if size > limit:
-                    raise ApiError(413, f"the DEM exceeds the upload limit of "
-                                   f"{settings.max_request_mb} MB")  # fmt: skip
-                out.write(chunk)
-        info = ingest(part, folder, file.filename or "upload.tif")
+        info = ingest(part, settings.dem_store, file.filename or "upload.tif")
     except DemError as e:
         raise ApiError(422, str(e)) from None
-    finally:
-        part.unlink(missing_ok=True)
     with store.session() as s:
         if s.get(DemRow, info.id) is None:
             s.add(DemRow(id=info.id, data=info.model_dump(mode="json")))

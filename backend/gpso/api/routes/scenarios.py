@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 from fastapi import APIRouter, Body, Response
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel
 from sqlalchemy import select
 
 from gpso.api.deps import SettingsDep, StoreDep, found
@@ -17,14 +17,15 @@ from gpso.api.schemas import (
     FieldProblem,
     ScenarioPublic,
     ScenarioSummary,
+    TerrainRequest,
     ValidationReport,
+    WhereRequest,
 )
 from gpso.catalog import require_valid, validate_scenario
 from gpso.geo import local_frame
 from gpso.jobs.store import ScenarioRow, now
 from gpso.relief import hillshade_png, window_heights
-from gpso.scenario import GeoOrigin, GeoTiffTerrain, MapWindow, Scenario, Terrain
-from gpso.scenario.models import Coordinate
+from gpso.scenario import GeoTiffTerrain, Scenario
 from gpso.settings import Settings
 from gpso.terrain import TerrainError, load_height_grid
 
@@ -82,15 +83,6 @@ def validate(settings: SettingsDep, data: dict[str, Any] = ScenarioBody) -> Vali
     )
 
 
-class TerrainRequest(BaseModel):
-    """The part of a scenario the editor's backdrop needs (the rest may be mid-edit)."""
-
-    model_config = ConfigDict(extra="forbid")
-
-    terrain: Terrain
-    window: MapWindow
-
-
 @router.post("/terrain.png", responses={**_ERRORS, 200: {"content": {"image/png": {}}}})
 def terrain_png(body: TerrainRequest, settings: SettingsDep) -> Response:
     """A hillshade of the terrain over exactly the map window, north up (the editor's backdrop;
@@ -102,13 +94,6 @@ def terrain_png(body: TerrainRequest, settings: SettingsDep) -> Response:
         raise terrain_refused(e) from None
     dx, dy = heights.spacing
     return Response(hillshade_png(heights.z, dx, dy), media_type="image/png")
-
-
-class WhereRequest(TerrainRequest):
-    """Local points of the editor's map (the cursor), with what places the frame on Earth."""
-
-    geo_origin: GeoOrigin = GeoOrigin()
-    points: list[tuple[Coordinate, Coordinate]] = Field(min_length=1, max_length=64)
 
 
 class Where(BaseModel):

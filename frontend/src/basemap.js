@@ -1,0 +1,89 @@
+/**
+ * The offline basemap the operator brings (an orthophoto GeoTIFF or an MBTiles package): the
+ * controls above the map (which one, its opacity, upload with a progress bar) and the choice,
+ * kept in the browser (localStorage `gpso-basemap`) because it is a view, not part of the plan.
+ * The server warps it into the map window (POST /api/basemaps/{id}/window.png); map.js draws it
+ * under the hillshade and the plan.
+ */
+import { describe, get, upload } from './api.js';
+import { clear, h, progressBar } from './dom.js';
+
+const KEY = 'gpso-basemap';
+const root = document.getElementById('basemap-tools');
+let basemaps = [];
+let status = null; // { fraction, text } while uploading, { error } or { text } after
+const listeners = [];
+
+function stored() {
+  try {
+    const v = JSON.parse(localStorage.getItem(KEY) ?? '{}');
+    return { id: typeof v.id === 'string' ? v.id : '', opacity: Number.isFinite(v.opacity) ? v.opacity : 0.8 };
+  } catch { return { id: '', opacity: 0.8 }; }
+}
+
+let choice = stored();
+
+/** The basemap to draw ({ id: '' for none, opacity 0–1 }). */
+export const basemapChoice = () => choice;
+
+/** Call `fn(choice, { opacityOnly })` whenever the operator changes the basemap. */
+export function onBasemapChange(fn) { listeners.push(fn); }
+
+function choose(update) {
+  const opacityOnly = Object.keys(update).every((k) => k === 'opacity');
+  choice = { ...choice, ...update };
+  localStorage.setItem(KEY, JSON.stringify(choice));
+  for (const fn of listeners) fn(choice, { opacityOnly });
+}
+
+/** What the map could not draw (e.g. imagery that does not cover the window), or null. */
+export function basemapProblem(text) {
+  status = text ? { error: text } : (status?.error ? null : status);
+  render();
+}
+
+const label = (b) => `${b.original_name} (${b.driver === 'MBTiles' ? 'MBTiles' : 'GeoTIFF'}, ${b.resolution_m.toFixed(2)} m)`;
+
+function render() {
+  clear(root);
+  const select = h('select', { id: 'basemap-select', 'aria-label': 'Basemap imagery',
+    onchange: (e) => choose({ id: e.target.value }) },
+  h('option', { value: '' }, 'none'),
+  ...basemaps.map((b) => h('option', { value: b.id, selected: b.id === choice.id }, label(b))));
+  const opacity = h('input', { id: 'basemap-opacity', type: 'range', min: 0, max: 1, step: 0.05,
+    value: choice.opacity, 'aria-label': 'Basemap opacity', disabled: !choice.id,
+    oninput: (e) => choose({ opacity: Number(e.target.value) }) });
+  const file = h('input', { id: 'basemap-file', type: 'file', accept: '.tif,.tiff,.mbtiles,image/tiff',
+    'aria-label': 'Upload basemap imagery (GeoTIFF orthophoto or MBTiles)',
+    onchange: (e) => e.target.files[0] && send(e.target.files[0]) });
+  root.append(h('label.inline', {}, 'Basemap ', select), h('label.inline', {}, 'opacity ', opacity),
+    h('label.inline', {}, 'add imagery ', file));
+  if (status?.error) root.append(h('p.err', { id: 'basemap-status', role: 'alert' }, status.error));
+  else if (status?.fraction !== undefined) root.append(progressBar(status.fraction, status.text, 'basemap upload'));
+  else if (status?.text) root.append(h('span.hint', { id: 'basemap-status', role: 'status' }, status.text));
+}
+
+async function send(file) {
+  status = { fraction: 0, text: `uploading ${file.name}` };
+  render();
+  try {
+    const info = await upload('/api/basemaps', file, (f) => {
+      status = { fraction: f, text: `uploading ${file.name}: ${Math.round(f * 100)} %` };
+      root.querySelector('[aria-label="basemap upload"]')?.replaceWith(progressBar(f, status.text, 'basemap upload'));
+    });
+    basemaps = await get('/api/basemaps');
+    status = { text: `${file.name}: stored, shown under the map` };
+    render();
+    choose({ id: info.id });
+  } catch (e) {
+    status = { error: `imagery refused: ${describe(e)}` };
+    render();
+  }
+}
+
+/** Fetch the stored basemaps and draw the controls (a choice whose file is gone is dropped). */
+export async function initBasemaps() {
+  try { basemaps = await get('/api/basemaps'); } catch { basemaps = []; }
+  if (choice.id && !basemaps.some((b) => b.id === choice.id)) choice = { ...choice, id: '' };
+  render();
+}
