@@ -302,18 +302,24 @@ function budgetSection() {
     h('div.row', {}, field('Seed', ['seed'], { step: 1, min: 0 }), field('Trials', ['trials'], { step: 1, min: 1 })));
 }
 
+/** A running single-trial GPSO job can stop early and keep its best plan so far. */
+export const finishable = (j) => j.status === 'running' && j.algorithm === 'gpso' && (j.trials ?? 1) === 1;
+
 /** The live jobs (queued or running), newest first. */
 const liveJobs = () => [...state.jobs.values()].filter((j) => ['queued', 'running'].includes(j.status))
   .sort((a, b) => (a.created_at < b.created_at ? 1 : -1));
 
 /** The actions, always in view at the foot of the panel: Run and Compare (off while the scenario
- * has problems, with the reason beside them) and Cancel for the newest live job. */
+ * has problems, with the reason beside them), Cancel for the newest live job and, for a running
+ * GPSO job, Finish now (keep its best plan so far). */
 function runBar() {
   const bar = h('div.runbar', { id: 'run-bar', role: 'group', 'aria-label': 'Run' },
     h('button.primary', { type: 'button', id: 'run-gpso', onclick: () => emit('run', { algorithms: ['gpso'] }) }, 'Run GPSO'),
     h('button', { type: 'button', id: 'run-compare', onclick: () => emit('run', { algorithms: ['gpso', 'rigid', 'independent'] }) },
       'Compare GPSO · rigid · independent'),
     h('button', { type: 'button', id: 'run-cancel', onclick: () => { const j = liveJobs()[0]; if (j) emit('cancel', { jobId: j.id }); } }, 'Cancel'),
+    h('button', { type: 'button', id: 'run-finish', title: 'Stop now and keep the best plan so far',
+      onclick: () => { const j = liveJobs()[0]; if (j) emit('finish', { jobId: j.id }); } }, 'Finish now'),
     h('p.hint', { id: 'run-why', 'aria-live': 'polite' }));
   return bar;
 }
@@ -330,6 +336,7 @@ function updateRunBar() {
   const cancel = root.querySelector('#run-cancel');
   cancel.hidden = live.length === 0;
   cancel.textContent = live.length ? `Cancel ${live[0].algorithm} ${live[0].id.slice(0, 8)}` : 'Cancel';
+  root.querySelector('#run-finish').hidden = !(live.length && finishable(live[0]));
 }
 
 /** Re-render the whole panel (after structural changes, loads and drags elsewhere). */
@@ -351,7 +358,7 @@ export function render() {
  * readable and focusable for screen readers through their labels). */
 function readOnly() {
   for (const el of root.querySelectorAll('input, select, button, textarea')) {
-    if (el.id !== 'run-cancel') el.disabled = true;
+    if (el.id !== 'run-cancel' && el.id !== 'run-finish') el.disabled = true;
   }
   // A wide table scrolls: with its fields off, the region itself takes the keyboard's focus.
   for (const el of root.querySelectorAll('.scroll')) el.tabIndex = 0;

@@ -5,7 +5,8 @@
  * imagery when one is chosen (basemap.js; the hillshade then multiplies onto it). Obstacles are circles with a
  * draggable centre and a radius handle; each UAV has a draggable start (●) and target (■).
  * A plan on show is drawn over it: per-UAV paths, numbered waypoints, obstacle safety rings, and
- * where each margin of its safety certificate is smallest.
+ * where each margin of its safety certificate is smallest. While a GPSO job runs from this
+ * editor, its best plan so far is drawn dashed and redrawn as it improves (anytime plans).
  */
 import L from 'leaflet';
 import 'leaflet/dist/leaflet.css';
@@ -28,6 +29,7 @@ north.addTo(map);
 const backdrop = L.layerGroup().addTo(map);
 const editLayer = L.layerGroup().addTo(map);
 const planLayer = L.layerGroup().addTo(map);
+const liveLayer = L.layerGroup().addTo(map);
 /** Editable markers by the loc their problems name ("uavs[2].start", "obstacles[0]"). */
 const markers = new Map();
 let dragging = false;
@@ -259,6 +261,28 @@ function drawPlan() {
     });
   });
 }
+
+const liveNote = L.control({ position: 'bottomright' });
+liveNote.onAdd = () => h('div.leaflet-control.live-note', { id: 'live-note', role: 'status' });
+
+/** The running job's best plan so far (state.live), dashed, with what it is and how far. */
+function drawLive() {
+  liveLayer.clearLayers();
+  liveNote.remove();
+  const live = state.live;
+  if (!live || state.planJobId === live.jobId) return;
+  state.scenario?.uavs.forEach((u, n) => {
+    const pts = live.paths[u.id];
+    if (!pts) return;
+    L.polyline(pts.map(([x, y]) => ll(x, y)), { color: colorOf(n), weight: 3, dashArray: '2 6',
+      className: `live-path live-${u.id}`, interactive: false }).addTo(liveLayer);
+  });
+  liveNote.addTo(map);
+  liveNote.getContainer().textContent = `best so far — gpso ${live.jobId.slice(0, 8)}, iteration ${live.iteration} of ${live.iterations} (Finish now keeps it)`;
+}
+
+on('live', drawLive);
+on('plan', drawLive);
 
 function listProblems() {
   const list = clear(document.getElementById('map-problems'));

@@ -4,7 +4,7 @@
  * convergence plot (leader's best cost and the followers' costs per outer iteration, Fig. 6).
  */
 import { describe, followJob, get, post } from './api.js';
-import { budget } from './editor.js';
+import { budget, finishable } from './editor.js';
 import { clear, h, progressBar } from './dom.js';
 import { costValue, fmt, timing } from './format.js';
 import { colorOf } from './palette.js';
@@ -14,6 +14,8 @@ import { backToMine, discardOk, emit, myScenario, on, sameScenario, setScenario,
 const tbody = document.querySelector('#job-table tbody');
 const plotEl = document.getElementById('convergence-plot');
 const streams = new Map();
+/** Jobs submitted from this editor: their best plans so far are drawn on the map. */
+const mine = new Set();
 /** The job whose convergence is plotted: the newest submitted, or the one last shown. */
 let focusJob = null;
 
@@ -39,7 +41,7 @@ async function run({ algorithms }) {
     }
     emit('plan');
     focusJob = jobs[0].id;
-    for (const job of jobs) track(job);
+    for (const job of jobs) { mine.add(job.id); track(job); }
     status(`queued ${jobs.map((j) => j.algorithm).join(', ')} for ${s.name}`);
     emit('show-tab', { tab: 'runs' });
   } catch (e) {
@@ -62,6 +64,10 @@ function track(job) {
       j.progress = Math.min(1, (d.iteration + 1) / (d.iterations + 1));
       j.best_costs = d.best_costs;
       j.live.push({ iteration: d.iteration, costs: d.best_costs });
+      if (d.paths && mine.has(job.id) && job.algorithm === 'gpso') {
+        state.live = { jobId: job.id, iteration: d.iteration, iterations: d.iterations, paths: d.paths };
+        emit('live');
+      }
       renderJobs();
       if (focusJob === job.id) plotConvergence();
     },
@@ -74,6 +80,7 @@ function track(job) {
 async function finished(jobId, error) {
   streams.get(jobId)?.close();
   streams.delete(jobId);
+  if (state.live?.jobId === jobId) { state.live = null; emit('live'); }
   const job = await get(`/api/jobs/${jobId}`);
   state.jobs.set(jobId, { ...job, live: state.jobs.get(jobId)?.live ?? [] });
   renderJobs();
@@ -157,6 +164,8 @@ function renderJobs() {
       h('td', {}, fmt(costValue(j.best_costs?.leader), '', 1)),
       h('td', {},
         live ? h('button', { type: 'button', onclick: () => cancel(j.id) }, 'Cancel') : null,
+        finishable(j) ? h('button', { type: 'button', title: 'Stop now and keep the best plan so far',
+          onclick: () => finishNow(j.id) }, 'Finish now') : null,
         j.status === 'done' ? h('button', { type: 'button', onclick: () => showJob(j.id) }, 'Show') : null,
         h('button', { type: 'button', onclick: () => { focusJob = j.id; plotConvergence(); } }, 'Plot')));
   }));
@@ -170,6 +179,17 @@ async function cancel(jobId) {
     status(`cancel failed: ${describe(e)}`);
   }
 }
+
+async function finishNow(jobId) {
+  try {
+    track(await post(`/api/jobs/${jobId}/finish`));
+    status('finishing: the best plan so far is kept');
+  } catch (e) {
+    status(`cannot finish early: ${describe(e)}`);
+  }
+}
+
+on('finish', ({ jobId }) => finishNow(jobId));
 
 /** The focused job's convergence: its plan's history when shown, its live events otherwise. */
 function plotConvergence() {

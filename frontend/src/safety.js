@@ -60,8 +60,13 @@ export function banner(plan, id) {
   return h('div', { id, class: `safety ${v.safe ? 'safe' : 'unsafe'}`, role: v.safe ? 'status' : 'alert' },
     h('strong', {}, v.safe ? 'Field-safe' : 'NOT field-safe'), ' ',
     v.safe ? `— ${plan.algorithm}, ${plan.scenario.name}: every margin holds along the whole flight`
-      : `— ${plan.algorithm}, ${plan.scenario.name}: ${v.reasons.join('; ')}`);
+      : `— ${plan.algorithm}, ${plan.scenario.name}: ${v.reasons.join('; ')}`,
+    stoppedEarly(plan));
 }
+
+/** Said of a plan kept by "Finish now": how far it got (its equilibrium is not measured). */
+const stoppedEarly = (plan) => (plan.metrics.stopped_early_at === null || plan.metrics.stopped_early_at === undefined ? null
+  : h('span.hint.stopped-early', {}, ` · finished early after ${plan.metrics.stopped_early_at} of ${plan.scenario.pso.outer.iterations} outer iterations (best so far kept; equilibrium not measured)`));
 
 // ----------------------------------------------------------------- under the map
 const strip = document.getElementById('map-safety');

@@ -5,6 +5,7 @@
  *   "jobs"      – the job list or a job's progress
  *   "plan"      – the plan shown as result (state.plan) or the comparison changed
  *   "viewing"   – a job's scenario went on show read-only, or the operator's own came back
+ *   "live"      – the best plan so far of a job running from this editor (state.live) changed
  */
 
 export const state = {
@@ -24,6 +25,9 @@ export const state = {
   /** A job's scenario on show read-only ({jobId, algorithm}), the operator's own kept aside;
    * null while editing. */
   viewing: null,
+  /** The best waypoints so far of the GPSO job running from this editor, as its events send
+   * them: {jobId, iteration, iterations, paths: {uav id: [[x, y, z_agl], ...]}}; null if none. */
+  live: null,
 };
 
 const listeners = new Map();

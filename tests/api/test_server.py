@@ -6,7 +6,9 @@ import json
 import subprocess
 import time
 from collections.abc import Iterator
+from itertools import pairwise
 from pathlib import Path
+from typing import Any
 
 import httpx
 import pytest
@@ -137,3 +139,68 @@ def test_load_50_submissions_and_20_pollers(server: Server) -> None:
     out.parent.mkdir(exist_ok=True)
     out.write_text(json.dumps(report, indent=2))
     print(f"\nGET /api/jobs/{{id}} under load: {report}")
+
+
+def _events(server: Server, job_id: str, until: str) -> Iterator[tuple[str, dict[str, Any]]]:
+    """The job's server-sent events as (kind, data), until one of kind ``until`` or the end."""
+    kind = ""
+    with httpx.stream("GET", f"{server.url}/api/jobs/{job_id}/events", timeout=120) as r:
+        for line in r.iter_lines():
+            if line.startswith("event:"):
+                kind = line.split(":", 1)[1].strip()
+            elif line.startswith("data:"):
+                yield kind, json.loads(line.split(":", 1)[1])
+                if kind == until:
+                    return
+
+
+def test_anytime_plans_stream_the_best_paths_and_finish_now_keeps_them(server: Server) -> None:
+    """A running GPSO job sends its best plan's waypoints whenever they improve; "finish now"
+    stops it within seconds and it ends done with exactly the plan last sent, certified, and
+    saying it stopped early."""
+    budget = {"particles": 30, "iterations": 400, "patience": 0}
+    data = small_triangle() | {"pso": {"outer": budget, "inner": {"particles": 20,
+                                                                  "iterations": 20}}}  # fmt: skip
+    job = httpx.post(f"{server.url}/api/jobs", json={"scenario": data, "seed": 4}).json()
+    sent: list[dict[str, Any]] = []
+    asked_at = 0.0
+    for kind, event in _events(server, job["id"], until="done"):
+        if kind == "progress" and "paths" in event:
+            sent.append(event)
+        if kind == "progress" and len(sent) >= 3 and not asked_at and event["iteration"] >= 5:
+            r = httpx.post(f"{server.url}/api/jobs/{job['id']}/finish", headers=CLIENT)
+            assert r.status_code == 200, r.text
+            asked_at = time.monotonic()
+        assert kind in ("progress", "done"), (kind, event)
+    assert asked_at and time.monotonic() - asked_at < 10
+    first = sent[0]
+    assert first["iteration"] == 0  # the initial swarm's best is drawn at once
+    paths = first["paths"]
+    assert sorted(paths) == ["f1", "f2", "leader"]
+    assert all(len(w) == 12 for w in paths.values())  # start, K = 10 waypoints, target
+    iterations = [e["iteration"] for e in sent]
+    assert iterations == sorted(iterations)
+    costs = [e["best_costs"]["leader"] for e in sent]
+    assert all(b < a for a, b in pairwise(costs))  # sent when it improves
+    finished = httpx.get(f"{server.url}/api/jobs/{job['id']}").json()
+    assert finished["status"] == "done"
+    plan = httpx.get(f"{server.url}/api/jobs/{job['id']}/plan").json()
+    stopped = plan["metrics"]["stopped_early_at"]
+    assert 5 <= stopped < 400
+    assert plan["equilibrium"]["method"] == "not measured: the job was finished early"
+    assert plan["certificate"] is not None and plan["feasible"] is True
+    last = sent[-1]["paths"]
+    for u in plan["uavs"]:
+        assert [[round(c, 2) for c in w] for w in u["waypoints"]] == last[u["id"]]
+    # Only a running GPSO job can be finished early.
+    again = httpx.post(f"{server.url}/api/jobs/{job['id']}/finish", headers=CLIENT)
+    assert again.status_code == 409 and "only a running job" in again.json()["message"]
+    rigid = httpx.post(f"{server.url}/api/jobs", json={"scenario": data, "algorithm": "rigid"})
+    rid = rigid.json()["id"]
+    deadline = time.monotonic() + 60
+    while httpx.get(f"{server.url}/api/jobs/{rid}").json()["status"] == "queued":
+        assert time.monotonic() < deadline
+        time.sleep(0.1)
+    r = httpx.post(f"{server.url}/api/jobs/{rid}/finish", headers=CLIENT)
+    assert r.status_code == 409 and "cancel it instead" in r.json()["message"]
+    httpx.post(f"{server.url}/api/jobs/{rid}/cancel", headers=CLIENT)

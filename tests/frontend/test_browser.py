@@ -571,6 +571,37 @@ def test_no_serious_accessibility_violations_with_a_plan_on_show(
     assert found == {}
 
 
+def test_the_best_plan_so_far_is_drawn_live_and_finish_now_keeps_it(page: Page) -> None:
+    """Anytime plans: a long GPSO run draws its best plan so far on the map as it improves;
+    *Finish now* ends it within seconds with that plan on show, certified, saying so."""
+    _load(page, "triangle")
+    page.select_option("#budget-preset", "custom")
+    for name, value in [("Leader (outer loop) particles", "30"),
+                        ("Leader (outer loop) iterations", "400"),
+                        ("Leader (outer loop) patience", "0"),
+                        ("Followers (inner loop) particles", "20"),
+                        ("Followers (inner loop) iterations", "20")]:  # fmt: skip
+        page.get_by_label(name, exact=True).fill(value)
+    expect(page.locator("#validity")).to_have_text("valid")
+    page.click("#run-gpso")
+    page.click("#tab-map")
+    expect(page.locator("path.live-path")).to_have_count(3, timeout=60_000)
+    expect(page.locator("#live-note")).to_contain_text(
+        re.compile(r"best so far — gpso \w{8}, iteration \d+ of 400")
+    )
+    expect(page.locator("#run-finish")).to_be_visible()
+    page.wait_for_timeout(1500)  # a few iterations
+    _shot(page, "map-live-plan")
+    page.click("#run-finish")
+    expect(page.locator("path.plan-path")).to_have_count(3, timeout=30_000)
+    expect(page.locator("path.live-path")).to_have_count(0)
+    expect(page.locator("#map-verdict")).to_contain_text("Field-safe")
+    expect(page.locator("#map-verdict")).to_contain_text(
+        re.compile(r"finished early after \d+ of 400 outer iterations")
+    )
+    expect(page.locator("#run-finish")).to_be_hidden()
+
+
 def test_cancel_a_paper_scale_run(page: Page) -> None:
     _load(page, "triangle")
     page.select_option("#budget-preset", "paper")

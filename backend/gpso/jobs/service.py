@@ -6,6 +6,8 @@ else writes a job's status.
     claim             queued → running                (the runner's dispatcher, FIFO)
     cancel            queued → cancelled              (at once)
                       running: cancel flag            (the worker's watcher stops the kernels)
+    finish_now        running: finish request         (a GPSO job stops and is done with its
+                                                       best plan so far)
     delete            a running job is cancelled first, then deleted once it has stopped
     finish            running → done | failed | cancelled   (the worker, with plan or reason)
     ended             running → queued once if its process was killed by a signal; else and
@@ -25,12 +27,12 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from sqlalchemy import func, select
+from sqlalchemy import delete, func, select
 from sqlalchemy.orm import Session
 
 from gpso.catalog import Problem, ScenarioError, require_valid
 from gpso.jobs.errors import Conflict, NotFound, QueueFull
-from gpso.jobs.store import EventRow, JobRow, ScenarioRow, Store, new_id, now
+from gpso.jobs.store import EventRow, FinishRow, JobRow, ScenarioRow, Store, new_id, now
 from gpso.planner.budget import evaluations_estimate
 from gpso.planner.presets import apply_preset
 from gpso.scenario import Plan, PlanSummary, Scenario
@@ -52,6 +54,8 @@ class Progress:
     best_costs: dict[str, float | None]
     leader_history: list[float | None]
     evaluations: int
+    #: The best plan's waypoints per UAV when they changed in this iteration (anytime plans).
+    paths: dict[str, list[tuple[float, float, float]]] | None = None
 
 
 @dataclass(frozen=True)
@@ -264,6 +268,31 @@ class Jobs:
         self._changed()
         return row
 
+    def finish_now(self, job_id: str) -> JobRow:
+        """Ask a running single-trial GPSO job to stop and end done with its best plan so far
+        (the operator's "good enough"); Conflict for any other job, which has no such plan."""
+        with self.store.session() as s:
+            job = s.get(JobRow, job_id)
+            if job is None:
+                raise NotFound("job", job_id)
+            if job.status != "running":
+                raise Conflict(f"job {job_id} is {job.status}: only a running job can be "
+                               "finished early")  # fmt: skip
+            if job.algorithm != "gpso" or job.trials > 1:
+                raise Conflict(f"job {job_id} ({job.algorithm}, {job.trials} trial(s)) keeps no "
+                               "partial plan: only a single-trial GPSO job can be finished "
+                               "early; cancel it instead")  # fmt: skip
+            if s.get(FinishRow, job_id) is None:
+                s.add(FinishRow(job_id=job_id))
+            row = _detached(s, job)
+        self._changed()
+        return row
+
+    def finish_requested(self, job_id: str) -> bool:
+        """Whether the job's worker should stop and keep its best plan so far."""
+        with self.store.session() as s:
+            return s.get(FinishRow, job_id) is not None
+
     def cancel_requested(self, job_id: str) -> bool:
         """Whether the job's worker should stop (cancel requested, or the job deleted)."""
         with self.store.session() as s:
@@ -297,6 +326,8 @@ class Jobs:
             if job is None:
                 return None
             job.status, job.started_at, job.attempts = "running", now(), job.attempts + 1
+            # A finish asked of an earlier attempt (before a restart) is not this run's.
+            s.execute(delete(FinishRow).where(FinishRow.job_id == job.id))
             return job.id
 
     def ended(self, job_id: str, reason: str, *, killed: bool = False) -> None:
@@ -343,8 +374,12 @@ class Jobs:
             row.progress = min(1.0, (p.iteration + 1) / (p.iterations + 1))
             row.best_costs = p.best_costs
             row.history = {"leader": list(p.leader_history)}
-            data = {"iteration": p.iteration, "iterations": p.iterations,
-                    "best_costs": p.best_costs, "evaluations": p.evaluations}  # fmt: skip
+            data: dict[str, Any] = {
+                "iteration": p.iteration, "iterations": p.iterations,
+                "best_costs": p.best_costs, "evaluations": p.evaluations,
+            }  # fmt: skip
+            if p.paths is not None:
+                data["paths"] = p.paths
             self.store.add_event(s, job_id, "progress", data)
             return not row.cancel_requested
 

@@ -38,6 +38,7 @@ __all__ = [
     "BasemapRow",
     "DemRow",
     "EventRow",
+    "FinishRow",
     "JobRow",
     "QueueRow",
     "ScenarioRow",
@@ -139,6 +140,17 @@ class JobRow(Base):
     #: The leader's (and followers') best cost per outer iteration so far; kept on cancel.
     history: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
     plan: Mapped[str | None] = mapped_column(Text, nullable=True)  # plan.json, verbatim
+
+
+class FinishRow(Base):
+    """A running job the operator asked to finish now, keeping its best plan so far. A table of
+    its own rather than a column of ``jobs``: ``create_all`` adds a new table to an existing
+    store, never a new column."""
+
+    __tablename__ = "job_finish_requests"
+
+    job_id: Mapped[str] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), primary_key=True)
+    requested_at: Mapped[datetime] = mapped_column(UtcDateTime, default=now)
 
 
 class EventRow(Base):

@@ -63,6 +63,8 @@ def _watch(jobs: Jobs, job_id: str, stop: StopSignal, timeout_s: float, done: Ev
     while not done.wait(WATCH_S):
         if jobs.cancel_requested(job_id):
             stop.set("cancelled")
+        elif jobs.finish_requested(job_id):
+            stop.set("finished early by the operator", keep=True)
         elif time.monotonic() > deadline:
             stop.set(f"exceeded the wall-clock limit of {timeout_s:g} s (GPSO_JOB_TIMEOUT_S)")
         if stop.is_set():
@@ -97,7 +99,7 @@ def run_job(
             k: finite_or_none(v) for k, v in p.follower_costs.items()
         }
         return jobs.record_progress(
-            job_id, Progress(p.iteration, p.iterations, costs, leader, p.evaluations)
+            job_id, Progress(p.iteration, p.iterations, costs, leader, p.evaluations, p.paths)
         )
 
     stop, done = StopSignal(), Event()
@@ -116,6 +118,8 @@ def run_job(
             # leader[0] is the initial swarm's; the kernels stop mid-iteration too
             completed = max(len(leader) - 1, 0)
             reason = f"cancelled after {completed} outer iterations"
+            if stop.keep:  # finished before any plan existed (or not a GPSO job)
+                reason = "finished early before its first outer iteration: no plan to keep"
             jobs.finish(job_id, "cancelled", None, reason)
     except Exception as e:  # the job fails, the worker reports why
         jobs.finish(job_id, "failed", None, f"{type(e).__name__}: {e}")

@@ -68,29 +68,43 @@ def plan(
     flag = None if stop is None else stop.flag
     prob = build_problem(scenario, grid, stop=flag)
     if algorithm == "gpso":
-        return _plan_gpso(prob, seed, progress, started)
+        return _plan_gpso(prob, seed, progress, started, stop)
     runner = {"rigid": rigid, "independent": independent, "spso": spso}[algorithm]
     result = runner(scenario, grid, seed, progress, flag)
     return _plan_baseline(prob, algorithm, seed, result, started)
 
 
-def _stop_here(prob: Problem) -> None:
-    """After a stage that ran the kernels: stop if the plan was told to (its result is void)."""
-    if prob.arrays.stop[0]:
-        raise Cancelled(None)
-
-
-def _plan_gpso(prob: Problem, seed: int, progress: ProgressCallback | None, started: float) -> Plan:
+def _plan_gpso(
+    prob: Problem,
+    seed: int,
+    progress: ProgressCallback | None,
+    started: float,
+    stop: StopSignal | None,
+) -> Plan:
+    """GPSO's plan. Finished early with ``stop.keep`` (the operator's "finish now"): the best
+    profile so far, certified like any plan, without the refinement rounds and the gap search
+    (they would take the seconds the operator just declined to wait)."""
     sc = prob.scenario
-    game = solve_game(
-        prob, sc.pso.outer, sc.pso.inner, seed=seed, warm_start=sc.pso.warm_start,
-        progress=progress,
-    )  # fmt: skip
-    x, refining = refine(prob, game.x, sc.pso.equilibrium_rounds, seed)
-    _stop_here(prob)
+    try:
+        game = solve_game(
+            prob, sc.pso.outer, sc.pso.inner, seed=seed, warm_start=sc.pso.warm_start,
+            progress=progress,
+        )  # fmt: skip
+    except Cancelled as cancelled:
+        if not (stop is not None and stop.keep) or cancelled.partial is None:
+            raise
+        game = cancelled.partial
+    if not prob.arrays.stop[0]:
+        x, refining = refine(prob, game.x, sc.pso.equilibrium_rounds, seed)
+    if not prob.arrays.stop[0]:
+        equilibrium, _ = follower_gaps(prob, x, seed)
+    if prob.arrays.stop[0]:  # stopped in the game or after it: what the game found, as it is
+        if not (stop is not None and stop.keep):
+            raise Cancelled(None)
+        x, refining = game.x, 0
+        equilibrium = Equilibrium(follower_gaps={}, leader_profit=[],
+                                  method="not measured: the job was finished early")  # fmt: skip
     pts, gnd = prob.decode_all(x)
-    equilibrium, _ = follower_gaps(prob, x, seed)
-    _stop_here(prob)
     history = History(
         leader=game.leader_history,
         followers=game.follower_history,
@@ -99,11 +113,14 @@ def _plan_gpso(prob: Problem, seed: int, progress: ProgressCallback | None, star
     h = game.leader_history
     leader_profit = [0.0] + [a - b if b < a else 0.0 for a, b in pairwise(h)]
     inner_iter = _last_improvement(list(game.inner_history.values()))
-    return _assemble(
+    result = _assemble(
         prob, "gpso", seed, pts, gnd, history,
         equilibrium.model_copy(update={"leader_profit": leader_profit}),
         game.evaluations + refining, started, game.leader_improved_at, inner_iter,
     )  # fmt: skip
+    if prob.arrays.stop[0]:
+        result.metrics.stopped_early_at = max(len(h) - 1, 0)
+    return result
 
 
 def _plan_baseline(

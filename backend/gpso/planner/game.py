@@ -54,15 +54,17 @@ class Cancelled(Exception):
 
 class StopSignal:
     """A request to stop a plan, set from another thread (a job's cancel watcher, its wall-clock
-    limit). The kernels read ``flag`` once per leader candidate and once per inner iteration, so
-    a plan at any budget stops within about one inner iteration; ``reason`` says why."""
+    limit, the operator's "finish now"). The kernels read ``flag`` once per leader candidate and
+    once per inner iteration, so a plan at any budget stops within about one inner iteration;
+    ``reason`` says why, and ``keep`` asks for the best plan found so far instead of none."""
 
     def __init__(self) -> None:
         self.flag = np.zeros(1, dtype=np.int64)
         self.reason = ""
+        self.keep = False
 
-    def set(self, reason: str) -> None:
-        self.reason = reason
+    def set(self, reason: str, keep: bool = False) -> None:
+        self.reason, self.keep = reason, keep
         self.flag[0] = 1
 
     def is_set(self) -> bool:
@@ -75,13 +77,16 @@ class _Interrupted(Exception):
 
 @dataclass(frozen=True)
 class OuterProgress:
-    """What the progress callback sees after each outer iteration."""
+    """What the progress callback sees after each outer iteration: the best costs, and the
+    best profile's waypoints (UAV id → (x, y, z_agl) per waypoint) when it changed in this
+    iteration (None otherwise), so that a client can draw the plan as it improves."""
 
     iteration: int
     iterations: int
     leader_cost: float
     follower_costs: dict[str, float]
     evaluations: int
+    paths: dict[str, list[tuple[float, float, float]]] | None = None
 
 
 ProgressCallback = Callable[[OuterProgress], bool | None]
@@ -349,13 +354,16 @@ def solve_game(
         if progress is None:
             return None
         costs = out.follower_history[-1] if out.follower_history else np.array([])
+        h = out.leader_history
+        changed = len(h) == 1 or h[-1] < h[-2]
         return progress(
             OuterProgress(
                 iteration=t,
                 iterations=outer.iterations,
-                leader_cost=reported(out.leader_history[-1]),
+                leader_cost=reported(h[-1]),
                 follower_costs={fid: reported(c) for fid, c in zip(followers, costs, strict=False)},
                 evaluations=out.evaluations,
+                paths=_waypoints(prob, out.x) if changed else None,
             )
         )
 
@@ -368,6 +376,13 @@ def solve_game(
         partial = _result(prob, stop.outcome, followers) if stop.outcome.leader_history else None
         raise Cancelled(partial) from None
     return _result(prob, out, followers)
+
+
+def _waypoints(prob: Problem, x: Array) -> dict[str, list[tuple[float, float, float]]]:
+    """The profile's waypoints per UAV id, to the centimetre (what a progress event carries)."""
+    pts, _ = prob.decode_all(x)
+    return {uid: [(round(a, 2), round(b, 2), round(c, 2)) for a, b, c in pts[n].tolist()]
+            for n, uid in enumerate(prob.ids)}  # fmt: skip
 
 
 def _result(prob: Problem, out: _Outcome, followers: list[str]) -> GameResult:

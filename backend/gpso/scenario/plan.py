@@ -93,6 +93,12 @@ class Metrics(_Out):
         description="The same for the followers' best costs in the inner game of the final leader "
         "path (the latest of the followers).",
     )
+    stopped_early_at: int | None = Field(
+        None,
+        description="Set when the operator finished the job early and kept its best plan so "
+        "far: the outer iterations completed (of the budget's). The plan is certified like any "
+        "other; the followers' equilibrium is not refined and its gap not measured.",
+    )
 
 
 class History(_Out):

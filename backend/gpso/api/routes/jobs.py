@@ -1,4 +1,5 @@
-"""Plan jobs: submit, list, inspect, cancel, delete, fetch the plan, follow progress (SSE).
+"""Plan jobs: submit, list, inspect, cancel, finish early, delete, fetch the plan, follow
+progress (SSE).
 
 Every route parses, calls the lifecycle (gpso.jobs.service.Jobs) and shapes the answer."""
 
@@ -57,6 +58,15 @@ def get_job(job_id: str, jobs: JobsDep) -> JobPublic:
 def cancel(job_id: str, jobs: JobsDep) -> JobPublic:
     """A queued job is cancelled at once; a running one stops within about a second."""
     return JobPublic.of(jobs.cancel(job_id))
+
+
+@router.post("/{job_id}/finish", responses=_ERRORS)
+def finish_now(job_id: str, jobs: JobsDep) -> JobPublic:
+    """Stop a running GPSO job within about a second and keep its best plan so far ("good
+    enough"): the job ends done, its plan certified like any other, with
+    ``metrics.stopped_early_at``. 409 for a job that is not running or keeps no partial plan
+    (baselines, multi-trial jobs: cancel those)."""
+    return JobPublic.of(jobs.finish_now(job_id))
 
 
 @router.delete("/{job_id}", status_code=204, responses=_ERRORS)
