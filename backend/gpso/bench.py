@@ -6,6 +6,9 @@ Sections (docs/benchmarks.md explains each):
   b: the paper-scale budget end to end on all cores (triangle, diamond-s1);
   c: the quick preset against the paper budget: median final leader cost and evaluations;
   d: the authors' single-UAV SPSO problem (500 x 200) against their ~7 ms per evaluation;
+  e: replanning after one obstacle moves by 20 m (diamonds, quick): seeded with the plan
+     before the move against a fresh plan, time to the first field-safe plan and to within
+     1 % of the fresh plan's cost;
   field: field mode (the default safety model) against the paper's on the same budgets;
   quality: feasibility over many seeds (triangle), GPSO against the rigid body (diamonds), in
      the paper's model and in field mode;
@@ -15,6 +18,7 @@ Timing lives here, never in tests.
 
 from __future__ import annotations
 
+import math
 import os
 import platform
 import statistics
@@ -35,7 +39,7 @@ from rich.table import Table
 from gpso.authors_spso import octave_available, run_authors_spso
 from gpso.catalog import load_scenario
 from gpso.jit import kernel
-from gpso.planner import apply_preset, plan
+from gpso.planner import OuterProgress, apply_preset, plan
 from gpso.planner.equilibrium import GAP_METHOD
 from gpso.planner.game import best_response
 from gpso.planner.kernels.nash import score_swarm, scratch
@@ -530,8 +534,81 @@ def _machine() -> str:
     )
 
 
-ORDER = ["compile", "a", "b", "c", "d", "field", "equilibrium", "quality"]
+ORDER = ["compile", "a", "b", "c", "d", "e", "field", "equilibrium", "quality"]
 _MARK = "<!-- section: {} -->"
+
+
+# ----------------------------------------------------------------------------- (e)
+@dataclass(frozen=True)
+class _Run:
+    """A plan with the moments its best plan so far changed: (seconds, leader cost)."""
+
+    plan: Plan
+    marks: list[tuple[float, float]]
+
+    def first_below(self, limit: float) -> float | None:
+        """Seconds to the first best plan so far costing less than ``limit`` (∞: the first
+        feasible one; infeasible costs are reported as ∞)."""
+        return next((t for t, c in self.marks if c < limit), None)
+
+
+def _watched(sc: Scenario, base: Path) -> _Run:
+    marks: list[tuple[float, float]] = []
+    started = time.perf_counter()
+
+    def progress(p: OuterProgress) -> None:
+        marks.append((time.perf_counter() - started, p.leader_cost))
+
+    return _Run(plan(sc, "gpso", sc.seed, progress, base_dir=base), marks)
+
+
+def bench_replanning(names: tuple[str, ...] = ("diamond-s1", "diamond-s2")) -> Section:
+    """(e): after obstacle c1 moves 20 m east, a replan seeded with the plan before the move
+    (``initial_paths``) against a fresh plan of the moved scenario, quick preset, field mode.
+
+    "First field-safe" is the first best plan so far on the event stream that the kernels
+    grade feasible (field mode: every continuous constraint holds; its plan's certificate
+    cross-checks it); "within 1 %" compares the leader's cost with the fresh plan's final one."""
+    s = Section(
+        "(e) Replanning after moving one obstacle by 20 m (quick preset, field mode, 2 cores)",
+        ["scenario", "start", "first field-safe (s)", "within 1 % of fresh (s)", "final (s)",
+         "evaluations", "leader cost", "field-safe", "target"],
+    )  # fmt: skip
+    for name in names:
+        sc, base = load_scenario(name)
+        sc = _in_mode(apply_preset(sc, "quick"), "field")
+        before = plan(sc, "gpso", sc.seed, base_dir=base)
+        moved = sc.model_copy(update={"obstacles": [
+            o.model_copy(update={"x": o.x + 20.0}) if i == 0 else o
+            for i, o in enumerate(sc.obstacles)]})  # fmt: skip
+        cold = _watched(moved, base)
+        seeded = moved.seeded_with({u.id: u.waypoints for u in before.uavs})
+        assert seeded is not None
+        warm = _watched(seeded, base)
+        fresh = cold.plan.uavs[0].cost
+        for label, run in (("fresh", cold), ("seeded", warm)):
+            first, close = run.first_below(math.inf), run.first_below(1.01 * fresh)
+            cert = run.plan.certificate
+            met = (label == "seeded" and first is not None and first <= 2.0
+                   and close is not None and close <= 5.0)  # fmt: skip
+            s.rows.append([
+                name, label, _seconds(first), _seconds(close), f"{run.plan.metrics.wall_s:.1f}",
+                f"{run.plan.metrics.evaluations:,}", f"{run.plan.uavs[0].cost:.1f}",
+                str(cert is not None and cert.field_safe),
+                ("≤ 2 s and ≤ 5 s: " + ("met" if met else "not met")) if label == "seeded" else "",
+            ])  # fmt: skip
+    s.notes.append(
+        "The seeded replan starts from the plan before the move (`initial_paths`: one particle "
+        "of each swarm, the leader's and its followers' games); the fresh plan starts from "
+        "nothing. Targets (issue #15): first field-safe plan ≤ 2 s, within 1 % of the fresh "
+        "quick plan's cost ≤ 5 s after the move; the client draws each best plan so far as it "
+        "comes (anytime plans) and *Finish now* keeps it."
+    )
+    return s
+
+
+def _seconds(v: float | None) -> str:
+    return "—" if v is None else f"{v:.2f}"
 
 
 def _existing_sections(out: Path) -> dict[str, str]:
@@ -573,6 +650,7 @@ def run_benchmarks(
         "a": bench_eval_rate,
         "c": lambda: bench_quick_vs_paper(seeds, plans),
         "d": lambda: bench_authors_spso(Folders().authors_spso_dir),
+        "e": bench_replanning,
         "field": lambda: _joined(bench_field_mode(), bench_field_quality()),
         "equilibrium": lambda: bench_equilibrium(
             equilibrium_preset,

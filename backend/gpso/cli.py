@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import typer
+from pydantic import ValidationError
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
@@ -121,6 +122,27 @@ AcceptRisk = Annotated[
 ]
 
 
+def _seeded(sc: Scenario, path: Path) -> Scenario:
+    """``sc`` seeded with the plan.json at ``path`` (exit 2 naming the reason if it cannot be)."""
+    try:
+        earlier = Plan.model_validate_json(path.read_text())
+    except ValidationError as e:
+        first = e.errors()[0]
+        where = ".".join(str(p) for p in first["loc"])
+        console.print(f"[red]error[/red] --warm-start: {path} is not a plan.json ({where}: "
+                      f"{first['msg']})")  # fmt: skip
+        raise typer.Exit(2) from None
+    except OSError as e:
+        console.print(f"[red]error[/red] --warm-start: cannot read {path} ({e.strerror})")
+        raise typer.Exit(2) from None
+    seeded = sc.seeded_with({u.id: u.waypoints for u in earlier.uavs})
+    if seeded is None:
+        console.print(f"[red]error[/red] --warm-start: {path} shares no UAV with {sc.name} at "
+                      f"{sc.waypoints} waypoints")  # fmt: skip
+        raise typer.Exit(2)
+    return seeded
+
+
 @app.command()
 def plan(
     scenario: Annotated[str, typer.Argument(help="Bundled scenario name or path to a JSON file.")],
@@ -134,6 +156,10 @@ def plan(
         SafetyMode | None,
         typer.Option(help="Safety model (default: the scenario's; 'paper' reproduces the paper)."),
     ] = None,
+    warm_start: Annotated[
+        Path | None,
+        typer.Option(help="Replan from an earlier plan.json: its paths seed the swarms."),
+    ] = None,
 ) -> None:
     """Plan a scenario, with a progress bar and a summary table."""
     from gpso.planner import OuterProgress, apply_preset
@@ -145,6 +171,8 @@ def plan(
         sc = sc.model_copy(update={"safety": sc.safety.model_copy(update={"mode": safety_mode})})
     if trials is not None:
         sc = sc.model_copy(update={"trials": trials})
+    if warm_start is not None:
+        sc = _seeded(sc, warm_start)
     total = sc.trials if sc.trials > 1 else sc.pso.outer.iterations + 1
     label = "trials" if sc.trials > 1 else "outer iterations"
     with Progress(
@@ -390,8 +418,8 @@ def bench(
     ),
     only: Annotated[
         str,
-        typer.Option(help="Comma-separated sections: compile,a,b,c,d,field,equilibrium,quality."),
-    ] = "compile,a,b,c,d,field,equilibrium,quality",
+        typer.Option(help="Comma-separated sections: compile,a,b,c,d,e,field,equilibrium,quality."),
+    ] = "compile,a,b,c,d,e,field,equilibrium,quality",
     seeds: Annotated[int, typer.Option(help="Seeds per budget in (c).")] = 5,
     quality_trials: Annotated[
         int, typer.Option(help="Triangle seeds in the quality check and the equilibrium section.")

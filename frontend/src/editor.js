@@ -302,6 +302,14 @@ function budgetSection() {
     h('div.row', {}, field('Seed', ['seed'], { step: 1, min: 0 }), field('Trials', ['trials'], { step: 1, min: 1 })));
 }
 
+/** A replan can start from the plan on show: a GPSO plan, the scenario editable and valid. */
+export const replanOk = () => Boolean(state.plan && state.planJobId && state.plan.algorithm === 'gpso'
+  && !state.viewing && state.problems.length === 0);
+
+const AUTO_KEY = 'gpso-auto-replan';
+/** "auto": replan on every committed drag (kept in this browser). */
+export const autoReplan = () => localStorage.getItem(AUTO_KEY) === 'on';
+
 /** A running single-trial GPSO job can stop early and keep its best plan so far. */
 export const finishable = (j) => j.status === 'running' && j.algorithm === 'gpso' && (j.trials ?? 1) === 1;
 
@@ -320,6 +328,11 @@ function runBar() {
     h('button', { type: 'button', id: 'run-cancel', onclick: () => { const j = liveJobs()[0]; if (j) emit('cancel', { jobId: j.id }); } }, 'Cancel'),
     h('button', { type: 'button', id: 'run-finish', title: 'Stop now and keep the best plan so far',
       onclick: () => { const j = liveJobs()[0]; if (j) emit('finish', { jobId: j.id }); } }, 'Finish now'),
+    h('button', { type: 'button', id: 'run-replan', title: 'Plan the edited scenario again, seeded with the plan on show',
+      onclick: () => emit('replan') }, 'Replan'),
+    h('label.inline', { title: 'Replan on every dropped drag of an obstacle, start or target' },
+      h('input', { type: 'checkbox', id: 'auto-replan', checked: autoReplan(),
+        onchange: (e) => localStorage.setItem(AUTO_KEY, e.target.checked ? 'on' : 'off') }), ' auto'),
     h('p.hint', { id: 'run-why', 'aria-live': 'polite' }));
   return bar;
 }
@@ -337,6 +350,7 @@ function updateRunBar() {
   cancel.hidden = live.length === 0;
   cancel.textContent = live.length ? `Cancel ${live[0].algorithm} ${live[0].id.slice(0, 8)}` : 'Cancel';
   root.querySelector('#run-finish').hidden = !(live.length && finishable(live[0]));
+  root.querySelector('#run-replan').disabled = !replanOk();
 }
 
 /** Re-render the whole panel (after structural changes, loads and drags elsewhere). */
@@ -397,3 +411,4 @@ on('viewing', render);
 on('problems', showProblems);
 on('problems', updateRunBar);
 on('jobs', updateRunBar);
+on('plan', updateRunBar);

@@ -40,6 +40,8 @@ let framedWindow = null;
 let imagery = null; // { overlay, url } of the basemap on show
 
 const ll = (x, y) => L.latLng(y, x);
+/** A drag's edit, once the marker is dropped ("auto" replanning replans on these). */
+const DRAG = { source: 'drag', committed: true };
 const round = (v) => Math.round(v * 100) / 100;
 
 function icon(kind, color, label) {
@@ -149,7 +151,7 @@ function drawObstacles(s) {
     centre.on('dragend', (e) => {
       dragging = false;
       const p = e.target.getLatLng();
-      editScenario((sc) => { Object.assign(sc.obstacles[k], { x: round(p.lng), y: round(p.lat) }); });
+      editScenario((sc) => { Object.assign(sc.obstacles[k], { x: round(p.lng), y: round(p.lat) }); }, DRAG);
     });
     handle.on('drag', (e) => {
       const p = e.target.getLatLng();
@@ -160,7 +162,7 @@ function drawObstacles(s) {
     handle.on('dragend', (e) => {
       dragging = false;
       const p = e.target.getLatLng();
-      editScenario((sc) => { sc.obstacles[k].radius_m = Math.max(round(Math.hypot(p.lng - o.x, p.lat - o.y)), 0.01); });
+      editScenario((sc) => { sc.obstacles[k].radius_m = Math.max(round(Math.hypot(p.lng - o.x, p.lat - o.y)), 0.01); }, DRAG);
     });
   });
 }
@@ -180,7 +182,7 @@ function drawUavs(s) {
       marker.on('dragend', (e) => {
         dragging = false;
         const p = e.target.getLatLng();
-        editScenario((sc) => { sc.uavs[n][end] = [round(p.lng), round(p.lat), sc.uavs[n][end][2]]; });
+        editScenario((sc) => { sc.uavs[n][end] = [round(p.lng), round(p.lat), sc.uavs[n][end][2]]; }, DRAG);
       });
     }
   });

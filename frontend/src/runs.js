@@ -4,7 +4,7 @@
  * convergence plot (leader's best cost and the followers' costs per outer iteration, Fig. 6).
  */
 import { describe, followJob, get, post } from './api.js';
-import { budget, finishable } from './editor.js';
+import { autoReplan, budget, finishable, replanOk } from './editor.js';
 import { clear, h, progressBar } from './dom.js';
 import { costValue, fmt, timing } from './format.js';
 import { colorOf } from './palette.js';
@@ -25,13 +25,16 @@ function budgetFields(s) {
   return { preset: budget.preset === 'custom' ? null : budget.preset, seed: s.seed };
 }
 
-/** Submit the edited scenario with `algorithms` (one job, or a comparison of several). */
-async function run({ algorithms }) {
+/** Submit the edited scenario with `algorithms` (one job, or a comparison of several);
+ * `warmFrom`: a finished job whose plan seeds the swarms (replanning). */
+async function run({ algorithms, warmFrom = null }) {
   const s = state.scenario;
   try {
     let jobs;
     if (algorithms.length === 1) {
-      const job = await post('/api/jobs', { scenario: s, algorithm: algorithms[0], trials: s.trials, ...budgetFields(s) });
+      const warm = warmFrom ? { warm_start_from: warmFrom } : {};
+      const job = await post('/api/jobs', { scenario: s, algorithm: algorithms[0], trials: s.trials, ...budgetFields(s), ...warm });
+      if (warmFrom) replanJob = job.id;
       jobs = [job];
       state.comparison = { id: null, jobs: { [job.algorithm]: job }, plans: {} };
     } else {
@@ -42,8 +45,8 @@ async function run({ algorithms }) {
     emit('plan');
     focusJob = jobs[0].id;
     for (const job of jobs) { mine.add(job.id); track(job); }
-    status(`queued ${jobs.map((j) => j.algorithm).join(', ')} for ${s.name}`);
-    emit('show-tab', { tab: 'runs' });
+    status(`queued ${jobs.map((j) => j.algorithm).join(', ')} for ${s.name}${warmFrom ? `, seeded with plan ${warmFrom.slice(0, 8)}` : ''}`);
+    if (!warmFrom) emit('show-tab', { tab: 'runs' }); // a replan is watched on the map
   } catch (e) {
     status(`not submitted: ${describe(e)}`);
     if (e.errors?.length) { state.problems = e.errors; emit('problems'); }
@@ -130,7 +133,7 @@ async function showJob(jobId) {
  * new stores it), with the plan still on show. */
 function editCopy() {
   if (!state.viewing || !discardOk('Edit a copy of the job’s scenario')) return;
-  const { scenario, plan, planJobId } = state;
+  const { scenario: { initial_paths: _seed, ...scenario }, plan, planJobId } = state;  // a replan's seed stays with its job
   setScenario(scenario, null, { saved: null });
   show(plan, planJobId);
   status(`editing a copy of “${scenario.name}” (not stored yet: Save as new)`);
@@ -190,6 +193,23 @@ async function finishNow(jobId) {
 }
 
 on('finish', ({ jobId }) => finishNow(jobId));
+
+// ----------------------------------------------------------------- replanning
+/** The replan in flight (cancelled when the next edit asks for another). */
+let replanJob = null;
+
+/** Replan the edited scenario seeded with the GPSO plan on show (its best so far drawn live). */
+async function replan() {
+  const base = state.planJobId;
+  if (!replanOk()) return;
+  const previous = replanJob && state.jobs.get(replanJob);
+  if (previous && ['queued', 'running'].includes(previous.status)) await cancel(previous.id);
+  await run({ algorithms: ['gpso'], warmFrom: base });
+}
+
+on('replan', replan);
+// "auto": every committed drag (map or 3-D) replans, the previous replan cancelled.
+on('scenario', (d) => { if (d.committed && autoReplan()) replan(); });
 
 /** The focused job's convergence: its plan's history when shown, its live events otherwise. */
 function plotConvergence() {

@@ -155,11 +155,13 @@ export function setScenario(scenario, storedId = null, { saved = scenario } = {}
   if (wasViewing) emit('viewing');
 }
 
-/** Key order aside, the same scenario (a plan's copy of it, say). */
+/** Key order and the planner's seed (`initial_paths`, a replan's) aside, the same scenario (a
+ * plan's copy of it, say). */
 export function sameScenario(a, b) {
   const canon = (v) => (Array.isArray(v) ? v.map(canon)
     : v && typeof v === 'object' ? Object.fromEntries(Object.keys(v).sort().map((k) => [k, canon(v[k])])) : v);
-  return JSON.stringify(canon(a)) === JSON.stringify(canon(b));
+  const flight = ({ initial_paths: _seed, ...rest }) => canon(rest);
+  return JSON.stringify(flight(a)) === JSON.stringify(flight(b));
 }
 
 /** The operator's own scenario (the one kept aside while viewing a job's). */

@@ -60,7 +60,7 @@ async function poll() {
       const mine = s.obstacles.find((m) => m.name === o.name);
       if (mine && (mine.x !== o.x || mine.y !== o.y)) { mine.x = o.x; mine.y = o.y; moved.push(o.name); }
     }
-  }, { source: '3d' });
+  }, { source: '3d', committed: true });
   if (moved.length) say(`Moved in the 3-D view: ${moved.join(', ')} — the editor has the new position; run again to re-plan.`);
 }
 

@@ -164,7 +164,8 @@ def _set(data: Any, loc: str, value: Any) -> None:
 def _full_scenarios() -> list[dict[str, Any]]:
     """Two scenarios that between them hold every field of the schema: the DEM demo with every
     default written out, a per-UAV weight override and a formation reference, and its flat-map
-    twin (the flat terrain's elevation and the geographic origin)."""
+    twin (the flat terrain's elevation and the geographic origin); both seeded with initial
+    paths."""
     from gpso.scenario import Scenario
 
     demo = json.loads((REPO / "scenarios/demo-terrain.json").read_text())
@@ -173,6 +174,8 @@ def _full_scenarios() -> list[dict[str, Any]]:
     full = Scenario.model_validate(demo).model_dump(mode="json")
     full["uavs"][0]["weights"] = full["role_weights"]["leader"]
     full["formation"]["reference"] = {u["id"]: u["target"] for u in full["uavs"]}
+    k2 = full["waypoints"] + 2
+    full["initial_paths"] = {u["id"]: [u["start"]] * k2 for u in full["uavs"]}
     flat = json.loads(json.dumps(full))
     flat["terrain"] = {"kind": "flat", "elevation_m": 12.0}
     return [full, flat]

@@ -174,3 +174,38 @@ def test_jobs_start_in_submission_order(tmp_path: object) -> None:
         started = [j["started_at"] for j in jobs]
         assert started == sorted(started)  # FIFO
         assert all(j["status"] == "done" for j in jobs)
+
+
+def test_a_job_replans_from_a_finished_jobs_plan(client: TestClient) -> None:
+    """``warm_start_from``: the finished job's paths seed the new job (they are in its plan's
+    scenario, so the plan reproduces from plan.json alone); anything else is a 422 naming it."""
+    data = small_triangle()
+    first = wait_for(client, client.post("/api/jobs", json={"scenario": data}).json()["id"])
+    earlier = client.get(f"/api/jobs/{first['id']}/plan").json()
+    data["obstacles"][0]["x"] += 2.0
+    r = client.post("/api/jobs", json={"scenario": data, "warm_start_from": first["id"]})
+    assert r.status_code == 202, r.text
+    done = wait_for(client, r.json()["id"])
+    assert done["status"] == "done", done["error"]
+    replan = Plan.model_validate_json(client.get(f"/api/jobs/{done['id']}/plan").content)
+    assert replan.scenario.initial_paths == {
+        u["id"]: [tuple(w) for w in u["waypoints"]] for u in earlier["uavs"]
+    }
+    local = plan(replan.scenario, "gpso", replan.seed)
+    assert without_wall_time(replan) == without_wall_time(local)
+
+    def refused(body: dict[str, object]) -> str:
+        r = client.post("/api/jobs", json={"scenario": data, **body})
+        assert r.status_code == 422, r.text
+        (problem,) = r.json()["errors"]
+        assert problem["loc"] == "warm_start_from"
+        return str(problem["message"])
+
+    assert refused({"warm_start_from": "0" * 32}) == f"no job {'0' * 32!r}"
+    slow = small_triangle(particles=30, iterations=400)
+    running = client.post("/api/jobs", json={"scenario": slow}).json()
+    assert "only a finished plan seeds a replan" in refused({"warm_start_from": running["id"]})
+    client.post(f"/api/jobs/{running['id']}/cancel")
+    other_k = {**data, "waypoints": 6}
+    r = client.post("/api/jobs", json={"scenario": other_k, "warm_start_from": first["id"]})
+    assert r.status_code == 422 and "shares no UAV with this scenario at 6" in r.text

@@ -602,6 +602,35 @@ def test_the_best_plan_so_far_is_drawn_live_and_finish_now_keeps_it(page: Page) 
     expect(page.locator("#run-finish")).to_be_hidden()
 
 
+def test_auto_replan_on_a_dropped_drag_seeds_with_the_plan_on_show(
+    page: Page, server: Server
+) -> None:
+    """Replanning: with "auto" on, dropping a dragged obstacle replans at once, seeded with the
+    plan on show (the job says so), and the new plan replaces it on the map."""
+    _load(page, "triangle")
+    expect(page.locator("#run-replan")).to_be_disabled()  # no plan on show yet
+    page.click("#run-gpso")
+    expect(page.locator("path.plan-path")).to_have_count(3, timeout=LONG)
+    page.click("#tab-map")
+    expect(page.locator("#run-replan")).to_be_enabled()
+    jobs_before = httpx.get(f"{server.url}/api/jobs?limit=100").json()["items"]
+    page.check("#auto-replan")
+    c4 = _marker(page, "obstacle c4")
+    _drag(page, c4, (c4[0] - 25, c4[1]))
+    expect(page.locator("#status")).to_contain_text(re.compile(r"seeded with plan \w{8}"))
+    jobs = httpx.get(f"{server.url}/api/jobs?limit=100").json()["items"]
+    (replan,) = [j for j in jobs if j["id"] not in {b["id"] for b in jobs_before}]
+    done = wait_for(httpx.Client(base_url=server.url, timeout=30), replan["id"])
+    assert done["status"] == "done"
+    plan = httpx.get(f"{server.url}/api/jobs/{replan['id']}/plan").json()
+    assert sorted(plan["scenario"]["initial_paths"]) == ["f1", "f2", "leader"]
+    moved = next(o for o in plan["scenario"]["obstacles"] if o["name"] == "c4")
+    assert moved["x"] < 80  # planned around the dropped obstacle
+    expect(page.locator("#status")).to_contain_text("gpso done", timeout=30_000)
+    expect(page.locator("path.plan-path")).to_have_count(3)
+    page.uncheck("#auto-replan")
+
+
 def test_cancel_a_paper_scale_run(page: Page) -> None:
     _load(page, "triangle")
     page.select_option("#budget-preset", "paper")

@@ -98,6 +98,12 @@ class JobCreate(BaseModel):
     preset: Preset | None = Field(
         None, description="Budget preset; absent: the scenario's own PSO settings."
     )
+    warm_start_from: str | None = Field(
+        None,
+        max_length=32,
+        description="Replan from a finished job's plan: its paths (for the UAVs this scenario "
+        "shares with it) become the scenario's initial_paths, which seed the swarms.",
+    )
 
     @model_validator(mode="after")
     def _one_scenario(self) -> JobCreate:

@@ -22,6 +22,7 @@ dispatcher starts jobs in the order they were numbered.
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -176,6 +177,30 @@ class Jobs:
             return require_valid(raw, self.dem_folders, trusted=False)
         assert data is not None  # the request models guarantee one of the two
         return require_valid(data.model_dump(mode="json"), self.dem_folders, trusted=False)
+
+    def warm_started(self, scenario: Scenario, job_id: str | None) -> Scenario:
+        """The scenario seeded with finished job ``job_id``'s plan: its paths for the UAVs the
+        two share (at this scenario's number of waypoints) as ``initial_paths``, in place of
+        any the scenario had. ScenarioError on ``warm_start_from`` when that job has no such
+        plan."""
+        if job_id is None:
+            return scenario
+
+        def refused(reason: str) -> ScenarioError:
+            return ScenarioError([Problem("warm_start_from", reason)])
+
+        with self.store.session() as s:
+            row = s.get(JobRow, job_id)
+            if row is None:
+                raise refused(f"no job {job_id!r}")
+            if row.status != "done" or row.plan is None:
+                raise refused(f"job {job_id} is {row.status}: only a finished plan seeds a replan")
+            uavs = json.loads(row.plan)["uavs"]
+        seeded = scenario.seeded_with({u["id"]: u["waypoints"] for u in uavs})
+        if seeded is None:
+            raise refused(f"job {job_id}'s plan shares no UAV with this scenario at "
+                          f"{scenario.waypoints} waypoints")  # fmt: skip
+        return seeded
 
     def submit(
         self,

@@ -28,7 +28,7 @@ from gpso.planner.kernels.nash import nash_batch, score_swarm, scratch
 from gpso.planner.kernels.rng import stream_seed
 from gpso.planner.kernels.swarm import swarm_init, swarm_step, update_personal
 from gpso.planner.metrics import reported
-from gpso.planner.problem import Problem, swarm_settings_array
+from gpso.planner.problem import Problem, initial_profile, swarm_settings_array
 from gpso.scenario import SwarmSettings
 
 __all__ = [
@@ -205,8 +205,12 @@ def _play(
     seed: int,
     observer: Callable[[int, _Outcome], bool | None] | None,
     warm_start: bool = False,
+    followers_from: Array | None = None,
 ) -> _Outcome:
-    """A sibling game played level by level in Python (players may lead UAVs of their own)."""
+    """A sibling game played level by level in Python (players may lead UAVs of their own).
+
+    ``followers_from`` (S, D): a profile (an earlier plan's) that every followers' game starts
+    from until, with ``warm_start``, each starts from its own previous equilibrium."""
     F, D = players.shape[0], prob.arrays.lo.shape[1]
     N = swarm.particles
     pos, vel = np.empty((F, D, N)), np.empty((F, D, N))  # structure of arrays, as the kernels
@@ -232,7 +236,8 @@ def _play(
     cost = np.empty(N)
     unbounded = np.full(N, np.inf)
     work = scratch(prob.arrays, N)
-    last_warm: list[Array | None] = [None] * F
+    seeded = None if followers_from is None else np.repeat(followers_from[None], N, axis=0)
+    last_warm: list[Array | None] = [seeded] * F
 
     def score(f: int, t: int) -> None:
         u = int(players[f])
@@ -369,9 +374,10 @@ def solve_game(
 
     players = np.array([root], dtype=np.int64)
     x0 = prob.straight.copy()
+    initial = initial_profile(prob)  # replanning: the earlier plan seeds every swarm
     try:
-        out = _play(prob, players, x0, outer, inner, None, stream_seed(seed, 0, 0), observer,
-                    warm_start)  # fmt: skip
+        out = _play(prob, players, x0, outer, inner, initial, stream_seed(seed, 0, 0), observer,
+                    warm_start, initial)  # fmt: skip
     except _Stop as stop:  # stopped before its first outer iteration: no partial result
         partial = _result(prob, stop.outcome, followers) if stop.outcome.leader_history else None
         raise Cancelled(partial) from None

@@ -8,13 +8,20 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from gpso.planner.kernels.geometry import ProblemArrays, decode
+from gpso.planner.kernels.geometry import ProblemArrays, decode, through
 from gpso.scenario import Scenario, SwarmSettings
 from gpso.terrain import HeightGrid
 
 Array = npt.NDArray[np.float64]
 
-__all__ = ["ANGLE_RANGE", "Problem", "build_problem", "swarm_settings_array", "terrain_bounds"]
+__all__ = [
+    "ANGLE_RANGE",
+    "Problem",
+    "build_problem",
+    "initial_profile",
+    "swarm_settings_array",
+    "terrain_bounds",
+]
 
 #: ψ ∈ [−π/4, π/4] and φ ∈ [φ0 − π/4, φ0 + π/4], as the authors' SPSO code.
 ANGLE_RANGE = math.pi / 4
@@ -50,6 +57,19 @@ class Problem:
         for n in range(self.S):
             decode(self.arrays, n, x[n], pts, gnd)
         return pts, gnd
+
+
+def initial_profile(prob: Problem) -> Array | None:
+    """Decision vectors (S, 3K) flying the scenario's ``initial_paths`` (a UAV without one: its
+    straight line); None when it has none."""
+    paths = prob.scenario.initial_paths
+    if not paths:
+        return None
+    x = prob.straight.copy()
+    for n, uid in enumerate(prob.ids):
+        if uid in paths:
+            through(prob.arrays, n, np.asarray(paths[uid], dtype=np.float64), x[n])
+    return x
 
 
 def build_problem(

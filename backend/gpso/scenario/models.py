@@ -13,7 +13,7 @@ raised as one ``ValidationError`` whose entries carry the offending field's path
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping, Sequence
 from typing import Annotated, Literal, Self
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -323,6 +323,14 @@ class Scenario(_Model):
     smoothness: Smoothness = Smoothness()
     waypoints: int = Field(10, ge=1, le=LIMITS["waypoints"], description="K, free waypoints.")
     pso: PsoSettings = PsoSettings()
+    initial_paths: dict[UavId, list[Point3]] | None = Field(
+        None,
+        max_length=LIMITS["uavs"],
+        description="Replanning (GPSO): each listed UAV's waypoints of an earlier plan (start, "
+        "K waypoints, target, as plan.json's uavs[].waypoints). They seed one particle of that "
+        "UAV's swarms (the leader's, and its followers' games); every other particle is drawn as "
+        "usual, so a small edit converges in a fraction of the work. Never flown as such.",
+    )
     nu_ref_mps: float = Field(1.0, gt=0.0, le=100.0, description="ν_ref of Algorithm 4.")
     seed: int = Field(0, ge=0, lt=2**63)
     trials: int = Field(1, ge=1, le=LIMITS["trials"])
@@ -341,6 +349,15 @@ class Scenario(_Model):
         if uav.weights is not None:
             return uav.weights
         return self.role_weights.leader if uav.role == "leader" else self.role_weights.follower
+
+    def seeded_with(self, waypoints: Mapping[str, Sequence[Sequence[float]]]) -> Self | None:
+        """This scenario with ``initial_paths`` from an earlier plan's waypoints (UAV id → its
+        start, waypoints and target): those of the UAVs the two share, at this scenario's K;
+        None when no UAV qualifies."""
+        count = self.waypoints + 2
+        paths = {u.id: [tuple(w) for w in waypoints[u.id]] for u in self.uavs
+                 if len(waypoints.get(u.id, ())) == count}  # fmt: skip
+        return self.model_copy(update={"initial_paths": paths}) if paths else None
 
     def reference_of(self, uav: Uav) -> Point3:
         ref = self.formation.reference
@@ -367,6 +384,19 @@ class Scenario(_Model):
         yield from self._endpoint_problems()
         yield from self._obstacle_name_problems()
         yield from self._cost_model_problems()
+        yield from self._initial_path_problems()
+
+    def _initial_path_problems(self) -> Iterator[tuple[tuple[str | int, ...], str]]:
+        ids = {u.id for u in self.uavs}
+        for uid, path in (self.initial_paths or {}).items():
+            if uid not in ids:
+                yield ("initial_paths", uid), f"no UAV {uid!r} in this scenario"
+            elif len(path) != self.waypoints + 2:
+                yield (
+                    ("initial_paths", uid),
+                    f"{len(path)} points; K + 2 = {self.waypoints + 2} expected (start, the K "
+                    "waypoints, target)",
+                )
 
     def _cost_model_problems(self) -> Iterator[tuple[tuple[str | int, ...], str]]:
         if self.cost_model != "authors":

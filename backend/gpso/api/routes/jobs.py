@@ -31,7 +31,8 @@ _ERRORS: dict[int | str, dict[str, Any]] = {
 @router.post("", status_code=202, responses=_ERRORS)
 def submit(body: JobCreate, jobs: JobsDep) -> JobPublic:
     """Queue a plan job; the scenario is validated first (422 names every problem)."""
-    scenario = jobs.scenario(body.scenario_id, body.scenario)
+    scenario = jobs.warm_started(jobs.scenario(body.scenario_id, body.scenario),
+                                 body.warm_start_from)  # fmt: skip
     (job,) = jobs.submit(scenario, body.scenario_id, [body.algorithm], body.seed, body.trials,
                          body.preset)  # fmt: skip
     return JobPublic.of(job)

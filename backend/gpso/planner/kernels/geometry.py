@@ -123,26 +123,19 @@ def decode_batch(P, n, X, cand):
 
 
 @kernel
-def formation_seed(P, n, leader, pts, out):
-    """The decision vector ``out`` (3K,) of UAV n that flies ``leader``'s waypoints in ``pts``
-    shifted by the formation offset ref_n − ref_leader: the path on which J1's term for the
-    edge between the two is zero. Each segment's (r, ψ, φ) is clamped to n's bounds, so the
-    path decodes to the shifted one wherever the bounds allow it.
-
-    The inner game and the best-response search seed a particle with it: with the leader's path
-    fixed, tracking it is the obvious strategy of a follower, and a random swarm seldom finds it
-    exactly (issue #14)."""
+def through(P, n, way, out):
+    """The decision vector ``out`` (3K,) of UAV n that flies from its start through the
+    waypoints ``way[1..K]`` ((K+2, 3), x, y, z_agl) as closely as its bounds allow: each
+    segment's (r, ψ, φ) clamped to n's bounds, and aimed from where the previous one really
+    ends (as ``decode_batch`` puts it), so that a clamped segment is made up for by the next."""
     K = out.shape[0] // 3
     px = P.start[n, 0]
     py = P.start[n, 1]
     pz = P.start[n, 2]
     for k in range(K):
-        wx = pts[leader, k + 1, 0] + P.ref[n, 0] - P.ref[leader, 0]
-        wy = pts[leader, k + 1, 1] + P.ref[n, 1] - P.ref[leader, 1]
-        wz = pts[leader, k + 1, 2] + P.ref[n, 2] - P.ref[leader, 2]
-        dx = wx - px
-        dy = wy - py
-        dz = wz - pz
+        dx = way[k + 1, 0] - px
+        dy = way[k + 1, 1] - py
+        dz = way[k + 1, 2] - pz
         h = np.sqrt(dx * dx + dy * dy)
         r = np.sqrt(h * h + dz * dz)
         out[3 * k] = clamp(r, P.lo[n, 3 * k], P.hi[n, 3 * k])
@@ -153,8 +146,6 @@ def formation_seed(P, n, leader, pts, out):
         phi += 2.0 * np.pi * np.round((mid - phi) / (2.0 * np.pi))
         phi = clamp(phi, P.lo[n, 3 * k + 2], P.hi[n, 3 * k + 2])
         out[3 * k + 2] = phi
-        # Aim the next segment from where this one really ends (as ``decode_batch`` puts it),
-        # so that a clamped segment is made up for by the next ones.
         r = out[3 * k]
         s_psi, c_psi = sincos(out[3 * k + 1])
         s_phi, c_phi = sincos(phi)
@@ -162,6 +153,22 @@ def formation_seed(P, n, leader, pts, out):
         px = clamp(px + r * c_psi * c_phi, b[0], b[1])
         py = clamp(py + r * c_psi * s_phi, b[2], b[3])
         pz = clamp(pz + r * s_psi, b[4], b[5])
+
+
+@kernel
+def formation_seed(P, n, leader, pts, out):
+    """The decision vector ``out`` (3K,) of UAV n that flies ``leader``'s waypoints in ``pts``
+    shifted by the formation offset ref_n − ref_leader: the path on which J1's term for the
+    edge between the two is zero (``through`` those points).
+
+    The inner game and the best-response search seed a particle with it: with the leader's path
+    fixed, tracking it is the obvious strategy of a follower, and a random swarm seldom finds it
+    exactly (issue #14)."""
+    way = np.empty((pts.shape[1], 3))
+    for k in range(pts.shape[1]):
+        for c in range(3):
+            way[k, c] = pts[leader, k, c] + P.ref[n, c] - P.ref[leader, c]
+    through(P, n, way, out)
 
 
 @kernel
