@@ -5,8 +5,8 @@
  * The server warps it into the map window (POST /api/basemaps/{id}/window.png); map.js draws it
  * under the hillshade and the plan.
  */
-import { describe, get, upload } from './api.js';
-import { clear, h, progressBar } from './dom.js';
+import { describe, get } from './api.js';
+import { clear, h, progressBar, uploadWithBar } from './dom.js';
 
 const KEY = 'gpso-basemap';
 const root = document.getElementById('basemap-tools');
@@ -64,13 +64,10 @@ function render() {
 }
 
 async function send(file) {
-  status = { fraction: 0, text: `uploading ${file.name}` };
-  render();
   try {
-    const info = await upload('/api/basemaps', file, (f) => {
-      status = { fraction: f, text: `uploading ${file.name}: ${Math.round(f * 100)} %` };
-      root.querySelector('[aria-label="basemap upload"]')?.replaceWith(progressBar(f, status.text, 'basemap upload'));
-    });
+    const sending = uploadWithBar('/api/basemaps', file, root, 'basemap upload', (st) => { status = st; });
+    render();
+    const info = await sending;
     basemaps = await get('/api/basemaps');
     status = { text: `${file.name}: stored, shown under the map` };
     render();

@@ -1,4 +1,5 @@
 /** Small DOM helpers: element creation and the editor's bound inputs. */
+import { upload } from './api.js';
 import { editScenario, emit, state } from './state.js';
 import { getIn, locOf, setIn } from './paths.js';
 
@@ -85,4 +86,18 @@ export function progressBar(fraction, text, label) {
   return h('div.bar', { role: 'progressbar', 'aria-valuemin': 0, 'aria-valuemax': 100,
     'aria-valuenow': pct, 'aria-label': label ?? 'progress' },
   h('div.fill', { style: `width:${pct}%` }), h('span', {}, text ?? `${pct} %`));
+}
+
+/**
+ * Upload `file` to `path`, its progress bar (named `label`) redrawn in `root` as it goes;
+ * `onState({fraction, text})` keeps the progress for the view's own re-renders (called once
+ * before this returns, so the caller can render the bar at once). Resolves with the answer.
+ */
+export function uploadWithBar(path, file, root, label, onState) {
+  onState({ fraction: 0, text: `uploading ${file.name}` });
+  return upload(path, file, (f) => {
+    const text = `uploading ${file.name}: ${Math.round(f * 100)} %`;
+    onState({ fraction: f, text });
+    root.querySelector(`[aria-label="${label}"]`)?.replaceWith(progressBar(f, text, label));
+  });
 }

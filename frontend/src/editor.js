@@ -4,8 +4,8 @@
  * Every input is bound to the scenario (dom.bound); validation problems show next to the input
  * whose loc they name (or the row/section that holds it), as the operator edits.
  */
-import { describe, get, post, upload } from './api.js';
-import { clear, field, h, bound, progressBar } from './dom.js';
+import { describe, get, post } from './api.js';
+import { clear, field, h, bound, progressBar, uploadWithBar } from './dom.js';
 import { applyPreset, defaultWeights, MAX_UAVS, PRESETS, presetCount } from './formation.js';
 import { colorOf } from './palette.js';
 import { editScenario, emit, on, state } from './state.js';
@@ -106,14 +106,10 @@ function terrainSection(s) {
 }
 
 async function uploadDem(file) {
-  uploadState = { fraction: 0, text: `uploading ${file.name}` };
-  render();
   try {
-    const info = await upload('/api/dems', file, (f) => {
-      uploadState = { fraction: f, text: `uploading ${file.name}: ${Math.round(f * 100)} %` };
-      const bar = root.querySelector('[aria-label="DEM upload"]');
-      if (bar) bar.replaceWith(progressBar(f, uploadState.text, 'DEM upload'));
-    });
+    const sending = uploadWithBar('/api/dems', file, root, 'DEM upload', (st) => { uploadState = st; });
+    render();
+    const info = await sending;
     uploadState = { fraction: 1, text: `${file.name}: stored`,
       detail: `${file.name}: ${info.size[0]} × ${info.size[1]} cells of ${info.resolution_m[0]} m, ground ${info.min_m.toFixed(0)}–${info.max_m.toFixed(0)} m. `
         + 'The map window stays as it was, centred on the DEM; “Fit window to DEM” uses all of it.' };

@@ -4,7 +4,10 @@
  * Shapes are offsets from the leader in a (right, forward) frame, in metres; "north-up" puts
  * forward along +y as the paper's scenarios do, "along track" along the leader's start → target.
  * Every preset is one layer: each follower follows the leader. Its edges are leader–follower plus
- * every pair of followers (the paper's triangle and diamond graphs, in the same order).
+ * every pair of followers that are neighbours in the shape (at the spacing): for the triangle and
+ * the diamond that is every pair, the paper's graphs in the same order; for a large formation it
+ * keeps the graph, and so the cost of each evaluation, growing with the UAV count instead of
+ * its square (32 UAVs: 31 + 45 edges on the grid instead of 496).
  */
 
 const SQRT3_2 = Math.sqrt(3) / 2;
@@ -15,6 +18,8 @@ export const PRESETS = {
   diamond: { label: 'Diamond (4)', count: 4 },
   line: { label: 'Line abreast (2–32)', count: null },
   v: { label: 'V (2–32)', count: null },
+  grid: { label: 'Grid (2–32)', count: null },
+  ring: { label: 'Ring (3–32)', count: null },
   starts: { label: 'From the current starts', count: null },
 };
 /** The most UAVs a scenario may have (gpso.scenario.LIMITS["uavs"]). */
@@ -25,7 +30,7 @@ export const MAX_UAVS = 32;
 export function presetCount(preset, current, wanted = current) {
   if (PRESETS[preset].count) return PRESETS[preset].count;
   if (preset === 'starts') return current;
-  return Math.min(Math.max(2, Math.round(wanted)), MAX_UAVS);
+  return Math.min(Math.max(preset === 'ring' ? 3 : 2, Math.round(wanted)), MAX_UAVS);
 }
 
 /**
@@ -50,15 +55,38 @@ export function shapeOffsets(preset, n, s) {
       return [(j % 2 === 1 ? -1 : 1) * rank * s / 2, -rank * s * SQRT3_2];
     });
   }
+  if (preset === 'grid') {
+    // Rows of ⌈√n⌉ behind the leader, who flies in the middle of the front row.
+    const cols = Math.ceil(Math.sqrt(n));
+    const cells = Array.from({ length: Math.ceil(n / cols) * cols }, (_, j) => [j % cols, Math.floor(j / cols)])
+      .sort(([ca, ra], [cb, rb]) => ra - rb || Math.abs(ca - (cols - 1) / 2) - Math.abs(cb - (cols - 1) / 2) || ca - cb)
+      .slice(0, n);
+    const [c0, r0] = cells[0];
+    return cells.map(([c, r]) => [(c - c0) * s, (r0 - r) * s]);
+  }
+  if (preset === 'ring') {
+    // Equally spaced on a circle whose neighbours are s apart; the leader at its front.
+    const radius = s / (2 * Math.sin(Math.PI / n));
+    const at = (j) => { const a = Math.PI / 2 + (2 * Math.PI * j) / n; return [radius * Math.cos(a), radius * Math.sin(a)]; };
+    const [x0, y0] = at(0);
+    return Array.from({ length: n }, (_, j) => { const [x, y] = at(j); return [x - x0, y - y0]; });
+  }
   throw new Error(`unknown formation preset ${preset}`);
 }
 
-/** Edges of a one-layer formation: leader–follower, then every pair of followers. */
-export function presetEdges(ids) {
+/**
+ * Edges of a one-layer formation: leader–follower, then the pairs of followers that are
+ * neighbours, i.e. no farther apart than the spacing (every pair without `offsets`).
+ * @param {string[]} ids - the leader first
+ * @param {Array<[number, number]>} [offsets] - the shape's offsets, by id's index
+ * @param {number} [spacing]
+ */
+export function presetEdges(ids, offsets = null, spacing = Infinity) {
   const [leader, ...followers] = ids;
   const edges = followers.map((f) => [leader, f]);
-  for (let a = 0; a < followers.length; a += 1) {
-    for (let b = a + 1; b < followers.length; b += 1) edges.push([followers[a], followers[b]]);
+  const near = (a, b) => !offsets || Math.hypot(offsets[a][0] - offsets[b][0], offsets[a][1] - offsets[b][1]) <= spacing * 1.001;
+  for (let a = 1; a < ids.length; a += 1) {
+    for (let b = a + 1; b < ids.length; b += 1) if (near(a, b)) edges.push([ids[a], ids[b]]);
   }
   return edges;
 }
@@ -114,6 +142,7 @@ export function applyPreset(scenario, preset, { spacing = 10, orientation = 'nor
   const members = [root, ...Array.from({ length: count - 1 }, (_, j) => template(j + 1))];
   const ids = uniqueIds(members.map((u) => u.id));
   let uavs;
+  let offsets = null; // the shape's, for its neighbour edges ("starts" has no shape)
   if (preset === 'starts') {
     uavs = members.map((u, j) => ({
       ...u, id: ids[j],
@@ -127,14 +156,15 @@ export function applyPreset(scenario, preset, { spacing = 10, orientation = 'nor
     const { right, forward } = axes(orientation, root);
     const place = (p, [r, f]) => [round(p[0] + r * right[0] + f * forward[0]),
       round(p[1] + r * right[1] + f * forward[1]), p[2]];
+    offsets = shapeOffsets(preset, count, spacing);
     uavs = members.map((u, j) => {
-      const off = shapeOffsets(preset, count, spacing)[j];
+      const off = offsets[j];
       return { ...u, id: ids[j], start: place(root.start, off), target: place(root.target, off) };
     });
   }
   uavs = uavs.map((u, j) => ({ ...u, role: j === 0 ? 'leader' : 'follower',
     leader: j === 0 ? null : ids[0] }));
-  const edges = presetEdges(ids);
+  const edges = offsets ? presetEdges(ids, offsets, spacing) : presetEdges(ids);
   const weights = defaultWeights(uavs, edges);
   uavs = uavs.map((u, j) => ({ ...u, edge_weights: weights[j] }));
   return { ...scenario, uavs, formation: { ...scenario.formation, edges, reference: null } };

@@ -142,17 +142,11 @@ export function setScenario(scenario, storedId = null, { saved = scenario } = {}
   state.viewing = null;
   state.scenario = structuredClone(scenario);
   state.storedId = storedId;
-  state.plan = null;
-  state.planJobId = null;
   savedJson = saved === null ? null : typeof saved === 'string' ? saved : JSON.stringify(saved);
   done.length = 0;
   undone.length = 0;
   lastEdit = { key: null, at: 0 };
-  keep();
-  emit('scenario', { structure: true, loaded: true });
-  emit('plan');
-  emit('history');
-  if (wasViewing) emit('viewing');
+  replaced(wasViewing);
 }
 
 /** Key order and the planner's seed (`initial_paths`, a replan's) aside, the same scenario (a
@@ -174,13 +168,7 @@ export function viewJobScenario(scenario, { jobId, algorithm }) {
   state.viewing = { jobId, algorithm };
   state.scenario = structuredClone(scenario);
   state.storedId = null;
-  state.plan = null;
-  state.planJobId = null;
-  keep();
-  emit('scenario', { structure: true, loaded: true });
-  emit('plan');
-  emit('history');
-  emit('viewing');
+  replaced(true);
 }
 
 /** Leave the job's scenario: the operator's own comes back as it was, undo history included. */
@@ -194,11 +182,17 @@ export function backToMine() {
   savedJson = own.savedJson;
   done.splice(0, done.length, ...own.done);
   undone.splice(0, undone.length, ...own.undone);
+  replaced(true);
+}
+
+/** Another scenario is on show: no plan of it yet, kept in the browser, announced (and
+ * whether the viewing state changed). */
+function replaced(viewingChanged) {
   state.plan = null;
   state.planJobId = null;
   keep();
   emit('scenario', { structure: true, loaded: true });
   emit('plan');
   emit('history');
-  emit('viewing');
+  if (viewingChanged) emit('viewing');
 }

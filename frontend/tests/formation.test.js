@@ -46,7 +46,9 @@ describe('formation presets', () => {
   it('a V or a line of any count from 2 to 32, asked for', () => {
     const nine = applyPreset(base, 'v', { spacing: 10, count: 9 });
     expect(nine.uavs).toHaveLength(9);
-    expect(nine.formation.edges).toHaveLength(8 + (8 * 7) / 2);
+    // The leader to each follower; each arm's neighbours (f1–f3, f3–f5, f5–f7 and the same on
+    // the right) and the two nearest the leader (f1–f2), all 10 m apart.
+    expect(nine.formation.edges).toHaveLength(8 + 7);
     expect(new Set(nine.uavs.map((u) => u.start.join())).size).toBe(9);
     expect(presetCount('line', 3, 40)).toBe(MAX_UAVS);
     expect(presetCount('line', 3, 1)).toBe(2);
@@ -62,6 +64,26 @@ describe('formation presets', () => {
       const pts = shapeOffsets(kind, 7, 4).map((p) => p.join());
       expect(new Set(pts).size).toBe(7);
     }
+  });
+
+  it('a grid and a ring of 32 keep the leader in front and link only neighbours', () => {
+    const grid = shapeOffsets('grid', 32, 5);
+    expect(grid[0]).toEqual([0, 0]);
+    expect(Math.max(...grid.map(([, f]) => f))).toBe(0); // nobody ahead of the leader
+    expect(new Set(grid.map((p) => p.join())).size).toBe(32);
+    const ids = ['l', ...Array.from({ length: 31 }, (_, j) => `f${j + 1}`)];
+    // 6 columns: rows of 6, 6, 6, 6, 6 and 2; horizontal and vertical neighbours among the
+    // followers (the leader's own are leader edges).
+    const edges = presetEdges(ids, grid, 5);
+    expect(edges.length).toBeLessThan(31 + 60);
+    expect(edges.length).toBeGreaterThan(31 + 40);
+    const ring = shapeOffsets('ring', 12, 10);
+    expect(ring[0]).toEqual([0, 0]);
+    const side = Math.hypot(ring[1][0] - ring[0][0], ring[1][1] - ring[0][1]);
+    expect(side).toBeCloseTo(10, 9);
+    // A ring's neighbours: each follower with the next, except through the leader.
+    expect(presetEdges(ids.slice(0, 12), ring, 10)).toHaveLength(11 + 10);
+    expect(presetCount('ring', 5, 2)).toBe(3);
   });
 });
 
