@@ -172,6 +172,12 @@ on('history', () => {
   $('redo').disabled = !canRedo();
   $('unsaved').hidden = !unsaved() || Boolean(state.viewing); // the banner speaks for it then
 });
+// Leaving (closing the tab, going elsewhere, reloading) with unsaved changes asks first. The
+// browser keeps the working scenario anyway (a reload restores it), but a closed tab on another
+// machine would not find it there.
+window.addEventListener('beforeunload', (e) => {
+  if (unsaved()) e.preventDefault();
+});
 document.addEventListener('keydown', (e) => {
   if (!(e.ctrlKey || e.metaKey) || e.key.toLowerCase() !== 'z') return;
   // In a text field the browser's own undo edits the text (and each change is an edit here).

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 import rasterio
 from PIL import Image
-from playwright.sync_api import Browser, Page, expect, sync_playwright
+from playwright.sync_api import Browser, Dialog, Page, expect, sync_playwright
 from rasterio.transform import from_origin
 
 from gpso.catalog import load_scenario
@@ -69,6 +69,23 @@ def page(browser: Browser, server: Server) -> Iterator[Page]:
     assert errors == [], f"uncaught errors in the page: {errors}"
 
 
+def _reload(page: Page) -> Dialog | None:
+    """Reload, accepting the "leave with unsaved changes?" question the client then asks (it
+    keeps the work in the browser; these reloads are on purpose); returns that question."""
+    asked: list[Dialog] = []
+
+    def leave(d: Dialog) -> None:
+        asked.append(d)
+        d.accept()
+
+    page.on("dialog", leave)
+    try:
+        page.reload()
+    finally:
+        page.remove_listener("dialog", leave)
+    return asked[0] if asked else None
+
+
 def _ready(page: Page) -> None:
     """The client has loaded the first scenario and the job list, and validated it."""
     expect(page.locator("body")).to_have_attribute("data-ready", "true")
@@ -108,7 +125,7 @@ def _done_job(server: Server, **extra: Any) -> str:
 
 
 def _show(page: Page, job_id: str) -> None:
-    page.reload()
+    _reload(page)
     _ready(page)
     page.click("#tab-runs")
     page.locator(f'#job-table tr[data-job="{job_id}"] button', has_text="Show").click()
@@ -316,7 +333,7 @@ def test_upload_to_a_fleet_of_three_then_with_one_drone_down(
         _shot(page, "fleet-verified")
 
         copters[1].stop()  # f1's vehicle is gone
-        page.reload()  # the assignments are remembered for this scenario
+        _reload(page)  # the assignments are remembered for this scenario
         _show(page, job_id)
         page.click("#tab-fleet")
         expect(page.get_by_label("f1 connection")).to_have_value(f"udpout:127.0.0.1:{ports[1]}")
@@ -370,8 +387,9 @@ def test_undo_redo_reload_and_the_unsaved_changes_prompt(page: Page) -> None:
     # The sidebar widened by its corner keeps its width, like the work.
     page.evaluate("document.getElementById('editor').style.width = '600px'")
     page.wait_for_timeout(200)  # the resize observer stores it
-    # A reload keeps the work, unsaved changes included.
-    page.reload()
+    # A reload keeps the work, unsaved changes included (and, with unsaved changes, asks).
+    leaving = _reload(page)
+    assert leaving is not None and leaving.type == "beforeunload"
     expect(page.locator("body")).to_have_attribute("data-ready", "true")
     expect(page.locator("#status")).to_contain_text("restored your working scenario")
     expect(page.get_by_label("c1 x (m)")).to_have_value("61.5")
@@ -425,12 +443,13 @@ def test_show_opens_a_job_read_only_and_the_own_scenario_comes_back(
     other = _marker(page, "obstacle c3")
     _drag(page, before, (before[0] - 40, before[1] + 20))  # it pans the map, moves no marker
     after, other_after = _marker(page, "obstacle c4"), _marker(page, "obstacle c3")
-    assert (after[0] - other_after[0], after[1] - other_after[1]) == (
-        before[0] - other[0], before[1] - other[1])  # fmt: skip
+    # (a pan may land on a fraction of a pixel: the markers' offset stays within one)
+    assert abs((after[0] - other_after[0]) - (before[0] - other[0])) <= 1.0
+    assert abs((after[1] - other_after[1]) - (before[1] - other[1])) <= 1.0
     expect(page.get_by_label("c4 x (m)")).to_have_value("80")
     _shot(page, "viewing-job")
     # A reload comes back to the operator's own work (what this browser keeps).
-    page.reload()
+    _reload(page)
     _ready(page)
     expect(banner).to_be_hidden()
     expect(page.get_by_label("c1 x (m)")).to_have_value("61.5")
@@ -753,7 +772,7 @@ def test_store_export_import_and_dem_upload_with_the_token(
     page.fill("#basemap-opacity", "0.4")
     expect(page.locator("img.basemap")).to_have_css("opacity", "0.4")
     _shot(page, "editor-basemap")
-    page.reload()
+    _reload(page)
     _ready(page)
     expect(page.locator("img.basemap")).to_have_count(1)
     expect(page.locator("#basemap-opacity")).to_have_value("0.4")
