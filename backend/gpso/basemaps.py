@@ -40,9 +40,10 @@ from rasterio.warp import reproject, transform_bounds
 from rasterio.windows import Window, from_bounds
 
 from gpso.geo import LocalFrame
+from gpso.refused import Refused
 from gpso.scenario import MapWindow
 
-__all__ = ["MAX_PIXELS", "BasemapError", "BasemapInfo", "ingest", "window_png"]
+__all__ = ["MAX_PIXELS", "BasemapInfo", "ingest", "window_png"]
 
 #: The largest raster accepted, by its declared size (a 40 000 × 25 000 orthophoto): only
 #: windows of it are ever read, but a header declaring more is refused before a pixel is read.
@@ -54,15 +55,6 @@ _FORMATS = {
     ".tif": (b"II*\x00", b"MM\x00*", b"II+\x00", b"MM\x00+"),  # TIFF and BigTIFF
     ".mbtiles": (b"SQLite format 3\x00",),
 }
-
-
-class BasemapError(ValueError):
-    """An upload that is not usable imagery, or a window it cannot draw; the message says why
-    and ``loc`` names the request's field."""
-
-    def __init__(self, message: str, loc: str = "file") -> None:
-        super().__init__(message)
-        self.loc = loc
 
 
 class BasemapInfo(BaseModel):
@@ -88,11 +80,11 @@ def _suffix(upload: Path) -> str:
     for suffix, magics in _FORMATS.items():
         if any(head.startswith(m) for m in magics):
             return suffix
-    raise BasemapError("not a GeoTIFF or an MBTiles package (neither a TIFF nor SQLite file)")
+    raise Refused("not a GeoTIFF or an MBTiles package (neither a TIFF nor SQLite file)")
 
 
 def ingest(upload: Path, store_dir: Path, original_name: str) -> BasemapInfo:
-    """Check ``upload`` and move it into ``store_dir`` by its hash; BasemapError if unusable.
+    """Check ``upload`` and move it into ``store_dir`` by its hash; Refused if unusable.
 
     A rejected upload is deleted and leaves the store as it was.
     """
@@ -111,7 +103,7 @@ def ingest(upload: Path, store_dir: Path, original_name: str) -> BasemapInfo:
                 info = _describe(ds, digest.hexdigest(), original_name, typed)
                 _check_decodes(ds)
         except RasterioError as e:
-            raise BasemapError(f"not readable imagery (corrupt or truncated?): {e}") from None
+            raise Refused(f"not readable imagery (corrupt or truncated?): {e}") from None
         target = store_dir / info.file_name
         if not target.exists():
             shutil.move(typed, target)
@@ -123,18 +115,18 @@ def ingest(upload: Path, store_dir: Path, original_name: str) -> BasemapInfo:
 
 def _describe(ds: rasterio.DatasetReader, sha: str, original: str, path: Path) -> BasemapInfo:
     if ds.driver not in ("GTiff", "MBTiles"):
-        raise BasemapError(f"GDAL reads it as {ds.driver}; a GeoTIFF or MBTiles is expected")
+        raise Refused(f"GDAL reads it as {ds.driver}; a GeoTIFF or MBTiles is expected")
     if ds.crs is None or ds.transform.is_identity:
-        raise BasemapError("the image is not georeferenced (no CRS or geotransform): "
+        raise Refused("the image is not georeferenced (no CRS or geotransform): "
                            "georeference it first (QGIS Georeferencer, gdal_translate -a_srs "
                            "-a_ullr)")  # fmt: skip
     pixels = ds.width * ds.height
     if pixels > MAX_PIXELS:
-        raise BasemapError(f"the raster declares {ds.width} × {ds.height} = {pixels:,} "
+        raise Refused(f"the raster declares {ds.width} × {ds.height} = {pixels:,} "
                            f"pixels; the limit is {MAX_PIXELS:,} (crop it: gdal_translate "
                            "-projwin)")  # fmt: skip
     if ds.count not in (1, 3, 4) or any(t != "uint8" for t in ds.dtypes):
-        raise BasemapError(f"{ds.count} band(s) of {', '.join(sorted(set(ds.dtypes)))}: 8-bit "
+        raise Refused(f"{ds.count} band(s) of {', '.join(sorted(set(ds.dtypes)))}: 8-bit "
                            "grey, RGB or RGBA imagery is expected (gdal_translate -ot Byte "
                            "-scale)")  # fmt: skip
     west, south, east, north = transform_bounds(ds.crs, "EPSG:4326", *ds.bounds, densify_pts=21)
@@ -211,7 +203,7 @@ def window_png(path: Path, frame: LocalFrame, window: MapWindow, max_px: int = 1
         left, bottom = max(left, min(b.left, b.right)), max(bottom, min(b.bottom, b.top))
         right, top = min(right, max(b.left, b.right)), min(top, max(b.bottom, b.top))
         if not (right > left and top > bottom):
-            raise BasemapError("the basemap does not cover the map window", "basemap")
+            raise Refused("the basemap does not cover the map window", "basemap")
         win = from_bounds(left, bottom, right, top, ds.transform)
         win = win.round_offsets().round_lengths()
         win = win.intersection(Window(0, 0, ds.width, ds.height))

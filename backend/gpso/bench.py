@@ -9,6 +9,8 @@ Sections (docs/benchmarks.md explains each):
   e: replanning after one obstacle moves by 20 m (diamonds, quick): seeded with the plan
      before the move against a fresh plan, time to the first field-safe plan and to within
      1 % of the fresh plan's cost;
+  f: time and quality against the formation's size (V of 3 … 32 UAVs) and depth (a three-layer
+     formation of 7 beside a flat one), with the growth of the time per doubling;
   field: field mode (the default safety model) against the paper's on the same budgets;
   quality: feasibility over many seeds (triangle), GPSO against the rigid body (diamonds), in
      the paper's model and in field mode;
@@ -38,6 +40,7 @@ from rich.table import Table
 
 from gpso.authors_spso import octave_available, run_authors_spso
 from gpso.catalog import load_scenario
+from gpso.formations import v_formation
 from gpso.jit import kernel
 from gpso.planner import OuterProgress, apply_preset, plan
 from gpso.planner.equilibrium import GAP_METHOD
@@ -534,7 +537,25 @@ def _machine() -> str:
     )
 
 
-ORDER = ["compile", "a", "b", "c", "d", "e", "field", "equilibrium", "quality"]
+def _cpu_ticks() -> tuple[int, int] | None:
+    """(stolen, all) CPU ticks since boot from /proc/stat (None off Linux): on a shared virtual
+    machine the hypervisor's steal time slows every timing, so each section reports its share."""
+    try:
+        fields = [int(v) for v in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
+    except (OSError, ValueError):
+        return None
+    return (fields[7], sum(fields[:8])) if len(fields) >= 8 else None
+
+
+def _stolen_share(before: tuple[int, int] | None) -> str:
+    after = _cpu_ticks()
+    if before is None or after is None or after[1] == before[1]:
+        return ""
+    share = (after[0] - before[0]) / (after[1] - before[1])
+    return f", {share:.0%} of the CPU time taken by the hypervisor (steal)"
+
+
+ORDER = ["compile", "a", "b", "c", "d", "e", "f", "field", "equilibrium", "quality"]
 _MARK = "<!-- section: {} -->"
 
 
@@ -607,6 +628,96 @@ def bench_replanning(names: tuple[str, ...] = ("diamond-s1", "diamond-s2")) -> S
     return s
 
 
+# ----------------------------------------------------------------------------- (f)
+#: Formation sizes of (f), and its targets (issue #15): seconds at 16 and 32 UAVs, the growth
+#: of the time per doubling of the UAV count, the three-layer formation of 7.
+SIZES = (3, 5, 9, 17, 32)
+TARGET_SIZE_S = {16: 30.0, 32: 90.0}
+TARGET_DOUBLING = 2.2
+TARGET_DEEP_S = 60.0
+
+
+def _size_template() -> tuple[Scenario, Path]:
+    """v-16's flight and obstacles moved 100 m north-east in a 500 m window, so that a V of
+    32 (8 m spacing: 111 m deep, 128 m wide) starts inside it."""
+    sc, base = load_scenario("v-16")
+    shift = [o.model_copy(update={"x": o.x + 100.0, "y": o.y + 100.0}) for o in sc.obstacles]
+    lead = sc.root()
+    moved = lead.model_copy(update={
+        "start": (lead.start[0] + 100.0, lead.start[1] + 100.0, lead.start[2]),
+        "target": (lead.target[0] + 100.0, lead.target[1] + 100.0, lead.target[2])})  # fmt: skip
+    window = sc.window.model_copy(update={"x_max_m": 500.0, "y_max_m": 500.0})
+    return sc.model_copy(update={"uavs": [moved], "obstacles": shift, "window": window}), base
+
+
+def _size_row(label: str, layers: int, run: _Run, growth: str, target: str) -> list[str]:
+    p = run.plan
+    gaps = p.equilibrium.layer_gaps
+    cert = p.certificate
+    return [
+        label, str(len(p.uavs)), str(layers), _seconds(run.marks[0][0] if run.marks else None),
+        f"{p.metrics.wall_s:.1f}", f"{p.metrics.evaluations:,}", f"{p.root.cost:.1f}",
+        ", ".join(f"{k}: {v:.2%}" for k, v in gaps.items()) or "—",
+        str(cert is not None and cert.field_safe), growth, target,
+    ]  # fmt: skip
+
+
+def bench_formation_size() -> Section:
+    """(f): time and quality against the formation's size (V formations of 3 … 32 UAVs on one
+    flight, the bundled v-16 and grid-32) and depth (the three-layer tree-7 beside a flat V of
+    7), quick preset, field mode, seed 0."""
+    s = Section(
+        "(f) Time and quality vs formation size and depth (quick preset, field mode, 2 cores)",
+        ["formation", "UAVs", "layers", "first progress (s)", "wall (s)", "evaluations",
+         "leader cost", "largest gap per layer", "field-safe", "time per doubling", "target"],
+    )  # fmt: skip
+    template, base = _size_template()
+    # The kernels compiled (or loaded from the cache) before anything is timed.
+    tiny = SwarmSettings(particles=4, iterations=2)
+    warm_up = apply_preset(v_formation(template, 3, 8.0), "quick")
+    pso = warm_up.pso.model_copy(update={"outer": tiny, "inner": tiny, "equilibrium_rounds": 0})
+    plan(warm_up.model_copy(update={"pso": pso}), "gpso", 0, base_dir=base)
+    walls: list[float] = []
+    for n in SIZES:
+        run = _watched(apply_preset(v_formation(template, n, 8.0), "quick"), base)
+        wall = run.plan.metrics.wall_s
+        growth = ""
+        if walls:
+            m, before = SIZES[len(walls) - 1], walls[-1]
+            growth = f"{(wall / before) ** (1 / math.log2(n / m)):.2f}×"
+        walls.append(wall)
+        met = ""
+        if (limit := TARGET_SIZE_S.get(n)) is not None:
+            met = f"≤ {limit:.0f} s: " + ("met" if wall <= limit else "not met")
+        s.rows.append(_size_row("V, 8 m", 1, run, growth, met))
+    for name, layers in (("v-16", 1), ("grid-32", 1), ("tree-7", 3)):
+        sc, base = load_scenario(name)
+        run = _watched(apply_preset(sc, "quick"), base)
+        target = TARGET_DEEP_S if name == "tree-7" else TARGET_SIZE_S[len(sc.uavs)]
+        met = "met" if run.plan.metrics.wall_s <= target else "not met"
+        s.rows.append(_size_row(name, layers, run, "", f"≤ {target:.0f} s: {met}"))
+        if name == "tree-7":
+            flat = _watched(apply_preset(v_formation(sc, 7, 10.0), "quick"), base)
+            s.rows.append(_size_row("V of 7 (flat, same flight)", 1, flat, "", ""))
+    # Growth per doubling: 2 to the slope of log t against log n, least squares over the sizes.
+    slope = float(np.polyfit(np.log2(SIZES), np.log2(walls), 1)[0])
+    s.notes.append(
+        f"Time per doubling of the UAV count, fitted over {SIZES[0]}–{SIZES[-1]} UAVs "
+        f"(2^slope of log t against log n): {2**slope:.2f}× against the target ≤ "
+        f"{TARGET_DOUBLING}×: {'met' if 2**slope <= TARGET_DOUBLING else 'not met'}; the column "
+        "gives it between successive sizes, (t_n / t_m)^(1 / log2(n / m)). First progress: "
+        "the first progress event (the best plan after the first outer iteration) after the "
+        "start, kernels already compiled. The V formations fly v-16's "
+        "flight moved 100 m north-east in a 500 m window (gpso.formations.v_formation, the "
+        "client's V preset). The quick preset shares 180 inner iterations among the game's "
+        "players (`shared_iterations`: 60 each for 2 or 3 followers, 12 for 15, 6 for 31); below a "
+        "sub-leader the hierarchy plays one game in which each sub-leader anticipates that its "
+        "followers keep their places relative to it (docs/interpretation.md, deep hierarchies). "
+        f"Gap per layer: the largest relative ε-Nash gap of a layer's UAVs ({GAP_METHOD})."
+    )
+    return s
+
+
 def _seconds(v: float | None) -> str:
     return "—" if v is None else f"{v:.2f}"
 
@@ -651,6 +762,7 @@ def run_benchmarks(
         "c": lambda: bench_quick_vs_paper(seeds, plans),
         "d": lambda: bench_authors_spso(Folders().authors_spso_dir),
         "e": bench_replanning,
+        "f": bench_formation_size,
         "field": lambda: _joined(bench_field_mode(), bench_field_quality()),
         "equilibrium": lambda: bench_equilibrium(
             equilibrium_preset,
@@ -665,7 +777,7 @@ def run_benchmarks(
     for key in ORDER:
         if key not in only:
             continue
-        started = time.perf_counter()
+        started, ticks = time.perf_counter(), _cpu_ticks()
         if key == "b":
             section, found = bench_paper_scale(["triangle", "diamond-s1"])
             plans.update(found)
@@ -676,7 +788,8 @@ def run_benchmarks(
             console.print(n)
         section.notes.append(
             f"Run: `{command}` on {datetime.now(UTC):%Y-%m-%d %H:%M} UTC "
-            f"({time.perf_counter() - started:.0f} s), Linux {platform.release()}."
+            f"({time.perf_counter() - started:.0f} s{_stolen_share(ticks)}), Linux "
+            f"{platform.release()}."
         )
         sections[key] = "\n" + section.markdown()
     header = ["# Benchmarks", "", f"Machine: {_machine()}.", "",

@@ -65,9 +65,20 @@ def summary_table(plan: Plan) -> Table:
         f"{_fmt(m.min_separation_m, ' m')} · min AGL {_fmt(m.min_agl_m, ' m')} · "
         f"ε-Nash gap {_fmt(m.nash_gap)}"
         f"{_percent(m.nash_gap_relative)} · {m.evaluations:,} evaluations · {m.wall_s:.1f} s"
+        + _layers(plan)
         + (f"\nBR gap: {plan.equilibrium.method}" if plan.equilibrium.method else "")
     )
     return t
+
+
+def _layers(plan: Plan) -> str:
+    """The largest relative gap per layer, for a hierarchy deeper than two layers."""
+    layers = plan.equilibrium.layer_gaps
+    if len(layers) < 2:
+        return ""
+    return "\nlargest gap per layer: " + ", ".join(
+        f"layer {k}: {100 * v:.2f} %" for k, v in layers.items()
+    )
 
 
 def _percent(fraction: float | None) -> str:
@@ -418,8 +429,10 @@ def bench(
     ),
     only: Annotated[
         str,
-        typer.Option(help="Comma-separated sections: compile,a,b,c,d,e,field,equilibrium,quality."),
-    ] = "compile,a,b,c,d,e,field,equilibrium,quality",
+        typer.Option(
+            help="Comma-separated sections: compile,a,b,c,d,e,f,field,equilibrium,quality."
+        ),
+    ] = "compile,a,b,c,d,e,f,field,equilibrium,quality",
     seeds: Annotated[int, typer.Option(help="Seeds per budget in (c).")] = 5,
     quality_trials: Annotated[
         int, typer.Option(help="Triangle seeds in the quality check and the equilibrium section.")

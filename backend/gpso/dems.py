@@ -21,13 +21,13 @@ from pydantic import BaseModel, Field
 from rasterio.errors import NotGeoreferencedWarning, RasterioError
 from rasterio.windows import from_bounds
 
+from gpso.refused import Refused
 from gpso.relief import hillshade_png
 from gpso.terrain import TerrainError, check_dem
 
 __all__ = [
     "MAX_CELLS",
     "MAX_HEIGHT_CELLS",
-    "DemError",
     "DemInfo",
     "HeightsGrid",
     "heights",
@@ -41,15 +41,6 @@ __all__ = [
 MAX_CELLS = 50_000_000
 #: The most cells one ``heights`` answer holds (about 20 MB of JSON).
 MAX_HEIGHT_CELLS = 1_000_000
-
-
-class DemError(ValueError):
-    """An upload that is not a usable DEM, or a request it cannot answer; the message says why
-    and ``loc`` names the request's field (``file``, ``bbox``, ``step``)."""
-
-    def __init__(self, message: str, loc: str = "file") -> None:
-        super().__init__(message)
-        self.loc = loc
 
 
 class DemInfo(BaseModel):
@@ -78,7 +69,7 @@ class HeightsGrid(BaseModel):
 
 
 def ingest(upload: Path, store_dir: Path, original_name: str) -> DemInfo:
-    """Check ``upload`` and move it into ``store_dir`` as <sha256>.tif; DemError if unusable.
+    """Check ``upload`` and move it into ``store_dir`` as <sha256>.tif; Refused if unusable.
 
     A rejected upload is deleted and leaves the store as it was.
     """
@@ -97,9 +88,9 @@ def ingest(upload: Path, store_dir: Path, original_name: str) -> DemInfo:
                 data = ds.read(1, masked=True)
                 info = _describe(ds, data, digest.hexdigest(), original_name, upload)
         except TerrainError as e:
-            raise DemError(e.message) from None
+            raise Refused(e.message) from None
         except RasterioError as e:
-            raise DemError(f"not a readable GeoTIFF (corrupt or truncated?): {e}") from None
+            raise Refused(f"not a readable GeoTIFF (corrupt or truncated?): {e}") from None
         target = store_dir / info.file_name
         if not target.exists():
             shutil.move(upload, target)
@@ -112,7 +103,7 @@ def _check_declared_size(ds: rasterio.DatasetReader) -> None:
     """Refuse a raster by its header alone: more cells than the server reads whole."""
     cells = ds.width * ds.height
     if cells > MAX_CELLS:
-        raise DemError(
+        raise Refused(
             f"the raster declares {ds.width} × {ds.height} = {cells:,} cells; the limit is "
             f"{MAX_CELLS:,} (crop it: gdal_translate -projwin)"
         )
@@ -125,7 +116,7 @@ def _describe(
     total = values.size
     valid = int(values.count())
     if valid == 0:
-        raise DemError("every cell is nodata: the DEM holds no heights")
+        raise Refused("every cell is nodata: the DEM holds no heights")
     b = ds.bounds
     return DemInfo(
         id=sha,
@@ -166,14 +157,14 @@ def heights(
         left, bottom = max(left, b.left), max(bottom, b.bottom)
         right, top = min(right, b.right), min(top, b.top)
         if not (right > left and top > bottom):
-            raise DemError("the bbox does not overlap the DEM", "bbox")
+            raise Refused("the bbox does not overlap the DEM", "bbox")
         win = from_bounds(left, bottom, right, top, ds.transform).round_offsets().round_lengths()
         cell = ds.transform.a
         every = max(1, round(step_m / cell))
         rows = max(1, int(win.height) // every)
         cols = max(1, int(win.width) // every)
         if rows * cols > MAX_HEIGHT_CELLS:
-            raise DemError(f"{cols} × {rows} samples exceed the limit of {MAX_HEIGHT_CELLS:,}: "
+            raise Refused(f"{cols} × {rows} samples exceed the limit of {MAX_HEIGHT_CELLS:,}: "
                            "use a larger step or a smaller bbox", "step")  # fmt: skip
         data = ds.read(1, window=win, masked=True, out_shape=(rows, cols)).astype(np.float64)
         t = ds.window_transform(win)

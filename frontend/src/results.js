@@ -61,7 +61,11 @@ function nashGap(p) {
   const m = p.metrics;
   if (m.nash_gap == null) return h('span', {}, '—');
   const share = m.nash_gap_relative == null ? '' : ` (${(100 * m.nash_gap_relative).toFixed(1)} % of the follower's cost)`;
-  return h('span', { title: p.equilibrium.method || '' }, `${fmt(m.nash_gap, '', 3)}${share}`);
+  // A hierarchy deeper than two layers: the largest relative gap of each layer too.
+  const layers = Object.entries(p.equilibrium.layer_gaps ?? {});
+  const perLayer = layers.length < 2 ? ''
+    : `; per layer ${layers.map(([k, v]) => `${k}: ${(100 * v).toFixed(1)} %`).join(', ')}`;
+  return h('span', { title: p.equilibrium.method || '' }, `${fmt(m.nash_gap, '', 3)}${share}${perLayer}`);
 }
 
 function plotsOfPlan() {

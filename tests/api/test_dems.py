@@ -105,7 +105,10 @@ def test_bad_files_are_refused_and_leave_the_store_unchanged(
     for path, words in cases.items():
         r = _upload(client, path)
         assert r.status_code == 422, (path.name, r.text)  # type: ignore[attr-defined]
-        assert words in r.json()["message"], r.json()  # type: ignore[attr-defined]
+        body = r.json()  # type: ignore[attr-defined]
+        assert body["message"] == "the DEM is refused", body
+        assert [e["loc"] for e in body["errors"]] == ["file"], body
+        assert words in body["errors"][0]["message"], body
     assert _store_files(settings) == before
     assert len(client.get("/api/dems").json()) == 1
 

@@ -169,7 +169,7 @@ def _full_scenarios() -> list[dict[str, Any]]:
     from gpso.scenario import Scenario
 
     demo = json.loads((REPO / "scenarios/demo-terrain.json").read_text())
-    small = {"particles": 8, "iterations": 4}
+    small = {"particles": 8, "iterations": 4, "shared_iterations": 8}
     demo["pso"] = {"outer": small, "inner": small}
     full = Scenario.model_validate(demo).model_dump(mode="json")
     full["uavs"][0]["weights"] = full["role_weights"]["leader"]
@@ -236,7 +236,8 @@ def test_bodies_rasters_and_answers_are_bounded(tmp_path: Path) -> None:
         assert sparse.stat().st_size < 200_000
         with sparse.open("rb") as f:
             r = client.post("/api/dems", files={"file": ("sparse.tif", f, "image/tiff")})
-        assert r.status_code == 422 and "declares 10000 × 10000" in r.json()["message"]
+        assert r.status_code == 422 and r.json()["errors"][0]["loc"] == "file"
+        assert "declares 10000 × 10000" in r.json()["errors"][0]["message"]
         # /heights at a tiny step would be ~10⁸ samples: a 422 naming step.
         dem = REPO / "scenarios/dem/synthetic-hills.tif"
         with dem.open("rb") as f:

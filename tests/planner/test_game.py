@@ -42,29 +42,66 @@ def two_layer() -> Scenario:
     )  # fmt: skip
 
 
-def test_two_layer_hierarchy_nests_a_game_per_layer(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_deep_hierarchy_plays_one_game_below_the_top_leader(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Every UAV under the top leader plays in one game per leader candidate (layer by layer),
+    not a nested game per candidate of each sub-leader: the work of a flat formation."""
     calls: list[tuple[tuple[int, ...], int]] = []
     real = game.nash_batch
 
-    def spy(P: Any, players: np.ndarray, parent: int, *args: Any) -> None:
+    def spy(P: Any, Q: Any, players: np.ndarray, parent: int, *args: Any) -> None:
         calls.append((tuple(players.tolist()), parent))
-        real(P, players, parent, *args)
+        real(P, Q, players, parent, *args)
 
     monkeypatch.setattr(game, "nash_batch", spy)
     prob = problem(two_layer())
     tiny = SwarmSettings(particles=4, iterations=2)
     result = solve_game(prob, tiny, tiny, seed=3)
     ids = prob.ids
-    # The deepest game (g1, g2 for a candidate of f1) runs in the batch kernel...
-    assert ((ids.index("g1"), ids.index("g2")), ids.index("f1")) in calls
-    # ... and is never played for the top leader directly: the (f1, f2) game is one level up.
-    assert all(parent == ids.index("f1") for _, parent in calls)
+    below = tuple(ids.index(u) for u in ("f1", "f2", "g1", "g2"))
+    assert calls and all(call == (below, ids.index("L")) for call in calls)
+    assert len(calls) == 3  # one batch of the leader's 4 particles per outer iteration
+    # The estimate counts exactly that: per leader strategy one game of four players.
+    assert result.evaluations <= 4 * 3 * (1 + 4 * 4 * 3)
     pts, gnd = prob.decode_all(result.x)
     assert result.x.shape == (5, 12)
     assert len(result.leader_history) == 3
-    assert set(result.follower_history) == {"f1", "f2"}
+    assert set(result.follower_history) == {"f1", "f2", "g1", "g2"}
     for n in range(5):
         assert np.isfinite(uav_cost(prob.arrays, n, pts, gnd))
+
+
+def test_a_sub_leader_is_scored_with_its_followers_carried() -> None:
+    """The anticipating arrays: f1's weights on the edges inside its subtree (f1-g1, f1-g2,
+    g1-g2) are dropped and g1, g2 move with it; nobody else's arrays change."""
+    prob = problem(two_layer())
+    P, Q, ids = prob.arrays, prob.anticipating, prob.ids
+    f1, g1, g2 = ids.index("f1"), ids.index("g1"), ids.index("g2")
+    np.testing.assert_array_equal(Q.mu[f1], [1, 0, 0, 0, 0])
+    np.testing.assert_array_equal(P.mu[f1], [1, 0, 1, 1, 0])
+    assert Q.carried[f1, g1] == Q.carried[f1, g2] == 1.0 and Q.carried.sum() == 2 + 4
+    for n in (g1, g2, ids.index("f2")):
+        np.testing.assert_array_equal(Q.mu[n], P.mu[n])
+    assert not P.carried.any()
+
+
+def test_a_sub_leaders_best_response_moves_its_followers_with_it() -> None:
+    """f1's best response shifts g1 and g2 by f1's own move at every waypoint (to the cm: the
+    moved paths are re-encoded within their bounds), so their offsets from f1 are kept."""
+    prob = problem(two_layer())
+    ids = prob.ids
+    f1 = ids.index("f1")
+    x = prob.straight.copy()
+    x[f1, 2::3] += 0.2  # f1 veers off its place beside L: its best response comes back
+    moved, cost, _ = best_response(prob, f1, x, SMALL, seed=2, starts=2)
+    before, _ = prob.decode_all(x)
+    after, gnd = prob.decode_all(moved)
+    assert np.abs(after[f1] - before[f1]).max() > 1.0
+    assert cost == pytest.approx(float(uav_cost(prob.arrays, f1, after, gnd)))
+    for g in (ids.index("g1"), ids.index("g2")):
+        np.testing.assert_allclose(after[g] - after[f1], before[g] - before[f1], atol=0.01)
+    assert np.array_equal(moved[ids.index("f2")], x[ids.index("f2")])
 
 
 def test_same_seed_same_plan_and_other_seed_other_plan(triangle: Scenario) -> None:
@@ -119,5 +156,7 @@ def test_best_response_is_never_worse_than_the_incumbent(triangle: Scenario) -> 
     for n in (1, 2):
         x, cost, evaluations = best_response(prob, n, result.x, SMALL, seed=9)
         assert cost <= uav_cost(prob.arrays, n, pts, gnd)
-        assert x.shape == (30,)
+        assert x.shape == result.x.shape
+        others = [m for m in range(prob.S) if m != n]
+        assert np.array_equal(x[others], result.x[others])  # followers lead nobody: alone
         assert evaluations == SMALL.particles * (SMALL.iterations + 1) + 1

@@ -7,6 +7,7 @@ body says only that (and the test suite's fuzzing asserts it never happens).
 from __future__ import annotations
 
 import logging
+from typing import Any
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
@@ -16,14 +17,18 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from gpso.api.schemas import ErrorBody, FieldProblem
 from gpso.catalog import Problem, ScenarioError, client_dem_problem, format_loc
 from gpso.jobs.errors import Conflict, NotFound, QueueFull, ServiceError
+from gpso.refused import Refused
 from gpso.scenario import FlatTerrain, GeoTiffTerrain
 from gpso.terrain import TerrainError
 
 __all__ = [
+    "RESOURCE_ERRORS",
+    "RESOURCE_PNG",
     "ApiError",
     "client_terrain",
     "install_error_handlers",
     "problems_response",
+    "refused",
     "terrain_refused",
 ]
 
@@ -38,6 +43,24 @@ class ApiError(Exception):
         self.status = status
         self.message = message
         self.problems = problems or []
+
+
+#: The answers a stored resource's routes (DEMs, basemaps) document besides their own.
+RESOURCE_ERRORS: dict[int | str, dict[str, Any]] = {
+    404: {"model": ErrorBody},
+    413: {"model": ErrorBody},
+    422: {"model": ErrorBody},
+}
+#: The same for a route that answers a PNG.
+RESOURCE_PNG: dict[int | str, dict[str, Any]] = {
+    **RESOURCE_ERRORS,
+    200: {"content": {"image/png": {}}},
+}
+
+
+def refused(e: Refused, message: str) -> ApiError:
+    """A 422 with ``message``, naming the field the resource refused and why."""
+    return ApiError(422, message, [Problem(e.loc, str(e))])
 
 
 def terrain_refused(e: TerrainError) -> ApiError:

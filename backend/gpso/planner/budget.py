@@ -5,8 +5,9 @@ with a 422 naming both, so that no accepted job runs for years. The count is the
 ceiling (patience may stop a swarm earlier):
 
 - a player's swarm of N particles over I iterations evaluates N (I + 1) strategies, and each
-  strategy of a player with followers starts its followers' game at the inner budget, level by
-  level (the paper's Algorithm 1: the work multiplies with every layer);
+  strategy of a player with followers starts the game of every UAV under it (one game at any
+  depth: ``game._followers_game``) at the inner budget for that many players
+  (``SwarmSettings.for_players``);
 - GPSO then refines the followers' equilibrium (``pso.equilibrium_rounds`` rounds of
   ``REFINE_STARTS`` best responses per follower) and measures their gaps (``GAP_STARTS``
   searches per follower), each at ``GAP_SEARCH``;
@@ -28,11 +29,12 @@ def _swarm(s: SwarmSettings) -> int:
 
 
 def _game(scenario: Scenario, players: list[str], swarm: SwarmSettings) -> int:
-    """Evaluations of one game of ``players`` at ``swarm``, their followers' games included."""
+    """Evaluations of one game of ``players`` at ``swarm``, the games below them included."""
     total = 0
     for p in players:
-        children = scenario.children(p)
-        per_strategy = 1 + (_game(scenario, children, scenario.pso.inner) if children else 0)
+        below = scenario.below(p)
+        inner = scenario.pso.inner.for_players(len(below))
+        per_strategy = 1 + (_swarm(inner) * len(below) if below else 0)
         total += _swarm(swarm) * per_strategy
     return total
 

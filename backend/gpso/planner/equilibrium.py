@@ -24,7 +24,7 @@ import numpy as np
 import numpy.typing as npt
 
 from gpso.planner.game import best_response
-from gpso.planner.kernels.costs import uav_cost
+from gpso.planner.kernels.costs import BIG, uav_cost
 from gpso.planner.kernels.rng import stream_seed
 from gpso.planner.metrics import reported
 from gpso.planner.problem import Problem
@@ -40,8 +40,8 @@ GAP_METHOD = (
     f"best response of each follower with every other UAV fixed at the plan: single-player "
     f"SPSO, {GAP_STARTS} starts × {GAP_SEARCH.particles} particles × {GAP_SEARCH.iterations} "
     "iterations whatever the preset, each start seeded with one of: the plan's strategy, the "
-    "leader's path shifted by the formation offset, the straight line; gap = cost at the plan − "
-    "the best cost found"
+    "leader's path shifted by the formation offset, the straight line; a sub-leader's followers "
+    "keep their places relative to it; gap = cost at the plan − the best cost found"
 )
 
 
@@ -69,14 +69,28 @@ def refine(
                 continue
             pts, gnd = prob.decode_all(x)
             current = float(uav_cost(prob.arrays, n, pts, gnd))
-            best_x, best, ev = best_response(prob, n, x, GAP_SEARCH, key, starts=REFINE_STARTS)
+            moved, best, ev = best_response(prob, n, x, GAP_SEARCH, key, starts=REFINE_STARTS)
             evaluations += ev
-            if best < current - REFINE_TOLERANCE * abs(current):
-                x[n] = best_x
+            if best < current - REFINE_TOLERANCE * abs(current) and _still_feasible(
+                prob, x, moved, prob.below(n)
+            ):
+                x = moved
                 improved = True
         if not improved:
             break
     return x, evaluations
+
+
+def _still_feasible(
+    prob: Problem, before: npt.NDArray[np.float64], after: npt.NDArray[np.float64], moved: list[int]
+) -> bool:
+    """No UAV moved along with a sub-leader's response (``moved``) became infeasible by it."""
+    if not moved:
+        return True
+    was, now = prob.decode_all(before), prob.decode_all(after)
+    return all(
+        uav_cost(prob.arrays, m, *now) < BIG or uav_cost(prob.arrays, m, *was) >= BIG for m in moved
+    )
 
 
 def follower_gaps(prob: Problem, x: npt.NDArray[np.float64], seed: int) -> tuple[Equilibrium, int]:
@@ -96,6 +110,14 @@ def follower_gaps(prob: Problem, x: npt.NDArray[np.float64], seed: int) -> tuple
         gap = max(0.0, incumbent - best) if best < math.inf else 0.0
         gaps[prob.ids[n]] = gap
         relative[prob.ids[n]] = gap / incumbent if 0.0 < incumbent < math.inf else 0.0
+    layers: dict[int, float] = {}
+    for uid, share in relative.items():
+        layer = prob.scenario.layer(uid)
+        layers[layer] = max(layers.get(layer, 0.0), share)
     return Equilibrium(
-        follower_gaps=gaps, relative_gaps=relative, method=GAP_METHOD, leader_profit=[]
+        follower_gaps=gaps,
+        relative_gaps=relative,
+        layer_gaps=dict(sorted(layers.items())),
+        method=GAP_METHOD,
+        leader_profit=[],
     ), evaluations

@@ -1,21 +1,21 @@
-"""The Stackelberg–Nash hierarchy (Algorithms 1-3), nested one level per layer.
+"""The Stackelberg–Nash hierarchy (Algorithms 1-3): the top leader's swarm over the game below it.
 
-A *game* is played by sibling UAVs (the followers of one leader) with everyone else fixed: each
-player runs a swarm, and at iteration t its particles are scored with the other players fixed at
-their best strategies of iteration t − 1 (the Nash game of Algorithm 2). A player that leads UAVs
-of its own scores a candidate path X by first solving its followers' game for X and then taking
-its cost given their equilibrium, J(X, X_f*(X)): the Stackelberg step of Algorithm 3. The top
-leader's outer loop is the one-player game at the root.
+A *game* is played by UAVs with everyone else fixed: each player runs a swarm, and at iteration
+t its particles are scored with the other players fixed at their best strategies of iteration
+t − 1 (the Nash game of Algorithm 2). The top leader scores a candidate path X by first solving
+the game of every UAV under it for X and then taking its cost given their equilibrium,
+J(X, X_f*(X)): the Stackelberg step of Algorithm 3, its outer loop a one-player game here.
 
-Games whose players all lead nobody run in one numba kernel for a whole batch of leader
-candidates (``kernels.nash.nash_batch``, parallel over candidates); the levels above it run here,
-calling the kernels per batch. Everything is seeded by counter-based streams, so a plan depends
-only on the scenario and the seed.
+The game below the leader runs in one numba kernel for a whole batch of leader candidates
+(``kernels.nash.nash_batch``, parallel over candidates). In a deeper hierarchy the sub-leaders
+play in that same game, each anticipating that its own followers keep their places relative
+to it (``Problem.anticipating``; docs/interpretation.md, "Deep hierarchies"), so that no
+nested game is solved per candidate of a sub-leader. Everything is seeded by counter-based
+streams, so a plan depends only on the scenario and the seed.
 """
 
 from __future__ import annotations
 
-import contextlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -23,7 +23,7 @@ import numpy as np
 import numpy.typing as npt
 
 from gpso.planner.kernels.costs import BIG, uav_cost
-from gpso.planner.kernels.geometry import formation_seed
+from gpso.planner.kernels.geometry import formation_seed, transported
 from gpso.planner.kernels.nash import nash_batch, score_swarm, scratch
 from gpso.planner.kernels.rng import stream_seed
 from gpso.planner.kernels.swarm import swarm_init, swarm_step, update_personal
@@ -71,10 +71,6 @@ class StopSignal:
         return bool(self.flag[0])
 
 
-class _Interrupted(Exception):
-    """A nested game saw the stop flag; the root level turns it into its partial result."""
-
-
 @dataclass(frozen=True)
 class OuterProgress:
     """What the progress callback sees after each outer iteration: the best costs, and the
@@ -115,17 +111,6 @@ class _Batch:
     evaluations: int
 
 
-def _is_leaf(prob: Problem, n: int) -> bool:
-    return not prob.children(n)
-
-
-def _subtree(prob: Problem, n: int) -> list[int]:
-    out = [n]
-    for c in prob.children(n):
-        out += _subtree(prob, c)
-    return out
-
-
 def _followers_game(
     prob: Problem,
     leader: int,
@@ -135,47 +120,38 @@ def _followers_game(
     warm: Array | None,
     seed: int,
 ) -> _Batch:
-    """The Nash game of ``leader``'s followers for each candidate path of the leader.
+    """The game below ``leader`` for each of its candidate paths, in one parallel kernel.
 
-    ``warm`` (B, S, D), if given, holds each candidate's previous equilibrium profile: the
-    followers start from it (warm start) instead of from straight lines.
+    Every UAV under the leader plays (its followers, and at a deeper hierarchy theirs too),
+    each scored as if its own followers kept their places relative to it
+    (``Problem.anticipating``), so that a hierarchy of any depth costs one game per candidate,
+    like a flat formation of the same size (docs/interpretation.md, "Deep hierarchies"); the
+    leader's payoff is taken at that game's equilibrium. The iterations are ``inner``'s for a
+    game of that many players (``SwarmSettings.for_players``). ``warm`` (B, S, D), if given,
+    holds each candidate's previous equilibrium profile: the players start from it (warm start)
+    instead of from straight lines.
     """
-    players = np.array(prob.children(leader), dtype=np.int64)
+    players = np.array(prob.below(leader), dtype=np.int64)
     B, F, D = candidates.shape[0], players.shape[0], candidates.shape[1]
+    inner = inner.for_players(F)
     seeds = np.array([stream_seed(seed, b, 0) for b in range(B)], dtype=np.uint64)
-    if all(_is_leaf(prob, int(p)) for p in players):
-        pts, gnd = prob.decode_all(x_ctx)
-        warm_players = warm[:, players] if warm is not None else np.zeros((B, F, D))
-        out_x = np.empty((B, F, D))
-        out_cost = np.empty((B, F))
-        out_leader = np.empty(B)
-        out_iters = np.empty(B, dtype=np.int64)
-        out_evals = np.empty(B, dtype=np.int64)
-        out_hist = np.empty((B, F, inner.iterations + 1))
-        nash_batch(
-            prob.arrays, players, leader, pts, gnd, candidates, warm_players, warm is not None,
-            prob.straight, seeds, swarm_settings_array(inner), out_x, out_cost, out_leader,
-            out_iters, out_evals, out_hist,
-        )  # fmt: skip
-        profiles = np.repeat(x_ctx[None], B, axis=0)
-        profiles[:, leader] = candidates
-        profiles[:, players] = out_x
-        return _Batch(profiles, out_cost, out_leader, out_hist, int(out_evals.sum()))
-    # A deeper hierarchy: play this level here, one candidate after another.
-    profiles = np.empty((B, *x_ctx.shape))
-    costs = np.empty((B, F))
-    leader_cost = np.empty(B)
-    hist = np.empty((B, F, inner.iterations + 1))
-    evaluations = 0
-    for b in range(B):
-        ctx = x_ctx.copy()
-        ctx[leader] = candidates[b]
-        outcome = _play(prob, players, ctx, inner, inner, warm[b] if warm is not None else None,
-                        seeds[b], None)  # fmt: skip
-        profiles[b], costs[b], hist[b] = outcome.x, outcome.costs, outcome.hist
-        leader_cost[b] = _cost_at(prob, leader, outcome.x)
-        evaluations += outcome.evaluations + 1
-    return _Batch(profiles, costs, leader_cost, hist, evaluations)
+    pts, gnd = prob.decode_all(x_ctx)
+    warm_players = warm[:, players] if warm is not None else np.zeros((B, F, D))
+    out_x = np.empty((B, F, D))
+    out_cost = np.empty((B, F))
+    out_leader = np.empty(B)
+    out_iters = np.empty(B, dtype=np.int64)
+    out_evals = np.empty(B, dtype=np.int64)
+    out_hist = np.empty((B, F, inner.iterations + 1))
+    nash_batch(
+        prob.arrays, prob.anticipating, players, leader, prob.leaders(), pts, gnd, candidates,
+        warm_players, warm is not None, prob.straight, seeds,
+        swarm_settings_array(inner), out_x, out_cost, out_leader, out_iters, out_evals, out_hist,
+    )  # fmt: skip
+    profiles = np.repeat(x_ctx[None], B, axis=0)
+    profiles[:, leader] = candidates
+    profiles[:, players] = out_x
+    return _Batch(profiles, out_cost, out_leader, out_hist, int(out_evals.sum()))
 
 
 def _cost_at(prob: Problem, n: int, x: Array) -> float:
@@ -203,11 +179,13 @@ def _play(
     inner: SwarmSettings,
     warm_profile: Array | None,
     seed: int,
-    observer: Callable[[int, _Outcome], bool | None] | None,
+    observer: Callable[[int, _Outcome], bool | None],
     warm_start: bool = False,
     followers_from: Array | None = None,
 ) -> _Outcome:
-    """A sibling game played level by level in Python (players may lead UAVs of their own).
+    """The top level's game, played in Python: each player's swarm, a player with followers
+    scoring each particle by the game below it (``_followers_game``); ``observer`` sees every
+    iteration and may stop the game.
 
     ``followers_from`` (S, D): a profile (an earlier plan's) that every followers' game starts
     from until, with ``warm_start``, each starts from its own previous equilibrium."""
@@ -221,7 +199,7 @@ def _play(
     # (and behind its personal best), so the profile of the best strategy is known.
     sub = [np.repeat(x_ctx[None], N, axis=0) for _ in range(F)]
     sub_best = [s.copy() for s in sub]
-    sub_costs = [np.full((N, len(prob.children(int(p)))), np.inf) for p in players]
+    sub_costs = [np.full((N, len(prob.below(int(p)))), np.inf) for p in players]
     sub_hist: list[Array | None] = [None] * F
     ref = x_ctx.copy() if warm_profile is None else warm_profile.copy()
     for f, u in enumerate(players):
@@ -241,7 +219,7 @@ def _play(
 
     def score(f: int, t: int) -> None:
         u = int(players[f])
-        if _is_leaf(prob, u):
+        if not prob.children(u):
             pts, gnd = prob.decode_all(ref)
             bound = pcost[f] if t > 0 else unbounded
             score_swarm(prob.arrays, u, pos[f], pts, gnd, bound, cost, work)
@@ -258,21 +236,18 @@ def _play(
         out.evaluations += batch.evaluations
 
     def scored(f: int, t: int) -> None:
-        """``score``, then honour a stop request: the root ends with what it has (``_Stop``),
-        a nested game hands the request up."""
-        with contextlib.suppress(_Interrupted):
-            score(f, t)
+        """``score``, then honour a stop request: the game ends with what it has (``_Stop``)."""
+        score(f, t)
         if prob.arrays.stop[0]:
-            if observer is not None:
-                raise _Stop(out)
-            raise _Interrupted
+            raise _Stop(out)
 
     def adopt(f: int, i: int) -> None:
         """Make particle i's personal best player f's best strategy, with its followers."""
         u = int(players[f])
         gcost[f], gbest[f] = pcost[f, i], pbest[f, :, i]
-        for m in _subtree(prob, u):
-            ref[m] = sub_best[f][i, m] if m != u else gbest[f]
+        ref[u] = gbest[f]
+        for m in prob.below(u):
+            ref[m] = sub_best[f][i, m]
 
     lo, hi = prob.arrays.lo, prob.arrays.hi
     for f, u in enumerate(players):
@@ -284,10 +259,9 @@ def _play(
     for f in range(F):
         adopt(f, int(np.argmin(pcost[f])))
         out.hist[f, 0] = gcost[f]
-    if observer is not None:
-        _observe(out, sub_costs, sub_hist, int(np.argmin(pcost[0])), gcost[0])
-        if observer(0, out) is False:
-            raise _Stop(out)
+    _observe(out, sub_costs, sub_hist, int(np.argmin(pcost[0])), gcost[0])
+    if observer(0, out) is False:
+        raise _Stop(out)
     w = swarm.inertia_start
     stale, it = 0, 0
     for it in range(1, swarm.iterations + 1):
@@ -312,10 +286,9 @@ def _play(
             out.hist[f, it] = gcost[f]
         w *= swarm.inertia_damping
         stale = 0 if improved or (gcost >= BIG).any() else stale + 1
-        if observer is not None:
-            _observe(out, sub_costs, sub_hist, int(best[0]) if improved else -1, gcost[0])
-            if observer(it, out) is False:
-                raise _Stop(out)
+        _observe(out, sub_costs, sub_hist, int(best[0]) if improved else -1, gcost[0])
+        if observer(it, out) is False:
+            raise _Stop(out)
         if swarm.patience > 0 and stale >= swarm.patience:
             break
     out.hist[:, it + 1 :] = out.hist[:, it : it + 1]
@@ -353,7 +326,7 @@ def solve_game(
 ) -> GameResult:
     """Play the whole hierarchy from the top leader down; raises Cancelled on request."""
     root = prob.ids.index(prob.scenario.root().id)
-    followers = [prob.ids[c] for c in prob.children(root)]
+    followers = [prob.ids[c] for c in prob.below(root)]
 
     def observer(t: int, out: _Outcome) -> bool | None:
         if progress is None:
@@ -412,13 +385,15 @@ def _result(prob: Problem, out: _Outcome, followers: list[str]) -> GameResult:
 def best_response(
     prob: Problem, n: int, x: Array, swarm: SwarmSettings, seed: int, starts: int = 1
 ) -> tuple[Array, float, int]:
-    """UAV n's best strategy with every other UAV fixed at ``x`` (single-player SPSO).
+    """UAV n's best strategy with every other UAV fixed at ``x`` (single-player SPSO), except
+    the UAVs under n, which keep their places relative to it (``Problem.anticipating``: a
+    sub-leader's response anticipates its followers'; a UAV that leads nobody moves alone).
 
     ``starts`` independent swarms (in parallel), each with its own random stream and one seeded
     particle: the incumbent ``x[n]`` (start 0 and from 3 on, so the answer is never worse than
     it), n's leader's path shifted by the formation offset (start 1; the straight line for the
-    root) and the straight line (start 2). Returns the best strategy, its cost and the
-    evaluations used.
+    root) and the straight line (start 2). Returns the profile with n's best strategy (and the
+    UAVs under n moved with it), n's cost there and the evaluations used.
     """
     D = x.shape[1]
     pts, gnd = prob.decode_all(x)
@@ -430,14 +405,29 @@ def best_response(
             formation_seed(prob.arrays, n, prob.ids.index(leader), pts, seeds[j, 0])
         elif j in (1, 2):
             seeds[j, 0] = prob.straight[n]
-    out_x, out_cost = np.empty((starts, 1, D)), np.empty((starts, 1))
+    out_x = np.empty((starts, 1, D))
     out_evals = np.empty(starts, dtype=np.int64)
+    hist = np.empty((starts, 1, swarm.iterations + 1))
     nash_batch(
-        prob.arrays, np.array([n], dtype=np.int64), -1, pts, gnd, np.empty((starts, D)),
-        seeds, True, prob.straight,
+        prob.arrays, prob.anticipating, np.array([n], dtype=np.int64), -1, prob.leaders(), pts,
+        gnd, np.empty((starts, D)), seeds, True, prob.straight,
         np.array([stream_seed(seed, 3 + j, n) for j in range(starts)], dtype=np.uint64),
-        swarm_settings_array(swarm), out_x, out_cost, np.empty(starts),
-        np.empty(starts, dtype=np.int64), out_evals, np.empty((starts, 1, swarm.iterations + 1)),
+        swarm_settings_array(swarm), out_x, np.empty((starts, 1)), np.empty(starts),
+        np.empty(starts, dtype=np.int64), out_evals, hist,
     )  # fmt: skip
-    best = int(np.argmin(out_cost[:, 0]))
-    return out_x[best, 0], float(out_cost[best, 0]), int(out_evals.sum())
+    best = int(np.argmin(hist[:, 0, -1]))  # the searches' own scores (with n's subtree carried)
+    profile = carried(prob, n, x, out_x[best, 0])
+    return profile, _cost_at(prob, n, profile), int(out_evals.sum())
+
+
+def carried(prob: Problem, n: int, x: Array, x_n: Array) -> Array:
+    """The profile ``x`` with UAV n flying ``x_n`` and every UAV under it moved with it
+    (each waypoint by n's move there, ``kernels.geometry.transported``)."""
+    out = x.copy()
+    out[n] = x_n
+    below = prob.below(n)
+    if below:
+        pts, _ = prob.decode_all(out)
+        for m in below:
+            transported(prob.arrays, m, n, x[m], x[n], pts, out[m])
+    return out

@@ -38,6 +38,11 @@ class Problem:
     ids: list[str]
     grid: HeightGrid
     straight: npt.NDArray[np.float64]  # (S, 3K): the straight line start → target, clamped
+    #: The arrays a game below the top leader scores its players with: each sub-leader's own
+    #: followers (and theirs) move with it, as a rigid subtree, so their formation edges and
+    #: their separation from it are not its concern (docs/interpretation.md, "Deep
+    #: hierarchies"); for a UAV that leads nobody the same as ``arrays``.
+    anticipating: ProblemArrays
 
     @property
     def K(self) -> int:
@@ -49,6 +54,15 @@ class Problem:
 
     def children(self, n: int) -> list[int]:
         return [self.ids.index(c) for c in self.scenario.children(self.ids[n])]
+
+    def below(self, n: int) -> list[int]:
+        """Every UAV under n (its followers, theirs, ...), layer by layer."""
+        return [self.ids.index(c) for c in self.scenario.below(self.ids[n])]
+
+    def leaders(self) -> npt.NDArray[np.int64]:
+        """Each UAV's leader (−1 for the top leader)."""
+        lead = [u.leader for u in self.scenario.uavs]
+        return np.array([-1 if a is None else self.ids.index(a) for a in lead], dtype=np.int64)
 
     def decode_all(self, x: npt.NDArray[np.float64]) -> tuple[np.ndarray, np.ndarray]:
         """Waypoints (S, K+2, 3) and ground (S, K+2) for decision vectors x (S, 3K)."""
@@ -134,6 +148,7 @@ def build_problem(
         ).reshape(-1, 3),
         rbody=rb,
         separation=np.ascontiguousarray(base + buffer),
+        carried=np.zeros((S, S)),
         weights=np.ascontiguousarray(weights, dtype=np.float64),
         edges=edges,
         mu=mu,
@@ -154,7 +169,24 @@ def build_problem(
         log2=log2,
         stop=np.zeros(1, dtype=np.int64) if stop is None else stop,
     )
-    return Problem(scenario, arrays, ids, grid, straight)
+    return Problem(scenario, arrays, ids, grid, straight, _anticipating(scenario, ids, arrays))
+
+
+def _anticipating(scenario: Scenario, ids: list[str], arrays: ProblemArrays) -> ProblemArrays:
+    """``arrays`` with each UAV's subtree carried: n's weights on the formation edges inside
+    its subtree dropped (they do not change when the subtree moves with it) and its followers
+    (and theirs) marked as moving with it."""
+    S = len(ids)
+    carried = np.zeros((S, S))
+    mu = arrays.mu.copy()
+    for n, uid in enumerate(ids):
+        inside = {uid, *scenario.below(uid)}
+        for m, other in enumerate(ids):
+            carried[n, m] = 1.0 if other in inside and m != n else 0.0
+        for e, (a, b) in enumerate(scenario.formation.edges):
+            if a in inside and b in inside:
+                mu[n, e] = 0.0
+    return arrays._replace(mu=mu, carried=carried)
 
 
 def terrain_bounds(

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator, Mapping, Sequence
-from typing import Annotated, Literal, Self
+from typing import Annotated, ClassVar, Literal, Self
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 from pydantic_core import InitErrorDetails, PydanticCustomError
@@ -237,6 +237,26 @@ class SwarmSettings(_Model):
         le=LIMITS["iterations"],
         description="Stop after this many iterations without improvement; 0 = run all iterations.",
     )
+    shared_iterations: int | None = Field(
+        None,
+        ge=1,
+        le=LIMITS["iterations"] * LIMITS["uavs"],
+        description="If set, a game of F players runs at most ⌈this / F⌉ iterations (at least "
+        "4, at most ``iterations``), so that an inner game's work per leader candidate does not "
+        "grow with the number of followers. None: ``iterations`` whatever the game's size (the "
+        "paper's Algorithm 1).",
+    )
+
+    #: The fewest iterations a shared budget gives a game.
+    MIN_SHARED_ITERATIONS: ClassVar[int] = 4
+
+    def for_players(self, players: int) -> SwarmSettings:
+        """These settings for a game of ``players`` players (``shared_iterations``)."""
+        if self.shared_iterations is None:
+            return self
+        share = -(-self.shared_iterations // max(players, 1))
+        cap = min(self.iterations, max(self.MIN_SHARED_ITERATIONS, share))
+        return self.model_copy(update={"iterations": cap})
 
 
 SafetyMode = Literal["field", "paper"]
@@ -344,6 +364,22 @@ class Scenario(_Model):
 
     def children(self, uav_id: str) -> list[str]:
         return [u.id for u in self.uavs if u.leader == uav_id]
+
+    def below(self, uav_id: str) -> list[str]:
+        """Every UAV under ``uav_id`` (its followers, theirs, ...), layer by layer."""
+        out, layer = [], self.children(uav_id)
+        while layer:
+            out += layer
+            layer = [c for m in layer for c in self.children(m)]
+        return out
+
+    def layer(self, uav_id: str) -> int:
+        """The UAV's layer: 0 for the top leader, 1 for its followers, ..."""
+        by_id = {u.id: u for u in self.uavs}
+        lead, depth = by_id[uav_id].leader, 0
+        while lead is not None:
+            depth, lead = depth + 1, by_id[lead].leader
+        return depth
 
     def weights_of(self, uav: Uav) -> CostWeights:
         if uav.weights is not None:

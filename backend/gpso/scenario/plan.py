@@ -124,6 +124,11 @@ class Equilibrium(_Out):
         default_factory=dict,
         description="Per follower: its gap as a fraction of its cost at the plan (0 for ∞).",
     )
+    layer_gaps: dict[int, float] = Field(
+        default_factory=dict,
+        description="Per layer of the hierarchy (1: the top leader's followers, 2: theirs, ...): "
+        "the largest relative gap among its UAVs.",
+    )
     method: str = Field("", description="How the best responses were searched (budget, seeds).")
     leader_profit: list[float] = Field(
         description="Leader's cost decrease in each outer iteration (0 = no profit)."

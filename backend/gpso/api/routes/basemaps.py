@@ -3,27 +3,30 @@ the editor's map window."""
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Annotated
 
 from fastapi import APIRouter, File, Query, Response, UploadFile
 from sqlalchemy import select
 
 from gpso.api.deps import SettingsDep, StoreDep, found, received
-from gpso.api.errors import ApiError, client_terrain, terrain_refused
-from gpso.api.schemas import ErrorBody, PlacedWindow
-from gpso.basemaps import BasemapError, BasemapInfo, ingest, window_png
+from gpso.api.errors import (
+    RESOURCE_ERRORS,
+    RESOURCE_PNG,
+    ApiError,
+    client_terrain,
+    refused,
+    terrain_refused,
+)
+from gpso.api.schemas import PlacedWindow
+from gpso.basemaps import BasemapInfo, ingest, window_png
 from gpso.catalog import Problem
 from gpso.geo import local_frame
 from gpso.jobs.store import BasemapRow
+from gpso.refused import Refused
 from gpso.scenario import GeoTiffTerrain
 from gpso.terrain import TerrainError
 
 router = APIRouter(prefix="/basemaps", tags=["basemaps"])
-_ERRORS: dict[int | str, dict[str, Any]] = {
-    404: {"model": ErrorBody},
-    413: {"model": ErrorBody},
-    422: {"model": ErrorBody},
-}
 
 
 def _info(store: StoreDep, basemap_id: str) -> BasemapInfo:
@@ -31,7 +34,7 @@ def _info(store: StoreDep, basemap_id: str) -> BasemapInfo:
         return BasemapInfo.model_validate(found(s, BasemapRow, basemap_id, "basemap").data)
 
 
-@router.post("", status_code=201, responses=_ERRORS)
+@router.post("", status_code=201, responses=RESOURCE_ERRORS)
 async def upload(
     store: StoreDep, settings: SettingsDep, file: Annotated[UploadFile, File()]
 ) -> BasemapInfo:
@@ -40,8 +43,8 @@ async def upload(
     part = await received(file, settings.basemap_store, settings.max_request_mb, "basemap")
     try:
         info = ingest(part, settings.basemap_store, file.filename or "basemap")
-    except BasemapError as e:
-        raise ApiError(422, "the basemap is refused", [Problem(e.loc, str(e))]) from None
+    except Refused as e:
+        raise refused(e, "the basemap is refused") from None
     with store.session() as s:
         if s.get(BasemapRow, info.id) is None:
             s.add(BasemapRow(id=info.id, data=info.model_dump(mode="json")))
@@ -55,12 +58,12 @@ def list_basemaps(store: StoreDep) -> list[BasemapInfo]:
         return [BasemapInfo.model_validate(r.data) for r in rows]
 
 
-@router.get("/{basemap_id}", responses=_ERRORS)
+@router.get("/{basemap_id}", responses=RESOURCE_ERRORS)
 def get_basemap(store: StoreDep, basemap_id: str) -> BasemapInfo:
     return _info(store, basemap_id)
 
 
-@router.post("/{basemap_id}/window.png", responses={**_ERRORS, 200: {"content": {"image/png": {}}}})
+@router.post("/{basemap_id}/window.png", responses=RESOURCE_PNG)
 def basemap_window(
     store: StoreDep,
     settings: SettingsDep,
@@ -81,6 +84,6 @@ def basemap_window(
         png = window_png(settings.basemap_store / info.file_name, frame, body.window, size)
     except TerrainError as e:
         raise terrain_refused(e) from None
-    except BasemapError as e:
-        raise ApiError(422, "the basemap cannot be shown", [Problem(e.loc, str(e))]) from None
+    except Refused as e:
+        raise refused(e, "the basemap cannot be shown") from None
     return Response(png, media_type="image/png")

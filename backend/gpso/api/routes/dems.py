@@ -9,19 +9,14 @@ from fastapi import APIRouter, File, Query, Response, UploadFile
 from sqlalchemy import select
 
 from gpso.api.deps import SettingsDep, StoreDep, found, received
-from gpso.api.errors import ApiError
-from gpso.api.schemas import ErrorBody
+from gpso.api.errors import RESOURCE_ERRORS, RESOURCE_PNG, ApiError, refused
 from gpso.catalog import Problem
-from gpso.dems import DemError, DemInfo, HeightsGrid, heights, ingest, preview_png
+from gpso.dems import DemInfo, HeightsGrid, heights, ingest, preview_png
 from gpso.jobs.store import DemRow
+from gpso.refused import Refused
 from gpso.settings import Settings
 
 router = APIRouter(prefix="/dems", tags=["dems"])
-_ERRORS: dict[int | str, dict[str, Any]] = {
-    404: {"model": ErrorBody},
-    413: {"model": ErrorBody},
-    422: {"model": ErrorBody},
-}
 
 
 def _info(store: StoreDep, dem_id: str) -> DemInfo:
@@ -29,7 +24,7 @@ def _info(store: StoreDep, dem_id: str) -> DemInfo:
         return DemInfo.model_validate(found(s, DemRow, dem_id, "DEM").data)
 
 
-@router.post("", status_code=201, responses=_ERRORS)
+@router.post("", status_code=201, responses=RESOURCE_ERRORS)
 async def upload(
     store: StoreDep, settings: SettingsDep, file: Annotated[UploadFile, File()]
 ) -> DemInfo:
@@ -37,8 +32,8 @@ async def upload(
     part = await received(file, settings.dem_store, settings.max_request_mb, "DEM")
     try:
         info = ingest(part, settings.dem_store, file.filename or "upload.tif")
-    except DemError as e:
-        raise ApiError(422, str(e)) from None
+    except Refused as e:
+        raise refused(e, "the DEM is refused") from None
     with store.session() as s:
         if s.get(DemRow, info.id) is None:
             s.add(DemRow(id=info.id, data=info.model_dump(mode="json")))
@@ -51,7 +46,7 @@ def list_dems(store: StoreDep) -> list[DemInfo]:
         return [DemInfo.model_validate(r.data) for r in s.scalars(select(DemRow)).all()]
 
 
-@router.get("/{dem_id}", responses=_ERRORS)
+@router.get("/{dem_id}", responses=RESOURCE_ERRORS)
 def get_dem(store: StoreDep, dem_id: str) -> DemInfo:
     return _info(store, dem_id)
 
@@ -60,13 +55,13 @@ def _path(settings: Settings, info: DemInfo) -> Any:
     return settings.dem_store / info.file_name
 
 
-@router.get("/{dem_id}/preview.png", responses={**_ERRORS, 200: {"content": {"image/png": {}}}})
+@router.get("/{dem_id}/preview.png", responses=RESOURCE_PNG)
 def preview(store: StoreDep, settings: SettingsDep, dem_id: str) -> Response:
     """A hillshade of the DEM."""
     return Response(preview_png(_path(settings, _info(store, dem_id))), media_type="image/png")
 
 
-@router.get("/{dem_id}/heights", responses=_ERRORS)
+@router.get("/{dem_id}/heights", responses=RESOURCE_ERRORS)
 def dem_heights(
     store: StoreDep,
     settings: SettingsDep,
@@ -88,5 +83,5 @@ def dem_heights(
         box = (parts[0], parts[1], parts[2], parts[3])
     try:
         return heights(_path(settings, info), box, step)
-    except DemError as e:
-        raise ApiError(422, "the request is invalid", [Problem(e.loc, str(e))]) from None
+    except Refused as e:
+        raise refused(e, "the request is invalid") from None

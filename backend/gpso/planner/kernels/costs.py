@@ -82,7 +82,8 @@ def obstacle_distances(obstacles, cand, out, work):
 def _j1_formation(P, n, cand, pts, gnd, out, work):
     """Eq. 2-6: Σ_k Σ_e μ^(n)_e ‖(P_a(k) − P_b(k)) − (P_ar − P_br)‖², k = 1..K; in the paper's
     model ∞ if at some waypoint UAV n's nearest neighbour (true 3-D distance) is ≤ d_s + 2 r_n
-    (field mode checks separation along the segments instead, ``field.separation_violation``)."""
+    (field mode checks separation along the segments instead, ``field.separation_violation``);
+    UAVs that move with n (``P.carried``) are not checked."""
     S = pts.shape[0]
     K = cand.shape[1] - 2
     N = cand.shape[2]
@@ -95,7 +96,7 @@ def _j1_formation(P, n, cand, pts, gnd, out, work):
     acc[:] = 0.0
     for k in range(1, K + 1):
         for m in range(S):
-            if m == n or not waypoint_check:
+            if m == n or not waypoint_check or P.carried[n, m] != 0.0:
                 continue
             mx = pts[m, k, 0]
             my = pts[m, k, 1]

@@ -1,11 +1,14 @@
 """The followers' Nash game (Algorithm 2) for a batch of leader candidates, in parallel.
 
-For each candidate b (a path of the ``parent`` UAV), the ``players`` (UAVs without followers of
-their own) each run a swarm; at iteration t every player's particles are scored with the other
+For each candidate b (a path of the ``parent`` UAV), the ``players`` (every UAV under the
+parent) each run a swarm; at iteration t every player's particles are scored with the other
 players fixed at their best strategies of iteration t − 1 and everyone else fixed in
-``base_pts``. The game ends at the iteration cap or after ``patience`` iterations in which no
-player improved. Candidates are independent, so ``prange`` spreads them over the cores; each
-has its own random stream (``seeds[b]``), so the result does not depend on the threads.
+``base_pts``. Scores use the arrays ``Q``: for a player that leads UAVs of its own, the
+anticipating arrays (``Problem.anticipating``), in which its followers move with it; costs at
+the equilibrium use the plain arrays ``P``. The game ends at the iteration cap or after
+``patience`` iterations in which no player improved. Candidates are independent, so
+``prange`` spreads them over the cores; each has its own random stream (``seeds[b]``), so the
+result does not depend on the threads.
 
 The same kernel, with one player and ``parent = -1``, is single-UAV SPSO: the best-response
 search of the ε-Nash gap uses it.
@@ -43,11 +46,13 @@ def score_swarm(P, u, pos, pts, gnd, bound, cost, work):
 
 
 @kernel
-def _play(P, players, parent, pts, gnd, warm, use_warm, straight, seed, settings, hist, out_x):
+def _play(
+    P, Q, players, parent, leaders, pts, gnd, warm, use_warm, straight, seed, settings, hist, out_x
+):
     """One Nash game; returns (iterations run, evaluations). Leaves ``pts`` at the equilibrium.
 
-    Each player's initial swarm holds its warm start (if any) and, when the players follow
-    ``parent`` (≥ 0), one particle flying the parent's path in ``pts`` shifted by the formation
+    Each player's initial swarm holds its warm start (if any) and, below a ``parent`` (≥ 0),
+    one particle flying its own leader's path (``leaders``) in ``pts`` shifted by the formation
     offset (``formation_seed``); the rest are drawn uniformly.
 
     Swarm f's random stream at iteration t is keyed by (seed, t, f). Stagnation (``patience``)
@@ -87,8 +92,8 @@ def _play(P, players, parent, pts, gnd, warm, use_warm, straight, seed, settings
         if use_warm:
             pos[f, :, 0] = warm[f]
         if parent >= 0 and n_part > 1:
-            formation_seed(P, u, parent, pts, pos[f, :, 1 if use_warm else 0])
-        score_swarm(P, u, pos[f], pts, gnd, unbounded, cost, work)
+            formation_seed(P, u, leaders[u], pts, pos[f, :, 1 if use_warm else 0])
+        score_swarm(Q, u, pos[f], pts, gnd, unbounded, cost, work)
         pbest[f] = pos[f]
         pcost[f] = cost
     evals += F * n_part
@@ -113,7 +118,7 @@ def _play(P, players, parent, pts, gnd, warm, use_warm, straight, seed, settings
             else:
                 swarm_step(pos[f], vel[f], pbest[f], gbest[f], P.lo[u], P.hi[u], vmax[f], w, c1,
                            c2, key)  # fmt: skip
-            score_swarm(P, u, pos[f], pts, gnd, pcost[f], cost, work)
+            score_swarm(Q, u, pos[f], pts, gnd, pcost[f], cost, work)
             new_best[f] = update_personal(pos[f], cost, pbest[f], pcost[f])
         evals += F * n_part
         improved = False
@@ -138,8 +143,10 @@ def _play(P, players, parent, pts, gnd, warm, use_warm, straight, seed, settings
 @parallel_kernel
 def nash_batch(
     P,
+    Q,
     players,
     parent,
+    leaders,
     base_pts,
     base_gnd,
     parent_x,
@@ -186,8 +193,10 @@ def nash_batch(
         else:
             it, ev = _play(
                 P,
+                Q,
                 players,
                 parent,
+                leaders,
                 pts,
                 gnd,
                 warm[b],

@@ -1,0 +1,72 @@
+"""Large and deep formations: the shared inner budget, the work estimate at any depth, the V
+formations of the size benchmark, and a three-layer plan's per-layer gaps."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from gpso.formations import v_formation
+from gpso.planner import plan
+from gpso.planner.budget import evaluations_estimate
+from gpso.planner.presets import PRESETS, apply_preset
+from gpso.scenario import Scenario, SwarmSettings
+from tests.planner.test_game import two_layer
+
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
+
+
+def _bundled(name: str) -> Scenario:
+    return Scenario.model_validate(json.loads((SCENARIOS / f"{name}.json").read_text()))
+
+
+@pytest.mark.parametrize(
+    ("players", "iterations"),
+    [(1, 60), (2, 60), (3, 60), (4, 45), (7, 26), (15, 12), (31, 6), (200, 4)],
+)
+def test_the_quick_inner_budget_is_shared_among_the_players(players: int, iterations: int) -> None:
+    """180 player-iterations: ⌈180 / F⌉ each, at least 4, at most the 60 of the swarm (so the
+    triangle's and the diamonds' games are what they were before the budget was shared)."""
+    inner = PRESETS["quick"].inner
+    assert inner.for_players(players).iterations == iterations
+    assert inner.for_players(players).particles == inner.particles
+
+
+def test_without_a_shared_budget_every_game_runs_its_iterations() -> None:
+    paper = PRESETS["paper"].inner
+    assert paper.shared_iterations is None
+    assert paper.for_players(31) == paper
+
+
+def test_the_work_estimate_counts_one_game_below_the_leader_at_any_depth() -> None:
+    """tree-7 on quick: 100 × 101 leader strategies, each one game of the six UAVs under the
+    leader at 40 particles × (⌈180 / 6⌉ + 1) iterations, then 10 refinement rounds × 4 starts
+    and 4 gap starts of 150 × 101 per UAV under the leader."""
+    tree = apply_preset(_bundled("tree-7"), "quick")
+    assert [tree.layer(u.id) for u in tree.uavs] == [0, 1, 1, 2, 2, 2, 2]
+    assert evaluations_estimate(tree, "gpso") == 100 * 101 * (1 + 6 * 40 * 31) + 15150 * 6 * 44
+
+
+def test_the_v_of_sixteen_is_the_bundled_v_16() -> None:
+    """The benchmark's V builder and the client's V preset (which made v-16) agree exactly."""
+    v16 = _bundled("v-16")
+    assert v_formation(v16, 16, 8.0) == v16
+    v5 = v_formation(v16, 5, 8.0)
+    assert [u.id for u in v5.uavs] == ["leader", "f1", "f2", "f3", "f4"]
+    # leader to all, then the neighbours at the spacing: f1-f2, f1-f3, f2-f4
+    assert [tuple(e) for e in v5.formation.edges][4:] == [("f1", "f2"), ("f1", "f3"), ("f2", "f4")]
+
+
+def test_a_three_layer_plan_reports_a_gap_per_layer() -> None:
+    tiny = SwarmSettings(particles=6, iterations=3)
+    sc = two_layer().model_copy(
+        update={"pso": PRESETS["quick"].model_copy(update={"outer": tiny, "inner": tiny})}
+    )
+    p = plan(sc, seed=1)
+    assert set(p.equilibrium.layer_gaps) == {1, 2}
+    by_layer = {1: ("f1", "f2"), 2: ("g1", "g2")}
+    for layer, ids in by_layer.items():
+        assert p.equilibrium.layer_gaps[layer] == max(p.equilibrium.relative_gaps[u] for u in ids)
+    assert set(p.history.followers) == {"f1", "f2", "g1", "g2"}
