@@ -23,7 +23,7 @@ import numpy as np
 import numpy.typing as npt
 
 from gpso.planner.kernels.costs import BIG, uav_cost
-from gpso.planner.kernels.geometry import formation_seed, transported
+from gpso.planner.kernels.geometry import formation_seed, through
 from gpso.planner.kernels.nash import nash_batch, score_swarm, scratch
 from gpso.planner.kernels.rng import stream_seed
 from gpso.planner.kernels.swarm import swarm_init, swarm_step, update_personal
@@ -144,7 +144,7 @@ def _followers_game(
     out_evals = np.empty(B, dtype=np.int64)
     out_hist = np.empty((B, F, inner.iterations + 1))
     nash_batch(
-        prob.arrays, prob.anticipating, players, leader, prob.leaders(), pts, gnd, candidates,
+        prob.arrays, prob.anticipating, players, leader, prob.leaders, pts, gnd, candidates,
         warm_players, warm is not None, prob.straight, seeds,
         swarm_settings_array(inner), out_x, out_cost, out_leader, out_iters, out_evals, out_hist,
     )  # fmt: skip
@@ -409,7 +409,7 @@ def best_response(
     out_evals = np.empty(starts, dtype=np.int64)
     hist = np.empty((starts, 1, swarm.iterations + 1))
     nash_batch(
-        prob.arrays, prob.anticipating, np.array([n], dtype=np.int64), -1, prob.leaders(), pts,
+        prob.arrays, prob.anticipating, np.array([n], dtype=np.int64), -1, prob.leaders, pts,
         gnd, np.empty((starts, D)), seeds, True, prob.straight,
         np.array([stream_seed(seed, 3 + j, n) for j in range(starts)], dtype=np.uint64),
         swarm_settings_array(swarm), out_x, np.empty((starts, 1)), np.empty(starts),
@@ -421,13 +421,14 @@ def best_response(
 
 
 def carried(prob: Problem, n: int, x: Array, x_n: Array) -> Array:
-    """The profile ``x`` with UAV n flying ``x_n`` and every UAV under it moved with it
-    (each waypoint by n's move there, ``kernels.geometry.transported``)."""
+    """The profile ``x`` with UAV n flying ``x_n`` and every UAV under it moved with it: each
+    of their waypoints moved by n's move there (``kernels.geometry.through`` those points)."""
     out = x.copy()
     out[n] = x_n
     below = prob.below(n)
     if below:
-        pts, _ = prob.decode_all(out)
+        before, _ = prob.decode_all(x)
+        after, _ = prob.decode_all(out)
         for m in below:
-            transported(prob.arrays, m, n, x[m], x[n], pts, out[m])
+            through(prob.arrays, m, before[m] + after[n] - before[n], out[m])
     return out

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import numpy.typing as npt
@@ -59,6 +60,7 @@ class Problem:
         """Every UAV under n (its followers, theirs, ...), layer by layer."""
         return [self.ids.index(c) for c in self.scenario.below(self.ids[n])]
 
+    @cached_property
     def leaders(self) -> npt.NDArray[np.int64]:
         """Each UAV's leader (−1 for the top leader)."""
         lead = [u.leader for u in self.scenario.uavs]

@@ -175,26 +175,6 @@ def formation_seed(P, n, leader, pts, out):
 
 
 @kernel
-def transported(P, n, leader, x_n, x_leader, pts, out):
-    """The decision vector ``out`` (3K,) of UAV n that keeps, against ``leader``'s path in
-    ``pts``, the place its path ``x_n`` had against the leader's earlier path ``x_leader``:
-    each of n's waypoints moved by the leader's move there (``through`` those points).
-
-    A sub-leader's best response carries the UAVs under it this way (``game.carried``): what
-    it anticipates of them is that they keep their places relative to it."""
-    K2 = pts.shape[1]
-    before = np.empty((2, K2, 3))
-    ground = np.empty((2, K2))
-    decode(P, leader, x_leader, before, ground, 0)
-    decode(P, n, x_n, before, ground, 1)
-    way = np.empty((K2, 3))
-    for k in range(K2):
-        for c in range(3):
-            way[k, c] = before[1, k, c] + pts[leader, k, c] - before[0, k, c]
-    through(P, n, way, out)
-
-
-@kernel
 def as_candidates(pts, gnd, n):
     """UAV n's path from ``pts`` (S, K+2, 3) and ``gnd`` as a one-candidate batch (4, K+2, 1)."""
     K2 = pts.shape[1]
@@ -207,10 +187,8 @@ def as_candidates(pts, gnd, n):
 
 
 @kernel
-def decode(P, n, x, pts, gnd, row=-1):
-    """Decode one decision vector ``x`` (3K,) of UAV n into ``pts[row]`` and ``gnd[row]``
-    (row n unless given)."""
-    row = n if row < 0 else row
+def decode(P, n, x, pts, gnd):
+    """Decode one decision vector ``x`` (3K,) of UAV n into ``pts[n]`` and ``gnd[n]``."""
     D = x.shape[0]
     X = np.empty((D, 1))
     for d in range(D):
@@ -219,5 +197,5 @@ def decode(P, n, x, pts, gnd, row=-1):
     decode_batch(P, n, X, cand)
     for k in range(cand.shape[1]):
         for c in range(3):
-            pts[row, k, c] = cand[c, k, 0]
-        gnd[row, k] = cand[3, k, 0]
+            pts[n, k, c] = cand[c, k, 0]
+        gnd[n, k] = cand[3, k, 0]
