@@ -1,4 +1,5 @@
-"""gpso.runstore: a long benchmark's per-seed results survive a stop and never outlive the code."""
+"""gpso.runstore: a long benchmark's per-seed results survive a stop and never outlive the
+planner that produced them."""
 
 from __future__ import annotations
 
@@ -9,47 +10,51 @@ from typing import Any
 
 import pytest
 
-import gpso.runstore as runstore
-from gpso.runstore import RunStore, code_fingerprint
+from gpso.catalog import load_scenario
+from gpso.planner import equilibrium
+from gpso.planner.presets import apply_preset
+from gpso.runstore import RunStore, plan_fingerprint
 
 
 def test_a_stored_seed_is_read_back_by_the_next_run(tmp_path: Path) -> None:
     path = tmp_path / "data" / "gaps.json"
-    first = RunStore(path)
+    first = RunStore(path, {"triangle": "a"})
     assert first.get("triangle", 0) is None
     first.put("triangle", 0, {"f1": 0.002, "f2": 0.01})
-    again = RunStore(path)
+    again = RunStore(path, {"triangle": "a"})
     assert again.get("triangle", 0) == {"f1": 0.002, "f2": 0.01}
     assert again.get("triangle", 1) is None and again.get("diamond-s1", 0) is None
     assert not path.with_suffix(".tmp").exists()  # written whole, then moved into place
 
 
-def test_results_of_other_code_or_a_damaged_file_are_dropped(tmp_path: Path) -> None:
+def test_results_of_another_planner_or_a_damaged_file_are_dropped(tmp_path: Path) -> None:
     path = tmp_path / "gaps.json"
-    path.write_text(json.dumps({"fingerprint": "other code", "runs": {"triangle": {"0": {}}}}))
-    assert RunStore(path).get("triangle", 0) is None
+    store = RunStore(path, {"triangle": "a", "diamond-s1": "b"})
+    store.put("triangle", 0, {"f1": 0.0})
+    store.put("diamond-s1", 0, {"f1": 0.1})
+    # The diamond's planner changed, the triangle's did not: only the diamond starts over.
+    later = RunStore(path, {"triangle": "a", "diamond-s1": "c"})
+    assert later.get("triangle", 0) == {"f1": 0.0} and later.get("diamond-s1", 0) is None
+    later.put("diamond-s1", 1, {"f1": 0.2})
+    stored = json.loads(path.read_text())["scenarios"]
+    assert stored["diamond-s1"] == {"fingerprint": "c", "seeds": {"1": {"f1": 0.2}}}
     path.write_text("{not json")
-    store = RunStore(path)
-    assert store.runs == {}
-    store.put("triangle", 3, {"f1": 0.0})
-    assert json.loads(path.read_text())["fingerprint"] == code_fingerprint()
+    assert RunStore(path, {"triangle": "a"}).runs == {}
+    path.write_text(json.dumps({"fingerprint": "the old format", "runs": {"triangle": {}}}))
+    assert RunStore(path, {"triangle": "a"}).runs == {}
 
 
-def test_the_fingerprint_changes_with_the_code_not_its_wording(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    real = sorted(runstore._inputs())
-    assert any(p.name == "costs.py" for p in real) and any(p.name == "triangle.json" for p in real)
-    source = tmp_path / "costs.py"
-    source.write_text('def big():\n    """The cost of a miss."""\n    return 1e30\n')
-    monkeypatch.setattr(runstore, "_inputs", lambda: iter([source]))
-    before = code_fingerprint()
-    assert before == code_fingerprint() and len(before) == 16
-    # Reworded, commented and reformatted: the same code, the same fingerprint.
-    source.write_text('def big():\n    """What a miss costs."""\n\n    return 1e30  # BIG\n')
-    assert code_fingerprint() == before
-    source.write_text('def big():\n    """What a miss costs."""\n    return 1e31\n')
-    assert code_fingerprint() != before
+def test_the_fingerprint_follows_what_the_planner_does(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The same scenario and planner give the same fingerprint; another setting, or a planner
+    that plans differently, another one."""
+    sc, base = load_scenario("triangle")
+    sc = apply_preset(sc, "quick")
+    before = plan_fingerprint(sc, base)
+    assert plan_fingerprint(sc, base) == before and len(before) == 16
+    wider = sc.model_copy(update={"safety_clearance_m": sc.safety_clearance_m + 1})
+    assert plan_fingerprint(wider, base) != before
+    monkeypatch.setattr(equilibrium, "REFINE_TOLERANCE", 0.5)  # refines less: another plan
+    assert plan_fingerprint(sc, base) != before
 
 
 def test_the_gap_distribution_resumes_and_says_when_it_is_partial(
@@ -70,15 +75,16 @@ def test_the_gap_distribution_resumes_and_says_when_it_is_partial(
     # Scenarios by name only: the diamonds' DEM need not be on this machine.
     monkeypatch.setattr(bench, "load_scenario", lambda name: (SimpleNamespace(name=name), None))
     monkeypatch.setattr(bench, "apply_preset", lambda sc, preset: sc)
-    store = RunStore(tmp_path / "eq.json")
-    store.put("triangle", 0, {"f1": 0.004, "f2": 0.003})
-    section = bench.bench_equilibrium("paper", 3, 1, tmp_path / "gaps.png", store, None)
+    monkeypatch.setattr(bench, "plan_fingerprint", lambda sc, base: f"of {sc.name}")
+    path = tmp_path / "eq.json"
+    RunStore(path, {"triangle": "of triangle"}).put("triangle", 0, {"f1": 0.004, "f2": 0.003})
+    section = bench.bench_equilibrium("paper", 3, 1, tmp_path / "gaps.png", path, None)
     assert planned == [("triangle", 1), ("triangle", 2), ("diamond-s1", 0), ("diamond-s2", 0)]
     rows = {(r[0], r[1]): r for r in section.rows}
     assert rows[("triangle", "f1")][2] == "3/3" and rows[("triangle", "f1")][6] == "0.40 %"
     assert rows[("triangle", "f1")][-1] == "yes"
     planned.clear()
-    later = bench.bench_equilibrium("paper", 5, 1, tmp_path / "gaps.png", store, 0.0)
+    later = bench.bench_equilibrium("paper", 5, 1, tmp_path / "gaps.png", path, 0.0)
     assert planned == []  # past the limit: only what is stored
     rows = {(r[0], r[1]): r for r in later.rows}
     assert rows[("triangle", "f2")][2] == "3/5" and rows[("triangle", "f2")][-1] == "so far"

@@ -49,7 +49,7 @@ from gpso.planner.kernels.nash import score_swarm, scratch
 from gpso.planner.kernels.trig import atan2, sincos
 from gpso.planner.problem import build_problem
 from gpso.plotting import plot_gap_histograms, plot_plan
-from gpso.runstore import RunStore
+from gpso.runstore import RunStore, plan_fingerprint
 from gpso.scenario import Plan, SafetyMode, Scenario, SwarmSettings
 from gpso.settings import Folders
 from gpso.terrain import load_height_grid
@@ -445,15 +445,16 @@ def bench_equilibrium(
     triangle_seeds: int,
     diamond_seeds: int,
     figure: Path,
-    store: RunStore,
+    store_path: Path,
     time_limit_s: float | None = None,
 ) -> Section:
     """Each follower's ε-Nash gap (equilibrium.method) over many seeds, in the default field
     mode, as a distribution: quantiles in the table, histograms in ``figure``.
 
-    Each seed's gaps are kept in ``store`` as soon as it is planned, and seeds already there
-    are not planned again; no new seed starts after ``time_limit_s``. A distribution that does
-    not yet have all its seeds says so (and is never "met")."""
+    Each seed's gaps are kept in the store at ``store_path`` (``gpso.runstore``, under each
+    scenario's plan fingerprint) as soon as it is planned, and seeds already there are not
+    planned again; no new seed starts after ``time_limit_s``. A distribution that does not yet
+    have all its seeds says so (and is never "met")."""
     target = GAP_TARGET[preset]
     s = Section(
         f"ε-Nash gap per follower ({preset} budget, field mode)",
@@ -461,17 +462,20 @@ def bench_equilibrium(
          "met"],
     )  # fmt: skip
     started = time.perf_counter()
+    counts = {"triangle": triangle_seeds, "diamond-s1": diamond_seeds, "diamond-s2": diamond_seeds}
+    scenarios = {name: load_scenario(name) for name in counts}
+    scenarios = {name: (apply_preset(sc, preset), base) for name, (sc, base) in scenarios.items()}
+    store = RunStore(
+        store_path, {name: plan_fingerprint(sc, base) for name, (sc, base) in scenarios.items()}
+    )
     gaps: dict[str, dict[str, list[float]]] = {}
     missing = 0
-    for name, seeds in (("triangle", triangle_seeds), ("diamond-s1", diamond_seeds),
-                        ("diamond-s2", diamond_seeds)):  # fmt: skip
-        todo = [seed for seed in range(seeds) if store.get(name, seed) is None]
-        if todo and not _late(started, time_limit_s):  # drawing from the store needs no DEM
-            sc, base = load_scenario(name)
-            sc = apply_preset(sc, preset)
-            for seed in todo:
-                if _late(started, time_limit_s):
-                    break
+    for name, seeds in counts.items():
+        sc, base = scenarios[name]
+        for seed in range(seeds):
+            if _late(started, time_limit_s):
+                break
+            if store.get(name, seed) is None:
                 gaps_at = plan(sc, "gpso", seed, base_dir=base).equilibrium.relative_gaps
                 store.put(name, seed, gaps_at)
         per: dict[str, list[float]] = {}
@@ -497,8 +501,9 @@ def bench_equilibrium(
         f"Gap: {GAP_METHOD}; shown as a share of that follower's cost at the plan. Followers' "
         "equilibria refined by best-response rounds after the outer loop (`pso.equilibrium_rounds`"
         f", docs/interpretation.md). Histograms: `{figure.as_posix()}`. Each seed's gaps are kept "
-        f"in `{store.path.as_posix()}` under the code's fingerprint {store.fingerprint} "
-        "(`gpso.runstore`): the same command plans only the seeds not stored yet."
+        f"in `{store.path.as_posix()}` under each scenario's plan fingerprint ("
+        + ", ".join(f"{name} {fp}" for name, fp in store.fingerprints.items())
+        + "; `gpso.runstore`): the same command plans only the seeds not stored yet."
         + (f" {missing} seeds are still to run: the distribution is partial." if missing else "")
     )
     return s
@@ -810,7 +815,7 @@ def run_benchmarks(
             quality_trials,
             10,
             out.parent / "figures" / f"equilibrium-gaps-{equilibrium_preset}.png",
-            RunStore(out.parent / "bench-data" / f"equilibrium-{equilibrium_preset}.json"),
+            out.parent / "bench-data" / f"equilibrium-{equilibrium_preset}.json",
             time_limit_s,
         ),
         "quality": lambda: bench_quality(

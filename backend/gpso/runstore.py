@@ -3,78 +3,68 @@
 5 h on 2 cores) can be spread over several sittings: each finished seed is written at once,
 and the same command continues with the seeds not yet stored.
 
-A stored result is only as good as the code and inputs that produced it, so the file carries a
-fingerprint of both (the planner's, terrain's and scenario schema's sources and the bundled
-scenarios); results under another fingerprint are dropped, never mixed in. Plans are
-deterministic by seed on one machine, so a seed stored under the current fingerprint is what
-running it again would give. The fingerprint hashes what the code does, not how it reads: each
-source's syntax tree without its docstrings (comments and layout never reach the tree) and
-each scenario's parsed JSON, so that a review that only rewords or reformats keeps the results.
+A stored result is only as good as the planner that produced it, so each scenario's results
+carry a fingerprint of what the planner *does* with that scenario (``plan_fingerprint``): the
+scenario itself and a small probe plan of it, bit for bit. Results under another fingerprint
+are dropped, never mixed in. Plans are deterministic by seed on one machine, so a seed stored
+under the current fingerprint is what running it again would give.
+
+Why behaviour rather than source: a change that only makes the kernels faster (the field-mode
+checks are exact, so a faster check gives the same plans) or only rewords the code keeps hours
+of results, while anything that moves a plan by one bit — a code change, a numba or numpy
+upgrade, another machine — is caught, which a hash of the sources would miss. The probe runs
+every stage of a real plan (the leader's swarm, the followers' games, the refinement rounds,
+the gap search at its fixed strong budget) with the scenario's own settings and only the
+swarms' sizes cut, so it reaches the code paths the full budget does.
 """
 
 from __future__ import annotations
 
-import ast
 import hashlib
 import json
-from collections.abc import Iterator
 from contextlib import suppress
 from pathlib import Path
 
-import gpso
-from gpso.catalog import scenario_dir
+from gpso.planner import plan
+from gpso.scenario import Scenario
+from gpso.terrain import DemFolders
 
-__all__ = ["RunStore", "code_fingerprint"]
+__all__ = ["PROBE", "RunStore", "plan_fingerprint"]
 
-
-def _inputs() -> Iterator[Path]:
-    package = Path(gpso.__file__).parent
-    yield from sorted(package.glob("planner/**/*.py"))
-    yield package / "terrain.py"
-    yield from sorted(package.glob("scenario/*.py"))
-    yield from sorted(scenario_dir().glob("*.json"))
+#: The probe plan's swarms (outer and inner): every other setting is the scenario's.
+PROBE = {"particles": 8, "iterations": 4}
 
 
-def _meaning(path: Path) -> str:
-    """What of a file can change a plan: a source's syntax tree without docstrings, a
-    scenario's data in a canonical order."""
-    text = path.read_text(encoding="utf-8")
-    if path.suffix == ".json":
-        return json.dumps(json.loads(text), sort_keys=True)
-    tree = ast.parse(text)
-    for node in ast.walk(tree):
-        body = getattr(node, "body", None)
-        if (
-            isinstance(node, ast.Module | ast.ClassDef | ast.FunctionDef | ast.AsyncFunctionDef)
-            and body
-            and isinstance(body[0], ast.Expr)
-            and isinstance(body[0].value, ast.Constant)
-            and isinstance(body[0].value.value, str)
-        ):
-            node.body = body[1:] or [ast.Pass()]
-    return ast.dump(tree)
-
-
-def code_fingerprint() -> str:
-    """A short hash of every source and bundled scenario a plan depends on."""
+def plan_fingerprint(scenario: Scenario, base_dir: DemFolders = None) -> str:
+    """A short hash of ``scenario`` and of the plan (seed 0) of its copy with ``PROBE``-sized
+    swarms, every number of it bit for bit (its wall time aside). A few seconds."""
+    pso = scenario.pso
+    small = pso.model_copy(
+        update={"outer": pso.outer.model_copy(update=PROBE),
+                "inner": pso.inner.model_copy(update=PROBE)}
+    )  # fmt: skip
+    probe = plan(scenario.model_copy(update={"pso": small}), "gpso", 0, base_dir=base_dir)
     digest = hashlib.sha256()
-    for path in _inputs():
-        digest.update(path.name.encode())
-        digest.update(_meaning(path).encode())
+    digest.update(scenario.model_dump_json().encode())
+    digest.update(probe.model_dump_json(exclude={"metrics": {"wall_s"}}).encode())
     return digest.hexdigest()[:16]
 
 
 class RunStore:
-    """``{scenario: {seed: result}}`` in ``path``, for the current ``code_fingerprint``."""
+    """``{scenario: {seed: result}}`` in ``path``; each scenario's results are kept only under
+    its current fingerprint (``fingerprints``, from ``plan_fingerprint``)."""
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, fingerprints: dict[str, str]) -> None:
         self.path = path
-        self.fingerprint = code_fingerprint()
+        self.fingerprints = fingerprints
         self.runs: dict[str, dict[str, dict[str, float]]] = {}
-        with suppress(OSError, ValueError):
-            data = json.loads(path.read_text())
-            if data.get("fingerprint") == self.fingerprint:
-                self.runs = data["runs"]
+        with suppress(OSError, ValueError, KeyError, TypeError, AttributeError):
+            stored = json.loads(path.read_text())["scenarios"]
+            self.runs = {
+                name: dict(entry["seeds"])
+                for name, entry in stored.items()
+                if fingerprints.get(name) == entry["fingerprint"]
+            }
 
     def get(self, scenario: str, seed: int) -> dict[str, float] | None:
         return self.runs.get(scenario, {}).get(str(seed))
@@ -85,5 +75,9 @@ class RunStore:
         self.runs.setdefault(scenario, {})[str(seed)] = result
         self.path.parent.mkdir(parents=True, exist_ok=True)
         tmp = self.path.with_suffix(".tmp")
-        tmp.write_text(json.dumps({"fingerprint": self.fingerprint, "runs": self.runs}, indent=1))
+        data = {
+            name: {"fingerprint": self.fingerprints[name], "seeds": seeds}
+            for name, seeds in self.runs.items()
+        }
+        tmp.write_text(json.dumps({"scenarios": data}, indent=1))
         tmp.replace(self.path)

@@ -94,7 +94,9 @@ def test_load_50_submissions_and_20_pollers(server: Server) -> None:
     (test-output/load.json), never asserted."""
     from concurrent.futures import ThreadPoolExecutor
 
+    # The service is under test, not the planner: no refinement rounds after the tiny game.
     tiny = small_triangle(particles=6, iterations=3)
+    tiny["pso"]["equilibrium_rounds"] = 0
 
     def submit(n: int) -> tuple[int, str]:
         with httpx.Client(base_url=server.url, timeout=30) as c:
