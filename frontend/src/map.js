@@ -201,8 +201,6 @@ function drawMargins(plan) {
   }
 }
 
-/** The plan on show: paths, numbered waypoints (every waypoint of short plans), and where each
- * safety margin is smallest. */
 /** Line styles of the plans compared with the one on show, and the ones the operator hid. */
 const DASHES = { gpso: null, rigid: '10 6', independent: '2 6', 'stag-hunt': '12 4 2 4', spso: '6 3 2 3' };
 const SWATCH = { gpso: 'solid', rigid: 'dashed', independent: 'dotted', 'stag-hunt': 'dashed', spso: 'dashed' };
@@ -230,6 +228,8 @@ function legend(entries) {
 const legendControl = L.control({ position: 'topright' });
 legendControl.onAdd = () => h('div.leaflet-control');
 
+/** The plan on show: paths, numbered waypoints (every waypoint of short plans), and where each
+ * safety margin is smallest. */
 function drawPlan() {
   planLayer.clearLayers();
   legendControl.remove();
