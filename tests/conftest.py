@@ -43,6 +43,17 @@ def small_budget(scenario: Scenario, particles: int = 20, iterations: int = 20) 
     return scenario.model_copy(update={"pso": PsoSettings(outer=s, inner=s)})
 
 
+@pytest.fixture(scope="session", autouse=True)
+def compiled_kernels() -> None:
+    """The planner's kernels compiled once, here, before any test: numba caches them beside
+    the sources, so the job processes, dask workers and console scripts that tests start load
+    them instead of each compiling its own at once (on a fresh clone of a busy machine that
+    took longer than a job's timeout in the first dask test)."""
+    from gpso.planner import plan
+
+    plan(small_budget(load_scenario("triangle")[0], particles=4, iterations=2))
+
+
 @pytest.fixture
 def triangle() -> Scenario:
     return small_budget(load_scenario("triangle")[0])
