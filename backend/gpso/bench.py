@@ -463,8 +463,10 @@ def bench_equilibrium(
     )  # fmt: skip
     started = time.perf_counter()
     counts = {"triangle": triangle_seeds, "diamond-s1": diamond_seeds, "diamond-s2": diamond_seeds}
-    scenarios = {name: load_scenario(name) for name in counts}
-    scenarios = {name: (apply_preset(sc, preset), base) for name, (sc, base) in scenarios.items()}
+    scenarios: dict[str, tuple[Scenario, Path]] = {}
+    for name in counts:
+        sc, base = load_scenario(name)
+        scenarios[name] = (apply_preset(sc, preset), base)
     store = RunStore(
         store_path, {name: plan_fingerprint(sc, base) for name, (sc, base) in scenarios.items()}
     )
