@@ -37,7 +37,8 @@ PROBE = {"particles": 8, "iterations": 4}
 
 def plan_fingerprint(scenario: Scenario, base_dir: DemFolders = None) -> str:
     """A short hash of ``scenario`` and of the plan (seed 0) of its copy with ``PROBE``-sized
-    swarms, every number of it bit for bit (its wall time aside). A few seconds."""
+    swarms, every number of it bit for bit (its wall time aside; fields at their defaults
+    left out). A few seconds."""
     pso = scenario.pso
     small = pso.model_copy(
         update={"outer": pso.outer.model_copy(update=PROBE),
@@ -45,8 +46,12 @@ def plan_fingerprint(scenario: Scenario, base_dir: DemFolders = None) -> str:
     )  # fmt: skip
     probe = plan(scenario.model_copy(update={"pso": small}), "gpso", 0, base_dir=base_dir)
     digest = hashlib.sha256()
-    digest.update(scenario.model_dump_json().encode())
-    digest.update(probe.model_dump_json(exclude={"metrics": {"wall_s"}}).encode())
+    # Fields at their defaults are left out, so that a new setting whose default keeps today's
+    # behaviour does not drop results the planner would still give.
+    digest.update(scenario.model_dump_json(exclude_defaults=True).encode())
+    digest.update(
+        probe.model_dump_json(exclude_defaults=True, exclude={"metrics": {"wall_s"}}).encode()
+    )
     return digest.hexdigest()[:16]
 
 

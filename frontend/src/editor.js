@@ -288,7 +288,8 @@ function budgetSection() {
   const loop = (who, key) => h('div.row', {},
     field(`${who} particles`, ['pso', key, 'particles'], { step: 1, min: 2 }),
     field(`${who} iterations`, ['pso', key, 'iterations'], { step: 1, min: 1 }),
-    field(`${who} patience`, ['pso', key, 'patience'], { step: 1, min: 0, unit: 'iterations' }));
+    field(`${who} patience`, ['pso', key, 'patience'], { step: 1, min: 0, unit: 'iterations' }),
+    field(`${who} tolerance`, ['pso', key, 'tolerance'], { step: 0.0001, min: 0, max: 1 }));
   return section('Budget and runs',
     h('label.field', {}, h('span.name', {}, 'Budget'), h('select', { id: 'budget-preset', 'aria-label': 'Budget preset', onchange: choose },
       h('option', { value: 'quick', selected: budget.preset === 'quick' }, 'Quick (warm-started, patience; ~1 % of the paper’s work)'),

@@ -174,6 +174,19 @@ def test_patience_stops_without_profit(triangle: Scenario) -> None:
     assert len(set(tail)) == 1  # the last patience+1 values show no profit
 
 
+def test_tolerance_counts_only_real_improvements(triangle: Scenario) -> None:
+    """With a tolerance no improvement can reach (all of the cost), every iteration counts
+    toward ``patience``: the loops stop after exactly ``patience`` iterations."""
+    prob = problem(triangle)
+    creep = SwarmSettings(particles=6, iterations=200, patience=3, tolerance=1.0)
+    assert len(solve_game(prob, creep, SMALL, seed=2).leader_history) == 3 + 1
+    assert len(solve_game(prob, creep.model_copy(update={"tolerance": 0.0}), SMALL,
+                          seed=2).leader_history) > 3 + 1  # fmt: skip
+    # The inner kernel (here a best response: one player): particles × (3 + 1) + the incumbent.
+    _, _, evaluations = best_response(prob, 1, prob.straight, creep, seed=9)
+    assert evaluations == 6 * (3 + 1) + 1
+
+
 def test_warm_start_runs_the_same_game(triangle: Scenario) -> None:
     prob = problem(triangle)
     inner = SwarmSettings(particles=12, iterations=30, patience=3)

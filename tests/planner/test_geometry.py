@@ -11,7 +11,7 @@ from hypothesis.extra.numpy import arrays
 
 from gpso.planner.kernels.geometry import decode
 from gpso.planner.kernels.rng import stream_seed, uniform
-from gpso.planner.kernels.swarm import swarm_step
+from gpso.planner.kernels.swarm import swarm_init, swarm_init_near, swarm_step
 from gpso.planner.problem import ANGLE_RANGE
 from tests.planner.helpers import problem, two_uavs
 
@@ -74,6 +74,25 @@ def test_swarm_step_clamps_velocity_and_mirrors_at_the_bounds() -> None:
     swarm_step(pos, vel, np.array([[10.0]]), np.array([10.0]), lo, hi, vmax, 1.0, 1.5, 1.5, key)
     assert pos[0, 0] == 1.0
     assert vel[0, 0] == -0.5
+
+
+def test_a_warm_swarm_starts_inside_its_spread_of_the_warm_strategy() -> None:
+    """``swarm_init_near``: uniform in [max(lo, c − s·range), min(hi, c + s·range)] per
+    coordinate, with swarm_init's random numbers (spread ½ around the middle is its draw)."""
+    lo, hi = np.array([0.0, -1.0, 10.0]), np.array([10.0, 1.0, 20.0])
+    key = stream_seed(3, 1, 4)
+    pos, vel = np.empty((3, 500)), np.ones((3, 500))
+    swarm_init_near(pos, vel, lo, hi, np.array([1.0, 0.5, 15.0]), 0.2, key)
+    # Coordinate 0: centre 1, half-width 2 → [0, 3] (clipped at lo); 1: 0.5 ± 0.4 → [0.1, 0.9];
+    # 2: 15 ± 2 → [13, 17].
+    for d, (a, b) in enumerate([(0.0, 3.0), (0.1, 0.9), (13.0, 17.0)]):
+        assert a <= pos[d].min() and pos[d].max() <= b
+        assert pos[d].min() < a + 0.05 * (b - a) and pos[d].max() > b - 0.05 * (b - a)
+    assert not vel.any()
+    uniform_pos, _ = np.empty((3, 500)), np.empty((3, 500))
+    swarm_init(uniform_pos, _, lo, hi, key)
+    swarm_init_near(pos, vel, lo, hi, 0.5 * (lo + hi), 0.5, key)
+    np.testing.assert_array_equal(pos, uniform_pos)
 
 
 def test_random_streams_are_uniform_and_reproducible() -> None:

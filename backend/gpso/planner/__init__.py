@@ -90,7 +90,7 @@ def _plan_gpso(
     try:
         game = solve_game(
             prob, sc.pso.outer, sc.pso.inner, seed=seed, warm_start=sc.pso.warm_start,
-            progress=progress,
+            warm_spread=sc.pso.warm_spread, progress=progress,
         )  # fmt: skip
     except Cancelled as cancelled:
         if not (stop is not None and stop.keep) or cancelled.partial is None:

@@ -119,6 +119,7 @@ def _followers_game(
     inner: SwarmSettings,
     warm: Array | None,
     seed: int,
+    warm_spread: float | None = None,
 ) -> _Batch:
     """The game below ``leader`` for each of its candidate paths, in one parallel kernel.
 
@@ -129,7 +130,8 @@ def _followers_game(
     leader's payoff is taken at that game's equilibrium. The iterations are ``inner``'s for a
     game of that many players (``SwarmSettings.for_players``). ``warm`` (B, S, D), if given,
     holds each candidate's previous equilibrium profile: the players start from it (warm start)
-    instead of from straight lines.
+    instead of from straight lines, the rest of their swarms within ``warm_spread`` of it
+    (``PsoSettings.warm_spread``; None: over the whole bounds).
     """
     players = np.array(prob.below(leader), dtype=np.int64)
     B, F, D = candidates.shape[0], players.shape[0], candidates.shape[1]
@@ -146,7 +148,8 @@ def _followers_game(
     nash_batch(
         prob.arrays, prob.anticipating, players, leader, prob.leaders, pts, gnd, candidates,
         warm_players, warm is not None, prob.straight, seeds,
-        swarm_settings_array(inner), out_x, out_cost, out_leader, out_iters, out_evals, out_hist,
+        swarm_settings_array(inner, warm_spread if warm is not None else None), out_x, out_cost,
+        out_leader, out_iters, out_evals, out_hist,
     )  # fmt: skip
     profiles = np.repeat(x_ctx[None], B, axis=0)
     profiles[:, leader] = candidates
@@ -182,13 +185,15 @@ def _play(
     observer: Callable[[int, _Outcome], bool | None],
     warm_start: bool = False,
     followers_from: Array | None = None,
+    warm_spread: float | None = None,
 ) -> _Outcome:
     """The top level's game, played in Python: each player's swarm, a player with followers
     scoring each particle by the game below it (``_followers_game``); ``observer`` sees every
     iteration and may stop the game.
 
     ``followers_from`` (S, D): a profile (an earlier plan's) that every followers' game starts
-    from until, with ``warm_start``, each starts from its own previous equilibrium."""
+    from until, with ``warm_start``, each starts from its own previous equilibrium; a
+    warm-started game searches within ``warm_spread`` of its start (``_followers_game``)."""
     F, D = players.shape[0], prob.arrays.lo.shape[1]
     N = swarm.particles
     pos, vel = np.empty((F, D, N)), np.empty((F, D, N))  # structure of arrays, as the kernels
@@ -226,9 +231,8 @@ def _play(
             out.evaluations += N
             return
         candidates = np.ascontiguousarray(pos[f].T)
-        batch = _followers_game(
-            prob, u, candidates, ref, inner, last_warm[f], stream_seed(game_keys[f], t, 0)
-        )
+        batch = _followers_game(prob, u, candidates, ref, inner, last_warm[f],
+                                stream_seed(game_keys[f], t, 0), warm_spread)  # fmt: skip
         cost[:] = batch.leader_cost
         sub[f], sub_costs[f], sub_hist[f] = batch.x, batch.costs, batch.hist
         if warm_start:
@@ -280,8 +284,10 @@ def _play(
         improved = False
         for f in range(F):
             if pcost[f, best[f]] < gcost[f]:
+                improved = improved or pcost[f, best[f]] < gcost[f] - swarm.tolerance * abs(
+                    gcost[f]
+                )
                 adopt(f, int(best[f]))
-                improved = True
                 out.improved_at = it
             out.hist[f, it] = gcost[f]
         w *= swarm.inertia_damping
@@ -322,9 +328,11 @@ def solve_game(
     *,
     seed: int,
     warm_start: bool = False,
+    warm_spread: float | None = None,
     progress: ProgressCallback | None = None,
 ) -> GameResult:
-    """Play the whole hierarchy from the top leader down; raises Cancelled on request."""
+    """Play the whole hierarchy from the top leader down; raises Cancelled on request.
+    ``warm_start`` and ``warm_spread``: as ``PsoSettings``'s."""
     root = prob.ids.index(prob.scenario.root().id)
     followers = [prob.ids[c] for c in prob.below(root)]
 
@@ -350,7 +358,7 @@ def solve_game(
     initial = initial_profile(prob)  # replanning: the earlier plan seeds every swarm
     try:
         out = _play(prob, players, x0, outer, inner, initial, stream_seed(seed, 0, 0), observer,
-                    warm_start, initial)  # fmt: skip
+                    warm_start, initial, warm_spread)  # fmt: skip
     except _Stop as stop:  # stopped before its first outer iteration: no partial result
         partial = _result(prob, stop.outcome, followers) if stop.outcome.leader_history else None
         raise Cancelled(partial) from None

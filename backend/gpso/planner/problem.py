@@ -219,8 +219,11 @@ def terrain_bounds(
     return limits, highest, log2
 
 
-def swarm_settings_array(s: SwarmSettings) -> npt.NDArray[np.float64]:
-    """The kernel's settings vector: particles, iterations, c1, c2, w0, damping, vlim, patience."""
+def swarm_settings_array(
+    s: SwarmSettings, warm_spread: float | None = None
+) -> npt.NDArray[np.float64]:
+    """The kernel's settings vector: particles, iterations, c1, c2, w0, damping, vlim, patience,
+    tolerance and the warm start's spread (0: the whole bounds; ``PsoSettings.warm_spread``)."""
     return np.array(
         [
             s.particles,
@@ -231,6 +234,8 @@ def swarm_settings_array(s: SwarmSettings) -> npt.NDArray[np.float64]:
             s.inertia_damping,
             s.velocity_limit,
             s.patience,
+            s.tolerance,
+            warm_spread or 0.0,
         ],
         dtype=np.float64,
     )

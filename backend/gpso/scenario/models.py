@@ -237,6 +237,14 @@ class SwarmSettings(_Model):
         le=LIMITS["iterations"],
         description="Stop after this many iterations without improvement; 0 = run all iterations.",
     )
+    tolerance: float = Field(
+        0.0,
+        ge=0.0,
+        le=1.0,
+        description="For ``patience``: an iteration counts as an improvement only if the best "
+        "cost fell by more than this fraction of it, so that a swarm shaving off ever smaller "
+        "amounts stops; 0 = any decrease counts.",
+    )
     shared_work: int | None = Field(
         None,
         ge=1,
@@ -309,6 +317,14 @@ class PsoSettings(_Model):
     warm_start: bool = Field(
         False,
         description="Start each leader particle's inner game from its previous equilibrium.",
+    )
+    warm_spread: float | None = Field(
+        None,
+        gt=0.0,
+        le=1.0,
+        description="With ``warm_start``: the rest of each warm-started inner swarm starts "
+        "uniformly within ± this fraction of each variable's range around the warm strategy "
+        "(inside the bounds) instead of over the whole bounds; None = the whole bounds.",
     )
     equilibrium_rounds: int = Field(
         10,

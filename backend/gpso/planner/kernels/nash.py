@@ -21,7 +21,7 @@ from gpso.jit import kernel, parallel_kernel
 from gpso.planner.kernels.costs import BIG, cost_batch, solo_violation, uav_cost, work_size
 from gpso.planner.kernels.geometry import decode, decode_batch, formation_seed
 from gpso.planner.kernels.rng import derive_seed
-from gpso.planner.kernels.swarm import swarm_init, swarm_step, update_personal
+from gpso.planner.kernels.swarm import swarm_init, swarm_init_near, swarm_step, update_personal
 
 INF = np.inf
 
@@ -53,11 +53,13 @@ def _play(
 
     Each player's initial swarm holds its warm start (if any) and, below a ``parent`` (≥ 0),
     one particle flying its own leader's path (``leaders``) in ``pts`` shifted by the formation
-    offset (``formation_seed``); the rest are drawn uniformly.
+    offset (``formation_seed``); the rest are drawn uniformly over the bounds, or with a warm
+    start and a spread (``settings[9]`` > 0, ``PsoSettings.warm_spread``) near the warm start.
 
     Swarm f's random stream at iteration t is keyed by (seed, t, f). Stagnation (``patience``)
     counts only iterations in which every player has a feasible best (∞, or ≥ BIG in field
-    mode, is not).
+    mode, is not) and none improved its best by more than the ``tolerance`` (``settings[8]``)
+    of it.
     """
     F = players.shape[0]
     D = P.lo.shape[1]
@@ -69,6 +71,8 @@ def _play(
     damping = settings[5]
     vlim = settings[6]
     patience = int(settings[7])
+    tolerance = settings[8]
+    spread = settings[9]
     pos = np.empty((F, D, n_part))
     vel = np.empty((F, D, n_part))
     pbest = np.empty((F, D, n_part))
@@ -88,7 +92,12 @@ def _play(
             vmax[f, d] = vlim * (P.hi[u, d] - P.lo[u, d])
     for f in range(F):
         u = players[f]
-        swarm_init(pos[f], vel[f], P.lo[u], P.hi[u], derive_seed(seed, 0, f))
+        if use_warm and spread > 0.0:
+            swarm_init_near(
+                pos[f], vel[f], P.lo[u], P.hi[u], warm[f], spread, derive_seed(seed, 0, f)
+            )
+        else:
+            swarm_init(pos[f], vel[f], P.lo[u], P.hi[u], derive_seed(seed, 0, f))
         if use_warm:
             pos[f, :, 0] = warm[f]
         if parent >= 0 and n_part > 1:
@@ -124,9 +133,9 @@ def _play(
         improved = False
         for f in range(F):
             if pcost[f, new_best[f]] < gcost[f]:
+                improved = improved or pcost[f, new_best[f]] < gcost[f] - tolerance * abs(gcost[f])
                 gcost[f] = pcost[f, new_best[f]]
                 gbest[f] = pbest[f, :, new_best[f]]
-                improved = True
                 decode(P, players[f], gbest[f], pts, gnd)
             hist[f, it] = gcost[f]
         w *= damping

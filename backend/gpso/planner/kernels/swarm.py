@@ -30,6 +30,22 @@ def swarm_init(pos, vel, lo, hi, key):
 
 
 @kernel
+def swarm_init_near(pos, vel, lo, hi, centre, spread, key):
+    """Positions uniform inside the box of ± ``spread`` × the range around ``centre``, clipped
+    to the bounds, zero velocities: a warm-started swarm that searches near its last answer.
+    The same random numbers as ``swarm_init`` with the same key."""
+    D, N = pos.shape
+    for d in range(D):
+        base = np.uint64(d * N)
+        half = spread * (hi[d] - lo[d])
+        a = max(lo[d], centre[d] - half)
+        b = min(hi[d], centre[d] + half)
+        for i in range(N):
+            pos[d, i] = a + uniform(key, base + np.uint64(i)) * (b - a)
+            vel[d, i] = 0.0
+
+
+@kernel
 def swarm_step(pos, vel, pbest, gbest, lo, hi, vmax, w, c1, c2, key):
     """V ← wV + c1 r1 (Q_i − X) + c2 r2 (Q_g − X), |V| ≤ vmax; X ← X + V.
 
