@@ -9,11 +9,13 @@ from types import SimpleNamespace
 from typing import Any
 
 import pytest
+from pydantic import create_model
 
 from gpso.catalog import load_scenario
 from gpso.planner import equilibrium
 from gpso.planner.presets import apply_preset
 from gpso.runstore import RunStore, plan_fingerprint
+from gpso.scenario import Scenario
 
 
 def test_a_stored_seed_is_read_back_by_the_next_run(tmp_path: Path) -> None:
@@ -53,6 +55,9 @@ def test_the_fingerprint_follows_what_the_planner_does(monkeypatch: pytest.Monke
     assert plan_fingerprint(sc, base) == before and len(before) == 16
     wider = sc.model_copy(update={"safety_clearance_m": sc.safety_clearance_m + 1})
     assert plan_fingerprint(wider, base) != before
+    # A new setting whose default plans as before keeps the results planned before it existed.
+    newer = create_model("Scenario", __base__=Scenario, new_setting=(int, 0))
+    assert plan_fingerprint(newer.model_validate(sc.model_dump()), base) == before
     monkeypatch.setattr(equilibrium, "REFINE_TOLERANCE", 0.5)  # refines less: another plan
     assert plan_fingerprint(sc, base) != before
 
