@@ -9,16 +9,18 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from gpso.catalog import load_scenario
 from gpso.planner.kernels.costs import (
     BIG,
     cost_batch,
     cost_terms,
-    obstacle_distances,
+    segment_distance,
     uav_cost,
     work_size,
 )
-from gpso.planner.kernels.geometry import ProblemArrays, as_candidates
-from gpso.terrain import HeightGrid
+from gpso.planner.kernels.geometry import ProblemArrays, as_candidates, decode
+from gpso.planner.kernels.nash import score_swarm, scratch
+from gpso.terrain import HeightGrid, load_height_grid
 from tests.planner.helpers import paths, problem, two_uavs
 
 
@@ -52,11 +54,9 @@ def point_segment_distance(
     cx: float, cy: float, ax: float, ay: float, bx: float, by: float
 ) -> float:
     """Eq. 8 through the batch kernel: one cylinder, one segment, one candidate."""
-    cand = np.zeros((4, 2, 1))
-    cand[0, :, 0], cand[1, :, 0] = (ax, bx), (ay, by)
-    out = np.empty((1, 1, 1))
-    obstacle_distances(np.array([[cx, cy, 1.0]]), cand, out, np.empty(8))
-    return float(out[0, 0, 0])
+    with np.errstate(divide="ignore", over="ignore"):  # a degenerate segment: ∞, as the kernel's
+        inv_seg2 = np.float64(1.0) / np.float64((bx - ax) ** 2 + (by - ay) ** 2)
+    return float(segment_distance(cx, cy, ax, ay, bx, by, inv_seg2))
 
 
 A = [(0, 0, 20), (10, 0, 20), (20, 0, 20)]
@@ -343,7 +343,7 @@ class TestFieldMode:
         pts, _ = paths(A, B)
         gnd = np.zeros((2, 3))
         cand = as_candidates(pts, gnd, 0)
-        work = np.empty(work_size(1, 1, 0))
+        work = np.empty(work_size(1, 1))
         out = np.empty(1)
         cost_batch(P, 0, cand, pts, gnd, np.full(1, np.inf), out, work)
         exact = out[0]
@@ -352,3 +352,30 @@ class TestFieldMode:
         assert out[0] < BIG and out[0] <= exact  # the lower bound, terrain unchecked
         cost_batch(P, 0, cand, pts, gnd, np.full(1, BIG * 3.0), out, work)  # feasible bound
         assert out[0] >= BIG  # checked: infeasible, and its cost reaches the bound or more
+
+
+@pytest.mark.parametrize("name", ["triangle", "demo-terrain"])
+@pytest.mark.parametrize("mode", ["field", "paper"])
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 2**31), spread=st.sampled_from([0.0, 0.01, 0.1, 1.0]))
+def test_a_batch_costs_what_each_path_costs_alone(
+    name: str, mode: str, seed: int, spread: float
+) -> None:
+    """Bit for bit: the checks a batch skips for segments that every candidate keeps far from
+    an obstacle or another UAV (``geometry.far_apart``) change nothing, whether the batch's
+    candidates are close together or spread over the bounds (its boxes wide) or alone."""
+    sc = load_scenario(name)[0]
+    sc = sc.model_copy(update={"safety": sc.safety.model_copy(update={"mode": mode})})
+    prob = problem(sc, load_height_grid(sc, load_scenario(name)[1]))
+    P, u, N = prob.arrays, 1, 24
+    rng = np.random.default_rng(seed)
+    width = (P.hi[u] - P.lo[u])[:, None]
+    around = prob.straight[u][:, None] + spread * width * rng.standard_normal((width.size, N))
+    pos = np.clip(around, P.lo[u][:, None], P.hi[u][:, None])
+    pts, gnd = prob.decode_all(prob.straight)
+    batch = np.empty(N)
+    score_swarm(P, u, pos, pts, gnd, np.full(N, np.inf), batch, scratch(P, N))
+    for i in range(N):
+        alone_pts, alone_gnd = pts.copy(), gnd.copy()
+        decode(P, u, pos[:, i].copy(), alone_pts, alone_gnd)
+        assert uav_cost(P, u, alone_pts, alone_gnd) == batch[i]

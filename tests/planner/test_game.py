@@ -110,7 +110,7 @@ def test_a_sub_leader_answers_for_what_its_carried_followers_would_hit() -> None
     cand = np.empty((4, 6, 1))
     decode_batch(prob.arrays, f1, x_n[:, None], cand)
     np.testing.assert_allclose(cand[0, :, 0], [40, 40, 58, 58, 40, 40])
-    work = np.empty(work_size(4, 1, 1))
+    work = np.empty(work_size(4, 1))
     out = np.empty(1)
     cost_batch(prob.arrays, f1, cand, pts, gnd, np.full(1, np.inf), out, work)
     assert out[0] < BIG

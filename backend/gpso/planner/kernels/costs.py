@@ -30,61 +30,68 @@ BIG = 1e30
 
 
 @kernel
-def work_size(K, N, T):
-    """Scratch floats ``cost_batch`` needs for N candidates of K waypoints and T cylinders."""
+def work_size(K, N):
+    """Scratch floats ``cost_batch`` needs for N candidates of K waypoints."""
     K1 = K + 1
-    per_term = max(3, 2 * K1 + 1 + T * K1, 7 * K1 + 4)
-    return (5 + per_term) * N + 4 * STACK + BREAKS + 4 + _carried_size(K, N, T)
+    # The largest term scratch (J5's) and J3's boxes and flags beside it.
+    per_term = max(3, 7 * K1 + 4) * N + 5 * K1 + 4
+    return 5 * N + per_term + 4 * STACK + BREAKS + 4 + _carried_size(K, N)
 
 
 @kernel
-def _carried_size(K, N, T):
+def _carried_size(K, N):
     """Scratch floats of ``_carried_violations``: four per-candidate rows, the moved batch and
     J3's or the terrain check's scratch."""
     K1 = K + 1
-    return (4 * (K + 2) + 4) * N + max((T * K1 + 2 * K1 + 1) * N, 4 * STACK + BREAKS + 4)
+    return (4 * (K + 2) + 4) * N + max(K1 * N + 5 * K1 + 4, 4 * STACK + BREAKS + 4)
+
+
+#: Relative and absolute slack of ``_far_from``: far more than the rounding of the distances it
+#: stands for, so that a skipped term is one that would have been exactly 0.
+FAR_SLACK = 1e-9
 
 
 @kernel
-def obstacle_distances(obstacles, cand, out, work):
-    """Eq. 8 for every segment of every candidate: ``out`` (T, K+1, N) the distance from each
-    cylinder's centre C to the horizontal projection of segment p_k p_{k+1}: the perpendicular
-    distance when its foot falls inside the segment (𝒜 ≥ 0), else the nearer end point;
-    ‖C − p_k‖ for a degenerate segment."""
-    T = obstacles.shape[0]
-    K1 = cand.shape[1] - 1
-    N = cand.shape[2]
-    # 1 / (squared length) of each segment's projection, once for all cylinders (∞ for a
-    # degenerate segment): one division per segment instead of one per segment and cylinder.
-    inv_seg2 = work[: K1 * N].reshape((K1, N))
-    for k in range(K1):
-        for i in range(N):
-            inv_seg2[k, i] = 1.0 / (
-                (cand[0, k + 1, i] - cand[0, k, i]) ** 2 + (cand[1, k + 1, i] - cand[1, k, i]) ** 2
-            )
-    # Squared distances throughout, one square root per segment at the end.
-    # ‖C − p_k‖² for every waypoint, shared by two segments
-    to_point2 = work[K1 * N : (2 * K1 + 1) * N].reshape((K1 + 1, N))
-    for t in range(T):
-        cx = obstacles[t, 0]
-        cy = obstacles[t, 1]
-        for k in range(K1 + 1):
-            for i in range(N):
-                to_point2[k, i] = (cx - cand[0, k, i]) ** 2 + (cy - cand[1, k, i]) ** 2
-        for k in range(K1):
-            for i in range(N):
-                ax = cand[0, k, i]
-                ay = cand[1, k, i]
-                bx = cand[0, k + 1, i]
-                by = cand[1, k + 1, i]
-                ux = bx - ax
-                uy = by - ay
-                along = ux * (cx - ax) + uy * (cy - ay)
-                back = (ax - bx) * (cx - bx) + (ay - by) * (cy - by)
-                cross = ux * (ay - cy) - (ax - cx) * uy
-                perp2 = cross * cross * inv_seg2[k, i]
-                d2 = perp2 if along * back >= 0.0 else min(to_point2[k, i], to_point2[k + 1, i])
-                out[t, k, i] = np.sqrt(to_point2[k, i] if inv_seg2[k, i] == INF else d2)
+def _horizontal_boxes(cand, boxes):
+    """``boxes`` (K+2, 4): at each waypoint of ``cand`` (4, K+2, N), the lowest and highest x
+    and y over the candidates. Segment k of every candidate lies in the box of rows k, k+1."""
+    for k in range(cand.shape[1]):
+        x_lo, x_hi, y_lo, y_hi = INF, -INF, INF, -INF
+        for i in range(cand.shape[2]):
+            x = cand[0, k, i]
+            y = cand[1, k, i]
+            x_lo, x_hi = min(x_lo, x), max(x_hi, x)
+            y_lo, y_hi = min(y_lo, y), max(y_hi, y)
+        boxes[k, 0], boxes[k, 1], boxes[k, 2], boxes[k, 3] = x_lo, x_hi, y_lo, y_hi
+
+
+@kernel(inline=True)
+def _far_from(boxes, k, cx, cy, reach):
+    """Whether segment k of every candidate (inside rows k and k+1 of ``boxes``) stays farther
+    than ``reach`` from (cx, cy) horizontally, with ``FAR_SLACK`` to spare."""
+    gx = max(min(boxes[k, 0], boxes[k + 1, 0]) - cx, cx - max(boxes[k, 1], boxes[k + 1, 1]), 0.0)
+    gy = max(min(boxes[k, 2], boxes[k + 1, 2]) - cy, cy - max(boxes[k, 3], boxes[k + 1, 3]), 0.0)
+    limit = reach * (1.0 + FAR_SLACK) + FAR_SLACK
+    return gx * gx + gy * gy > limit * limit
+
+
+@kernel(inline=True)
+def segment_distance(cx, cy, ax, ay, bx, by, inv_seg2):
+    """Eq. 8: the distance from a cylinder's centre C = (cx, cy) to the horizontal projection
+    of the segment a b: the perpendicular distance when its foot falls inside the segment
+    (𝒜 ≥ 0), else the nearer end point; ‖C − a‖ for a degenerate segment. ``inv_seg2``:
+    1 / ‖b − a‖² (∞ when degenerate), computed once per segment for all cylinders. Squared
+    distances throughout, one square root at the end."""
+    to_a = (cx - ax) ** 2 + (cy - ay) ** 2
+    to_b = (cx - bx) ** 2 + (cy - by) ** 2
+    ux = bx - ax
+    uy = by - ay
+    along = ux * (cx - ax) + uy * (cy - ay)
+    back = (ax - bx) * (cx - bx) + (ay - by) * (cy - by)
+    cross = ux * (ay - cy) - (ax - cx) * uy
+    perp2 = cross * cross * inv_seg2
+    d2 = perp2 if along * back >= 0.0 else min(to_a, to_b)
+    return np.sqrt(to_a if inv_seg2 == INF else d2)
 
 
 @kernel
@@ -165,21 +172,42 @@ def _j2_length(cand, out):
 def _j3_threat(P, n, cand, out, work):
     """Eq. 8-9 over all K+1 segments and all cylinders: 0 beyond d_s + r_n + r_τ, the
     intrusion into that band inside it, and in the paper's model ∞ at or within r_n + r_τ.
-    In field mode the whole band is forbidden: the term is the intrusion, a violation."""
+    In field mode the whole band is forbidden: the term is the intrusion, a violation.
+    A segment that no candidate brings within the band of a cylinder (``_far_from``) adds 0
+    and is not computed: most of them, once a swarm has gathered."""
     T = P.obstacles.shape[0]
     K1 = cand.shape[1] - 1
     N = cand.shape[2]
     hard = INF if P.params[3] == 0.0 else 0.0
-    dist = work[: T * K1 * N].reshape((T, K1, N))
-    obstacle_distances(P.obstacles, cand, dist, work[T * K1 * N :])
     for i in range(N):
         out[i] = 0.0
+    if T == 0:
+        return
+    boxes = work[: 4 * (K1 + 1)].reshape((K1 + 1, 4))
+    _horizontal_boxes(cand, boxes)
+    # 1 / (squared length) of each segment's projection (∞ for a degenerate segment), computed
+    # the first time a cylinder comes near the segment and kept for the other cylinders.
+    inv_seg2 = work[4 * (K1 + 1) : 4 * (K1 + 1) + K1 * N].reshape((K1, N))
+    inv_done = work[4 * (K1 + 1) + K1 * N : 4 * (K1 + 1) + K1 * N + K1]
+    inv_done[:] = 0.0
     for t in range(T):
+        cx = P.obstacles[t, 0]
+        cy = P.obstacles[t, 1]
         inner = P.rbody[n] + P.obstacles[t, 2]
         outer = inner + P.params[0]
         for k in range(K1):
+            if _far_from(boxes, k, cx, cy, outer):
+                continue  # every term of this segment and cylinder is 0
+            if inv_done[k] == 0.0:
+                inv_done[k] = 1.0
+                for i in range(N):
+                    inv_seg2[k, i] = 1.0 / (
+                        (cand[0, k + 1, i] - cand[0, k, i]) ** 2
+                        + (cand[1, k + 1, i] - cand[1, k, i]) ** 2
+                    )
             for i in range(N):
-                d = dist[t, k, i]
+                d = segment_distance(cx, cy, cand[0, k, i], cand[1, k, i], cand[0, k + 1, i],
+                                     cand[1, k + 1, i], inv_seg2[k, i])  # fmt: skip
                 v = (outer - d) if d > inner else (outer - d) + hard
                 out[i] += 0.0 if d > outer else v
 
@@ -344,7 +372,7 @@ def cost_batch(P, n, cand, pts, gnd, bound, out, work):
     for m in range(pts.shape[0]):
         carries = carries or P.carried[n, m] != 0.0
     if carries:
-        tail = work.shape[0] - _carried_size(cand.shape[1] - 2, N, P.obstacles.shape[0])
+        tail = work.shape[0] - _carried_size(cand.shape[1] - 2, N)
         _carried_violations(P, n, cand, pts, gnd, out, bound, violation, work[tail:])
     for i in range(N):
         if violation[i] > 0.0 and out[i] != INF:
@@ -432,7 +460,7 @@ def _carried_violations(P, n, cand, pts, gnd, cost, bound, violation, work):
 def cost_terms(P, n, pts, gnd, out):
     """All five unweighted terms of UAV n's path in ``pts`` into ``out`` (5,)."""
     terms = np.empty((5, 1))
-    work = np.empty(work_size(pts.shape[1] - 2, 1, P.obstacles.shape[0]))
+    work = np.empty(work_size(pts.shape[1] - 2, 1))
     terms_batch(P, n, as_candidates(pts, gnd, n), pts, gnd, terms, True, work)
     for j in range(5):
         out[j] = terms[j, 0]
@@ -443,7 +471,7 @@ def solo_violation(P, n, pts, gnd):
     """Field mode: how far UAV n's path in ``pts`` breaks the constraints that involve no other
     UAV (obstacle clearance and terrain clearance), in metres; 0 if it keeps them."""
     cand = as_candidates(pts, gnd, n)
-    work = np.empty(work_size(pts.shape[1] - 2, 1, P.obstacles.shape[0]))
+    work = np.empty(work_size(pts.shape[1] - 2, 1))
     out = np.zeros(1)
     _j3_threat(P, n, cand, out, work)
     if P.params[4] == 0.0:
@@ -456,6 +484,6 @@ def solo_violation(P, n, pts, gnd):
 def uav_cost(P, n, pts, gnd):
     """J(X_n) of UAV n's path in ``pts``, everyone else as in ``pts``."""
     out = np.empty(1)
-    work = np.empty(work_size(pts.shape[1] - 2, 1, P.obstacles.shape[0]))
+    work = np.empty(work_size(pts.shape[1] - 2, 1))
     cost_batch(P, n, as_candidates(pts, gnd, n), pts, gnd, np.full(1, INF), out, work)
     return out[0]

@@ -30,7 +30,7 @@ INF = np.inf
 def scratch(P, N):
     """The scratch ``score_swarm`` needs for N particles (allocated once per game)."""
     K = P.lo.shape[1] // 3
-    return np.empty(4 * (K + 2) * N + work_size(K, N, P.obstacles.shape[0]))
+    return np.empty(4 * (K + 2) * N + work_size(K, N))
 
 
 @kernel
