@@ -256,9 +256,8 @@ def bench_quick_vs_paper(seeds: int, reuse: dict[str, Plan]) -> Section:
         ])  # fmt: skip
     s.notes.append(
         "Target: the quick preset within 1 % of the paper-scale median with ≤ 10 % of its "
-        "evaluations. Quick = inner games of 40 × 60 warm-started near the last equilibrium "
-        "(spread 0.3) that stop after 8 iterations without a 0.1 % gain, a 100 × 100 outer "
-        "loop that stops after 20 without a 0.01 % gain (gpso.planner.presets)."
+        "evaluations. Quick = warm-started inner games of 40 × 60 that stop after 8 iterations "
+        "without improvement, a 100 × 100 outer loop with patience 20 (gpso.planner.presets)."
     )
     return s
 

@@ -11,10 +11,9 @@ PRESETS: dict[Preset, PsoSettings] = {
     # 150 particles x 100 iterations in both loops, c0 = 0.98, c1 = c2 = 1.5 (section IV.A).
     "paper": PsoSettings(outer=SwarmSettings(), inner=SwarmSettings(), warm_start=False),
     # Equal quality for a fraction of the work (docs/benchmarks.md, (c)): each leader particle's
-    # inner game restarts near its previous equilibrium (the rest of its swarm within ± 30 % of
-    # each range around it) and stops once the followers stop improving by 0.1 % for 8
-    # iterations; the outer loop stops after 20 iterations without 0.01 % of leader profit.
-    # About 3 % of the paper budget's evaluations on the triangle. The inner game's
+    # inner game restarts from its previous equilibrium and stops once the followers stop
+    # improving for 8 iterations; the outer loop stops after 20 iterations without leader
+    # profit. About 4 % of the paper budget's evaluations on the triangle. The inner game's
     # work (F players × iterations × the F others each evaluation checks) is shared:
     # ⌈540 / F²⌉ iterations, 60 for the triangle's two followers and the diamond's three, as
     # before, 9 for 8 followers, 4 for 15 or more. The warm starts carry each leader particle's
@@ -22,12 +21,9 @@ PRESETS: dict[Preset, PsoSettings] = {
     # equilibrium at the plan, so a large formation loses nothing by it (docs/benchmarks.md,
     # (f)).
     "quick": PsoSettings(
-        outer=SwarmSettings(particles=100, iterations=100, patience=20, tolerance=1e-4),
-        inner=SwarmSettings(
-            particles=40, iterations=60, patience=8, tolerance=1e-3, shared_work=540
-        ),
+        outer=SwarmSettings(particles=100, iterations=100, patience=20),
+        inner=SwarmSettings(particles=40, iterations=60, patience=8, shared_work=540),
         warm_start=True,
-        warm_spread=0.3,
     ),
 }
 
