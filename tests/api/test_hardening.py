@@ -163,14 +163,14 @@ def _set(data: Any, loc: str, value: Any) -> None:
 
 def _full_scenarios() -> list[dict[str, Any]]:
     """Two scenarios that between them hold every field of the schema: the DEM demo with every
-    default written out, a per-UAV weight override and a formation reference, and its flat-map
-    twin (the flat terrain's elevation and the geographic origin); both seeded with initial
-    paths."""
+    default written out, a per-UAV weight override, a formation reference and a warm spread
+    (None by default), and its flat-map twin (the flat terrain's elevation and the geographic
+    origin); both seeded with initial paths."""
     from gpso.scenario import Scenario
 
     demo = json.loads((REPO / "scenarios/demo-terrain.json").read_text())
     small = {"particles": 8, "iterations": 4, "shared_work": 8}
-    demo["pso"] = {"outer": small, "inner": small}
+    demo["pso"] = {"outer": small, "inner": small, "warm_spread": 0.3}
     full = Scenario.model_validate(demo).model_dump(mode="json")
     full["uavs"][0]["weights"] = full["role_weights"]["leader"]
     full["formation"]["reference"] = {u["id"]: u["target"] for u in full["uavs"]}
