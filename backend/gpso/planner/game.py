@@ -148,8 +148,8 @@ def _followers_game(
     nash_batch(
         prob.arrays, prob.anticipating, players, leader, prob.leaders, pts, gnd, candidates,
         warm_players, warm is not None, prob.straight, seeds,
-        swarm_settings_array(inner, warm_spread if warm is not None else None), out_x, out_cost,
-        out_leader, out_iters, out_evals, out_hist,
+        swarm_settings_array(inner, warm_spread), out_x, out_cost, out_leader, out_iters,
+        out_evals, out_hist,
     )  # fmt: skip
     profiles = np.repeat(x_ctx[None], B, axis=0)
     profiles[:, leader] = candidates
