@@ -9,7 +9,12 @@ __all__ = ["PRESETS", "apply_preset"]
 
 PRESETS: dict[Preset, PsoSettings] = {
     # 150 particles x 100 iterations in both loops, c0 = 0.98, c1 = c2 = 1.5 (section IV.A).
-    "paper": PsoSettings(outer=SwarmSettings(), inner=SwarmSettings(), warm_start=False),
+    # The refinement runs until no follower improves (at most 100 rounds): at this budget the
+    # gap is held to 1 %, and the Gauss-Seidel rounds of coupled followers need 20-40 rounds
+    # of ~0.1 s on the diamonds (docs/interpretation.md, "Equilibrium refinement").
+    "paper": PsoSettings(
+        outer=SwarmSettings(), inner=SwarmSettings(), warm_start=False, equilibrium_rounds=100
+    ),
     # Equal quality for a fraction of the work (docs/benchmarks.md, (c)): each leader particle's
     # inner game restarts from its previous equilibrium and stops once the followers stop
     # improving for 8 iterations; the outer loop stops after 20 iterations without leader

@@ -329,10 +329,10 @@ class PsoSettings(_Model):
     equilibrium_rounds: int = Field(
         10,
         ge=0,
-        le=50,
-        description="After the outer loop, rounds of strong best responses of the followers to "
-        "each other at the leader's path, until none improves (gpso.planner.equilibrium); 0 = "
-        "the paper's Algorithm 1 output as is.",
+        le=200,
+        description="After the outer loop, at most this many rounds of strong best responses of "
+        "the followers to each other at the leader's path, until none improves "
+        "(gpso.planner.equilibrium); 0 = the paper's Algorithm 1 output as is.",
     )
 
 
