@@ -379,3 +379,35 @@ def test_a_batch_costs_what_each_path_costs_alone(
         alone_pts, alone_gnd = pts.copy(), gnd.copy()
         decode(P, u, pos[:, i].copy(), alone_pts, alone_gnd)
         assert uav_cost(P, u, alone_pts, alone_gnd) == batch[i]
+
+
+@pytest.mark.parametrize("name", ["triangle", "demo-terrain", "tree-7"])
+@pytest.mark.parametrize("mode", ["field", "paper"])
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 2**31), spread=st.sampled_from([0.0, 0.01, 0.1, 1.0]))
+def test_scoring_against_personal_bests_decides_as_exact_costs_do(
+    name: str, mode: str, seed: int, spread: float
+) -> None:
+    """A swarm's scores against its personal bests (``cost_batch``'s ``bound``): a candidate
+    below its bound gets its exact cost, bit for bit; one at or above it gets a lower bound of
+    its cost that is still at or above the bound, so it is not kept either way. Bounds just
+    below, at and above the exact costs (feasible and infeasible ones), and ∞."""
+    sc = load_scenario(name)[0]
+    sc = sc.model_copy(update={"safety": sc.safety.model_copy(update={"mode": mode})})
+    prob = problem(sc, load_height_grid(sc, load_scenario(name)[1]))
+    P, u, N = prob.arrays, 1, 24
+    rng = np.random.default_rng(seed)
+    width = (P.hi[u] - P.lo[u])[:, None]
+    around = prob.straight[u][:, None] + spread * width * rng.standard_normal((width.size, N))
+    pos = np.clip(around, P.lo[u][:, None], P.hi[u][:, None])
+    pts, gnd = prob.decode_all(prob.straight)
+    work = scratch(P, N)
+    exact, scored = np.empty(N), np.empty(N)
+    score_swarm(P, u, pos, pts, gnd, np.full(N, np.inf), exact, work)
+    factor = rng.choice([0.5, 1 - 1e-9, 1.0, 1 + 1e-9, 2.0, np.inf], N)
+    bound = np.where(np.isfinite(exact), exact * factor, np.where(factor > 1.5, np.inf, BIG))
+    score_swarm(P, u, pos, pts, gnd, bound, scored, work)
+    below = exact < bound
+    assert np.array_equal(scored[below], exact[below])
+    assert np.all(scored[~below] <= exact[~below])
+    assert np.all(scored[~below] >= bound[~below] * (1 - 1e-12))

@@ -29,13 +29,24 @@ INF = np.inf
 BIG = 1e30
 
 
+#: Per-candidate rows of ``cost_batch``'s live batch: indices, cost, bound, violation, enough.
+_LIVE_ROWS = 5
+
+
 @kernel
 def work_size(K, N):
     """Scratch floats ``cost_batch`` needs for N candidates of K waypoints."""
     K1 = K + 1
     # The largest term scratch (J5's) and J3's boxes and flags beside it.
     per_term = max(3, 7 * K1 + 4) * N + 5 * K1 + 4
-    return 5 * N + per_term + 4 * STACK + BREAKS + 4 + _carried_size(K, N)
+    live = _LIVE_ROWS * N + 4 * (K + 2) * N  # the live candidates' rows and their copy
+    return 5 * N + per_term + live + _terrain_size() + _carried_size(K, N)
+
+
+@kernel
+def _terrain_size():
+    """Scratch floats of ``field.terrain_violations``."""
+    return 4 * STACK + BREAKS + 4
 
 
 @kernel
@@ -43,7 +54,7 @@ def _carried_size(K, N):
     """Scratch floats of ``_carried_violations``: four per-candidate rows, the moved batch and
     J3's or the terrain check's scratch."""
     K1 = K + 1
-    return (4 * (K + 2) + 4) * N + max(K1 * N + 5 * K1 + 4, 4 * STACK + BREAKS + 4)
+    return (4 * (K + 2) + 4) * N + max(K1 * N + 5 * K1 + 4, _terrain_size())
 
 
 #: Relative and absolute slack of ``_far_from``: far more than the rounding of the distances it
@@ -297,9 +308,10 @@ def _j5_smoothness(P, cand, out, work):
 
 
 @kernel
-def terms_batch(P, n, cand, pts, gnd, terms, all_terms, work):
-    """The unweighted terms J1..J5 of UAV n for every candidate into ``terms`` (5, N); with
-    the authors' cost model (``P.params[5]``), their four terms in slots 1..4.
+def terms_batch(P, n, cand, pts, gnd, terms, all_terms, last, work):
+    """The unweighted terms J1..J``last`` of UAV n for every candidate into ``terms`` (5, N)
+    (the rows after ``last`` are left as they are); with the authors' cost model
+    (``P.params[5]``), their four terms in slots 1..4.
 
     Unless ``all_terms``, a term whose weight is 0 is skipped (left at 0), except J3 in field
     mode, which is a constraint. ``work`` is scratch (``work_size`` floats, less the 5N of the
@@ -310,7 +322,7 @@ def terms_batch(P, n, cand, pts, gnd, terms, all_terms, work):
     w = P.weights[n]
     N = cand.shape[2]
     field = P.params[3] != 0.0
-    for j in range(5):
+    for j in range(last):
         if all_terms or w[j] != 0.0 or (field and j == 2):
             if j == 0:
                 _j1_formation(P, n, cand, pts, gnd, terms[0], work)
@@ -340,43 +352,94 @@ def cost_batch(P, n, cand, pts, gnd, bound, out, work):
     their obstacle, terrain and separation violations where they move with it
     (``_carried_violations``).
 
-    ``bound`` (N,): the expensive checks (terrain, carried followers) are run only for a
-    candidate whose cost without them is below its bound (the caller's personal best: a
-    candidate at or above it changes nothing in the swarm), and only until its violation makes
-    the candidate reach the bound; the others get that lower bound of their cost. Pass ∞ for
-    exact costs.
+    ``bound`` (N,): the caller's personal bests. Every term and violation is ≥ 0, so the cost
+    of J1..J4 (and J3's violation in field mode) is a lower bound of the whole; only the
+    candidates it leaves below their bound (the live ones) get J5 and the field checks, and the
+    terrain and carried checks stop once a violation makes a candidate reach its bound. The
+    others get their lower bound, which changes nothing in a swarm: a candidate at or above
+    its personal best is not kept either way. The sum runs over the terms in the same order
+    for every candidate, so a live candidate's cost is the same number, to the bit, as with
+    no bound. Pass ∞ for exact costs.
     """
     N = cand.shape[2]
     terms = work[: 5 * N].reshape((5, N))
-    terms_batch(P, n, cand, pts, gnd, terms, False, work[5 * N :])
+    scratch = work[5 * N :]
+    # J5 last, for the live candidates only (the authors' four terms come in one pass).
+    first = 5 if P.params[5] != 0.0 else 4
+    terms_batch(P, n, cand, pts, gnd, terms, False, first, scratch)
     w = P.weights[n]
     field = P.params[3] != 0.0
     for i in range(N):
         total = 0.0
-        for j in range(5):
+        for j in range(first):
             if w[j] != 0.0 and not (field and j == 2):
                 total += w[j] * terms[j, i]
         out[i] = total
-    if not field:
-        return
-    violation = work[5 * N : 6 * N]
-    enough = work[6 * N : 7 * N]
-    separation_violation(P, n, n, cand, pts, gnd, violation)
+    # The live candidates, gathered into a batch of their own so that the loops stay dense.
+    rows = work.shape[0] - _carried_size(cand.shape[1] - 2, N) - _terrain_size()
+    rows -= _LIVE_ROWS * N + 4 * cand.shape[1] * N
+    idx = work[rows : rows + N]
+    cost = work[rows + N : rows + 2 * N]
+    limit = work[rows + 2 * N : rows + 3 * N]
+    violation = work[rows + 3 * N : rows + 4 * N]
+    enough = work[rows + 4 * N : rows + 5 * N]
+    M = 0
     for i in range(N):
-        violation[i] += terms[2, i]
-        enough[i] = _enough(out[i], violation[i], bound[i])
+        v = terms[2, i] if field else 0.0
+        if _enough(out[i], v, bound[i]) >= 0.0:
+            idx[M] = i
+            cost[M] = out[i]
+            limit[M] = bound[i]
+            violation[M] = v
+            M += 1
+        elif v > 0.0 and out[i] != INF:
+            out[i] = BIG * (1.0 + v)
+    if M == 0:
+        return
+    live = cand
+    if M < N:
+        live = work[rows + 5 * N : rows + 5 * N + 4 * cand.shape[1] * M].reshape(
+            (4, cand.shape[1], M)
+        )
+        for c in range(4):
+            for k in range(cand.shape[1]):
+                for j in range(M):
+                    live[c, k, j] = cand[c, k, int(idx[j])]
+    if first == 4 and w[4] != 0.0:
+        smooth = terms[4, :M]
+        _j5_smoothness(P, live, smooth, scratch)
+        for j in range(M):
+            cost[j] += w[4] * smooth[j]
+    if field:
+        checks = work[rows + _LIVE_ROWS * N + 4 * cand.shape[1] * N :]
+        _field_violations(P, n, live, pts, gnd, cost[:M], limit[:M], violation[:M],
+                          enough[:M], checks)  # fmt: skip
+    for j in range(M):
+        i = int(idx[j])
+        out[i] = cost[j]
+        if field and violation[j] > 0.0 and cost[j] != INF:
+            out[i] = BIG * (1.0 + violation[j])
+
+
+@kernel
+def _field_violations(P, n, cand, pts, gnd, cost, bound, violation, enough, work):
+    """Field mode: ``violation`` += the separation, terrain and (for a sub-leader) carried
+    followers' violations of each candidate (``work``: the terrain's and the carried check's
+    scratch)."""
+    N = cand.shape[2]
+    separation = enough  # its rows are free until the terrain check's bounds fill them
+    separation_violation(P, n, n, cand, pts, gnd, separation)
+    for i in range(N):
+        violation[i] += separation[i]
+        enough[i] = _enough(cost[i], violation[i], bound[i])
     if P.params[4] == 0.0:  # not flat: the terrain may rise between waypoints
         terrain_violations(P.heights, P.grid, P.terrain_limits, P.highest, P.log2, cand, enough,
-                           violation, work[7 * N :])  # fmt: skip
+                           violation, work[: _terrain_size()])  # fmt: skip
     carries = False
     for m in range(pts.shape[0]):
         carries = carries or P.carried[n, m] != 0.0
     if carries:
-        tail = work.shape[0] - _carried_size(cand.shape[1] - 2, N)
-        _carried_violations(P, n, cand, pts, gnd, out, bound, violation, work[tail:])
-    for i in range(N):
-        if violation[i] > 0.0 and out[i] != INF:
-            out[i] = BIG * (1.0 + violation[i])
+        _carried_violations(P, n, cand, pts, gnd, cost, bound, violation, work[_terrain_size() :])
 
 
 @kernel(inline=True)
@@ -461,7 +524,7 @@ def cost_terms(P, n, pts, gnd, out):
     """All five unweighted terms of UAV n's path in ``pts`` into ``out`` (5,)."""
     terms = np.empty((5, 1))
     work = np.empty(work_size(pts.shape[1] - 2, 1))
-    terms_batch(P, n, as_candidates(pts, gnd, n), pts, gnd, terms, True, work)
+    terms_batch(P, n, as_candidates(pts, gnd, n), pts, gnd, terms, True, 5, work)
     for j in range(5):
         out[j] = terms[j, 0]
 
