@@ -186,7 +186,8 @@ def bench_eval_rate(particles: int = 150, iterations: int = 100) -> Section:
         "4 cylinders, bilinear DEM; numba threads = 1. The last two rows are the compute floor "
         "counted for that evaluation: the time of its transcendental calls alone. Field mode "
         f"costs {field_full / full:.2f}× the paper model's evaluation with the swarm update "
-        "(the terrain check runs only for particles that would beat their personal best; the "
+        "(J5 and the field checks run only for particles that J1..J4 leave below their "
+        "personal best, and the terrain check stops once a particle cannot beat it; the "
         "last field row checks every one)."
     )
     return s
