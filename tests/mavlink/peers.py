@@ -4,6 +4,7 @@ loopback UDP ports, each in its own process."""
 from __future__ import annotations
 
 import json
+import os
 import socket
 import subprocess
 import sys
@@ -29,6 +30,8 @@ class Peer:
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "tests.mavlink.vehicle", str(self.port), str(sysid), str(out)],
             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, cwd=REPO,
+            # MAVSDK's server keeps component metadata in the temporary folder: the test's own.
+            env={**os.environ, "TMPDIR": str(out.parent)},
         )  # fmt: skip
         assert self.proc.stdout is not None
         assert self.proc.stdout.readline().strip() == b"ready"
