@@ -354,6 +354,24 @@ class TestFieldMode:
         assert out[0] >= BIG  # checked: infeasible, and its cost reaches the bound or more
 
 
+def follower_batch(
+    name: str, mode: str, seed: int, spread: float, N: int = 24
+) -> tuple[ProblemArrays, np.ndarray, np.ndarray, np.ndarray, np.random.Generator]:
+    """f1 of the scenario ``name`` in safety ``mode``: the problem's arrays, N candidates
+    around its straight line (``spread`` × each variable's range, clipped to the bounds), and
+    everyone's straight paths; the random generator, for more draws."""
+    sc = load_scenario(name)[0]
+    sc = sc.model_copy(update={"safety": sc.safety.model_copy(update={"mode": mode})})
+    prob = problem(sc, load_height_grid(sc, load_scenario(name)[1]))
+    P, u = prob.arrays, 1
+    rng = np.random.default_rng(seed)
+    width = (P.hi[u] - P.lo[u])[:, None]
+    around = prob.straight[u][:, None] + spread * width * rng.standard_normal((width.size, N))
+    pos = np.clip(around, P.lo[u][:, None], P.hi[u][:, None])
+    pts, gnd = prob.decode_all(prob.straight)
+    return P, pos, pts, gnd, rng
+
+
 @pytest.mark.parametrize("name", ["triangle", "demo-terrain"])
 @pytest.mark.parametrize("mode", ["field", "paper"])
 @settings(max_examples=15, deadline=None)
@@ -364,15 +382,8 @@ def test_a_batch_costs_what_each_path_costs_alone(
     """Bit for bit: the checks a batch skips for segments that every candidate keeps far from
     an obstacle or another UAV (``geometry.far_apart``) change nothing, whether the batch's
     candidates are close together or spread over the bounds (its boxes wide) or alone."""
-    sc = load_scenario(name)[0]
-    sc = sc.model_copy(update={"safety": sc.safety.model_copy(update={"mode": mode})})
-    prob = problem(sc, load_height_grid(sc, load_scenario(name)[1]))
-    P, u, N = prob.arrays, 1, 24
-    rng = np.random.default_rng(seed)
-    width = (P.hi[u] - P.lo[u])[:, None]
-    around = prob.straight[u][:, None] + spread * width * rng.standard_normal((width.size, N))
-    pos = np.clip(around, P.lo[u][:, None], P.hi[u][:, None])
-    pts, gnd = prob.decode_all(prob.straight)
+    P, pos, pts, gnd, _ = follower_batch(name, mode, seed, spread)
+    u, N = 1, pos.shape[1]
     batch = np.empty(N)
     score_swarm(P, u, pos, pts, gnd, np.full(N, np.inf), batch, scratch(P, N))
     for i in range(N):
@@ -392,15 +403,8 @@ def test_scoring_against_personal_bests_decides_as_exact_costs_do(
     below its bound gets its exact cost, bit for bit; one at or above it gets a lower bound of
     its cost that is still at or above the bound, so it is not kept either way. Bounds just
     below, at and above the exact costs (feasible and infeasible ones), and ∞."""
-    sc = load_scenario(name)[0]
-    sc = sc.model_copy(update={"safety": sc.safety.model_copy(update={"mode": mode})})
-    prob = problem(sc, load_height_grid(sc, load_scenario(name)[1]))
-    P, u, N = prob.arrays, 1, 24
-    rng = np.random.default_rng(seed)
-    width = (P.hi[u] - P.lo[u])[:, None]
-    around = prob.straight[u][:, None] + spread * width * rng.standard_normal((width.size, N))
-    pos = np.clip(around, P.lo[u][:, None], P.hi[u][:, None])
-    pts, gnd = prob.decode_all(prob.straight)
+    P, pos, pts, gnd, rng = follower_batch(name, mode, seed, spread)
+    u, N = 1, pos.shape[1]
     work = scratch(P, N)
     exact, scored = np.empty(N), np.empty(N)
     score_swarm(P, u, pos, pts, gnd, np.full(N, np.inf), exact, work)
