@@ -42,8 +42,8 @@ from gpso.authors_spso import octave_available, run_authors_spso
 from gpso.catalog import load_scenario
 from gpso.formations import v_formation
 from gpso.jit import kernel
-from gpso.planner import OuterProgress, apply_preset, plan
-from gpso.planner.equilibrium import GAP_METHOD
+from gpso.planner import PRESETS, OuterProgress, apply_preset, plan
+from gpso.planner.equilibrium import GAP_METHOD, REFINE_TOLERANCE
 from gpso.planner.game import best_response
 from gpso.planner.kernels.nash import score_swarm, scratch
 from gpso.planner.kernels.trig import atan2, sincos
@@ -502,8 +502,10 @@ def bench_equilibrium(
         plot_gap_histograms({k: v for k, v in gaps.items() if v}, target, figure)
     s.notes.append(
         f"Gap: {GAP_METHOD}; shown as a share of that follower's cost at the plan. Followers' "
-        "equilibria refined by best-response rounds after the outer loop (`pso.equilibrium_rounds`"
-        f", docs/interpretation.md). Histograms: `{figure.as_posix()}`. Each seed's gaps are kept "
+        "equilibria refined by best-response rounds after the outer loop, until none improves "
+        f"by {REFINE_TOLERANCE:.2%} (at most {PRESETS[preset].equilibrium_rounds} rounds on this "
+        "preset: `pso.equilibrium_rounds`, docs/interpretation.md). Histograms: "
+        f"`{figure.as_posix()}`. Each seed's gaps are kept "
         f"in `{store.path.as_posix()}` under each scenario's plan fingerprint ("
         + ", ".join(f"{name} {fp}" for name, fp in store.fingerprints.items())
         + "; `gpso.runstore`): the same command plans only the seeds not stored yet."

@@ -30,7 +30,15 @@ from gpso.planner.metrics import reported
 from gpso.planner.problem import Problem
 from gpso.scenario import Equilibrium, SwarmSettings
 
-__all__ = ["GAP_METHOD", "GAP_SEARCH", "GAP_STARTS", "follower_gaps", "refine"]
+__all__ = [
+    "GAP_METHOD",
+    "GAP_SEARCH",
+    "GAP_STARTS",
+    "REFINE_STARTS",
+    "REFINE_TOLERANCE",
+    "follower_gaps",
+    "refine",
+]
 
 #: One start of the search: the paper's inner budget (150 particles × 100 iterations).
 GAP_SEARCH = SwarmSettings(particles=150, iterations=100)
