@@ -36,11 +36,15 @@ _LIVE_ROWS = 5
 @kernel
 def work_size(K, N):
     """Scratch floats ``cost_batch`` needs for N candidates of K waypoints."""
-    K1 = K + 1
-    # The largest term scratch (J5's) and J3's boxes and flags beside it.
-    per_term = max(3, 7 * K1 + 4) * N + 5 * K1 + 4
     live = _LIVE_ROWS * N + 4 * (K + 2) * N  # the live candidates' rows and their copy
-    return 5 * N + per_term + live + _terrain_size() + _carried_size(K, N)
+    return 5 * N + _term_size(K, N) + live + _terrain_size() + _carried_size(K, N)
+
+
+@kernel
+def _term_size(K, N):
+    """Scratch floats the terms share: the largest (J5's), with J3's boxes and flags."""
+    K1 = K + 1
+    return max(3, 7 * K1 + 4) * N + 5 * K1 + 4
 
 
 @kernel
@@ -376,8 +380,7 @@ def cost_batch(P, n, cand, pts, gnd, bound, out, work):
                 total += w[j] * terms[j, i]
         out[i] = total
     # The live candidates, gathered into a batch of their own so that the loops stay dense.
-    rows = work.shape[0] - _carried_size(cand.shape[1] - 2, N) - _terrain_size()
-    rows -= _LIVE_ROWS * N + 4 * cand.shape[1] * N
+    rows = 5 * N + _term_size(cand.shape[1] - 2, N)
     idx = work[rows : rows + N]
     cost = work[rows + N : rows + 2 * N]
     limit = work[rows + 2 * N : rows + 3 * N]
