@@ -12,7 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gpso.planner.kernels.field import BREAKS, STACK, separation_violation, terrain_violations
+from gpso.planner.kernels.field import TERRAIN_SCRATCH, separation_violation, terrain_violations
 from gpso.planner.problem import terrain_bounds
 from gpso.safety.geometry import closest_approach, lowest_above_terrain
 from gpso.terrain import HeightGrid
@@ -43,7 +43,7 @@ def kernel_violation(grid: HeightGrid, legs: np.ndarray) -> np.ndarray:
     out = np.zeros(N)
     terrain_violations(grid.heights, np.array([grid.x0, grid.y0, grid.dx, grid.dy]), limits,
                        highest, log2, cand, np.full(N, np.inf), out,
-                       np.empty(4 * STACK + BREAKS + 4))  # fmt: skip
+                       np.empty(TERRAIN_SCRATCH))  # fmt: skip
     return out
 
 
@@ -69,6 +69,28 @@ def test_terrain_kernel_agrees_with_the_exact_lowest_point(seed: int) -> None:
         elif low < H_MIN - 1e-9:
             # Short of h_min: the kernel says so, by no more than the deepest shortfall.
             assert 0.0 < got[i] <= H_MIN - low + 1e-9, (i, low, got[i])
+
+
+@settings(max_examples=200, deadline=None)
+@given(seed=st.integers(0, 100_000))
+def test_a_legs_terrain_violation_does_not_depend_on_the_rest_of_its_batch(seed: int) -> None:
+    """The kernel clears a batch's legs at once where each stays above the highest terrain under
+    all of them (a swarm that has gathered): a leg's answer must be the same, to the bit, in a
+    gathered swarm, alone (its own bounds are the walk's first pieces) and beside a leg across
+    the whole grid (the shared bounds far looser)."""
+    rng = np.random.default_rng(seed)
+    grid = hills(seed % 17)
+    N = 48
+    centre = rng.uniform(0.0, 180.0, (2, 2))
+    legs = np.empty((N, 2, 3))
+    legs[:, :, :2] = centre + rng.normal(0.0, rng.uniform(0.1, 4.0), (N, 2, 2))
+    legs[:, :, 2] = np.clip(rng.uniform(H_MIN, 35.0, 2) + rng.normal(0.0, 1.0, (N, 2)), H_MIN, 35.0)
+    gathered = kernel_violation(grid, legs)
+    across = np.array([(-20.0, -20.0, 30.0), (200.0, 200.0, 30.0)])
+    for i in range(N):
+        alone = kernel_violation(grid, legs[i : i + 1])[0]
+        beside = kernel_violation(grid, np.stack([legs[i], across]))[0]
+        assert alone == beside == gathered[i], (i, alone, beside, gathered[i])
 
 
 def test_terrain_kernel_finds_a_spike_between_waypoints() -> None:

@@ -18,7 +18,7 @@ import numpy as np
 
 from gpso.jit import kernel
 from gpso.planner.kernels.authors import authors_terms
-from gpso.planner.kernels.field import BREAKS, STACK, separation_violation, terrain_violations
+from gpso.planner.kernels.field import TERRAIN_SCRATCH, separation_violation, terrain_violations
 from gpso.planner.kernels.geometry import as_candidates
 from gpso.planner.kernels.trig import atan2
 from gpso.terrain import ground_at
@@ -50,7 +50,7 @@ def _term_size(K, N):
 @kernel
 def _terrain_size():
     """Scratch floats of ``field.terrain_violations``."""
-    return 4 * STACK + BREAKS + 4
+    return TERRAIN_SCRATCH
 
 
 @kernel

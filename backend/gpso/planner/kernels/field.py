@@ -10,7 +10,8 @@
   exactly: on it the terrain is piecewise quadratic in the segment's fraction (one piece per
   cell crossed), and so is the height above it. The answer is exact (conservative only past
   ``PIECES`` halvings of one segment), and costs a few box look-ups for a segment well above
-  the ground.
+  the ground. A batch of candidates shares its first bounds: the highest node under segment k
+  of all of them, whole and in quarters, clears most of a gathered swarm at once.
 
 Violations are in metres and summed; the cost kernels turn them into an infeasible cost.
 """
@@ -26,9 +27,18 @@ PIECES = 48
 #: Depth of the bisection stack: pieces are halved at most ~40 times, and the depth-first walk
 #: keeps at most one pending piece per level.
 STACK = 64
+#: Pieces of a segment whose highest node under every candidate is looked up at once, when
+#: the whole segment's is not low enough: a candidate clear of all of them is clear.
+QUARTERS = 4
+#: Metres a candidate must clear those pieces' bounds by: far more than the rounding of a
+#: bilinear look-up, so that the walk would have found no sample below h_min either.
+CLEAR_SLACK = 1e-6
 #: Break points of an exactly solved piece: its two ends and the grid lines it crosses (a piece
 #: of at most two cells crosses at most three per axis).
 BREAKS = 10
+#: Floats of ``terrain_violations``'s scratch: the stack, the break points, two pairs and
+#: the quarters' bounds.
+TERRAIN_SCRATCH = 4 * STACK + BREAKS + 4 + QUARTERS
 
 
 @kernel
@@ -142,6 +152,51 @@ def _lowest_on_piece(heights, grid, lo, span, t0, t1, s0, s1, breaks):
     return lowest
 
 
+@kernel(inline=True)
+def _box_highest(highest, log2, r0, r1, c0, c1):
+    """The highest grid node of nodes r0..r1+1 × c0..c1+1 (∞ if the box is wider than the
+    table): two windows per axis of the level whose side is at least half the box's longer
+    side, four look-ups."""
+    level = log2[max(r1 - r0, c1 - c0) + 1]  # 2^level ≥ half the longer side
+    if level > highest.shape[0] - 1:
+        return np.inf
+    size = 1 << level
+    ra, rb = r0, max(r1 + 2 - size, 0)
+    ca, cb = c0, max(c1 + 2 - size, 0)
+    return max(
+        max(highest[level, ra, ca], highest[level, ra, cb]),
+        max(highest[level, rb, ca], highest[level, rb, cb]),
+    )
+
+
+@kernel
+def _region_highest(highest, log2, grid, limits, cand, k, enough, s0, s1):
+    """The highest grid node under the piece s0..s1 of segment k of every candidate still
+    checked (``enough`` ≥ 0), its ends computed as the walk of ``terrain_violations`` computes
+    them; ∞ if none is checked or the box is wider than the table."""
+    gx0, gy0, inv_x, inv_y = grid[0], grid[1], limits[2], limits[3]
+    x_lo, x_hi, y_lo, y_hi = np.inf, -np.inf, np.inf, -np.inf
+    for i in range(cand.shape[2]):
+        checked = enough[i] >= 0.0
+        xa = cand[0, k, i]
+        ya = cand[1, k, i]
+        dx = cand[0, k + 1, i] - xa
+        dy = cand[1, k + 1, i] - ya
+        x0 = xa + s0 * dx
+        x1 = xa + s1 * dx
+        y0 = ya + s0 * dy
+        y1 = ya + s1 * dy
+        x_lo = min(x_lo, min(x0, x1) if checked else np.inf)
+        x_hi = max(x_hi, max(x0, x1) if checked else -np.inf)
+        y_lo = min(y_lo, min(y0, y1) if checked else np.inf)
+        y_hi = max(y_hi, max(y0, y1) if checked else -np.inf)
+    if x_lo > x_hi:
+        return np.inf
+    cy, cx = highest.shape[1] - 1, highest.shape[2] - 1
+    return _box_highest(highest, log2, _cell(y_lo, gy0, inv_y, cy), _cell(y_hi, gy0, inv_y, cy),
+                        _cell(x_lo, gx0, inv_x, cx), _cell(x_hi, gx0, inv_x, cx))  # fmt: skip
+
+
 @kernel
 def terrain_violations(heights, grid, limits, highest, log2, cand, enough, out, scratch):
     """``out[i]`` += Σ over the K+1 segments of candidate i (``cand`` (4, K+2, N)) of
@@ -151,7 +206,7 @@ def terrain_violations(heights, grid, limits, highest, log2, cand, enough, out, 
 
     The terrain: ``heights`` on ``grid`` (x0, y0, dx, dy) as ``ground_at`` reads them; limits
     (h_min, the longest piece solved exactly, 1/dx, 1/dy); highest and log2 from
-    ``problem.terrain_bounds``. ``scratch``: 4·STACK + BREAKS + 4 floats.
+    ``problem.terrain_bounds``. ``scratch``: ``TERRAIN_SCRATCH`` floats.
 
     A long piece's bound is its lowest true altitude minus the highest grid node of the cells
     its box touches: the square sparse table ``highest``, two windows per axis of the level
@@ -159,19 +214,25 @@ def terrain_violations(heights, grid, limits, highest, log2, cand, enough, out, 
     below h_min ends a segment's search: its shortfall is the violation (the optimiser needs a
     measure of how far off, not the deepest point).
 
-    One function with the box look-up written out: numba counts references to every array a
-    helper takes, which at a few nanoseconds a call would cost more than the check.
+    Before its walk, a candidate is tested against bounds shared by the batch: the highest
+    node under segment k of every candidate still checked (the walk's first piece, whose own
+    bound is no lower), then under each of the ``QUARTERS`` pieces of it. A candidate that
+    clears every quarter's bound by ``CLEAR_SLACK`` has no point below h_min, and its walk
+    would have found none (it would never halve past the quarters, whose pieces' own bounds
+    are no lower): skipping it changes no answer, to the bit, whatever else is in the batch.
     """
     stack = scratch[: 4 * STACK].reshape((STACK, 4))
     breaks = scratch[4 * STACK : 4 * STACK + BREAKS]
     lo = scratch[4 * STACK + BREAKS : 4 * STACK + BREAKS + 2]
     span = scratch[4 * STACK + BREAKS + 2 : 4 * STACK + BREAKS + 4]
+    quarter = scratch[4 * STACK + BREAKS + 4 : 4 * STACK + BREAKS + 4 + QUARTERS]
     gx0, gy0, gdx, gdy = grid[0], grid[1], grid[2], grid[3]
     hmin, short, inv_x, inv_y = limits[0], limits[1], limits[2], limits[3]
     cy, cx = heights.shape[0] - 1, heights.shape[1] - 1
-    top_level = highest.shape[0] - 1
     # Segments outermost: the candidates' coordinates of one segment are contiguous.
     for k in range(cand.shape[1] - 1):
+        whole = _region_highest(highest, log2, grid, limits, cand, k, enough, 0.0, 1.0)
+        quarters_done = False
         for i in range(cand.shape[2]):
             if enough[i] < 0.0:
                 continue
@@ -183,6 +244,21 @@ def terrain_violations(heights, grid, limits, highest, log2, cand, enough, out, 
             zb = cand[2, k + 1, i]
             ta = za + cand[3, k, i]
             tb = zb + cand[3, k + 1, i]
+            if min(ta + 0.0 * (tb - ta), ta + 1.0 * (tb - ta)) - whole >= hmin:
+                continue  # the walk's first piece: clear of every candidate's highest node
+            if not quarters_done:
+                for q in range(QUARTERS):
+                    quarter[q] = _region_highest(highest, log2, grid, limits, cand, k, enough,
+                                                 q / QUARTERS, (q + 1) / QUARTERS)  # fmt: skip
+                quarters_done = True
+            clear = True
+            for q in range(QUARTERS):
+                s0 = q / QUARTERS
+                s1 = (q + 1) / QUARTERS
+                low = min(ta + s0 * (tb - ta), ta + s1 * (tb - ta)) - quarter[q]
+                clear = clear and low >= hmin + CLEAR_SLACK
+            if clear:
+                continue
             lowest = np.inf
             stack[0, 0] = 0.0
             stack[0, 1] = 1.0
@@ -202,18 +278,7 @@ def terrain_violations(heights, grid, limits, highest, log2, cand, enough, out, 
                 c1 = _cell(max(x0, x1), gx0, inv_x, cx)
                 r0 = _cell(min(y0, y1), gy0, inv_y, cy)
                 r1 = _cell(max(y0, y1), gy0, inv_y, cy)
-                # The highest node of nodes r0..r1+1 × c0..c1+1.
-                level = log2[max(r1 - r0, c1 - c0) + 1]  # 2^level ≥ half the longer side
-                if level > top_level:  # wider than the table: only halving helps
-                    high = np.inf
-                else:
-                    size = 1 << level
-                    ra, rb = r0, max(r1 + 2 - size, 0)
-                    ca, cb = c0, max(c1 + 2 - size, 0)
-                    high = max(
-                        max(highest[level, ra, ca], highest[level, ra, cb]),
-                        max(highest[level, rb, ca], highest[level, rb, cb]),
-                    )
+                high = _box_highest(highest, log2, r0, r1, c0, c1)
                 bound = min(ta + s0 * (tb - ta), ta + s1 * (tb - ta)) - high
                 if bound >= hmin:
                     continue
