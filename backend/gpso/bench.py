@@ -57,7 +57,9 @@ from gpso.types import Algorithm, Preset
 
 __all__ = ["run_benchmarks"]
 
-TARGET_US_PER_EVAL = 0.4
+#: µs per follower evaluation on one core: the paper model's, and field mode's with its
+#: continuous checks (issue #9).
+TARGET_US_PER_EVAL: dict[SafetyMode, float] = {"paper": 0.4, "field": 0.5}
 TARGET_PAPER_S = {"triangle": 90.0, "diamond-s1": 180.0}
 
 
@@ -170,25 +172,33 @@ def bench_eval_rate(particles: int = 150, iterations: int = 100) -> Section:
     floor_libm, floor_poly = floor(True), floor(False)
     s = Section(
         "(a) Follower-cost evaluations on one core (diamond-s1, f1)",
-        ["measure", "µs / evaluation", "evaluations / s / core", "vs target 0.4 µs"],
+        ["measure", "µs / evaluation", "evaluations / s / core", "target (µs)", "ratio"],
     )
-    for name, us in (
-        ("paper model: evaluation + swarm update", full),
-        ("paper model: evaluation only (decode + J1..J5)", cost_only),
-        ("field mode: evaluation + swarm update", field_full),
-        ("field mode: evaluation only, every check for every particle", field_only),
-        ("transcendentals alone, libm (20 sin/cos pairs, 21 atan2)", floor_libm),
-        ("transcendentals alone, inlined polynomials (kernels/trig.py)", floor_poly),
-    ):
-        s.rows.append([name, f"{us:.3f}", f"{1e6 / us:,.0f}", f"{us / TARGET_US_PER_EVAL:.2f}×"])
+    rows: tuple[tuple[str, float, SafetyMode | None], ...] = (
+        ("paper model: evaluation + swarm update", full, "paper"),
+        ("paper model: evaluation only (decode + J1..J5)", cost_only, None),
+        ("field mode: evaluation + swarm update", field_full, "field"),
+        ("field mode: evaluation only, every check for every particle", field_only, None),
+        ("transcendentals alone, libm (20 sin/cos pairs, 21 atan2)", floor_libm, None),
+        ("transcendentals alone, inlined polynomials (kernels/trig.py)", floor_poly, None),
+    )
+    for name, us, mode in rows:
+        target = TARGET_US_PER_EVAL[mode] if mode else None
+        s.rows.append([
+            name, f"{us:.3f}", f"{1e6 / us:,.0f}", f"{target:.1f}" if target else "—",
+            f"{us / target:.2f}×" if target else "—",
+        ])  # fmt: skip
     s.notes.append(
         f"One swarm of {particles} particles, {iterations} iterations, K = 10, 4 UAVs, "
         "4 cylinders, bilinear DEM; numba threads = 1. The last two rows are the compute floor "
         "counted for that evaluation: the time of its transcendental calls alone. Field mode "
         f"costs {field_full / full:.2f}× the paper model's evaluation with the swarm update "
         "(J5 and the field checks run only for particles that J1..J4 leave below their "
-        "personal best, and the terrain check stops once a particle cannot beat it; the "
-        "last field row checks every one)."
+        "personal best; the terrain check clears a gathered swarm against bounds its "
+        "particles share, and stops once a particle cannot beat its best; the last field row "
+        "checks every one). Targets: 0.4 µs for the paper model, 0.5 µs for field mode with "
+        "its continuous checks (issue #9). This machine's speed varies with its host: the "
+        "libm row, pure arithmetic, reads about 0.47 µs when it is quiet."
     )
     return s
 
