@@ -834,7 +834,9 @@ def run_benchmarks(
             time_limit_s,
         ),
         "quality": lambda: bench_quality(
-            quality_trials, quality_preset, out.parent / "figures" / "fig7-triangle-trials.png"
+            quality_trials,
+            quality_preset,
+            out.parent / "figures" / f"fig7-triangle-trials-{quality_preset}.png",
         ),
     }
     for key in ORDER:
