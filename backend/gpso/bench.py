@@ -114,14 +114,31 @@ def _transcendentals(x, libm, out):  # type: ignore[no-untyped-def]
             out[i] += np.arctan2(a[i], b[i]) if libm else atan2(a[i], b[i])
 
 
-def _per_eval_us(fn: Callable[[], object], evaluations: int, repeats: int = 5) -> float:
+def _per_eval_us(fn: Callable[[], object], evaluations: int, repeats: int = 15) -> float:
+    """µs per evaluation of the fastest of ``repeats`` runs of ``fn`` (after one warm-up):
+    interference only ever adds time, so the fastest run is the code's own speed (as
+    ``timeit`` advises)."""
     fn()
-    times = []
+    best = math.inf
     for _ in range(repeats):
         t = time.perf_counter()
         fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times) / evaluations * 1e6
+        best = min(best, time.perf_counter() - t)
+    return best / evaluations * 1e6
+
+
+def _floor_us(libm: bool, particles: int = 150) -> float:
+    """µs per evaluation of the transcendental calls alone of one follower evaluation."""
+    cols = np.random.default_rng(0).uniform(-1.0, 1.0, (24, particles))
+    acc = np.empty(particles)
+    return _per_eval_us(lambda: [_transcendentals(cols, libm, acc) for _ in range(200)],
+                        200 * particles)  # fmt: skip
+
+
+def _speed_gauge() -> str:
+    """The libm floor of (a), pure arithmetic, as a gauge of the machine's own speed at this
+    moment: its host can slow it by half with no steal reported."""
+    return f"{_floor_us(True):.2f} µs"
 
 
 def _eval_rates(mode: SafetyMode, particles: int, iterations: int) -> tuple[float, float]:
@@ -162,14 +179,7 @@ def bench_eval_rate(particles: int = 150, iterations: int = 100) -> Section:
     paper's safety model and in field mode (continuous separation and terrain checks)."""
     full, cost_only = _eval_rates("paper", particles, iterations)
     field_full, field_only = _eval_rates("field", particles, iterations)
-    cols = np.random.default_rng(0).uniform(-1.0, 1.0, (24, particles))
-    acc = np.empty(particles)
-
-    def floor(libm: bool) -> float:
-        return _per_eval_us(lambda: [_transcendentals(cols, libm, acc) for _ in range(200)],
-                            200 * particles)  # fmt: skip
-
-    floor_libm, floor_poly = floor(True), floor(False)
+    floor_libm, floor_poly = _floor_us(True, particles), _floor_us(False, particles)
     s = Section(
         "(a) Follower-cost evaluations on one core (diamond-s1, f1)",
         ["measure", "µs / evaluation", "evaluations / s / core", "target (µs)", "ratio"],
@@ -197,8 +207,9 @@ def bench_eval_rate(particles: int = 150, iterations: int = 100) -> Section:
         "personal best; the terrain check clears a gathered swarm against bounds its "
         "particles share, and stops once a particle cannot beat its best; the last field row "
         "checks every one). Targets: 0.4 µs for the paper model, 0.5 µs for field mode with "
-        "its continuous checks (issue #9). This machine's speed varies with its host: the "
-        "libm row, pure arithmetic, reads about 0.47 µs when it is quiet."
+        "its continuous checks (issue #9). Each row is the fastest of 15 runs. This machine's "
+        "speed varies with its host: the libm row, pure arithmetic, reads about 0.47 µs when "
+        "it is quiet (the speed gauge of every section's Run line)."
     )
     return s
 
@@ -842,7 +853,7 @@ def run_benchmarks(
     for key in ORDER:
         if key not in only:
             continue
-        started, ticks = time.perf_counter(), _cpu_ticks()
+        started, ticks, gauge = time.perf_counter(), _cpu_ticks(), _speed_gauge()
         if key == "b":
             section, found = bench_paper_scale(["triangle", "diamond-s1"])
             plans.update(found)
@@ -853,7 +864,8 @@ def run_benchmarks(
             console.print(n)
         section.notes.append(
             f"Run: `{command}` on {datetime.now(UTC):%Y-%m-%d %H:%M} UTC "
-            f"({time.perf_counter() - started:.0f} s{_stolen_share(ticks)}), Linux "
+            f"({time.perf_counter() - started:.0f} s{_stolen_share(ticks)}; speed gauge "
+            f"{gauge} before, {_speed_gauge()} after), Linux "
             f"{platform.release()}."
         )
         sections[_section_key(key, equilibrium_preset)] = "\n" + section.markdown()
