@@ -41,19 +41,30 @@ def derive_seed(seed, a, b):
 
 
 @kernel(inline=True)
-def uniform_pair(key, index):
-    """Two floats in [0, 1) with 32-bit resolution from one hash: the halves of draw ``index``.
+def counter(key, index):
+    """The hash input of draw ``index`` of stream ``key``; draw index + 1's is this + ``STEP``,
+    so a loop over consecutive draws adds instead of multiplying (a 64-bit multiply less per
+    draw in the swarm update)."""
+    return key + index * _GAMMA
 
-    PSO's r1, r2 need no more resolution, and one hash instead of two halves the cost of the
-    swarm update."""
-    z = mix64(key + index * _GAMMA)
+
+#: The hash input's step from one draw to the next (``counter``).
+STEP = _GAMMA
+
+
+@kernel(inline=True)
+def pair_at(c):
+    """Two floats in [0, 1) with 32-bit resolution from one hash: the halves of the draw whose
+    hash input is ``c`` (``counter``). PSO's r1, r2 need no more resolution, and one hash
+    instead of two halves the cost of the swarm update."""
+    z = mix64(c)
     return np.float64(z >> _S32) * _INV32, np.float64(z & _LOW32) * _INV32
 
 
 @kernel(inline=True)
 def uniform(key, index):
     """The ``index``-th float in [0, 1) of the stream ``key`` (both uint64)."""
-    return np.float64(mix64(key + index * _GAMMA) >> _S11) * _INV53
+    return np.float64(mix64(counter(key, index)) >> _S11) * _INV53
 
 
 def stream_seed(seed, a, b):

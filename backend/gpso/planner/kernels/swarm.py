@@ -15,7 +15,7 @@ import numpy as np
 
 from gpso.jit import kernel
 from gpso.planner.kernels.geometry import clamp
-from gpso.planner.kernels.rng import uniform, uniform_pair
+from gpso.planner.kernels.rng import STEP, counter, pair_at, uniform
 
 
 @kernel
@@ -54,14 +54,15 @@ def swarm_step(pos, vel, pbest, gbest, lo, hi, vmax, w, c1, c2, key):
     """
     D, N = pos.shape
     for d in range(D):
-        base = np.uint64(d * N)
+        c = counter(key, np.uint64(d * N))  # draw d·N + i is c + i·STEP: added, not multiplied
         lo_d = lo[d]
         hi_d = hi[d]
         vm = vmax[d]
         g = gbest[d]
         for i in range(N):
             x = pos[d, i]
-            r1, r2 = uniform_pair(key, base + np.uint64(i))
+            r1, r2 = pair_at(c)
+            c += STEP
             v = w * vel[d, i] + c1 * r1 * (pbest[d, i] - x) + c2 * r2 * (g - x)
             v = clamp(v, -vm, vm)
             x += v
