@@ -143,9 +143,13 @@ def _trial_histograms(plan: Plan, ax_leader: Axes, ax_followers: Axes, colors: l
                   title=f"{leader}: final cost over {len(trials)} trials "
                   f"({len(feasible)} feasible)")  # fmt: skip
     followers = [u for u in plan.uavs if u.id != leader]
+    # One set of bins for every follower: with bins of its own, a follower whose costs barely
+    # vary gets bars too narrow to see beside another's wide range.
+    costs = {u.id: [t.costs[u.id] for t in feasible] for u in followers}
+    edges = np.histogram_bin_edges([c for cs in costs.values() for c in cs] or [0.0], 30).tolist()
     for n, u in enumerate(followers, start=1):
-        ax_followers.hist([t.costs[u.id] for t in feasible], bins=15, alpha=0.6,
-                          color=colors[n % 10], label=u.id)  # fmt: skip
+        ax_followers.hist(costs[u.id], bins=edges, alpha=0.6, color=colors[n % 10],
+                          label=u.id)  # fmt: skip
     ax_followers.set(xlabel="final cost", ylabel="trials", title="Followers' final costs")
     if len(plan.uavs) > 1:
         ax_followers.legend(fontsize=8)
