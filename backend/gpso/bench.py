@@ -206,8 +206,9 @@ def bench_eval_rate(particles: int = 150, iterations: int = 100) -> Section:
         "(J5 and the field checks run only for particles that J1..J4 leave below their "
         "personal best; the terrain check clears a gathered swarm against bounds its "
         "particles share, and stops once a particle cannot beat its best; the last field row "
-        "checks every one). Targets: 0.4 µs for the paper model, 0.5 µs for field mode with "
-        "its continuous checks (issue #9). Each row is the fastest of 15 runs. This machine's "
+        f"checks every one). Targets: {TARGET_US_PER_EVAL['paper']} µs for the paper model, "
+        f"{TARGET_US_PER_EVAL['field']} µs for field mode with its continuous checks "
+        "(issue #9). Each row is the fastest of 15 runs. This machine's "
         "speed varies with its host: the libm row, pure arithmetic, reads about 0.47 µs when "
         "it is quiet (the speed gauge of every section's Run line)."
     )
