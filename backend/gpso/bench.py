@@ -29,6 +29,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -137,8 +138,13 @@ def _floor_us(libm: bool, particles: int = 150) -> float:
 
 def _speed_gauge() -> str:
     """The libm floor of (a), pure arithmetic, as a gauge of the machine's own speed at this
-    moment: its host can slow it by half with no steal reported."""
-    return f"{_floor_us(True):.2f} µs"
+    moment: its host can slow it by half with no steal reported. Read on one core, then on
+    every core at once (the slowest core's reading): a host that loads this machine's other
+    core slows the plans, which use them all, and shows only in the second reading."""
+    one = _floor_us(True)
+    with ThreadPoolExecutor(os.cpu_count() or 1) as pool:
+        every = max(pool.map(lambda _: _floor_us(True), range(os.cpu_count() or 1)))
+    return f"{one:.2f} µs (one core), {every:.2f} (every core)"
 
 
 def _eval_rates(mode: SafetyMode, particles: int, iterations: int) -> tuple[float, float]:
