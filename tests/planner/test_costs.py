@@ -415,3 +415,35 @@ def test_scoring_against_personal_bests_decides_as_exact_costs_do(
     assert np.array_equal(scored[below], exact[below])
     assert np.all(scored[~below] <= exact[~below])
     assert np.all(scored[~below] >= bound[~below] * (1 - 1e-12))
+
+
+@pytest.mark.parametrize("name", ["triangle", "demo-terrain", "tree-7"])
+@pytest.mark.parametrize("mode", ["field", "paper"])
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 2**31), spread=st.sampled_from([0.0, 0.01, 0.1, 1.0]))
+def test_a_uavs_own_terms_bound_its_cost_from_below_whatever_the_others_fly(
+    name: str, mode: str, seed: int, spread: float
+) -> None:
+    """``Problem.solo`` (the terms that involve no other UAV): the top leader's candidates
+    scored there cost at most what they cost with the others flying anywhere (here all around
+    their straight lines, up to ``spread`` × the bounds), and scored against a bound they reach
+    it only where their cost does; so a leader particle whose game ``game._play`` skips could
+    not have beaten its personal best."""
+    sc = load_scenario(name)[0]
+    sc = sc.model_copy(update={"safety": sc.safety.model_copy(update={"mode": mode})})
+    prob = problem(sc, load_height_grid(sc, load_scenario(name)[1]))
+    P, N = prob.arrays, 24
+    rng = np.random.default_rng(seed)
+    width = P.hi - P.lo
+    x = np.clip(prob.straight + spread * width * rng.standard_normal(width.shape), P.lo, P.hi)
+    pts, gnd = prob.decode_all(x)
+    around = x[0][:, None] + spread * width[0][:, None] * rng.standard_normal((width.shape[1], N))
+    pos = np.clip(around, P.lo[0][:, None], P.hi[0][:, None])
+    work = scratch(P, N)
+    cost, solo, against = np.empty(N), np.empty(N), np.empty(N)
+    score_swarm(P, 0, pos, pts, gnd, np.full(N, np.inf), cost, work)
+    score_swarm(prob.solo, 0, pos, pts, gnd, np.full(N, np.inf), solo, work)
+    assert np.all(solo <= cost)
+    bound = cost * rng.choice([0.5, 1 - 1e-9, 1.0, 1 + 1e-9, 2.0], N)
+    score_swarm(prob.solo, 0, pos, pts, gnd, bound, against, work)
+    assert np.all(cost[against >= bound] >= bound[against >= bound])

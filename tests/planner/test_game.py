@@ -9,10 +9,12 @@ import numpy as np
 import pytest
 
 import gpso.planner.game as game
+from gpso.catalog import load_scenario
 from gpso.planner.game import Cancelled, OuterProgress, best_response, solve_game
 from gpso.planner.kernels.costs import BIG, cost_batch, uav_cost, work_size
 from gpso.planner.kernels.geometry import decode_batch, through
 from gpso.scenario import Scenario, SwarmSettings
+from gpso.terrain import load_height_grid
 from tests.planner.helpers import problem
 
 SMALL = SwarmSettings(particles=12, iterations=8)
@@ -207,3 +209,33 @@ def test_best_response_is_never_worse_than_the_incumbent(triangle: Scenario) -> 
         others = [m for m in range(prob.S) if m != n]
         assert np.array_equal(x[others], result.x[others])  # followers lead nobody: alone
         assert evaluations == SMALL.particles * (SMALL.iterations + 1) + 1
+
+
+@pytest.mark.parametrize(("name", "mode"), [("triangle", "paper"), ("triangle", "field"),
+                                            ("demo-terrain", "field")])  # fmt: skip
+def test_the_leader_skips_only_games_that_could_not_change_its_swarm(
+    monkeypatch: pytest.MonkeyPatch, name: str, mode: str
+) -> None:
+    """Without warm starts, a leader particle whose own terms (``Problem.solo``) already reach
+    its personal best has no game played below it: the outcome is the same, to the bit, as
+    with every game played, for fewer evaluations."""
+    sc, base = load_scenario(name)
+    sc = sc.model_copy(update={"safety": sc.safety.model_copy(update={"mode": mode})})
+    prob = problem(sc, load_height_grid(sc, base))
+    outer = SwarmSettings(particles=12, iterations=40)  # long enough for small improvements
+    pruned = solve_game(prob, outer, SMALL, seed=6)
+    real_score = game.score_swarm
+
+    def every_game(P: Any, u: int, pos: Any, pts: Any, gnd: Any, bound: Any, cost: Any,
+                   work: Any) -> None:  # fmt: skip
+        real_score(P, u, pos, pts, gnd, bound, cost, work)
+        if P is prob.solo:  # no particle ruled out: every game is played
+            cost[:] = -np.inf
+
+    monkeypatch.setattr(game, "score_swarm", every_game)
+    full = solve_game(prob, outer, SMALL, seed=6)
+    assert np.array_equal(pruned.x, full.x)
+    assert pruned.leader_history == full.leader_history
+    for f in full.follower_history:
+        assert np.array_equal(pruned.follower_history[f], full.follower_history[f])
+    assert pruned.evaluations < full.evaluations

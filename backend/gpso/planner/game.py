@@ -102,7 +102,8 @@ class GameResult:
 
 @dataclass(frozen=True)
 class _Batch:
-    """Equilibria of one sibling game for a batch of B leader candidates."""
+    """Equilibria of one sibling game for a batch of B leader candidates (NaN costs for a
+    candidate whose game was not played)."""
 
     x: Array  # (B, S, D) full strategy profiles
     costs: Array  # (B, F) each player's cost
@@ -120,6 +121,7 @@ def _followers_game(
     warm: Array | None,
     seed: int,
     warm_spread: float | None = None,
+    play: npt.NDArray[np.bool_] | None = None,
 ) -> _Batch:
     """The game below ``leader`` for each of its candidate paths, in one parallel kernel.
 
@@ -131,30 +133,39 @@ def _followers_game(
     game of that many players (``SwarmSettings.for_players``). ``warm`` (B, S, D), if given,
     holds each candidate's previous equilibrium profile: the players start from it (warm start)
     instead of from straight lines, the rest of their swarms within ``warm_spread`` of it
-    (``PsoSettings.warm_spread``; None: over the whole bounds).
+    (``PsoSettings.warm_spread``; None: over the whole bounds). ``play`` (B,), if given: only
+    the candidates it marks are played, each with the random stream it has in the whole batch
+    (so a played game is the same whatever else is played); the others keep the profile
+    ``x_ctx`` below the leader and NaN costs.
     """
     players = np.array(prob.below(leader), dtype=np.int64)
     B, F, D = candidates.shape[0], players.shape[0], candidates.shape[1]
     inner = inner.for_players(F)
-    seeds = np.array([stream_seed(seed, b, 0) for b in range(B)], dtype=np.uint64)
+    chosen = np.arange(B) if play is None else np.flatnonzero(play)
+    seeds = np.array([stream_seed(seed, int(b), 0) for b in chosen], dtype=np.uint64)
+    n = chosen.size
     pts, gnd = prob.decode_all(x_ctx)
-    warm_players = warm[:, players] if warm is not None else np.zeros((B, F, D))
-    out_x = np.empty((B, F, D))
-    out_cost = np.empty((B, F))
-    out_leader = np.empty(B)
-    out_iters = np.empty(B, dtype=np.int64)
-    out_evals = np.empty(B, dtype=np.int64)
-    out_hist = np.empty((B, F, inner.iterations + 1))
-    nash_batch(
-        prob.arrays, prob.anticipating, players, leader, prob.leaders, pts, gnd, candidates,
-        warm_players, warm is not None, prob.straight, seeds,
-        swarm_settings_array(inner, warm_spread), out_x, out_cost, out_leader, out_iters,
-        out_evals, out_hist,
-    )  # fmt: skip
+    warm_players = warm[chosen][:, players] if warm is not None else np.zeros((n, F, D))
+    out_x = np.empty((n, F, D))
+    out_cost = np.empty((n, F))
+    out_leader = np.empty(n)
+    out_iters = np.empty(n, dtype=np.int64)
+    out_evals = np.empty(n, dtype=np.int64)
+    out_hist = np.empty((n, F, inner.iterations + 1))
+    if n:
+        nash_batch(
+            prob.arrays, prob.anticipating, players, leader, prob.leaders, pts, gnd,
+            candidates[chosen], warm_players, warm is not None, prob.straight, seeds,
+            swarm_settings_array(inner, warm_spread), out_x, out_cost, out_leader, out_iters,
+            out_evals, out_hist,
+        )  # fmt: skip
     profiles = np.repeat(x_ctx[None], B, axis=0)
     profiles[:, leader] = candidates
-    profiles[:, players] = out_x
-    return _Batch(profiles, out_cost, out_leader, out_hist, int(out_evals.sum()))
+    profiles[np.ix_(chosen, players)] = out_x
+    costs, leader_cost = np.full((B, F), np.nan), np.full(B, np.nan)
+    hist = np.full((B, F, inner.iterations + 1), np.nan)
+    costs[chosen], leader_cost[chosen], hist[chosen] = out_cost, out_leader, out_hist
+    return _Batch(profiles, costs, leader_cost, hist, int(out_evals.sum()))
 
 
 def _cost_at(prob: Problem, n: int, x: Array) -> float:
@@ -224,16 +235,25 @@ def _play(
 
     def score(f: int, t: int) -> None:
         u = int(players[f])
+        pts, gnd = prob.decode_all(ref)
         if not prob.children(u):
-            pts, gnd = prob.decode_all(ref)
             bound = pcost[f] if t > 0 else unbounded
             score_swarm(prob.arrays, u, pos[f], pts, gnd, bound, cost, work)
             out.evaluations += N
             return
+        # A particle whose own terms alone (``Problem.solo``: a lower bound of its cost whatever
+        # its followers fly) cannot beat its personal best would not be kept whatever their
+        # game gave: its game is not played. Exact, the plan is the same; not with warm starts,
+        # where every game played starts the next one of its particle.
+        play = None
+        if t > 0 and not warm_start:
+            score_swarm(prob.solo, u, pos[f], pts, gnd, pcost[f], cost, work)
+            play = cost < pcost[f]
+            out.evaluations += N
         candidates = np.ascontiguousarray(pos[f].T)
         batch = _followers_game(prob, u, candidates, ref, inner, last_warm[f],
-                                stream_seed(game_keys[f], t, 0), warm_spread)  # fmt: skip
-        cost[:] = batch.leader_cost
+                                stream_seed(game_keys[f], t, 0), warm_spread, play)  # fmt: skip
+        cost[:] = batch.leader_cost if play is None else np.where(play, batch.leader_cost, cost)
         sub[f], sub_costs[f], sub_hist[f] = batch.x, batch.costs, batch.hist
         if warm_start:
             last_warm[f] = batch.x

@@ -66,6 +66,20 @@ class Problem:
         lead = [u.leader for u in self.scenario.uavs]
         return np.array([-1 if a is None else self.ids.index(a) for a in lead], dtype=np.int64)
 
+    @cached_property
+    def solo(self) -> ProblemArrays:
+        """``arrays`` without the terms that involve another UAV: the formation term J1 (and
+        with it the paper model's waypoint separation check) and field mode's separation. Every
+        term is ≥ 0 and the rest are computed as in ``arrays``, and rounding is monotone, so a
+        UAV's cost in these arrays is a lower bound of its cost in ``arrays`` whatever the others
+        fly: the top leader's swarm uses it to skip the followers' games of particles that
+        cannot beat their personal best (``game._play``)."""
+        weights = self.arrays.weights.copy()
+        weights[:, 0] = 0.0
+        return self.arrays._replace(
+            weights=weights, separation=np.zeros_like(self.arrays.separation)
+        )
+
     def decode_all(self, x: npt.NDArray[np.float64]) -> tuple[np.ndarray, np.ndarray]:
         """Waypoints (S, K+2, 3) and ground (S, K+2) for decision vectors x (S, 3K)."""
         pts = np.zeros((self.S, self.K + 2, 3))
