@@ -256,7 +256,11 @@ def bench_paper_scale(names: list[str]) -> tuple[Section, dict[str, Plan]]:
             f"{m.wall_s / TARGET_PAPER_S[name]:.2f}×", f"{m.evaluations:,}",
             f"{m.wall_s / m.evaluations * 1e6:.3f}", str(p.feasible), f"{p.root.cost:.2f}",
         ])  # fmt: skip
-    s.notes.append(f"{os.cpu_count()} cores; seed 0.")
+    s.notes.append(
+        f"{os.cpu_count()} cores; seed 0. The leader's particles that their own terms already "
+        "put at or above their personal best have no followers' game played (exact: the same "
+        'plans; docs/interpretation.md, "Games the leader skips").'
+    )
     return s, plans
 
 
