@@ -51,7 +51,7 @@ from gpso.planner.kernels.trig import atan2, sincos
 from gpso.planner.problem import build_problem
 from gpso.plotting import plot_gap_histograms, plot_plan
 from gpso.runstore import RunStore, plan_fingerprint
-from gpso.scenario import Plan, SafetyMode, Scenario, SwarmSettings
+from gpso.scenario import Plan, PsoSettings, SafetyMode, Scenario, SwarmSettings
 from gpso.settings import Folders
 from gpso.terrain import load_height_grid
 from gpso.types import Algorithm, Preset
@@ -588,6 +588,21 @@ def bench_compile() -> Section:
     return s
 
 
+def _compile_planner() -> None:
+    """Plan a tiny diamond in every configuration the timed sections use (both safety models,
+    with and without warm starts, GPSO and the rigid body), so that no timed row pays for
+    numba's compilation: in a fresh clone the first plan of each configuration compiled for
+    25-100 s inside its own wall time (the compile section measures that on its own)."""
+    sc, base = load_scenario("diamond-s1")
+    tiny = SwarmSettings(particles=4, iterations=2)
+    for mode in ("paper", "field"):
+        for warm in (False, True):
+            pso = PsoSettings(outer=tiny, inner=tiny, warm_start=warm, equilibrium_rounds=1)
+            for algorithm in ("gpso", "rigid"):
+                plan(_in_mode(sc, mode).model_copy(update={"pso": pso}), algorithm, 0,
+                     base_dir=base)  # fmt: skip
+
+
 def _joined(first: Section, second: Section) -> Section:
     """Two tables reported as one section of the report."""
     first.notes.append("\n" + second.markdown())
@@ -861,6 +876,8 @@ def run_benchmarks(
             out.parent / "figures" / f"fig7-triangle-trials-{quality_preset}.png",
         ),
     }
+    if set(only) - {"compile"}:
+        _compile_planner()
     for key in ORDER:
         if key not in only:
             continue
