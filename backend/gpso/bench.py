@@ -216,7 +216,8 @@ def bench_eval_rate(particles: int = 150, iterations: int = 100) -> Section:
         f"{TARGET_US_PER_EVAL['field']} µs for field mode with its continuous checks "
         "(issue #9). Each row is the fastest of 15 runs. This machine's "
         "speed varies with its host: the libm row, pure arithmetic, reads about 0.47 µs when "
-        "it is quiet (the speed gauge of every section's Run line)."
+        "it is quiet (the speed gauge of every section's Run line, read on one core and on "
+        "every core at once: the plans use both, and the host may load only the second)."
     )
     return s
 
