@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from gpso.catalog import load_scenario
 from gpso.planner.problem import Problem, build_problem
 from gpso.scenario import Scenario
 from gpso.terrain import HeightGrid, load_height_grid
@@ -31,6 +32,13 @@ def two_uavs(**overrides: Any) -> Scenario:
 
 def problem(scenario: Scenario, grid: HeightGrid | None = None) -> Problem:
     return build_problem(scenario, grid or load_height_grid(scenario))
+
+
+def problem_in(name: str, mode: str) -> Problem:
+    """The bundled scenario ``name`` in safety ``mode``, on its own terrain."""
+    sc, base = load_scenario(name)
+    sc = sc.model_copy(update={"safety": sc.safety.model_copy(update={"mode": mode})})
+    return problem(sc, load_height_grid(sc, base))
 
 
 def paths(*uavs: Sequence[tuple[float, float, float]]) -> tuple[np.ndarray, np.ndarray]:

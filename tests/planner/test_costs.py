@@ -9,7 +9,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gpso.catalog import load_scenario
 from gpso.planner.kernels.costs import (
     BIG,
     cost_batch,
@@ -20,8 +19,8 @@ from gpso.planner.kernels.costs import (
 )
 from gpso.planner.kernels.geometry import ProblemArrays, as_candidates, decode
 from gpso.planner.kernels.nash import score_swarm, scratch
-from gpso.terrain import HeightGrid, load_height_grid
-from tests.planner.helpers import paths, problem, two_uavs
+from gpso.terrain import HeightGrid
+from tests.planner.helpers import paths, problem, problem_in, two_uavs
 
 
 def _term(j: int, P: ProblemArrays, n: int, pts: np.ndarray, gnd: np.ndarray) -> float:
@@ -360,9 +359,7 @@ def follower_batch(
     """f1 of the scenario ``name`` in safety ``mode``: the problem's arrays, N candidates
     around its straight line (``spread`` × each variable's range, clipped to the bounds), and
     everyone's straight paths; the random generator, for more draws."""
-    sc = load_scenario(name)[0]
-    sc = sc.model_copy(update={"safety": sc.safety.model_copy(update={"mode": mode})})
-    prob = problem(sc, load_height_grid(sc, load_scenario(name)[1]))
+    prob = problem_in(name, mode)
     P, u = prob.arrays, 1
     rng = np.random.default_rng(seed)
     width = (P.hi[u] - P.lo[u])[:, None]
@@ -429,9 +426,7 @@ def test_a_uavs_own_terms_bound_its_cost_from_below_whatever_the_others_fly(
     their straight lines, up to ``spread`` × the bounds), and scored against a bound they reach
     it only where their cost does; so a leader particle whose game ``game._play`` skips could
     not have beaten its personal best."""
-    sc = load_scenario(name)[0]
-    sc = sc.model_copy(update={"safety": sc.safety.model_copy(update={"mode": mode})})
-    prob = problem(sc, load_height_grid(sc, load_scenario(name)[1]))
+    prob = problem_in(name, mode)
     P, N = prob.arrays, 24
     rng = np.random.default_rng(seed)
     width = P.hi - P.lo

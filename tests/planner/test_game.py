@@ -9,13 +9,11 @@ import numpy as np
 import pytest
 
 import gpso.planner.game as game
-from gpso.catalog import load_scenario
 from gpso.planner.game import Cancelled, OuterProgress, best_response, solve_game
 from gpso.planner.kernels.costs import BIG, cost_batch, uav_cost, work_size
 from gpso.planner.kernels.geometry import decode_batch, through
 from gpso.scenario import Scenario, SwarmSettings
-from gpso.terrain import load_height_grid
-from tests.planner.helpers import problem
+from tests.planner.helpers import problem, problem_in
 
 SMALL = SwarmSettings(particles=12, iterations=8)
 
@@ -219,9 +217,7 @@ def test_the_leader_skips_only_games_that_could_not_change_its_swarm(
     """Without warm starts, a leader particle whose own terms (``Problem.solo``) already reach
     its personal best has no game played below it: the outcome is the same, to the bit, as
     with every game played, for fewer evaluations."""
-    sc, base = load_scenario(name)
-    sc = sc.model_copy(update={"safety": sc.safety.model_copy(update={"mode": mode})})
-    prob = problem(sc, load_height_grid(sc, base))
+    prob = problem_in(name, mode)
     outer = SwarmSettings(particles=12, iterations=40)  # long enough for small improvements
     pruned = solve_game(prob, outer, SMALL, seed=6)
     real_score = game.score_swarm

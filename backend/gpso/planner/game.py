@@ -235,8 +235,8 @@ def _play(
 
     def score(f: int, t: int) -> None:
         u = int(players[f])
-        pts, gnd = prob.decode_all(ref)
         if not prob.children(u):
+            pts, gnd = prob.decode_all(ref)
             bound = pcost[f] if t > 0 else unbounded
             score_swarm(prob.arrays, u, pos[f], pts, gnd, bound, cost, work)
             out.evaluations += N
@@ -247,6 +247,7 @@ def _play(
         # where every game played starts the next one of its particle.
         play = None
         if t > 0 and not warm_start:
+            pts, gnd = prob.decode_all(ref)
             score_swarm(prob.solo, u, pos[f], pts, gnd, pcost[f], cost, work)
             play = cost < pcost[f]
             out.evaluations += N
