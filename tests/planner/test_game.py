@@ -235,3 +235,31 @@ def test_the_leader_skips_only_games_that_could_not_change_its_swarm(
     for f in full.follower_history:
         assert np.array_equal(pruned.follower_history[f], full.follower_history[f])
     assert pruned.evaluations < full.evaluations
+
+
+def test_with_warm_starts_a_skipped_particle_starts_its_next_game_from_its_last_played_one(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """With warm starts the leader skips games too (where its own terms reach its personal
+    best): a played game's equilibria start the particle's next game, and a particle whose game
+    was skipped keeps the start it had (the equilibria of its last played game)."""
+    prob = problem_in("triangle", "field")
+    outer = SwarmSettings(particles=12, iterations=40)
+    real_game = game._followers_game
+    calls: list[tuple[Any, Any, Any]] = []  # (warm start, play mask, equilibria) per batch
+
+    def recorded(*args: Any) -> Any:
+        batch = real_game(*args)
+        warm, play = args[5], args[8]
+        calls.append((None if warm is None else warm.copy(), play, batch.x))
+        return batch
+
+    monkeypatch.setattr(game, "_followers_game", recorded)
+    solve_game(prob, outer, SMALL, seed=6, warm_start=True)
+    assert len(calls) == outer.iterations + 1
+    assert calls[0][1] is None  # the first iteration plays every game
+    assert np.array_equal(calls[1][0], calls[0][2])
+    for (prev_warm, played, prev_x), (warm, _, _) in pairwise(calls[1:]):
+        assert np.array_equal(warm[played], prev_x[played])
+        assert np.array_equal(warm[~played], prev_warm[~played])
+    assert sum(int((~play).sum()) for _, play, _ in calls[1:]) > 0

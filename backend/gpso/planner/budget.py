@@ -7,9 +7,9 @@ ceiling (patience may stop a swarm earlier):
 - a player's swarm of N particles over I iterations evaluates N (I + 1) strategies, and each
   strategy of a player with followers starts the game of every UAV under it (one game at any
   depth: ``game._followers_game``) at the inner budget for that many players
-  (``SwarmSettings.for_players``); without warm starts, each of its particles is first scored on
-  its own terms in every iteration after the first (``game._play`` skips the games of those
-  that cannot beat their personal best, which the ceiling does not count on);
+  (``SwarmSettings.for_players``); each of its particles is first scored on its own terms in
+  every iteration after the first (``game._play`` skips the games of those that cannot beat
+  their personal best, which the ceiling does not count on);
 - GPSO then refines the followers' equilibrium (``pso.equilibrium_rounds`` rounds of
   ``REFINE_STARTS`` best responses per follower) and measures their gaps (``GAP_STARTS``
   searches per follower), each at ``GAP_SEARCH``;
@@ -39,7 +39,7 @@ def _game(scenario: Scenario, players: list[str], swarm: SwarmSettings) -> int:
         inner = scenario.pso.inner.for_players(len(below))
         per_strategy = 1 + (_swarm(inner) * len(below) if below else 0)
         total += _swarm(swarm) * per_strategy
-        if below and not scenario.pso.warm_start:
+        if below:
             total += swarm.particles * swarm.iterations
     return total
 

@@ -243,10 +243,10 @@ def _play(
             return
         # A particle whose own terms alone (``Problem.solo``: a lower bound of its cost whatever
         # its followers fly) cannot beat its personal best would not be kept whatever their
-        # game gave: its game is not played. Exact, the plan is the same; not with warm starts,
-        # where every game played starts the next one of its particle.
+        # game gave: its game is not played. Without warm starts the plan is the same, to the
+        # bit; with them, a skipped particle's next game starts from its last played one.
         play = None
-        if t > 0 and not warm_start:
+        if t > 0:
             pts, gnd = prob.decode_all(ref)
             score_swarm(prob.solo, u, pos[f], pts, gnd, pcost[f], cost, work)
             play = cost < pcost[f]
@@ -256,8 +256,10 @@ def _play(
                                 stream_seed(game_keys[f], t, 0), warm_spread, play)  # fmt: skip
         cost[:] = batch.leader_cost if play is None else np.where(play, batch.leader_cost, cost)
         sub[f], sub_costs[f], sub_hist[f] = batch.x, batch.costs, batch.hist
-        if warm_start:
-            last_warm[f] = batch.x
+        if warm_start:  # a skipped particle keeps its start (set by the first iteration)
+            kept = last_warm[f]
+            last_warm[f] = batch.x if play is None or kept is None else np.where(
+                play[:, None, None], batch.x, kept)  # fmt: skip
         out.evaluations += batch.evaluations
 
     def scored(f: int, t: int) -> None:
