@@ -307,8 +307,11 @@ def _play(
         improved = False
         for f in range(F):
             if pcost[f, best[f]] < gcost[f]:
-                improved = improved or pcost[f, best[f]] < gcost[f] - swarm.tolerance * abs(
-                    gcost[f]
+                # A first finite best improves on ∞ (whose tolerance band ∞ · tol is no number).
+                improved = (
+                    improved
+                    or not np.isfinite(gcost[f])
+                    or pcost[f, best[f]] < gcost[f] - swarm.tolerance * abs(gcost[f])
                 )
                 adopt(f, int(best[f]))
                 out.improved_at = it
