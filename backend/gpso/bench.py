@@ -692,6 +692,7 @@ def bench_replanning(names: tuple[str, ...] = ("diamond-s1", "diamond-s2")) -> S
         ["scenario", "start", "first field-safe (s)", "within 1 % of fresh (s)", "final (s)",
          "evaluations", "leader cost", "field-safe", "target"],
     )  # fmt: skip
+    misses: list[str] = []
     for name in names:
         sc, base = load_scenario(name)
         sc = _in_mode(apply_preset(sc, "quick"), "field")
@@ -709,6 +710,14 @@ def bench_replanning(names: tuple[str, ...] = ("diamond-s1", "diamond-s2")) -> S
             cert = run.plan.certificate
             met = (label == "seeded" and first is not None and first <= 2.0
                    and close is not None and close <= 5.0)  # fmt: skip
+            if label == "seeded" and close is None:
+                above = 100 * (run.plan.uavs[0].cost / fresh - 1)
+                misses.append(
+                    f"{name}: the seeded replan ends {above:.1f} % above the fresh plan. It stays "
+                    f"near the route of the plan before the move (leader cost "
+                    f"{before.uavs[0].cost:.1f}), and the fresh plan found a cheaper one: a seed "
+                    "holds on to a route, it does not look for another."
+                )
             s.rows.append([
                 name, label, _seconds(first), _seconds(close), f"{run.plan.metrics.wall_s:.1f}",
                 f"{run.plan.metrics.evaluations:,}", f"{run.plan.uavs[0].cost:.1f}",
@@ -722,6 +731,7 @@ def bench_replanning(names: tuple[str, ...] = ("diamond-s1", "diamond-s2")) -> S
         "quick plan's cost ≤ 5 s after the move; the client draws each best plan so far as it "
         "comes (anytime plans) and *Finish now* keeps it."
     )
+    s.notes += misses
     return s
 
 
