@@ -323,31 +323,37 @@ def bench_field_mode() -> Section:
     return s
 
 
-def bench_field_quality(preset: Preset = "quick", seeds: int = 3) -> Section:
-    """Field mode on the diamonds: length against the straight lines and the rigid body."""
+def bench_field_quality(preset: Preset = "quick", seeds: int = 5) -> Section:
+    """Field mode on the diamonds: length against the straight lines and the rigid body, for
+    every seed (issue #9 asks it of every plan the default mode returns, not of the best)."""
     s = Section(
-        f"Field mode on the diamonds ({preset} budget, best of {seeds} seeds)",
-        ["scenario", "GPSO (m)", "rigid (m)", "straight lines (m)", "GPSO vs straight",
-         "target", "met", "field-safe GPSO / rigid"],
+        f"Field mode on the diamonds ({preset} budget, seeds 0–{seeds - 1})",
+        ["scenario", "GPSO, best / worst seed (m)", "rigid (m)", "straight lines (m)",
+         "GPSO vs straight, best / worst", "target (every seed)", "met", "field-safe GPSO / rigid"],
     )  # fmt: skip
     for name in ("diamond-s1", "diamond-s2"):
         plans = [_timed_plan(name, preset, seed, mode="field") for seed in range(seeds)]
-        safe = [p for p in plans if p.feasible] or plans
-        g = min(safe, key=lambda p: p.metrics.total_length_m)
+        lengths = sorted(p.metrics.total_length_m for p in plans)
         r = _timed_plan(name, preset, 0, "rigid", mode="field")
-        lg, lr = g.metrics.total_length_m, r.metrics.total_length_m
+        lr = r.metrics.total_length_m
         straight = sum(
-            float(np.linalg.norm(np.subtract(u.target, u.start))) for u in g.scenario.uavs
+            float(np.linalg.norm(np.subtract(u.target, u.start))) for u in plans[0].scenario.uavs
         )
         narrow = name == "diamond-s2"
         target = "≤ +6 % of straight" + (", ≥ 10 % shorter than rigid" if narrow else "")
-        met = g.feasible and lg <= 1.06 * straight and (not narrow or lg <= 0.9 * lr)
-        over = (lg / straight - 1) * 100
+        worst = lengths[-1]
+        met = (all(p.feasible for p in plans) and worst <= 1.06 * straight
+               and (not narrow or worst <= 0.9 * lr))  # fmt: skip
+        over = [(v / straight - 1) * 100 for v in (lengths[0], worst)]
         s.rows.append([
-            name, f"{lg:.1f}", f"{lr:.1f}", f"{straight:.1f}", f"{over:+.1f} %",
-            target, "yes" if met else "no",
+            name, f"{lengths[0]:.1f} / {worst:.1f}", f"{lr:.1f}", f"{straight:.1f}",
+            f"{over[0]:+.1f} % / {over[1]:+.1f} %", target, "yes" if met else "no",
             f"{sum(p.feasible for p in plans)}/{seeds} / {r.feasible}",
         ])  # fmt: skip
+        longer = [f"seed {p.seed}: {p.metrics.total_length_m:.1f} m" for p in plans
+                  if p.metrics.total_length_m > 1.06 * straight]  # fmt: skip
+        if longer:
+            s.notes.append(f"{name}, longer than +6 %: " + ", ".join(longer) + ".")
     s.notes.append("d_s = 5 m hard; the rigid body's obstacles are inflated by its radius.")
     return s
 
