@@ -291,7 +291,7 @@ def bench_quick_vs_paper(seeds: int, reuse: dict[str, Plan]) -> Section:
     s.notes.append(
         "Target: the quick preset within 1 % of the paper-scale median with ≤ 10 % of its "
         "evaluations. Quick = warm-started inner games of 40 × 60 that stop after 8 iterations "
-        "without improvement, a 100 × 100 outer loop with patience 20 (gpso.planner.presets)."
+        "without improvement, a 150 × 67 outer loop with patience 20 (gpso.planner.presets)."
     )
     return s
 

@@ -24,9 +24,13 @@ PRESETS: dict[Preset, PsoSettings] = {
     # before, 9 for 8 followers, 4 for 15 or more. The warm starts carry each leader particle's
     # followers on from one outer iteration to the next, and the refinement rounds settle their
     # equilibrium at the plan, so a large formation loses nothing by it (docs/benchmarks.md,
-    # (f)).
+    # (f)). The outer swarm is wide and short (150 particles, as the paper's, × 67 iterations,
+    # the work of 100 × 100): with 100 particles one seed in five of diamond-s2 settled on a
+    # route around the wall 12.7 % longer than straight; 150 × 67 keeps every seed of the
+    # diamonds within 1.6 % of it, and the triangle's and diamonds' mean costs are no worse,
+    # in the same time.
     "quick": PsoSettings(
-        outer=SwarmSettings(particles=100, iterations=100, patience=20),
+        outer=SwarmSettings(particles=150, iterations=67, patience=20),
         inner=SwarmSettings(particles=40, iterations=60, patience=8, shared_work=540),
         warm_start=True,
     ),
