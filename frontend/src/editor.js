@@ -292,7 +292,7 @@ function budgetSection() {
     field(`${who} tolerance`, ['pso', key, 'tolerance'], { step: 0.0001, min: 0, max: 1 }));
   return section('Budget and runs',
     h('label.field', {}, h('span.name', {}, 'Budget'), h('select', { id: 'budget-preset', 'aria-label': 'Budget preset', onchange: choose },
-      h('option', { value: 'quick', selected: budget.preset === 'quick' }, 'Quick (warm-started, patience; ~1 % of the paper’s work)'),
+      h('option', { value: 'quick', selected: budget.preset === 'quick' }, 'Quick (warm-started, patience; ~3 % of the paper’s work)'),
       h('option', { value: 'paper', selected: budget.preset === 'paper' }, 'Paper: outer 150×100, inner 150×100'),
       h('option', { value: 'custom', selected: budget.preset === 'custom' }, 'Custom (below)'))),
     custom ? [loop('Leader (outer loop)', 'outer'), loop('Followers (inner loop)', 'inner')] : null,
