@@ -133,7 +133,12 @@ def _play(
         improved = False
         for f in range(F):
             if pcost[f, new_best[f]] < gcost[f]:
-                improved = improved or pcost[f, new_best[f]] < gcost[f] - tolerance * abs(gcost[f])
+                # A first finite best improves on ∞ (whose tolerance band ∞ · tol is no number).
+                improved = (
+                    improved
+                    or gcost[f] == INF
+                    or pcost[f, new_best[f]] < gcost[f] - tolerance * abs(gcost[f])
+                )
                 gcost[f] = pcost[f, new_best[f]]
                 gbest[f] = pbest[f, :, new_best[f]]
                 decode(P, players[f], gbest[f], pts, gnd)
