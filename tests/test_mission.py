@@ -209,7 +209,7 @@ def test_export_refuses_a_plan_that_is_not_field_safe(tmp_path: Path) -> None:
     from tests.conftest import small_budget
 
     sc = small_budget(load_scenario("triangle")[0], 10, 6)
-    paper = plan(sc.model_copy(update={"safety": sc.safety.model_copy(update={"mode": "paper"})}),
+    paper = plan(sc.in_safety_mode("paper"),
                  seed=1)  # fmt: skip
     plan_file = tmp_path / "paper.json"
     plan_file.write_text(paper.model_dump_json())

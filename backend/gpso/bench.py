@@ -151,7 +151,7 @@ def _eval_rates(mode: SafetyMode, particles: int, iterations: int) -> tuple[floa
     """µs per evaluation of one follower swarm of diamond-s1 on one core (with the swarm update,
     and the evaluation alone: every constraint checked for every particle)."""
     sc, base = load_scenario("diamond-s1")
-    sc = _in_mode(sc, mode)
+    sc = sc.in_safety_mode(mode)
     prob = build_problem(sc, load_height_grid(sc, base))
     P, u = prob.arrays, 1
     pts, gnd = prob.decode_all(prob.straight)
@@ -223,10 +223,6 @@ def bench_eval_rate(particles: int = 150, iterations: int = 100) -> Section:
 
 
 # ----------------------------------------------------------------------------- (b), (c)
-def _in_mode(sc: Scenario, mode: SafetyMode) -> Scenario:
-    return sc.model_copy(update={"safety": sc.safety.model_copy(update={"mode": mode})})
-
-
 def _timed_plan(
     name: str,
     preset: Preset | None,
@@ -236,7 +232,7 @@ def _timed_plan(
 ) -> Plan:
     """A bundled scenario planned in ``mode``: the reproduction rows use the paper's model."""
     sc, base = load_scenario(name)
-    sc = _in_mode(apply_preset(sc, preset), mode)
+    sc = apply_preset(sc, preset).in_safety_mode(mode)
     return plan(sc, algorithm, seed, base_dir=base)
 
 
@@ -419,7 +415,7 @@ def bench_quality(trials: int, preset: Preset, figure: Path) -> Section:
         ["check", "result", "paper", "inputs", "target", "met"],
     )
     sc, base = load_scenario("triangle")
-    sc = _in_mode(apply_preset(sc, preset), "paper").model_copy(update={"trials": trials})
+    sc = apply_preset(sc, preset).in_safety_mode("paper").model_copy(update={"trials": trials})
     t0 = time.perf_counter()
     multi = plan(sc, "gpso", 0, base_dir=base)
     feasible = sum(t.feasible for t in multi.trials or [])
@@ -606,7 +602,7 @@ def _compile_planner() -> None:
         for warm in (False, True):
             pso = PsoSettings(outer=tiny, inner=tiny, warm_start=warm, equilibrium_rounds=1)
             for algorithm in ("gpso", "rigid"):
-                plan(_in_mode(sc, mode).model_copy(update={"pso": pso}), algorithm, 0,
+                plan(sc.in_safety_mode(mode).model_copy(update={"pso": pso}), algorithm, 0,
                      base_dir=base)  # fmt: skip
 
 
@@ -701,7 +697,7 @@ def bench_replanning(names: tuple[str, ...] = ("diamond-s1", "diamond-s2")) -> S
     misses: list[str] = []
     for name in names:
         sc, base = load_scenario(name)
-        sc = _in_mode(apply_preset(sc, "quick"), "field")
+        sc = apply_preset(sc, "quick").in_safety_mode("field")
         before = plan(sc, "gpso", sc.seed, base_dir=base)
         moved = sc.model_copy(update={"obstacles": [
             o.model_copy(update={"x": o.x + 20.0}) if i == 0 else o

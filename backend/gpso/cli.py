@@ -179,7 +179,7 @@ def plan(
     sc, base_dir = _load(scenario)
     sc = apply_preset(sc, preset)
     if safety_mode is not None:
-        sc = sc.model_copy(update={"safety": sc.safety.model_copy(update={"mode": safety_mode})})
+        sc = sc.in_safety_mode(safety_mode)
     if trials is not None:
         sc = sc.model_copy(update={"trials": trials})
     if warm_start is not None:

@@ -149,7 +149,7 @@ def test_cli_upload_prints_a_verified_table(
     assert refused.returncode == 2 and "no vehicle given for UAV(s) f1, f2" in refused.stderr
     # A plan that is not certified field-safe (here: planned in paper mode) is not sent...
     sc = triangle_plan.scenario
-    paper = plan(sc.model_copy(update={"safety": sc.safety.model_copy(update={"mode": "paper"})}),
+    paper = plan(sc.in_safety_mode("paper"),
                  seed=2)  # fmt: skip
     paper_file = tmp_path / "paper.json"
     paper_file.write_text(paper.model_dump_json())

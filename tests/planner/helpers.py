@@ -9,7 +9,7 @@ import numpy as np
 
 from gpso.catalog import load_scenario
 from gpso.planner.problem import Problem, build_problem
-from gpso.scenario import Scenario
+from gpso.scenario import SafetyMode, Scenario
 from gpso.terrain import HeightGrid, load_height_grid
 
 
@@ -34,10 +34,10 @@ def problem(scenario: Scenario, grid: HeightGrid | None = None) -> Problem:
     return build_problem(scenario, grid or load_height_grid(scenario))
 
 
-def problem_in(name: str, mode: str) -> Problem:
+def problem_in(name: str, mode: SafetyMode) -> Problem:
     """The bundled scenario ``name`` in safety ``mode``, on its own terrain."""
     sc, base = load_scenario(name)
-    sc = sc.model_copy(update={"safety": sc.safety.model_copy(update={"mode": mode})})
+    sc = sc.in_safety_mode(mode)
     return problem(sc, load_height_grid(sc, base))
 
 

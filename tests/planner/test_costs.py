@@ -19,6 +19,7 @@ from gpso.planner.kernels.costs import (
 )
 from gpso.planner.kernels.geometry import ProblemArrays, as_candidates, decode
 from gpso.planner.kernels.nash import score_swarm, scratch
+from gpso.scenario import SafetyMode
 from gpso.terrain import HeightGrid
 from tests.planner.helpers import paths, problem, problem_in, two_uavs
 
@@ -354,7 +355,7 @@ class TestFieldMode:
 
 
 def follower_batch(
-    name: str, mode: str, seed: int, spread: float, N: int = 24
+    name: str, mode: SafetyMode, seed: int, spread: float, N: int = 24
 ) -> tuple[ProblemArrays, np.ndarray, np.ndarray, np.ndarray, np.random.Generator]:
     """f1 of the scenario ``name`` in safety ``mode``: the problem's arrays, N candidates
     around its straight line (``spread`` × each variable's range, clipped to the bounds), and
@@ -374,7 +375,7 @@ def follower_batch(
 @settings(max_examples=15, deadline=None)
 @given(seed=st.integers(0, 2**31), spread=st.sampled_from([0.0, 0.01, 0.1, 1.0]))
 def test_a_batch_costs_what_each_path_costs_alone(
-    name: str, mode: str, seed: int, spread: float
+    name: str, mode: SafetyMode, seed: int, spread: float
 ) -> None:
     """Bit for bit: the checks a batch skips for segments that every candidate keeps far from
     an obstacle or another UAV (``geometry.far_apart``) change nothing, whether the batch's
@@ -394,7 +395,7 @@ def test_a_batch_costs_what_each_path_costs_alone(
 @settings(max_examples=15, deadline=None)
 @given(seed=st.integers(0, 2**31), spread=st.sampled_from([0.0, 0.01, 0.1, 1.0]))
 def test_scoring_against_personal_bests_decides_as_exact_costs_do(
-    name: str, mode: str, seed: int, spread: float
+    name: str, mode: SafetyMode, seed: int, spread: float
 ) -> None:
     """A swarm's scores against its personal bests (``cost_batch``'s ``bound``): a candidate
     below its bound gets its exact cost, bit for bit; one at or above it gets a lower bound of
@@ -419,7 +420,7 @@ def test_scoring_against_personal_bests_decides_as_exact_costs_do(
 @settings(max_examples=15, deadline=None)
 @given(seed=st.integers(0, 2**31), spread=st.sampled_from([0.0, 0.01, 0.1, 1.0]))
 def test_a_uavs_own_terms_bound_its_cost_from_below_whatever_the_others_fly(
-    name: str, mode: str, seed: int, spread: float
+    name: str, mode: SafetyMode, seed: int, spread: float
 ) -> None:
     """``Problem.solo`` (the terms that involve no other UAV): the top leader's candidates
     scored there cost at most what they cost with the others flying anywhere (here all around

@@ -12,7 +12,7 @@ import gpso.planner.game as game
 from gpso.planner.game import Cancelled, OuterProgress, best_response, solve_game
 from gpso.planner.kernels.costs import BIG, cost_batch, uav_cost, work_size
 from gpso.planner.kernels.geometry import decode_batch, through
-from gpso.scenario import Scenario, SwarmSettings
+from gpso.scenario import SafetyMode, Scenario, SwarmSettings
 from tests.planner.helpers import problem, problem_in
 
 SMALL = SwarmSettings(particles=12, iterations=8)
@@ -212,7 +212,7 @@ def test_best_response_is_never_worse_than_the_incumbent(triangle: Scenario) -> 
 @pytest.mark.parametrize(("name", "mode"), [("triangle", "paper"), ("triangle", "field"),
                                             ("demo-terrain", "field")])  # fmt: skip
 def test_the_leader_skips_only_games_that_could_not_change_its_swarm(
-    monkeypatch: pytest.MonkeyPatch, name: str, mode: str
+    monkeypatch: pytest.MonkeyPatch, name: str, mode: SafetyMode
 ) -> None:
     """Without warm starts, a leader particle whose own terms (``Problem.solo``) already reach
     its personal best has no game played below it: the outcome is the same, to the bit, as

@@ -235,8 +235,8 @@ def _play(
 
     def score(f: int, t: int) -> None:
         u = int(players[f])
+        pts, gnd = prob.decode_all(ref)
         if not prob.children(u):
-            pts, gnd = prob.decode_all(ref)
             bound = pcost[f] if t > 0 else unbounded
             score_swarm(prob.arrays, u, pos[f], pts, gnd, bound, cost, work)
             out.evaluations += N
@@ -247,7 +247,6 @@ def _play(
         # bit; with them, a skipped particle's next game starts from its last played one.
         play = None
         if t > 0:
-            pts, gnd = prob.decode_all(ref)
             score_swarm(prob.solo, u, pos[f], pts, gnd, pcost[f], cost, work)
             play = cost < pcost[f]
             out.evaluations += N

@@ -412,6 +412,10 @@ class Scenario(_Model):
                  if len(waypoints.get(u.id, ())) == count}  # fmt: skip
         return self.model_copy(update={"initial_paths": paths}) if paths else None
 
+    def in_safety_mode(self, mode: SafetyMode) -> Self:
+        """This scenario planned in the safety model ``mode`` (``safety.mode``)."""
+        return self.model_copy(update={"safety": self.safety.model_copy(update={"mode": mode})})
+
     def reference_of(self, uav: Uav) -> Point3:
         ref = self.formation.reference
         return ref[uav.id] if ref is not None else uav.target
