@@ -60,12 +60,17 @@ def test_terrain_kernel_agrees_with_the_exact_lowest_point(seed: int) -> None:
     legs[:, 0, :2] = rng.uniform(-20.0, 200.0, (N, 2))
     legs[:, 1, :2] = np.clip(legs[:, 0, :2] + rng.uniform(-70.0, 70.0, (N, 2)), -20.0, 200.0)
     legs[:, :, 2] = rng.uniform(H_MIN, 35.0, (N, 2))
+    # A quarter of the legs start or end at a waypoint held at h_min, as the decoder clamps
+    # many (the kernel walks down to that end without bounds).
+    legs[: N // 8, 0, 2] = H_MIN
+    legs[N // 8 : N // 4, 1, 2] = H_MIN
     got = kernel_violation(grid, legs)
     for i in range(N):
         p, q = (legs[i, j] + (0.0, 0.0, grid.sample(*legs[i, j, :2])[()]) for j in (0, 1))
         low, _ = lowest_above_terrain(grid, p, q)
-        if low >= H_MIN + 1e-9:
-            assert got[i] == 0.0, (i, low)
+        if low >= H_MIN - 1e-12:
+            # Clear (a leg held at h_min at one end reads h_min there to the rounding).
+            assert got[i] == 0.0, (i, low, got[i])
         elif low < H_MIN - 1e-9:
             # Short of h_min: the kernel says so, by no more than the deepest shortfall.
             assert 0.0 < got[i] <= H_MIN - low + 1e-9, (i, low, got[i])
@@ -80,7 +85,7 @@ def test_a_legs_terrain_violation_does_not_depend_on_the_rest_of_its_batch(seed:
     the whole grid (the shared bounds far looser)."""
     rng = np.random.default_rng(seed)
     grid = hills(seed % 17)
-    N = 48
+    N = 96  # enough for the quarters' shared bounds (kernels.field.QUARTER_CROWD)
     centre = rng.uniform(0.0, 180.0, (2, 2))
     legs = np.empty((N, 2, 3))
     legs[:, :, :2] = centre + rng.normal(0.0, rng.uniform(0.1, 4.0), (N, 2, 2))
@@ -116,6 +121,46 @@ def test_separation_kernel_is_the_closed_form_closest_approach(v: list[float]) -
     dist, _ = closest_approach(pts[0], pts[1])
     need = 0.5 + 0.5 + 1.0
     assert out[0] == pytest.approx(np.maximum(need - dist, 0.0).sum(), abs=1e-9)
+
+
+@settings(max_examples=100, deadline=None)
+@given(seed=st.integers(0, 100_000))
+def test_separation_kernel_finds_every_close_pass_of_a_swarm(seed: int) -> None:
+    """A batch of candidates passing the other UAV from far off and fast: every one that passes
+    closer than the need (2 m) is found, by how much, and none that keeps it, down to passes
+    that graze the need within 10⁻⁶ m."""
+    rng = np.random.default_rng(seed)
+    N = 96
+    other = [(0.0, 0.0, 20.0), (rng.uniform(-40, 40), rng.uniform(-40, 40), 20.0), (20, 0, 20)]
+    pts, gnd = paths(other, other)
+    prob = problem(two_uavs(safety={"separation_buffer_m": 0.0}))
+    need = 0.5 + 0.5 + 1.0
+    # Candidates whose first leg passes the other UAV's at a chosen distance: from far off, on
+    # a line whose closest approach to the other's relative motion is `miss` at s*.
+    miss = need * (1.0 + rng.choice([-1.0, 1.0], N) * rng.choice([0.5, 1e-3, 1e-6], N))
+    s_star = rng.uniform(-0.2, 1.2, N)  # some closest at an end of the leg
+    u = rng.normal(size=(N, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    side = np.cross(u, rng.normal(size=(N, 3)))
+    side /= np.linalg.norm(side, axis=1, keepdims=True)
+    speed = rng.uniform(5.0, 400.0, N)
+    closest = side * miss[:, None]
+    r0, dr = closest - s_star[:, None] * speed[:, None] * u, speed[:, None] * u
+    other_leg = pts[1, :2]
+    cand = np.empty((4, 3, N))
+    cand[:3, 0] = (other_leg[0] + r0).T
+    cand[:3, 1] = (other_leg[1] + r0 + dr).T
+    cand[:3, 2] = np.array(other[2])[:, None] + (cand[:3, 1] - other_leg[1][:, None])
+    cand[3] = 0.0
+    out = np.empty(N)
+    separation_violation(prob.arrays, 0, 0, cand, pts, gnd, out)
+    for i in range(N):
+        dist, _ = closest_approach(cand[:3, :, i].T, pts[1])
+        if 0.0 < s_star[i] < 1.0:
+            assert dist[0] == pytest.approx(miss[i], rel=1e-9)
+        want = np.maximum(need - dist, 0.0).sum()
+        assert (out[i] > 0.0) == (want > 0.0), (i, miss[i], out[i])
+        assert out[i] == pytest.approx(want, abs=1e-9)
 
 
 def test_a_leader_path_through_an_obstacle_skips_its_followers_game() -> None:

@@ -30,15 +30,19 @@ STACK = 64
 #: Pieces of a segment whose highest node under every candidate is looked up at once, when
 #: the whole segment's is not low enough: a candidate clear of all of them is clear.
 QUARTERS = 4
+#: Candidates a segment's whole bound must leave (with no end held at h_min) for the quarters'
+#: bounds to be worth their four passes over the batch.
+QUARTER_CROWD = 32
 #: Metres a candidate must clear those pieces' bounds by: far more than the rounding of a
 #: bilinear look-up, so that the walk would have found no sample below h_min either.
 CLEAR_SLACK = 1e-6
-#: Break points of an exactly solved piece: its two ends and the grid lines it crosses (a piece
-#: of at most two cells crosses at most three per axis).
-BREAKS = 10
-#: Floats of ``terrain_violations``'s scratch: the stack, the break points, two pairs and
-#: the quarters' bounds.
-TERRAIN_SCRATCH = 4 * STACK + BREAKS + 4 + QUARTERS
+#: Metres an exactly solved piece may read below h_min and still be clear: the rounding of its
+#: quadratic from the cell's corners (~1e-13 m at heights of hundreds of metres), which is not
+#: ``ground_at``'s. A waypoint the decoder holds at h_min exactly would otherwise read a few
+#: 1e-15 m below it. Ten times inside the certificate's tolerance (1e-9 m).
+ROUND_OFF = 1e-10
+#: Floats of ``terrain_violations``'s scratch: the stack and the quarters' bounds.
+TERRAIN_SCRATCH = 4 * STACK + QUARTERS
 
 
 @kernel
@@ -90,65 +94,81 @@ def _cell(v, v0, inv_dv, cells):
 
 
 @kernel(inline=True)
-def _lowest_on_piece(heights, grid, lo, span, t0, t1, s0, s1, breaks):
-    """The exact lowest height above the terrain on the piece s0..s1 of the segment from
-    ``lo`` + s · ``span`` (x, y) climbing from true altitude t0 (s = 0) to t1 (s = 1).
+def _next_line(a, b, inv_b, s, cells):
+    """The grid line an axis crosses next after the fraction s, on a segment whose coordinate
+    in cells is a + s · b (1/b: ``inv_b``): (its index, the fraction where it does; ∞ if it
+    crosses none of lines 0 .. cells − 1, the grid's nodes, whose outer two start the
+    clamping)."""
+    if b == 0.0:
+        return 0.0, np.inf
+    f = a + s * b
+    j = np.floor(f) + 1.0 if b > 0.0 else np.ceil(f) - 1.0
+    j = max(j, 0.0) if b > 0.0 else min(j, cells - 1.0)
+    if j < 0.0 or j > cells - 1.0:
+        return j, np.inf
+    return j, (j - a) * inv_b
 
-    Break points where x or y crosses a grid line (or the grid's edge, where the clamping
-    starts); between two, the bilinear terrain along the line is a quadratic in s, fitted
-    through the ends and the middle, so its lowest point is an end or the vertex."""
-    gx0, gy0, gdx, gdy = grid[0], grid[1], grid[2], grid[3]
+
+@kernel(inline=True)
+def _lowest_on_piece(heights, grid, limits, xa, ya, dx, dy, ta, tb, s0, s1):
+    """The exact lowest height above the terrain on the piece s0..s1 of the segment from
+    (xa, ya) + s · (dx, dy) climbing from true altitude ta (s = 0) to tb (s = 1).
+
+    The piece is walked cell by cell (the fractions where x or y crosses a grid line, or the
+    grid's edge where the clamping starts). Inside a cell the bilinear terrain along the line
+    is a quadratic in s, whose coefficients come from the cell's four corners; so is the
+    height above it, and its lowest point is an end or the vertex."""
     ny, nx = heights.shape
-    count = 0
-    breaks[0] = s0
-    count = 1
-    for axis in range(2):
-        origin = gx0 if axis == 0 else gy0
-        step = gdx if axis == 0 else gdy
-        cells = nx if axis == 0 else ny
-        d = span[axis]
-        if d == 0.0:
-            continue
-        f0 = (lo[axis] + s0 * d - origin) / step
-        f1 = (lo[axis] + s1 * d - origin) / step
-        j = np.ceil(min(f0, f1))
-        last = np.floor(max(f0, f1))
-        while j <= last and count < breaks.shape[0] - 1:
-            if 0.0 <= j <= cells - 1.0:
-                breaks[count] = (origin + j * step - lo[axis]) / d
-                count += 1
-            j += 1.0
-    breaks[count] = s1
-    count += 1
-    # Insertion sort: a handful of points.
-    for a in range(1, count):
-        v = breaks[a]
-        b = a - 1
-        while b >= 0 and breaks[b] > v:
-            breaks[b + 1] = breaks[b]
-            b -= 1
-        breaks[b + 1] = v
+    # The segment in cells: column ax + s · bx, row ay + s · by.
+    ax = (xa - grid[0]) * limits[2]
+    bx = dx * limits[2]
+    ay = (ya - grid[1]) * limits[3]
+    by = dy * limits[3]
+    inv_bx = 1.0 / bx if bx != 0.0 else 0.0
+    inv_by = 1.0 / by if by != 0.0 else 0.0
+    step_x = 1.0 if bx > 0.0 else -1.0
+    step_y = 1.0 if by > 0.0 else -1.0
+    jx, sx = _next_line(ax, bx, inv_bx, s0, nx)
+    jy, sy = _next_line(ay, by, inv_by, s0, ny)
+    climb = tb - ta
     lowest = np.inf
-    fa = t0 + s0 * (t1 - t0) - ground_at(heights, gx0, gy0, gdx, gdy, lo[0] + s0 * span[0],
-                                         lo[1] + s0 * span[1])  # fmt: skip
-    lowest = fa
-    for a in range(count - 1):
-        u0 = breaks[a]
-        u1 = breaks[a + 1]
+    u0 = s0
+    while u0 < s1:
+        u1 = min(min(sx, sy), s1)
+        if sx <= u1:
+            jx += step_x
+            sx = (jx - ax) * inv_bx if 0.0 <= jx <= nx - 1.0 else np.inf
+        if sy <= u1:
+            jy += step_y
+            sy = (jy - ay) * inv_by if 0.0 <= jy <= ny - 1.0 else np.inf
         if u1 <= u0:
             continue
+        # The cell under the middle of u0..u1 and where the line enters it (tx, ty in [0, 1]),
+        # as ground_at clamps: outside the grid, the coordinate is held at its edge.
         um = 0.5 * (u0 + u1)
-        fm = t0 + um * (t1 - t0) - ground_at(heights, gx0, gy0, gdx, gdy, lo[0] + um * span[0],
-                                             lo[1] + um * span[1])  # fmt: skip
-        fb = t0 + u1 * (t1 - t0) - ground_at(heights, gx0, gy0, gdx, gdy, lo[0] + u1 * span[0],
-                                             lo[1] + u1 * span[1])  # fmt: skip
-        curve = 2.0 * (fa - 2.0 * fm + fb)
-        slope = fb - fa - curve
-        lowest = min(lowest, fb)
-        if curve > 0.0:
-            u = min(max(-slope / (2.0 * curve), 0.0), 1.0)
-            lowest = min(lowest, fa + slope * u + curve * u * u)
-        fa = fb
+        fx = ax + um * bx
+        fy = ay + um * by
+        inside_x = 0.0 <= fx <= nx - 1.0
+        inside_y = 0.0 <= fy <= ny - 1.0
+        ix = min(int(min(max(fx, 0.0), nx - 1.0)), nx - 2)
+        iy = min(int(min(max(fy, 0.0), ny - 1.0)), ny - 2)
+        tx = ax + u0 * bx - ix if inside_x else min(max(fx, 0.0), nx - 1.0) - ix
+        ty = ay + u0 * by - iy if inside_y else min(max(fy, 0.0), ny - 1.0) - iy
+        length = u1 - u0
+        gx = length * bx if inside_x else 0.0
+        gy = length * by if inside_y else 0.0
+        h00 = heights[iy, ix]
+        e1 = heights[iy, ix + 1] - h00
+        e2 = heights[iy + 1, ix] - h00
+        e3 = heights[iy + 1, ix + 1] - h00 - e1 - e2
+        # Height above the terrain at r ∈ [0, 1] of u0..u1: f0 + f1 r + f2 r².
+        f0 = ta + u0 * climb - (h00 + e1 * tx + e2 * ty + e3 * tx * ty)
+        f1 = length * climb - (e1 * gx + e2 * gy + e3 * (tx * gy + ty * gx))
+        f2 = -e3 * gx * gy
+        lowest = min(lowest, min(f0, f0 + f1 + f2))
+        if f2 > 0.0 and f1 < 0.0 < f1 + 2.0 * f2:
+            lowest = min(lowest, f0 - f1 * f1 / (4.0 * f2))
+        u0 = u1
     return lowest
 
 
@@ -216,23 +236,38 @@ def terrain_violations(heights, grid, limits, highest, log2, cand, enough, out, 
 
     Before its walk, a candidate is tested against bounds shared by the batch: the highest
     node under segment k of every candidate still checked (the walk's first piece, whose own
-    bound is no lower), then under each of the ``QUARTERS`` pieces of it. A candidate that
+    bound is no lower), then, if at least ``QUARTER_CROWD`` candidates are left, under each of
+    the ``QUARTERS`` pieces of it. A candidate that
     clears every quarter's bound by ``CLEAR_SLACK`` has no point below h_min, and its walk
     would have found none (it would never halve past the quarters, whose pieces' own bounds
     are no lower): skipping it changes no answer, to the bit, whatever else is in the batch.
+
+    A segment end at a waypoint the decoder holds at h_min (z_agl = h_min, common: the band's
+    floor clamps the swarm) makes every piece that contains it fail its bound, whose lowest
+    altitude is at most that waypoint's and whose highest node at least its ground: such a
+    segment skips the quarters, and such a piece its look-up, on the way down to the exact
+    solve there.
     """
     stack = scratch[: 4 * STACK].reshape((STACK, 4))
-    breaks = scratch[4 * STACK : 4 * STACK + BREAKS]
-    lo = scratch[4 * STACK + BREAKS : 4 * STACK + BREAKS + 2]
-    span = scratch[4 * STACK + BREAKS + 2 : 4 * STACK + BREAKS + 4]
-    quarter = scratch[4 * STACK + BREAKS + 4 : 4 * STACK + BREAKS + 4 + QUARTERS]
+    quarter = scratch[4 * STACK : 4 * STACK + QUARTERS]
     gx0, gy0, gdx, gdy = grid[0], grid[1], grid[2], grid[3]
     hmin, short, inv_x, inv_y = limits[0], limits[1], limits[2], limits[3]
     cy, cx = heights.shape[0] - 1, heights.shape[1] - 1
     # Segments outermost: the candidates' coordinates of one segment are contiguous.
     for k in range(cand.shape[1] - 1):
         whole = _region_highest(highest, log2, grid, limits, cand, k, enough, 0.0, 1.0)
-        quarters_done = False
+        # The quarters' bounds cost four passes over the batch: worth it only for a crowd of
+        # candidates that the whole bound leaves and that the quarters could clear (an end
+        # held at h_min clears none).
+        crowd = 0
+        for i in range(cand.shape[2]):
+            za = cand[2, k, i]
+            zb = cand[2, k + 1, i]
+            ta = za + cand[3, k, i]
+            tb = zb + cand[3, k + 1, i]
+            left = min(ta + 0.0 * (tb - ta), ta + 1.0 * (tb - ta)) - whole < hmin
+            crowd += 1 if (enough[i] >= 0.0) & (za > hmin) & (zb > hmin) & left else 0
+        quarters_done = crowd < QUARTER_CROWD
         for i in range(cand.shape[2]):
             if enough[i] < 0.0:
                 continue
@@ -246,13 +281,13 @@ def terrain_violations(heights, grid, limits, highest, log2, cand, enough, out, 
             tb = zb + cand[3, k + 1, i]
             if min(ta + 0.0 * (tb - ta), ta + 1.0 * (tb - ta)) - whole >= hmin:
                 continue  # the walk's first piece: clear of every candidate's highest node
-            if not quarters_done:
+            clear = crowd >= QUARTER_CROWD and za > hmin and zb > hmin
+            if clear and not quarters_done:
                 for q in range(QUARTERS):
                     quarter[q] = _region_highest(highest, log2, grid, limits, cand, k, enough,
                                                  q / QUARTERS, (q + 1) / QUARTERS)  # fmt: skip
                 quarters_done = True
-            clear = True
-            for q in range(QUARTERS):
+            for q in range(QUARTERS if clear else 0):
                 s0 = q / QUARTERS
                 s1 = (q + 1) / QUARTERS
                 low = min(ta + s0 * (tb - ta), ta + s1 * (tb - ta)) - quarter[q]
@@ -270,25 +305,29 @@ def terrain_violations(heights, grid, limits, highest, log2, cand, enough, out, 
                 budget -= 1
                 s0 = stack[top, 0]
                 s1 = stack[top, 1]
-                x0 = xa + s0 * dx
-                x1 = xa + s1 * dx
-                y0 = ya + s0 * dy
-                y1 = ya + s1 * dy
-                c0 = _cell(min(x0, x1), gx0, inv_x, cx)
-                c1 = _cell(max(x0, x1), gx0, inv_x, cx)
-                r0 = _cell(min(y0, y1), gy0, inv_y, cy)
-                r1 = _cell(max(y0, y1), gy0, inv_y, cy)
-                high = _box_highest(highest, log2, r0, r1, c0, c1)
-                bound = min(ta + s0 * (tb - ta), ta + s1 * (tb - ta)) - high
-                if bound >= hmin:
-                    continue
+                # A piece that ends at a waypoint held at h_min is halved or solved without
+                # its look-up (its bound is at most h_min), unless the walk is out of work.
+                pinned = (s0 == 0.0 and za <= hmin) or (s1 == 1.0 and zb <= hmin)
+                bound = -np.inf
+                if not pinned or budget <= 0 or top + 2 > STACK:
+                    x0 = xa + s0 * dx
+                    x1 = xa + s1 * dx
+                    y0 = ya + s0 * dy
+                    y1 = ya + s1 * dy
+                    c0 = _cell(min(x0, x1), gx0, inv_x, cx)
+                    c1 = _cell(max(x0, x1), gx0, inv_x, cx)
+                    r0 = _cell(min(y0, y1), gy0, inv_y, cy)
+                    r1 = _cell(max(y0, y1), gy0, inv_y, cy)
+                    high = _box_highest(highest, log2, r0, r1, c0, c1)
+                    bound = min(ta + s0 * (tb - ta), ta + s1 * (tb - ta)) - high
+                    if bound >= hmin:
+                        continue
                 if horiz < 0.0:
                     horiz = np.sqrt(dx * dx + dy * dy)
                 if (s1 - s0) * horiz <= short:
-                    lo[0], lo[1], span[0], span[1] = xa, ya, dx, dy
-                    low = _lowest_on_piece(heights, grid, lo, span, ta, tb, s0, s1, breaks)
-                    lowest = min(lowest, low)
-                    if low < hmin:
+                    low = _lowest_on_piece(heights, grid, limits, xa, ya, dx, dy, ta, tb, s0, s1)
+                    if low < hmin - ROUND_OFF:
+                        lowest = min(lowest, low)
                         break
                     continue
                 if budget <= 0 or top + 2 > STACK:  # out of work: the bound stands
