@@ -237,10 +237,10 @@ def terrain_violations(heights, grid, limits, highest, log2, cand, enough, out, 
     Before its walk, a candidate is tested against bounds shared by the batch: the highest
     node under segment k of every candidate still checked (the walk's first piece, whose own
     bound is no lower), then, if at least ``QUARTER_CROWD`` candidates are left, under each of
-    the ``QUARTERS`` pieces of it. A candidate that
-    clears every quarter's bound by ``CLEAR_SLACK`` has no point below h_min, and its walk
-    would have found none (it would never halve past the quarters, whose pieces' own bounds
-    are no lower): skipping it changes no answer, to the bit, whatever else is in the batch.
+    the ``QUARTERS`` pieces of it. A candidate that clears every quarter's bound by
+    ``CLEAR_SLACK`` has no point below h_min, and its walk would have found none (it would
+    never halve past the quarters, whose pieces' own bounds are no lower): skipping it changes
+    no answer, to the bit, whatever else is in the batch.
 
     A segment end at a waypoint the decoder holds at h_min (z_agl = h_min, common: the band's
     floor clamps the swarm) makes every piece that contains it fail its bound, whose lowest
@@ -267,7 +267,8 @@ def terrain_violations(heights, grid, limits, highest, log2, cand, enough, out, 
             tb = zb + cand[3, k + 1, i]
             left = min(ta + 0.0 * (tb - ta), ta + 1.0 * (tb - ta)) - whole < hmin
             crowd += 1 if (enough[i] >= 0.0) & (za > hmin) & (zb > hmin) & left else 0
-        quarters_done = crowd < QUARTER_CROWD
+        use_quarters = crowd >= QUARTER_CROWD
+        quarters_ready = False
         for i in range(cand.shape[2]):
             if enough[i] < 0.0:
                 continue
@@ -281,12 +282,12 @@ def terrain_violations(heights, grid, limits, highest, log2, cand, enough, out, 
             tb = zb + cand[3, k + 1, i]
             if min(ta + 0.0 * (tb - ta), ta + 1.0 * (tb - ta)) - whole >= hmin:
                 continue  # the walk's first piece: clear of every candidate's highest node
-            clear = crowd >= QUARTER_CROWD and za > hmin and zb > hmin
-            if clear and not quarters_done:
+            clear = use_quarters and za > hmin and zb > hmin
+            if clear and not quarters_ready:
                 for q in range(QUARTERS):
                     quarter[q] = _region_highest(highest, log2, grid, limits, cand, k, enough,
                                                  q / QUARTERS, (q + 1) / QUARTERS)  # fmt: skip
-                quarters_done = True
+                quarters_ready = True
             for q in range(QUARTERS if clear else 0):
                 s0 = q / QUARTERS
                 s1 = (q + 1) / QUARTERS
