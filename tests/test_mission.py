@@ -209,8 +209,7 @@ def test_export_refuses_a_plan_that_is_not_field_safe(tmp_path: Path) -> None:
     from tests.conftest import small_budget
 
     sc = small_budget(load_scenario("triangle")[0], 10, 6)
-    paper = plan(sc.in_safety_mode("paper"),
-                 seed=1)  # fmt: skip
+    paper = plan(sc.in_safety_mode("paper"), seed=1)
     plan_file = tmp_path / "paper.json"
     plan_file.write_text(paper.model_dump_json())
     out = tmp_path / "out"

@@ -149,8 +149,7 @@ def test_cli_upload_prints_a_verified_table(
     assert refused.returncode == 2 and "no vehicle given for UAV(s) f1, f2" in refused.stderr
     # A plan that is not certified field-safe (here: planned in paper mode) is not sent...
     sc = triangle_plan.scenario
-    paper = plan(sc.in_safety_mode("paper"),
-                 seed=2)  # fmt: skip
+    paper = plan(sc.in_safety_mode("paper"), seed=2)
     paper_file = tmp_path / "paper.json"
     paper_file.write_text(paper.model_dump_json())
     before = [len(p.received()) for p in peers]

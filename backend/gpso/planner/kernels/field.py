@@ -173,6 +173,13 @@ def _lowest_on_piece(heights, grid, limits, xa, ya, dx, dy, ta, tb, s0, s1):
 
 
 @kernel(inline=True)
+def _lowest_altitude(ta, tb, s0, s1):
+    """The lowest true altitude on the piece s0..s1 of a segment climbing from ta to tb (an
+    end: the climb is linear), computed the same way by every bound that uses it."""
+    return min(ta + s0 * (tb - ta), ta + s1 * (tb - ta))
+
+
+@kernel(inline=True)
 def _box_highest(highest, log2, r0, r1, c0, c1):
     """The highest grid node of nodes r0..r1+1 × c0..c1+1 (∞ if the box is wider than the
     table): two windows per axis of the level whose side is at least half the box's longer
@@ -265,7 +272,7 @@ def terrain_violations(heights, grid, limits, highest, log2, cand, enough, out, 
             zb = cand[2, k + 1, i]
             ta = za + cand[3, k, i]
             tb = zb + cand[3, k + 1, i]
-            left = min(ta + 0.0 * (tb - ta), ta + 1.0 * (tb - ta)) - whole < hmin
+            left = _lowest_altitude(ta, tb, 0.0, 1.0) - whole < hmin
             crowd += 1 if (enough[i] >= 0.0) & (za > hmin) & (zb > hmin) & left else 0
         use_quarters = crowd >= QUARTER_CROWD
         quarters_ready = False
@@ -280,7 +287,7 @@ def terrain_violations(heights, grid, limits, highest, log2, cand, enough, out, 
             zb = cand[2, k + 1, i]
             ta = za + cand[3, k, i]
             tb = zb + cand[3, k + 1, i]
-            if min(ta + 0.0 * (tb - ta), ta + 1.0 * (tb - ta)) - whole >= hmin:
+            if _lowest_altitude(ta, tb, 0.0, 1.0) - whole >= hmin:
                 continue  # the walk's first piece: clear of every candidate's highest node
             clear = use_quarters and za > hmin and zb > hmin
             if clear and not quarters_ready:
@@ -291,7 +298,7 @@ def terrain_violations(heights, grid, limits, highest, log2, cand, enough, out, 
             for q in range(QUARTERS if clear else 0):
                 s0 = q / QUARTERS
                 s1 = (q + 1) / QUARTERS
-                low = min(ta + s0 * (tb - ta), ta + s1 * (tb - ta)) - quarter[q]
+                low = _lowest_altitude(ta, tb, s0, s1) - quarter[q]
                 clear = clear and low >= hmin + CLEAR_SLACK
             if clear:
                 continue
@@ -320,7 +327,7 @@ def terrain_violations(heights, grid, limits, highest, log2, cand, enough, out, 
                     r0 = _cell(min(y0, y1), gy0, inv_y, cy)
                     r1 = _cell(max(y0, y1), gy0, inv_y, cy)
                     high = _box_highest(highest, log2, r0, r1, c0, c1)
-                    bound = min(ta + s0 * (tb - ta), ta + s1 * (tb - ta)) - high
+                    bound = _lowest_altitude(ta, tb, s0, s1) - high
                     if bound >= hmin:
                         continue
                 if horiz < 0.0:
