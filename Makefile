@@ -48,10 +48,11 @@ demo: $(STAMP)
 ##       whole suite (browser, PostgreSQL, MAVSDK vehicles, Octave reference included)
 test: system-deps
 	$(MAKE) lint typecheck frontend-lint frontend-test $(DIST)
-	$(BIN)/pytest
+	HYPOTHESIS_PROFILE=ci $(BIN)/pytest
 
-## check: the fast tier (under 90 s): lint, types, the web client's lint and the unit tests; no
-##        browser, no PostgreSQL, no servers or vehicles (pytest markers in tests/conftest.py)
+## check: the fast tier (under a minute): lint, types, the import contract, the web client's
+##        lint and the unit tests, the API's routes in-process; no browser, no PostgreSQL, no
+##        servers or vehicles (pytest markers in tests/conftest.py)
 check: lint typecheck frontend-lint
 	$(BIN)/pytest -m "not integration and not browser and not postgres and not slow" -q
 
@@ -65,10 +66,11 @@ frontend-test: $(MODULES)
 frontend-lint: $(MODULES)
 	cd frontend && $(NPM) run --silent lint
 
-## lint: ruff (lint and format) over the Python
+## lint: ruff (lint and format) over the Python, and the layers' import contract
 lint: $(STAMP)
 	$(BIN)/ruff check backend tests
 	$(BIN)/ruff format --check backend tests
+	$(BIN)/lint-imports --no-cache
 
 ## typecheck: mypy over the package and the tests
 typecheck: $(STAMP)

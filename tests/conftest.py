@@ -1,30 +1,43 @@
-"""Shared fixtures: scenarios with test-sized budgets, the real DEM when present."""
+"""Fixtures every test may use, and the test tiers by location. Helpers live in tests/support."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
-from gpso.catalog import load_scenario
-from gpso.scenario import PsoSettings, Scenario, SwarmSettings
-from gpso.settings import Folders
+from gpso.scenario import Scenario
+from gpso.terrain.validation import load_scenario
+from tests.support.scenarios import REPO, small_budget
 
-REPO = Path(__file__).resolve().parents[1]
+#: Hypothesis profiles: ``dev`` (the default, and ``make check``) for a quick answer while
+#: working, ``ci`` (``make test``, so CI) five times as thorough. A test that sets its own
+#: ``max_examples`` does so only because each example is costly (a plan), and says so.
+settings.register_profile("dev", max_examples=40, deadline=None)
+settings.register_profile("ci", max_examples=200, deadline=None, print_blob=True)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "dev"))
 
-#: The slow tiers by where the tests live (``make check`` leaves them out; ``make test`` runs
-#: everything): ``integration`` starts servers, worker processes, the console script, MAVSDK
-#: vehicles or GNU Octave; ``browser`` drives Chromium; ``postgres`` starts a PostgreSQL
-#: cluster. A planning test of more than ~5 s is marked ``slow`` where it stands.
+#: The slow tiers (``make check`` leaves them out; ``make test`` runs everything):
+#: ``integration`` starts servers, worker processes, the console script, MAVSDK vehicles or GNU
+#: Octave; ``browser`` drives Chromium; ``postgres`` starts a PostgreSQL cluster. By where the
+#: tests live (a whole file), by the fixtures a test uses, or marked where the test stands; a
+#: planning test of more than ~5 s is marked ``slow`` where it stands.
 TIERS = {
-    "tests/test_cli.py": ("integration",),
+    "tests/cli/": ("integration",),
     "tests/api/test_postgres.py": ("integration", "postgres"),
-    "tests/api": ("integration",),
+    "tests/api/test_server.py": ("integration",),
+    "tests/api/test_fuzz.py": ("integration",),
+    "tests/api/test_viz_relay.py": ("integration",),
+    "tests/api/test_dask.py": ("integration",),
     "tests/frontend": ("integration", "browser"),
-    "tests/mavlink/test_upload.py": ("integration",),
-    "tests/mavlink/test_probe.py": ("integration",),
-    "tests/reference": ("integration",),
+    "tests/vehicle/test_upload.py": ("integration",),
+    "tests/vehicle/test_probe.py": ("integration",),
+    "tests/planner/test_authors_cost.py": ("integration",),
 }
+#: Fixtures that start worker processes (tests/api/conftest.py).
+INTEGRATION_FIXTURES = frozenset({"planner_client"})
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
@@ -35,12 +48,8 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
                 for mark in marks:
                     item.add_marker(mark)
                 break
-
-
-def small_budget(scenario: Scenario, particles: int = 20, iterations: int = 20) -> Scenario:
-    """The scenario with a test-sized PSO budget in both loops (about a second of work)."""
-    s = SwarmSettings(particles=particles, iterations=iterations)
-    return scenario.model_copy(update={"pso": PsoSettings(outer=s, inner=s)})
+        if INTEGRATION_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker("integration")
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -57,16 +66,3 @@ def compiled_kernels() -> None:
 @pytest.fixture
 def triangle() -> Scenario:
     return small_budget(load_scenario("triangle")[0])
-
-
-def christmas_dem() -> Path | None:
-    """The real Christmas Island DEM, if this machine has it (in ``Folders.dem_dir``)."""
-    path = Folders().dem_dir / "ChrismasTerrain.tif"
-    return path if path.is_file() else None
-
-
-needs_dem = pytest.mark.skipif(
-    christmas_dem() is None,
-    reason="the Christmas Island DEM is absent "
-    "(neither ../shared/dem/ChrismasTerrain.tif nor $GPSO_DEM_DIR)",
-)

@@ -18,9 +18,9 @@ from PIL import Image
 from pyproj import Geod, Transformer
 from rasterio.transform import from_origin
 
-from gpso.settings import Settings
-from gpso.terrain import write_synthetic_dem
-from tests.api.conftest import api_client
+from gpso.core.settings import Settings
+from gpso.terrain.synthetic import write_synthetic_dem
+from tests.support.api import api_client
 
 #: The default geographic origin of a flat map (the paper's P0).
 LAT0, LON0 = -33.87645951, 151.1918842
@@ -42,8 +42,17 @@ def _image(
         data[band] = value
     for band, value in enumerate(RED):
         data[band][red] = value
-    with rasterio.open(path, "w", driver="GTiff", width=shape[1], height=shape[0], count=3,
-                       dtype="uint8", crs=crs, transform=transform) as dst:  # fmt: skip
+    with rasterio.open(
+        path,
+        "w",
+        driver="GTiff",
+        width=shape[1],
+        height=shape[0],
+        count=3,
+        dtype="uint8",
+        crs=crs,
+        transform=transform,
+    ) as dst:
         dst.write(data)
     return path
 
@@ -57,16 +66,19 @@ def _is(colour: tuple[int, ...], rgb: tuple[int, int, int]) -> bool:
 
 
 def _flat(window: float = 800.0) -> dict[str, Any]:
-    return {"terrain": {"kind": "flat"},
-            "window": {"x_min_m": 0, "x_max_m": window, "y_min_m": 0, "y_max_m": window},
-            "geo_origin": {"lat_deg": LAT0, "lon_deg": LON0}}  # fmt: skip
+    return {
+        "terrain": {"kind": "flat"},
+        "window": {"x_min_m": 0, "x_max_m": window, "y_min_m": 0, "y_max_m": window},
+        "geo_origin": {"lat_deg": LAT0, "lon_deg": LON0},
+    }
 
 
 def _lonlat(x: float, y: float) -> tuple[float, float]:
     """Where local (x, y) is by a geodesic from the origin (independent of the frame's code;
     within a millimetre of the tangent plane at these distances)."""
-    lon, lat, _ = Geod(ellps="WGS84").fwd(LON0, LAT0, math.degrees(math.atan2(x, y)),
-                                          math.hypot(x, y))  # fmt: skip
+    lon, lat, _ = Geod(ellps="WGS84").fwd(
+        LON0, LAT0, math.degrees(math.atan2(x, y)), math.hypot(x, y)
+    )
     return lon, lat
 
 
@@ -80,8 +92,9 @@ def test_an_orthophoto_lands_where_the_dem_frame_puts_the_waypoints(
     dem = client.post("/api/dems", files={"file": ("hills.tif", hills, "image/tiff")})
     assert dem.status_code == 201, dem.text
     corner = from_origin(334000.0, 6250800.0, 1.0, 1.0)
-    photo = _image(tmp_path / "ortho.tif", "EPSG:32756", corner, (800, 800),
-                   (slice(290, 310), slice(290, 310)))  # fmt: skip
+    photo = _image(
+        tmp_path / "ortho.tif", "EPSG:32756", corner, (800, 800), (slice(290, 310), slice(290, 310))
+    )
     r = _upload(client, photo, name="../../etc/ortho photo.tif")
     assert r.status_code == 201, r.text
     info = r.json()
@@ -94,9 +107,15 @@ def test_an_orthophoto_lands_where_the_dem_frame_puts_the_waypoints(
     west, south, east, north = info["bounds_wgs84"]
     assert 151.1 < west < east < 151.3 and -34.0 < south < north < -33.8
     assert client.get("/api/basemaps").json() == [info]
-    body = {"terrain": {"kind": "geotiff", "path": dem.json()["file_name"],
-                        "origin": [334000.0, 6250000.0], "units": "crs"},
-            "window": {"x_min_m": 0, "x_max_m": 800, "y_min_m": 0, "y_max_m": 800}}  # fmt: skip
+    body = {
+        "terrain": {
+            "kind": "geotiff",
+            "path": dem.json()["file_name"],
+            "origin": [334000.0, 6250000.0],
+            "units": "crs",
+        },
+        "window": {"x_min_m": 0, "x_max_m": 800, "y_min_m": 0, "y_max_m": 800},
+    }
     png = client.post(f"/api/basemaps/{sha}/window.png?size=400", json=body)
     assert png.status_code == 200, png.text
     assert png.headers["content-type"] == "image/png"
@@ -122,14 +141,26 @@ def test_geographic_imagery_and_mbtiles_land_on_a_flat_maps_tangent_plane(
     step = 1e-5  # degrees: about 0.9 m east, 1.1 m north
     west, north = LON0 - 0.002, LAT0 + 0.009
     col, row = round((lon - west) / step), round((north - lat) / step)
-    photo = _image(tmp_path / "geo.tif", "EPSG:4326", from_origin(west, north, step, step),
-                   (1100, 1100), (slice(row - 8, row + 8), slice(col - 10, col + 10)))  # fmt: skip
+    photo = _image(
+        tmp_path / "geo.tif",
+        "EPSG:4326",
+        from_origin(west, north, step, step),
+        (1100, 1100),
+        (slice(row - 8, row + 8), slice(col - 10, col + 10)),
+    )
     to_merc = Transformer.from_crs("EPSG:4326", "EPSG:3857", always_xy=True)
     mx, my = to_merc.transform(lon, lat)
     x0, y0 = to_merc.transform(west, north)
-    merc = _image(tmp_path / "merc.tif", "EPSG:3857", from_origin(x0, y0, 1.0, 1.0), (1400, 1400),
-                  (slice(round(y0 - my) - 10, round(y0 - my) + 10),
-                   slice(round(mx - x0) - 10, round(mx - x0) + 10)))  # fmt: skip
+    merc = _image(
+        tmp_path / "merc.tif",
+        "EPSG:3857",
+        from_origin(x0, y0, 1.0, 1.0),
+        (1400, 1400),
+        (
+            slice(round(y0 - my) - 10, round(y0 - my) + 10),
+            slice(round(mx - x0) - 10, round(mx - x0) + 10),
+        ),
+    )
     tiles = tmp_path / "area.mbtiles"
     rasterio.shutil.copy(merc, tiles, driver="MBTiles")
     for path, driver in [(photo, "GTiff"), (tiles, "MBTiles")]:
@@ -147,8 +178,17 @@ def test_geographic_imagery_and_mbtiles_land_on_a_flat_maps_tangent_plane(
 
 
 def _uint16(path: Path) -> Path:
-    with rasterio.open(path, "w", driver="GTiff", width=8, height=8, count=1, dtype="uint16",
-                       crs="EPSG:32756", transform=from_origin(0, 8, 1, 1)) as dst:  # fmt: skip
+    with rasterio.open(
+        path,
+        "w",
+        driver="GTiff",
+        width=8,
+        height=8,
+        count=1,
+        dtype="uint16",
+        crs="EPSG:32756",
+        transform=from_origin(0, 8, 1, 1),
+    ) as dst:
         dst.write(np.zeros((1, 8, 8), dtype=np.uint16))
     return path
 
@@ -159,8 +199,13 @@ def _plain_tiff(path: Path) -> Path:
 
 
 def _truncated(path: Path, tmp_path: Path) -> Path:
-    full = _image(tmp_path / "full.tif", "EPSG:32756", from_origin(0, 400, 1, 1), (400, 400),
-                  (slice(0, 1), slice(0, 1))).read_bytes()  # fmt: skip
+    full = _image(
+        tmp_path / "full.tif",
+        "EPSG:32756",
+        from_origin(0, 400, 1, 1),
+        (400, 400),
+        (slice(0, 1), slice(0, 1)),
+    ).read_bytes()
     path.write_bytes(full[: len(full) // 3])
     return path
 
@@ -187,8 +232,13 @@ def test_refused_files_name_the_reason_and_leave_the_store_as_it_was(
 
 
 def test_what_a_window_cannot_show_is_a_named_422(client: TestClient, tmp_path: Path) -> None:
-    photo = _image(tmp_path / "o.tif", "EPSG:32756", from_origin(334000.0, 6250800.0, 1.0, 1.0),
-                   (100, 100), (slice(0, 1), slice(0, 1)))  # fmt: skip
+    photo = _image(
+        tmp_path / "o.tif",
+        "EPSG:32756",
+        from_origin(334000.0, 6250800.0, 1.0, 1.0),
+        (100, 100),
+        (slice(0, 1), slice(0, 1)),
+    )
     sha = _upload(client, photo).json()["id"]
     far = client.post(f"/api/basemaps/{sha}/window.png", json=_flat())  # Sydney ≠ this photo
     assert far.status_code == 422
@@ -206,8 +256,9 @@ def test_what_a_window_cannot_show_is_a_named_422(client: TestClient, tmp_path: 
     assert r.status_code == 422 and r.json()["errors"][0]["loc"] == "terrain.path"
     assert client.post(f"/api/basemaps/{'0' * 64}/window.png", json=_flat()).status_code == 404
     nan = '{"terrain": {"kind": "flat"}, "window": {"x_min_m": 0, "x_max_m": NaN}}'
-    r = client.post(f"/api/basemaps/{sha}/window.png", content=nan,
-                    headers={"content-type": "application/json"})  # fmt: skip
+    r = client.post(
+        f"/api/basemaps/{sha}/window.png", content=nan, headers={"content-type": "application/json"}
+    )
     assert r.status_code == 422 and r.json()["errors"][0]["loc"] == "window.x_max_m"
     huge = client.post(f"/api/basemaps/{sha}/window.png?size=99999", json=_flat())
     assert huge.status_code == 422 and huge.json()["errors"][0]["loc"] == "size"
@@ -215,9 +266,14 @@ def test_what_a_window_cannot_show_is_a_named_422(client: TestClient, tmp_path: 
 
 def test_an_upload_past_the_limit_is_413_and_nothing_is_kept(tmp_path: Path) -> None:
     settings = Settings(data_dir=tmp_path / "d", workers=1, max_request_mb=0.01, viz_port=-1)
-    photo = _image(tmp_path / "big.tif", "EPSG:32756", from_origin(0, 400, 1, 1), (400, 400),
-                   (slice(0, 1), slice(0, 1)))  # fmt: skip
-    with api_client(settings) as client:
+    photo = _image(
+        tmp_path / "big.tif",
+        "EPSG:32756",
+        from_origin(0, 400, 1, 1),
+        (400, 400),
+        (slice(0, 1), slice(0, 1)),
+    )
+    with api_client(settings, run_jobs=False) as client:
         r = _upload(client, photo)
         assert r.status_code == 413, r.text
         assert "exceeds 0.01 MB" in r.json()["message"]

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -10,16 +9,19 @@ import pytest
 from distributed import LocalCluster
 from fastapi.testclient import TestClient
 
+from gpso.core.settings import Settings
 from gpso.planner import plan
 from gpso.scenario import Plan, Scenario
-from gpso.settings import Settings
-from tests.api.conftest import api_client, small_triangle, wait_for, without_wall_time
+from tests.support.api import api_client, wait_for, without_wall_time
+from tests.support.scenarios import small_triangle
+from tests.support.waiting import wait_until
 
 
 @pytest.fixture(scope="module")
 def cluster() -> Iterator[LocalCluster]:
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None) as c:  # fmt: skip
+    with LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as c:
         yield c
 
 
@@ -51,9 +53,10 @@ def test_trials_spread_over_the_cluster_and_cancel_works(dask_client: TestClient
     assert [t.seed for t in trials or []] == [0, 1, 2, 3]
     slow = small_triangle(particles=60, iterations=1000)
     job = dask_client.post("/api/jobs", json={"scenario": slow}).json()
-    for _ in range(600):
-        if dask_client.get(f"/api/jobs/{job['id']}").json()["iteration"] >= 1:
-            break
-        time.sleep(0.05)
+    wait_until(
+        lambda: dask_client.get(f"/api/jobs/{job['id']}").json()["iteration"] >= 1,
+        30,
+        "the first outer iteration",
+    )
     dask_client.post(f"/api/jobs/{job['id']}/cancel")
     assert wait_for(dask_client, job["id"])["status"] == "cancelled"

@@ -12,10 +12,10 @@ import rasterio
 from fastapi.testclient import TestClient
 from PIL import Image
 
-from gpso.settings import Settings
-from gpso.terrain import write_synthetic_dem
-from tests.api.conftest import api_client, wait_for
-from tests.conftest import REPO, christmas_dem, needs_dem
+from gpso.core.settings import Settings
+from gpso.terrain.synthetic import write_synthetic_dem
+from tests.support.api import api_client, wait_for
+from tests.support.scenarios import REPO, christmas_dem, needs_dem
 
 
 def _upload(client: TestClient, path: Path, name: str | None = None) -> object:
@@ -33,18 +33,27 @@ def _raster(path: Path, data: np.ndarray, crs: str, nodata: float | None = -9999
     transform = rasterio.transform.from_origin(334000.0, 6250800.0, 5.0, 5.0)
     if crs == "EPSG:4326":
         transform = rasterio.transform.from_origin(151.19, -33.87, 0.0001, 0.0001)
-    with rasterio.open(path, "w", driver="GTiff", width=data.shape[1], height=data.shape[0],
-                       count=1, dtype="float32", crs=crs, transform=transform,
-                       nodata=nodata) as dst:  # fmt: skip
+    with rasterio.open(
+        path,
+        "w",
+        driver="GTiff",
+        width=data.shape[1],
+        height=data.shape[0],
+        count=1,
+        dtype="float32",
+        crs=crs,
+        transform=transform,
+        nodata=nodata,
+    ) as dst:
         dst.write(data.astype(np.float32), 1)
     return path
 
 
 def test_synthetic_dem_upload_metadata_preview_heights_and_a_job(
-    client: TestClient, settings: Settings, tmp_path: Path
+    planner_client: TestClient, settings: Settings, tmp_path: Path
 ) -> None:
     path = write_synthetic_dem(tmp_path / "hills.tif")
-    r = _upload(client, path, "../../etc/evil name.tif")
+    r = _upload(planner_client, path, "../../etc/evil name.tif")
     assert r.status_code == 201, r.text  # type: ignore[attr-defined]
     info = r.json()  # type: ignore[attr-defined]
     sha = hashlib.sha256(path.read_bytes()).hexdigest()
@@ -55,11 +64,11 @@ def test_synthetic_dem_upload_metadata_preview_heights_and_a_job(
     assert info["epsg"] == 32756 and info["nodata_share"] == 0.0
     with rasterio.open(path) as ds:
         assert info["min_m"] == float(ds.read(1).min())
-    png = client.get(f"/api/dems/{sha}/preview.png")
+    png = planner_client.get(f"/api/dems/{sha}/preview.png")
     assert png.headers["content-type"] == "image/png"
     assert Image.open(io.BytesIO(png.content)).size == (160, 160)
     bbox = "334100,6250100,334300,6250200"
-    grid = client.get(f"/api/dems/{sha}/heights", params={"bbox": bbox, "step": 10}).json()
+    grid = planner_client.get(f"/api/dems/{sha}/heights", params={"bbox": bbox, "step": 10}).json()
     assert len(grid["x"]) == 20 and len(grid["y"]) == 10
     assert grid["y"] == sorted(grid["y"])  # rows from south to north
     # A scenario on the uploaded DEM, by its stored name, plans.
@@ -67,10 +76,10 @@ def test_synthetic_dem_upload_metadata_preview_heights_and_a_job(
     data["terrain"]["path"] = info["file_name"]
     s = {"particles": 8, "iterations": 4}
     data["pso"] = {"outer": s, "inner": s}
-    job = client.post("/api/jobs", json={"scenario": data}).json()
-    assert wait_for(client, job["id"])["status"] == "done"
+    job = planner_client.post("/api/jobs", json={"scenario": data}).json()
+    assert wait_for(planner_client, job["id"])["status"] == "done"
     # The same file again: the same DEM, stored once.
-    assert _upload(client, path).json()["id"] == sha  # type: ignore[attr-defined]
+    assert _upload(planner_client, path).json()["id"] == sha  # type: ignore[attr-defined]
     assert _store_files(settings) == [f"{sha}.tif"]
 
 
@@ -114,8 +123,8 @@ def test_bad_files_are_refused_and_leave_the_store_unchanged(
 
 
 def test_over_the_size_limit(tmp_path: Path) -> None:
-    settings = Settings(data_dir=tmp_path / "d", workers=1, max_request_mb=0.01)
-    with api_client(settings) as client:
+    settings = Settings(data_dir=tmp_path / "d", max_request_mb=0.01)
+    with api_client(settings, run_jobs=False) as client:
         path = write_synthetic_dem(tmp_path / "big.tif")  # about 85 kB > 10 kB
         r = _upload(client, path)
         assert r.status_code == 413  # type: ignore[attr-defined]
@@ -124,28 +133,28 @@ def test_over_the_size_limit(tmp_path: Path) -> None:
 
 
 @needs_dem
-def test_rest_client_flow_on_the_christmas_island_dem(client: TestClient) -> None:
+def test_rest_client_flow_on_the_christmas_island_dem(planner_client: TestClient) -> None:
     """Upload the real DEM, create a diamond scenario on it, run GPSO and the rigid baseline,
     fetch both plans."""
     path = christmas_dem()
     assert path is not None
-    dem = _upload(client, path).json()  # type: ignore[attr-defined]
+    dem = _upload(planner_client, path).json()  # type: ignore[attr-defined]
     data = json.loads((REPO / "scenarios/diamond-s2.json").read_text())
     data["name"] = "diamond-on-upload"
     data["terrain"]["path"] = dem["file_name"]
     s = {"particles": 10, "iterations": 6}
     data["pso"] = {"outer": s, "inner": s}
-    created = client.post("/api/scenarios", json=data)
+    created = planner_client.post("/api/scenarios", json=data)
     assert created.status_code == 201, created.text
     sid = created.json()["id"]
-    comparison = client.post(
+    comparison = planner_client.post(
         "/api/comparisons", json={"scenario_id": sid, "algorithms": ["gpso", "rigid"]}
     ).json()
     plans = {}
     for algorithm, job in comparison["jobs"].items():
-        final = wait_for(client, job["id"])
+        final = wait_for(planner_client, job["id"])
         assert final["status"] == "done", final["error"]
-        plans[algorithm] = client.get(f"/api/jobs/{job['id']}/plan").json()
+        plans[algorithm] = planner_client.get(f"/api/jobs/{job['id']}/plan").json()
     assert set(plans) == {"gpso", "rigid"}
     for p in plans.values():
         assert len(p["uavs"]) == 4

@@ -10,8 +10,8 @@ import schemathesis
 from hypothesis import HealthCheck, given, settings
 from schemathesis.specs.openapi.checks import positive_data_acceptance
 
-from tests.api.conftest import CLIENT
-from tests.serving import Server
+from tests.support.api import CLIENT
+from tests.support.server import Server
 
 
 def test_api_conforms_to_its_schema(tmp_path: Path) -> None:
@@ -24,13 +24,18 @@ def test_api_conforms_to_its_schema(tmp_path: Path) -> None:
         for op in operations:
 
             @given(case=op.as_strategy())
-            @settings(max_examples=25, deadline=None, suppress_health_check=list(HealthCheck),
-                      database=None)  # fmt: skip
+            @settings(
+                max_examples=25,
+                deadline=None,
+                suppress_health_check=list(HealthCheck),
+                database=None,
+            )
             def check(case: schemathesis.Case) -> None:
                 # Semantic rules (a start inside an obstacle, a disconnected formation graph...)
                 # are beyond JSON Schema: a schema-valid scenario may rightly get a 422.
-                case.call_and_validate(timeout=30, excluded_checks=[positive_data_acceptance],
-                                       headers=CLIENT)  # fmt: skip
+                case.call_and_validate(
+                    timeout=30, excluded_checks=[positive_data_acceptance], headers=CLIENT
+                )
 
             try:
                 check()

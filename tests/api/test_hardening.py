@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import re
 import time
 from collections.abc import Iterator
@@ -21,11 +22,12 @@ import rasterio
 from fastapi.testclient import TestClient
 from rasterio.transform import from_origin
 
-from gpso.settings import Settings
-from gpso.terrain import write_synthetic_dem
-from tests.api.conftest import CLIENT, api_client, small_triangle, wait_for
-from tests.conftest import REPO
-from tests.serving import Server
+from gpso.core.settings import Settings
+from gpso.terrain.synthetic import write_synthetic_dem
+from tests.support.api import CLIENT, api_client, wait_for
+from tests.support.scenarios import REPO, small_triangle
+from tests.support.server import Server
+from tests.support.waiting import wait_until
 
 TOKEN = "s3cret-token"
 
@@ -33,8 +35,8 @@ TOKEN = "s3cret-token"
 @pytest.fixture
 def guarded(tmp_path: Path) -> Iterator[TestClient]:
     """A server with a token (the client sends none unless a test says so)."""
-    settings = Settings(data_dir=tmp_path / "data", workers=1, viz_port=0, api_token=TOKEN)
-    with api_client(settings) as c:
+    settings = Settings(data_dir=tmp_path / "data", viz_port=0, api_token=TOKEN)
+    with api_client(settings, run_jobs=False) as c:
         yield c
 
 
@@ -45,8 +47,11 @@ def _operations(client: TestClient) -> list[tuple[str, str]]:
         filled = path
         for name in [p.split("}")[0] for p in path.split("{")[1:]]:
             filled = filled.replace("{" + name + "}", "x")
-        ops += [(method.upper(), filled) for method in item if method in ("get", "post", "put",
-                                                                          "delete")]  # fmt: skip
+        ops += [
+            (method.upper(), filled)
+            for method in item
+            if method in ("get", "post", "put", "delete")
+        ]
     return ops
 
 
@@ -121,8 +126,9 @@ def test_a_dem_is_named_never_pathed(client: TestClient, path: str) -> None:
     assert [p["loc"] for p in report["problems"]] == ["terrain.path"]
 
 
-def _numeric_fields(schema: dict[str, Any], node: dict[str, Any], data: Any, loc: str = "",
-                    path: str = "") -> Iterator[tuple[str, str | None]]:  # fmt: skip
+def _numeric_fields(
+    schema: dict[str, Any], node: dict[str, Any], data: Any, loc: str = "", path: str = ""
+) -> Iterator[tuple[str, str | None]]:
     """Every numeric field of the JSON Schema ``node`` as (its schema path, the place of one
     such number in the instance ``data``, or None where the instance has none): walked in the
     schema and the instance together, so that a field the instance leaves out is seen, not
@@ -203,8 +209,11 @@ def test_every_numeric_field_of_the_schema_refuses_hostile_numbers(client: TestC
         for bad in HOSTILE_NUMBERS:
             data = json.loads(json.dumps(base))
             _set(data, loc, bad)
-            r = client.post("/api/scenarios", content=json.dumps(data),
-                            headers={"Content-Type": "application/json"})  # fmt: skip
+            r = client.post(
+                "/api/scenarios",
+                content=json.dumps(data),
+                headers={"Content-Type": "application/json"},
+            )
             assert r.status_code == 422, (path, bad, r.text)
             # the discriminated terrain union names its tag in the path: terrain.geotiff.origin
             locs = [re.sub(r"\.(geotiff|flat)\b", "", e["loc"]) for e in r.json()["errors"]]
@@ -213,26 +222,41 @@ def test_every_numeric_field_of_the_schema_refuses_hostile_numbers(client: TestC
 
 
 def test_bodies_rasters_and_answers_are_bounded(tmp_path: Path) -> None:
-    settings = Settings(data_dir=tmp_path / "data", workers=1, viz_port=-1, max_request_mb=0.05)
-    with api_client(settings) as client:
+    settings = Settings(data_dir=tmp_path / "data", viz_port=-1, max_request_mb=0.05)
+    with api_client(settings, run_jobs=False) as client:
         # A chunked body (no Content-Length) is counted as it streams.
         def chunks() -> Iterator[bytes]:
             for _ in range(100):
                 yield b" " * 4096
 
-        r = client.post("/api/scenarios/validate", content=chunks(),
-                        headers={"Content-Type": "application/json"})  # fmt: skip
+        r = client.post(
+            "/api/scenarios/validate",
+            content=chunks(),
+            headers={"Content-Type": "application/json"},
+        )
         assert r.status_code == 413 and "exceeds 0.05 MB" in r.json()["message"]
     settings = Settings(data_dir=tmp_path / "data2", workers=1, viz_port=-1)
     with api_client(settings) as client:
         # A small file declaring 10 000 × 10 000 cells is refused by its header.
         sparse = tmp_path / "sparse.tif"
-        with rasterio.open(sparse, "w", driver="GTiff", width=10_000, height=10_000, count=1,
-                           dtype="float32", crs="EPSG:32756", tiled=True, compress="deflate",
-                           sparse_ok=True,
-                           transform=from_origin(334000, 6300000, 5, 5)) as ds:  # fmt: skip
-            ds.write(np.ones((1, 256, 256), dtype=np.float32),
-                     window=rasterio.windows.Window(0, 0, 256, 256))  # fmt: skip
+        with rasterio.open(
+            sparse,
+            "w",
+            driver="GTiff",
+            width=10_000,
+            height=10_000,
+            count=1,
+            dtype="float32",
+            crs="EPSG:32756",
+            tiled=True,
+            compress="deflate",
+            sparse_ok=True,
+            transform=from_origin(334000, 6300000, 5, 5),
+        ) as ds:
+            ds.write(
+                np.ones((1, 256, 256), dtype=np.float32),
+                window=rasterio.windows.Window(0, 0, 256, 256),
+            )
         assert sparse.stat().st_size < 200_000
         with sparse.open("rb") as f:
             r = client.post("/api/dems", files={"file": ("sparse.tif", f, "image/tiff")})
@@ -254,37 +278,46 @@ def test_bodies_rasters_and_answers_are_bounded(tmp_path: Path) -> None:
         assert r.status_code == 422 and r.json()["errors"][0]["loc"] == "bbox"
 
 
-def test_bad_event_ids_start_from_the_beginning(client: TestClient) -> None:
-    job = client.post("/api/jobs", json={"scenario": small_triangle()}).json()
-    wait_for(client, job["id"])
+def test_bad_event_ids_start_from_the_beginning(planner_client: TestClient) -> None:
+    job = planner_client.post("/api/jobs", json={"scenario": small_triangle()}).json()
+    wait_for(planner_client, job["id"])
     for bad in ("abc", "9" * 30, "-1", ""):
-        r = client.get(f"/api/jobs/{job['id']}/events", headers={"Last-Event-ID": bad})
+        r = planner_client.get(f"/api/jobs/{job['id']}/events", headers={"Last-Event-ID": bad})
         assert r.status_code == 200, bad
         assert "event: progress" in r.text and "event: done" in r.text
 
 
-def test_the_work_budget_and_a_huge_job_that_cancels_in_seconds(client: TestClient) -> None:
+def test_the_work_budget_and_a_huge_job_that_cancels_in_seconds(planner_client: TestClient) -> None:
     over = small_triangle(particles=150, iterations=1000)
-    r = client.post("/api/jobs", json={"scenario": over})
+    r = planner_client.post("/api/jobs", json={"scenario": over})
     assert r.status_code == 422
     (problem,) = r.json()["errors"]
     assert problem["loc"] == "pso" and "10,000,000,000" in problem["message"]
     # Just within the budget: ~8·10⁹ evaluations, hours of work.
     huge = small_triangle()
-    huge["pso"] = {"outer": {"particles": 150, "iterations": 600},
-                   "inner": {"particles": 150, "iterations": 300}}  # fmt: skip
-    job = client.post("/api/jobs", json={"scenario": huge}).json()
-    deadline = time.monotonic() + 120
-    while client.get(f"/api/jobs/{job['id']}").json()["status"] != "running":
-        assert time.monotonic() < deadline
-        time.sleep(0.1)
-    time.sleep(3.0)  # well inside its first outer iteration's inner games
+    huge["pso"] = {
+        "outer": {"particles": 150, "iterations": 600},
+        "inner": {"particles": 150, "iterations": 300},
+    }
+    job = planner_client.post("/api/jobs", json={"scenario": huge}).json()
+    runner = planner_client.app.state.runner  # type: ignore[attr-defined]
+    worker = wait_until(lambda: runner._handles.get(job["id"]), 120, "the job starting")
+    # Two seconds of the worker's CPU: well inside its first outer iteration's inner games (the
+    # first progress comes only after the whole iteration).
+    wait_until(lambda: _cpu_s(worker.pid) >= 2.0, 60, "2 s of the worker's CPU time")
+    assert planner_client.get(f"/api/jobs/{job['id']}").json()["iteration"] == 0
     asked = time.monotonic()
-    assert client.post(f"/api/jobs/{job['id']}/cancel", headers=CLIENT).status_code == 200
-    final = wait_for(client, job["id"], timeout=30)
+    assert planner_client.post(f"/api/jobs/{job['id']}/cancel", headers=CLIENT).status_code == 200
+    final = wait_for(planner_client, job["id"], timeout=30)
     assert final["status"] == "cancelled", final
     assert time.monotonic() - asked < 5.0
-    assert client.delete(f"/api/jobs/{job['id']}").status_code == 204
+    assert planner_client.delete(f"/api/jobs/{job['id']}").status_code == 204
+
+
+def _cpu_s(pid: int) -> float:
+    """The CPU time (user + system) the process has used so far (Linux /proc), in seconds."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def _rss_mb(pid: int) -> float:
@@ -295,6 +328,7 @@ def _rss_mb(pid: int) -> float:
     raise AssertionError("no VmRSS")
 
 
+@pytest.mark.integration
 def test_a_real_server_stays_small_through_the_memory_probes(tmp_path: Path) -> None:
     """``gpso serve`` itself (not a TestClient): a 250 MB chunked body, a sparse GeoTIFF
     declaring 10⁸ cells and an oversized /heights leave it under 500 MB, with no 5xx."""
@@ -308,14 +342,27 @@ def test_a_real_server_stays_small_through_the_memory_probes(tmp_path: Path) -> 
                 for _ in range(250):
                     yield block
 
-            r = c.post("/api/scenarios/validate", content=body(),
-                       headers={"Content-Type": "application/json"})  # fmt: skip
+            r = c.post(
+                "/api/scenarios/validate",
+                content=body(),
+                headers={"Content-Type": "application/json"},
+            )
             assert r.status_code == 413
             sparse = tmp_path / "sparse.tif"
-            with rasterio.open(sparse, "w", driver="GTiff", width=10_000, height=10_000,
-                               count=1, dtype="float32", crs="EPSG:32756", tiled=True,
-                               compress="deflate", sparse_ok=True,
-                               transform=from_origin(334000, 6300000, 5, 5)):  # fmt: skip
+            with rasterio.open(
+                sparse,
+                "w",
+                driver="GTiff",
+                width=10_000,
+                height=10_000,
+                count=1,
+                dtype="float32",
+                crs="EPSG:32756",
+                tiled=True,
+                compress="deflate",
+                sparse_ok=True,
+                transform=from_origin(334000, 6300000, 5, 5),
+            ):
                 pass
             with sparse.open("rb") as f:
                 r = c.post("/api/dems", files={"file": ("s.tif", f, "image/tiff")})

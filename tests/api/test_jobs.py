@@ -3,45 +3,51 @@
 from __future__ import annotations
 
 import json
-import time
+from pathlib import Path
 
 import pytest
 from fastapi.testclient import TestClient
 
+from gpso.core.settings import Settings
 from gpso.planner import plan
 from gpso.scenario import Plan, Scenario
-from gpso.settings import Settings
-from tests.api.conftest import api_client, small_triangle, wait_for, without_wall_time
+from tests.support.api import api_client, wait_for, without_wall_time
+from tests.support.scenarios import small_triangle
+from tests.support.waiting import wait_until
 
 
-def test_job_plans_like_the_planner_bit_for_bit(client: TestClient) -> None:
+def test_job_plans_like_the_planner_bit_for_bit(planner_client: TestClient) -> None:
     data = small_triangle()
-    r = client.post("/api/jobs", json={"scenario": data, "seed": 5})
+    r = planner_client.post("/api/jobs", json={"scenario": data, "seed": 5})
     assert r.status_code == 202
     job = r.json()
     assert job["status"] in ("queued", "running")
-    done = wait_for(client, job["id"])
+    done = wait_for(planner_client, job["id"])
     assert done["status"] == "done", done["error"]
     assert done["progress"] == 1.0
-    served = Plan.model_validate_json(client.get(f"/api/jobs/{job['id']}/plan").content)
+    served = Plan.model_validate_json(planner_client.get(f"/api/jobs/{job['id']}/plan").content)
     local = plan(Scenario.model_validate(data), "gpso", 5)
     assert served.feasible
     assert without_wall_time(served) == without_wall_time(local)
 
 
-def test_a_multi_trial_job_runs_its_trials_in_a_pool_of_its_own(client: TestClient) -> None:
-    r = client.post("/api/jobs", json={"scenario": small_triangle(), "seed": 3, "trials": 3})
-    done = wait_for(client, r.json()["id"])
+def test_a_multi_trial_job_runs_its_trials_in_a_pool_of_its_own(planner_client: TestClient) -> None:
+    r = planner_client.post(
+        "/api/jobs", json={"scenario": small_triangle(), "seed": 3, "trials": 3}
+    )
+    done = wait_for(planner_client, r.json()["id"])
     assert done["status"] == "done", done["error"]
-    served = Plan.model_validate_json(client.get(f"/api/jobs/{done['id']}/plan").content)
+    served = Plan.model_validate_json(planner_client.get(f"/api/jobs/{done['id']}/plan").content)
     assert served.trials is not None and [t.seed for t in served.trials] == [3, 4, 5]
 
 
-def test_events_stream_one_progress_per_outer_iteration_then_done(client: TestClient) -> None:
-    job = client.post("/api/jobs", json={"scenario": small_triangle(iterations=6)}).json()
+def test_events_stream_one_progress_per_outer_iteration_then_done(
+    planner_client: TestClient,
+) -> None:
+    job = planner_client.post("/api/jobs", json={"scenario": small_triangle(iterations=6)}).json()
     kinds: list[str] = []
     iterations: list[int] = []
-    with client.stream("GET", f"/api/jobs/{job['id']}/events") as r:
+    with planner_client.stream("GET", f"/api/jobs/{job['id']}/events") as r:
         assert r.headers["content-type"].startswith("text/event-stream")
         event = None
         for line in r.iter_lines():
@@ -67,73 +73,81 @@ def test_rejected_before_queueing(client: TestClient) -> None:
     assert r.status_code == 422
 
 
-def test_cancel_stops_at_the_next_outer_iteration_and_keeps_history(client: TestClient) -> None:
+def test_cancel_stops_at_the_next_outer_iteration_and_keeps_history(
+    planner_client: TestClient,
+) -> None:
     big = small_triangle(particles=60, iterations=1000)
     big["pso"]["inner"] = {"particles": 20, "iterations": 10}
-    job = client.post("/api/jobs", json={"scenario": big}).json()
-    for _ in range(600):
-        if client.get(f"/api/jobs/{job['id']}").json()["iteration"] >= 2:
-            break
-        time.sleep(0.05)
-    r = client.post(f"/api/jobs/{job['id']}/cancel")
+    job = planner_client.post("/api/jobs", json={"scenario": big}).json()
+    wait_until(
+        lambda: planner_client.get(f"/api/jobs/{job['id']}").json()["iteration"] >= 2,
+        30,
+        "iteration 2",
+    )
+    r = planner_client.post(f"/api/jobs/{job['id']}/cancel")
     assert r.status_code == 200
-    done = wait_for(client, job["id"])
+    done = wait_for(planner_client, job["id"])
     assert done["status"] == "cancelled"
     assert len(done["history"]["leader"]) >= 3
-    assert client.get(f"/api/jobs/{job['id']}/plan").status_code == 409
-    assert client.post(f"/api/jobs/{job['id']}/cancel").status_code == 409
-    assert client.delete(f"/api/jobs/{job['id']}").status_code == 204
+    assert planner_client.get(f"/api/jobs/{job['id']}/plan").status_code == 409
+    assert planner_client.post(f"/api/jobs/{job['id']}/cancel").status_code == 409
+    assert planner_client.delete(f"/api/jobs/{job['id']}").status_code == 204
 
 
 def test_a_killed_worker_is_retried_once_then_fails_and_the_next_job_runs(
-    client: TestClient,
+    planner_client: TestClient,
 ) -> None:
     big = small_triangle(particles=60, iterations=1000)
-    victim = client.post("/api/jobs", json={"scenario": big}).json()
-    runner = client.app.state.runner  # type: ignore[attr-defined]
+    victim = planner_client.post("/api/jobs", json={"scenario": big}).json()
+    runner = planner_client.app.state.runner  # type: ignore[attr-defined]
     for attempt in (1, 2):
-        for _ in range(600):
-            job = client.get(f"/api/jobs/{victim['id']}").json()
-            if (
+
+        def running_and_killed(attempt: int = attempt) -> bool:
+            job = planner_client.get(f"/api/jobs/{victim['id']}").json()
+            return bool(
                 job["status"] == "running"
                 and job["attempts"] == attempt
                 and runner.kill(victim["id"])
-            ):
-                break
-            time.sleep(0.05)
-    failed = wait_for(client, victim["id"])
+            )
+
+        wait_until(running_and_killed, 30, f"attempt {attempt} running, then killed")
+    failed = wait_for(planner_client, victim["id"])
     assert failed["status"] == "failed" and failed["attempts"] == 2
     assert failed["error"] == "worker process killed by signal 9"
-    events = client.get(f"/api/jobs/{victim['id']}/events").text
+    events = planner_client.get(f"/api/jobs/{victim['id']}/events").text
     assert "event: requeued" in events
-    nxt = client.post("/api/jobs", json={"scenario": small_triangle()}).json()
-    assert wait_for(client, nxt["id"])["status"] == "done"
+    nxt = planner_client.post("/api/jobs", json={"scenario": small_triangle()}).json()
+    assert wait_for(planner_client, nxt["id"])["status"] == "done"
 
 
-def test_queue_limit_answers_429(tmp_path: object) -> None:
-    settings = Settings(data_dir=tmp_path / "d", workers=1, queue_limit=2)  # type: ignore[operator]
-    with api_client(settings) as client:
-        slow = small_triangle(particles=60, iterations=1000)
-        codes = [client.post("/api/jobs", json={"scenario": slow}).status_code for _ in range(6)]
-        assert 429 in codes
-        assert codes.count(202) <= 3  # one running, two queued
-        r = client.post("/api/jobs", json={"scenario": slow})
-        assert r.status_code == 429
+def test_queue_limit_answers_429(tmp_path: Path) -> None:
+    """No runner takes jobs off the queue: exactly the limit is accepted, then 429s that say
+    when to try again."""
+    settings = Settings(data_dir=tmp_path / "d", queue_limit=2)
+    with api_client(settings, run_jobs=False) as client:
+        codes = [
+            client.post("/api/jobs", json={"scenario": small_triangle()}).status_code
+            for _ in range(4)
+        ]
+        assert codes == [202, 202, 429, 429]
+        r = client.post("/api/jobs", json={"scenario": small_triangle()})
+        assert r.status_code == 429 and r.headers["Retry-After"] == "10"
         assert "limit 2" in r.json()["message"]
-        for job in client.get("/api/jobs").json()["items"]:
-            client.post(f"/api/jobs/{job['id']}/cancel")
 
 
 @pytest.mark.parametrize("header", [None, "Bearer wrong"])
-def test_token_guards_every_request(tmp_path: object, header: str | None) -> None:
-    settings = Settings(data_dir=tmp_path / "d", workers=1, api_token="s3cret")  # type: ignore[operator]
-    with api_client(settings) as client:
+def test_token_guards_every_request(tmp_path: Path, header: str | None) -> None:
+    settings = Settings(data_dir=tmp_path / "d", api_token="s3cret")
+    with api_client(settings, run_jobs=False) as client:
         headers = {"Authorization": header} if header else {}
         r = client.post("/api/jobs", json={"scenario_id": "triangle"}, headers=headers)
         assert r.status_code == 401
         assert client.get("/api/scenarios").status_code == 401  # reads need it too
-        ok = client.post("/api/scenarios", json=small_triangle(name="t"),
-                         headers={"Authorization": "Bearer s3cret"})  # fmt: skip
+        ok = client.post(
+            "/api/scenarios",
+            json=small_triangle(name="t"),
+            headers={"Authorization": "Bearer s3cret"},
+        )
         assert ok.status_code == 201
 
 
@@ -142,66 +156,78 @@ def test_binding_beyond_loopback_needs_a_token() -> None:
         Settings(host="0.0.0.0")
 
 
-def test_health_and_version(client: TestClient) -> None:
+def test_health_and_version(client: TestClient, planner_client: TestClient) -> None:
     h = client.get("/api/health").json()
-    assert h["status"] == "ok" and h["workers"] == 2
+    assert h == {"status": "ok", "workers": 0, "running": 0, "queued": 0}  # no runner
+    assert planner_client.get("/api/health").json()["workers"] == 2
     assert client.get("/api/version").json()["version"]
 
 
-def test_comparison_runs_gpso_rigid_and_independent_on_one_scenario(client: TestClient) -> None:
-    r = client.post("/api/comparisons", json={"scenario": small_triangle(), "seed": 2})
+def test_comparison_runs_gpso_rigid_and_independent_on_one_scenario(
+    planner_client: TestClient,
+) -> None:
+    r = planner_client.post("/api/comparisons", json={"scenario": small_triangle(), "seed": 2})
     assert r.status_code == 202
     cid = r.json()["id"]
     assert set(r.json()["jobs"]) == {"gpso", "rigid", "independent"}
     for job in r.json()["jobs"].values():
-        wait_for(client, job["id"])
-    table = client.get(f"/api/comparisons/{cid}").json()
+        wait_for(planner_client, job["id"])
+    table = planner_client.get(f"/api/comparisons/{cid}").json()
     assert table["done"] is True
     rows = {row["algorithm"]: row for row in table["rows"]}
     assert set(rows) == {"gpso", "rigid", "independent"}
     assert rows["gpso"]["nash_gap"] is not None and rows["rigid"]["nash_gap"] is None
     assert set(rows["gpso"]["length_m"]) == {"leader", "f1", "f2"}
     assert all(row["algorithm"] == a and row["evaluations"] > 0 for a, row in rows.items())
-    assert client.get("/api/comparisons/nope").status_code == 404
+    assert planner_client.get("/api/comparisons/nope").status_code == 404
 
 
-def test_a_comparison_with_the_stag_hunt_baseline(client: TestClient) -> None:
+def test_a_comparison_with_the_stag_hunt_baseline(planner_client: TestClient) -> None:
     """The researcher's comparison of section IV.A: GPSO beside the Stag Hunt game."""
     body = {"scenario": small_triangle(), "seed": 1, "algorithms": ["gpso", "stag-hunt"]}
-    r = client.post("/api/comparisons", json=body)
+    r = planner_client.post("/api/comparisons", json=body)
     assert r.status_code == 202, r.text
     for job in r.json()["jobs"].values():
-        wait_for(client, job["id"])
-    rows = {row["algorithm"]: row for row in client.get(f"/api/comparisons/{r.json()['id']}")
-            .json()["rows"]}  # fmt: skip
+        wait_for(planner_client, job["id"])
+    rows = {
+        row["algorithm"]: row
+        for row in planner_client.get(f"/api/comparisons/{r.json()['id']}").json()["rows"]
+    }
     assert set(rows) == {"gpso", "stag-hunt"}
     assert set(rows["stag-hunt"]["length_m"]) == {"leader", "f1", "f2"}
     assert rows["stag-hunt"]["nash_gap"] is None and rows["stag-hunt"]["evaluations"] > 0
 
 
-def test_jobs_start_in_submission_order(tmp_path: object) -> None:
-    settings = Settings(data_dir=tmp_path / "d", workers=1)  # type: ignore[operator]
+@pytest.mark.integration
+def test_jobs_start_in_submission_order(tmp_path: Path) -> None:
+    settings = Settings(data_dir=tmp_path / "d", workers=1)
     with api_client(settings) as client:
-        ids = [client.post("/api/jobs", json={"scenario": small_triangle(6, 3), "seed": n})
-               .json()["id"] for n in range(4)]  # fmt: skip
+        ids = [
+            client.post("/api/jobs", json={"scenario": small_triangle(6, 3), "seed": n}).json()[
+                "id"
+            ]
+            for n in range(4)
+        ]
         jobs = [wait_for(client, i) for i in ids]
         started = [j["started_at"] for j in jobs]
         assert started == sorted(started)  # FIFO
         assert all(j["status"] == "done" for j in jobs)
 
 
-def test_a_job_replans_from_a_finished_jobs_plan(client: TestClient) -> None:
+def test_a_job_replans_from_a_finished_jobs_plan(planner_client: TestClient) -> None:
     """``warm_start_from``: the finished job's paths seed the new job (they are in its plan's
     scenario, so the plan reproduces from plan.json alone); anything else is a 422 naming it."""
     data = small_triangle()
-    first = wait_for(client, client.post("/api/jobs", json={"scenario": data}).json()["id"])
-    earlier = client.get(f"/api/jobs/{first['id']}/plan").json()
+    first = wait_for(
+        planner_client, planner_client.post("/api/jobs", json={"scenario": data}).json()["id"]
+    )
+    earlier = planner_client.get(f"/api/jobs/{first['id']}/plan").json()
     data["obstacles"][0]["x"] += 2.0
-    r = client.post("/api/jobs", json={"scenario": data, "warm_start_from": first["id"]})
+    r = planner_client.post("/api/jobs", json={"scenario": data, "warm_start_from": first["id"]})
     assert r.status_code == 202, r.text
-    done = wait_for(client, r.json()["id"])
+    done = wait_for(planner_client, r.json()["id"])
     assert done["status"] == "done", done["error"]
-    replan = Plan.model_validate_json(client.get(f"/api/jobs/{done['id']}/plan").content)
+    replan = Plan.model_validate_json(planner_client.get(f"/api/jobs/{done['id']}/plan").content)
     assert replan.scenario.initial_paths == {
         u["id"]: [tuple(w) for w in u["waypoints"]] for u in earlier["uavs"]
     }
@@ -209,7 +235,7 @@ def test_a_job_replans_from_a_finished_jobs_plan(client: TestClient) -> None:
     assert without_wall_time(replan) == without_wall_time(local)
 
     def refused(body: dict[str, object]) -> str:
-        r = client.post("/api/jobs", json={"scenario": data, **body})
+        r = planner_client.post("/api/jobs", json={"scenario": data, **body})
         assert r.status_code == 422, r.text
         (problem,) = r.json()["errors"]
         assert problem["loc"] == "warm_start_from"
@@ -217,9 +243,9 @@ def test_a_job_replans_from_a_finished_jobs_plan(client: TestClient) -> None:
 
     assert refused({"warm_start_from": "0" * 32}) == f"no job {'0' * 32!r}"
     slow = small_triangle(particles=30, iterations=400)
-    running = client.post("/api/jobs", json={"scenario": slow}).json()
+    running = planner_client.post("/api/jobs", json={"scenario": slow}).json()
     assert "only a finished plan seeds a replan" in refused({"warm_start_from": running["id"]})
-    client.post(f"/api/jobs/{running['id']}/cancel")
+    planner_client.post(f"/api/jobs/{running['id']}/cancel")
     other_k = {**data, "waypoints": 6}
-    r = client.post("/api/jobs", json={"scenario": other_k, "warm_start_from": first["id"]})
+    r = planner_client.post("/api/jobs", json={"scenario": other_k, "warm_start_from": first["id"]})
     assert r.status_code == 422 and "shares no UAV with this scenario at 6" in r.text

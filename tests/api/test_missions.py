@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import io
 import re
-import time
 import zipfile
 from itertools import pairwise
 from pathlib import Path
@@ -13,20 +12,17 @@ from typing import Any
 import pytest
 from fastapi.testclient import TestClient
 
-from gpso.mavlink import CONNECTION_PATTERN, Vehicle
-from gpso.settings import Settings
-from tests.api.conftest import api_client, small_triangle, wait_for
-from tests.mavlink.peers import Peer, free_udp_port
-
-
-def _done_job(client: TestClient) -> str:
-    job = client.post("/api/jobs", json={"scenario": small_triangle(), "seed": 1}).json()
-    assert wait_for(client, job["id"])["status"] == "done"
-    return str(job["id"])
+from gpso.core.settings import Settings
+from gpso.vehicle.link import CONNECTION_PATTERN, Vehicle
+from tests.support.api import api_client, finished_job, wait_for
+from tests.support.plans import PAPER_TRIANGLE, load_plan
+from tests.support.scenarios import small_triangle
+from tests.support.vehicles.mavsdk_peer import Peer, free_udp_port
+from tests.support.waiting import wait_until
 
 
 def test_mission_files(client: TestClient) -> None:
-    job_id = _done_job(client)
+    job_id = finished_job(client, load_plan())
     z = zipfile.ZipFile(io.BytesIO(client.get(f"/api/jobs/{job_id}/mission").content))
     assert sorted(z.namelist()) == sorted(
         f"{u}.{e}" for u in ("leader", "f1", "f2") for e in ("plan", "waypoints")
@@ -40,33 +36,41 @@ def test_mission_files(client: TestClient) -> None:
 
 
 def _wait_upload(client: TestClient, upload_id: str) -> dict[str, Any]:
-    for _ in range(300):
-        state = client.get(f"/api/uploads/{upload_id}").json()
-        if state["done"]:
-            return state
-        time.sleep(0.1)
-    raise AssertionError("upload did not finish")
+    def done() -> dict[str, Any] | None:
+        state: dict[str, Any] = client.get(f"/api/uploads/{upload_id}").json()
+        return state if state["done"] else None
+
+    return wait_until(done, 30, f"upload {upload_id} finishing", every=0.1)
 
 
+@pytest.mark.integration
 def test_fleet_upload_three_successes_then_one_drone_down(
     client: TestClient, tmp_path: Path
 ) -> None:
-    job_id = _done_job(client)
+    job_id = finished_job(client, load_plan())
     peers = [Peer(n, tmp_path / f"v{n}.jsonl") for n in (1, 2, 3)]
     try:
-        vehicles = [{"uav_id": u, "connection": f"udpout:127.0.0.1:{p.port}", "system_id": p.sysid}
-                    for u, p in zip(("leader", "f1", "f2"), peers, strict=True)]  # fmt: skip
-        r = client.post(f"/api/jobs/{job_id}/fleet-upload",
-                        json={"vehicles": vehicles, "heartbeat_timeout_s": 3})  # fmt: skip
+        vehicles = [
+            {"uav_id": u, "connection": f"udpout:127.0.0.1:{p.port}", "system_id": p.sysid}
+            for u, p in zip(("leader", "f1", "f2"), peers, strict=True)
+        ]
+        r = client.post(
+            f"/api/jobs/{job_id}/fleet-upload",
+            json={"vehicles": vehicles, "heartbeat_timeout_s": 3},
+        )
         assert r.status_code == 202, r.text
         state = _wait_upload(client, r.json()["id"])
         assert [d["status"] for d in state["drones"]] == ["verified"] * 3
         assert all(d["sent"] == d["total"] == 25 for d in state["drones"])
         peers[2].stop()
         vehicles[2]["connection"] = f"udpout:127.0.0.1:{free_udp_port()}"
-        state = _wait_upload(client, client.post(
-            f"/api/jobs/{job_id}/fleet-upload",
-            json={"vehicles": vehicles, "heartbeat_timeout_s": 2}).json()["id"])  # fmt: skip
+        state = _wait_upload(
+            client,
+            client.post(
+                f"/api/jobs/{job_id}/fleet-upload",
+                json={"vehicles": vehicles, "heartbeat_timeout_s": 2},
+            ).json()["id"],
+        )
         statuses = [d["status"] for d in state["drones"]]
         assert statuses == ["verified", "verified", "failed"]
         assert "no heartbeat" in state["drones"][2]["message"]
@@ -76,7 +80,7 @@ def test_fleet_upload_three_successes_then_one_drone_down(
 
 
 def test_fleet_upload_refusals(client: TestClient) -> None:
-    job_id = _done_job(client)
+    job_id = finished_job(client, load_plan())
     bad = {"vehicles": [{"uav_id": "leader", "connection": "file:/etc/passwd", "system_id": 1}]}
     r = client.post(f"/api/jobs/{job_id}/fleet-upload", json=bad)
     assert r.status_code == 422 and r.json()["errors"][0]["loc"] == "vehicles[0].connection"
@@ -86,18 +90,24 @@ def test_fleet_upload_refusals(client: TestClient) -> None:
     assert client.get("/api/uploads/nope").status_code == 404
 
 
-@pytest.mark.parametrize(("connection", "problem"), [
-    ("udpout:127.0.0.1:14550", None), ("tcp:drone-2.local:5760", None), ("/dev/ttyUSB0", None),
-    ("/dev/ttyUSB0:57600", None), ("udpout:127.0.0.1:70000", "port 70000 is outside 1..65535"),
-    ("udp:10.0.0.2:0", "port 0 is outside 1..65535"),
-    ("/dev/ttyUSB0:1234", "baud rate 1234 is not one of 9600, 19200"),
-    ("udpout:127.0.0.1:14550@1", "expected udpin:/udpout:/tcp:HOST:PORT"),
-    ("file:/etc/passwd", "expected udpin:/udpout:/tcp:HOST:PORT"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    ("connection", "problem"),
+    [
+        ("udpout:127.0.0.1:14550", None),
+        ("tcp:drone-2.local:5760", None),
+        ("/dev/ttyUSB0", None),
+        ("/dev/ttyUSB0:57600", None),
+        ("udpout:127.0.0.1:70000", "port 70000 is outside 1..65535"),
+        ("udp:10.0.0.2:0", "port 0 is outside 1..65535"),
+        ("/dev/ttyUSB0:1234", "baud rate 1234 is not one of 9600, 19200"),
+        ("udpout:127.0.0.1:14550@1", "expected udpin:/udpout:/tcp:HOST:PORT"),
+        ("file:/etc/passwd", "expected udpin:/udpout:/tcp:HOST:PORT"),
+    ],
+)
 def test_one_connection_rule_for_the_api_the_cli_and_the_client(
     client: TestClient, connection: str, problem: str | None
 ) -> None:
-    """The API refuses what ``gpso.mavlink.connection_problem`` refuses, with its words, and
+    """The API refuses what ``gpso.vehicle.link.connection_problem`` refuses, with its words, and
     publishes the same rule as the JSON Schema pattern the web client checks as it is typed."""
     spec = client.get("/openapi.json").json()["components"]["schemas"]["VehicleSpec"]
     pattern = spec["properties"]["connection"]["pattern"]
@@ -114,12 +124,11 @@ def test_one_connection_rule_for_the_api_the_cli_and_the_client(
         Vehicle.parse(f"leader={connection}@1")
 
 
+@pytest.mark.integration
 def test_a_plan_not_certified_field_safe_is_refused_unless_the_risk_is_accepted(
     client: TestClient, tmp_path: Path
 ) -> None:
-    paper = client.post("/api/jobs", json={
-        "scenario": small_triangle(safety={"mode": "paper"}), "seed": 1}).json()  # fmt: skip
-    assert wait_for(client, paper["id"])["status"] == "done"
+    paper = {"id": finished_job(client, load_plan(PAPER_TRIANGLE))}
     r = client.get(f"/api/jobs/{paper['id']}/mission")
     assert r.status_code == 409
     body = r.json()
@@ -130,14 +139,17 @@ def test_a_plan_not_certified_field_safe_is_refused_unless_the_risk_is_accepted(
     # The fleet upload follows the same rule, and says what was accepted.
     peers = [Peer(n, tmp_path / f"v{n}.jsonl") for n in (1, 2, 3)]
     try:
-        vehicles = [{"uav_id": u, "connection": f"udpout:127.0.0.1:{p.port}", "system_id": p.sysid}
-                    for u, p in zip(("leader", "f1", "f2"), peers, strict=True)]  # fmt: skip
+        vehicles = [
+            {"uav_id": u, "connection": f"udpout:127.0.0.1:{p.port}", "system_id": p.sysid}
+            for u, p in zip(("leader", "f1", "f2"), peers, strict=True)
+        ]
         url = f"/api/jobs/{paper['id']}/fleet-upload"
         r = client.post(url, json={"vehicles": vehicles, "heartbeat_timeout_s": 3})
         assert r.status_code == 409 and "paper mode" in r.json()["message"]
         assert not any(p.received() for p in peers)
-        r = client.post(url, json={"vehicles": vehicles, "heartbeat_timeout_s": 3,
-                                   "accept_risk": True})  # fmt: skip
+        r = client.post(
+            url, json={"vehicles": vehicles, "heartbeat_timeout_s": 3, "accept_risk": True}
+        )
         assert r.status_code == 202, r.text
         assert r.json()["warnings"] and r.json()["warnings"][0].startswith("risk accepted")
         state = _wait_upload(client, r.json()["id"])
@@ -147,17 +159,18 @@ def test_a_plan_not_certified_field_safe_is_refused_unless_the_risk_is_accepted(
             p.stop()
 
 
-def test_a_failing_margin_is_named_with_its_place(client: TestClient) -> None:
+def test_a_failing_margin_is_named_with_its_place(planner_client: TestClient) -> None:
     # A cylinder across the triangle's course and a budget too small to get round it.
-    blocked = small_triangle(particles=4, iterations=1, obstacles=[
-        {"name": "wall", "x": 50, "y": 50, "radius_m": 14}])  # fmt: skip
-    job = client.post("/api/jobs", json={"scenario": blocked, "seed": 3}).json()
-    assert wait_for(client, job["id"])["status"] == "done"
-    plan = client.get(f"/api/jobs/{job['id']}/plan").json()
+    blocked = small_triangle(
+        particles=4, iterations=1, obstacles=[{"name": "wall", "x": 50, "y": 50, "radius_m": 14}]
+    )
+    job = planner_client.post("/api/jobs", json={"scenario": blocked, "seed": 3}).json()
+    assert wait_for(planner_client, job["id"])["status"] == "done"
+    plan = planner_client.get(f"/api/jobs/{job['id']}/plan").json()
     assert plan["feasible"] is False and plan["certificate"]["field_safe"] is False
     failing = [c for c in plan["certificate"]["checks"] if not c["passed"]]
     assert failing and failing[0]["where"]["segment"] >= 0
-    r = client.get(f"/api/jobs/{job['id']}/mission")
+    r = planner_client.get(f"/api/jobs/{job['id']}/mission")
     assert r.status_code == 409
     message = r.json()["message"]
     assert "FAILS" in message and " leg " in message and "t = " in message
@@ -165,7 +178,7 @@ def test_a_failing_margin_is_named_with_its_place(client: TestClient) -> None:
 
 
 def test_altitude_profiles_follow_the_paths_over_the_terrain(client: TestClient) -> None:
-    job_id = _done_job(client)
+    job_id = finished_job(client, load_plan())
     plan = client.get(f"/api/jobs/{job_id}/plan").json()
     profiles = client.get(f"/api/jobs/{job_id}/profile").json()
     assert [p["uav_id"] for p in profiles] == ["leader", "f1", "f2"]
@@ -189,16 +202,22 @@ def test_altitude_profiles_follow_the_paths_over_the_terrain(client: TestClient)
 def test_an_upload_interrupted_by_a_restart_is_still_listed(settings: Settings) -> None:
     """The server stops while a vehicle has not answered yet: after the restart the upload is
     still there, done, with that drone ``interrupted`` (what it holds is unknown)."""
-    silent = {"vehicles": [{"uav_id": u, "connection": f"udpout:127.0.0.1:{free_udp_port()}",
-                            "system_id": n} for n, u in enumerate(("leader", "f1", "f2"), 1)],
-              "heartbeat_timeout_s": 60}  # fmt: skip
-    with api_client(settings) as client:
-        job_id = _done_job(client)
+    silent = {
+        "vehicles": [
+            {"uav_id": u, "connection": f"udpout:127.0.0.1:{free_udp_port()}", "system_id": n}
+            for n, u in enumerate(("leader", "f1", "f2"), 1)
+        ],
+        # Long enough to be running when the server stops (at once), short enough that the
+        # test's process does not wait long for the upload's threads at its exit.
+        "heartbeat_timeout_s": 3,
+    }
+    with api_client(settings, run_jobs=False) as client:
+        job_id = finished_job(client, load_plan())
         r = client.post(f"/api/jobs/{job_id}/fleet-upload", json=silent)
         assert r.status_code == 202, r.text
         upload_id = r.json()["id"]
         assert client.get(f"/api/uploads/{upload_id}").json()["done"] is False
-    with api_client(settings) as client:
+    with api_client(settings, run_jobs=False) as client:
         state = client.get(f"/api/uploads/{upload_id}").json()
     assert state["done"] is True and state["job_id"] == job_id
     assert [d["status"] for d in state["drones"]] == ["interrupted"] * 3
@@ -207,23 +226,31 @@ def test_an_upload_interrupted_by_a_restart_is_still_listed(settings: Settings) 
 
 def test_the_fleet_is_probed_before_an_upload(client: TestClient) -> None:
     """``POST /api/vehicles/probe`` over real UDP to the scripted ArduCopter
-    (tests/mavlink/ardupilot.py): the ready vehicle and the one that does not answer."""
-    from tests.mavlink.ardupilot import UdpArduCopter
+    (tests/support/vehicles/ardupilot.py): the ready vehicle and the one that does not answer."""
+    from tests.support.vehicles.ardupilot import UdpArduCopter
 
     port = free_udp_port()
     copter = UdpArduCopter(1, port)
     try:
-        body = {"vehicles": [
-            {"uav_id": "leader", "connection": f"udpout:127.0.0.1:{port}", "system_id": 1},
-            {"uav_id": "f1", "connection": f"udpout:127.0.0.1:{free_udp_port()}",
-             "system_id": 2}], "listen_s": 2.5}  # fmt: skip
+        body = {
+            "vehicles": [
+                {"uav_id": "leader", "connection": f"udpout:127.0.0.1:{port}", "system_id": 1},
+                {
+                    "uav_id": "f1",
+                    "connection": f"udpout:127.0.0.1:{free_udp_port()}",
+                    "system_id": 2,
+                },
+            ],
+            "listen_s": 2.5,
+        }
         r = client.post("/api/vehicles/probe", json=body)
         assert r.status_code == 200, r.text
         ready, silent = r.json()
         assert ready["ready"] and ready["autopilot"] == "ardupilot" and ready["satellites"] == 12
         assert not silent["ready"] and silent["problems"] == ["no heartbeat from system 2"]
-        bad = {"vehicles": [{"uav_id": "x", "connection": "udpout:127.0.0.1:99999",
-                             "system_id": 1}]}  # fmt: skip
+        bad = {
+            "vehicles": [{"uav_id": "x", "connection": "udpout:127.0.0.1:99999", "system_id": 1}]
+        }
         r = client.post("/api/vehicles/probe", json=bad)
         assert r.status_code == 422 and r.json()["errors"][0]["loc"] == "vehicles[0].connection"
     finally:

@@ -13,12 +13,13 @@ from pathlib import Path
 
 import pytest
 
-from gpso.catalog import load_scenario
-from gpso.jobs.store import JobRow, Store
+from gpso.core.settings import Settings
 from gpso.scenario import Plan
-from gpso.settings import Settings
-from tests.api.conftest import api_client, small_triangle, wait_for
-from tests.jobs.test_service import assert_fifo_and_exact_limit
+from gpso.store import JobRow, Store
+from gpso.terrain.validation import load_scenario
+from tests.support.api import api_client, wait_for
+from tests.support.queue import assert_fifo_and_exact_limit
+from tests.support.scenarios import small_triangle
 
 
 def _pg_bin(name: str) -> str | None:

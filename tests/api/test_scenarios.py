@@ -7,8 +7,7 @@ from typing import Any
 import pytest
 from fastapi.testclient import TestClient
 
-from tests.api.conftest import small_triangle
-from tests.conftest import christmas_dem
+from tests.support.scenarios import christmas_dem, small_triangle
 
 
 def test_bundled_demos_are_stored_under_their_file_names(client: TestClient) -> None:
@@ -82,14 +81,17 @@ def test_malformed_body_names_the_field(client: TestClient) -> None:
 def test_where_the_cursor_is(client: TestClient) -> None:
     """The editor's cursor readout: lat/lon by the frame the exports use, the ground height by
     the terrain the planner reads; a DEM in pixels has no geographic frame; bounded input."""
-    from gpso.catalog import load_scenario
-    from gpso.geo import local_frame
     from gpso.terrain import load_height_grid
+    from gpso.terrain.frame import local_frame
+    from gpso.terrain.validation import load_scenario
 
     sc, base = load_scenario("demo-terrain")
-    body: dict[str, Any] = {"terrain": sc.terrain.model_dump(), "window": sc.window.model_dump(),
-            "geo_origin": sc.geo_origin.model_dump(),
-            "points": [[10.0, 20.0], [300.0, 150.0]]}  # fmt: skip
+    body: dict[str, Any] = {
+        "terrain": sc.terrain.model_dump(),
+        "window": sc.window.model_dump(),
+        "geo_origin": sc.geo_origin.model_dump(),
+        "points": [[10.0, 20.0], [300.0, 150.0]],
+    }
     got = client.post("/api/scenarios/where", json=body).json()
     lat, lon = local_frame(sc, base).geodetic([10.0, 300.0], [20.0, 150.0])
     ground = load_height_grid(sc, base).sample([10.0, 300.0], [20.0, 150.0])

@@ -13,8 +13,10 @@ from typing import Any
 import httpx
 import pytest
 
-from tests.api.conftest import CLIENT, small_triangle, wait_for
-from tests.serving import GPSO, Server
+from tests.support.api import CLIENT, wait_for
+from tests.support.scenarios import small_triangle
+from tests.support.server import GPSO, Server
+from tests.support.waiting import wait_until
 
 
 @pytest.fixture
@@ -37,8 +39,11 @@ def test_submit_follow_the_stream_and_match_the_cli(server: Server, tmp_path: Pa
     assert served["feasible"] is True
     scenario_file, out = tmp_path / "s.json", tmp_path / "cli.json"
     scenario_file.write_text(json.dumps(data))
-    subprocess.run([GPSO, "plan", str(scenario_file), "--seed", "9", "--out", str(out)],
-                   check=True, capture_output=True)  # fmt: skip
+    subprocess.run(
+        [GPSO, "plan", str(scenario_file), "--seed", "9", "--out", str(out)],
+        check=True,
+        capture_output=True,
+    )
     cli = json.loads(out.read_text())
     for p in (served, cli):
         p["metrics"].pop("wall_s")
@@ -51,15 +56,17 @@ def test_restart_after_sigkill_finishes_every_job_once(tmp_path: Path) -> None:
     server = Server(tmp_path / "data", workers=1).start()
     try:
         ids = [
-            httpx.post(f"{server.url}/api/jobs",
-                       json={"scenario": small_triangle(particles=20, iterations=40),
-                             "seed": n}).json()["id"]
+            httpx.post(
+                f"{server.url}/api/jobs",
+                json={"scenario": small_triangle(particles=20, iterations=40), "seed": n},
+            ).json()["id"]
             for n in range(4)
-        ]  # fmt: skip
-        deadline = time.monotonic() + 60
-        while httpx.get(f"{server.url}/api/jobs/{ids[0]}").json()["iteration"] < 2:
-            assert time.monotonic() < deadline
-            time.sleep(0.1)
+        ]
+        wait_until(
+            lambda: httpx.get(f"{server.url}/api/jobs/{ids[0]}").json()["iteration"] >= 2,
+            60,
+            "the first job's second outer iteration",
+        )
         server.kill()  # SIGKILL: no shutdown handler runs; its worker dies with it
         server.start()
         with httpx.Client(base_url=server.url) as c:
@@ -70,8 +77,9 @@ def test_restart_after_sigkill_finishes_every_job_once(tmp_path: Path) -> None:
         assert listed["total"] == 4
         for i in ids:
             with httpx.stream("GET", f"{server.url}/api/jobs/{i}/events", timeout=60) as r:
-                kinds = [ln.split(":", 1)[1].strip() for ln in r.iter_lines()
-                         if ln.startswith("event:")]  # fmt: skip
+                kinds = [
+                    ln.split(":", 1)[1].strip() for ln in r.iter_lines() if ln.startswith("event:")
+                ]
             assert kinds.count("done") == 1
     finally:
         server.stop()
@@ -79,9 +87,12 @@ def test_restart_after_sigkill_finishes_every_job_once(tmp_path: Path) -> None:
 
 def test_server_stays_responsive_while_both_cores_plan(server: Server) -> None:
     slow = small_triangle(particles=80, iterations=400)
-    ids = [httpx.post(f"{server.url}/api/jobs", json={"scenario": slow}).json()["id"]
-           for _ in range(2)]  # fmt: skip
-    time.sleep(1.5)
+    ids = [
+        httpx.post(f"{server.url}/api/jobs", json={"scenario": slow}).json()["id"] for _ in range(2)
+    ]
+    wait_until(
+        lambda: httpx.get(f"{server.url}/api/health").json()["running"] == 2, 30, "two jobs running"
+    )
     # Every request is answered while both workers plan (the event loop never plans).
     for _ in range(20):
         assert httpx.get(f"{server.url}/api/health", timeout=5).json()["running"] == 2
@@ -161,8 +172,9 @@ def test_anytime_plans_stream_the_best_paths_and_finish_now_keeps_them(server: S
     stops it within seconds and it ends done with exactly the plan last sent, certified, and
     saying it stopped early."""
     budget = {"particles": 30, "iterations": 400, "patience": 0}
-    data = small_triangle() | {"pso": {"outer": budget, "inner": {"particles": 20,
-                                                                  "iterations": 20}}}  # fmt: skip
+    data = small_triangle() | {
+        "pso": {"outer": budget, "inner": {"particles": 20, "iterations": 20}}
+    }
     job = httpx.post(f"{server.url}/api/jobs", json={"scenario": data, "seed": 4}).json()
     sent: list[dict[str, Any]] = []
     asked_at = 0.0
@@ -199,10 +211,11 @@ def test_anytime_plans_stream_the_best_paths_and_finish_now_keeps_them(server: S
     assert again.status_code == 409 and "only a running job" in again.json()["message"]
     rigid = httpx.post(f"{server.url}/api/jobs", json={"scenario": data, "algorithm": "rigid"})
     rid = rigid.json()["id"]
-    deadline = time.monotonic() + 60
-    while httpx.get(f"{server.url}/api/jobs/{rid}").json()["status"] == "queued":
-        assert time.monotonic() < deadline
-        time.sleep(0.1)
+    wait_until(
+        lambda: httpx.get(f"{server.url}/api/jobs/{rid}").json()["status"] != "queued",
+        60,
+        "the rigid job leaving the queue",
+    )
     r = httpx.post(f"{server.url}/api/jobs/{rid}/finish", headers=CLIENT)
     assert r.status_code == 409 and "cancel it instead" in r.json()["message"]
     httpx.post(f"{server.url}/api/jobs/{rid}/cancel", headers=CLIENT)

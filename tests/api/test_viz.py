@@ -10,24 +10,25 @@ import matplotlib.image as mpimg
 import pytest
 from fastapi.testclient import TestClient
 
-from gpso.settings import Settings
-from tests.api.conftest import api_client, small_triangle, wait_for
+from gpso.core.settings import Settings
+from tests.support.api import api_client, finished_job
+from tests.support.plans import load_plan
+from tests.support.scenarios import small_triangle
 
 
 @pytest.fixture
 def viz_client(tmp_path: Path) -> Iterator[TestClient]:
-    settings = Settings(data_dir=tmp_path / "data", workers=1, viz_port=0)
-    with api_client(settings) as c:
+    settings = Settings(data_dir=tmp_path / "data", viz_port=0)
+    with api_client(settings, run_jobs=False) as c:
         yield c
 
 
 def test_show_a_plan_then_a_scenario(viz_client: TestClient) -> None:
     state = viz_client.get("/api/viz").json()
     assert state["url"] == "/api/viz/scene/" and state["nodes"] == []
-    job = viz_client.post("/api/jobs", json={"scenario": small_triangle()}).json()
-    assert wait_for(viz_client, job["id"])["status"] == "done"
-    shown = viz_client.post("/api/viz/show", json={"job_id": job["id"]}).json()
-    assert shown["job_id"] == job["id"] and "/uav/leader/path" in shown["nodes"]
+    job_id = finished_job(viz_client, load_plan())
+    shown = viz_client.post("/api/viz/show", json={"job_id": job_id}).json()
+    assert shown["job_id"] == job_id and "/uav/leader/path" in shown["nodes"]
     assert shown["duration_s"] > 0
     edited = small_triangle(name="edited")
     shown = viz_client.post("/api/viz/show", json={"scenario": edited}).json()
@@ -50,8 +51,9 @@ def test_terrain_backdrop(client: TestClient) -> None:
     assert r.status_code == 200 and r.headers["content-type"] == "image/png"
     img = mpimg.imread(io.BytesIO(r.content))
     assert img.shape[1] - 1 == pytest.approx(2 * (img.shape[0] - 1), abs=1)  # grid intervals
-    flat = client.post("/api/scenarios/terrain.png",
-                       json={"terrain": {"kind": "flat"}, "window": window})  # fmt: skip
+    flat = client.post(
+        "/api/scenarios/terrain.png", json={"terrain": {"kind": "flat"}, "window": window}
+    )
     assert flat.status_code == 200
     missing = {**dem, "path": "nowhere.tif"}
     r = client.post("/api/scenarios/terrain.png", json={"terrain": missing, "window": window})

@@ -1,24 +1,25 @@
 """The 3-D view through a real ``gpso serve`` with a token: viser's page and websocket only through
 the API's relay, behind the token and the Origin check; the viser server itself unannounced on a
 private loopback address. The peer is viser's own server (the one the product runs) and its
-message protocol as its browser client speaks it (tests/viser_client.py)."""
+message protocol as its browser client speaks it (tests/support/viser_client.py)."""
 
 from __future__ import annotations
 
 import os
-import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import httpx
 import pytest
 from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
 
-from gpso.viz import private_loopback
-from tests.api.conftest import small_triangle
-from tests.serving import Server
-from tests.viser_client import PROTOCOL, click_node, drag_gizmo
+from gpso.viz.scene import private_loopback
+from tests.support.scenarios import small_triangle
+from tests.support.server import Server
+from tests.support.viser_client import PROTOCOL, click_node, drag_gizmo
+from tests.support.waiting import wait_until
 
 TOKEN = "relay-token-1"
 AUTH = {"Authorization": f"Bearer {TOKEN}", "X-GPSO-Client": "test"}
@@ -26,8 +27,9 @@ AUTH = {"Authorization": f"Bearer {TOKEN}", "X-GPSO-Client": "test"}
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
-    s = Server(tmp_path_factory.mktemp("relay"), workers=1, viz=True,
-               env={"GPSO_API_TOKEN": TOKEN}).start()  # fmt: skip
+    s = Server(
+        tmp_path_factory.mktemp("relay"), workers=1, viz=True, env={"GPSO_API_TOKEN": TOKEN}
+    ).start()
     try:
         yield s
     finally:
@@ -69,8 +71,9 @@ def test_the_browser_path_relays_the_scene_and_its_gizmo_drags(server: Server) -
     # The web client's session cookie, as the browser sends it with the iframe's websocket.
     r = httpx.post(f"{server.url}/api/session", json={"token": TOKEN})
     cookie = {"Cookie": f"gpso_session={r.cookies['gpso_session']}", "Origin": server.url}
-    shown = httpx.post(f"{server.url}/api/viz/show", headers=AUTH,
-                       json={"scenario": small_triangle()}).json()  # fmt: skip
+    shown = httpx.post(
+        f"{server.url}/api/viz/show", headers=AUTH, json={"scenario": small_triangle()}
+    ).json()
     before = shown["revision"]
     with connect(_relay(server), subprotocols=[PROTOCOL], additional_headers=cookie) as ws:  # type: ignore[list-item]
         assert ws.subprotocol == PROTOCOL
@@ -79,10 +82,12 @@ def test_the_browser_path_relays_the_scene_and_its_gizmo_drags(server: Server) -
     # A gizmo drag relayed upstream moves the obstacle, as the editor then sees it.
     click_node(_relay(server), "/obstacles/c2/cylinder", cookie)  # its arrows show
     drag_gizmo(_relay(server), "/obstacles/c2", (33.5, 47.25, 40.0), cookie)
-    deadline, state = time.monotonic() + 10, shown
-    while state["revision"] == before and time.monotonic() < deadline:
-        time.sleep(0.1)
-        state = httpx.get(f"{server.url}/api/viz", headers=AUTH).json()
+
+    def revised() -> dict[str, Any] | None:
+        state: dict[str, Any] = httpx.get(f"{server.url}/api/viz", headers=AUTH).json()
+        return state if state["revision"] != before else None
+
+    state = wait_until(revised, 10, "the obstacle's move reaching the scene's state", every=0.1)
     moved = {o["name"]: (o["x"], o["y"]) for o in state["obstacles"]}
     assert moved["c2"] == (33.5, 47.25)
 

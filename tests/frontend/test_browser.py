@@ -21,20 +21,26 @@ from PIL import Image
 from playwright.sync_api import Browser, Dialog, Page, expect, sync_playwright
 from rasterio.transform import from_origin
 
-from gpso.catalog import load_scenario
-from gpso.geo import local_frame
-from gpso.mission import build_missions
 from gpso.scenario import Plan
-from tests.api.conftest import small_triangle, wait_for
-from tests.conftest import REPO
-from tests.mavlink.ardupilot import UdpArduCopter
-from tests.mavlink.peers import Peer, free_udp_port
-from tests.serving import Server
-from tests.viser_client import click_node, drag_gizmo
+from gpso.terrain.frame import local_frame
+from gpso.terrain.validation import load_scenario
+from gpso.vehicle.layout import build_missions
+from tests.support.api import wait_for
+from tests.support.scenarios import REPO, small_triangle
+from tests.support.server import Server
+from tests.support.vehicles.ardupilot import UdpArduCopter
+from tests.support.vehicles.mavsdk_peer import Peer, free_udp_port
+from tests.support.viser_client import click_node, drag_gizmo
+from tests.support.waiting import wait_until
 
 CHROMIUM = "/usr/bin/chromium"
-FLAGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
-         "--disable-component-update", "--no-first-run"]  # fmt: skip
+FLAGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--no-first-run",
+]
 SHOTS = REPO / "test-output" / "ui"
 LONG = 240_000  # ms: a comparison on the quick preset, on a loaded 2-core machine
 
@@ -139,9 +145,17 @@ def _orthophoto(path: Path, red_at: tuple[float, float]) -> Path:
     data[1] = 170
     col, row = round(red_at[0] - 334000.0), round(6250800.0 - red_at[1])
     data[:, row - 20 : row + 20, col - 20 : col + 20] = np.array([240, 10, 10])[:, None, None]
-    with rasterio.open(path, "w", driver="GTiff", width=800, height=800, count=3, dtype="uint8",
-                       crs="EPSG:32756",
-                       transform=from_origin(334000.0, 6250800.0, 1.0, 1.0)) as dst:  # fmt: skip
+    with rasterio.open(
+        path,
+        "w",
+        driver="GTiff",
+        width=800,
+        height=800,
+        count=3,
+        dtype="uint8",
+        crs="EPSG:32756",
+        transform=from_origin(334000.0, 6250800.0, 1.0, 1.0),
+    ) as dst:
         dst.write(data)
     return path
 
@@ -259,22 +273,22 @@ def test_trials_histogram_and_the_3d_view_with_obstacle_drags(page: Page, server
     page.click("#tab-3d")
     frame = page.frame_locator("#viz-frame")
     expect(frame.locator("canvas").first).to_be_visible(timeout=30_000)
-    viz: dict[str, Any] = {}
-    for _ in range(100):
-        viz = httpx.get(f"{server.url}/api/viz").json()
-        if viz["clients"] >= 1 and viz["job_id"] == job_id:
-            break
-        page.wait_for_timeout(200)
-    assert viz["clients"] >= 1 and viz["job_id"] == job_id  # the viewer's websocket is connected
-    for node in ("/terrain", "/obstacles/c2", "/uav/leader/path", "/uav/f1/body",
-                 "/formation/edges"):  # fmt: skip
+
+    def connected() -> dict[str, Any] | None:  # the viewer's websocket, showing this job
+        viz: dict[str, Any] = httpx.get(f"{server.url}/api/viz").json()
+        return viz if viz["clients"] >= 1 and viz["job_id"] == job_id else None
+
+    viz = wait_until(connected, 20, "the 3-D viewer connecting", every=0.2)
+    for node in (
+        "/terrain",
+        "/obstacles/c2",
+        "/uav/leader/path",
+        "/uav/f1/body",
+        "/formation/edges",
+    ):
         assert node in viz["nodes"]
     frame.get_by_role("button", name="Play").click()  # the formation flies its timed paths
-    for _ in range(50):
-        if httpx.get(f"{server.url}/api/viz").json()["time_s"] > 0:
-            break
-        page.wait_for_timeout(100)
-    assert httpx.get(f"{server.url}/api/viz").json()["time_s"] > 0
+    wait_until(lambda: httpx.get(f"{server.url}/api/viz").json()["time_s"] > 0, 5, "playback")
     page.wait_for_timeout(1000)  # let the software renderer draw a few frames
     _shot(page, "3d-view")
 
@@ -298,8 +312,8 @@ def test_upload_to_a_fleet_of_three_then_with_one_drone_down(
     page: Page, server: Server, tmp_path: Path
 ) -> None:
     """The fleet panel against three vehicles that behave as ArduCopter does on real UDP ports
-    (tests/mavlink/ardupilot.py): each shows ready live before the upload is enabled; with one
-    gone, it says so and the upload needs the operator's second override."""
+    (tests/support/vehicles/ardupilot.py): each shows ready live before the upload is enabled; with
+    one gone, it says so and the upload needs the operator's second override."""
     job_id = _done_job(server, seed=5)
     ports = [free_udp_port() for _ in range(3)]
     copters = [UdpArduCopter(n, port) for n, port in zip((1, 2, 3), ports, strict=True)]
@@ -595,11 +609,13 @@ def test_the_best_plan_so_far_is_drawn_live_and_finish_now_keeps_it(page: Page) 
     *Finish now* ends it within seconds with that plan on show, certified, saying so."""
     _load(page, "triangle")
     page.select_option("#budget-preset", "custom")
-    for name, value in [("Leader (outer loop) particles", "30"),
-                        ("Leader (outer loop) iterations", "400"),
-                        ("Leader (outer loop) patience", "0"),
-                        ("Followers (inner loop) particles", "20"),
-                        ("Followers (inner loop) iterations", "20")]:  # fmt: skip
+    for name, value in [
+        ("Leader (outer loop) particles", "30"),
+        ("Leader (outer loop) iterations", "400"),
+        ("Leader (outer loop) patience", "0"),
+        ("Followers (inner loop) particles", "20"),
+        ("Followers (inner loop) iterations", "20"),
+    ]:
         page.get_by_label(name, exact=True).fill(value)
     expect(page.locator("#validity")).to_have_text("valid")
     page.click("#run-gpso")
@@ -666,8 +682,12 @@ def test_cancel_a_paper_scale_run(page: Page) -> None:
 
 @pytest.fixture(scope="module")
 def token_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
-    s = Server(tmp_path_factory.mktemp("ui-token") / "data", workers=1, viz=True,
-               env={"GPSO_API_TOKEN": "field-secret"}).start()  # fmt: skip
+    s = Server(
+        tmp_path_factory.mktemp("ui-token") / "data",
+        workers=1,
+        viz=True,
+        env={"GPSO_API_TOKEN": "field-secret"},
+    ).start()
     yield s
     s.stop()
 
@@ -781,11 +801,12 @@ def test_store_export_import_and_dem_upload_with_the_token(
     # The 3-D view comes through the API's relay on the same session: page and websocket.
     page.click("#tab-3d")
     expect(page.frame_locator("#viz-frame").locator("canvas").first).to_be_visible(timeout=30_000)
-    for _ in range(100):
-        if httpx.get(f"{token_server.url}/api/viz", headers=auth).json()["clients"] >= 1:
-            break
-        page.wait_for_timeout(200)
-    assert httpx.get(f"{token_server.url}/api/viz", headers=auth).json()["clients"] >= 1
+    wait_until(
+        lambda: httpx.get(f"{token_server.url}/api/viz", headers=auth).json()["clients"] >= 1,
+        20,
+        "the 3-D viewer connecting through the relay",
+        every=0.2,
+    )
     context.close()
 
 
@@ -827,8 +848,9 @@ def test_a_paper_mode_plan_shows_what_fails_and_needs_the_override_to_fly(
         expect(page.locator("#upload-plan")).to_contain_text("gpso on triangle")
         _shot(page, "fleet-override")
         page.click("#upload-confirm")
-        expect(page.locator("#upload-result")).to_have_text("3 of 3 drones verified.",
-                                                            timeout=60_000)  # fmt: skip
+        expect(page.locator("#upload-result")).to_have_text(
+            "3 of 3 drones verified.", timeout=60_000
+        )
         expect(page.locator("#upload-warnings")).to_contain_text("risk accepted")
     finally:
         for p in peers:

@@ -4,22 +4,21 @@ and the queue limit under concurrent submissions, recovery after a server's deat
 from __future__ import annotations
 
 import threading
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
-from gpso.catalog import ScenarioError, load_scenario
-from gpso.jobs.errors import Conflict, NotFound, QueueFull
+from gpso.core.errors import Conflict, NotFound
 from gpso.jobs.service import MAX_ATTEMPTS, Jobs, Progress
-from gpso.jobs.store import EventRow, Store
 from gpso.planner.budget import evaluations_estimate
 from gpso.planner.presets import PRESETS
 from gpso.scenario import Scenario
-
-SUBMITTERS = 50
-LIMIT = 40
+from gpso.scenario.problems import ScenarioError
+from gpso.store import EventRow, Store
+from gpso.terrain.validation import load_scenario
+from tests.support.queue import assert_fifo_and_exact_limit
+from tests.support.waiting import wait_until
 
 
 @pytest.fixture
@@ -32,47 +31,6 @@ def store(tmp_path: Path) -> Iterator[Store]:
 @pytest.fixture
 def triangle_scenario() -> Scenario:
     return load_scenario("triangle")[0]
-
-
-def submit_concurrently(jobs: Jobs, scenario: Scenario) -> tuple[list[int], int]:
-    """SUBMITTERS threads submit one job each at the same moment; the numbers handed out and how
-    many were refused as QueueFull."""
-    barrier = threading.Barrier(SUBMITTERS)
-    numbers: list[int] = []
-    refused = 0
-    lock = threading.Lock()
-
-    def one() -> None:
-        nonlocal refused
-        barrier.wait()
-        try:
-            (row,) = jobs.submit(scenario, None, ["gpso"])
-        except QueueFull:
-            with lock:
-                refused += 1
-            return
-        with lock:
-            numbers.append(row.number)
-
-    threads = [threading.Thread(target=one) for _ in range(SUBMITTERS)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
-    return numbers, refused
-
-
-def assert_fifo_and_exact_limit(store: Store, scenario: Scenario) -> None:
-    """The queue limit holds exactly, the numbers are distinct and gap-free, and jobs start in
-    the order of their numbers (shared with the PostgreSQL test)."""
-    jobs = Jobs(store, queue_limit=LIMIT)
-    numbers, refused = submit_concurrently(jobs, scenario)
-    assert refused == SUBMITTERS - LIMIT
-    first = min(numbers)
-    assert sorted(numbers) == list(range(first, first + LIMIT))
-    assert jobs.count("queued") == LIMIT
-    started = [jobs.get(jid).number for jid in iter(jobs.claim_next, None)]
-    assert started == sorted(numbers)
 
 
 def test_concurrent_submissions_keep_fifo_and_the_limit(
@@ -148,8 +106,7 @@ def test_a_cancel_survives_a_restart_and_delete_cancels_first(
     assert jobs.claim_next() == running.id
 
     def worker() -> None:
-        while not jobs.cancel_requested(running.id):
-            time.sleep(0.01)
+        wait_until(lambda: jobs.cancel_requested(running.id), 10, "the cancel flag", every=0.01)
         jobs.finish(running.id, "cancelled", None, "cancelled at iteration 3")
 
     t = threading.Thread(target=worker)

@@ -21,7 +21,7 @@ from gpso.planner.kernels.geometry import ProblemArrays, as_candidates, decode
 from gpso.planner.kernels.nash import score_swarm, scratch
 from gpso.scenario import SafetyMode
 from gpso.terrain import HeightGrid
-from tests.planner.helpers import paths, problem, problem_in, two_uavs
+from tests.support.problems import paths, problem, problem_in, two_uavs
 
 
 def _term(j: int, P: ProblemArrays, n: int, pts: np.ndarray, gnd: np.ndarray) -> float:
@@ -78,7 +78,6 @@ class TestPointSegmentDistance:
     def test_degenerate_segment_is_the_distance_to_the_point(self) -> None:
         assert point_segment_distance(3.0, 4.0, 0.0, 0.0, 0.0, 0.0) == pytest.approx(5.0)
 
-    @settings(max_examples=200, deadline=None)
     @given(st.lists(st.floats(-100, 100), min_size=6, max_size=6))
     def test_is_the_minimum_over_the_segment(self, v: list[float]) -> None:
         cx, cy, ax, ay, bx, by = v
@@ -118,14 +117,19 @@ class TestFormation:
         ids = ["l", "f1", "f2", "f3"]
         sc = two_uavs(
             uavs=[
-                {"id": ids[n], "role": "leader" if n == 0 else "follower",
-                 "leader": None if n == 0 else "l", "start": [n * 10.0, 0, 20],
-                 "target": [n * 10.0, 40, 20], "edge_weights": mu[n].tolist()}
+                {
+                    "id": ids[n],
+                    "role": "leader" if n == 0 else "follower",
+                    "leader": None if n == 0 else "l",
+                    "start": [n * 10.0, 0, 20],
+                    "target": [n * 10.0, 40, 20],
+                    "edge_weights": mu[n].tolist(),
+                }
                 for n in range(S)
             ],
             formation={"edges": [[ids[a], ids[b]] for a, b in edges]},
             waypoints=K,
-        )  # fmt: skip
+        )
         prob = problem(sc)
         pts = np.zeros((S, K + 2, 3))
         for n in range(S):  # well apart: no collision
@@ -291,19 +295,34 @@ class TestFieldMode:
 
     def test_the_buffer_is_no_larger_than_the_room_at_the_starts(self) -> None:
         # Starts 2.5 m apart: r_a + r_b + d_s = 2 m leaves 0.5 m of buffer for this pair.
-        sc = two_uavs(uavs=[
-            {"id": "a", "role": "leader", "start": [0, 0, 20], "target": [20, 0, 20],
-             "edge_weights": [2.0]},
-            {"id": "b", "role": "follower", "leader": "a", "start": [0, 2.5, 20],
-             "target": [20, 10, 20], "edge_weights": [1.0]}])  # fmt: skip
+        sc = two_uavs(
+            uavs=[
+                {
+                    "id": "a",
+                    "role": "leader",
+                    "start": [0, 0, 20],
+                    "target": [20, 0, 20],
+                    "edge_weights": [2.0],
+                },
+                {
+                    "id": "b",
+                    "role": "follower",
+                    "leader": "a",
+                    "start": [0, 2.5, 20],
+                    "target": [20, 10, 20],
+                    "edge_weights": [1.0],
+                },
+            ]
+        )
         assert problem(sc).arrays.separation[0, 1] == pytest.approx(2.5)
         assert problem(two_uavs()).arrays.separation[0, 1] == pytest.approx(3.0)
 
     def test_separation_is_the_closed_form_minimum_of_linear_motion(self) -> None:
         # a flies (0,0) → (10,0), b (10, 1.5) → (0, 1.5): halfway they are 1.5 m apart.
         sc = two_uavs(**NO_BUFFER)
-        pts, gnd = paths([(0, 0, 20), (10, 0, 20), (20, 0, 20)],
-                         [(0, 10, 20), (10, 10, 20), (20, 10, 20)])  # fmt: skip
+        pts, gnd = paths(
+            [(0, 0, 20), (10, 0, 20), (20, 0, 20)], [(0, 10, 20), (10, 10, 20), (20, 10, 20)]
+        )
         pts[1, 1] = (0.0, 1.5, 20.0)
         pts[1, 0] = (10.0, 1.5, 20.0)  # start moved for the hand computation only
         cost = field_cost(problem(sc).arrays, 0, pts, gnd)
@@ -337,8 +356,9 @@ class TestFieldMode:
 
     def test_a_costly_candidate_skips_the_terrain_check_only_above_its_bound(self) -> None:
         xs = np.arange(-50.0, 51.0)
-        grid = HeightGrid(np.tile(np.where(np.abs(xs - 5) < 1e-9, 18.0, 0.0), (101, 1)),
-                          -50.0, -50.0, 1.0, 1.0)  # fmt: skip
+        grid = HeightGrid(
+            np.tile(np.where(np.abs(xs - 5) < 1e-9, 18.0, 0.0), (101, 1)), -50.0, -50.0, 1.0, 1.0
+        )
         P = problem(two_uavs(), grid).arrays
         pts, _ = paths(A, B)
         gnd = np.zeros((2, 3))
@@ -372,7 +392,8 @@ def follower_batch(
 
 @pytest.mark.parametrize("name", ["triangle", "demo-terrain"])
 @pytest.mark.parametrize("mode", ["field", "paper"])
-@settings(max_examples=15, deadline=None)
+# Each example scores a whole swarm of a bundled scenario, path by path: a few, not the profile's.
+@settings(max_examples=15)
 @given(seed=st.integers(0, 2**31), spread=st.sampled_from([0.0, 0.01, 0.1, 1.0]))
 def test_a_batch_costs_what_each_path_costs_alone(
     name: str, mode: SafetyMode, seed: int, spread: float
@@ -392,7 +413,8 @@ def test_a_batch_costs_what_each_path_costs_alone(
 
 @pytest.mark.parametrize("name", ["triangle", "demo-terrain", "tree-7"])
 @pytest.mark.parametrize("mode", ["field", "paper"])
-@settings(max_examples=15, deadline=None)
+# Each example scores a whole swarm of a bundled scenario, path by path: a few, not the profile's.
+@settings(max_examples=15)
 @given(seed=st.integers(0, 2**31), spread=st.sampled_from([0.0, 0.01, 0.1, 1.0]))
 def test_scoring_against_personal_bests_decides_as_exact_costs_do(
     name: str, mode: SafetyMode, seed: int, spread: float
@@ -417,7 +439,8 @@ def test_scoring_against_personal_bests_decides_as_exact_costs_do(
 
 @pytest.mark.parametrize("name", ["triangle", "demo-terrain", "tree-7"])
 @pytest.mark.parametrize("mode", ["field", "paper"])
-@settings(max_examples=15, deadline=None)
+# Each example scores a whole swarm of a bundled scenario, path by path: a few, not the profile's.
+@settings(max_examples=15)
 @given(seed=st.integers(0, 2**31), spread=st.sampled_from([0.0, 0.01, 0.1, 1.0]))
 def test_a_uavs_own_terms_bound_its_cost_from_below_whatever_the_others_fly(
     name: str, mode: SafetyMode, seed: int, spread: float

@@ -5,17 +5,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 from scipy.optimize import differential_evolution
 
-from gpso.catalog import load_scenario
 from gpso.planner import apply_preset, plan
 from gpso.planner.equilibrium import GAP_METHOD, refine
 from gpso.planner.kernels.costs import cost_terms
 from gpso.planner.kernels.geometry import formation_seed
 from gpso.planner.kernels.nash import score_swarm, scratch
-from tests.planner.helpers import problem, two_uavs
+from gpso.terrain.validation import load_scenario
+from tests.support.problems import problem, two_uavs
 
 #: Differential evolution's population (the tester's search of the issue, with more of it).
 POPULATION = 60
@@ -41,7 +41,6 @@ def test_the_formation_seed_flies_the_leaders_path_shifted_by_the_offset() -> No
     assert ground[1].tolist() == [0.0] * 5
 
 
-@settings(max_examples=60, deadline=None)
 @given(
     st.lists(
         st.tuples(st.floats(-60, 60), st.floats(-60, 60), st.floats(-10, 80)),
@@ -103,17 +102,32 @@ def test_no_follower_does_more_than_3_percent_better_by_differential_evolution(
             for a in range(0, v.shape[1], POPULATION):
                 batch = np.ascontiguousarray(v[:, a : a + POPULATION])
                 w = work if batch.shape[1] == POPULATION else scratch(P, batch.shape[1])
-                score_swarm(P, n, batch, pts, gnd, np.full(batch.shape[1], np.inf),
-                            out[a : a + POPULATION], w)  # fmt: skip
+                score_swarm(
+                    P,
+                    n,
+                    batch,
+                    pts,
+                    gnd,
+                    np.full(batch.shape[1], np.inf),
+                    out[a : a + POPULATION],
+                    w,
+                )
             return out
 
         rng = np.random.default_rng(0)
         init = rng.uniform(P.lo[n], P.hi[n], size=(POPULATION, x.shape[1]))
         init[0] = profile[n]
         found = differential_evolution(
-            cost, list(zip(P.lo[n], P.hi[n], strict=True)), init=init, maxiter=3000, seed=0,
-            polish=False, tol=0, vectorized=True, updating="deferred",
-        )  # fmt: skip
+            cost,
+            list(zip(P.lo[n], P.hi[n], strict=True)),
+            init=init,
+            maxiter=3000,
+            seed=0,
+            polish=False,
+            tol=0,
+            vectorized=True,
+            updating="deferred",
+        )
         at = float(cost(profile[n][:, None].copy())[0])
         return at, float(found.fun)
 

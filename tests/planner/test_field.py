@@ -9,14 +9,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 
 from gpso.planner.kernels.field import TERRAIN_SCRATCH, separation_violation, terrain_violations
 from gpso.planner.problem import terrain_bounds
 from gpso.safety.geometry import closest_approach, lowest_above_terrain
 from gpso.terrain import HeightGrid
-from tests.planner.helpers import paths, problem, two_uavs
+from tests.support.problems import paths, problem, two_uavs
 
 H_MIN = 5.0
 
@@ -41,13 +41,20 @@ def kernel_violation(grid: HeightGrid, legs: np.ndarray) -> np.ndarray:
     cand[:3] = legs.transpose(2, 1, 0)
     cand[3] = grid.sample(cand[0], cand[1])
     out = np.zeros(N)
-    terrain_violations(grid.heights, np.array([grid.x0, grid.y0, grid.dx, grid.dy]), limits,
-                       highest, log2, cand, np.full(N, np.inf), out,
-                       np.empty(TERRAIN_SCRATCH))  # fmt: skip
+    terrain_violations(
+        grid.heights,
+        np.array([grid.x0, grid.y0, grid.dx, grid.dy]),
+        limits,
+        highest,
+        log2,
+        cand,
+        np.full(N, np.inf),
+        out,
+        np.empty(TERRAIN_SCRATCH),
+    )
     return out
 
 
-@settings(max_examples=300, deadline=None)
 @given(seed=st.integers(0, 100_000))
 def test_terrain_kernel_agrees_with_the_exact_lowest_point(seed: int) -> None:
     rng = np.random.default_rng(seed)
@@ -76,7 +83,6 @@ def test_terrain_kernel_agrees_with_the_exact_lowest_point(seed: int) -> None:
             assert 0.0 < got[i] <= H_MIN - low + 1e-9, (i, low, got[i])
 
 
-@settings(max_examples=200, deadline=None)
 @given(seed=st.integers(0, 100_000))
 def test_a_legs_terrain_violation_does_not_depend_on_the_rest_of_its_batch(seed: int) -> None:
     """The kernel clears a batch's legs at once where each stays above the highest terrain under
@@ -100,13 +106,13 @@ def test_a_legs_terrain_violation_does_not_depend_on_the_rest_of_its_batch(seed:
 
 def test_terrain_kernel_finds_a_spike_between_waypoints() -> None:
     xs = np.arange(0.0, 41.0)
-    grid = HeightGrid(np.tile(np.where(np.abs(xs - 17) < 1e-9, 18.0, 0.0), (5, 1)),
-                      0.0, -2.0, 1.0, 1.0)  # fmt: skip
+    grid = HeightGrid(
+        np.tile(np.where(np.abs(xs - 17) < 1e-9, 18.0, 0.0), (5, 1)), 0.0, -2.0, 1.0, 1.0
+    )
     legs = np.array([[(0.0, 0.0, 20.0), (40.0, 0.0, 20.0)]])
     assert kernel_violation(grid, legs)[0] == pytest.approx(H_MIN - 2.0)
 
 
-@settings(max_examples=100, deadline=None)
 @given(st.lists(st.floats(-30.0, 30.0), min_size=12, max_size=12))
 def test_separation_kernel_is_the_closed_form_closest_approach(v: list[float]) -> None:
     a = [(v[0], v[1], 20.0 + v[2] / 10), (v[3], v[4], 20.0 + v[5] / 10), (20, 0, 20)]
@@ -123,7 +129,6 @@ def test_separation_kernel_is_the_closed_form_closest_approach(v: list[float]) -
     assert out[0] == pytest.approx(np.maximum(need - dist, 0.0).sum(), abs=1e-9)
 
 
-@settings(max_examples=100, deadline=None)
 @given(seed=st.integers(0, 100_000))
 def test_separation_kernel_finds_every_close_pass_of_a_swarm(seed: int) -> None:
     """A batch of candidates passing the other UAV from far off and fast: every one that passes
@@ -175,8 +180,15 @@ def test_a_leader_path_through_an_obstacle_skips_its_followers_game() -> None:
     through = prob.straight[0].copy()  # straight through the cylinder at (10, 0)
     around = through.copy()
     around[2] += 0.7  # heading north-east first: waypoint 1 well clear of it
-    batch = _followers_game(prob, 0, np.array([through, around]), prob.straight.copy(),
-                            SwarmSettings(particles=8, iterations=5), None, 1)  # fmt: skip
+    batch = _followers_game(
+        prob,
+        0,
+        np.array([through, around]),
+        prob.straight.copy(),
+        SwarmSettings(particles=8, iterations=5),
+        None,
+        1,
+    )
     assert batch.leader_cost[0] >= BIG  # infeasible, graded
     np.testing.assert_array_equal(batch.x[0, 1], prob.straight[1])  # the follower not played
     assert batch.evaluations < 2 * 8 * 6  # one candidate's game only

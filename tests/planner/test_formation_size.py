@@ -8,12 +8,12 @@ from pathlib import Path
 
 import pytest
 
-from gpso.formations import v_formation
 from gpso.planner import plan
 from gpso.planner.budget import evaluations_estimate
 from gpso.planner.presets import PRESETS, apply_preset
 from gpso.scenario import Scenario, SwarmSettings
-from tests.planner.test_game import two_layer
+from gpso.scenario.formations import v_formation
+from tests.support.problems import two_layer
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 

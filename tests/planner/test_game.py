@@ -13,34 +13,9 @@ from gpso.planner.game import Cancelled, OuterProgress, best_response, solve_gam
 from gpso.planner.kernels.costs import BIG, cost_batch, uav_cost, work_size
 from gpso.planner.kernels.geometry import decode_batch, through
 from gpso.scenario import SafetyMode, Scenario, SwarmSettings
-from tests.planner.helpers import problem, problem_in
+from tests.support.problems import problem, problem_in, two_layer
 
 SMALL = SwarmSettings(particles=12, iterations=8)
-
-
-def two_layer() -> Scenario:
-    """A leader, two followers, one of which (f1) leads two more (g1, g2)."""
-    edges = [("L", "f1"), ("L", "f2"), ("f1", "g1"), ("f1", "g2"), ("g1", "g2")]
-    uav = {
-        "L": ("leader", None, (50, 20, 20), [1, 1, 0, 0, 0]),
-        "f1": ("follower", "L", (40, 10, 20), [1, 0, 1, 1, 0]),
-        "f2": ("follower", "L", (60, 10, 20), [0, 1, 0, 0, 0]),
-        "g1": ("follower", "f1", (35, 0, 20), [0, 0, 1, 0, 0.01]),
-        "g2": ("follower", "f1", (45, 0, 20), [0, 0, 0, 1, 0.01]),
-    }
-    return Scenario.model_validate(
-        {
-            "window": {"x_min_m": 0, "x_max_m": 100, "y_min_m": 0, "y_max_m": 120},
-            "obstacles": [{"name": "o", "x": 50, "y": 60, "radius_m": 5}],
-            "uavs": [
-                {"id": k, "role": role, "leader": lead, "start": list(start),
-                 "target": [start[0], start[1] + 90, 20], "edge_weights": w}
-                for k, (role, lead, start, w) in uav.items()
-            ],
-            "formation": {"edges": [list(e) for e in edges]},
-            "waypoints": 4,
-        }
-    )  # fmt: skip
 
 
 def test_a_deep_hierarchy_plays_one_game_below_the_top_leader(
@@ -180,8 +155,14 @@ def test_tolerance_counts_only_real_improvements(triangle: Scenario) -> None:
     prob = problem(triangle)
     creep = SwarmSettings(particles=6, iterations=200, patience=3, tolerance=1.0)
     assert len(solve_game(prob, creep, SMALL, seed=2).leader_history) == 3 + 1
-    assert len(solve_game(prob, creep.model_copy(update={"tolerance": 0.0}), SMALL,
-                          seed=2).leader_history) > 3 + 1  # fmt: skip
+    assert (
+        len(
+            solve_game(
+                prob, creep.model_copy(update={"tolerance": 0.0}), SMALL, seed=2
+            ).leader_history
+        )
+        > 3 + 1
+    )
     # The inner kernel (here a best response: one player): particles × (3 + 1) + the incumbent.
     _, _, evaluations = best_response(prob, 1, prob.straight, creep, seed=9)
     assert evaluations == 6 * (3 + 1) + 1
@@ -209,8 +190,9 @@ def test_best_response_is_never_worse_than_the_incumbent(triangle: Scenario) -> 
         assert evaluations == SMALL.particles * (SMALL.iterations + 1) + 1
 
 
-@pytest.mark.parametrize(("name", "mode"), [("triangle", "paper"), ("triangle", "field"),
-                                            ("demo-terrain", "field")])  # fmt: skip
+@pytest.mark.parametrize(
+    ("name", "mode"), [("triangle", "paper"), ("triangle", "field"), ("demo-terrain", "field")]
+)
 def test_the_leader_skips_only_games_that_could_not_change_its_swarm(
     monkeypatch: pytest.MonkeyPatch, name: str, mode: SafetyMode
 ) -> None:
@@ -222,8 +204,9 @@ def test_the_leader_skips_only_games_that_could_not_change_its_swarm(
     pruned = solve_game(prob, outer, SMALL, seed=6)
     real_score = game.score_swarm
 
-    def every_game(P: Any, u: int, pos: Any, pts: Any, gnd: Any, bound: Any, cost: Any,
-                   work: Any) -> None:  # fmt: skip
+    def every_game(
+        P: Any, u: int, pos: Any, pts: Any, gnd: Any, bound: Any, cost: Any, work: Any
+    ) -> None:
         real_score(P, u, pos, pts, gnd, bound, cost, work)
         if P is prob.solo:  # no particle ruled out: every game is played
             cost[:] = -np.inf

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
@@ -13,7 +13,7 @@ from gpso.planner.kernels.geometry import decode
 from gpso.planner.kernels.rng import stream_seed, uniform
 from gpso.planner.kernels.swarm import swarm_init, swarm_init_near, swarm_step
 from gpso.planner.problem import ANGLE_RANGE
-from tests.planner.helpers import problem, two_uavs
+from tests.support.problems import problem, two_uavs
 
 PROB = problem(two_uavs(waypoints=6))
 K = 6
@@ -42,7 +42,6 @@ def test_decode_clamps_to_window_and_band() -> None:
     np.testing.assert_allclose(pts[1], (50, 0, 35))
 
 
-@settings(max_examples=200, deadline=None)
 @given(arrays(np.float64, 3 * K, elements=st.floats(0, 1)))
 def test_decoded_paths_stay_inside_and_never_step_further_than_r(u: np.ndarray) -> None:
     lo, hi = PROB.arrays.lo[0], PROB.arrays.hi[0]

@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 import gpso.planner.baselines as baselines
-from gpso.catalog import load_scenario
 from gpso.planner import OuterProgress, apply_preset, plan
 from gpso.planner.baselines import formation_offsets
 from gpso.scenario import Plan, Scenario
-from tests.conftest import needs_dem, small_budget
+from gpso.terrain.validation import load_scenario
+from tests.support.scenarios import needs_dem, small_budget
 
 
 def test_gpso_plan_contract(triangle: Scenario) -> None:
@@ -145,11 +145,12 @@ def test_diamond_s2_gpso_squeezes_through_where_the_rigid_body_goes_around() -> 
 def test_the_root_uav_listed_last_works_everywhere(triangle: Scenario, tmp_path: Path) -> None:
     """The model lets the root UAV sit anywhere in the list: with the leader listed last the
     plan, its trials, its root and its picture all treat it as the leader."""
-    from gpso.plotting import plot_plan
     from gpso.terrain import load_height_grid
+    from gpso.viz.plots import plot_plan
 
-    reordered = triangle.model_copy(update={"uavs": [*triangle.uavs[1:], triangle.uavs[0]],
-                                            "trials": 3})  # fmt: skip
+    reordered = triangle.model_copy(
+        update={"uavs": [*triangle.uavs[1:], triangle.uavs[0]], "trials": 3}
+    )
     events: list[OuterProgress] = []
 
     def record(e: OuterProgress) -> bool:

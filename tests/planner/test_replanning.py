@@ -4,16 +4,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, given
 from hypothesis import strategies as st
 from pydantic import ValidationError
 
-from gpso.catalog import load_scenario
 from gpso.planner import apply_preset, plan
 from gpso.planner.kernels.geometry import through
 from gpso.planner.problem import Problem, initial_profile
 from gpso.scenario import Scenario
-from tests.planner.helpers import problem
+from gpso.terrain.validation import load_scenario
+from tests.support.problems import problem
 
 
 @pytest.fixture(scope="module")
@@ -24,15 +24,15 @@ def triangle() -> Scenario:
 def _unclamped(prob: Problem, x: np.ndarray) -> bool:
     """Whether decoding ``x`` never clamps a waypoint into the window or the AGL band."""
     r, psi, phi = x[:, 0::3], x[:, 1::3], x[:, 2::3]
-    steps = np.stack([r * np.cos(psi) * np.cos(phi), r * np.cos(psi) * np.sin(phi),
-                      r * np.sin(psi)], axis=-1)  # fmt: skip
+    steps = np.stack(
+        [r * np.cos(psi) * np.cos(phi), r * np.cos(psi) * np.sin(phi), r * np.sin(psi)], axis=-1
+    )
     raw = prob.arrays.start[:, None, :] + np.cumsum(steps, axis=1)
     b = prob.arrays.bounds
     lo, hi = np.array([b[0], b[2], b[4]]), np.array([b[1], b[3], b[5]])
     return bool(((raw >= lo) & (raw <= hi)).all())
 
 
-@settings(max_examples=60, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.floats(0.05, 0.5))
 def test_through_flies_any_decodable_path_exactly(seed: int, spread: float) -> None:
     """Any path the decision space flies without clamping (random bounded vectors around the
@@ -50,6 +50,7 @@ def test_through_flies_any_decodable_path_exactly(seed: int, spread: float) -> N
     assert np.abs(pts2 - pts).max() < 1e-9
 
 
+@pytest.mark.slow
 def test_a_replan_after_a_small_edit_is_as_good_for_a_fraction_of_the_work(
     triangle: Scenario,
 ) -> None:
@@ -57,8 +58,9 @@ def test_a_replan_after_a_small_edit_is_as_good_for_a_fraction_of_the_work(
     more than a fresh plan of the edited scenario (within 0.5 %) for under half its work, it is
     field-safe, it says what it was seeded with, and it is the same plan for the same inputs."""
     first = plan(triangle)
-    obstacles = [o.model_copy(update={"x": o.x + 3.0}) if o.name == "c1" else o
-                 for o in triangle.obstacles]  # fmt: skip
+    obstacles = [
+        o.model_copy(update={"x": o.x + 3.0}) if o.name == "c1" else o for o in triangle.obstacles
+    ]
     edited = triangle.model_copy(update={"obstacles": obstacles})
     cold = plan(edited)
     seeded = edited.seeded_with({u.id: u.waypoints for u in first.uavs})

@@ -9,7 +9,7 @@ import pytest
 
 from gpso.planner.metrics import ffi, settled_iteration
 from gpso.planner.speeds import segment_lengths, speed_profiles
-from tests.planner.helpers import paths, two_uavs
+from tests.support.problems import paths, two_uavs
 
 
 def test_speed_profiles_share_segment_times() -> None:

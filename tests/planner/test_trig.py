@@ -5,10 +5,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 
-from gpso.jit import kernel
+from gpso.core.jit import kernel
 from gpso.planner.kernels.trig import _ATAN, atan2, sincos
 
 
@@ -40,7 +40,6 @@ def test_sincos_at_the_quadrant_boundaries() -> None:
     np.testing.assert_allclose(c, np.cos(x), atol=4e-16)
 
 
-@settings(max_examples=300, deadline=None)
 @given(
     st.floats(-1e6, 1e6, allow_nan=False, allow_subnormal=False),
     st.floats(-1e6, 1e6, allow_nan=False, allow_subnormal=False),
@@ -92,8 +91,10 @@ def fit_atan_coefficients(terms: int = 10, nodes: int = 300) -> list[float]:
             [sum((r[i] * r[j] for r in rows), Decimal(0)) for j in range(terms)]
             for i in range(terms)
         ]
-        b: list[Decimal] = [sum((r[i] * y for r, y in zip(rows, rhs, strict=True)), Decimal(0))
-                            for i in range(terms)]  # fmt: skip
+        b: list[Decimal] = [
+            sum((r[i] * y for r, y in zip(rows, rhs, strict=True)), Decimal(0))
+            for i in range(terms)
+        ]
         for i in range(terms):  # Gaussian elimination with partial pivoting
             p = max(range(i, terms), key=lambda r: abs(a[r][i]))
             a[i], a[p], b[i], b[p] = a[p], a[i], b[p], b[i]
@@ -116,8 +117,9 @@ def test_atan2_near_the_reduction_boundary_and_in_every_octant() -> None:
     """Ratios around tan(π/8), where the one-division reduction switches, in all octants."""
     r = np.tan(np.pi / 8) * (1 + np.linspace(-1e-6, 1e-6, 2001))
     ys = np.concatenate([r, -r, r, -r, np.ones_like(r), -np.ones_like(r)])
-    xs = np.concatenate([np.ones_like(r), np.ones_like(r), -np.ones_like(r), -np.ones_like(r),
-                         r, -r])  # fmt: skip
+    xs = np.concatenate(
+        [np.ones_like(r), np.ones_like(r), -np.ones_like(r), -np.ones_like(r), r, -r]
+    )
     out = np.empty_like(xs)
     _atan2_many(ys, xs, out)
     assert np.abs(out - np.arctan2(ys, xs)).max() <= 4.5e-16

@@ -16,9 +16,10 @@ from hypothesis import strategies as st
 
 from gpso.planner import plan
 from gpso.safety import TimedPaths, certify
-from gpso.safety.release import release_problems
+from gpso.safety.release_rule import release_problems
 from gpso.scenario import Plan, Scenario
-from gpso.terrain import load_height_grid, write_synthetic_dem
+from gpso.terrain import load_height_grid
+from gpso.terrain.synthetic import write_synthetic_dem
 
 ORIGIN = (334000.0, 6250000.0)
 
@@ -51,17 +52,23 @@ def scenario(seed: int, uavs: int, cylinders: int, dem: str) -> Scenario:
         "safety_clearance_m": float(rng.uniform(1, 4)),
         "obstacles": obstacles,
         "uavs": [
-            {"id": i, "role": "leader" if i == "leader" else "follower",
-             "leader": None if i == "leader" else "leader",
-             "start": [*ends[0][n], 20.0], "target": [*ends[1][n], 20.0],
-             "edge_weights": [1.0 if i in e else 0.0 for e in edges]}
+            {
+                "id": i,
+                "role": "leader" if i == "leader" else "follower",
+                "leader": None if i == "leader" else "leader",
+                "start": [*ends[0][n], 20.0],
+                "target": [*ends[1][n], 20.0],
+                "edge_weights": [1.0 if i in e else 0.0 for e in edges],
+            }
             for n, i in enumerate(ids)
         ],
         "formation": {"edges": edges},
         "waypoints": 6,
-        "pso": {"outer": {"particles": 8, "iterations": 4},
-                "inner": {"particles": 8, "iterations": 4}},
-    }  # fmt: skip
+        "pso": {
+            "outer": {"particles": 8, "iterations": 4},
+            "inner": {"particles": 8, "iterations": 4},
+        },
+    }
     return Scenario.model_validate(data)
 
 
@@ -91,9 +98,8 @@ def dense_margins(p: Plan, grid: Any) -> tuple[float, float, float]:
 
 
 @pytest.mark.slow
-@settings(
-    max_examples=6, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
-)
+# Each example plans a whole formation: a few, not the profile's.
+@settings(max_examples=6, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(seed=st.integers(0, 10_000), uavs=st.integers(3, 9), cylinders=st.integers(0, 5))
 def test_field_safe_plans_are_safe_along_the_whole_flight(
     tmp_path: Path, seed: int, uavs: int, cylinders: int

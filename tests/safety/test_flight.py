@@ -51,9 +51,13 @@ def test_leg_commands_keep_the_planned_times() -> None:
     # UAV 0 flies 50 m horizontally (and 10 m up) in 100 s: 0.5 m/s horizontal, no hold.
     # UAV 1 flies 10 m in 100 s: below the 0.2 m/s minimum, so 0.2 m/s and a 50 s hold.
     # UAV 2 hovers: the minimum speed and the whole 100 s as a hold.
-    xyz = np.array([[(0.0, 0.0, 0.0), (30.0, 40.0, 10.0)],
-                    [(0.0, 10.0, 0.0), (10.0, 10.0, 0.0)],
-                    [(0.0, 20.0, 0.0), (0.0, 20.0, 0.0)]])  # fmt: skip
+    xyz = np.array(
+        [
+            [(0.0, 0.0, 0.0), (30.0, 40.0, 10.0)],
+            [(0.0, 10.0, 0.0), (10.0, 10.0, 0.0)],
+            [(0.0, 20.0, 0.0), (0.0, 20.0, 0.0)],
+        ]
+    )
     speeds, holds = leg_commands(xyz, np.array([100.0]), MODEL)
     np.testing.assert_allclose(speeds, [[0.5], [0.2], [0.2]])
     np.testing.assert_allclose(holds, [[0.0], [50.0], [100.0]])
@@ -62,8 +66,12 @@ def test_leg_commands_keep_the_planned_times() -> None:
 def test_a_uav_that_should_hover_waits_for_the_formation() -> None:
     # Leg 0: UAV 0 flies 20 m, UAV 1 stays put; leg 1: both fly 20 m. Without the hold UAV 1
     # would leave at once and reach its last waypoint about 100 s early.
-    xyz = np.array([[(0.0, 0.0, 20.0), (20.0, 0.0, 20.0), (40.0, 0.0, 20.0)],
-                    [(0.0, 10.0, 20.0), (0.0, 10.0, 20.0), (20.0, 10.0, 20.0)]])  # fmt: skip
+    xyz = np.array(
+        [
+            [(0.0, 0.0, 20.0), (20.0, 0.0, 20.0), (40.0, 0.0, 20.0)],
+            [(0.0, 10.0, 20.0), (0.0, 10.0, 20.0), (20.0, 10.0, 20.0)],
+        ]
+    )
     times = np.array([100.0, 20.0])
     speeds, holds = leg_commands(xyz, times, MODEL)
     flight = fly(xyz, speeds, holds, MODEL, planned_s=120.0)

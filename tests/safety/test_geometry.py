@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 
 from gpso.safety.geometry import (
@@ -66,7 +66,6 @@ def test_bilinear_is_the_terrain_model_of_the_grid() -> None:
     np.testing.assert_allclose(bilinear(grid, xs, ys), grid.sample(xs, ys), atol=1e-9)
 
 
-@settings(max_examples=200, deadline=None)
 @given(
     seed=st.integers(0, 10_000),
     ends=st.lists(st.floats(-10.0, 60.0), min_size=4, max_size=4),

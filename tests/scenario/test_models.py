@@ -8,9 +8,10 @@ from typing import Any
 import pytest
 from pydantic import ValidationError
 
-from gpso.catalog import format_loc, validate_scenario
 from gpso.scenario import Scenario
-from tests.conftest import REPO
+from gpso.scenario.problems import format_loc
+from gpso.terrain.validation import validate_scenario
+from tests.support.scenarios import REPO
 
 
 def _triangle() -> dict[str, Any]:
@@ -122,8 +123,20 @@ def test_missing_dem_names_the_file_never_a_server_folder() -> None:
 
 def test_json_schema_has_every_field() -> None:
     schema = Scenario.model_json_schema()
-    for key in ("window", "altitude", "terrain", "obstacles", "uavs", "formation", "pso",
-                "safety_clearance_m", "nu_ref_mps", "seed", "trials", "waypoints"):  # fmt: skip
+    for key in (
+        "window",
+        "altitude",
+        "terrain",
+        "obstacles",
+        "uavs",
+        "formation",
+        "pso",
+        "safety_clearance_m",
+        "nu_ref_mps",
+        "seed",
+        "trials",
+        "waypoints",
+    ):
         assert key in schema["properties"]
 
 

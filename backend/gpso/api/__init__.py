@@ -14,12 +14,13 @@ from gpso import __version__
 from gpso.api.errors import install_error_handlers
 from gpso.api.guard import GUARD_RESPONSES, Guard
 from gpso.api.routes import basemaps, comparisons, dems, jobs, meta, missions, scenarios, viz
-from gpso.catalog import bundled_scenarios, load_scenario
-from gpso.fleet import Uploads
+from gpso.core.settings import Settings
 from gpso.jobs.runner import DaskRunner, LocalRunner, Runner
 from gpso.jobs.service import Jobs
-from gpso.jobs.store import ScenarioRow, Store
-from gpso.settings import Settings
+from gpso.scenario.catalog import bundled_scenarios
+from gpso.store import ScenarioRow, Store
+from gpso.terrain.validation import load_scenario
+from gpso.vehicle.fleet import Uploads
 
 __all__ = ["create_app"]
 
@@ -37,8 +38,12 @@ def _seed_demos(store: Store) -> None:
             s.add(ScenarioRow(id=name, name=scenario.name, data=scenario.model_dump(mode="json")))
 
 
-def create_app(settings: Settings | None = None) -> FastAPI:
-    """The app, its store, its services and its runner (started and stopped with the app)."""
+def create_app(settings: Settings | None = None, *, run_jobs: bool = True) -> FastAPI:
+    """The app, its store, its services and its runner (started and stopped with the app).
+
+    ``run_jobs=False``: no runner at all, so submitted jobs stay queued and nothing starts a
+    thread or a process; the routes' own behaviour (validation, refusals, stored resources, the
+    guard) is then tested in-process in milliseconds (tests/api, the fast tier)."""
     settings = settings or Settings()
 
     @asynccontextmanager
@@ -47,31 +52,44 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         store = Store(settings.db_url)
         if settings.seed_demos:
             _seed_demos(store)
-        jobs = Jobs(store, dem_folders=settings.dem_folders, queue_limit=settings.queue_limit,
-                    max_evaluations=settings.max_job_evaluations)  # fmt: skip
+        jobs = Jobs(
+            store,
+            dem_folders=settings.dem_folders,
+            queue_limit=settings.queue_limit,
+            max_evaluations=settings.max_job_evaluations,
+        )
         uploads = Uploads(store)
         uploads.recover()
-        runner: Runner
-        if settings.dask_scheduler:
-            runner = DaskRunner(jobs, settings.dask_scheduler, settings.dem_folders,
-                                timeout_s=settings.job_timeout_s)  # fmt: skip
+        runner: Runner | None
+        if not run_jobs:
+            runner = None
+        elif settings.dask_scheduler:
+            runner = DaskRunner(
+                jobs,
+                settings.dask_scheduler,
+                settings.dem_folders,
+                timeout_s=settings.job_timeout_s,
+            )
         else:
-            runner = LocalRunner(jobs, settings.workers, settings.dem_folders,
-                                 timeout_s=settings.job_timeout_s)  # fmt: skip
+            runner = LocalRunner(
+                jobs, settings.workers, settings.dem_folders, timeout_s=settings.job_timeout_s
+            )
         app.state.settings, app.state.store, app.state.runner = settings, store, runner
         app.state.jobs, app.state.uploads = jobs, uploads
         app.state.scene = None
         if settings.viz_port >= 0:
-            from gpso.viz import Scene3D  # viser starts its own server thread
+            from gpso.viz.scene import Scene3D  # viser starts its own server thread
 
             # Internal, on a private loopback address whatever the API binds: viser has no token
             # of its own, so browsers reach it only through /api/viz/scene (api.viz_relay).
             app.state.scene = Scene3D(port=settings.viz_port, base_dir=settings.dem_folders)
-        runner.start()
+        if runner is not None:
+            runner.start()
         try:
             yield
         finally:
-            runner.stop()
+            if runner is not None:
+                runner.stop()
             if app.state.scene is not None:
                 app.state.scene.close()
             store.dispose()
@@ -85,11 +103,23 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     install_error_handlers(app)
     app.add_middleware(Guard, settings=settings)
     if settings.cors_origins:  # outside the guard: a preflight is answered before it
-        app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
-                           allow_methods=["*"], allow_headers=["*"])  # fmt: skip
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=settings.cors_origins,
+            allow_methods=["*"],
+            allow_headers=["*"],
+        )
 
-    routers = (meta.router, scenarios.router, dems.router, basemaps.router, jobs.router,
-               comparisons.router, missions.router, viz.router)  # fmt: skip
+    routers = (
+        meta.router,
+        scenarios.router,
+        dems.router,
+        basemaps.router,
+        jobs.router,
+        comparisons.router,
+        missions.router,
+        viz.router,
+    )
     for router in routers:
         app.include_router(router, prefix="/api", responses=GUARD_RESPONSES)
     _serve_frontend(app, settings)

@@ -11,11 +11,11 @@ from fastapi import Depends, Request, UploadFile
 from sqlalchemy.orm import Session
 
 from gpso.api.errors import ApiError
-from gpso.fleet import Uploads
+from gpso.core.settings import Settings
 from gpso.jobs.runner import Runner
 from gpso.jobs.service import Jobs
-from gpso.jobs.store import Store
-from gpso.settings import Settings
+from gpso.store import Store
+from gpso.vehicle.fleet import Uploads
 
 __all__ = [
     "JobsDep",
@@ -65,7 +65,7 @@ def _store(request: Request) -> Store:
     return request.app.state.store
 
 
-def _runner(request: Request) -> Runner:
+def _runner(request: Request) -> Runner | None:
     return request.app.state.runner
 
 
@@ -81,4 +81,4 @@ SettingsDep = Annotated[Settings, Depends(_settings)]
 JobsDep = Annotated[Jobs, Depends(_jobs)]
 UploadsDep = Annotated[Uploads, Depends(_uploads)]
 StoreDep = Annotated[Store, Depends(_store)]
-RunnerDep = Annotated[Runner, Depends(_runner)]
+RunnerDep = Annotated[Runner | None, Depends(_runner)]

@@ -15,11 +15,11 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from gpso.api.schemas import ErrorBody, FieldProblem
-from gpso.catalog import Problem, ScenarioError, client_dem_problem, format_loc
-from gpso.jobs.errors import Conflict, NotFound, QueueFull, ServiceError
-from gpso.refused import Refused
+from gpso.core.errors import Conflict, NotFound, QueueFull, Refused, ServiceError
 from gpso.scenario import FlatTerrain, GeoTiffTerrain
+from gpso.scenario.problems import Problem, ScenarioError, client_dem_problem, format_loc
 from gpso.terrain import TerrainError
+from gpso.vehicle.release import FleetMismatch, NotCertified
 
 __all__ = [
     "RESOURCE_ERRORS",
@@ -108,6 +108,22 @@ def install_error_handlers(app: FastAPI) -> None:
     @app.exception_handler(ScenarioError)
     async def _invalid_scenario(_: Request, exc: ScenarioError) -> JSONResponse:
         return problems_response(422, "the scenario is invalid", exc.problems)
+
+    @app.exception_handler(FleetMismatch)
+    async def _fleet_mismatch(_: Request, exc: FleetMismatch) -> JSONResponse:
+        return problems_response(422, "refused: " + "; ".join(exc.problems), [])
+
+    @app.exception_handler(NotCertified)
+    async def _not_certified(_: Request, exc: NotCertified) -> JSONResponse:
+        """The release rule's 409: every failing constraint and where it fails; a client that
+        accepts the risk gets the reasons back as warnings instead."""
+        message = (
+            "refused: the plan is not certified field-safe: "
+            + str(exc)
+            + " (accept_risk overrides)"
+        )
+        problems = [Problem(f"certificate.{r.what}", r.message) for r in exc.refusals]
+        return problems_response(409, message, problems)
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(_: Request, exc: RequestValidationError) -> JSONResponse:

@@ -34,7 +34,7 @@ from starlette.websockets import WebSocket
 
 from gpso.api.errors import problems_response
 from gpso.api.schemas import ErrorBody
-from gpso.settings import Settings
+from gpso.core.settings import Settings
 
 __all__ = [
     "CLIENT_HEADER",
@@ -63,10 +63,13 @@ _ANY_INTERFACE = frozenset({"0.0.0.0", "::", ""})
 GUARD_RESPONSES: dict[int | str, dict[str, Any]] = {
     400: {"model": ErrorBody, "description": "Untrusted Host header."},
     401: {"model": ErrorBody, "description": "The token is missing or wrong."},
-    403: {"model": ErrorBody, "description": "A mutating request neither JSON nor marked "
-          "X-GPSO-Client (a cross-site form), or a websocket from another origin."},
+    403: {
+        "model": ErrorBody,
+        "description": "A mutating request neither JSON nor marked "
+        "X-GPSO-Client (a cross-site form), or a websocket from another origin.",
+    },
     413: {"model": ErrorBody, "description": "The request body exceeds the size limit."},
-}  # fmt: skip
+}
 
 
 class BodyTooLarge(HTTPException):
@@ -91,8 +94,9 @@ def _host_name(host: str) -> str:
 class Guard:
     """The ASGI middleware applying the four checks (module docstring) to HTTP requests."""
 
-    def __init__(self, app: Callable[[Scope, Receive, Send], Awaitable[None]],
-                 settings: Settings) -> None:  # fmt: skip
+    def __init__(
+        self, app: Callable[[Scope, Receive, Send], Awaitable[None]], settings: Settings
+    ) -> None:
         self.app, self.settings = app, settings
         self.limit = int(settings.max_request_mb * 1024 * 1024)
         names = set(_LOOPBACK_NAMES) | {settings.host} | set(settings.allowed_hosts)
@@ -110,8 +114,13 @@ class Guard:
     def refusal(self, scope: Scope) -> tuple[int, str, dict[str, str]] | None:
         headers = Headers(scope=scope)
         if not self.any_host and _host_name(headers.get("host", "")).lower() not in self.hosts:
-            return 400, "untrusted Host header: this server answers to " + ", ".join(
-                sorted(self.hosts)) + " (GPSO_ALLOWED_HOSTS adds names)", {}  # fmt: skip
+            return (
+                400,
+                "untrusted Host header: this server answers to "
+                + ", ".join(sorted(self.hosts))
+                + " (GPSO_ALLOWED_HOSTS adds names)",
+                {},
+            )
         socket = scope["type"] == "websocket"
         if socket and self.foreign_origin(headers):
             return 403, f"websocket from another origin ({headers['origin']}) refused", {}
@@ -125,17 +134,29 @@ class Guard:
             cookie = cookie_parser(headers.get("cookie", "")).get(SESSION_COOKIE, "")
             by_header = scheme.lower() == "bearer" and token_matches(given.strip(), token)
             if not by_header and not (cookie and token_matches(cookie, token)):
-                return 401, "this server requires 'Authorization: Bearer <token>'", {
-                    "WWW-Authenticate": "Bearer"}  # fmt: skip
+                return (
+                    401,
+                    "this server requires 'Authorization: Bearer <token>'",
+                    {"WWW-Authenticate": "Bearer"},
+                )
         if method in _MUTATING:
             kind = headers.get("content-type", "").split(";")[0].strip().lower()
             if kind != "application/json" and CLIENT_HEADER not in headers:
-                return 403, ("a mutating request must be JSON (Content-Type: application/json)"
-                             " or carry the X-GPSO-Client header"), {}  # fmt: skip
+                return (
+                    403,
+                    (
+                        "a mutating request must be JSON (Content-Type: application/json)"
+                        " or carry the X-GPSO-Client header"
+                    ),
+                    {},
+                )
         length = headers.get("content-length", "")
         if length.isdigit() and int(length) > self.limit:
-            return 413, f"request body of {int(length)} bytes exceeds " \
-                f"{self.settings.max_request_mb:g} MB", {}  # fmt: skip
+            return (
+                413,
+                f"request body of {int(length)} bytes exceeds {self.settings.max_request_mb:g} MB",
+                {},
+            )
         return None
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:

@@ -7,10 +7,10 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from gpso.jobs.store import JobRow
+from gpso.core.types import Algorithm, JobStatus, Preset
 from gpso.scenario import LIMITS, GeoOrigin, MapWindow, Scenario, Terrain
 from gpso.scenario.models import Coordinate
-from gpso.types import Algorithm, JobStatus, Preset
+from gpso.store import JobRow
 
 __all__ = [
     "ErrorBody",
@@ -117,16 +117,31 @@ class JobPublic(BaseModel):
 
     model_config = ConfigDict(
         from_attributes=True,
-        json_schema_extra={"examples": [{
-            "id": "3f2a9c1e5b7d4a60", "status": "running", "algorithm": "gpso", "seed": 0,
-            "trials": 1, "preset": "quick", "scenario_id": "triangle", "scenario_name": "triangle",
-            "progress": 0.42, "iteration": 41, "iterations": 100,
-            "best_costs": {"leader": 8975.3, "f1": 80.1, "f2": 574.9},
-            "history": {"leader": [9012.4, 8990.0]}, "error": None, "attempts": 1,
-            "created_at": "2026-12-13T08:00:00Z", "started_at": "2026-12-13T08:00:01Z",
-            "finished_at": None,
-        }]},
-    )  # fmt: skip
+        json_schema_extra={
+            "examples": [
+                {
+                    "id": "3f2a9c1e5b7d4a60",
+                    "status": "running",
+                    "algorithm": "gpso",
+                    "seed": 0,
+                    "trials": 1,
+                    "preset": "quick",
+                    "scenario_id": "triangle",
+                    "scenario_name": "triangle",
+                    "progress": 0.42,
+                    "iteration": 41,
+                    "iterations": 100,
+                    "best_costs": {"leader": 8975.3, "f1": 80.1, "f2": 574.9},
+                    "history": {"leader": [9012.4, 8990.0]},
+                    "error": None,
+                    "attempts": 1,
+                    "created_at": "2026-12-13T08:00:00Z",
+                    "started_at": "2026-12-13T08:00:01Z",
+                    "finished_at": None,
+                }
+            ]
+        },
+    )
 
     id: str
     status: JobStatus
@@ -151,14 +166,26 @@ class JobPublic(BaseModel):
     @classmethod
     def of(cls, row: JobRow) -> JobPublic:
         return cls(
-            id=row.id, status=row.status, algorithm=row.algorithm, seed=row.seed,
-            trials=row.trials, preset=row.preset, scenario_id=row.scenario_id,
+            id=row.id,
+            status=row.status,
+            algorithm=row.algorithm,
+            seed=row.seed,
+            trials=row.trials,
+            preset=row.preset,
+            scenario_id=row.scenario_id,
             comparison_id=row.comparison_id,
-            scenario_name=row.scenario.get("name", ""), progress=row.progress,
-            iteration=row.iteration, iterations=row.iterations, best_costs=row.best_costs or {},
-            history=row.history or {}, error=row.error, attempts=row.attempts,
-            created_at=row.created_at, started_at=row.started_at, finished_at=row.finished_at,
-        )  # fmt: skip
+            scenario_name=row.scenario.get("name", ""),
+            progress=row.progress,
+            iteration=row.iteration,
+            iterations=row.iterations,
+            best_costs=row.best_costs or {},
+            history=row.history or {},
+            error=row.error,
+            attempts=row.attempts,
+            created_at=row.created_at,
+            started_at=row.started_at,
+            finished_at=row.finished_at,
+        )
 
 
 class JobList(BaseModel):

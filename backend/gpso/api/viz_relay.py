@@ -1,7 +1,7 @@
 """The 3-D view through the API: viser's page and a websocket relay to the internal viser server.
 
 Viser has no authentication and no origin check, so its own server listens only on a private
-loopback address (``gpso.viz.private_loopback``) and the browser talks to this relay instead:
+loopback address (``gpso.viz.scene.private_loopback``) and the browser talks to this relay instead:
 ``GET /api/viz/scene/`` serves viser's single-file client, whose websocket then opens at
 ``/api/viz/scene`` on the same origin. Both pass the guard (``gpso.api.guard``: trusted Host, the
 token by header or session cookie, and for the websocket an Origin of this server), so the 3-D

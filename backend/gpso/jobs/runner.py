@@ -186,8 +186,9 @@ class DaskRunner(Runner):
         return max(1, sum(self.client.nthreads().values()))
 
     def _launch(self, job_id: str) -> Any:
-        return self.client.submit(run_job, job_id, self.db_url, 1, self.dem_folders,
-                                  self.timeout_s, pure=False)  # fmt: skip
+        return self.client.submit(
+            run_job, job_id, self.db_url, 1, self.dem_folders, self.timeout_s, pure=False
+        )
 
     def _ended(self, handle: Any) -> tuple[str, bool] | None:
         if not handle.done():

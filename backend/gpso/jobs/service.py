@@ -31,14 +31,15 @@ from typing import Any
 from sqlalchemy import delete, func, select
 from sqlalchemy.orm import Session
 
-from gpso.catalog import Problem, ScenarioError, require_valid
-from gpso.jobs.errors import Conflict, NotFound, QueueFull
-from gpso.jobs.store import EventRow, FinishRow, JobRow, ScenarioRow, Store, new_id, now
+from gpso.core.errors import Conflict, NotFound, QueueFull
+from gpso.core.types import FINISHED, Algorithm, JobStatus, Preset
 from gpso.planner.budget import evaluations_estimate
 from gpso.planner.presets import apply_preset
 from gpso.scenario import Plan, PlanSummary, Scenario
+from gpso.scenario.problems import Problem, ScenarioError
+from gpso.store import EventRow, FinishRow, JobRow, ScenarioRow, Store, new_id, now
 from gpso.terrain import DemFolders
-from gpso.types import FINISHED, Algorithm, JobStatus, Preset
+from gpso.terrain.validation import require_valid
 
 __all__ = ["MAX_ATTEMPTS", "Comparison", "Jobs", "Progress"]
 
@@ -142,9 +143,10 @@ class Jobs:
         """The job's events after id ``after``, and its status (None once deleted)."""
         with self.store.session() as s:
             rows = s.scalars(
-                select(EventRow).where(EventRow.job_id == job_id, EventRow.id > after)
+                select(EventRow)
+                .where(EventRow.job_id == job_id, EventRow.id > after)
                 .order_by(EventRow.id)
-            ).all()  # fmt: skip
+            ).all()
             job = s.get(JobRow, job_id)
             for r in rows:
                 s.expunge(r)
@@ -152,10 +154,13 @@ class Jobs:
 
     def comparison(self, comparison_id: str) -> Comparison:
         with self.store.session() as s:
-            rows = list(s.scalars(
-                select(JobRow).where(JobRow.comparison_id == comparison_id)
-                .order_by(JobRow.number)
-            ).all())  # fmt: skip
+            rows = list(
+                s.scalars(
+                    select(JobRow)
+                    .where(JobRow.comparison_id == comparison_id)
+                    .order_by(JobRow.number)
+                ).all()
+            )
             for r in rows:
                 s.expunge(r)
         if not rows:
@@ -198,8 +203,10 @@ class Jobs:
             uavs = json.loads(row.plan)["uavs"]
         seeded = scenario.seeded_with({u["id"]: u["waypoints"] for u in uavs})
         if seeded is None:
-            raise refused(f"job {job_id}'s plan shares no UAV with this scenario at "
-                          f"{scenario.waypoints} waypoints")  # fmt: skip
+            raise refused(
+                f"job {job_id}'s plan shares no UAV with this scenario at "
+                f"{scenario.waypoints} waypoints"
+            )
         return seeded
 
     def submit(
@@ -215,18 +222,23 @@ class Jobs:
         """Queue one job per algorithm, all or none: QueueFull past the queue limit. With
         ``comparison`` the jobs share a new comparison id."""
         if "spso" in algorithms and len(scenario.uavs) != 1:
-            reason = (f"'spso' plans one UAV; this scenario has {len(scenario.uavs)} "
-                      "(use 'independent')")  # fmt: skip
+            reason = (
+                f"'spso' plans one UAV; this scenario has {len(scenario.uavs)} (use 'independent')"
+            )
             raise ScenarioError([Problem("algorithm", reason)])
         self._within_budget(scenario, algorithms, trials, preset)
         cid = new_id() if comparison else None
         with self.store.locked() as s:
             queued = int(s.scalar(select(func.count()).where(JobRow.status == "queued")) or 0)
             if queued + len(algorithms) > self.queue_limit:
-                raise QueueFull(f"{queued} jobs are queued (limit {self.queue_limit}): retry "
-                                "later", retry_after_s=10)  # fmt: skip
-            rows = [self._new_row(s, scenario, scenario_id, cid, a, seed, trials, preset)
-                    for a in algorithms]  # fmt: skip
+                raise QueueFull(
+                    f"{queued} jobs are queued (limit {self.queue_limit}): retry later",
+                    retry_after_s=10,
+                )
+            rows = [
+                self._new_row(s, scenario, scenario_id, cid, a, seed, trials, preset)
+                for a in algorithms
+            ]
             s.add_all(rows)
             s.flush()
             for r in rows:
@@ -250,11 +262,14 @@ class Jobs:
         for a in algorithms:
             estimate = evaluations_estimate(sized, a)
             if estimate > self.max_evaluations:
-                raise ScenarioError([Problem("pso", (
-                    f"{a} would take up to {estimate:,} cost evaluations (particles × iterations "
-                    f"of every swarm, nested games and trials included); this server's budget "
-                    f"per job is {self.max_evaluations:,} (GPSO_MAX_JOB_EVALUATIONS): lower "
-                    "the particles, iterations, trials or use the quick preset"))])  # fmt: skip
+                reason = (
+                    f"{a} would take up to {estimate:,} cost evaluations (particles × "
+                    "iterations of every swarm, nested games and trials included); this "
+                    f"server's budget per job is {self.max_evaluations:,} "
+                    "(GPSO_MAX_JOB_EVALUATIONS): lower the particles, iterations, trials or use "
+                    "the quick preset"
+                )
+                raise ScenarioError([Problem("pso", reason)])
 
     def _new_row(
         self,
@@ -268,11 +283,18 @@ class Jobs:
         preset: Preset | None,
     ) -> JobRow:
         return JobRow(
-            number=self.store.next_number(s), scenario=scenario.model_dump(mode="json"),
-            scenario_id=scenario_id, comparison_id=comparison_id, algorithm=algorithm,
-            seed=scenario.seed if seed is None else seed, trials=trials or scenario.trials,
-            preset=preset, status="queued", best_costs={}, history={},
-        )  # fmt: skip
+            number=self.store.next_number(s),
+            scenario=scenario.model_dump(mode="json"),
+            scenario_id=scenario_id,
+            comparison_id=comparison_id,
+            algorithm=algorithm,
+            seed=scenario.seed if seed is None else seed,
+            trials=trials or scenario.trials,
+            preset=preset,
+            status="queued",
+            best_costs={},
+            history={},
+        )
 
     # ------------------------------------------------------------------ operator's control
     def cancel(self, job_id: str) -> JobRow:
@@ -301,12 +323,15 @@ class Jobs:
             if job is None:
                 raise NotFound("job", job_id)
             if job.status != "running":
-                raise Conflict(f"job {job_id} is {job.status}: only a running job can be "
-                               "finished early")  # fmt: skip
+                raise Conflict(
+                    f"job {job_id} is {job.status}: only a running job can be finished early"
+                )
             if job.algorithm != "gpso" or job.trials > 1:
-                raise Conflict(f"job {job_id} ({job.algorithm}, {job.trials} trial(s)) keeps no "
-                               "partial plan: only a single-trial GPSO job can be finished "
-                               "early; cancel it instead")  # fmt: skip
+                raise Conflict(
+                    f"job {job_id} ({job.algorithm}, {job.trials} trial(s)) keeps no "
+                    "partial plan: only a single-trial GPSO job can be finished "
+                    "early; cancel it instead"
+                )
             if s.get(FinishRow, job_id) is None:
                 s.add(FinishRow(job_id=job_id))
             row = _detached(s, job)
@@ -365,8 +390,9 @@ class Jobs:
                 return
             if killed and job.attempts < MAX_ATTEMPTS and not job.cancel_requested:
                 job.status, job.progress, job.iteration = "queued", 0.0, 0
-                self.store.add_event(s, job_id, "requeued", {"attempts": job.attempts,
-                                                             "reason": reason})  # fmt: skip
+                self.store.add_event(
+                    s, job_id, "requeued", {"attempts": job.attempts, "reason": reason}
+                )
                 return
             job.status, job.error, job.finished_at = "failed", reason, now()
             self.store.add_event(s, job_id, "failed", {"error": reason})
@@ -400,9 +426,11 @@ class Jobs:
             row.best_costs = p.best_costs
             row.history = {"leader": list(p.leader_history)}
             data: dict[str, Any] = {
-                "iteration": p.iteration, "iterations": p.iterations,
-                "best_costs": p.best_costs, "evaluations": p.evaluations,
-            }  # fmt: skip
+                "iteration": p.iteration,
+                "iterations": p.iterations,
+                "best_costs": p.best_costs,
+                "evaluations": p.evaluations,
+            }
             if p.paths is not None:
                 data["paths"] = p.paths
             self.store.add_event(s, job_id, "progress", data)

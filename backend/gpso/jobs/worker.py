@@ -5,7 +5,7 @@ The worker opens its own connection to the job store and, through the lifecycle'
 plan or the error. A watcher thread reads the job's cancel flag every WATCH_S and sets the
 plan's StopSignal on cancel or at the wall-clock limit: the kernels read it, so a job stops
 within about a second and keeps the history of its completed outer iterations. The process
-asks the kernel to kill it if the server dies (Linux ``PR_SET_PDEATHSIG``, gpso.procs), so that
+asks the kernel to kill it if the server dies (Linux ``PR_SET_PDEATHSIG``, gpso.core.procs), so that
 a job re-queued after a server crash never runs twice.
 """
 
@@ -18,12 +18,12 @@ from contextlib import ExitStack
 from pathlib import Path
 from threading import Event, Thread
 
-from gpso.jobs.errors import NotFound
+from gpso.core.errors import NotFound
+from gpso.core.procs import die_with_parent
 from gpso.jobs.service import Jobs, Progress
-from gpso.jobs.store import Store
 from gpso.planner import Cancelled, OuterProgress, StopSignal, apply_preset, plan
-from gpso.procs import die_with_parent
 from gpso.scenario import Scenario
+from gpso.store import Store
 
 __all__ = ["finite_or_none", "run_job", "run_job_in_child"]
 
@@ -109,8 +109,15 @@ def run_job(
         folders = [Path(f) for f in dem_folders]
         with ExitStack() as stack:
             executor = _trial_executor(stack) if job.trials > 1 else None
-            result = plan(scenario, job.algorithm, job.seed, progress, base_dir=folders,
-                          executor=executor, stop=stop)  # fmt: skip
+            result = plan(
+                scenario,
+                job.algorithm,
+                job.seed,
+                progress,
+                base_dir=folders,
+                executor=executor,
+                stop=stop,
+            )
     except Cancelled:
         if stop.reason.startswith("exceeded"):
             jobs.finish(job_id, "failed", None, stop.reason)

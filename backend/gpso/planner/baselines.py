@@ -206,18 +206,34 @@ def stag_hunt(
     out_evals = np.empty(1, dtype=np.int64)
     hist = np.empty((1, S, swarm.iterations + 1))
     nash_batch(
-        prob.arrays, prob.arrays, np.arange(S, dtype=np.int64), -1, prob.leaders, pts, gnd,
-        np.empty((1, D)), np.empty((1, S, D)), False, prob.straight,
-        np.array([stream_seed(seed, 11, 0)], dtype=np.uint64), swarm_settings_array(swarm),
-        out_x, np.empty((1, S)), np.empty(1), out_iters, out_evals, hist,
-    )  # fmt: skip
+        prob.arrays,
+        prob.arrays,
+        np.arange(S, dtype=np.int64),
+        -1,
+        prob.leaders,
+        pts,
+        gnd,
+        np.empty((1, D)),
+        np.empty((1, S, D)),
+        False,
+        prob.straight,
+        np.array([stream_seed(seed, 11, 0)], dtype=np.uint64),
+        swarm_settings_array(swarm),
+        out_x,
+        np.empty((1, S)),
+        np.empty(1),
+        out_iters,
+        out_evals,
+        hist,
+    )
     x = out_x[0]
     ran = int(out_iters[0])
     costs = np.where(hist[0, :, : ran + 1] >= BIG, np.inf, hist[0, :, : ran + 1])
     if progress is not None:
         root = prob.ids.index(scenario.root().id)
-        progress(OuterProgress(ran, swarm.iterations, float(costs[root, -1]), {},
-                               int(out_evals[0])))  # fmt: skip
+        progress(
+            OuterProgress(ran, swarm.iterations, float(costs[root, -1]), {}, int(out_evals[0]))
+        )
     each = swarm.particles * (ran + 1)
     runs = {
         uav.id: GameResult(

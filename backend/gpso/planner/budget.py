@@ -20,9 +20,9 @@ ceiling (patience may stop a swarm earlier):
 
 from __future__ import annotations
 
+from gpso.core.types import Algorithm
 from gpso.planner.equilibrium import GAP_SEARCH, GAP_STARTS, REFINE_STARTS
 from gpso.scenario import Scenario, SwarmSettings
-from gpso.types import Algorithm
 
 __all__ = ["evaluations_estimate"]
 

@@ -154,11 +154,26 @@ def _followers_game(
     out_hist = np.empty((n, F, inner.iterations + 1))
     if n:
         nash_batch(
-            prob.arrays, prob.anticipating, players, leader, prob.leaders, pts, gnd,
-            candidates[chosen], warm_players, warm is not None, prob.straight, seeds,
-            swarm_settings_array(inner, warm_spread), out_x, out_cost, out_leader, out_iters,
-            out_evals, out_hist,
-        )  # fmt: skip
+            prob.arrays,
+            prob.anticipating,
+            players,
+            leader,
+            prob.leaders,
+            pts,
+            gnd,
+            candidates[chosen],
+            warm_players,
+            warm is not None,
+            prob.straight,
+            seeds,
+            swarm_settings_array(inner, warm_spread),
+            out_x,
+            out_cost,
+            out_leader,
+            out_iters,
+            out_evals,
+            out_hist,
+        )
     profiles = np.repeat(x_ctx[None], B, axis=0)
     profiles[:, leader] = candidates
     profiles[np.ix_(chosen, players)] = out_x
@@ -251,14 +266,26 @@ def _play(
             play = cost < pcost[f]
             out.evaluations += N
         candidates = np.ascontiguousarray(pos[f].T)
-        batch = _followers_game(prob, u, candidates, ref, inner, last_warm[f],
-                                stream_seed(game_keys[f], t, 0), warm_spread, play)  # fmt: skip
+        batch = _followers_game(
+            prob,
+            u,
+            candidates,
+            ref,
+            inner,
+            last_warm[f],
+            stream_seed(game_keys[f], t, 0),
+            warm_spread,
+            play,
+        )
         cost[:] = batch.leader_cost if play is None else np.where(play, batch.leader_cost, cost)
         sub[f], sub_costs[f], sub_hist[f] = batch.x, batch.costs, batch.hist
         if warm_start:  # a skipped particle keeps its start (set by the first iteration)
             kept = last_warm[f]
-            last_warm[f] = batch.x if play is None or kept is None else np.where(
-                play[:, None, None], batch.x, kept)  # fmt: skip
+            last_warm[f] = (
+                batch.x
+                if play is None or kept is None
+                else np.where(play[:, None, None], batch.x, kept)
+            )
         out.evaluations += batch.evaluations
 
     def scored(f: int, t: int) -> None:
@@ -297,8 +324,19 @@ def _play(
             if np.isinf(gcost[f]):  # no feasible strategy yet: draw the swarm afresh
                 swarm_init(pos[f], vel[f], lo[u], hi[u], key)
             else:
-                swarm_step(pos[f], vel[f], pbest[f], gbest[f], lo[u], hi[u], vmax[f], w,
-                           swarm.c1, swarm.c2, key)  # fmt: skip
+                swarm_step(
+                    pos[f],
+                    vel[f],
+                    pbest[f],
+                    gbest[f],
+                    lo[u],
+                    hi[u],
+                    vmax[f],
+                    w,
+                    swarm.c1,
+                    swarm.c2,
+                    key,
+                )
             scored(f, it)
             improved_particles = cost < pcost[f]
             sub_best[f][improved_particles] = sub[f][improved_particles]
@@ -382,8 +420,19 @@ def solve_game(
     x0 = prob.straight.copy()
     initial = initial_profile(prob)  # replanning: the earlier plan seeds every swarm
     try:
-        out = _play(prob, players, x0, outer, inner, initial, stream_seed(seed, 0, 0), observer,
-                    warm_start, initial, warm_spread)  # fmt: skip
+        out = _play(
+            prob,
+            players,
+            x0,
+            outer,
+            inner,
+            initial,
+            stream_seed(seed, 0, 0),
+            observer,
+            warm_start,
+            initial,
+            warm_spread,
+        )
     except _Stop as stop:  # stopped before its first outer iteration: no partial result
         partial = _result(prob, stop.outcome, followers) if stop.outcome.leader_history else None
         raise Cancelled(partial) from None
@@ -393,8 +442,10 @@ def solve_game(
 def _waypoints(prob: Problem, x: Array) -> dict[str, list[tuple[float, float, float]]]:
     """The profile's waypoints per UAV id, to the centimetre (what a progress event carries)."""
     pts, _ = prob.decode_all(x)
-    return {uid: [(round(a, 2), round(b, 2), round(c, 2)) for a, b, c in pts[n].tolist()]
-            for n, uid in enumerate(prob.ids)}  # fmt: skip
+    return {
+        uid: [(round(a, 2), round(b, 2), round(c, 2)) for a, b, c in pts[n].tolist()]
+        for n, uid in enumerate(prob.ids)
+    }
 
 
 def _result(prob: Problem, out: _Outcome, followers: list[str]) -> GameResult:
@@ -444,12 +495,26 @@ def best_response(
     out_evals = np.empty(starts, dtype=np.int64)
     hist = np.empty((starts, 1, swarm.iterations + 1))
     nash_batch(
-        prob.arrays, prob.anticipating, np.array([n], dtype=np.int64), -1, prob.leaders, pts,
-        gnd, np.empty((starts, D)), seeds, True, prob.straight,
+        prob.arrays,
+        prob.anticipating,
+        np.array([n], dtype=np.int64),
+        -1,
+        prob.leaders,
+        pts,
+        gnd,
+        np.empty((starts, D)),
+        seeds,
+        True,
+        prob.straight,
         np.array([stream_seed(seed, 3 + j, n) for j in range(starts)], dtype=np.uint64),
-        swarm_settings_array(swarm), out_x, np.empty((starts, 1)), np.empty(starts),
-        np.empty(starts, dtype=np.int64), out_evals, hist,
-    )  # fmt: skip
+        swarm_settings_array(swarm),
+        out_x,
+        np.empty((starts, 1)),
+        np.empty(starts),
+        np.empty(starts, dtype=np.int64),
+        out_evals,
+        hist,
+    )
     # The starts by their own scores (with n's subtree carried); the first whose carried
     # followers, on their exact moved paths, stay feasible wins, else n keeps its strategy.
     profile = x

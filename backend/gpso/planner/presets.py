@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
+from gpso.core.types import Preset
 from gpso.scenario import PsoSettings, Scenario, SwarmSettings
-from gpso.types import Preset
 
 __all__ = ["PRESETS", "apply_preset"]
 

@@ -13,11 +13,12 @@ from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExe
 from contextlib import ExitStack
 from typing import NoReturn
 
+from gpso.core.procs import die_with_parent
+from gpso.core.types import Algorithm
 from gpso.planner.game import Cancelled, OuterProgress, ProgressCallback, StopSignal
-from gpso.procs import die_with_parent
+from gpso.planner.single import plan_seed
 from gpso.scenario import Plan, Scenario, TrialResult
 from gpso.terrain import DemFolders
-from gpso.types import Algorithm
 
 __all__ = ["run_trials"]
 
@@ -30,9 +31,7 @@ def _init_worker() -> None:
 
 
 def _one(scenario: Scenario, algorithm: Algorithm, seed: int, base_dir: DemFolders) -> Plan:
-    from gpso.planner import plan
-
-    return plan(scenario.model_copy(update={"trials": 1}), algorithm, seed, base_dir=base_dir)
+    return plan_seed(scenario.model_copy(update={"trials": 1}), algorithm, seed, base_dir=base_dir)
 
 
 def summarize(p: Plan) -> TrialResult:

@@ -82,7 +82,7 @@ def certify(
 
     ``commands``: the missions' horizontal speed and hold per leg, each (S, K+1), as the
     vehicles will be told them (default: ``timing.leg_commands`` with the default speed
-    limits, which is what ``gpso.mission`` writes by default).
+    limits, which is what ``gpso.vehicle.layout`` writes by default).
     """
     xyz = paths.xyz
     model = scenario.safety.flight
@@ -109,12 +109,23 @@ def certify(
 
 
 def _check(
-    constraint: Constraint, value: float | None, limit: float, where: Place | None, what: str,
+    constraint: Constraint,
+    value: float | None,
+    limit: float,
+    where: Place | None,
+    what: str,
     upper: bool = False,
-) -> Check:  # fmt: skip
+) -> Check:
     if value is None:
-        return Check(constraint=constraint, value_m=None, limit_m=limit, margin_m=None,
-                     passed=True, where=None, message=f"{what}: nothing to check")  # fmt: skip
+        return Check(
+            constraint=constraint,
+            value_m=None,
+            limit_m=limit,
+            margin_m=None,
+            passed=True,
+            where=None,
+            message=f"{what}: nothing to check",
+        )
     margin = limit - value if upper else value - limit
     passed = margin >= -1e-9
     place = ""
@@ -122,18 +133,34 @@ def _check(
         who = " and ".join(where.uavs) + (f" at {where.obstacle}" if where.obstacle else "")
         place = f" ({who}, leg {where.segment}, t = {where.time_s:.1f} s)"
     verdict = "holds" if passed else "FAILS"
-    message = (f"{what} {verdict}: {'largest' if upper else 'smallest'} {value:.2f} m, "
-               f"{'limit' if upper else 'needed'} {limit:.2f} m{place}")  # fmt: skip
-    return Check(constraint=constraint, value_m=value, limit_m=limit, margin_m=margin,
-                 passed=passed, where=where, message=message)  # fmt: skip
+    message = (
+        f"{what} {verdict}: {'largest' if upper else 'smallest'} {value:.2f} m, "
+        f"{'limit' if upper else 'needed'} {limit:.2f} m{place}"
+    )
+    return Check(
+        constraint=constraint,
+        value_m=value,
+        limit_m=limit,
+        margin_m=margin,
+        passed=passed,
+        where=where,
+        message=message,
+    )
 
 
 def _place(
     paths: TimedPaths, xyz: Array, uavs: list[int], leg: int, s: float, **extra: str
 ) -> Place:
     p = xyz[uavs[0], leg] + s * (xyz[uavs[0], leg + 1] - xyz[uavs[0], leg])
-    return Place(uavs=[paths.ids[u] for u in uavs], segment=leg, time_s=paths.clock(leg, s),
-                 x_m=float(p[0]), y_m=float(p[1]), alt_amsl_m=float(p[2]), **extra)  # fmt: skip
+    return Place(
+        uavs=[paths.ids[u] for u in uavs],
+        segment=leg,
+        time_s=paths.clock(leg, s),
+        x_m=float(p[0]),
+        y_m=float(p[1]),
+        alt_amsl_m=float(p[2]),
+        **extra,
+    )
 
 
 def _obstacles(scenario: Scenario, paths: TimedPaths, xyz: Array) -> Check:
@@ -146,8 +173,13 @@ def _obstacles(scenario: Scenario, paths: TimedPaths, xyz: Array) -> Check:
             k = int(np.argmin(gap))
             if best is None or gap[k] < best[0]:
                 best = (float(gap[k]), _place(paths, xyz, [n], k, float(s[k]), obstacle=ob.name))
-    return _check("obstacle_clearance", None if best is None else best[0], d_s,
-                  None if best is None else best[1], "obstacle clearance")  # fmt: skip
+    return _check(
+        "obstacle_clearance",
+        None if best is None else best[0],
+        d_s,
+        None if best is None else best[1],
+        "obstacle clearance",
+    )
 
 
 def _pair_need(scenario: Scenario, a: int, b: int) -> float:
@@ -162,8 +194,11 @@ def _separation(scenario: Scenario, paths: TimedPaths, xyz: Array) -> Check:
         need = _pair_need(scenario, a, b)
         k = int(np.argmin(dist))
         if best is None or dist[k] - need < best[0]:
-            best = (float(dist[k] - need), float(dist[k]),
-                    _place(paths, xyz, [a, b], k, float(s[k])))  # fmt: skip
+            best = (
+                float(dist[k] - need),
+                float(dist[k]),
+                _place(paths, xyz, [a, b], k, float(s[k])),
+            )
     if best is None:
         return _check("separation", None, 0.0, None, "separation")
     return _check("separation", best[1], best[1] - best[0], best[2], "separation")
@@ -177,19 +212,32 @@ def _terrain(scenario: Scenario, paths: TimedPaths, xyz: Array, terrain: HeightG
             if best is None or low < best[0]:
                 best = (low, _place(paths, xyz, [n], k, s))
     assert best is not None
-    return _check("terrain_clearance", best[0], scenario.altitude.h_min_m, best[1],
-                  "height above the terrain")  # fmt: skip
+    return _check(
+        "terrain_clearance", best[0], scenario.altitude.h_min_m, best[1], "height above the terrain"
+    )
 
 
 def _band(scenario: Scenario, paths: TimedPaths) -> Check:
-    n, k = (int(i) for i in np.unravel_index(int(np.argmax(paths.pts[..., 2])),
-                                              paths.pts.shape[:2]))  # fmt: skip
+    n, k = (
+        int(i) for i in np.unravel_index(int(np.argmax(paths.pts[..., 2])), paths.pts.shape[:2])
+    )
     p = paths.pts[n, k]
-    place = Place(uavs=[paths.ids[n]], segment=min(k, paths.times.size - 1),
-                  time_s=float(paths.times[:k].sum()), x_m=float(p[0]), y_m=float(p[1]),
-                  alt_amsl_m=float(p[2] + paths.gnd[n, k]))  # fmt: skip
-    return _check("altitude_band", float(p[2]), scenario.altitude.h_max_m, place,
-                  "top of the altitude band at waypoints", upper=True)  # fmt: skip
+    place = Place(
+        uavs=[paths.ids[n]],
+        segment=min(k, paths.times.size - 1),
+        time_s=float(paths.times[:k].sum()),
+        x_m=float(p[0]),
+        y_m=float(p[1]),
+        alt_amsl_m=float(p[2] + paths.gnd[n, k]),
+    )
+    return _check(
+        "altitude_band",
+        float(p[2]),
+        scenario.altitude.h_max_m,
+        place,
+        "top of the altitude band at waypoints",
+        upper=True,
+    )
 
 
 def _flight_place(
@@ -198,9 +246,15 @@ def _flight_place(
     p = flight.xyz[uavs[0], step]
     t = float(flight.times[step])
     leg = int(np.searchsorted(np.cumsum(paths.times), t, side="right"))
-    return Place(uavs=[paths.ids[u] for u in uavs], segment=min(leg, paths.times.size - 1),
-                 time_s=t, x_m=float(p[0]), y_m=float(p[1]), alt_amsl_m=float(p[2]),
-                 **extra)  # fmt: skip
+    return Place(
+        uavs=[paths.ids[u] for u in uavs],
+        segment=min(leg, paths.times.size - 1),
+        time_s=t,
+        x_m=float(p[0]),
+        y_m=float(p[1]),
+        alt_amsl_m=float(p[2]),
+        **extra,
+    )
 
 
 def _flown_pairs(scenario: Scenario, flight: Flight) -> tuple[float, float, int, int, int] | None:
@@ -249,19 +303,33 @@ def _flown(paths: TimedPaths, flight: Flight, flown: _Flown) -> list[Check]:
         sep = _check("flown_separation", None, 0.0, None, "separation as flown")
     else:
         margin, dist, a, b, step = pairs
-        sep = _check("flown_separation", dist, dist - margin,
-                     _flight_place(paths, flight, [a, b], step), "separation as flown")  # fmt: skip
+        sep = _check(
+            "flown_separation",
+            dist,
+            dist - margin,
+            _flight_place(paths, flight, [a, b], step),
+            "separation as flown",
+        )
     obs = flown.obstacles
     if obs is None:
         clear = _check("flown_obstacle_clearance", None, 0.0, None, "obstacle contact as flown")
     else:
         gap, n, step, name = obs
-        clear = _check("flown_obstacle_clearance", gap, 0.0,
-                       _flight_place(paths, flight, [n], step, obstacle=name),
-                       "obstacle contact as flown")  # fmt: skip
+        clear = _check(
+            "flown_obstacle_clearance",
+            gap,
+            0.0,
+            _flight_place(paths, flight, [n], step, obstacle=name),
+            "obstacle contact as flown",
+        )
     low, n, step = flown.terrain
-    ground = _check("flown_terrain_clearance", low, 0.0, _flight_place(paths, flight, [n], step),
-                    "terrain contact as flown")  # fmt: skip
+    ground = _check(
+        "flown_terrain_clearance",
+        low,
+        0.0,
+        _flight_place(paths, flight, [n], step),
+        "terrain contact as flown",
+    )
     return [sep, clear, ground]
 
 
@@ -293,8 +361,13 @@ def _max_deviation(planned: Array, flown: Array) -> float:
         a, d = planned[n, :-1], np.diff(planned[n], axis=0)  # (L, 3)
         dd = np.einsum("ij,ij->i", d, d)
         rel = flown[n][:, None, :] - a[None]  # (T, L, 3)
-        s = np.clip(np.divide(np.einsum("tlj,lj->tl", rel, d), dd, out=np.zeros(rel.shape[:2]),
-                              where=dd > 0), 0.0, 1.0)  # fmt: skip
+        s = np.clip(
+            np.divide(
+                np.einsum("tlj,lj->tl", rel, d), dd, out=np.zeros(rel.shape[:2]), where=dd > 0
+            ),
+            0.0,
+            1.0,
+        )
         dist = np.linalg.norm(rel - s[..., None] * d[None], axis=2).min(axis=1)
         worst = max(worst, float(dist.max()))
     return worst

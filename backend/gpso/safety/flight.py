@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from gpso.jit import kernel
+from gpso.core.jit import kernel
 from gpso.scenario import FlightModel
 
 __all__ = ["Flight", "fly"]
@@ -187,7 +187,13 @@ def fly(
         np.ascontiguousarray(waypoints, dtype=np.float64),
         np.ascontiguousarray(np.maximum(horizontal_speeds, 0.0), dtype=np.float64),
         np.ascontiguousarray(np.maximum(holds, 0.0), dtype=np.float64),
-        model.acceleration_mps2, model.waypoint_radius_m, model.climb_mps, model.descent_mps,
-        dt, steps, xyz, arrivals,
-    )  # fmt: skip
+        model.acceleration_mps2,
+        model.waypoint_radius_m,
+        model.climb_mps,
+        model.descent_mps,
+        dt,
+        steps,
+        xyz,
+        arrivals,
+    )
     return Flight(np.arange(used) * dt, xyz[:, :used].copy(), arrivals)

@@ -44,8 +44,11 @@ def closest_approach(a: Array, b: Array) -> tuple[Array, Array]:
     r0 = a[:-1] - b[:-1]
     dr = (a[1:] - b[1:]) - r0
     dd = np.einsum("ij,ij->i", dr, dr)
-    s = np.clip(np.divide(-np.einsum("ij,ij->i", r0, dr), dd, out=np.zeros_like(dd),
-                          where=dd > 0.0), 0.0, 1.0)  # fmt: skip
+    s = np.clip(
+        np.divide(-np.einsum("ij,ij->i", r0, dr), dd, out=np.zeros_like(dd), where=dd > 0.0),
+        0.0,
+        1.0,
+    )
     return np.linalg.norm(r0 + s[:, None] * dr, axis=1), s
 
 
@@ -55,8 +58,11 @@ def cylinder_distance(xy: Array, centre: Array) -> tuple[Array, Array]:
     → (distance (M−1,), s (M−1,))."""
     a, d = xy[:-1], xy[1:] - xy[:-1]
     dd = np.einsum("ij,ij->i", d, d)
-    s = np.clip(np.divide(np.einsum("ij,ij->i", centre - a, d), dd, out=np.zeros_like(dd),
-                          where=dd > 0.0), 0.0, 1.0)  # fmt: skip
+    s = np.clip(
+        np.divide(np.einsum("ij,ij->i", centre - a, d), dd, out=np.zeros_like(dd), where=dd > 0.0),
+        0.0,
+        1.0,
+    )
     return np.linalg.norm(a + s[:, None] * d - centre, axis=1), s
 
 

@@ -50,10 +50,15 @@ def altitude_profiles(plan: Plan, grid: HeightGrid) -> list[Profile]:
         line = np.concatenate(pieces)
         d = np.concatenate(dist[1:])
         ground = bilinear(grid, line[:, 0], line[:, 1])
-        out.append(Profile(
-            uav_id=u.id, distance_m=d.tolist(), ground_m=ground.tolist(),
-            altitude_m=line[:, 2].tolist(), band_low_m=(ground + band.h_min_m).tolist(),
-            band_high_m=(ground + band.h_max_m).tolist(),
-            waypoints_m=at.tolist(),
-        ))  # fmt: skip
+        out.append(
+            Profile(
+                uav_id=u.id,
+                distance_m=d.tolist(),
+                ground_m=ground.tolist(),
+                altitude_m=line[:, 2].tolist(),
+                band_low_m=(ground + band.h_min_m).tolist(),
+                band_high_m=(ground + band.h_max_m).tolist(),
+                waypoints_m=at.tolist(),
+            )
+        )
     return out

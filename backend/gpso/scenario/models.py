@@ -408,8 +408,11 @@ class Scenario(_Model):
         start, waypoints and target): those of the UAVs the two share, at this scenario's K;
         None when no UAV qualifies."""
         count = self.waypoints + 2
-        paths = {u.id: [tuple(w) for w in waypoints[u.id]] for u in self.uavs
-                 if len(waypoints.get(u.id, ())) == count}  # fmt: skip
+        paths = {
+            u.id: [tuple(w) for w in waypoints[u.id]]
+            for u in self.uavs
+            if len(waypoints.get(u.id, ())) == count
+        }
         return self.model_copy(update={"initial_paths": paths}) if paths else None
 
     def in_safety_mode(self, mode: SafetyMode) -> Self:

@@ -10,9 +10,9 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from gpso.core.types import Algorithm
 from gpso.scenario.certificate import Certificate
 from gpso.scenario.models import Point3, Scenario
-from gpso.types import Algorithm
 
 __all__ = [
     "Equilibrium",

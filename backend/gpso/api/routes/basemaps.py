@@ -18,13 +18,13 @@ from gpso.api.errors import (
     terrain_refused,
 )
 from gpso.api.schemas import PlacedWindow
-from gpso.basemaps import BasemapInfo, ingest, window_png
-from gpso.catalog import Problem
-from gpso.geo import local_frame
-from gpso.jobs.store import BasemapRow
-from gpso.refused import Refused
+from gpso.core.errors import Refused
 from gpso.scenario import GeoTiffTerrain
+from gpso.scenario.problems import Problem
+from gpso.store import BasemapRow
 from gpso.terrain import TerrainError
+from gpso.terrain.basemap_store import BasemapInfo, ingest, window_png
+from gpso.terrain.frame import local_frame
 
 router = APIRouter(prefix="/basemaps", tags=["basemaps"])
 
@@ -76,9 +76,16 @@ def basemap_window(
     info = _info(store, basemap_id)
     client_terrain(body.terrain)
     if isinstance(body.terrain, GeoTiffTerrain) and body.terrain.units == "pixels":
-        raise ApiError(422, "the basemap cannot be shown", [Problem(
-            "terrain.units", "a map in DEM pixels has no place on Earth to put imagery: use "
-            "units 'crs'")])  # fmt: skip
+        raise ApiError(
+            422,
+            "the basemap cannot be shown",
+            [
+                Problem(
+                    "terrain.units",
+                    "a map in DEM pixels has no place on Earth to put imagery: use units 'crs'",
+                )
+            ],
+        )
     try:
         frame = local_frame(body, settings.dem_folders)
         png = window_png(settings.basemap_store / info.file_name, frame, body.window, size)

@@ -9,15 +9,17 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from gpso.api.deps import JobsDep
 from gpso.api.schemas import ErrorBody, JobPublic
+from gpso.core.types import Algorithm, Preset
 from gpso.jobs.service import Comparison as Compared
 from gpso.scenario import PlanSummary, Scenario
-from gpso.types import Algorithm, Preset
 
 router = APIRouter(prefix="/comparisons", tags=["comparisons"])
 DEFAULT_ALGORITHMS: tuple[Algorithm, ...] = ("gpso", "rigid", "independent")
 _ERRORS: dict[int | str, dict[str, Any]] = {
-    404: {"model": ErrorBody}, 422: {"model": ErrorBody}, 429: {"model": ErrorBody}
-}  # fmt: skip
+    404: {"model": ErrorBody},
+    422: {"model": ErrorBody},
+    429: {"model": ErrorBody},
+}
 
 
 class ComparisonCreate(BaseModel):
@@ -61,8 +63,9 @@ class Comparison(BaseModel):
 def compare(body: ComparisonCreate, jobs: JobsDep) -> Comparison:
     """Queue the same scenario and seed with each algorithm (default GPSO, rigid, independent)."""
     scenario = jobs.scenario(body.scenario_id, body.scenario)
-    rows = jobs.submit(scenario, body.scenario_id, body.algorithms, body.seed, None, body.preset,
-                       comparison=True)  # fmt: skip
+    rows = jobs.submit(
+        scenario, body.scenario_id, body.algorithms, body.seed, None, body.preset, comparison=True
+    )
     comparison_id = rows[0].comparison_id
     assert comparison_id is not None
     return Comparison.of(Compared(comparison_id, rows, [], False))

@@ -10,11 +10,11 @@ from sqlalchemy import select
 
 from gpso.api.deps import SettingsDep, StoreDep, found, received
 from gpso.api.errors import RESOURCE_ERRORS, RESOURCE_PNG, ApiError, refused
-from gpso.catalog import Problem
-from gpso.dems import DemInfo, HeightsGrid, heights, ingest, preview_png
-from gpso.jobs.store import DemRow
-from gpso.refused import Refused
-from gpso.settings import Settings
+from gpso.core.errors import Refused
+from gpso.core.settings import Settings
+from gpso.scenario.problems import Problem
+from gpso.store import DemRow
+from gpso.terrain.dem_store import DemInfo, HeightsGrid, heights, ingest, preview_png
 
 router = APIRouter(prefix="/dems", tags=["dems"])
 
@@ -78,8 +78,11 @@ def dem_heights(
         except ValueError:
             parts = ()
         if len(parts) != 4 or not all(math.isfinite(v) for v in parts):
-            raise ApiError(422, "the request is invalid", [
-                Problem("bbox", "must be four finite numbers: left,bottom,right,top")])  # fmt: skip
+            raise ApiError(
+                422,
+                "the request is invalid",
+                [Problem("bbox", "must be four finite numbers: left,bottom,right,top")],
+            )
         box = (parts[0], parts[1], parts[2], parts[3])
     try:
         return heights(_path(settings, info), box, step)

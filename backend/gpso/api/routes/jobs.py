@@ -16,8 +16,8 @@ from sse_starlette.sse import EventSourceResponse
 
 from gpso.api.deps import JobsDep
 from gpso.api.schemas import ErrorBody, JobCreate, JobList, JobPublic
+from gpso.core.types import FINISHED, JobStatus
 from gpso.scenario import Plan
-from gpso.types import FINISHED, JobStatus
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
 _ERRORS: dict[int | str, dict[str, Any]] = {
@@ -31,10 +31,12 @@ _ERRORS: dict[int | str, dict[str, Any]] = {
 @router.post("", status_code=202, responses=_ERRORS)
 def submit(body: JobCreate, jobs: JobsDep) -> JobPublic:
     """Queue a plan job; the scenario is validated first (422 names every problem)."""
-    scenario = jobs.warm_started(jobs.scenario(body.scenario_id, body.scenario),
-                                 body.warm_start_from)  # fmt: skip
-    (job,) = jobs.submit(scenario, body.scenario_id, [body.algorithm], body.seed, body.trials,
-                         body.preset)  # fmt: skip
+    scenario = jobs.warm_started(
+        jobs.scenario(body.scenario_id, body.scenario), body.warm_start_from
+    )
+    (job,) = jobs.submit(
+        scenario, body.scenario_id, [body.algorithm], body.seed, body.trials, body.preset
+    )
     return JobPublic.of(job)
 
 

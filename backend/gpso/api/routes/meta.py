@@ -20,15 +20,19 @@ router = APIRouter(tags=["meta"])
 
 @router.get("/health")
 def health(runner: RunnerDep, jobs: JobsDep) -> Health:
-    """Liveness, and how busy the workers are."""
-    return Health(status="ok", workers=runner.workers, running=runner.running(),
-                  queued=jobs.count("queued"))  # fmt: skip
+    """Liveness, and how busy the workers are (none in an app built without a runner)."""
+    workers, running = (0, 0) if runner is None else (runner.workers, runner.running())
+    return Health(status="ok", workers=workers, running=running, queued=jobs.count("queued"))
 
 
 @router.get("/version")
 def version() -> Version:
-    return Version(version=__version__, python=platform.python_version(), numpy=np.__version__,
-                   numba=numba.__version__)  # fmt: skip
+    return Version(
+        version=__version__,
+        python=platform.python_version(),
+        numpy=np.__version__,
+        numba=numba.__version__,
+    )
 
 
 class SessionCreate(BaseModel):
@@ -44,6 +48,7 @@ def open_session(body: SessionCreate, settings: SettingsDep) -> Response:
     if settings.api_token:
         if not token_matches(body.token, settings.api_token):
             raise ApiError(401, "wrong token")
-        response.set_cookie(SESSION_COOKIE, body.token, httponly=True, samesite="strict",
-                            path="/api")  # fmt: skip
+        response.set_cookie(
+            SESSION_COOKIE, body.token, httponly=True, samesite="strict", path="/api"
+        )
     return response

@@ -11,46 +11,23 @@ from pydantic import BaseModel, Field, field_validator
 from gpso.api.deps import JobsDep, SettingsDep, UploadsDep
 from gpso.api.errors import ApiError
 from gpso.api.schemas import ErrorBody
-from gpso.catalog import Problem
-from gpso.fleet import FleetUpload, UploadState
-from gpso.mavlink import CONNECTION_PATTERN, Timeouts, Vehicle, connection_problem, preflight
-from gpso.mission import (
-    Mission,
-    MissionSettings,
-    build_missions,
-    release_check,
-    to_qgc_plan,
-    to_wpl,
-    zip_missions,
-)
-from gpso.probe import VehicleState, probe_all
+from gpso.core.types import AltitudeFrame, Autopilot
 from gpso.safety.profile import Profile, altitude_profiles
-from gpso.scenario import Plan
 from gpso.terrain import load_height_grid
-from gpso.types import AltitudeFrame, Autopilot
+from gpso.vehicle.files import to_qgc_plan, to_wpl, zip_missions
+from gpso.vehicle.fleet import FleetUpload, UploadState
+from gpso.vehicle.layout import MissionSettings
+from gpso.vehicle.link import CONNECTION_PATTERN, Vehicle, connection_problem
+from gpso.vehicle.mission_protocol import Timeouts
+from gpso.vehicle.probe import VehicleState, probe_all
+from gpso.vehicle.release import release
 
 router = APIRouter(tags=["missions"])
 _ERRORS: dict[int | str, dict[str, Any]] = {
-    404: {"model": ErrorBody}, 409: {"model": ErrorBody}, 422: {"model": ErrorBody}
-}  # fmt: skip
-
-
-def released(
-    plan: Plan, missions: list[Mission], settings: SettingsDep, accept_risk: bool
-) -> list[str]:
-    """The release rule (gpso.mission.release_check): a 409 naming every failing constraint and
-    where it fails, unless the client accepts the risk; then the reasons come back as
-    warnings."""
-    refusals = release_check(plan, missions, base_dir=settings.dem_folders)
-    if refusals and not accept_risk:
-        raise ApiError(
-            409,
-            "refused: the plan is not certified field-safe: "
-            + "; ".join(r.message for r in refusals)
-            + " (accept_risk overrides)",
-            [Problem(f"certificate.{r.what}", r.message) for r in refusals],
-        )
-    return [f"risk accepted: {r.message}" for r in refusals]
+    404: {"model": ErrorBody},
+    409: {"model": ErrorBody},
+    422: {"model": ErrorBody},
+}
 
 
 @router.get("/jobs/{job_id}/mission", responses=_ERRORS)
@@ -69,21 +46,25 @@ def mission_files(
     field-safe (409 naming the failing constraints otherwise), unless ``accept_risk``."""
     ms = MissionSettings(autopilot=autopilot, altitude_frame=altitude_frame)
     plan = jobs.plan(job_id)
-    missions = build_missions(plan, ms, base_dir=settings.dem_folders)
-    released(plan, missions, settings, accept_risk)
+    missions = release(plan, ms, accept_risk=accept_risk, base_dir=settings.dem_folders).missions
     if fmt == "zip":
         disposition = f'attachment; filename="{job_id}.zip"'
-        return Response(zip_missions(missions, ms), media_type="application/zip",
-                        headers={"Content-Disposition": disposition})  # fmt: skip
+        return Response(
+            zip_missions(missions, ms),
+            media_type="application/zip",
+            headers={"Content-Disposition": disposition},
+        )
     if fmt == "json":
-        return Response(json.dumps([m.model_dump() for m in missions]),
-                        media_type="application/json")  # fmt: skip
+        return Response(
+            json.dumps([m.model_dump() for m in missions]), media_type="application/json"
+        )
     chosen = [m for m in missions if m.uav_id == uav]
     if not chosen:
         raise ApiError(422, f"give uav= one of {[m.uav_id for m in missions]} for format {fmt}")
     if fmt == "plan":
-        return Response(json.dumps(to_qgc_plan(chosen[0], ms), indent=2),
-                        media_type="application/json")  # fmt: skip
+        return Response(
+            json.dumps(to_qgc_plan(chosen[0], ms), indent=2), media_type="application/json"
+        )
     return Response(to_wpl(chosen[0]), media_type="text/plain")
 
 
@@ -101,7 +82,7 @@ class VehicleSpec(BaseModel):
         max_length=128,
         examples=["udpout:127.0.0.1:14551"],
         description="A network endpoint (port 1..65535) or a serial device (baud rate one of "
-        "gpso.mavlink.BAUDS); the web client checks the pattern as it is typed.",
+        "gpso.vehicle.link.BAUDS); the web client checks the pattern as it is typed.",
         json_schema_extra={"pattern": CONNECTION_PATTERN},
     )
     system_id: int = Field(ge=1, le=255)
@@ -133,12 +114,11 @@ def fleet_upload(
     """Upload every drone's mission at once; follow it at ``GET /api/uploads/{id}``."""
     plan = jobs.plan(job_id)
     vehicles = [Vehicle(v.uav_id, v.connection, v.system_id) for v in body.vehicles]
-    if problems := preflight(plan, vehicles):
-        raise ApiError(422, "refused: " + "; ".join(problems))
     ms = MissionSettings(autopilot=body.autopilot, altitude_frame=body.altitude_frame)
-    missions = build_missions(plan, ms, base_dir=settings.dem_folders)
-    accepted = released(plan, missions, settings, body.accept_risk)
-    upload = FleetUpload(job_id, vehicles, missions, accepted)
+    out = release(
+        plan, ms, accept_risk=body.accept_risk, vehicles=vehicles, base_dir=settings.dem_folders
+    )
+    upload = FleetUpload(job_id, vehicles, out.missions, out.warnings)
     return uploads.start(upload, Timeouts(heartbeat_s=body.heartbeat_timeout_s))
 
 

@@ -21,13 +21,13 @@ from gpso.api.schemas import (
     ValidationReport,
     WhereRequest,
 )
-from gpso.catalog import require_valid, validate_scenario
-from gpso.geo import local_frame
-from gpso.jobs.store import ScenarioRow, now
-from gpso.relief import hillshade_png, window_heights
+from gpso.core.settings import Settings
 from gpso.scenario import GeoTiffTerrain, Scenario
-from gpso.settings import Settings
+from gpso.store import ScenarioRow, now
 from gpso.terrain import TerrainError, load_height_grid
+from gpso.terrain.frame import local_frame
+from gpso.terrain.relief import hillshade_png, window_heights
+from gpso.terrain.validation import require_valid, validate_scenario
 
 router = APIRouter(prefix="/scenarios", tags=["scenarios"])
 _ERRORS: dict[int | str, dict[str, Any]] = {
@@ -36,9 +36,15 @@ _ERRORS: dict[int | str, dict[str, Any]] = {
 }
 ScenarioBody = Body(
     description="A Scenario (see GET /api/scenarios/schema).",
-    examples=[{"name": "my-flight", "uavs": [{"id": "uav", "role": "leader",
-               "start": [10, 10, 20], "target": [90, 90, 20]}]}],
-)  # fmt: skip
+    examples=[
+        {
+            "name": "my-flight",
+            "uavs": [
+                {"id": "uav", "role": "leader", "start": [10, 10, 20], "target": [90, 90, 20]}
+            ],
+        }
+    ],
+)
 
 
 def checked(data: Scenario, settings: Settings) -> Scenario:
@@ -48,8 +54,12 @@ def checked(data: Scenario, settings: Settings) -> Scenario:
 
 
 def _public(row: ScenarioRow) -> ScenarioPublic:
-    return ScenarioPublic(id=row.id, scenario=Scenario.model_validate(row.data),
-                          created_at=row.created_at, updated_at=row.updated_at)  # fmt: skip
+    return ScenarioPublic(
+        id=row.id,
+        scenario=Scenario.model_validate(row.data),
+        created_at=row.created_at,
+        updated_at=row.updated_at,
+    )
 
 
 def _slug(name: str) -> str:
@@ -61,11 +71,15 @@ def list_scenarios(store: StoreDep) -> list[ScenarioSummary]:
     with store.session() as s:
         rows = s.scalars(select(ScenarioRow).order_by(ScenarioRow.id)).all()
         return [
-            ScenarioSummary(id=r.id, name=r.data.get("name", r.id),
-                            description=r.data.get("description", ""),
-                            uavs=len(r.data.get("uavs", [])), updated_at=r.updated_at)
+            ScenarioSummary(
+                id=r.id,
+                name=r.data.get("name", r.id),
+                description=r.data.get("description", ""),
+                uavs=len(r.data.get("uavs", [])),
+                updated_at=r.updated_at,
+            )
             for r in rows
-        ]  # fmt: skip
+        ]
 
 
 @router.get("/schema")
@@ -110,7 +124,8 @@ class Where(BaseModel):
 @router.post("/where", responses=_ERRORS)
 def where(body: WhereRequest, settings: SettingsDep) -> list[Where]:
     """Where the editor's cursor is: lat/lon by the same frame the exports and uploads use
-    (gpso.geo.local_frame), and the ground height from the same terrain the planner reads."""
+    (gpso.terrain.frame.local_frame), and the ground height from the same terrain the planner
+    reads."""
     client_terrain(body.terrain)
     xs = np.array([p[0] for p in body.points])
     ys = np.array([p[1] for p in body.points])
@@ -121,10 +136,16 @@ def where(body: WhereRequest, settings: SettingsDep) -> list[Where]:
     except TerrainError as e:
         raise terrain_refused(e) from None
     lat, lon = frame.geodetic(xs, ys) if frame is not None else (None, None)
-    return [Where(x_m=float(x), y_m=float(y), ground_m=float(g),
-                  lat_deg=None if lat is None else float(lat[i]),
-                  lon_deg=None if lon is None else float(lon[i]))
-            for i, (x, y, g) in enumerate(zip(xs, ys, ground, strict=True))]  # fmt: skip
+    return [
+        Where(
+            x_m=float(x),
+            y_m=float(y),
+            ground_m=float(g),
+            lat_deg=None if lat is None else float(lat[i]),
+            lon_deg=None if lon is None else float(lon[i]),
+        )
+        for i, (x, y, g) in enumerate(zip(xs, ys, ground, strict=True))
+    ]
 
 
 @router.post("", status_code=201, responses=_ERRORS)

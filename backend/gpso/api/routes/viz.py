@@ -1,4 +1,4 @@
-"""The 3-D view (gpso.viz): what it shows, and showing a job's plan or an edited scenario."""
+"""The 3-D view (gpso.viz.scene): what it shows, and showing a job's plan or an edited scenario."""
 
 from __future__ import annotations
 
@@ -14,13 +14,15 @@ from gpso.api.schemas import ErrorBody
 from gpso.api.viz_relay import VIEWER_PAGE, relay
 from gpso.scenario import Scenario
 from gpso.terrain import TerrainError
-from gpso.viz import Scene3D, VizState
+from gpso.viz.scene import Scene3D, VizState
 
 router = APIRouter(prefix="/viz", tags=["3-D view"])
 _ERRORS: dict[int | str, dict[str, Any]] = {
-    404: {"model": ErrorBody}, 409: {"model": ErrorBody}, 422: {"model": ErrorBody},
+    404: {"model": ErrorBody},
+    409: {"model": ErrorBody},
+    422: {"model": ErrorBody},
     503: {"model": ErrorBody},
-}  # fmt: skip
+}
 
 
 def _scene(request: Request) -> Scene3D:

@@ -1,5 +1,5 @@
 """Numba kernels of the planner: pure functions over arrays, no Python objects, no I/O.
 
-All are compiled by ``gpso.jit.kernel`` (cached, GIL released, IEEE division); the loops over a
+All are compiled by ``gpso.core.jit.kernel`` (cached, GIL released, IEEE division); the loops over a
 swarm's particles are innermost and branch-free so that they vectorise.
 """

@@ -21,7 +21,7 @@ so the weights ω are theirs (0, 5, 1, 10, 1 in ``spso-christmas``).
 
 import numpy as np
 
-from gpso.jit import kernel
+from gpso.core.jit import kernel
 
 INF = np.inf
 #: Their thresholds, in degrees.

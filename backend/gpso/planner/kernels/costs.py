@@ -16,7 +16,7 @@ every weighted term is finite.
 
 import numpy as np
 
-from gpso.jit import kernel
+from gpso.core.jit import kernel
 from gpso.planner.kernels.authors import authors_terms
 from gpso.planner.kernels.field import TERRAIN_SCRATCH, separation_violation, terrain_violations
 from gpso.planner.kernels.geometry import as_candidates
@@ -221,8 +221,15 @@ def _j3_threat(P, n, cand, out, work):
                         + (cand[1, k + 1, i] - cand[1, k, i]) ** 2
                     )
             for i in range(N):
-                d = segment_distance(cx, cy, cand[0, k, i], cand[1, k, i], cand[0, k + 1, i],
-                                     cand[1, k + 1, i], inv_seg2[k, i])  # fmt: skip
+                d = segment_distance(
+                    cx,
+                    cy,
+                    cand[0, k, i],
+                    cand[1, k, i],
+                    cand[0, k + 1, i],
+                    cand[1, k + 1, i],
+                    inv_seg2[k, i],
+                )
                 v = (outer - d) if d > inner else (outer - d) + hard
                 out[i] += 0.0 if d > outer else v
 
@@ -415,8 +422,9 @@ def cost_batch(P, n, cand, pts, gnd, bound, out, work):
             cost[j] += w[4] * smooth[j]
     if field:
         checks = work[rows + _LIVE_ROWS * N + 4 * cand.shape[1] * N :]
-        _field_violations(P, n, live, pts, gnd, cost[:M], limit[:M], violation[:M],
-                          enough[:M], checks)  # fmt: skip
+        _field_violations(
+            P, n, live, pts, gnd, cost[:M], limit[:M], violation[:M], enough[:M], checks
+        )
     for j in range(M):
         i = int(idx[j])
         out[i] = cost[j]
@@ -436,8 +444,17 @@ def _field_violations(P, n, cand, pts, gnd, cost, bound, violation, enough, work
         violation[i] += separation[i]
         enough[i] = _enough(cost[i], violation[i], bound[i])
     if P.params[4] == 0.0:  # not flat: the terrain may rise between waypoints
-        terrain_violations(P.heights, P.grid, P.terrain_limits, P.highest, P.log2, cand, enough,
-                           violation, work[: _terrain_size()])  # fmt: skip
+        terrain_violations(
+            P.heights,
+            P.grid,
+            P.terrain_limits,
+            P.highest,
+            P.log2,
+            cand,
+            enough,
+            violation,
+            work[: _terrain_size()],
+        )
     carries = False
     for m in range(pts.shape[0]):
         carries = carries or P.carried[n, m] != 0.0
@@ -516,8 +533,9 @@ def _carried_violations(P, n, cand, pts, gnd, cost, bound, violation, work):
             extra[j] += part[j]
             enough[j] = _enough(cost[i], violation[i] + extra[j], bound[i])
         if not flat:
-            terrain_violations(P.heights, P.grid, P.terrain_limits, P.highest, P.log2, moved,
-                               enough, extra, rest)  # fmt: skip
+            terrain_violations(
+                P.heights, P.grid, P.terrain_limits, P.highest, P.log2, moved, enough, extra, rest
+            )
         for j in range(M):
             violation[int(idx[j])] += extra[j]
 
@@ -541,8 +559,17 @@ def solo_violation(P, n, pts, gnd):
     out = np.zeros(1)
     _j3_threat(P, n, cand, out, work)
     if P.params[4] == 0.0:
-        terrain_violations(P.heights, P.grid, P.terrain_limits, P.highest, P.log2, cand,
-                           np.full(1, INF), out, work[1:])  # fmt: skip
+        terrain_violations(
+            P.heights,
+            P.grid,
+            P.terrain_limits,
+            P.highest,
+            P.log2,
+            cand,
+            np.full(1, INF),
+            out,
+            work[1:],
+        )
     return out[0]
 
 

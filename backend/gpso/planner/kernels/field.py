@@ -18,7 +18,7 @@ Violations are in metres and summed; the cost kernels turn them into an infeasib
 
 import numpy as np
 
-from gpso.jit import kernel
+from gpso.core.jit import kernel
 from gpso.terrain import ground_at
 
 #: The most pieces one segment's check halves: past it, the pieces left count by their bound
@@ -220,8 +220,14 @@ def _region_highest(highest, log2, grid, limits, cand, k, enough, s0, s1):
     if x_lo > x_hi:
         return np.inf
     cy, cx = highest.shape[1] - 1, highest.shape[2] - 1
-    return _box_highest(highest, log2, _cell(y_lo, gy0, inv_y, cy), _cell(y_hi, gy0, inv_y, cy),
-                        _cell(x_lo, gx0, inv_x, cx), _cell(x_hi, gx0, inv_x, cx))  # fmt: skip
+    return _box_highest(
+        highest,
+        log2,
+        _cell(y_lo, gy0, inv_y, cy),
+        _cell(y_hi, gy0, inv_y, cy),
+        _cell(x_lo, gx0, inv_x, cx),
+        _cell(x_hi, gx0, inv_x, cx),
+    )
 
 
 @kernel
@@ -292,8 +298,17 @@ def terrain_violations(heights, grid, limits, highest, log2, cand, enough, out, 
             clear = use_quarters and za > hmin and zb > hmin
             if clear and not quarters_ready:
                 for q in range(QUARTERS):
-                    quarter[q] = _region_highest(highest, log2, grid, limits, cand, k, enough,
-                                                 q / QUARTERS, (q + 1) / QUARTERS)  # fmt: skip
+                    quarter[q] = _region_highest(
+                        highest,
+                        log2,
+                        grid,
+                        limits,
+                        cand,
+                        k,
+                        enough,
+                        q / QUARTERS,
+                        (q + 1) / QUARTERS,
+                    )
                 quarters_ready = True
             for q in range(QUARTERS if clear else 0):
                 s0 = q / QUARTERS
@@ -342,8 +357,11 @@ def terrain_violations(heights, grid, limits, highest, log2, cand, enough, out, 
                     lowest = min(lowest, bound)
                     continue
                 sm = 0.5 * (s0 + s1)
-                am = ta + sm * (tb - ta) - ground_at(heights, gx0, gy0, gdx, gdy, xa + sm * dx,
-                                                     ya + sm * dy)  # fmt: skip
+                am = (
+                    ta
+                    + sm * (tb - ta)
+                    - ground_at(heights, gx0, gy0, gdx, gdy, xa + sm * dx, ya + sm * dy)
+                )
                 if am < hmin:
                     lowest = am
                     break

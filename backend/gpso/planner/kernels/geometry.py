@@ -13,7 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from gpso.jit import kernel
+from gpso.core.jit import kernel
 from gpso.planner.kernels.trig import sincos
 from gpso.terrain import ground_at
 

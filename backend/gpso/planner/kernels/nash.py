@@ -17,7 +17,7 @@ search of the ε-Nash gap uses it.
 import numpy as np
 from numba import prange
 
-from gpso.jit import kernel, parallel_kernel
+from gpso.core.jit import kernel, parallel_kernel
 from gpso.planner.kernels.costs import BIG, cost_batch, solo_violation, uav_cost, work_size
 from gpso.planner.kernels.geometry import decode, decode_batch, formation_seed
 from gpso.planner.kernels.rng import derive_seed
@@ -125,8 +125,9 @@ def _play(
             if gcost[f] == INF:
                 swarm_init(pos[f], vel[f], P.lo[u], P.hi[u], key)
             else:
-                swarm_step(pos[f], vel[f], pbest[f], gbest[f], P.lo[u], P.hi[u], vmax[f], w, c1,
-                           c2, key)  # fmt: skip
+                swarm_step(
+                    pos[f], vel[f], pbest[f], gbest[f], P.lo[u], P.hi[u], vmax[f], w, c1, c2, key
+                )
             score_swarm(Q, u, pos[f], pts, gnd, pcost[f], cost, work)
             new_best[f] = update_personal(pos[f], cost, pbest[f], pcost[f])
         evals += F * n_part

@@ -10,7 +10,7 @@ passes BigCrush; its finaliser is a few integer operations.
 
 import numpy as np
 
-from gpso.jit import kernel
+from gpso.core.jit import kernel
 
 _GAMMA = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)

@@ -13,7 +13,7 @@ code does the same at start-up. Each redraw uses one iteration of the budget.
 
 import numpy as np
 
-from gpso.jit import kernel
+from gpso.core.jit import kernel
 from gpso.planner.kernels.geometry import clamp
 from gpso.planner.kernels.rng import STEP, counter, pair_at, uniform
 

@@ -12,7 +12,7 @@ in the last place (tests compare them with numpy).
 
 import numpy as np
 
-from gpso.jit import kernel
+from gpso.core.jit import kernel
 
 _TWO_OVER_PI = 0.63661977236758134308
 # π/2 in two parts (Cody-Waite, fdlibm's pio2_1 and pio2_1t): the first has 33 significant
@@ -29,10 +29,17 @@ _TAN_PI8 = 0.41421356237309503  # √2 − 1
 #: tests/planner/test_trig.py derives them again); largest error half a unit in the last place.
 #: A polynomial instead of Cephes' rational p/q spares atan2 two of its three divisions.
 _ATAN = (
-    -0.33333333333325804, 0.19999999998286655, -0.14285714140247133, 0.111111047237961,
-    -0.09090743079215428, 0.07689575238085229, -0.0663726391053442, 0.05674181384664152,
-    -0.04310463819895593, 0.020709902945778798,
-)  # fmt: skip
+    -0.33333333333325804,
+    0.19999999998286655,
+    -0.14285714140247133,
+    0.111111047237961,
+    -0.09090743079215428,
+    0.07689575238085229,
+    -0.0663726391053442,
+    0.05674181384664152,
+    -0.04310463819895593,
+    0.020709902945778798,
+)
 
 
 @kernel(inline=True)
@@ -103,8 +110,14 @@ def _atan_small(t):
     """atan(t) for |t| ≤ tan(π/8): t + t z P(z), z = t², Horner."""
     z = t * t
     a = _ATAN
-    p = ((((((((a[9] * z + a[8]) * z + a[7]) * z + a[6]) * z + a[5]) * z + a[4]) * z + a[3])
-          * z + a[2]) * z + a[1]) * z + a[0]  # fmt: skip
+    p = (
+        (
+            ((((((a[9] * z + a[8]) * z + a[7]) * z + a[6]) * z + a[5]) * z + a[4]) * z + a[3]) * z
+            + a[2]
+        )
+        * z
+        + a[1]
+    ) * z + a[0]
     return t + t * z * p
 
 

@@ -1,0 +1,133 @@
+"""(f): time and quality against the formation's size and depth."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from gpso.bench.plans import Run, watched
+from gpso.bench.report import (
+    Section,
+    seconds,
+)
+from gpso.planner import apply_preset, plan
+from gpso.planner.equilibrium import GAP_METHOD
+from gpso.scenario import Scenario, SwarmSettings
+from gpso.scenario.formations import v_formation
+from gpso.terrain.validation import load_scenario
+
+__all__ = ["SIZES", "TARGET_DEEP_S", "TARGET_DOUBLING", "TARGET_SIZE_S", "bench_formation_size"]
+
+
+#: Formation sizes of (f), and its targets (issue #15): seconds at 16 and 32 UAVs, the growth
+#: of the time per doubling of the UAV count, the three-layer formation of 7.
+SIZES = (3, 5, 9, 17, 32)
+TARGET_SIZE_S = {16: 30.0, 32: 90.0}
+TARGET_DOUBLING = 2.2
+TARGET_DEEP_S = 60.0
+
+
+def _size_template() -> tuple[Scenario, Path]:
+    """v-16's flight and obstacles moved 100 m north-east in a 500 m window, so that a V of
+    32 (8 m spacing: 111 m deep, 128 m wide) starts inside it."""
+    sc, base = load_scenario("v-16")
+    shift = [o.model_copy(update={"x": o.x + 100.0, "y": o.y + 100.0}) for o in sc.obstacles]
+    lead = sc.root()
+    moved = lead.model_copy(
+        update={
+            "start": (lead.start[0] + 100.0, lead.start[1] + 100.0, lead.start[2]),
+            "target": (lead.target[0] + 100.0, lead.target[1] + 100.0, lead.target[2]),
+        }
+    )
+    window = sc.window.model_copy(update={"x_max_m": 500.0, "y_max_m": 500.0})
+    return sc.model_copy(update={"uavs": [moved], "obstacles": shift, "window": window}), base
+
+
+def _size_row(label: str, layers: int, run: Run, growth: str, target: str) -> list[str]:
+    p = run.plan
+    gaps = p.equilibrium.layer_gaps
+    cert = p.certificate
+    return [
+        label,
+        str(len(p.uavs)),
+        str(layers),
+        seconds(run.marks[0][0] if run.marks else None),
+        f"{p.metrics.wall_s:.1f}",
+        f"{p.metrics.evaluations:,}",
+        f"{p.root.cost:.1f}",
+        ", ".join(f"{k}: {v:.2%}" for k, v in gaps.items()) or "—",
+        str(cert is not None and cert.field_safe),
+        growth,
+        target,
+    ]
+
+
+def bench_formation_size() -> Section:
+    """(f): time and quality against the formation's size (V formations of 3 … 32 UAVs on one
+    flight, the bundled v-16 and grid-32) and depth (the three-layer tree-7 beside a flat V of
+    7), quick preset, field mode, seed 0."""
+    s = Section(
+        "(f) Time and quality vs formation size and depth (quick preset, field mode, 2 cores)",
+        [
+            "formation",
+            "UAVs",
+            "layers",
+            "first progress (s)",
+            "wall (s)",
+            "evaluations",
+            "leader cost",
+            "largest gap per layer",
+            "field-safe",
+            "time per doubling",
+            "target",
+        ],
+    )
+    template, base = _size_template()
+    # The kernels compiled (or loaded from the cache) before anything is timed.
+    tiny = SwarmSettings(particles=4, iterations=2)
+    warm_up = apply_preset(v_formation(template, 3, 8.0), "quick")
+    pso = warm_up.pso.model_copy(update={"outer": tiny, "inner": tiny, "equilibrium_rounds": 0})
+    plan(warm_up.model_copy(update={"pso": pso}), "gpso", 0, base_dir=base)
+    walls: list[float] = []
+    for n in SIZES:
+        run = watched(apply_preset(v_formation(template, n, 8.0), "quick"), base)
+        wall = run.plan.metrics.wall_s
+        growth = ""
+        if walls:
+            m, before = SIZES[len(walls) - 1], walls[-1]
+            growth = f"{(wall / before) ** (1 / math.log2(n / m)):.2f}×"
+        walls.append(wall)
+        met = ""
+        if (limit := TARGET_SIZE_S.get(n)) is not None:
+            met = f"≤ {limit:.0f} s: " + ("met" if wall <= limit else "not met")
+        s.rows.append(_size_row("V, 8 m", 1, run, growth, met))
+    for name, layers in (("v-16", 1), ("grid-32", 1), ("tree-7", 3)):
+        sc, base = load_scenario(name)
+        run = watched(apply_preset(sc, "quick"), base)
+        target = TARGET_DEEP_S if name == "tree-7" else TARGET_SIZE_S[len(sc.uavs)]
+        met = "met" if run.plan.metrics.wall_s <= target else "not met"
+        s.rows.append(_size_row(name, layers, run, "", f"≤ {target:.0f} s: {met}"))
+        if name == "tree-7":
+            flat = watched(apply_preset(v_formation(sc, 7, 10.0), "quick"), base)
+            s.rows.append(_size_row("V of 7 (flat, same flight)", 1, flat, "", ""))
+    # Growth per doubling: 2 to the slope of log t against log n, least squares over the sizes.
+    slope = float(np.polyfit(np.log2(SIZES), np.log2(walls), 1)[0])
+    s.notes.append(
+        f"Time per doubling of the UAV count, fitted over {SIZES[0]}–{SIZES[-1]} UAVs "
+        f"(2^slope of log t against log n): {2**slope:.2f}× against the target ≤ "
+        f"{TARGET_DOUBLING}×: {'met' if 2**slope <= TARGET_DOUBLING else 'not met'}; the column "
+        "gives it between successive sizes, (t_n / t_m)^(1 / log2(n / m)). First progress: "
+        "the first progress event (the best plan after the first outer iteration) after the "
+        "start, kernels already compiled. The V formations fly v-16's "
+        "flight moved 100 m north-east in a 500 m window "
+        "(gpso.scenario.formations.v_formation, the client's V preset). The quick preset "
+        "shares the inner game's work: ⌈540 / F²⌉ iterations for F players (`shared_work`: "
+        "60 for 2 or 3 followers, 9 for 8, 4 for 15 or more; the paper preset runs all 100); "
+        "below a "
+        "sub-leader the hierarchy plays one game in which each sub-leader anticipates that its "
+        "followers keep their places relative to it (docs/interpretation.md, deep hierarchies). "
+        f"Gap per layer: the largest relative ε-Nash gap of a layer's UAVs ({GAP_METHOD})."
+    )
+    return s

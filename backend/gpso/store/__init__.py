@@ -1,0 +1,30 @@
+"""The database: every table (``gpso.store.tables``) and the engine, sessions and queue lock
+(``gpso.store.database``)."""
+
+from gpso.store.database import Store
+from gpso.store.tables import (
+    BasemapRow,
+    DemRow,
+    EventRow,
+    FinishRow,
+    JobRow,
+    QueueRow,
+    ScenarioRow,
+    UploadRow,
+    new_id,
+    now,
+)
+
+__all__ = [
+    "BasemapRow",
+    "DemRow",
+    "EventRow",
+    "FinishRow",
+    "JobRow",
+    "QueueRow",
+    "ScenarioRow",
+    "Store",
+    "UploadRow",
+    "new_id",
+    "now",
+]

@@ -1,0 +1,149 @@
+"""DEM files: where a name is looked up, what makes a raster usable, and whether it covers a
+scenario's map window.
+
+DEM rules: one band; for ``units="crs"`` a projected CRS in metres, north-up. DEMs are named by
+file name and looked up in the DEM folders (``dem_search_path``); a client's name never reaches
+the disk as given (``gpso.scenario.problems.client_dem_problem``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Protocol
+
+import rasterio
+from rasterio.errors import RasterioIOError
+
+from gpso.core.settings import Folders
+from gpso.scenario import FlatTerrain, GeoTiffTerrain, MapWindow
+
+__all__ = [
+    "DemFolders",
+    "Sited",
+    "TerrainError",
+    "check_dem",
+    "dem_problems",
+    "dem_search_path",
+    "resolve_dem",
+]
+
+#: Extra folders where DEM file names are looked up (a scenario's folder, the DEM store).
+DemFolders = Path | Sequence[Path] | None
+
+
+class Sited(Protocol):
+    """Anything with a terrain and a map window: a Scenario, or the editor's terrain request."""
+
+    @property
+    def terrain(self) -> FlatTerrain | GeoTiffTerrain: ...
+
+    @property
+    def window(self) -> MapWindow: ...
+
+
+class TerrainError(ValueError):
+    """A DEM that cannot be used: missing, unreadable, wrong kind, or not covering the window."""
+
+    def __init__(self, loc: tuple[str, ...], message: str) -> None:
+        super().__init__(message)
+        self.loc = loc
+        self.message = message
+
+
+def dem_search_path(base_dir: DemFolders = None) -> list[Path]:
+    """Folders searched for a DEM given by file name, in order: ``Folders.dem_folders`` (the
+    read-only DEM folder $GPSO_DEM_DIR, the upload store, the bundled DEMs), then ``base_dir``
+    (one folder or several: e.g. a scenario file's own folder)."""
+    folders = list(Folders().dem_folders)
+    if isinstance(base_dir, Path):
+        folders.append(base_dir)
+    elif base_dir is not None:
+        folders.extend(base_dir)
+    return folders
+
+
+def resolve_dem(path: str, base_dir: DemFolders = None) -> Path:
+    """The DEM file named by a scenario: an existing absolute path, or a name in the search path."""
+    p = Path(path)
+    if p.is_absolute():
+        if p.is_file():
+            return p
+        raise TerrainError(("terrain", "path"), f"DEM file {path!r} does not exist")
+    for folder in dem_search_path(base_dir):
+        if (folder / p).is_file():
+            return folder / p
+    # The folders are the server's business: a client is told the name only.
+    raise TerrainError(("terrain", "path"), f"no DEM named {path!r} in the DEM folders")
+
+
+def _window_in_dem(
+    ds: rasterio.DatasetReader, terrain: GeoTiffTerrain, window: MapWindow
+) -> tuple[float, float, float, float]:
+    """The map window in the DEM's own coordinates (CRS metres, or 1-based pixels)."""
+    if terrain.units == "pixels":
+        return window.x_min_m, window.y_min_m, window.x_max_m, window.y_max_m
+    ox, oy = terrain.origin
+    return ox + window.x_min_m, oy + window.y_min_m, ox + window.x_max_m, oy + window.y_max_m
+
+
+def check_dem(ds: rasterio.DatasetReader, units: str = "crs") -> None:
+    """Refuse a raster that is not a usable DEM: GeoTIFF, one band, north-up, and (for
+    ``units="crs"``) a projected CRS in metres. Raises TerrainError saying why."""
+    loc = ("terrain", "path")
+    if ds.driver != "GTiff":
+        raise TerrainError(
+            loc, f"GDAL reads this file as {ds.driver}, not GeoTIFF: only GeoTIFF is accepted"
+        )
+    if ds.count != 1:
+        raise TerrainError(loc, f"a DEM has one band; this file has {ds.count}")
+    t = ds.transform
+    if t.b != 0.0 or t.d != 0.0 or t.a <= 0.0 or t.e >= 0.0:
+        raise TerrainError(loc, "the raster is rotated or south-up; a north-up grid is required")
+    if units == "crs":
+        if ds.crs is None:
+            raise TerrainError(loc, "the GeoTIFF has no CRS")
+        if not ds.crs.is_projected:
+            raise TerrainError(
+                loc,
+                f"the CRS ({ds.crs.to_string()}) is geographic (degrees); reproject the DEM to "
+                "a projected CRS in metres first, e.g. gdalwarp -t_srs EPSG:<its UTM zone>",
+            )
+        linear = (ds.crs.linear_units or "").lower()
+        if linear not in ("metre", "meter", "m", "metres", "meters"):
+            raise TerrainError(loc, f"the CRS units are {linear!r}; metres are required")
+
+
+def _pixel_bounds(ds: rasterio.DatasetReader, terrain: GeoTiffTerrain) -> tuple[float, ...]:
+    """The DEM's extent, in the same coordinates as ``_window_in_dem``."""
+    if terrain.units == "pixels":
+        return 1.0, 1.0, float(ds.width), float(ds.height)
+    b = ds.bounds
+    return b.left, b.bottom, b.right, b.top
+
+
+def dem_problems(scenario: Sited, base_dir: DemFolders = None) -> list[tuple[tuple, str]]:
+    """Problems that need the DEM file itself: missing, unusable, or not covering the window."""
+    terrain = scenario.terrain
+    if not isinstance(terrain, GeoTiffTerrain):
+        return []
+    try:
+        path = resolve_dem(terrain.path, base_dir)
+        with rasterio.open(path) as ds:
+            check_dem(ds, terrain.units)
+            left, bottom, right, top = _window_in_dem(ds, terrain, scenario.window)
+            dl, db, dr, dt = _pixel_bounds(ds, terrain)
+    except TerrainError as e:
+        return [(e.loc, e.message)]
+    except RasterioIOError as e:  # GDAL's text names the file by its full path: not for clients
+        reason = str(e).replace(str(path), path.name)
+        return [(("terrain", "path"), f"cannot read DEM {terrain.path!r}: {reason}")]
+    if left < dl or bottom < db or right > dr or top > dt:
+        return [
+            (
+                ("window",),
+                f"the DEM covers [{dl:.1f}, {dr:.1f}] x [{db:.1f}, {dt:.1f}] but the window needs "
+                f"[{left:.1f}, {right:.1f}] x [{bottom:.1f}, {top:.1f}]",
+            )
+        ]
+    return []

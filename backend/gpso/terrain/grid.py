@@ -1,0 +1,145 @@
+"""Terrain as the planner reads it: a ``HeightGrid`` of ground elevations cropped from a DEM
+(rasterio), sampled bilinearly inside numba kernels.
+
+A ``HeightGrid`` is a plain float64 array of ground elevations (metres AMSL) on a regular grid in
+the local frame, row ``iy`` at ``y = y0 + iy * dy`` (rows run north), column ``ix`` at
+``x = x0 + ix * dx``. ``ground_at`` samples it bilinearly inside numba kernels.
+
+Nodata cells are masked and, like negative elevations (sea), set to 0 m, as the authors' SPSO
+code does with ``H(H < 0) = 0``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import rasterio
+from rasterio.windows import Window
+
+from gpso.core.jit import kernel
+from gpso.scenario import GeoTiffTerrain, MapWindow
+from gpso.terrain.dem import DemFolders, Sited, TerrainError, dem_problems, resolve_dem
+
+__all__ = ["HeightGrid", "ground_at", "load_height_grid"]
+
+#: Cells of margin read around the window so that bilinear sampling at its edge is exact.
+MARGIN_CELLS = 2
+
+
+@dataclass(frozen=True)
+class HeightGrid:
+    """Ground elevation (m AMSL) on a regular local grid; see the module docstring."""
+
+    heights: npt.NDArray[np.float64]
+    x0: float
+    y0: float
+    dx: float
+    dy: float
+
+    def sample(self, x: npt.ArrayLike, y: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        """Bilinear ground elevation at local (x, y), clamped to the grid's edge."""
+        xs = np.asarray(x, dtype=np.float64)
+        ys = np.broadcast_to(np.asarray(y, dtype=np.float64), xs.shape)
+        out = np.empty(xs.size, dtype=np.float64)
+        _sample_many(
+            self.heights,
+            self.x0,
+            self.y0,
+            self.dx,
+            self.dy,
+            np.ascontiguousarray(xs).reshape(-1),
+            np.ascontiguousarray(ys).reshape(-1),
+            out,
+        )
+        return out.reshape(xs.shape)
+
+    @property
+    def cell_m(self) -> float:
+        return min(self.dx, self.dy)
+
+
+@kernel(inline=True)
+def ground_at(heights, x0, y0, dx, dy, x, y):  # type: ignore[no-untyped-def]
+    """Bilinear interpolation of ``heights`` at local (x, y); outside the grid, its edge."""
+    ny, nx = heights.shape
+    fx = min(max((x - x0) / dx, 0.0), nx - 1.0)
+    fy = min(max((y - y0) / dy, 0.0), ny - 1.0)
+    # Unsigned indices: numba then needs no negative-index wraparound, and the loops that call
+    # this (one per candidate path) vectorise.
+    one = np.uint64(1)
+    ix = min(np.uint64(fx), np.uint64(nx - 2))
+    iy = min(np.uint64(fy), np.uint64(ny - 2))
+    tx = fx - np.float64(ix)
+    ty = fy - np.float64(iy)
+    h00 = heights[iy, ix]
+    h01 = heights[iy, ix + one]
+    h10 = heights[iy + one, ix]
+    h11 = heights[iy + one, ix + one]
+    return (h00 * (1.0 - tx) + h01 * tx) * (1.0 - ty) + (h10 * (1.0 - tx) + h11 * tx) * ty
+
+
+@kernel
+def _sample_many(heights, x0, y0, dx, dy, xs, ys, out):  # type: ignore[no-untyped-def]
+    for i in range(xs.shape[0]):
+        out[i] = ground_at(heights, x0, y0, dx, dy, xs[i], ys[i])
+
+
+def load_height_grid(scenario: Sited, base_dir: DemFolders = None) -> HeightGrid:
+    """The scenario's terrain as a HeightGrid covering its window (plus a small margin)."""
+    terrain, window = scenario.terrain, scenario.window
+    if not isinstance(terrain, GeoTiffTerrain):
+        h = np.full((2, 2), terrain.elevation_m, dtype=np.float64)
+        return HeightGrid(
+            h,
+            window.x_min_m,
+            window.y_min_m,
+            window.x_max_m - window.x_min_m,
+            window.y_max_m - window.y_min_m,
+        )
+    problems = dem_problems(scenario, base_dir)
+    if problems:
+        loc, message = problems[0]
+        raise TerrainError(loc, message)
+    with rasterio.open(resolve_dem(terrain.path, base_dir)) as ds:
+        if terrain.units == "pixels":
+            return _read_pixels(ds, window)
+        return _read_crs(ds, terrain, window)
+
+
+def _clean(a: np.ma.MaskedArray) -> npt.NDArray[np.float64]:
+    data = np.ma.filled(a.astype(np.float64), 0.0)
+    data[~np.isfinite(data)] = 0.0
+    return np.maximum(data, 0.0)
+
+
+def _read_crs(ds: rasterio.DatasetReader, terrain: GeoTiffTerrain, window: MapWindow) -> HeightGrid:
+    ox, oy = terrain.origin
+    inv = ~ds.transform
+    c0, r0 = inv @ (ox + window.x_min_m, oy + window.y_max_m)
+    c1, r1 = inv @ (ox + window.x_max_m, oy + window.y_min_m)
+    col0 = max(math.floor(c0 - 0.5) - MARGIN_CELLS, 0)
+    row0 = max(math.floor(r0 - 0.5) - MARGIN_CELLS, 0)
+    col1 = min(math.ceil(c1 - 0.5) + MARGIN_CELLS, ds.width - 1)
+    row1 = min(math.ceil(r1 - 0.5) + MARGIN_CELLS, ds.height - 1)
+    win = Window(col0, row0, col1 - col0 + 1, row1 - row0 + 1)
+    data = _clean(ds.read(1, window=win, masked=True))[::-1].copy()
+    dx, dy = ds.transform.a, -ds.transform.e
+    # Cell centres: column c at easting left + (c + 0.5) dx; the flipped row 0 is the window's
+    # southmost row.
+    x0 = ds.transform.c + (col0 + 0.5) * dx - ox
+    y0 = ds.transform.f - (row1 + 0.5) * dy - oy
+    return HeightGrid(np.ascontiguousarray(data), x0, y0, dx, dy)
+
+
+def _read_pixels(ds: rasterio.DatasetReader, window: MapWindow) -> HeightGrid:
+    # The authors' convention: x is the 1-based column, y the 1-based row from the top.
+    col0 = max(math.floor(window.x_min_m) - 1 - MARGIN_CELLS, 0)
+    row0 = max(math.floor(window.y_min_m) - 1 - MARGIN_CELLS, 0)
+    col1 = min(math.ceil(window.x_max_m) - 1 + MARGIN_CELLS, ds.width - 1)
+    row1 = min(math.ceil(window.y_max_m) - 1 + MARGIN_CELLS, ds.height - 1)
+    win = Window(col0, row0, col1 - col0 + 1, row1 - row0 + 1)
+    data = _clean(ds.read(1, window=win, masked=True))
+    return HeightGrid(np.ascontiguousarray(data), col0 + 1.0, row0 + 1.0, 1.0, 1.0)

@@ -1,0 +1,252 @@
+"""The link to one vehicle: which connection strings are accepted, the typed ``Link`` seam the
+mission protocol and the probe speak through (pymavlink message objects in, message objects
+out), and its two implementations.
+
+- ``MavlinkLink`` opens the connection (``udpin:``, ``udpout:``, ``tcp:``, ``/dev/tty…:baud``)
+  and sends the ground station's own 1 Hz HEARTBEAT beside it (a vehicle listening with
+  ``udpin`` learns our address from it).
+- ``MemoryLink`` talks to a peer in the same process (a scripted vehicle in the tests) through
+  pymavlink's real encoder and decoder (``Codec``), so what the wire does to a value (a float
+  field is a float32) happens exactly as on a radio.
+"""
+
+from __future__ import annotations
+
+import re
+import threading
+import time
+from collections import deque
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from typing import Protocol
+
+from pymavlink import mavutil
+from pymavlink.dialects.v20 import common as mavlink
+
+# ``Message``: any MAVLink message, pymavlink's generated classes
+# (``mavlink.MAVLink_mission_count_message`` …), the objects its encoder packs and its decoder
+# returns.
+from pymavlink.dialects.v20.common import MAVLink_message as Message
+
+__all__ = [
+    "BAUDS",
+    "CONNECTION_PATTERN",
+    "GCS_COMPONENT",
+    "GCS_SYSTEM",
+    "Codec",
+    "Link",
+    "MavlinkLink",
+    "MemoryLink",
+    "Message",
+    "Peer",
+    "Vehicle",
+    "connection_problem",
+    "heard_note",
+]
+
+
+#: Serial baud rates a telemetry radio or autopilot port uses.
+BAUDS = (9600, 19200, 38400, 57600, 115200, 230400, 460800, 500000, 921600, 1500000)
+_PORT = r"([1-9][0-9]{0,3}|[1-5][0-9]{4}|6[0-4][0-9]{3}|65[0-4][0-9]{2}|655[0-2][0-9]|6553[0-5])"
+#: The connection strings a vehicle may have: a network endpoint with a port in 1..65535, or a
+#: serial device with an optional baud rate from ``BAUDS``. One rule for the CLI, the API and the
+#: web client, which reads it from the API's JSON Schema (``VehicleSpec.connection``); written
+#: for both Python's and JavaScript's regular expressions.
+CONNECTION_PATTERN = (
+    rf"^(udpin|udpout|udp|tcp):[A-Za-z0-9.-]+:{_PORT}$"
+    rf"|^/dev/tty[A-Za-z0-9]+(:({'|'.join(map(str, BAUDS))}))?$"
+)
+_CONNECTION = re.compile(CONNECTION_PATTERN)
+
+
+def connection_problem(text: str) -> str | None:
+    """Why ``text`` is not a connection string ``CONNECTION_PATTERN`` accepts (None if it is)."""
+    if _CONNECTION.match(text):
+        return None
+    number = text.rpartition(":")[2]
+    if text.startswith("/dev/tty") and number.isdigit():
+        return f"baud rate {number} is not one of {', '.join(map(str, BAUDS))}"
+    if re.match(r"^(udpin|udpout|udp|tcp):[A-Za-z0-9.-]+:\d+$", text):
+        return f"port {number} is outside 1..65535"
+    return "expected udpin:/udpout:/tcp:HOST:PORT or /dev/ttyXXX[:BAUD]"
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """Where one UAV's autopilot is: a pymavlink connection string and its system id."""
+
+    uav_id: str
+    connection: str
+    system_id: int
+    component_id: int = mavlink.MAV_COMP_ID_AUTOPILOT1
+
+    @classmethod
+    def parse(cls, spec: str) -> Vehicle:
+        """``leader=udpout:127.0.0.1:14551@1`` → Vehicle('leader', 'udpout:…', 1)."""
+        uav_id, sep, rest = spec.partition("=")
+        conn, at, sysid = rest.rpartition("@")
+        if not sep or not at or not uav_id or not conn or not sysid.isdigit():
+            raise ValueError(f"vehicle {spec!r}: expected UAV=CONNECTION@SYSID")
+        if problem := connection_problem(conn):
+            raise ValueError(f"vehicle {spec!r}: {problem}")
+        if not 1 <= int(sysid) <= 255:
+            raise ValueError(f"vehicle {spec!r}: system id {sysid} is outside 1..255")
+        return cls(uav_id, conn, int(sysid))
+
+
+def heard_note(system_id: int, heard: Iterable[int]) -> str:
+    """`` (heard system 2: is the system id right?)`` when other systems answer on a link where
+    ``system_id`` does not; empty otherwise."""
+    others = sorted(set(heard) - {system_id})
+    if not others:
+        return ""
+    return f" (heard system {', '.join(map(str, others))}: is the system id right?)"
+
+
+#: The ground station's own identity on every link (MAVLink's convention for a GCS).
+GCS_SYSTEM = 255
+GCS_COMPONENT = mavlink.MAV_COMP_ID_MISSIONPLANNER
+
+
+class Link(Protocol):
+    """What the mission protocol and the probe need from a connection to one vehicle: send a
+    message, receive the next message of some types from that vehicle (None after the timeout),
+    close. ``MavlinkLink`` in production; ``MemoryLink`` to a vehicle scripted in the same
+    process, through the same encoder and decoder."""
+
+    vehicle: Vehicle
+    #: System ids heard on the link (from their heartbeats), for a clear "no heartbeat".
+    heard: set[int]
+
+    def send(self, msg: Message) -> None: ...
+
+    def recv(self, types: Sequence[str], timeout: float) -> Message | None: ...
+
+    def close(self) -> None: ...
+
+
+def _ours(link: Link, msg: Message) -> bool:
+    """Whether a received message is from the link's vehicle; a heartbeat's system is noted
+    in ``heard`` whoever sent it."""
+    if msg.get_type() == "HEARTBEAT":
+        link.heard.add(msg.get_srcSystem())
+    return bool(msg.get_srcSystem() == link.vehicle.system_id)
+
+
+class MavlinkLink:
+    """One pymavlink connection with our heartbeat running beside it."""
+
+    def __init__(self, vehicle: Vehicle) -> None:
+        self.vehicle = vehicle
+        self.conn = mavutil.mavlink_connection(
+            vehicle.connection,
+            source_system=GCS_SYSTEM,
+            source_component=GCS_COMPONENT,
+            autoreconnect=False,
+            dialect="common",
+        )
+        self.heard: set[int] = set()
+        self._stop = threading.Event()
+        self._lock = threading.Lock()
+        self._beat = threading.Thread(target=self._heartbeat, daemon=True)
+        self._beat.start()
+
+    def _heartbeat(self) -> None:
+        while not self._stop.is_set():
+            self.send(_gcs_heartbeat())
+            self._stop.wait(1.0)
+
+    def send(self, msg: Message) -> None:
+        with self._lock:
+            self.conn.mav.send(msg)
+
+    def recv(self, types: Sequence[str], timeout: float) -> Message | None:
+        """The next message of ``types`` from our vehicle, or None after ``timeout``."""
+        deadline = time.monotonic() + timeout
+        while (left := deadline - time.monotonic()) > 0:
+            msg = self.conn.recv_match(type=list(types), blocking=True, timeout=min(left, 0.2))
+            if msg is not None and _ours(self, msg):
+                return msg
+        return None
+
+    def close(self) -> None:
+        self._stop.set()
+        self._beat.join(timeout=2)
+        self.conn.close()
+
+
+def _gcs_heartbeat() -> Message:
+    return mavlink.MAVLink_heartbeat_message(
+        mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE, 3
+    )
+
+
+class Codec:
+    """One end of a link as MAVLink 2 frames: pymavlink's own encoder (with this end's system
+    and component ids and its sequence numbers) and its own decoder (CRC checked, fields
+    unpacked as the wire has them: a float field is a float32, an int32 wraps)."""
+
+    def __init__(self, system_id: int, component_id: int) -> None:
+        self._encoder = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
+        self._decoder = mavlink.MAVLink(None)
+        self._decoder.robust_parsing = True  # bad bytes are skipped, as on a radio link
+
+    def pack(self, msg: Message) -> bytes:
+        """``msg`` as the bytes this end sends."""
+        data = bytes(msg.pack(self._encoder))
+        self._encoder.seq = (self._encoder.seq + 1) % 256
+        return data
+
+    def unpack(self, data: bytes) -> list[Message]:
+        """The messages in ``data`` (a frame split over calls is completed by the next)."""
+        return [m for m in self._decoder.parse_buffer(data) or [] if m.get_type() != "BAD_DATA"]
+
+
+class Peer(Protocol):
+    """The far end of a ``MemoryLink``, e.g. a scripted vehicle: it takes the bytes the ground
+    station sends, gives the bytes it has to send, and lets a second of its own time pass
+    (its heartbeat, a re-request) when the ground station waits for it."""
+
+    def receive(self, data: bytes) -> None: ...
+
+    def transmit(self) -> bytes: ...
+
+    def tick(self) -> None: ...
+
+
+class MemoryLink:
+    """A ``Link`` to a peer in the same process, every message through pymavlink's encoder and
+    decoder as on a real link, and no waiting: when nothing is there to read, the peer's next
+    second passes (``Peer.tick``) instead of the timeout, so the tests of the protocol's
+    retries and timeouts run in milliseconds."""
+
+    def __init__(self, vehicle: Vehicle, peer: Peer) -> None:
+        self.vehicle, self.peer = vehicle, peer
+        self.heard: set[int] = set()
+        self.closed = False
+        self._codec = Codec(GCS_SYSTEM, GCS_COMPONENT)
+        self._received: deque[Message] = deque()
+
+    def send(self, msg: Message) -> None:
+        self.peer.receive(self._codec.pack(msg))
+
+    def _next(self, types: Sequence[str]) -> Message | None:
+        """The next message of ``types`` from our vehicle; others are dropped, as a real link's
+        ``recv_match`` drops them."""
+        self._received.extend(self._codec.unpack(self.peer.transmit()))
+        while self._received:
+            msg = self._received.popleft()
+            if msg.get_type() in types and _ours(self, msg):
+                return msg
+        return None
+
+    def recv(self, types: Sequence[str], timeout: float) -> Message | None:
+        """The next message of ``types``; if there is none, one of the peer's seconds passes
+        and what it sent then is read (``timeout`` is not waited)."""
+        if (msg := self._next(types)) is not None:
+            return msg
+        self.peer.tick()
+        return self._next(types)
+
+    def close(self) -> None:
+        self.closed = True

@@ -1,0 +1,216 @@
+"""Uploads through gpso.vehicle.mission_protocol to real vehicle-side peers (MAVSDK's mission
+server) on loopback; the protocol's error paths are in test_protocol.py."""
+
+from __future__ import annotations
+
+import subprocess
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from pymavlink.dialects.v20 import common as mavlink
+
+from gpso.safety import leg_commands
+from gpso.scenario import Plan
+from gpso.vehicle.layout import Mission, build_missions
+from gpso.vehicle.link import Vehicle
+from gpso.vehicle.mission_protocol import Timeouts, upload_all
+from gpso.vehicle.release import preflight
+from tests.support.plans import PAPER_TRIANGLE, load_plan
+from tests.support.server import GPSO
+from tests.support.vehicles.mavsdk_peer import Peer, free_udp_port
+
+FAST = Timeouts(heartbeat_s=3.0, reply_s=0.4, retries=3)
+
+
+@pytest.fixture(scope="module")
+def triangle_plan() -> Plan:
+    return load_plan()
+
+
+@pytest.fixture
+def peers(tmp_path: Path) -> Iterator[list[Peer]]:
+    ps = [Peer(n, tmp_path / f"vehicle{n}.jsonl") for n in (1, 2, 3)]
+    yield ps
+    for p in ps:
+        p.stop()
+
+
+def _check_received(items: list[dict[str, Any]], mission: Mission) -> None:
+    assert len(items) == len(mission.items)
+    for got, want in zip(items, mission.items, strict=True):
+        assert (got["seq"], got["command"], got["frame"]) == (want.seq, want.command, want.frame)
+        assert got["x"] == round(want.lat_deg * 1e7) and got["y"] == round(want.lon_deg * 1e7)
+        assert got["z"] == pytest.approx(want.alt_m, abs=0.01)
+        if want.command == mavlink.MAV_CMD_DO_CHANGE_SPEED:
+            assert got["param2"] == pytest.approx(want.param2, abs=1e-5)
+
+
+def test_three_vehicles_receive_their_missions_concurrently(
+    peers: list[Peer], triangle_plan: Plan
+) -> None:
+    missions = build_missions(triangle_plan)
+    vehicles = [p.vehicle(m.uav_id) for p, m in zip(peers, missions, strict=True)]
+    progress: dict[str, int] = {}
+
+    def record(uav: str, sent: int, _total: int) -> None:
+        progress[uav] = sent
+
+    results = upload_all(vehicles, missions, timeouts=FAST, progress=record)
+    assert [r.status for r in results] == ["verified"] * 3, [r.message for r in results]
+    assert progress == {m.uav_id: len(m.items) for m in missions}
+    for peer, mission in zip(peers, missions, strict=True):
+        (items,) = peer.received(at_least=1)
+        _check_received(items, mission)
+    # The speeds the vehicles hold keep Algorithm 4's shared leg times (gpso.safety.timing).
+    speeds = [i["param2"] for i in peers[0].received()[0] if i["command"] == 178]
+    xyz = np.array([u.waypoints for u in triangle_plan.uavs])  # flat ground at 0 m
+    expected, _ = leg_commands(
+        xyz, np.array(triangle_plan.segment_times), triangle_plan.scenario.safety.flight
+    )
+    assert speeds == pytest.approx(expected[0].tolist(), abs=1e-5)
+
+
+def test_no_vehicle_on_a_port_times_out_and_the_others_are_verified(
+    peers: list[Peer], triangle_plan: Plan
+) -> None:
+    missions = build_missions(triangle_plan)
+    silent = Vehicle("f2", f"udpout:127.0.0.1:{free_udp_port()}", 9)
+    vehicles = [peers[0].vehicle("leader"), peers[1].vehicle("f1"), silent]
+    started = time.monotonic()
+    results = upload_all(vehicles, missions, timeouts=FAST)
+    assert [r.status for r in results] == ["verified", "verified", "failed"]
+    assert "no heartbeat from system 9" in results[2].message
+    assert "heard" not in results[2].message  # nothing there at all
+    assert time.monotonic() - started < 60  # bounded by the timeouts, never hangs
+
+
+def test_a_vehicle_answering_as_another_system_is_named(
+    peers: list[Peer], triangle_plan: Plan
+) -> None:
+    """The operator configured system 7, the vehicle on that link is system 1: the failure says
+    which system was heard (MAVSDK's vehicle stands for the misconfigured autopilot)."""
+    wrong = Vehicle("leader", peers[0].vehicle("leader").connection, 7)
+    result = upload_all([wrong], build_missions(triangle_plan)[:1], timeouts=FAST)[0]
+    assert result.status == "failed"
+    assert "no heartbeat from system 7" in result.message
+    assert f"(heard system {peers[0].sysid}: is the system id right?)" in result.message
+
+
+def test_vehicle_killed_mid_upload_reports_an_unknown_state(
+    peers: list[Peer], triangle_plan: Plan
+) -> None:
+    missions = build_missions(triangle_plan)
+    vehicles = [p.vehicle(m.uav_id) for p, m in zip(peers, missions, strict=True)]
+
+    def kill_f1(uav: str, sent: int, _total: int) -> None:
+        if uav == "f1" and sent == 5 and peers[1].proc.poll() is None:
+            peers[1].proc.kill()
+
+    results = upload_all(vehicles, missions, timeouts=FAST, progress=kill_f1)
+    assert results[0].status == "verified" and results[2].status == "verified"
+    assert results[1].status == "unknown"
+    assert "vehicle mission state unknown" in results[1].message
+
+
+def test_preflight_refuses_what_must_not_fly(triangle_plan: Plan) -> None:
+    v = [Vehicle("leader", "udpout:127.0.0.1:1", 1), Vehicle("f1", "udpout:127.0.0.1:2", 1)]
+    problems = preflight(triangle_plan, v)
+    assert "no vehicle given for UAV(s) f2" in problems
+    assert "each vehicle needs its own system id" in problems
+
+
+def test_cli_upload_prints_a_verified_table(
+    peers: list[Peer], triangle_plan: Plan, tmp_path: Path
+) -> None:
+
+    plan_file = tmp_path / "p.json"
+    plan_file.write_text(triangle_plan.model_dump_json())
+    args = [
+        f"--vehicle={uav}=udpout:127.0.0.1:{p.port}@{p.sysid}"
+        for uav, p in zip(("leader", "f1", "f2"), peers, strict=True)
+    ]
+    dry = subprocess.run(
+        [GPSO, "upload", str(plan_file), *args, "--dry-run"], capture_output=True, text=True
+    )
+    assert dry.returncode == 0 and "leader: 25 items" in dry.stdout
+    assert not any(p.received() for p in peers)  # a dry run sends nothing
+    # --altitude-frame as in export: AMSL waypoints in frame 5 (GLOBAL_INT; home in 0), not 6
+    amsl = subprocess.run(
+        [GPSO, "upload", str(plan_file), *args, "--dry-run", "--altitude-frame", "amsl"],
+        capture_output=True,
+        text=True,
+    )
+    frames = {
+        line.split("│")[2].strip()
+        for line in amsl.stdout.splitlines()
+        if line.count("│") > 8 and line.split("│")[3].strip() == "16"
+    }
+    assert amsl.returncode == 0 and frames == {"0", "5"}, amsl.stdout
+    r = subprocess.run([GPSO, "upload", str(plan_file), *args], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert r.stdout.count("verified") >= 3
+    refused = subprocess.run(
+        [GPSO, "upload", str(plan_file), args[0]], capture_output=True, text=True
+    )
+    assert refused.returncode == 2 and "no vehicle given for UAV(s) f1, f2" in refused.stderr
+    # A plan that is not certified field-safe (here: planned in paper mode) is not sent...
+    paper_file = tmp_path / "paper.json"
+    paper_file.write_text(load_plan(PAPER_TRIANGLE).model_dump_json())
+    before = [len(p.received()) for p in peers]
+    r = subprocess.run([GPSO, "upload", str(paper_file), *args], capture_output=True, text=True)
+    assert r.returncode == 2 and "planned in paper mode" in r.stderr
+    assert [len(p.received()) for p in peers] == before
+    # ... unless the operator accepts the risk, which is said.
+    r = subprocess.run(
+        [GPSO, "upload", str(paper_file), *args, "--accept-risk"], capture_output=True, text=True
+    )
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "risk accepted" in r.stderr and r.stdout.count("verified") >= 3
+
+
+def test_gpso_upload_verifies_three_arducopters_behind_lossy_udp_links(
+    triangle_plan: Plan, tmp_path: Path
+) -> None:
+    """The issue's bar over real UDP: three ArduCopter-like vehicles
+    (tests/support/vehicles/ardupilot.py, from ArduPilot's documented mission behaviour), each
+    behind a relay that drops 10 %, duplicates 10 % and reorders 10 % of the datagrams both ways:
+    one ``gpso upload`` verifies all three within 60 s, and each vehicle holds its mission."""
+
+    from tests.support.vehicles.ardupilot import LossyProxy, UdpArduCopter
+    from tests.support.vehicles.mavsdk_peer import free_udp_port
+
+    plan_file = tmp_path / "p.json"
+    plan_file.write_text(triangle_plan.model_dump_json())
+    copters, proxies = [], []
+    try:
+        for n in (1, 2, 3):
+            port = free_udp_port()
+            copters.append(UdpArduCopter(n, port))
+            proxies.append(LossyProxy(port, seed=n, drop=0.10, duplicate=0.10, reorder=0.10))
+        uavs = ("leader", "f1", "f2")
+        args = [
+            f"--vehicle={uavs[n - 1]}=udpout:127.0.0.1:{p.port}@{n}"
+            for n, p in enumerate(proxies, 1)
+        ]
+        started = time.monotonic()
+        r = subprocess.run(
+            [GPSO, "upload", str(plan_file), *args], capture_output=True, text=True, timeout=120
+        )
+        took = time.monotonic() - started
+        assert r.returncode == 0, r.stdout + r.stderr
+        assert r.stdout.count("verified") >= 3 and took < 60
+        for c, m in zip(copters, build_missions(triangle_plan), strict=True):
+            stored = c.copter.stored
+            assert [row[2] for row in stored] == [it.command for it in m.items]
+            assert [(row[9], row[10]) for row in stored[1:]] == [
+                (round(it.lat_deg * 1e7), round(it.lon_deg * 1e7)) for it in m.items[1:]
+            ]
+    finally:
+        for p in proxies:
+            p.stop()
+        for c in copters:
+            c.stop()
