@@ -448,7 +448,7 @@ def test_a_uavs_own_terms_bound_its_cost_from_below_whatever_the_others_fly(
     """``Problem.solo`` (the terms that involve no other UAV): the top leader's candidates
     scored there cost at most what they cost with the others flying anywhere (here all around
     their straight lines, up to ``spread`` × the bounds), and scored against a bound they reach
-    it only where their cost does; so a leader particle whose game ``game._play`` skips could
+    it only where their cost does; so a leader particle whose game ``game._TopLevel`` skips could
     not have beaten its personal best."""
     prob = problem_in(name, mode)
     P, N = prob.arrays, 24

@@ -12,6 +12,7 @@ import gpso.planner.game as game
 from gpso.planner.game import Cancelled, OuterProgress, best_response, solve_game
 from gpso.planner.kernels.costs import BIG, cost_batch, uav_cost, work_size
 from gpso.planner.kernels.geometry import decode_batch, through
+from gpso.planner.kernels.nash import Game
 from gpso.scenario import SafetyMode, Scenario, SwarmSettings
 from tests.support.problems import problem, problem_in, two_layer
 
@@ -26,9 +27,9 @@ def test_a_deep_hierarchy_plays_one_game_below_the_top_leader(
     calls: list[tuple[tuple[int, ...], int]] = []
     real = game.nash_batch
 
-    def spy(P: Any, Q: Any, players: np.ndarray, parent: int, *args: Any) -> None:
-        calls.append((tuple(players.tolist()), parent))
-        real(P, Q, players, parent, *args)
+    def spy(P: Any, Q: Any, game: Game, settings: Any, out: Any) -> None:
+        calls.append((tuple(game.players.tolist()), game.parent))
+        real(P, Q, game, settings, out)
 
     monkeypatch.setattr(game, "nash_batch", spy)
     prob = problem(two_layer())

@@ -13,6 +13,7 @@ import pytest
 import gpso.planner.baselines as baselines
 from gpso.planner import OuterProgress, apply_preset, plan
 from gpso.planner.baselines import formation_offsets
+from gpso.planner.kernels.nash import Game
 from gpso.scenario import Plan, Scenario
 from gpso.terrain.validation import load_scenario
 from tests.support.scenarios import needs_dem, small_budget
@@ -84,9 +85,9 @@ def test_stag_hunt_is_one_simultaneous_game_of_every_uav(
     calls: list[tuple[list[int], int, int]] = []
     real = baselines.nash_batch
 
-    def spy(P: Any, Q: Any, players: np.ndarray, parent: int, *args: Any) -> None:
-        calls.append((players.tolist(), parent, len(args[7])))  # args[7]: one seed per candidate
-        real(P, Q, players, parent, *args)
+    def spy(P: Any, Q: Any, game: Game, settings: Any, out: Any) -> None:
+        calls.append((game.players.tolist(), game.parent, len(game.seeds)))  # one per candidate
+        real(P, Q, game, settings, out)
 
     monkeypatch.setattr(baselines, "nash_batch", spy)
     p = plan(triangle, "stag-hunt", seed=0)

@@ -27,10 +27,10 @@ import numpy.typing as npt
 
 from gpso.planner.game import GameResult, OuterProgress, ProgressCallback, solve_game
 from gpso.planner.kernels.costs import BIG
-from gpso.planner.kernels.nash import nash_batch
+from gpso.planner.kernels.nash import Game, equilibria, nash_batch
 from gpso.planner.kernels.rng import stream_seed
 from gpso.planner.metrics import last_improvement
-from gpso.planner.problem import build_problem, swarm_settings_array
+from gpso.planner.problem import build_problem, swarm_params
 from gpso.scenario import AltitudeBand, Formation, Obstacle, Scenario
 from gpso.terrain import HeightGrid
 
@@ -201,38 +201,30 @@ def stag_hunt(
     S, D = prob.S, prob.straight.shape[1]
     swarm = scenario.pso.outer
     pts, gnd = prob.decode_all(prob.straight)
-    out_x = np.empty((1, S, D))
-    out_iters = np.empty(1, dtype=np.int64)
-    out_evals = np.empty(1, dtype=np.int64)
-    hist = np.empty((1, S, swarm.iterations + 1))
-    nash_batch(
-        prob.arrays,
-        prob.arrays,
-        np.arange(S, dtype=np.int64),
-        -1,
-        prob.leaders,
-        pts,
-        gnd,
-        np.empty((1, D)),
-        np.empty((1, S, D)),
-        False,
-        prob.straight,
-        np.array([stream_seed(seed, 11, 0)], dtype=np.uint64),
-        swarm_settings_array(swarm),
-        out_x,
-        np.empty((1, S)),
-        np.empty(1),
-        out_iters,
-        out_evals,
-        hist,
+    game = Game(
+        players=np.arange(S, dtype=np.int64),
+        parent=-1,
+        leaders=prob.leaders,
+        base_pts=pts,
+        base_gnd=gnd,
+        parent_x=np.empty((1, D)),
+        warm=np.empty((1, S, D)),
+        use_warm=False,
+        straight=prob.straight,
+        seeds=np.array([stream_seed(seed, 11, 0)], dtype=np.uint64),
     )
-    x = out_x[0]
-    ran = int(out_iters[0])
+    out = equilibria(1, S, D, swarm.iterations)
+    nash_batch(prob.arrays, prob.arrays, game, swarm_params(swarm), out)
+    x = out.x[0]
+    ran = int(out.iterations[0])
+    hist = out.history
     costs = np.where(hist[0, :, : ran + 1] >= BIG, np.inf, hist[0, :, : ran + 1])
     if progress is not None:
         root = prob.ids.index(scenario.root().id)
         progress(
-            OuterProgress(ran, swarm.iterations, float(costs[root, -1]), {}, int(out_evals[0]))
+            OuterProgress(
+                ran, swarm.iterations, float(costs[root, -1]), {}, int(out.evaluations[0])
+            )
         )
     each = swarm.particles * (ran + 1)
     runs = {
@@ -240,7 +232,7 @@ def stag_hunt(
             x=x,
             leader_history=costs[n].tolist(),
             leader_improved_at=last_improvement([costs[n].tolist()]) or 0,
-            evaluations=int(out_evals[0]) - each * (S - 1) if n == 0 else each,
+            evaluations=int(out.evaluations[0]) - each * (S - 1) if n == 0 else each,
         )
         for n, uav in enumerate(scenario.uavs)
     }

@@ -8,7 +8,7 @@ ceiling (patience may stop a swarm earlier):
   strategy of a player with followers starts the game of every UAV under it (one game at any
   depth: ``game._followers_game``) at the inner budget for that many players
   (``SwarmSettings.for_players``); each of its particles is first scored on its own terms in
-  every iteration after the first (``game._play`` skips the games of those that cannot beat
+  every iteration after the first (``game._TopLevel`` skips the games of those that cannot beat
   their personal best, which the ceiling does not count on);
 - GPSO then refines the followers' equilibrium (``pso.equilibrium_rounds`` rounds of
   ``REFINE_STARTS`` best responses per follower) and measures their gaps (``GAP_STARTS``

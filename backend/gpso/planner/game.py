@@ -24,11 +24,11 @@ import numpy.typing as npt
 
 from gpso.planner.kernels.costs import BIG, uav_cost
 from gpso.planner.kernels.geometry import formation_seed, through
-from gpso.planner.kernels.nash import nash_batch, score_swarm, scratch
+from gpso.planner.kernels.nash import Game, equilibria, nash_batch, score_swarm, scratch
 from gpso.planner.kernels.rng import stream_seed
-from gpso.planner.kernels.swarm import swarm_init, swarm_step, update_personal
 from gpso.planner.metrics import reported
-from gpso.planner.problem import Problem, initial_profile, swarm_settings_array
+from gpso.planner.problem import Problem, initial_profile, swarm_params
+from gpso.planner.swarm_state import Swarm
 from gpso.scenario import SwarmSettings
 
 __all__ = [
@@ -146,41 +146,28 @@ def _followers_game(
     n = chosen.size
     pts, gnd = prob.decode_all(x_ctx)
     warm_players = warm[chosen][:, players] if warm is not None else np.zeros((n, F, D))
-    out_x = np.empty((n, F, D))
-    out_cost = np.empty((n, F))
-    out_leader = np.empty(n)
-    out_iters = np.empty(n, dtype=np.int64)
-    out_evals = np.empty(n, dtype=np.int64)
-    out_hist = np.empty((n, F, inner.iterations + 1))
+    game = Game(
+        players=players,
+        parent=leader,
+        leaders=prob.leaders,
+        base_pts=pts,
+        base_gnd=gnd,
+        parent_x=candidates[chosen],
+        warm=warm_players,
+        use_warm=warm is not None,
+        straight=prob.straight,
+        seeds=seeds,
+    )
+    out = equilibria(n, F, D, inner.iterations)
     if n:
-        nash_batch(
-            prob.arrays,
-            prob.anticipating,
-            players,
-            leader,
-            prob.leaders,
-            pts,
-            gnd,
-            candidates[chosen],
-            warm_players,
-            warm is not None,
-            prob.straight,
-            seeds,
-            swarm_settings_array(inner, warm_spread),
-            out_x,
-            out_cost,
-            out_leader,
-            out_iters,
-            out_evals,
-            out_hist,
-        )
+        nash_batch(prob.arrays, prob.anticipating, game, swarm_params(inner, warm_spread), out)
     profiles = np.repeat(x_ctx[None], B, axis=0)
     profiles[:, leader] = candidates
-    profiles[np.ix_(chosen, players)] = out_x
+    profiles[np.ix_(chosen, players)] = out.x
     costs, leader_cost = np.full((B, F), np.nan), np.full(B, np.nan)
     hist = np.full((B, F, inner.iterations + 1), np.nan)
-    costs[chosen], leader_cost[chosen], hist[chosen] = out_cost, out_leader, out_hist
-    return _Batch(profiles, costs, leader_cost, hist, int(out_evals.sum()))
+    costs[chosen], leader_cost[chosen], hist[chosen] = out.cost, out.parent_cost, out.history
+    return _Batch(profiles, costs, leader_cost, hist, int(out.evaluations.sum()))
 
 
 def _cost_at(prob: Problem, n: int, x: Array) -> float:
@@ -200,60 +187,89 @@ class _Outcome:
     improved_at: int = 0
 
 
-def _play(
-    prob: Problem,
-    players: npt.NDArray[np.int64],
-    x_ctx: Array,
-    swarm: SwarmSettings,
-    inner: SwarmSettings,
-    warm_profile: Array | None,
-    seed: int,
-    observer: Callable[[int, _Outcome], bool | None],
-    warm_start: bool = False,
-    followers_from: Array | None = None,
-    warm_spread: float | None = None,
-) -> _Outcome:
+@dataclass
+class _Player:
+    """A top-level player: its swarm and, for a player with followers, their equilibrium
+    profile behind each particle (``sub``) and behind each personal best (``sub_best``), their
+    costs and histories there, and the warm starts of their next games."""
+
+    u: int
+    swarm: Swarm
+    sub: Array  # (N, S, D)
+    sub_best: Array  # (N, S, D)
+    sub_costs: Array  # (N, F')
+    sub_hist: Array | None = None
+    last_warm: Array | None = None
+
+
+class _TopLevel:
     """The top level's game, played in Python: each player's swarm, a player with followers
-    scoring each particle by the game below it (``_followers_game``); ``observer`` sees every
-    iteration and may stop the game.
+    scoring each particle by the game below it (``_followers_game``); ``run``'s observer sees
+    every iteration and may stop the game.
 
     ``followers_from`` (S, D): a profile (an earlier plan's) that every followers' game starts
     from until, with ``warm_start``, each starts from its own previous equilibrium; a
     warm-started game searches within ``warm_spread`` of its start (``_followers_game``)."""
-    F, D = players.shape[0], prob.arrays.lo.shape[1]
-    N = swarm.particles
-    pos, vel = np.empty((F, D, N)), np.empty((F, D, N))  # structure of arrays, as the kernels
-    pbest, pcost = np.empty((F, D, N)), np.empty((F, N))
-    gbest, gcost = np.empty((F, D)), np.empty(F)
-    vmax = np.empty((F, D))
-    # For a player with followers: the followers' equilibrium profile behind each particle
-    # (and behind its personal best), so the profile of the best strategy is known.
-    sub = [np.repeat(x_ctx[None], N, axis=0) for _ in range(F)]
-    sub_best = [s.copy() for s in sub]
-    sub_costs = [np.full((N, len(prob.below(int(p)))), np.inf) for p in players]
-    sub_hist: list[Array | None] = [None] * F
-    ref = x_ctx.copy() if warm_profile is None else warm_profile.copy()
-    for f, u in enumerate(players):
-        if warm_profile is None:
-            ref[u] = prob.straight[u]
-        vmax[f] = swarm.velocity_limit * (prob.arrays.hi[u] - prob.arrays.lo[u])
-    out = _Outcome(ref, np.empty(F), np.empty((F, swarm.iterations + 1)), 0)
-    # Separate key spaces: player f's swarm draws from swarm_keys[f] (one key per iteration),
-    # the followers' games it starts from game_keys[f] (one seed per iteration).
-    swarm_keys = [stream_seed(seed, 1, f) for f in range(F)]
-    game_keys = [stream_seed(seed, 2, f) for f in range(F)]
-    cost = np.empty(N)
-    unbounded = np.full(N, np.inf)
-    work = scratch(prob.arrays, N)
-    seeded = None if followers_from is None else np.repeat(followers_from[None], N, axis=0)
-    last_warm: list[Array | None] = [seeded] * F
 
-    def score(f: int, t: int) -> None:
-        u = int(players[f])
-        pts, gnd = prob.decode_all(ref)
-        if not prob.children(u):
-            bound = pcost[f] if t > 0 else unbounded
-            score_swarm(prob.arrays, u, pos[f], pts, gnd, bound, cost, work)
+    def __init__(
+        self,
+        prob: Problem,
+        players: npt.NDArray[np.int64],
+        x_ctx: Array,
+        swarm: SwarmSettings,
+        inner: SwarmSettings,
+        warm_profile: Array | None,
+        seed: int,
+        *,
+        warm_start: bool = False,
+        followers_from: Array | None = None,
+        warm_spread: float | None = None,
+    ) -> None:
+        self.prob, self.swarm_settings, self.inner = prob, swarm, inner
+        self.warm_start, self.warm_spread = warm_start, warm_spread
+        N, lo, hi = swarm.particles, prob.arrays.lo, prob.arrays.hi
+        seeded = None if followers_from is None else np.repeat(followers_from[None], N, axis=0)
+        self.players = [
+            _Player(
+                u=int(u),
+                swarm=Swarm.empty(lo[u], hi[u], N, swarm.velocity_limit),
+                sub=np.repeat(x_ctx[None], N, axis=0),
+                sub_best=np.repeat(x_ctx[None], N, axis=0),
+                sub_costs=np.full((N, len(prob.below(int(u)))), np.inf),
+                last_warm=seeded,
+            )
+            for u in players
+        ]
+        #: The profile of everyone's best strategies (the players' and their followers').
+        self.ref = x_ctx.copy() if warm_profile is None else warm_profile.copy()
+        for u in players:
+            if warm_profile is None:
+                self.ref[u] = prob.straight[u]
+        F = len(self.players)
+        self.out = _Outcome(self.ref, np.empty(F), np.empty((F, swarm.iterations + 1)), 0)
+        # Separate key spaces: player f's swarm draws from swarm_keys[f] (one key per
+        # iteration), the followers' games it starts from game_keys[f] (one seed per iteration).
+        self.swarm_keys = [stream_seed(seed, 1, f) for f in range(F)]
+        self.game_keys = [stream_seed(seed, 2, f) for f in range(F)]
+        self.cost = np.empty(N)  # the scores of the swarm scored last
+        self.unbounded = np.full(N, np.inf)
+        self.work = scratch(prob.arrays, N)
+
+    def score(self, f: int, t: int) -> None:
+        """Player f's particles at iteration t into ``cost``; a stop request ends the game with
+        what it has (``_Stop``)."""
+        self._score(f, t)
+        if self.prob.arrays.stop[0]:
+            raise _Stop(self.out)
+
+    def _score(self, f: int, t: int) -> None:
+        prob, p, cost, out = self.prob, self.players[f], self.cost, self.out
+        s = p.swarm
+        N = s.pos.shape[1]
+        pts, gnd = prob.decode_all(self.ref)
+        if not prob.children(p.u):
+            bound = s.pcost if t > 0 else self.unbounded
+            score_swarm(prob.arrays, p.u, s.pos, pts, gnd, bound, cost, self.work)
             out.evaluations += N
             return
         # A particle whose own terms alone (``Problem.solo``: a lower bound of its cost whatever
@@ -262,121 +278,105 @@ def _play(
         # bit; with them, a skipped particle's next game starts from its last played one.
         play = None
         if t > 0:
-            score_swarm(prob.solo, u, pos[f], pts, gnd, pcost[f], cost, work)
-            play = cost < pcost[f]
+            score_swarm(prob.solo, p.u, s.pos, pts, gnd, s.pcost, cost, self.work)
+            play = cost < s.pcost
             out.evaluations += N
-        candidates = np.ascontiguousarray(pos[f].T)
         batch = _followers_game(
             prob,
-            u,
-            candidates,
-            ref,
-            inner,
-            last_warm[f],
-            stream_seed(game_keys[f], t, 0),
-            warm_spread,
+            p.u,
+            np.ascontiguousarray(s.pos.T),
+            self.ref,
+            self.inner,
+            p.last_warm,
+            stream_seed(self.game_keys[f], t, 0),
+            self.warm_spread,
             play,
         )
         cost[:] = batch.leader_cost if play is None else np.where(play, batch.leader_cost, cost)
-        sub[f], sub_costs[f], sub_hist[f] = batch.x, batch.costs, batch.hist
-        if warm_start:  # a skipped particle keeps its start (set by the first iteration)
-            kept = last_warm[f]
-            last_warm[f] = (
+        p.sub, p.sub_costs, p.sub_hist = batch.x, batch.costs, batch.hist
+        if self.warm_start:  # a skipped particle keeps its start (set by the first iteration)
+            kept = p.last_warm
+            p.last_warm = (
                 batch.x
                 if play is None or kept is None
                 else np.where(play[:, None, None], batch.x, kept)
             )
         out.evaluations += batch.evaluations
 
-    def scored(f: int, t: int) -> None:
-        """``score``, then honour a stop request: the game ends with what it has (``_Stop``)."""
-        score(f, t)
-        if prob.arrays.stop[0]:
-            raise _Stop(out)
-
-    def adopt(f: int, i: int) -> None:
+    def adopt(self, f: int, i: int) -> None:
         """Make particle i's personal best player f's best strategy, with its followers."""
-        u = int(players[f])
-        gcost[f], gbest[f] = pcost[f, i], pbest[f, :, i]
-        ref[u] = gbest[f]
-        for m in prob.below(u):
-            ref[m] = sub_best[f][i, m]
+        p = self.players[f]
+        p.swarm.adopt(i)
+        self.ref[p.u] = p.swarm.gbest
+        for m in self.prob.below(p.u):
+            self.ref[m] = p.sub_best[i, m]
 
-    lo, hi = prob.arrays.lo, prob.arrays.hi
-    for f, u in enumerate(players):
-        swarm_init(pos[f], vel[f], lo[u], hi[u], stream_seed(swarm_keys[f], 0, 0))
-        if warm_profile is not None:
-            pos[f, :, 0] = warm_profile[u]
-        scored(f, 0)
-        pbest[f], pcost[f], sub_best[f] = pos[f], cost, sub[f].copy()
-    for f in range(F):
-        adopt(f, int(np.argmin(pcost[f])))
-        out.hist[f, 0] = gcost[f]
-    _observe(out, sub_costs, sub_hist, int(np.argmin(pcost[0])), gcost[0])
-    if observer(0, out) is False:
-        raise _Stop(out)
-    w = swarm.inertia_start
-    stale, it = 0, 0
-    for it in range(1, swarm.iterations + 1):
-        best = np.empty(F, dtype=np.int64)
-        for f, u in enumerate(players):
-            key = stream_seed(swarm_keys[f], it, 0)
-            if np.isinf(gcost[f]):  # no feasible strategy yet: draw the swarm afresh
-                swarm_init(pos[f], vel[f], lo[u], hi[u], key)
-            else:
-                swarm_step(
-                    pos[f],
-                    vel[f],
-                    pbest[f],
-                    gbest[f],
-                    lo[u],
-                    hi[u],
-                    vmax[f],
-                    w,
-                    swarm.c1,
-                    swarm.c2,
-                    key,
-                )
-            scored(f, it)
-            improved_particles = cost < pcost[f]
-            sub_best[f][improved_particles] = sub[f][improved_particles]
-            best[f] = update_personal(pos[f], cost, pbest[f], pcost[f])
-        improved = False
-        for f in range(F):
-            if pcost[f, best[f]] < gcost[f]:
-                # A first finite best improves on ∞ (whose tolerance band ∞ · tol is no number).
-                improved = (
-                    improved
-                    or not np.isfinite(gcost[f])
-                    or pcost[f, best[f]] < gcost[f] - swarm.tolerance * abs(gcost[f])
-                )
-                adopt(f, int(best[f]))
-                out.improved_at = it
-            out.hist[f, it] = gcost[f]
-        w *= swarm.inertia_damping
-        stale = 0 if improved or (gcost >= BIG).any() else stale + 1
-        _observe(out, sub_costs, sub_hist, int(best[0]) if improved else -1, gcost[0])
-        if observer(it, out) is False:
+    def observe(self, adopted: int) -> None:
+        """Root-level bookkeeping for Fig. 6: player 0's best cost, and its followers' costs
+        and inner histories behind particle ``adopted`` if it became the best (−1: none did)."""
+        root, out = self.players[0], self.out
+        out.leader_history.append(float(root.swarm.gcost))
+        if adopted >= 0:
+            out.follower_history.append(root.sub_costs[adopted].copy())
+            hist = root.sub_hist
+            out.inner_hist = hist[adopted].copy() if hist is not None else None
+        else:
+            out.follower_history.append(out.follower_history[-1].copy())
+
+    def run(
+        self, warm_profile: Array | None, observer: Callable[[int, _Outcome], bool | None]
+    ) -> _Outcome:
+        """Iterate until the budget, ``patience`` or the observer ends the game."""
+        swarm, out, players = self.swarm_settings, self.out, self.players
+        for f, p in enumerate(players):
+            p.swarm.init(
+                stream_seed(self.swarm_keys[f], 0, 0),
+                None if warm_profile is None else warm_profile[p.u],
+            )
+            self.score(f, 0)
+            p.swarm.first_bests(self.cost)
+            p.sub_best = p.sub.copy()
+        for f, p in enumerate(players):
+            self.adopt(f, int(np.argmin(p.swarm.pcost)))
+            out.hist[f, 0] = p.swarm.gcost
+        self.observe(int(np.argmin(players[0].swarm.pcost)))
+        if observer(0, out) is False:
             raise _Stop(out)
-        if swarm.patience > 0 and stale >= swarm.patience:
-            break
-    out.hist[:, it + 1 :] = out.hist[:, it : it + 1]
-    out.x = ref
-    out.costs = np.array([_cost_at(prob, int(u), ref) for u in players])
-    return out
-
-
-def _observe(
-    out: _Outcome, sub_costs: list[Array], sub_hist: list[Array | None], adopted: int, cost: float
-) -> None:
-    """Root-level bookkeeping for Fig. 6: the leader's best cost and its followers' costs."""
-    out.leader_history.append(float(cost))
-    if adopted >= 0:
-        out.follower_history.append(sub_costs[0][adopted].copy())
-        hist = sub_hist[0]
-        out.inner_hist = hist[adopted].copy() if hist is not None else None
-    else:
-        out.follower_history.append(out.follower_history[-1].copy())
+        w = swarm.inertia_start
+        stale, it = 0, 0
+        for it in range(1, swarm.iterations + 1):
+            best = np.empty(len(players), dtype=np.int64)
+            for f, p in enumerate(players):
+                p.swarm.move(stream_seed(self.swarm_keys[f], it, 0), w, swarm)
+                self.score(f, it)
+                improved_particles = self.cost < p.swarm.pcost
+                p.sub_best[improved_particles] = p.sub[improved_particles]
+                best[f] = p.swarm.keep(self.cost)
+            improved = False
+            for f, p in enumerate(players):
+                s = p.swarm
+                if s.pcost[best[f]] < s.gcost:
+                    # A first finite best improves on ∞ (whose tolerance band ∞ · tol is no
+                    # number).
+                    improved = (
+                        improved
+                        or not np.isfinite(s.gcost)
+                        or s.pcost[best[f]] < s.gcost - swarm.tolerance * abs(s.gcost)
+                    )
+                    self.adopt(f, int(best[f]))
+                    out.improved_at = it
+                out.hist[f, it] = s.gcost
+            w *= swarm.inertia_damping
+            stale = 0 if improved or any(p.swarm.gcost >= BIG for p in players) else stale + 1
+            self.observe(int(best[0]) if improved else -1)
+            if observer(it, out) is False:
+                raise _Stop(out)
+            if swarm.patience > 0 and stale >= swarm.patience:
+                break
+        out.hist[:, it + 1 :] = out.hist[:, it : it + 1]
+        out.x = self.ref
+        out.costs = np.array([_cost_at(self.prob, p.u, self.ref) for p in players])
+        return out
 
 
 class _Stop(Exception):
@@ -420,7 +420,7 @@ def solve_game(
     x0 = prob.straight.copy()
     initial = initial_profile(prob)  # replanning: the earlier plan seeds every swarm
     try:
-        out = _play(
+        top = _TopLevel(
             prob,
             players,
             x0,
@@ -428,11 +428,11 @@ def solve_game(
             inner,
             initial,
             stream_seed(seed, 0, 0),
-            observer,
-            warm_start,
-            initial,
-            warm_spread,
+            warm_start=warm_start,
+            followers_from=initial,
+            warm_spread=warm_spread,
         )
+        out = top.run(initial, observer)
     except _Stop as stop:  # stopped before its first outer iteration: no partial result
         partial = _result(prob, stop.outcome, followers) if stop.outcome.leader_history else None
         raise Cancelled(partial) from None
@@ -491,39 +491,29 @@ def best_response(
             formation_seed(prob.arrays, n, prob.ids.index(leader), pts, seeds[j, 0])
         elif j in (1, 2):
             seeds[j, 0] = prob.straight[n]
-    out_x = np.empty((starts, 1, D))
-    out_evals = np.empty(starts, dtype=np.int64)
-    hist = np.empty((starts, 1, swarm.iterations + 1))
-    nash_batch(
-        prob.arrays,
-        prob.anticipating,
-        np.array([n], dtype=np.int64),
-        -1,
-        prob.leaders,
-        pts,
-        gnd,
-        np.empty((starts, D)),
-        seeds,
-        True,
-        prob.straight,
-        np.array([stream_seed(seed, 3 + j, n) for j in range(starts)], dtype=np.uint64),
-        swarm_settings_array(swarm),
-        out_x,
-        np.empty((starts, 1)),
-        np.empty(starts),
-        np.empty(starts, dtype=np.int64),
-        out_evals,
-        hist,
+    game = Game(
+        players=np.array([n], dtype=np.int64),
+        parent=-1,
+        leaders=prob.leaders,
+        base_pts=pts,
+        base_gnd=gnd,
+        parent_x=np.empty((starts, D)),
+        warm=seeds,
+        use_warm=True,
+        straight=prob.straight,
+        seeds=np.array([stream_seed(seed, 3 + j, n) for j in range(starts)], dtype=np.uint64),
     )
+    out = equilibria(starts, 1, D, swarm.iterations)
+    nash_batch(prob.arrays, prob.anticipating, game, swarm_params(swarm), out)
     # The starts by their own scores (with n's subtree carried); the first whose carried
     # followers, on their exact moved paths, stay feasible wins, else n keeps its strategy.
     profile = x
-    for j in np.argsort(hist[:, 0, -1], kind="stable"):
-        moved = carried(prob, n, x, out_x[j, 0])
+    for j in np.argsort(out.history[:, 0, -1], kind="stable"):
+        moved = carried(prob, n, x, out.x[j, 0])
         if _carried_stay_feasible(prob, n, x, moved):
             profile = moved
             break
-    return profile, _cost_at(prob, n, profile), int(out_evals.sum())
+    return profile, _cost_at(prob, n, profile), int(out.evaluations.sum())
 
 
 def _carried_stay_feasible(prob: Problem, n: int, before: Array, after: Array) -> bool:

@@ -10,6 +10,7 @@ import numpy as np
 import numpy.typing as npt
 
 from gpso.planner.kernels.geometry import ProblemArrays, decode, through
+from gpso.planner.kernels.swarm import SwarmParams
 from gpso.scenario import Scenario, SwarmSettings
 from gpso.terrain import HeightGrid
 
@@ -20,7 +21,7 @@ __all__ = [
     "Problem",
     "build_problem",
     "initial_profile",
-    "swarm_settings_array",
+    "swarm_params",
     "terrain_bounds",
 ]
 
@@ -73,7 +74,7 @@ class Problem:
         term is ≥ 0 and the rest are computed as in ``arrays``, and rounding is monotone, so a
         UAV's cost in these arrays is a lower bound of its cost in ``arrays`` whatever the others
         fly: the top leader's swarm uses it to skip the followers' games of particles that
-        cannot beat their personal best (``game._play``)."""
+        cannot beat their personal best (``game._TopLevel``)."""
         weights = self.arrays.weights.copy()
         weights[:, 0] = 0.0
         return self.arrays._replace(
@@ -233,23 +234,17 @@ def terrain_bounds(
     return limits, highest, log2
 
 
-def swarm_settings_array(
-    s: SwarmSettings, warm_spread: float | None = None
-) -> npt.NDArray[np.float64]:
-    """The kernel's settings vector: particles, iterations, c1, c2, w0, damping, vlim, patience,
-    tolerance and the warm start's spread (0: the whole bounds; ``PsoSettings.warm_spread``)."""
-    return np.array(
-        [
-            s.particles,
-            s.iterations,
-            s.c1,
-            s.c2,
-            s.inertia_start,
-            s.inertia_damping,
-            s.velocity_limit,
-            s.patience,
-            s.tolerance,
-            warm_spread or 0.0,
-        ],
-        dtype=np.float64,
+def swarm_params(s: SwarmSettings, warm_spread: float | None = None) -> SwarmParams:
+    """The kernels' settings of one swarm (``kernels.swarm.SwarmParams``)."""
+    return SwarmParams(
+        particles=int(s.particles),
+        iterations=int(s.iterations),
+        c1=float(s.c1),
+        c2=float(s.c2),
+        inertia=float(s.inertia_start),
+        damping=float(s.inertia_damping),
+        velocity_limit=float(s.velocity_limit),
+        patience=int(s.patience),
+        tolerance=float(s.tolerance),
+        spread=float(warm_spread or 0.0),
     )

@@ -58,7 +58,13 @@ class Flight:
 def _fly(waypoints, hspeed, holds, accel, radius, climb, descent, dt, steps, xyz, arrivals):  # type: ignore[no-untyped-def]
     """Integrate every UAV's flight; fills ``xyz`` (S, steps, 3) and ``arrivals`` (S, K+1):
     the time of closest approach to each waypoint (the end of the hold where it holds).
-    Returns the number of steps used (all UAVs stopped at their targets, or ``steps``)."""
+    Returns the number of steps used (all UAVs stopped at their targets, or ``steps``).
+
+    Parameters: ``waypoints`` (S, K+2, 3) local metres, true altitudes; ``hspeed`` (S, K+1) each
+    leg's commanded horizontal speed and ``holds`` (S, K+1) the hold at its end, seconds; ``accel``
+    m/s², ``radius`` the waypoint radius (m), ``climb``, ``descent`` the vertical speed limits
+    (m/s), ``dt`` the step (s), ``steps`` the most steps; ``xyz``, ``arrivals`` out, as above.
+    """
     S = waypoints.shape[0]
     legs = waypoints.shape[1] - 1
     pos = np.empty(3)

@@ -63,7 +63,11 @@ class HeightGrid:
 
 @kernel(inline=True)
 def ground_at(heights, x0, y0, dx, dy, x, y):  # type: ignore[no-untyped-def]
-    """Bilinear interpolation of ``heights`` at local (x, y); outside the grid, its edge."""
+    """Bilinear interpolation of ``heights`` at local (x, y); outside the grid, its edge.
+
+    Parameters: ``heights`` (ny, nx) the grid's elevations (m AMSL); ``x0``, ``y0`` its first node
+    and ``dx``, ``dy`` its spacing (local metres); ``x``, ``y`` the point.
+    """
     ny, nx = heights.shape
     fx = min(max((x - x0) / dx, 0.0), nx - 1.0)
     fy = min(max((y - y0) / dy, 0.0), ny - 1.0)
@@ -83,6 +87,10 @@ def ground_at(heights, x0, y0, dx, dy, x, y):  # type: ignore[no-untyped-def]
 
 @kernel
 def _sample_many(heights, x0, y0, dx, dy, xs, ys, out):  # type: ignore[no-untyped-def]
+    """``ground_at`` at many points (``HeightGrid.sample``).
+
+    Parameters: ``heights``, ``x0``, ``y0``, ``dx``, ``dy`` as ``ground_at``'s; ``xs``, ``ys``
+    (M,) the points; ``out`` (M,) their ground elevations."""
     for i in range(xs.shape[0]):
         out[i] = ground_at(heights, x0, y0, dx, dy, xs[i], ys[i])
 

@@ -96,7 +96,11 @@ def segment_distance(cx, cy, ax, ay, bx, by, inv_seg2):
     of the segment a b: the perpendicular distance when its foot falls inside the segment
     (𝒜 ≥ 0), else the nearer end point; ‖C − a‖ for a degenerate segment. ``inv_seg2``:
     1 / ‖b − a‖² (∞ when degenerate), computed once per segment for all cylinders. Squared
-    distances throughout, one square root at the end."""
+    distances throughout, one square root at the end.
+
+    Parameters: ``cx``, ``cy`` the centre; ``ax``, ``ay``, ``bx``, ``by`` the segment's ends (local
+    metres); ``inv_seg2`` as above.
+    """
     to_a = (cx - ax) ** 2 + (cy - ay) ** 2
     to_b = (cx - bx) ** 2 + (cy - by) ** 2
     ux = bx - ax
@@ -114,7 +118,13 @@ def _j1_formation(P, n, cand, pts, gnd, out, work):
     """Eq. 2-6: Σ_k Σ_e μ^(n)_e ‖(P_a(k) − P_b(k)) − (P_ar − P_br)‖², k = 1..K; in the paper's
     model ∞ if at some waypoint UAV n's nearest neighbour (true 3-D distance) is ≤ d_s + 2 r_n
     (field mode checks separation along the segments instead, ``field.separation_violation``);
-    UAVs that move with n (``P.carried``) are not checked."""
+    UAVs that move with n (``P.carried``) are not checked.
+
+    Parameters: ``P`` the ``ProblemArrays``; ``n`` the UAV scored; ``cand`` (4, K+2, N) the
+    candidates' paths (x, y, z_agl, ground per waypoint); ``pts`` (S, K+2, 3), ``gnd`` (S, K+2)
+    every UAV's path and ground; ``out`` (N,) J1 per candidate; ``work`` scratch of ``work_size``
+    floats.
+    """
     S = pts.shape[0]
     K = cand.shape[1] - 2
     N = cand.shape[2]
@@ -254,7 +264,12 @@ def _j4_altitude(P, cand, out):
 def _carry_nonzero(hx, hy, out_x, out_y, first, stop, step, carry_x, carry_y):
     """Walk the segments first, first+step, ..: each takes its own horizontal vector, or the
     last non-zero one met on the walk if its own is zero. The carry lives in its own arrays so
-    that the loops vectorise."""
+    that the loops vectorise.
+
+    Parameters: ``hx``, ``hy`` (K+1, N) each segment's horizontal vector; ``out_x``, ``out_y`` (K+1,
+    N) the vectors taken; ``first``, ``stop``, ``step`` the walk (forwards or backwards, as
+    ``range``); ``carry_x``, ``carry_y`` (N,) scratch.
+    """
     carry_x[:] = hx[first]
     carry_y[:] = hy[first]
     for s in range(first, stop, step):
@@ -326,7 +341,13 @@ def terms_batch(P, n, cand, pts, gnd, terms, all_terms, last, work):
 
     Unless ``all_terms``, a term whose weight is 0 is skipped (left at 0), except J3 in field
     mode, which is a constraint. ``work`` is scratch (``work_size`` floats, less the 5N of the
-    terms), shared by the terms one after another."""
+    terms), shared by the terms one after another.
+
+    Parameters: ``P`` the ``ProblemArrays``; ``n`` the UAV scored; ``cand`` (4, K+2, N) the
+    candidates' paths (x, y, z_agl, ground per waypoint); ``pts`` (S, K+2, 3), ``gnd`` (S, K+2)
+    every UAV's path and ground; ``terms`` (5, N) out; ``all_terms`` bool; ``last`` the last term
+    computed (1..5); ``work`` scratch.
+    """
     if P.params[5] != 0.0:  # the authors' cost (kernels.authors)
         authors_terms(P, n, cand, terms, work)
         return
@@ -371,6 +392,11 @@ def cost_batch(P, n, cand, pts, gnd, bound, out, work):
     its personal best is not kept either way. The sum runs over the terms in the same order
     for every candidate, so a live candidate's cost is the same number, to the bit, as with
     no bound. Pass ∞ for exact costs.
+
+    Parameters: ``P`` the ``ProblemArrays``; ``n`` the UAV scored; ``cand`` (4, K+2, N) the
+    candidates' paths (x, y, z_agl, ground per waypoint); ``pts`` (S, K+2, 3), ``gnd`` (S, K+2)
+    every UAV's path and ground; ``bound`` (N,); ``out`` (N,) the costs; ``work`` scratch of
+    ``work_size`` floats.
     """
     N = cand.shape[2]
     terms = work[: 5 * N].reshape((5, N))
@@ -436,7 +462,12 @@ def cost_batch(P, n, cand, pts, gnd, bound, out, work):
 def _field_violations(P, n, cand, pts, gnd, cost, bound, violation, enough, work):
     """Field mode: ``violation`` += the separation, terrain and (for a sub-leader) carried
     followers' violations of each candidate (``work``: the terrain's and the carried check's
-    scratch)."""
+    scratch).
+
+    Parameters: ``P``, ``n``, ``cand``, ``pts``, ``gnd`` as ``cost_batch``'s; ``cost`` (N,) the
+    weighted cost so far; ``bound`` (N,) the personal bests; ``violation`` (N,) in and out, metres;
+    ``enough`` (N,) scratch (``_enough`` per candidate); ``work`` scratch.
+    """
     N = cand.shape[2]
     separation = enough  # its rows are free until the terrain check's bounds fill them
     separation_violation(P, n, n, cand, pts, gnd, separation)
@@ -485,7 +516,11 @@ def _carried_violations(P, n, cand, pts, gnd, cost, bound, violation, work):
     outside n's group; the group keeps its own distances.
 
     Only the candidates that can still beat their ``bound`` are checked (the others keep the
-    lower bound of their cost, as in ``cost_batch``)."""
+    lower bound of their cost, as in ``cost_batch``).
+
+    Parameters: ``P``, ``n``, ``cand``, ``pts``, ``gnd``, ``cost``, ``bound``, ``violation``,
+    ``work`` as ``_field_violations``'s.
+    """
     S = pts.shape[0]
     K2 = cand.shape[1]
     N = cand.shape[2]

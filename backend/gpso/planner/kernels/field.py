@@ -51,7 +51,12 @@ def separation_violation(P, n, group, cand, pts, gnd, out):
     max(0, need − closest approach of n and m on segment k), true altitudes; need =
     ``P.separation[n, m]`` (r_n + r_m + d_s and the flight buffer). The UAVs that move
     together with ``group`` (itself and ``P.carried[group]``) keep their distances and are not
-    checked: ``group`` is n itself, or the sub-leader that carries n."""
+    checked: ``group`` is n itself, or the sub-leader that carries n.
+
+    Parameters: ``P`` the ``ProblemArrays``; ``n`` the UAV checked; ``group`` as above; ``cand`` (4,
+    K+2, N) the candidates' paths (x, y, z_agl, ground per waypoint); ``pts`` (S, K+2, 3), ``gnd``
+    (S, K+2) every UAV's path and ground; ``out`` (N,) the violations, metres.
+    """
     S = pts.shape[0]
     K1 = cand.shape[1] - 1
     N = cand.shape[2]
@@ -117,7 +122,12 @@ def _lowest_on_piece(heights, grid, limits, xa, ya, dx, dy, ta, tb, s0, s1):
     The piece is walked cell by cell (the fractions where x or y crosses a grid line, or the
     grid's edge where the clamping starts). Inside a cell the bilinear terrain along the line
     is a quadratic in s, whose coefficients come from the cell's four corners; so is the
-    height above it, and its lowest point is an end or the vertex."""
+    height above it, and its lowest point is an end or the vertex.
+
+    Parameters: ``heights``, ``grid``, ``limits`` the terrain as ``terrain_violations`` takes it;
+    ``xa``, ``ya`` the segment's start, ``dx``, ``dy`` its horizontal vector (local metres); ``ta``,
+    ``tb`` its true altitudes at the ends; ``s0``, ``s1`` the piece (fractions of the segment).
+    """
     ny, nx = heights.shape
     # The segment in cells: column ax + s · bx, row ay + s · by.
     ax = (xa - grid[0]) * limits[2]
@@ -200,7 +210,13 @@ def _box_highest(highest, log2, r0, r1, c0, c1):
 def _region_highest(highest, log2, grid, limits, cand, k, enough, s0, s1):
     """The highest grid node under the piece s0..s1 of segment k of every candidate still
     checked (``enough`` ≥ 0), its ends computed as the walk of ``terrain_violations`` computes
-    them; ∞ if none is checked or the box is wider than the table."""
+    them; ∞ if none is checked or the box is wider than the table.
+
+    Parameters: ``highest``, ``log2``, ``grid``, ``limits`` the terrain's bounds as
+    ``terrain_violations`` takes them; ``cand`` (4, K+2, N) the candidates' paths; ``k`` the
+    segment; ``enough`` (N,) as ``terrain_violations``'s; ``s0``, ``s1`` the piece (fractions of the
+    segment).
+    """
     gx0, gy0, inv_x, inv_y = grid[0], grid[1], limits[2], limits[3]
     x_lo, x_hi, y_lo, y_hi = np.inf, -np.inf, np.inf, -np.inf
     for i in range(cand.shape[2]):
@@ -260,6 +276,10 @@ def terrain_violations(heights, grid, limits, highest, log2, cand, enough, out, 
     altitude is at most that waypoint's and whose highest node at least its ground: such a
     segment skips the quarters, and such a piece its look-up, on the way down to the exact
     solve there.
+
+    Parameters: ``heights``, ``grid``, ``limits``, ``highest``, ``log2`` the terrain, as above;
+    ``cand`` (4, K+2, N) the candidates' paths (x, y, z_agl, ground per waypoint); ``enough`` (N,)
+    as above; ``out`` (N,) in and out, metres; ``scratch`` as above.
     """
     stack = scratch[: 4 * STACK].reshape((STACK, 4))
     quarter = scratch[4 * STACK : 4 * STACK + QUARTERS]

@@ -14,6 +14,8 @@ The same kernel, with one player and ``parent = -1``, is single-UAV SPSO: the be
 search of the ε-Nash gap uses it.
 """
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import prange
 
@@ -24,6 +26,58 @@ from gpso.planner.kernels.rng import derive_seed
 from gpso.planner.kernels.swarm import swarm_init, swarm_init_near, swarm_step, update_personal
 
 INF = np.inf
+
+
+class Game(NamedTuple):
+    """One sibling game's inputs, for a batch of B candidate paths of its parent (F players,
+    S UAVs, D = 3K decision coordinates per UAV)."""
+
+    #: (F,) int64: the UAVs that play.
+    players: np.ndarray
+    #: Their leader's index; −1: no leader (the Stag Hunt, or one UAV's SPSO).
+    parent: int
+    #: (S,) int64: each UAV's own leader (−1 for the root), for ``formation_seed``.
+    leaders: np.ndarray
+    #: (S, K+2, 3), (S, K+2): every UAV's path and ground before the game.
+    base_pts: np.ndarray
+    base_gnd: np.ndarray
+    #: (B, D): the parent's candidate strategies (unused without a parent).
+    parent_x: np.ndarray
+    #: (B, F, D): each candidate's warm start of the players, used if ``use_warm``.
+    warm: np.ndarray
+    use_warm: bool
+    #: (S, D): every UAV's straight-line strategy (the start without a warm start).
+    straight: np.ndarray
+    #: (B,) uint64: each candidate's random stream.
+    seeds: np.ndarray
+
+
+class Equilibria(NamedTuple):
+    """What ``nash_batch`` writes for each candidate b of a ``Game``."""
+
+    #: (B, F, D): the players' equilibrium strategies.
+    x: np.ndarray
+    #: (B, F): each player's cost at the equilibrium profile.
+    cost: np.ndarray
+    #: (B,): the parent's cost given that equilibrium, J_l(X_l, X_f*(X_l)) (∞ without one).
+    parent_cost: np.ndarray
+    #: (B,) int64: iterations run, and cost evaluations made.
+    iterations: np.ndarray
+    evaluations: np.ndarray
+    #: (B, F, iterations + 1): each player's best cost per iteration.
+    history: np.ndarray
+
+
+def equilibria(B: int, F: int, D: int, iterations: int) -> Equilibria:
+    """Room for the equilibria of B candidates of a game of F players."""
+    return Equilibria(
+        np.empty((B, F, D)),
+        np.empty((B, F)),
+        np.empty(B),
+        np.empty(B, dtype=np.int64),
+        np.empty(B, dtype=np.int64),
+        np.empty((B, F, iterations + 1)),
+    )
 
 
 @kernel
@@ -37,7 +91,12 @@ def scratch(P, N):
 def score_swarm(P, u, pos, pts, gnd, bound, cost, work):
     """Cost of UAV u at each particle of ``pos`` (3K, N), everyone else as in ``pts``;
     ``work`` from ``scratch`` (the hot loop allocates nothing). ``bound`` (N,): the particles'
-    personal best costs (see ``cost_batch``; ∞ for exact costs)."""
+    personal best costs (see ``cost_batch``; ∞ for exact costs).
+
+    Parameters: ``P`` the ``ProblemArrays`` scored with; ``u`` the UAV; ``pos`` (3K, N) its
+    particles' strategies; ``pts`` (S, K+2, 3), ``gnd`` (S, K+2) everyone's paths; ``bound`` (N,);
+    ``cost`` (N,) out; ``work`` from ``scratch(P, N)``.
+    """
     K2 = pos.shape[0] // 3 + 2
     N = pos.shape[1]
     cand = work[: 4 * K2 * N].reshape((4, K2, N))
@@ -46,33 +105,38 @@ def score_swarm(P, u, pos, pts, gnd, bound, cost, work):
 
 
 @kernel
-def _play(
-    P, Q, players, parent, leaders, pts, gnd, warm, use_warm, straight, seed, settings, hist, out_x
-):
-    """One Nash game; returns (iterations run, evaluations). Leaves ``pts`` at the equilibrium.
+def _play(P, Q, game, b, pts, gnd, settings, out):
+    """Candidate b's game; returns (iterations run, evaluations). Leaves ``pts`` and ``gnd`` at
+    the equilibrium and writes ``out.x[b]`` and ``out.history[b]``.
 
-    Each player's initial swarm holds its warm start (if any) and, below a ``parent`` (≥ 0),
-    one particle flying its own leader's path (``leaders``) in ``pts`` shifted by the formation
-    offset (``formation_seed``); the rest are drawn uniformly over the bounds, or with a warm
-    start and a spread (``settings[9]`` > 0, ``PsoSettings.warm_spread``) near the warm start.
+    Parameters: ``P``, ``Q`` the plain and the anticipating ``ProblemArrays``; ``game`` a
+    ``Game``; ``pts`` (S, K+2, 3), ``gnd`` (S, K+2) the profile the players are scored in (the
+    parent on candidate b); ``settings`` a ``SwarmParams``; ``out`` an ``Equilibria``.
+
+    Each player's initial swarm holds its warm start (if any) and, below a parent (≥ 0), one
+    particle flying its own leader's path (``game.leaders``) in ``pts`` shifted by the
+    formation offset (``formation_seed``); the rest are drawn uniformly over the bounds, or with
+    a warm start and a spread (``settings.spread`` > 0) near the warm start.
 
     Swarm f's random stream at iteration t is keyed by (seed, t, f). Stagnation (``patience``)
     counts only iterations in which every player has a feasible best (∞, or ≥ BIG in field
-    mode, is not) and none improved its best by more than the ``tolerance`` (``settings[8]``)
-    of it.
+    mode, is not) and none improved its best by more than ``settings.tolerance`` of it.
     """
+    players, parent, leaders, straight = game.players, game.parent, game.leaders, game.straight
+    warm, use_warm, seed = game.warm[b], game.use_warm, game.seeds[b]
+    hist, out_x = out.history[b], out.x[b]
     F = players.shape[0]
     D = P.lo.shape[1]
-    n_part = int(settings[0])
-    n_iter = int(settings[1])
-    c1 = settings[2]
-    c2 = settings[3]
-    w = settings[4]
-    damping = settings[5]
-    vlim = settings[6]
-    patience = int(settings[7])
-    tolerance = settings[8]
-    spread = settings[9]
+    n_part = settings.particles
+    n_iter = settings.iterations
+    c1 = settings.c1
+    c2 = settings.c2
+    w = settings.inertia
+    damping = settings.damping
+    vlim = settings.velocity_limit
+    patience = settings.patience
+    tolerance = settings.tolerance
+    spread = settings.spread
     pos = np.empty((F, D, n_part))
     vel = np.empty((F, D, n_part))
     pbest = np.empty((F, D, n_part))
@@ -156,35 +220,27 @@ def _play(
 
 
 @parallel_kernel
-def nash_batch(
-    P,
-    Q,
-    players,
-    parent,
-    leaders,
-    base_pts,
-    base_gnd,
-    parent_x,
-    warm,
-    use_warm,
-    straight,
-    seeds,
-    settings,
-    out_x,
-    out_cost,
-    out_parent_cost,
-    out_iters,
-    out_evals,
-    out_hist,
-):
-    """Solve the players' game for each parent candidate ``parent_x[b]``.
+def nash_batch(P, Q, game, settings, out):
+    """Solve the players' game for each parent candidate ``game.parent_x[b]``, in parallel.
 
-    Outputs per candidate b: ``out_x[b]`` (F, D) equilibrium strategies, ``out_cost[b]`` (F,)
-    each player's cost at the equilibrium profile, ``out_parent_cost[b]`` the parent's cost given
-    that equilibrium (the leader's payoff J_l(X_l, X_f*(X_l))), iterations, evaluations and the
-    players' best cost per iteration ``out_hist[b]`` (F, iterations + 1).
+    Parameters: ``P``, ``Q`` the plain and the anticipating ``ProblemArrays`` (``Q`` scores a
+    player that leads UAVs of its own); ``game`` a ``Game`` of B candidates; ``settings`` the
+    players' ``SwarmParams``; ``out`` an ``Equilibria`` (``equilibria``), written per candidate:
+    the equilibrium strategies, each player's and the parent's cost there (the leader's payoff
+    J_l(X_l, X_f*(X_l))), iterations, evaluations and the players' best cost per iteration.
     """
-    B = seeds.shape[0]
+    # The arrays out of the tuples before the parallel loop: numba's parfors do not write
+    # through an array that is a member of a tuple argument (the writes are lost).
+    players, parent, warm, straight = game.players, game.parent, game.warm, game.straight
+    base_pts, base_gnd, parent_x, use_warm = (
+        game.base_pts,
+        game.base_gnd,
+        game.parent_x,
+        game.use_warm,
+    )
+    out_x, out_cost, out_parent_cost = out.x, out.cost, out.parent_cost
+    out_iters, out_evals, out_hist = out.iterations, out.evaluations, out.history
+    B = game.seeds.shape[0]
     for b in prange(B):
         if P.stop[0] != 0:  # stopped from outside: the caller discards the whole batch
             out_iters[b] = 0
@@ -206,22 +262,7 @@ def nash_batch(
             for f in range(players.shape[0]):
                 out_hist[b, f, :] = uav_cost(P, players[f], pts, gnd)
         else:
-            it, ev = _play(
-                P,
-                Q,
-                players,
-                parent,
-                leaders,
-                pts,
-                gnd,
-                warm[b],
-                use_warm,
-                straight,
-                seeds[b],
-                settings,
-                out_hist[b],
-                out_x[b],
-            )
+            it, ev = _play(P, Q, game, b, pts, gnd, settings, out)
         for f in range(players.shape[0]):
             out_cost[b, f] = uav_cost(P, players[f], pts, gnd)
         out_parent_cost[b] = uav_cost(P, parent, pts, gnd) if parent >= 0 else INF

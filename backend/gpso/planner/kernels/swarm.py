@@ -11,11 +11,35 @@ stepping it is drawn afresh (``swarm_init``) until one particle is feasible; the
 code does the same at start-up. Each redraw uses one iteration of the budget.
 """
 
+from typing import NamedTuple
+
 import numpy as np
 
 from gpso.core.jit import kernel
 from gpso.planner.kernels.geometry import clamp
 from gpso.planner.kernels.rng import STEP, counter, pair_at, uniform
+
+
+class SwarmParams(NamedTuple):
+    """One swarm's settings as the kernels read them: ``SwarmSettings``
+    (``problem.swarm_params``) and the warm start's spread."""
+
+    particles: int
+    iterations: int
+    c1: float
+    c2: float
+    #: w at the first iteration; multiplied by ``damping`` after each.
+    inertia: float
+    damping: float
+    #: |V| ≤ velocity_limit × the bounds' range, per coordinate.
+    velocity_limit: float
+    #: Iterations without improvement (by more than ``tolerance`` of the best) that end the
+    #: game; 0: never.
+    patience: int
+    tolerance: float
+    #: A warm-started swarm's other particles within ± spread × the range of its start (0: the
+    #: whole bounds; ``PsoSettings.warm_spread``).
+    spread: float
 
 
 @kernel
@@ -33,7 +57,11 @@ def swarm_init(pos, vel, lo, hi, key):
 def swarm_init_near(pos, vel, lo, hi, centre, spread, key):
     """Positions uniform inside the box of ± ``spread`` × the range around ``centre``, clipped
     to the bounds, zero velocities: a warm-started swarm that searches near its last answer.
-    The same random numbers as ``swarm_init`` with the same key."""
+    The same random numbers as ``swarm_init`` with the same key.
+
+    Parameters: ``pos``, ``vel`` (D, N) out; ``lo``, ``hi``, ``centre`` (D,); ``spread`` a fraction
+    of each coordinate's range; ``key`` the random stream.
+    """
     D, N = pos.shape
     for d in range(D):
         base = np.uint64(d * N)
@@ -51,6 +79,10 @@ def swarm_step(pos, vel, pbest, gbest, lo, hi, vmax, w, c1, c2, key):
 
     A coordinate that leaves its bounds is clamped and its velocity reversed (the authors'
     "mirroring"), so the particle heads back inside on the next step.
+
+    Parameters: ``pos``, ``vel`` (D, N) in and out; ``pbest`` (D, N) the personal bests Q_i;
+    ``gbest`` (D,) the swarm's best Q_g; ``lo``, ``hi``, ``vmax`` (D,); ``w`` the inertia; ``c1``,
+    ``c2`` the acceleration coefficients; ``key`` the random stream of this swarm and iteration.
     """
     D, N = pos.shape
     for d in range(D):
