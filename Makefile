@@ -48,7 +48,7 @@ demo: $(STAMP)
 ##       whole suite (browser, PostgreSQL, MAVSDK vehicles, Octave reference included)
 test: system-deps
 	$(MAKE) lint typecheck frontend-lint frontend-test $(DIST)
-	HYPOTHESIS_PROFILE=ci $(BIN)/pytest
+	HYPOTHESIS_PROFILE=ci $(BIN)/pytest -n 2 --dist loadfile
 
 ## check: the fast tier (under a minute): lint, types, the import contract, the web client's
 ##        lint and the unit tests, the API's routes in-process; no browser, no PostgreSQL, no

@@ -52,12 +52,15 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
             item.add_marker("integration")
 
 
-@pytest.fixture(scope="session", autouse=True)
-def compiled_kernels() -> None:
-    """The planner's kernels compiled once, here, before any test: numba caches them beside
-    the sources, so the job processes, dask workers and console scripts that tests start load
-    them instead of each compiling its own at once (on a fresh clone of a busy machine that
-    took longer than a job's timeout in the first dask test)."""
+def pytest_configure(config: pytest.Config) -> None:
+    """The planner's kernels compiled once, before any test and before pytest-xdist starts its
+    workers (this runs in the controller, or in the only process): numba caches them beside
+    the sources, so the workers, job processes, dask workers and console scripts that tests
+    start load them instead of each compiling its own at once (on a fresh clone both xdist
+    workers compiled side by side for 90 s, and a busy machine once took longer than a job's
+    timeout in the first dask test)."""
+    if hasattr(config, "workerinput"):  # an xdist worker: the controller has compiled them
+        return
     from gpso.planner import plan
 
     plan(small_budget(load_scenario("triangle")[0], particles=4, iterations=2))

@@ -7,6 +7,7 @@ import io
 import json
 from pathlib import Path
 
+import httpx
 import numpy as np
 import rasterio
 from fastapi.testclient import TestClient
@@ -18,9 +19,12 @@ from tests.support.api import api_client, wait_for
 from tests.support.scenarios import REPO, christmas_dem, needs_dem
 
 
-def _upload(client: TestClient, path: Path, name: str | None = None) -> object:
+def _upload(client: TestClient, path: Path, name: str | None = None) -> httpx.Response:
     with path.open("rb") as f:
-        return client.post("/api/dems", files={"file": (name or path.name, f, "image/tiff")})
+        r: httpx.Response = client.post(
+            "/api/dems", files={"file": (name or path.name, f, "image/tiff")}
+        )
+    return r
 
 
 def _store_files(settings: Settings) -> list[str]:
@@ -54,8 +58,8 @@ def test_synthetic_dem_upload_metadata_preview_heights_and_a_job(
 ) -> None:
     path = write_synthetic_dem(tmp_path / "hills.tif")
     r = _upload(planner_client, path, "../../etc/evil name.tif")
-    assert r.status_code == 201, r.text  # type: ignore[attr-defined]
-    info = r.json()  # type: ignore[attr-defined]
+    assert r.status_code == 201, r.text
+    info = r.json()
     sha = hashlib.sha256(path.read_bytes()).hexdigest()
     assert info["id"] == sha and info["file_name"] == f"{sha}.tif"
     assert info["original_name"] == "../../etc/evil name.tif"  # kept as text, never as a path
@@ -79,7 +83,7 @@ def test_synthetic_dem_upload_metadata_preview_heights_and_a_job(
     job = planner_client.post("/api/jobs", json={"scenario": data}).json()
     assert wait_for(planner_client, job["id"])["status"] == "done"
     # The same file again: the same DEM, stored once.
-    assert _upload(planner_client, path).json()["id"] == sha  # type: ignore[attr-defined]
+    assert _upload(planner_client, path).json()["id"] == sha
     assert _store_files(settings) == [f"{sha}.tif"]
 
 
@@ -87,7 +91,7 @@ def test_synthetic_dem_upload_metadata_preview_heights_and_a_job(
 def test_the_christmas_island_dem(client: TestClient) -> None:
     path = christmas_dem()
     assert path is not None
-    info = _upload(client, path).json()  # type: ignore[attr-defined]
+    info = _upload(client, path).json()
     assert info["epsg"] == 28348
     assert info["size"] == [1045, 879]
     assert 48.0 < info["min_m"] < 50.0 and 295.0 < info["max_m"] < 297.0
@@ -97,7 +101,7 @@ def test_bad_files_are_refused_and_leave_the_store_unchanged(
     client: TestClient, settings: Settings, tmp_path: Path
 ) -> None:
     good = write_synthetic_dem(tmp_path / "ok.tif")
-    assert _upload(client, good).status_code == 201  # type: ignore[attr-defined]
+    assert _upload(client, good).status_code == 201
     before = _store_files(settings)
     png = tmp_path / "picture.tif"
     Image.new("L", (20, 20), 128).save(png, format="PNG")
@@ -113,8 +117,8 @@ def test_bad_files_are_refused_and_leave_the_store_unchanged(
     }
     for path, words in cases.items():
         r = _upload(client, path)
-        assert r.status_code == 422, (path.name, r.text)  # type: ignore[attr-defined]
-        body = r.json()  # type: ignore[attr-defined]
+        assert r.status_code == 422, (path.name, r.text)
+        body = r.json()
         assert body["message"] == "the DEM is refused", body
         assert [e["loc"] for e in body["errors"]] == ["file"], body
         assert words in body["errors"][0]["message"], body
@@ -127,8 +131,8 @@ def test_over_the_size_limit(tmp_path: Path) -> None:
     with api_client(settings, run_jobs=False) as client:
         path = write_synthetic_dem(tmp_path / "big.tif")  # about 85 kB > 10 kB
         r = _upload(client, path)
-        assert r.status_code == 413  # type: ignore[attr-defined]
-        assert "exceeds" in r.json()["message"]  # type: ignore[attr-defined]
+        assert r.status_code == 413
+        assert "exceeds" in r.json()["message"]
         assert _store_files(settings) == []
 
 
@@ -138,7 +142,7 @@ def test_rest_client_flow_on_the_christmas_island_dem(planner_client: TestClient
     fetch both plans."""
     path = christmas_dem()
     assert path is not None
-    dem = _upload(planner_client, path).json()  # type: ignore[attr-defined]
+    dem = _upload(planner_client, path).json()
     data = json.loads((REPO / "scenarios/diamond-s2.json").read_text())
     data["name"] = "diamond-on-upload"
     data["terrain"]["path"] = dem["file_name"]

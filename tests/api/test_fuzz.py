@@ -30,7 +30,7 @@ def test_api_conforms_to_its_schema(tmp_path: Path) -> None:
                 suppress_health_check=list(HealthCheck),
                 database=None,
             )
-            def check(case: schemathesis.Case) -> None:
+            def check(case: schemathesis.Case[Any]) -> None:
                 # Semantic rules (a start inside an obstacle, a disconnected formation graph...)
                 # are beyond JSON Schema: a schema-valid scenario may rightly get a 422.
                 case.call_and_validate(

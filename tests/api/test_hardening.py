@@ -24,7 +24,7 @@ from rasterio.transform import from_origin
 
 from gpso.core.settings import Settings
 from gpso.terrain.synthetic import write_synthetic_dem
-from tests.support.api import CLIENT, api_client, wait_for
+from tests.support.api import CLIENT, api_client, app_of, wait_for
 from tests.support.scenarios import REPO, small_triangle
 from tests.support.server import Server
 from tests.support.waiting import wait_until
@@ -238,25 +238,7 @@ def test_bodies_rasters_and_answers_are_bounded(tmp_path: Path) -> None:
     settings = Settings(data_dir=tmp_path / "data2", workers=1, viz_port=-1)
     with api_client(settings) as client:
         # A small file declaring 10 000 × 10 000 cells is refused by its header.
-        sparse = tmp_path / "sparse.tif"
-        with rasterio.open(
-            sparse,
-            "w",
-            driver="GTiff",
-            width=10_000,
-            height=10_000,
-            count=1,
-            dtype="float32",
-            crs="EPSG:32756",
-            tiled=True,
-            compress="deflate",
-            sparse_ok=True,
-            transform=from_origin(334000, 6300000, 5, 5),
-        ) as ds:
-            ds.write(
-                np.ones((1, 256, 256), dtype=np.float32),
-                window=rasterio.windows.Window(0, 0, 256, 256),
-            )
+        sparse = _sparse_dem(tmp_path / "sparse.tif", filled=True)
         assert sparse.stat().st_size < 200_000
         with sparse.open("rb") as f:
             r = client.post("/api/dems", files={"file": ("sparse.tif", f, "image/tiff")})
@@ -300,7 +282,7 @@ def test_the_work_budget_and_a_huge_job_that_cancels_in_seconds(planner_client: 
         "inner": {"particles": 150, "iterations": 300},
     }
     job = planner_client.post("/api/jobs", json={"scenario": huge}).json()
-    runner = planner_client.app.state.runner  # type: ignore[attr-defined]
+    runner = app_of(planner_client).state.runner
     worker = wait_until(lambda: runner._handles.get(job["id"]), 120, "the job starting")
     # Two seconds of the worker's CPU: well inside its first outer iteration's inner games (the
     # first progress comes only after the whole iteration).
@@ -312,6 +294,31 @@ def test_the_work_budget_and_a_huge_job_that_cancels_in_seconds(planner_client: 
     assert final["status"] == "cancelled", final
     assert time.monotonic() - asked < 5.0
     assert planner_client.delete(f"/api/jobs/{job['id']}").status_code == 204
+
+
+def _sparse_dem(path: Path, filled: bool = False) -> Path:
+    """A GeoTIFF declaring 10 000 × 10 000 cells in a few kB (sparse tiles; one 256-cell
+    block written if ``filled``)."""
+    with rasterio.open(
+        path,
+        "w",
+        driver="GTiff",
+        width=10_000,
+        height=10_000,
+        count=1,
+        dtype="float32",
+        crs="EPSG:32756",
+        tiled=True,
+        compress="deflate",
+        sparse_ok=True,
+        transform=from_origin(334000, 6300000, 5, 5),
+    ) as ds:
+        if filled:
+            ds.write(
+                np.ones((1, 256, 256), dtype=np.float32),
+                window=rasterio.windows.Window(0, 0, 256, 256),
+            )
+    return path
 
 
 def _cpu_s(pid: int) -> float:
@@ -348,22 +355,7 @@ def test_a_real_server_stays_small_through_the_memory_probes(tmp_path: Path) -> 
                 headers={"Content-Type": "application/json"},
             )
             assert r.status_code == 413
-            sparse = tmp_path / "sparse.tif"
-            with rasterio.open(
-                sparse,
-                "w",
-                driver="GTiff",
-                width=10_000,
-                height=10_000,
-                count=1,
-                dtype="float32",
-                crs="EPSG:32756",
-                tiled=True,
-                compress="deflate",
-                sparse_ok=True,
-                transform=from_origin(334000, 6300000, 5, 5),
-            ):
-                pass
+            sparse = _sparse_dem(tmp_path / "sparse.tif")
             with sparse.open("rb") as f:
                 r = c.post("/api/dems", files={"file": ("s.tif", f, "image/tiff")})
             assert r.status_code == 422

@@ -11,7 +11,7 @@ from fastapi.testclient import TestClient
 from gpso.core.settings import Settings
 from gpso.planner import plan
 from gpso.scenario import Plan, Scenario
-from tests.support.api import api_client, wait_for, without_wall_time
+from tests.support.api import api_client, app_of, wait_for, without_wall_time
 from tests.support.scenarios import small_triangle
 from tests.support.waiting import wait_until
 
@@ -99,7 +99,7 @@ def test_a_killed_worker_is_retried_once_then_fails_and_the_next_job_runs(
 ) -> None:
     big = small_triangle(particles=60, iterations=1000)
     victim = planner_client.post("/api/jobs", json={"scenario": big}).json()
-    runner = planner_client.app.state.runner  # type: ignore[attr-defined]
+    runner = app_of(planner_client).state.runner
     for attempt in (1, 2):
 
         def running_and_killed(attempt: int = attempt) -> bool:

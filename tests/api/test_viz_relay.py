@@ -14,6 +14,7 @@ import httpx
 import pytest
 from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
+from websockets.typing import Subprotocol
 
 from gpso.viz.scene import private_loopback
 from tests.support.scenarios import small_triangle
@@ -43,7 +44,7 @@ def _relay(server: Server) -> str:
 def _refused_status(url: str, headers: dict[str, str]) -> int:
     with (
         pytest.raises(InvalidStatus) as refused,
-        connect(url, subprotocols=[PROTOCOL], additional_headers=headers),  # type: ignore[list-item]
+        connect(url, subprotocols=[Subprotocol(PROTOCOL)], additional_headers=headers),
     ):
         pass
     return refused.value.response.status_code
@@ -75,7 +76,9 @@ def test_the_browser_path_relays_the_scene_and_its_gizmo_drags(server: Server) -
         f"{server.url}/api/viz/show", headers=AUTH, json={"scenario": small_triangle()}
     ).json()
     before = shown["revision"]
-    with connect(_relay(server), subprotocols=[PROTOCOL], additional_headers=cookie) as ws:  # type: ignore[list-item]
+    with connect(
+        _relay(server), subprotocols=[Subprotocol(PROTOCOL)], additional_headers=cookie
+    ) as ws:
         assert ws.subprotocol == PROTOCOL
         first = ws.recv(timeout=10)  # viser sends the scene as soon as a client connects
         assert isinstance(first, bytes) and len(first) > 1000  # (compressed msgpack)

@@ -30,7 +30,7 @@ def small_triangle(tmp_path: Path) -> Path:
 
 
 def _without_wall_time(path: Path) -> dict[str, Any]:
-    plan = json.loads(path.read_text())
+    plan: dict[str, Any] = json.loads(path.read_text())
     plan["metrics"].pop("wall_s")
     return plan
 

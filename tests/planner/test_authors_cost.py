@@ -90,7 +90,10 @@ def test_the_authors_cost_equals_mycost_under_octave(tmp_path: Path) -> None:
     paths = random_paths(np.random.default_rng(5), sc, np.array(found.uavs[0].waypoints[1:-1]))
     (tmp_path / "H.bin").write_bytes(np.asfortranarray(grid.heights).tobytes(order="F"))
     np.savetxt(tmp_path / "paths.csv", paths, delimiter=",", fmt="%.17g")
-    fmt = lambda v: " ".join(f"{c:.17g}" for c in v)  # noqa: E731
+
+    def fmt(v: tuple[float, ...]) -> str:
+        return " ".join(f"{c:.17g}" for c in v)
+
     script = DRIVER.format(
         reference=REFERENCE,
         heights=tmp_path / "H.bin",

@@ -14,6 +14,7 @@ from gpso.planner.equilibrium import GAP_METHOD, refine
 from gpso.planner.kernels.costs import cost_terms
 from gpso.planner.kernels.geometry import formation_seed
 from gpso.planner.kernels.nash import score_swarm, scratch
+from gpso.scenario import Plan, Scenario
 from gpso.terrain.validation import load_scenario
 from tests.support.problems import problem, two_uavs
 
@@ -48,7 +49,9 @@ def test_the_formation_seed_flies_the_leaders_path_shifted_by_the_offset() -> No
         max_size=3,
     )
 )
-def test_the_formation_seed_stays_inside_the_followers_bounds(way: list) -> None:
+def test_the_formation_seed_stays_inside_the_followers_bounds(
+    way: list[tuple[float, float, float]],
+) -> None:
     prob = problem(two_uavs(waypoints=3))
     pts = np.zeros((2, 5, 3))
     pts[0, 1:4] = way
@@ -65,7 +68,7 @@ def test_no_rounds_keep_the_games_profile() -> None:
 
 
 @pytest.fixture(scope="module")
-def quick_triangle() -> tuple:
+def quick_triangle() -> tuple[Scenario, Plan]:
     sc, _ = load_scenario("triangle")
     sc = apply_preset(sc, "quick")
     return sc, plan(sc, "gpso", seed=0)
@@ -73,7 +76,7 @@ def quick_triangle() -> tuple:
 
 @pytest.mark.slow
 def test_no_follower_does_more_than_3_percent_better_by_differential_evolution(
-    quick_triangle: tuple,
+    quick_triangle: tuple[Scenario, Plan],
 ) -> None:
     """The issue's check, as a tester ran it: each follower's cost re-minimised by SciPy's
     differential evolution over the same bounded strategy space, the incumbent in its first
@@ -145,7 +148,9 @@ def test_no_follower_does_more_than_3_percent_better_by_differential_evolution(
     assert found < 0.5 * at_straight
 
 
-def test_the_gap_is_measured_the_same_way_whatever_the_preset(quick_triangle: tuple) -> None:
+def test_the_gap_is_measured_the_same_way_whatever_the_preset(
+    quick_triangle: tuple[Scenario, Plan],
+) -> None:
     _, p = quick_triangle
     assert p.equilibrium.method == GAP_METHOD
     assert "4 starts × 150 particles × 100 iterations whatever the preset" in GAP_METHOD

@@ -12,7 +12,7 @@ import gpso.planner.game as game
 from gpso.planner.game import Cancelled, OuterProgress, best_response, solve_game
 from gpso.planner.kernels.costs import BIG, cost_batch, uav_cost, work_size
 from gpso.planner.kernels.geometry import decode_batch, through
-from gpso.planner.kernels.nash import Game
+from gpso.planner.kernels.nash import Game, nash_batch, score_swarm
 from gpso.scenario import SafetyMode, Scenario, SwarmSettings
 from tests.support.problems import problem, problem_in, two_layer
 
@@ -25,7 +25,7 @@ def test_a_deep_hierarchy_plays_one_game_below_the_top_leader(
     """Every UAV under the top leader plays in one game per leader candidate (layer by layer),
     not a nested game per candidate of each sub-leader: the work of a flat formation."""
     calls: list[tuple[tuple[int, ...], int]] = []
-    real = game.nash_batch
+    real = nash_batch
 
     def spy(P: Any, Q: Any, game: Game, settings: Any, out: Any) -> None:
         calls.append((tuple(game.players.tolist()), game.parent))
@@ -203,7 +203,7 @@ def test_the_leader_skips_only_games_that_could_not_change_its_swarm(
     prob = problem_in(name, mode)
     outer = SwarmSettings(particles=12, iterations=40)  # long enough for small improvements
     pruned = solve_game(prob, outer, SMALL, seed=6)
-    real_score = game.score_swarm
+    real_score = score_swarm
 
     def every_game(
         P: Any, u: int, pos: Any, pts: Any, gnd: Any, bound: Any, cost: Any, work: Any

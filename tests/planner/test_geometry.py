@@ -22,7 +22,8 @@ K = 6
 def _decode(x: np.ndarray) -> np.ndarray:
     pts, gnd = np.zeros((2, K + 2, 3)), np.zeros((2, K + 2))
     decode(PROB.arrays, 0, x, pts, gnd)
-    return pts[0]
+    first: np.ndarray = pts[0]
+    return first
 
 
 def test_decode_hand_computed() -> None:

@@ -13,7 +13,7 @@ import pytest
 import gpso.planner.baselines as baselines
 from gpso.planner import OuterProgress, apply_preset, plan
 from gpso.planner.baselines import formation_offsets
-from gpso.planner.kernels.nash import Game
+from gpso.planner.kernels.nash import Game, nash_batch
 from gpso.scenario import Plan, Scenario
 from gpso.terrain.validation import load_scenario
 from tests.support.scenarios import needs_dem, small_budget
@@ -83,7 +83,7 @@ def test_stag_hunt_is_one_simultaneous_game_of_every_uav(
     evaluations and the three final costs; every UAV's best cost never rises; same seed, same
     plan."""
     calls: list[tuple[list[int], int, int]] = []
-    real = baselines.nash_batch
+    real = nash_batch
 
     def spy(P: Any, Q: Any, game: Game, settings: Any, out: Any) -> None:
         calls.append((game.players.tolist(), game.parent, len(game.seeds)))  # one per candidate

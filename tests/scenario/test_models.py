@@ -15,7 +15,8 @@ from tests.support.scenarios import REPO
 
 
 def _triangle() -> dict[str, Any]:
-    return json.loads((REPO / "scenarios" / "triangle.json").read_text())
+    data: dict[str, Any] = json.loads((REPO / "scenarios" / "triangle.json").read_text())
+    return data
 
 
 def _errors(data: dict[str, Any]) -> dict[str, str]:

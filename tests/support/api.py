@@ -7,6 +7,7 @@ from __future__ import annotations
 from typing import Any
 
 import httpx
+from fastapi import FastAPI
 from fastapi.testclient import TestClient
 
 from gpso.api import create_app
@@ -16,7 +17,7 @@ from gpso.jobs.service import Jobs
 from gpso.scenario import Plan
 from tests.support.waiting import wait_until
 
-__all__ = ["CLIENT", "api_client", "finished_job", "wait_for", "without_wall_time"]
+__all__ = ["CLIENT", "api_client", "app_of", "finished_job", "wait_for", "without_wall_time"]
 
 #: What a REST client sends with a mutating request that is not JSON (a multipart upload, an
 #: empty-bodied cancel): the service refuses such requests without it (gpso.api.guard).
@@ -30,11 +31,18 @@ def api_client(settings: Settings, *, run_jobs: bool = True) -> TestClient:
     return TestClient(app, base_url="http://127.0.0.1", headers=CLIENT)
 
 
+def app_of(client: TestClient) -> FastAPI:
+    """The FastAPI app behind a TestClient (its services are in ``app.state``)."""
+    app = client.app
+    assert isinstance(app, FastAPI)
+    return app
+
+
 def finished_job(client: TestClient, plan: Plan) -> str:
     """A done job whose plan is ``plan``, made through the service's own transitions (submit,
     claim, finish) as a worker would, without planning: for the routes that read a finished
     job (missions, profiles, the 3-D view)."""
-    jobs: Jobs = client.app.state.jobs  # type: ignore[attr-defined]
+    jobs: Jobs = app_of(client).state.jobs
     (row,) = jobs.submit(plan.scenario, None, [plan.algorithm], seed=plan.seed)
     assert jobs.claim_next() == row.id
     jobs.finish(row.id, "done", plan.model_dump_json(), None)

@@ -25,7 +25,7 @@ def small_budget(scenario: Scenario, particles: int = 20, iterations: int = 20) 
 
 def small_triangle(particles: int = 10, iterations: int = 8, **extra: Any) -> dict[str, Any]:
     """The bundled triangle as a network client sends it, with a test-sized budget."""
-    data = json.loads((REPO / "scenarios/triangle.json").read_text())
+    data: dict[str, Any] = json.loads((REPO / "scenarios/triangle.json").read_text())
     s = {"particles": particles, "iterations": iterations}
     data["pso"] = {"outer": s, "inner": s}
     data.update(extra)

@@ -9,6 +9,7 @@ import time
 import msgspec
 import viser
 from websockets.sync.client import connect
+from websockets.typing import Subprotocol
 
 PROTOCOL = f"viser-v{viser.__version__}"
 
@@ -18,7 +19,7 @@ def drag_gizmo(
 ) -> None:
     """Drag the gizmo ``name`` to ``xyz`` over the websocket ``url``: drag start, one pose
     update, drag end."""
-    with connect(url, subprotocols=[PROTOCOL], additional_headers=headers) as ws:  # type: ignore[list-item]
+    with connect(url, subprotocols=[Subprotocol(PROTOCOL)], additional_headers=headers) as ws:
         for message in (
             {"type": "TransformControlsDragStartMessage", "name": name, "owner": ""},
             {
@@ -37,7 +38,7 @@ def drag_gizmo(
 def click_node(url: str, name: str, headers: dict[str, str] | None = None) -> None:
     """Click the scene node ``name`` (e.g. an obstacle's cylinder), as the viewer does: viser
     counts a viewer as connected (and dispatches its clicks) once it has reported its camera."""
-    with connect(url, subprotocols=[PROTOCOL], additional_headers=headers) as ws:  # type: ignore[list-item]
+    with connect(url, subprotocols=[Subprotocol(PROTOCOL)], additional_headers=headers) as ws:
         ws.send(
             msgspec.msgpack.encode(
                 {

@@ -10,6 +10,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from pyproj import Geod, Transformer
 
+from gpso.scenario import GeoTiffTerrain
 from gpso.terrain.frame import altitudes, local_frame
 from gpso.terrain.validation import load_scenario
 from tests.support.scenarios import needs_dem
@@ -50,7 +51,8 @@ def test_dem_frame_is_the_dem_crs_offset_by_the_origin() -> None:
     sc, base = load_scenario("diamond-s1")
     frame = local_frame(sc, base)
     lat, lon = frame.geodetic(100.0, 150.0)
-    e, n = sc.terrain.origin  # type: ignore[union-attr]
+    assert isinstance(sc.terrain, GeoTiffTerrain)
+    e, n = sc.terrain.origin
     ref_lon, ref_lat = Transformer.from_crs("EPSG:28348", "EPSG:4326", always_xy=True).transform(
         e + 100.0, n + 150.0
     )

@@ -11,6 +11,7 @@ import rasterio
 from hypothesis import given
 from hypothesis import strategies as st
 
+from gpso.scenario import GeoTiffTerrain
 from gpso.terrain import HeightGrid, TerrainError, load_height_grid
 from gpso.terrain.synthetic import write_synthetic_dem
 from gpso.terrain.validation import load_scenario, validate_scenario
@@ -45,7 +46,8 @@ def test_synthetic_demo_grid_matches_the_raster() -> None:
     sc, base = load_scenario("demo-terrain")
     grid = load_height_grid(sc, base)
     with rasterio.open(REPO / "scenarios/dem/synthetic-hills.tif") as ds:
-        ox, oy = sc.terrain.origin  # type: ignore[union-attr]
+        assert isinstance(sc.terrain, GeoTiffTerrain)
+        ox, oy = sc.terrain.origin
         # The centre of the raster cell (row 50, col 40), in local coordinates.
         e, n = ds.xy(50, 40)
         expected = float(ds.read(1)[50, 40])
@@ -131,7 +133,8 @@ def test_christmas_island_window() -> None:
     assert path is not None
     with rasterio.open(path) as ds:
         raster = ds.read(1)
-        ox, oy = sc.terrain.origin  # type: ignore[union-attr]
+        assert isinstance(sc.terrain, GeoTiffTerrain)
+        ox, oy = sc.terrain.origin
         row, col = ds.index(ox + 500.0, oy + 500.0)
         e, n = ds.xy(row, col)
         assert grid.sample(e - ox, n - oy) == pytest.approx(float(raster[row, col]), abs=1e-3)

@@ -261,7 +261,8 @@ def _qgc_altitude_amsl(item: dict[str, object], home_amsl: float, ground: float)
     2 AMSL, 4 terrain frame (above the ground), each with its own frame."""
     mode, frame, alt = item["AltitudeMode"], item["frame"], item["Altitude"]
     assert isinstance(alt, float) and item["AMSLAltAboveTerrain"] is None
-    assert item["params"][6] == alt  # type: ignore[index]
+    params = item["params"]
+    assert isinstance(params, list) and params[6] == alt
     if mode == 1:
         assert frame == mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT
         return home_amsl + alt

@@ -107,6 +107,18 @@ class ScriptedVehicle:
             self._reply(f.get("alter", lambda m: m)(item))
 
 
+class _Nagging(ScriptedVehicle):
+    """A vehicle that answers every count and every item by asking for item 0 again."""
+
+    def handle(self, msg: Message) -> None:
+        name = msg.get_type().lower()
+        self.sent.append(name)
+        if name in ("mission_count", "mission_item_int"):
+            self._request(0)
+        elif name == "mission_clear_all":
+            self._ack(mavlink.MAV_MISSION_ACCEPTED)
+
+
 def _upload(mission: Mission, **faults: Any) -> tuple[UploadResult, ScriptedVehicle]:
     made: list[ScriptedVehicle] = []
     links: list[MemoryLink] = []
@@ -308,19 +320,7 @@ def test_a_legacy_vehicle_and_a_vehicle_that_keeps_re_requesting_are_bounded(
     assert all(_holds(c, m) for c, m in zip(copters, missions, strict=True))
     # A vehicle that asks for item 0 again and again: at most sends_per_item answers, then a
     # clear reason, not a hang.
-    stuck = ScriptedVehicle(Vehicle("leader", "scripted", 1))
-    sent_items = []
-
-    def nagging(msg: Message) -> None:
-        name = msg.get_type().lower()
-        stuck.sent.append(name)
-        if name in ("mission_count", "mission_item_int"):
-            sent_items.append(name)
-            stuck._request(0)
-        elif name == "mission_clear_all":
-            stuck._ack(mavlink.MAV_MISSION_ACCEPTED)
-
-    stuck.handle = nagging  # type: ignore[method-assign]
+    stuck = _Nagging(Vehicle("leader", "scripted", 1))
     r = upload_mission(stuck.vehicle, missions[0], timeouts=FAST, connect=_the(stuck))
     assert r.status == "unknown" and "requested 10 times" in r.message
     assert stuck.sent.count("mission_item_int") == FAST.sends_per_item

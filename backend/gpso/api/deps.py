@@ -58,23 +58,28 @@ async def received(file: UploadFile, folder: Path, limit_mb: float, what: str) -
 
 
 def _settings(request: Request) -> Settings:
-    return request.app.state.settings
+    value: Settings = request.app.state.settings
+    return value
 
 
 def _store(request: Request) -> Store:
-    return request.app.state.store
+    value: Store = request.app.state.store
+    return value
 
 
 def _runner(request: Request) -> Runner | None:
-    return request.app.state.runner
+    value: Runner | None = request.app.state.runner
+    return value
 
 
 def _jobs(request: Request) -> Jobs:
-    return request.app.state.jobs
+    value: Jobs = request.app.state.jobs
+    return value
 
 
 def _uploads(request: Request) -> Uploads:
-    return request.app.state.uploads
+    value: Uploads = request.app.state.uploads
+    return value
 
 
 SettingsDep = Annotated[Settings, Depends(_settings)]

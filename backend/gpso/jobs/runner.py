@@ -183,7 +183,8 @@ class DaskRunner(Runner):
     @property
     def workers(self) -> int:
         """One job per worker thread of the cluster (at least one)."""
-        return max(1, sum(self.client.nthreads().values()))
+        threads: dict[str, int] = self.client.nthreads()
+        return max(1, sum(threads.values()))
 
     def _launch(self, job_id: str) -> Any:
         return self.client.submit(

@@ -50,7 +50,8 @@ def _trial_executor(stack: ExitStack) -> Executor | None:
         get_worker()
     except (ImportError, ValueError):
         return None
-    return stack.enter_context(worker_client()).get_executor()
+    executor: Executor = stack.enter_context(worker_client()).get_executor()
+    return executor
 
 
 #: How often the watcher reads the job's cancel flag (s).

@@ -134,7 +134,8 @@ def independent(
 def formation_offsets(scenario: Scenario) -> Array:
     """Each UAV's offset (S, 3) from the centroid of the reference shape."""
     ref = np.array([scenario.reference_of(u) for u in scenario.uavs], dtype=np.float64)
-    return ref - ref.mean(axis=0)
+    offsets: Array = ref - ref.mean(axis=0)
+    return offsets
 
 
 def rigid(

@@ -12,7 +12,8 @@ def segment_lengths(pts: npt.NDArray[np.float64], gnd: npt.NDArray[np.float64]) 
     """True 3-D segment lengths l_n(k), (S, K+1), with altitude = ground + z_agl."""
     xyz = pts.copy()
     xyz[..., 2] += gnd
-    return np.linalg.norm(np.diff(xyz, axis=1), axis=2)
+    lengths: npt.NDArray[np.float64] = np.linalg.norm(np.diff(xyz, axis=1), axis=2)
+    return lengths
 
 
 def speed_profiles(

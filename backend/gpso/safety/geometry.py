@@ -89,7 +89,8 @@ def lowest_above_terrain(t: HeightGrid, p: Array, q: Array) -> tuple[float, floa
 
     def above(u: Array) -> Array:
         x, y, z = (p[None, :] + u[:, None] * (q - p)[None, :]).T
-        return z - bilinear(t, x, y)
+        height: Array = z - bilinear(t, x, y)
+        return height
 
     f0, fm, f1 = above(s0), above(sm), above(s1)
     # The quadratic through the piece's ends and middle, in the piece's own u ∈ [0, 1].

@@ -122,7 +122,7 @@ def _pixel_bounds(ds: rasterio.DatasetReader, terrain: GeoTiffTerrain) -> tuple[
     return b.left, b.bottom, b.right, b.top
 
 
-def dem_problems(scenario: Sited, base_dir: DemFolders = None) -> list[tuple[tuple, str]]:
+def dem_problems(scenario: Sited, base_dir: DemFolders = None) -> list[tuple[tuple[str, ...], str]]:
     """Problems that need the DEM file itself: missing, unusable, or not covering the window."""
     terrain = scenario.terrain
     if not isinstance(terrain, GeoTiffTerrain):

@@ -106,7 +106,7 @@ class Timeouts:
 
 #: The mission list every message here is about (not the fence, not the rally points).
 MISSION = mavlink.MAV_MISSION_TYPE_MISSION
-_NACK = {
+_NACK: dict[int, str] = {
     v: k.removeprefix("MAV_MISSION_").lower().replace("_", " ")
     for k, v in vars(mavlink).items()
     if k.startswith("MAV_MISSION_") and isinstance(v, int) and "TYPE" not in k

@@ -42,7 +42,7 @@ def autopilot_of(heartbeat: Message) -> str:
 
 
 def _frame(f: int) -> int:
-    return PLAIN_FRAME.get(f, f)
+    return int(PLAIN_FRAME.get(f, f))
 
 
 def _same_place(it: MissionItem, msg: Message) -> bool:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -151,7 +152,7 @@ def plot_plan(plan: Plan, grid: HeightGrid, path: Path) -> Path:
     return path
 
 
-def _trial_histograms(plan: Plan, ax_leader: Axes, ax_followers: Axes, colors: list) -> None:
+def _trial_histograms(plan: Plan, ax_leader: Axes, ax_followers: Axes, colors: list[Any]) -> None:
     """Fig. 7: the final costs of every trial, the leader's and the followers'."""
     trials = plan.trials or []
     feasible = [t for t in trials if t.feasible]
