@@ -51,9 +51,9 @@ test: system-deps
 	HYPOTHESIS_PROFILE=ci $(BIN)/pytest -n 2 --dist loadfile
 
 ## check: the fast tier (under a minute): lint, types, the import contract, the web client's
-##        lint and the unit tests, the API's routes in-process; no browser, no PostgreSQL, no
-##        servers or vehicles (pytest markers in tests/conftest.py)
-check: lint typecheck frontend-lint
+##        lint and unit tests, the unit tests, the API's routes in-process; no browser, no
+##        PostgreSQL, no servers or vehicles (pytest markers in tests/conftest.py)
+check: lint typecheck frontend-lint frontend-test
 	$(BIN)/pytest -m "not integration and not browser and not postgres and not slow" -q
 
 ## system-deps: install the Debian packages the suite needs (as root), or name the command

@@ -28,7 +28,9 @@ export class ApiError extends Error {
 export const describe = (e) => (e instanceof ApiError ? e.describe() : e.message);
 
 /** The function that asks the operator for the token (returns it, or null if cancelled). */
-export function setTokenPrompt(fn) { promptForToken = fn; }
+export function setTokenPrompt(fn) {
+  promptForToken = fn;
+}
 
 export const token = {
   get: () => sessionStorage.getItem(TOKEN_KEY),
@@ -52,12 +54,14 @@ async function tokenAfter401(sent) {
   if (current && current !== sent) return current;
   asking ??= (async () => {
     const given = await promptForToken();
-    if (given && await openSession(given)) {
+    if (given && (await openSession(given))) {
       token.set(given);
       return given;
     }
     return null;
-  })().finally(() => { asking = null; });
+  })().finally(() => {
+    asking = null;
+  });
   return asking;
 }
 
@@ -73,9 +77,16 @@ async function openSession(given) {
 
 async function failure(response) {
   let body = {};
-  try { body = await response.json(); } catch { /* not JSON: keep the status text */ }
-  return new ApiError(response.status, body.message ?? `${response.status} ${response.statusText}`,
-    body.errors ?? []);
+  try {
+    body = await response.json();
+  } catch {
+    /* not JSON: keep the status text */
+  }
+  return new ApiError(
+    response.status,
+    body.message ?? `${response.status} ${response.statusText}`,
+    body.errors ?? [],
+  );
 }
 
 /**
@@ -94,7 +105,7 @@ export async function request(method, path, { body, as = 'json', retry = true } 
   } catch (e) {
     throw new ApiError(0, `the server does not answer (${e.message}): is gpso serve running?`);
   }
-  if (response.status === 401 && retry && await tokenAfter401(sent)) {
+  if (response.status === 401 && retry && (await tokenAfter401(sent))) {
     return request(method, path, { body, as, retry: false });
   }
   if (!response.ok) throw await failure(response);
@@ -118,11 +129,17 @@ export function upload(path, file, onProgress) {
     const xhr = new XMLHttpRequest();
     xhr.open('POST', path);
     for (const [name, value] of Object.entries(headers())) xhr.setRequestHeader(name, value);
-    xhr.upload.onprogress = (e) => { if (e.lengthComputable) onProgress(e.loaded / e.total); };
+    xhr.upload.onprogress = (e) => {
+      if (e.lengthComputable) onProgress(e.loaded / e.total);
+    };
     xhr.onerror = () => reject(new ApiError(0, 'the upload was interrupted'));
     xhr.onload = () => {
       let body = {};
-      try { body = JSON.parse(xhr.responseText); } catch { /* keep {} */ }
+      try {
+        body = JSON.parse(xhr.responseText);
+      } catch {
+        /* keep {} */
+      }
       if (xhr.status >= 200 && xhr.status < 300) resolve(body);
       else reject(new ApiError(xhr.status, body.message ?? `${xhr.status}`, body.errors ?? []));
     };

@@ -6,10 +6,10 @@
  * under the hillshade and the plan.
  */
 import { describe, get } from './api.js';
-import { clear, h, progressBar, uploadWithBar } from './dom.js';
+import { html, nothing, progressBar, render, uploadWithBar } from './dom.js';
 
 const KEY = 'gpso-basemap';
-const root = document.getElementById('basemap-tools');
+let root = null;
 let basemaps = [];
 let status = null; // { fraction, text } while uploading, { error } or { text } after
 const listeners = [];
@@ -17,8 +17,13 @@ const listeners = [];
 function stored() {
   try {
     const v = JSON.parse(localStorage.getItem(KEY) ?? '{}');
-    return { id: typeof v.id === 'string' ? v.id : '', opacity: Number.isFinite(v.opacity) ? v.opacity : 0.8 };
-  } catch { return { id: '', opacity: 0.8 }; }
+    return {
+      id: typeof v.id === 'string' ? v.id : '',
+      opacity: Number.isFinite(v.opacity) ? v.opacity : 0.8,
+    };
+  } catch {
+    return { id: '', opacity: 0.8 };
+  }
 }
 
 let choice = stored();
@@ -27,7 +32,9 @@ let choice = stored();
 export const basemapChoice = () => choice;
 
 /** Call `fn(choice, { opacityOnly })` whenever the operator changes the basemap. */
-export function onBasemapChange(fn) { listeners.push(fn); }
+export function onBasemapChange(fn) {
+  listeners.push(fn);
+}
 
 function choose(update) {
   const opacityOnly = Object.keys(update).every((k) => k === 'opacity');
@@ -38,49 +45,62 @@ function choose(update) {
 
 /** What the map could not draw (e.g. imagery that does not cover the window), or null. */
 export function basemapProblem(text) {
-  status = text ? { error: text } : (status?.error ? null : status);
-  render();
+  status = text ? { error: text } : status?.error ? null : status;
+  draw();
 }
 
-const label = (b) => `${b.original_name} (${b.driver === 'MBTiles' ? 'MBTiles' : 'GeoTIFF'}, ${b.resolution_m.toFixed(2)} m)`;
+const label = (b) =>
+  `${b.original_name} (${b.driver === 'MBTiles' ? 'MBTiles' : 'GeoTIFF'}, ${b.resolution_m.toFixed(2)} m)`;
 
-function render() {
-  clear(root);
-  const select = h('select', { id: 'basemap-select', 'aria-label': 'Basemap imagery',
-    onchange: (e) => choose({ id: e.target.value }) },
-  h('option', { value: '' }, 'none'),
-  ...basemaps.map((b) => h('option', { value: b.id, selected: b.id === choice.id }, label(b))));
-  const opacity = h('input', { id: 'basemap-opacity', type: 'range', min: 0, max: 1, step: 0.05,
-    value: choice.opacity, 'aria-label': 'Basemap opacity', disabled: !choice.id,
-    oninput: (e) => choose({ opacity: Number(e.target.value) }) });
-  const file = h('input', { id: 'basemap-file', type: 'file', accept: '.tif,.tiff,.mbtiles,image/tiff',
-    'aria-label': 'Upload basemap imagery (GeoTIFF orthophoto or MBTiles)',
-    onchange: (e) => e.target.files[0] && send(e.target.files[0]) });
-  root.append(h('label.inline', {}, 'Basemap ', select), h('label.inline', {}, 'opacity ', opacity),
-    h('label.inline', {}, 'add imagery ', file));
-  if (status?.error) root.append(h('p.err', { id: 'basemap-status', role: 'alert' }, status.error));
-  else if (status?.fraction !== undefined) root.append(progressBar(status.fraction, status.text, 'basemap upload'));
-  else if (status?.text) root.append(h('span.hint', { id: 'basemap-status', role: 'status' }, status.text));
+function draw() {
+  if (!root) return;
+  let note = nothing;
+  if (status?.error)
+    note = html`<p class="err" id="basemap-status" role="alert">${status.error}</p>`;
+  else if (status?.fraction !== undefined)
+    note = progressBar(status.fraction, status.text, 'basemap upload');
+  else if (status?.text)
+    note = html`<span class="hint" id="basemap-status" role="status">${status.text}</span>`;
+  render(
+    html`<label class="inline">Basemap <select id="basemap-select" aria-label="Basemap imagery"
+        @change=${(e) => choose({ id: e.target.value })}>
+        <option value="" .selected=${!choice.id}>none</option>
+        ${basemaps.map((b) => html`<option value=${b.id} .selected=${b.id === choice.id}>${label(b)}</option>`)}
+      </select></label><label class="inline">opacity <input id="basemap-opacity" type="range" min="0" max="1"
+        step="0.05" .value=${String(choice.opacity)} aria-label="Basemap opacity" ?disabled=${!choice.id}
+        @input=${(e) => choose({ opacity: Number(e.target.value) })}></label><label class="inline">add imagery <input
+        id="basemap-file" type="file" accept=".tif,.tiff,.mbtiles,image/tiff"
+        aria-label="Upload basemap imagery (GeoTIFF orthophoto or MBTiles)"
+        @change=${(e) => e.target.files[0] && send(e.target.files[0])}></label>${note}`,
+    root,
+  );
 }
 
 async function send(file) {
   try {
-    const sending = uploadWithBar('/api/basemaps', file, root, 'basemap upload', (st) => { status = st; });
-    render();
-    const info = await sending;
+    const info = await uploadWithBar('/api/basemaps', file, (st) => {
+      status = st;
+      draw();
+    });
     basemaps = await get('/api/basemaps');
     status = { text: `${file.name}: stored, shown under the map` };
-    render();
+    draw();
     choose({ id: info.id });
   } catch (e) {
     status = { error: `imagery refused: ${describe(e)}` };
-    render();
+    draw();
   }
 }
 
-/** Fetch the stored basemaps and draw the controls (a choice whose file is gone is dropped). */
-export async function initBasemaps() {
-  try { basemaps = await get('/api/basemaps'); } catch { basemaps = []; }
+/** The basemap controls in `el`: the stored basemaps fetched (a choice whose file is gone is
+ * dropped). */
+export async function mount(el) {
+  root = el;
+  try {
+    basemaps = await get('/api/basemaps');
+  } catch {
+    basemaps = [];
+  }
   if (choice.id && !basemaps.some((b) => b.id === choice.id)) choice = { ...choice, id: '' };
-  render();
+  draw();
 }

@@ -2,44 +2,67 @@
  * The scenario editor's side panel: map window, altitude band, terrain (with DEM upload),
  * obstacles, UAVs, formation (presets and the edge/weight table), budget, and the run buttons.
  * Every input is bound to the scenario (dom.bound); validation problems show next to the input
- * whose loc they name (or the row/section that holds it), as the operator edits.
+ * whose loc they name (or the row/section that holds it), as the operator edits. The panel is
+ * one lit-html template rendered again on every change of what it shows.
  */
 import { describe, get, post } from './api.js';
-import { clear, field, h, bound, progressBar, uploadWithBar } from './dom.js';
+import { bound, field, html, nothing, progressBar, render, uploadWithBar } from './dom.js';
 import { applyPreset, defaultWeights, MAX_UAVS, PRESETS, presetCount } from './formation.js';
 import { colorOf } from './palette.js';
-import { editScenario, emit, on, state } from './state.js';
+import { cancel, finishNow, replan, run } from './runs.js';
+import { autoReplan, budget, finishable, liveJobs, replanOk, setAutoReplan } from './runstate.js';
+import { editScenario, on, state } from './state.js';
 import { owner, placeName } from './validation.js';
 
-const root = document.getElementById('editor');
-/** The run budget: "quick" and "paper" are the server's presets, "custom" the fields below. */
-export const budget = { preset: 'quick' };
+let root = null;
 let dems = [];
+/** The DEM upload's progress ({fraction, text}), its outcome ({detail} or {error}), or null. */
 let uploadState = null;
+/** The formation preset's controls (not part of the scenario until Apply). */
+const formation = {
+  preset: Object.keys(PRESETS)[0],
+  spacing: 10,
+  orientation: 'north',
+  count: null,
+};
 
-const section = (title, ...content) => h('details.section', { open: true },
-  h('summary', {}, title), ...content);
+const section = (title, ...content) =>
+  html`<details class="section" open><summary>${title}</summary>${content}</details>`;
+const row = (...content) => html`<div class="row">${content}</div>`;
+const err = (loc) => html`<span class="err" data-for=${loc}></span>`;
+const off = () => Boolean(state.viewing);
 
 function generalSection(s) {
-  return section('Scenario',
+  return section(
+    'Scenario',
     field('Name', ['name'], { type: 'text' }),
-    h('div.row', {},
-      field('x min', ['window', 'x_min_m'], { unit: 'm' }), field('x max', ['window', 'x_max_m'], { unit: 'm' })),
-    h('div.row', {},
-      field('y min', ['window', 'y_min_m'], { unit: 'm' }), field('y max', ['window', 'y_max_m'], { unit: 'm' })),
-    h('span.err', { dataset: { for: 'window' } }),
-    h('div.row', {},
+    row(
+      field('x min', ['window', 'x_min_m'], { unit: 'm' }),
+      field('x max', ['window', 'x_max_m'], { unit: 'm' }),
+    ),
+    row(
+      field('y min', ['window', 'y_min_m'], { unit: 'm' }),
+      field('y max', ['window', 'y_max_m'], { unit: 'm' }),
+    ),
+    err('window'),
+    row(
       field('h min', ['altitude', 'h_min_m'], { unit: 'm AGL', min: 0 }),
-      field('h max', ['altitude', 'h_max_m'], { unit: 'm AGL', min: 0 })),
-    h('span.err', { dataset: { for: 'altitude' } }),
-    h('div.row', {},
+      field('h max', ['altitude', 'h_max_m'], { unit: 'm AGL', min: 0 }),
+    ),
+    err('altitude'),
+    row(
       field('Safety clearance dₛ', ['safety_clearance_m'], { unit: 'm', min: 0 }),
-      field('Waypoints K', ['waypoints'], { step: 1, min: 1, max: 50 })),
-    field('Safety model', ['safety', 'mode'], { options: [
-      ['field', 'field: margins along the whole flight (flies)'],
-      ['paper', 'paper: waypoint checks, soft dₛ (reproduction only)']] }),
+      field('Waypoints K', ['waypoints'], { step: 1, min: 1, max: 50 }),
+    ),
+    field('Safety model', ['safety', 'mode'], {
+      options: [
+        ['field', 'field: margins along the whole flight (flies)'],
+        ['paper', 'paper: waypoint checks, soft dₛ (reproduction only)'],
+      ],
+    }),
     field('Reference speed ν_ref', ['nu_ref_mps'], { unit: 'm/s', min: 0 }),
-    originRow(s));
+    originRow(s),
+  );
 }
 
 /** The last derived origin shown: {key: the DEM and window it is of, text}. */
@@ -51,80 +74,138 @@ let derivedOrigin = { key: null, text: '' };
 function originRow(s) {
   if (s.terrain.kind === 'geotiff' && s.terrain.units === 'crs') {
     const key = JSON.stringify([s.terrain, s.window]);
-    const el = h('p.hint', { id: 'derived-origin' }, derivedOrigin.key === key ? derivedOrigin.text : 'Origin: from the DEM’s projection…');
-    if (derivedOrigin.key !== key) {  // asked once per DEM and window, not at every render
+    if (derivedOrigin.key !== key) {
+      // asked once per DEM and window, not at every render
+      derivedOrigin = { key, text: 'Origin: from the DEM’s projection…' };
       post('/api/scenarios/where', { terrain: s.terrain, window: s.window, points: [[0, 0]] })
         .then(([p]) => {
-          derivedOrigin = { key, text: `Origin (0, 0): ${p.lat_deg.toFixed(6)}°, ${p.lon_deg.toFixed(6)}°, from the DEM’s projection (read-only)` };
-          el.textContent = derivedOrigin.text;
+          derivedOrigin = {
+            key,
+            text: `Origin (0, 0): ${p.lat_deg.toFixed(6)}°, ${p.lon_deg.toFixed(6)}°, from the DEM’s projection (read-only)`,
+          };
         })
-        .catch(() => { el.textContent = 'Origin: from the DEM’s projection (the DEM is not readable yet)'; });
+        .catch(() => {
+          derivedOrigin = {
+            key,
+            text: 'Origin: from the DEM’s projection (the DEM is not readable yet)',
+          };
+        })
+        .finally(draw);
     }
-    return el;
+    return html`<p class="hint" id="derived-origin">${derivedOrigin.text}</p>`;
   }
-  if (!s.geo_origin || s.terrain.kind === 'geotiff') return null;  // DEM pixels: no geography
-  return h('div.row', {},
+  if (!s.geo_origin || s.terrain.kind === 'geotiff') return nothing; // DEM pixels: no geography
+  return row(
     field('Origin lat', ['geo_origin', 'lat_deg'], { unit: '°', width: '10em' }),
-    field('Origin lon', ['geo_origin', 'lon_deg'], { unit: '°', width: '10em' }));
+    field('Origin lon', ['geo_origin', 'lon_deg'], { unit: '°', width: '10em' }),
+  );
+}
+
+function chooseTerrain(e) {
+  editScenario(
+    (sc) => {
+      sc.terrain =
+        e.target.value === 'flat'
+          ? { kind: 'flat', elevation_m: 0 }
+          : {
+              kind: 'geotiff',
+              path: dems[0]?.file_name ?? '',
+              origin: dems[0] ? [dems[0].bounds[0], dems[0].bounds[1]] : [0, 0],
+              units: 'crs',
+            };
+    },
+    { structure: true },
+  );
 }
 
 function terrainSection(s) {
   const t = s.terrain;
-  const kind = h('select', { 'aria-label': 'Terrain kind', dataset: { loc: 'terrain' },
-    onchange: (e) => editScenario((sc) => {
-      sc.terrain = e.target.value === 'flat' ? { kind: 'flat', elevation_m: 0 }
-        : { kind: 'geotiff', path: dems[0]?.file_name ?? '', origin: dems[0] ? [dems[0].bounds[0], dems[0].bounds[1]] : [0, 0], units: 'crs' };
-    }, { structure: true }) },
-  h('option', { value: 'flat', selected: t.kind === 'flat' }, 'Flat ground'),
-  h('option', { value: 'geotiff', selected: t.kind === 'geotiff' }, 'DEM (GeoTIFF)'));
-  const body = [h('label.field', {}, h('span.name', {}, 'Terrain'), kind, h('span.err', { dataset: { for: 'terrain' } }))];
+  const kind = html`<label class="field"><span class="name">Terrain</span><select
+      aria-label="Terrain kind" data-loc="terrain" ?disabled=${off()} @change=${chooseTerrain}>
+      <option value="flat" .selected=${t.kind === 'flat'}>Flat ground</option>
+      <option value="geotiff" .selected=${t.kind === 'geotiff'}>DEM (GeoTIFF)</option>
+    </select>${err('terrain')}</label>`;
+  let body;
   if (t.kind === 'flat') {
-    body.push(field('Ground elevation', ['terrain', 'elevation_m'], { unit: 'm AMSL' }));
+    body = field('Ground elevation', ['terrain', 'elevation_m'], { unit: 'm AMSL' });
   } else {
-    const names = new Map(dems.map((d) => [d.file_name, `${d.original_name} (${d.size[0]}×${d.size[1]}, ${d.resolution_m[0]} m)`]));
-    if (t.path && !names.has(t.path)) names.set(t.path, t.path);
-    body.push(
-      field('DEM file', ['terrain', 'path'], { options: [...names.entries()] }),
-      h('button', { type: 'button', id: 'fit-window', title: 'Make the map window the whole DEM (the origin moves to its corner)',
-        onclick: fitWindowToDem }, 'Fit window to DEM'),
-      h('div.row', {},
-        field('Origin E', ['terrain', 'origin', 0], { unit: t.units === 'pixels' ? 'px' : 'm', width: '9em' }),
-        field('Origin N', ['terrain', 'origin', 1], { unit: t.units === 'pixels' ? 'px' : 'm', width: '9em' })),
-      h('span.err', { dataset: { for: 'terrain.origin' } }),
-      field('Units', ['terrain', 'units'], { options: [['crs', 'DEM CRS metres'], ['pixels', 'pixels (authors’ code)']] }),
+    const names = new Map(
+      dems.map((d) => [
+        d.file_name,
+        `${d.original_name} (${d.size[0]}×${d.size[1]}, ${d.resolution_m[0]} m)`,
+      ]),
     );
+    if (t.path && !names.has(t.path)) names.set(t.path, t.path);
+    const unit = t.units === 'pixels' ? 'px' : 'm';
+    body = [
+      field('DEM file', ['terrain', 'path'], { options: [...names.entries()] }),
+      html`<button type="button" id="fit-window" ?disabled=${off()} @click=${fitWindowToDem}
+        title="Make the map window the whole DEM (the origin moves to its corner)">Fit window to DEM</button>`,
+      row(
+        field('Origin E', ['terrain', 'origin', 0], { unit, width: '9em' }),
+        field('Origin N', ['terrain', 'origin', 1], { unit, width: '9em' }),
+      ),
+      err('terrain.origin'),
+      field('Units', ['terrain', 'units'], {
+        options: [
+          ['crs', 'DEM CRS metres'],
+          ['pixels', 'pixels (authors’ code)'],
+        ],
+      }),
+    ];
   }
-  const file = h('input', { type: 'file', accept: '.tif,.tiff,image/tiff', 'aria-label': 'Upload a DEM (GeoTIFF)', id: 'dem-file',
-    onchange: (e) => e.target.files[0] && uploadDem(e.target.files[0]) });
-  body.push(h('label.field', {}, h('span.name', {}, 'Upload DEM'), file));
-  if (uploadState) {
-    body.push(uploadState.error ? h('p.err', { role: 'alert' }, uploadState.error)
-      : progressBar(uploadState.fraction, uploadState.text, 'DEM upload'),
-    uploadState.detail ? h('p.hint', { id: 'dem-upload-detail', role: 'status' }, uploadState.detail) : null);
+  const file = html`<label class="field"><span class="name">Upload DEM</span><input type="file" id="dem-file"
+    accept=".tif,.tiff,image/tiff" aria-label="Upload a DEM (GeoTIFF)" ?disabled=${off()}
+    @change=${(e) => e.target.files[0] && uploadDem(e.target.files[0])}></label>`;
+  let progress = nothing;
+  if (uploadState?.error) progress = html`<p class="err" role="alert">${uploadState.error}</p>`;
+  else if (uploadState) {
+    progress = html`${progressBar(uploadState.fraction, uploadState.text, 'DEM upload')}${
+      uploadState.detail
+        ? html`<p class="hint" id="dem-upload-detail" role="status">${uploadState.detail}</p>`
+        : nothing
+    }`;
   }
-  return section('Terrain', ...body);
+  return section('Terrain', kind, body, file, progress);
 }
 
 async function uploadDem(file) {
   try {
-    const sending = uploadWithBar('/api/dems', file, root, 'DEM upload', (st) => { uploadState = st; });
-    render();
+    const sending = uploadWithBar('/api/dems', file, (st) => {
+      uploadState = st;
+      draw();
+    });
     const info = await sending;
-    uploadState = { fraction: 1, text: `${file.name}: stored`,
-      detail: `${file.name}: ${info.size[0]} × ${info.size[1]} cells of ${info.resolution_m[0]} m, ground ${info.min_m.toFixed(0)}–${info.max_m.toFixed(0)} m. `
-        + 'The map window stays as it was, centred on the DEM; “Fit window to DEM” uses all of it.' };
+    uploadState = {
+      fraction: 1,
+      text: `${file.name}: stored`,
+      detail:
+        `${file.name}: ${info.size[0]} × ${info.size[1]} cells of ${info.resolution_m[0]} m, ground ${info.min_m.toFixed(0)}–${info.max_m.toFixed(0)} m. ` +
+        'The map window stays as it was, centred on the DEM; “Fit window to DEM” uses all of it.',
+    };
     dems = await get('/api/dems');
     const [left, bottom, right, top] = info.bounds;
     // The window (and everything placed in it) keeps its size and place in the local frame; the
     // origin puts it over the middle of the DEM.
-    editScenario((s) => {
-      const w = s.window;
-      const origin = [(left + right) / 2 - (w.x_min_m + w.x_max_m) / 2, (bottom + top) / 2 - (w.y_min_m + w.y_max_m) / 2];
-      s.terrain = { kind: 'geotiff', path: info.file_name, origin: origin.map((v) => Math.round(v * 100) / 100), units: 'crs' };
-    }, { structure: true });
+    editScenario(
+      (s) => {
+        const w = s.window;
+        const origin = [
+          (left + right) / 2 - (w.x_min_m + w.x_max_m) / 2,
+          (bottom + top) / 2 - (w.y_min_m + w.y_max_m) / 2,
+        ];
+        s.terrain = {
+          kind: 'geotiff',
+          path: info.file_name,
+          origin: origin.map((v) => Math.round(v * 100) / 100),
+          units: 'crs',
+        };
+      },
+      { structure: true },
+    );
   } catch (e) {
     uploadState = { error: `DEM refused: ${describe(e)}` };
-    render();
+    draw();
   }
 }
 
@@ -133,279 +214,396 @@ function fitWindowToDem() {
   const dem = dems.find((d) => d.file_name === state.scenario.terrain.path);
   if (!dem) return;
   const [left, bottom, right, top] = dem.bounds;
-  editScenario((s) => {
-    s.terrain = { ...s.terrain, origin: [left, bottom], units: 'crs' };
-    s.window = { x_min_m: 0, y_min_m: 0, x_max_m: Math.min(right - left, 100000), y_max_m: Math.min(top - bottom, 100000) };
-  }, { structure: true });
+  editScenario(
+    (s) => {
+      s.terrain = { ...s.terrain, origin: [left, bottom], units: 'crs' };
+      s.window = {
+        x_min_m: 0,
+        y_min_m: 0,
+        x_max_m: Math.min(right - left, 100000),
+        y_max_m: Math.min(top - bottom, 100000),
+      };
+    },
+    { structure: true },
+  );
+}
+
+/** The next free name "<prefix><n>" among `names`, from n. */
+export function freeName(names, prefix, n) {
+  let k = n;
+  while (names.includes(`${prefix}${k}`)) k += 1;
+  return `${prefix}${k}`;
+}
+
+/** A new obstacle in the middle of the window, 1/25 of its width across, with a free name. */
+export function addObstacle(sc) {
+  const w = sc.window;
+  const r = Math.max((w.x_max_m - w.x_min_m) / 25, 1);
+  sc.obstacles.push({
+    name: freeName(
+      sc.obstacles.map((o) => o.name),
+      'c',
+      sc.obstacles.length + 1,
+    ),
+    x: (w.x_min_m + w.x_max_m) / 2,
+    y: (w.y_min_m + w.y_max_m) / 2,
+    radius_m: Math.round(r * 10) / 10,
+  });
 }
 
 function obstacleSection(s) {
-  const rows = s.obstacles.flatMap((o, k) => [
-    h('tr', { dataset: { loc: `obstacles[${k}]` } },
-      h('td', {}, bound(['obstacles', k, 'name'], { type: 'text', label: `obstacle ${k + 1} name`, width: '5em' })),
-      h('td', {}, bound(['obstacles', k, 'x'], { label: `${o.name} x (m)` })),
-      h('td', {}, bound(['obstacles', k, 'y'], { label: `${o.name} y (m)` })),
-      h('td', {}, bound(['obstacles', k, 'radius_m'], { label: `${o.name} radius (m)`, min: 0 })),
-      h('td', {}, h('button.icon', { type: 'button', 'aria-label': `delete obstacle ${o.name}`,
-        onclick: () => editScenario((sc) => sc.obstacles.splice(k, 1), { structure: true }) }, '✕'))),
-    h('tr.err-row', {}, h('td', { colspan: 5 }, h('span.err', { dataset: { for: `obstacles[${k}]` } }))),
-  ]);
-  const add = () => editScenario((sc) => {
-    const w = sc.window;
-    let n = sc.obstacles.length + 1;
-    while (sc.obstacles.some((o) => o.name === `c${n}`)) n += 1;
-    const r = Math.max((w.x_max_m - w.x_min_m) / 25, 1);
-    sc.obstacles.push({ name: `c${n}`, x: (w.x_min_m + w.x_max_m) / 2, y: (w.y_min_m + w.y_max_m) / 2, radius_m: Math.round(r * 10) / 10 });
-  }, { structure: true });
-  return section(`Obstacles (${s.obstacles.length})`,
-    h('table.grid.compact', {}, h('thead', {}, h('tr', {}, h('th', {}, 'Name'), h('th', {}, 'x (m)'),
-      h('th', {}, 'y (m)'), h('th', {}, 'radius (m)'), h('th', {}, ''))), h('tbody', {}, rows)),
-    h('button', { type: 'button', onclick: add }, '+ Add obstacle'));
+  const rows = s.obstacles.map(
+    (o, k) => html`<tr data-loc=${`obstacles[${k}]`}>
+        <td>${bound(['obstacles', k, 'name'], { type: 'text', label: `obstacle ${k + 1} name`, width: '5em' })}</td>
+        <td>${bound(['obstacles', k, 'x'], { label: `${o.name} x (m)` })}</td>
+        <td>${bound(['obstacles', k, 'y'], { label: `${o.name} y (m)` })}</td>
+        <td>${bound(['obstacles', k, 'radius_m'], { label: `${o.name} radius (m)`, min: 0 })}</td>
+        <td><button class="icon" type="button" aria-label=${`delete obstacle ${o.name}`} ?disabled=${off()}
+          @click=${() => editScenario((sc) => sc.obstacles.splice(k, 1), { structure: true })}>✕</button></td>
+      </tr>
+      <tr class="err-row"><td colspan="5">${err(`obstacles[${k}]`)}</td></tr>`,
+  );
+  return section(
+    `Obstacles (${s.obstacles.length})`,
+    html`<table class="grid compact"><thead><tr><th>Name</th><th>x (m)</th><th>y (m)</th>
+      <th>radius (m)</th><th></th></tr></thead><tbody>${rows}</tbody></table>`,
+    html`<button type="button" ?disabled=${off()}
+      @click=${() => editScenario(addObstacle, { structure: true })}>+ Add obstacle</button>`,
+  );
 }
 
-function uavSection(s) {
-  const ids = s.uavs.map((u) => u.id);
-  const rows = s.uavs.flatMap((u, n) => {
-    const leaderOptions = [['', '— (top)'], ...ids.filter((id) => id !== u.id).map((id) => [id, id])];
-    const setLeader = (e) => editScenario((sc) => {
-      const v = e.target.value || null;
-      sc.uavs[n].leader = v;
-      sc.uavs[n].role = v ? 'follower' : 'leader';
-    }, { structure: true });
-    return [
-      h('tr', { dataset: { loc: `uavs[${n}]` } },
-        h('td', {}, h('span.swatch', { style: `background:${colorOf(n)}` }),
-          bound(['uavs', n, 'id'], { type: 'text', label: `UAV ${n + 1} id`, width: '4.5em' })),
-        h('td', {}, h('select', { 'aria-label': `${u.id} leader`, dataset: { loc: `uavs[${n}].leader` }, onchange: setLeader },
-          leaderOptions.map(([v, t]) => h('option', { value: v, selected: (u.leader ?? '') === v }, t)))),
-        h('td', {}, ...['start', 'target'].map((end) => h('div.point', {},
-          h('span', { title: end, 'aria-hidden': 'true' }, end === 'start' ? '●' : '■'),
-          ...[0, 1, 2].map((i) => bound(['uavs', n, end, i], { label: `${u.id} ${end} ${'xyz'[i]} (m)` }))))),
-        h('td', {}, h('button.icon', { type: 'button', 'aria-label': `delete UAV ${u.id}`, disabled: s.uavs.length === 1,
-          onclick: () => editScenario((sc) => removeUav(sc, n), { structure: true }) }, '✕'))),
-      h('tr.err-row', {}, h('td', { colspan: 4 }, h('span.err', { dataset: { for: `uavs[${n}]` } }))),
-    ];
+/** A new follower of the top leader, shifted from it by 1/40 of the window, with a free id. */
+export function addUav(sc) {
+  const lead = sc.uavs.find((u) => !u.leader) ?? sc.uavs[0];
+  const shift = Math.max((sc.window.x_max_m - sc.window.x_min_m) / 40, 1);
+  sc.uavs.push({
+    ...structuredClone(lead),
+    id: freeName(
+      sc.uavs.map((u) => u.id),
+      'f',
+      sc.uavs.length,
+    ),
+    role: 'follower',
+    leader: lead.id,
+    weights: null,
+    start: [lead.start[0] + shift, lead.start[1] - shift, lead.start[2]],
+    target: [lead.target[0] + shift, lead.target[1] - shift, lead.target[2]],
+    edge_weights: sc.formation.edges.map(() => 0),
   });
-  const add = () => editScenario((sc) => {
-    const lead = sc.uavs.find((u) => !u.leader) ?? sc.uavs[0];
-    let k = sc.uavs.length;
-    while (sc.uavs.some((u) => u.id === `f${k}`)) k += 1;
-    const shift = Math.max((sc.window.x_max_m - sc.window.x_min_m) / 40, 1);
-    sc.uavs.push({ ...structuredClone(lead), id: `f${k}`, role: 'follower', leader: lead.id, weights: null,
-      start: [lead.start[0] + shift, lead.start[1] - shift, lead.start[2]],
-      target: [lead.target[0] + shift, lead.target[1] - shift, lead.target[2]],
-      edge_weights: sc.formation.edges.map(() => 0) });
-  }, { structure: true });
-  return section(`UAVs (${s.uavs.length})`,
-    h('p.hint', {}, 'Start ● and target ■ in local metres; z is the height above ground (AGL).'),
-    h('div.scroll', {}, h('table.grid.compact', {}, h('thead', {}, h('tr', {}, h('th', {}, 'Id'), h('th', {}, 'Follows'),
-      h('th', {}, 'Start ● / target ■: x, y, z (m)'), h('th', {}, ''))), h('tbody', {}, rows))),
-    h('span.err', { dataset: { for: 'uavs' } }),
-    h('button', { type: 'button', onclick: add }, '+ Add UAV'));
 }
 
-function removeUav(sc, n) {
+/** UAV n gone: its edges and their weights go with it, its followers follow its leader. */
+export function removeUav(sc, n) {
   const [gone] = sc.uavs.splice(n, 1);
   const keep = sc.formation.edges.map(([a, b]) => a !== gone.id && b !== gone.id);
   sc.formation.edges = sc.formation.edges.filter((_, j) => keep[j]);
   for (const u of sc.uavs) {
     u.edge_weights = u.edge_weights.filter((_, j) => keep[j]);
-    if (u.leader === gone.id) { u.leader = gone.leader ?? null; u.role = u.leader ? 'follower' : 'leader'; }
+    if (u.leader === gone.id) {
+      u.leader = gone.leader ?? null;
+      u.role = u.leader ? 'follower' : 'leader';
+    }
   }
   if (sc.formation.reference) delete sc.formation.reference[gone.id];
 }
 
+/** UAV n follows `leader` (null: the top), its role following. */
+export function setLeader(sc, n, leader) {
+  sc.uavs[n].leader = leader;
+  sc.uavs[n].role = leader ? 'follower' : 'leader';
+}
+
+function uavSection(s) {
+  const ids = s.uavs.map((u) => u.id);
+  const rows = s.uavs.map((u, n) => {
+    const leaders = [['', '— (top)'], ...ids.filter((id) => id !== u.id).map((id) => [id, id])];
+    const choose = (e) =>
+      editScenario((sc) => setLeader(sc, n, e.target.value || null), { structure: true });
+    const point = (end) =>
+      html`<div class="point"><span title=${end} aria-hidden="true">${end === 'start' ? '●' : '■'}</span>${[
+        0, 1, 2,
+      ].map((i) => bound(['uavs', n, end, i], { label: `${u.id} ${end} ${'xyz'[i]} (m)` }))}</div>`;
+    return html`<tr data-loc=${`uavs[${n}]`}>
+          <td><span class="swatch" style=${`background:${colorOf(n)}`}></span>${bound(
+            ['uavs', n, 'id'],
+            { type: 'text', label: `UAV ${n + 1} id`, width: '4.5em' },
+          )}</td>
+          <td><select aria-label=${`${u.id} leader`} data-loc=${`uavs[${n}].leader`} ?disabled=${off()} @change=${choose}>
+            ${leaders.map(([v, t]) => html`<option value=${v} .selected=${(u.leader ?? '') === v}>${t}</option>`)}
+          </select></td>
+          <td>${point('start')}${point('target')}</td>
+          <td><button class="icon" type="button" aria-label=${`delete UAV ${u.id}`} ?disabled=${off() || s.uavs.length === 1}
+            @click=${() => editScenario((sc) => removeUav(sc, n), { structure: true })}>✕</button></td>
+        </tr>
+        <tr class="err-row"><td colspan="4">${err(`uavs[${n}]`)}</td></tr>`;
+  });
+  return section(
+    `UAVs (${s.uavs.length})`,
+    html`<p class="hint">Start ● and target ■ in local metres; z is the height above ground (AGL).</p>`,
+    html`<div class="scroll" tabindex=${off() ? 0 : nothing}><table class="grid compact"><thead><tr><th>Id</th><th>Follows</th>
+      <th>Start ● / target ■: x, y, z (m)</th><th></th></tr></thead><tbody>${rows}</tbody></table></div>`,
+    err('uavs'),
+    html`<button type="button" ?disabled=${off()}
+      @click=${() => editScenario(addUav, { structure: true })}>+ Add UAV</button>`,
+  );
+}
+
+/** What applying a preset changes in the UAV list, said for the confirmation ('' if nothing). */
+export function presetChange(before, after) {
+  const added = after.slice(before.length);
+  const removed = before.filter((id) => !after.includes(id));
+  const many = (n) => `${n} UAV${n > 1 ? 's' : ''}`;
+  return [
+    added.length ? `add ${many(added.length)} (${added.join(', ')})` : '',
+    removed.length ? `remove ${many(removed.length)} (${removed.join(', ')})` : '',
+  ]
+    .filter(Boolean)
+    .join(' and ');
+}
+
+function applyFormation() {
+  // A preset that adds or removes UAVs says which, and asks first.
+  const before = state.scenario.uavs.map((u) => u.id);
+  const next = applyPreset(state.scenario, formation.preset, {
+    spacing: formation.spacing,
+    orientation: formation.orientation,
+    count: formationCount(),
+  });
+  const change = presetChange(
+    before,
+    next.uavs.map((u) => u.id),
+  );
+  const label = PRESETS[formation.preset].label;
+  if (change && !window.confirm(`${label}: this will ${change}. Go ahead?`)) return;
+  formation.count = null; // the count follows the scenario's again
+  editScenario(
+    (sc) => {
+      Object.assign(sc, next);
+    },
+    { structure: true },
+  );
+}
+
+/** The UAV count a preset gets: its own when it fixes one, else the operator's. */
+const countFixed = () => Boolean(PRESETS[formation.preset].count) || formation.preset === 'starts';
+const formationCount = () =>
+  countFixed()
+    ? presetCount(formation.preset, state.scenario.uavs.length)
+    : (formation.count ?? state.scenario.uavs.length);
+
 function formationSection(s) {
-  const presetSel = h('select', { 'aria-label': 'Formation preset', id: 'formation-preset' },
-    Object.entries(PRESETS).map(([k, p]) => h('option', { value: k }, p.label)));
-  const spacing = h('input', { type: 'number', value: 10, min: 0, step: 'any', 'aria-label': 'Formation spacing (m)', id: 'formation-spacing' });
-  const orient = h('select', { 'aria-label': 'Formation orientation' },
-    h('option', { value: 'north' }, 'north-up (as the paper)'), h('option', { value: 'track' }, 'along the leader’s track'));
-  const count = h('input', { type: 'number', value: s.uavs.length, min: 2, max: MAX_UAVS, step: 1, 'aria-label': 'Formation UAVs', id: 'formation-count', style: 'width:4em' });
-  const syncCount = () => {
-    const fixed = PRESETS[presetSel.value].count;
-    count.disabled = Boolean(fixed) || presetSel.value === 'starts';
-    if (count.disabled) count.value = presetCount(presetSel.value, state.scenario.uavs.length);
-  };
-  presetSel.addEventListener('change', syncCount);
-  syncCount();
-  const apply = () => {
-    // A preset that adds or removes UAVs says which, and asks first.
-    const before = state.scenario.uavs.map((u) => u.id);
-    const next = applyPreset(state.scenario, presetSel.value, { spacing: Number(spacing.value), orientation: orient.value, count: Number(count.value) });
-    const after = next.uavs.map((u) => u.id);
-    const added = after.slice(before.length);
-    const removed = before.filter((id) => !after.includes(id));
-    const change = [added.length ? `add ${added.length} UAV${added.length > 1 ? 's' : ''} (${added.join(', ')})` : '',
-      removed.length ? `remove ${removed.length} UAV${removed.length > 1 ? 's' : ''} (${removed.join(', ')})` : ''].filter(Boolean).join(' and ');
-    if (change && !window.confirm(`${PRESETS[presetSel.value].label}: this will ${change}. Go ahead?`)) return;
-    editScenario((sc) => { Object.assign(sc, next); }, { structure: true });
+  const set = (key, read) => (e) => {
+    formation[key] = read(e.target);
+    draw();
   };
   const ids = s.uavs.map((u) => u.id);
-  const idOptions = (value) => ids.map((id) => h('option', { value: id, selected: id === value }, id));
-  const setEnd = (j, end) => (e) => editScenario((sc) => { sc.formation.edges[j][end] = e.target.value; });
-  const rows = s.formation.edges.flatMap(([a, b], j) => [
-    h('tr', { dataset: { loc: `formation.edges[${j}]` } },
-      h('td', {}, h('select', { 'aria-label': `edge ${j + 1} head`, onchange: setEnd(j, 0) }, idOptions(a))),
-      h('td', {}, h('select', { 'aria-label': `edge ${j + 1} tail`, onchange: setEnd(j, 1) }, idOptions(b))),
-      ...s.uavs.map((u, n) => h('td', {}, bound(['uavs', n, 'edge_weights', j], { label: `μ of ${u.id} on edge ${a}–${b}`, min: 0, width: '4.6em' }))),
-      h('td', {}, h('button.icon', { type: 'button', 'aria-label': `delete edge ${a}–${b}`, onclick: () => editScenario((sc) => {
+  const idOptions = (value) =>
+    ids.map((id) => html`<option value=${id} .selected=${id === value}>${id}</option>`);
+  const setEnd = (j, end) => (e) =>
+    editScenario((sc) => {
+      sc.formation.edges[j][end] = e.target.value;
+    });
+  const deleteEdge = (j) =>
+    editScenario(
+      (sc) => {
         sc.formation.edges.splice(j, 1);
         for (const u of sc.uavs) u.edge_weights.splice(j, 1);
-      }, { structure: true }) }, '✕'))),
-    h('tr.err-row', {}, h('td', { colspan: 3 + s.uavs.length }, h('span.err', { dataset: { for: `formation.edges[${j}]` } }))),
-  ]);
-  const addEdge = () => editScenario((sc) => {
-    sc.formation.edges.push([sc.uavs[0].id, sc.uavs[Math.min(1, sc.uavs.length - 1)].id]);
-    for (const u of sc.uavs) u.edge_weights.push(0);
-  }, { structure: true });
-  const resetWeights = () => editScenario((sc) => {
-    defaultWeights(sc.uavs, sc.formation.edges).forEach((w, n) => { sc.uavs[n].edge_weights = w; });
-  }, { structure: true });
-  return section('Formation',
-    h('div.row', {}, presetSel, h('label.inline', {}, 'UAVs ', count), h('label.inline', {}, 'spacing ', spacing, ' m'), orient,
-      h('button', { type: 'button', onclick: apply, id: 'apply-formation' }, 'Apply')),
-    h('p.hint', {}, 'Edges of the formation graph and each UAV’s weight vector μ⁽ⁿ⁾ (one column per UAV).'),
-    h('div.scroll', {}, h('table.grid.compact', {}, h('thead', {}, h('tr', {}, h('th', {}, 'From'), h('th', {}, 'To'),
-      ...s.uavs.map((u) => h('th', {}, `μ ${u.id}`)), h('th', {}, ''))), h('tbody', {}, rows))),
-    h('span.err', { dataset: { for: 'formation' } }),
-    h('div.row', {}, h('button', { type: 'button', onclick: addEdge }, '+ Add edge'),
-      h('button', { type: 'button', onclick: resetWeights }, 'Default weights')));
+      },
+      { structure: true },
+    );
+  const rows = s.formation.edges.map(
+    ([a, b], j) => html`<tr data-loc=${`formation.edges[${j}]`}>
+        <td><select aria-label=${`edge ${j + 1} head`} ?disabled=${off()} @change=${setEnd(j, 0)}>${idOptions(a)}</select></td>
+        <td><select aria-label=${`edge ${j + 1} tail`} ?disabled=${off()} @change=${setEnd(j, 1)}>${idOptions(b)}</select></td>
+        ${s.uavs.map(
+          (u, n) =>
+            html`<td>${bound(['uavs', n, 'edge_weights', j], { label: `μ of ${u.id} on edge ${a}–${b}`, min: 0, width: '4.6em' })}</td>`,
+        )}
+        <td><button class="icon" type="button" aria-label=${`delete edge ${a}–${b}`} ?disabled=${off()}
+          @click=${() => deleteEdge(j)}>✕</button></td>
+      </tr>
+      <tr class="err-row"><td colspan=${3 + s.uavs.length}>${err(`formation.edges[${j}]`)}</td></tr>`,
+  );
+  const addEdge = () =>
+    editScenario(
+      (sc) => {
+        sc.formation.edges.push([sc.uavs[0].id, sc.uavs[Math.min(1, sc.uavs.length - 1)].id]);
+        for (const u of sc.uavs) u.edge_weights.push(0);
+      },
+      { structure: true },
+    );
+  const resetWeights = () =>
+    editScenario(
+      (sc) => {
+        defaultWeights(sc.uavs, sc.formation.edges).forEach((w, n) => {
+          sc.uavs[n].edge_weights = w;
+        });
+      },
+      { structure: true },
+    );
+  return section(
+    'Formation',
+    html`<div class="row">
+      <select aria-label="Formation preset" id="formation-preset" ?disabled=${off()} @change=${set('preset', (el) => el.value)}>
+        ${Object.entries(PRESETS).map(([k, p]) => html`<option value=${k} .selected=${k === formation.preset}>${p.label}</option>`)}
+      </select>
+      <label class="inline">UAVs <input type="number" min="2" max=${MAX_UAVS} step="1" aria-label="Formation UAVs"
+        id="formation-count" style="width:4em" ?disabled=${off() || countFixed()} .value=${String(formationCount())}
+        @input=${set('count', (el) => Number(el.value))}></label>
+      <label class="inline">spacing <input type="number" min="0" step="any" aria-label="Formation spacing (m)"
+        id="formation-spacing" ?disabled=${off()} .value=${String(formation.spacing)}
+        @input=${set('spacing', (el) => Number(el.value))}> m</label>
+      <select aria-label="Formation orientation" ?disabled=${off()} @change=${set('orientation', (el) => el.value)}>
+        <option value="north" .selected=${formation.orientation === 'north'}>north-up (as the paper)</option>
+        <option value="track" .selected=${formation.orientation === 'track'}>along the leader’s track</option>
+      </select>
+      <button type="button" id="apply-formation" ?disabled=${off()} @click=${applyFormation}>Apply</button>
+    </div>`,
+    html`<p class="hint">Edges of the formation graph and each UAV’s weight vector μ⁽ⁿ⁾ (one column per UAV).</p>`,
+    html`<div class="scroll" tabindex=${off() ? 0 : nothing}><table class="grid compact"><thead><tr><th>From</th><th>To</th>
+      ${s.uavs.map((u) => html`<th>μ ${u.id}</th>`)}<th></th></tr></thead><tbody>${rows}</tbody></table></div>`,
+    err('formation'),
+    row(
+      html`<button type="button" ?disabled=${off()} @click=${addEdge}>+ Add edge</button>`,
+      html`<button type="button" ?disabled=${off()} @click=${resetWeights}>Default weights</button>`,
+    ),
+  );
+}
+
+function chooseBudget(e) {
+  budget.preset = e.target.value;
+  if (budget.preset === 'paper') {
+    editScenario(
+      (sc) => {
+        for (const loop of ['outer', 'inner'])
+          Object.assign(sc.pso[loop], { particles: 150, iterations: 100 });
+      },
+      { structure: true },
+    );
+  } else {
+    draw();
+  }
 }
 
 function budgetSection() {
-  const choose = (e) => {
-    budget.preset = e.target.value;
-    if (budget.preset === 'paper') {
-      editScenario((sc) => {
-        for (const loop of ['outer', 'inner']) Object.assign(sc.pso[loop], { particles: 150, iterations: 100 });
-      }, { structure: true });
-    } else {
-      render();
-    }
-  };
-  const custom = budget.preset !== 'quick';
-  const loop = (who, key) => h('div.row', {},
-    field(`${who} particles`, ['pso', key, 'particles'], { step: 1, min: 2 }),
-    field(`${who} iterations`, ['pso', key, 'iterations'], { step: 1, min: 1 }),
-    field(`${who} patience`, ['pso', key, 'patience'], { step: 1, min: 0, unit: 'iterations' }),
-    field(`${who} tolerance`, ['pso', key, 'tolerance'], { step: 0.0001, min: 0, max: 1 }));
-  return section('Budget and runs',
-    h('label.field', {}, h('span.name', {}, 'Budget'), h('select', { id: 'budget-preset', 'aria-label': 'Budget preset', onchange: choose },
-      h('option', { value: 'quick', selected: budget.preset === 'quick' }, 'Quick (warm-started, patience; ~3 % of the paper’s work)'),
-      h('option', { value: 'paper', selected: budget.preset === 'paper' }, 'Paper: outer 150×100, inner 150×100'),
-      h('option', { value: 'custom', selected: budget.preset === 'custom' }, 'Custom (below)'))),
-    custom ? [loop('Leader (outer loop)', 'outer'), loop('Followers (inner loop)', 'inner')] : null,
-    h('div.row', {}, field('Seed', ['seed'], { step: 1, min: 0 }), field('Trials', ['trials'], { step: 1, min: 1 })));
+  const loop = (who, key) =>
+    row(
+      field(`${who} particles`, ['pso', key, 'particles'], { step: 1, min: 2 }),
+      field(`${who} iterations`, ['pso', key, 'iterations'], { step: 1, min: 1 }),
+      field(`${who} patience`, ['pso', key, 'patience'], { step: 1, min: 0, unit: 'iterations' }),
+      field(`${who} tolerance`, ['pso', key, 'tolerance'], { step: 0.0001, min: 0, max: 1 }),
+    );
+  const choice = (value, text) =>
+    html`<option value=${value} .selected=${budget.preset === value}>${text}</option>`;
+  return section(
+    'Budget and runs',
+    html`<label class="field"><span class="name">Budget</span><select id="budget-preset" aria-label="Budget preset"
+      ?disabled=${off()} @change=${chooseBudget}>
+      ${choice('quick', 'Quick (warm-started, patience; ~3 % of the paper’s work)')}
+      ${choice('paper', 'Paper: outer 150×100, inner 150×100')}
+      ${choice('custom', 'Custom (below)')}
+    </select></label>`,
+    budget.preset !== 'quick'
+      ? [loop('Leader (outer loop)', 'outer'), loop('Followers (inner loop)', 'inner')]
+      : nothing,
+    row(
+      field('Seed', ['seed'], { step: 1, min: 0 }),
+      field('Trials', ['trials'], { step: 1, min: 1 }),
+    ),
+  );
 }
 
-/** A replan can start from the plan on show: a GPSO plan, the scenario editable and valid. */
-export const replanOk = () => Boolean(state.plan && state.planJobId && state.plan.algorithm === 'gpso'
-  && !state.viewing && state.problems.length === 0);
-
-const AUTO_KEY = 'gpso-auto-replan';
-/** "auto": replan on every committed drag (kept in this browser). */
-export const autoReplan = () => localStorage.getItem(AUTO_KEY) === 'on';
-
-/** A running single-trial GPSO job can stop early and keep its best plan so far. */
-export const finishable = (j) => j.status === 'running' && j.algorithm === 'gpso' && (j.trials ?? 1) === 1;
-
-/** The live jobs (queued or running), newest first. */
-const liveJobs = () => [...state.jobs.values()].filter((j) => ['queued', 'running'].includes(j.status))
-  .sort((a, b) => (a.created_at < b.created_at ? 1 : -1));
+/** Why Run is off ('' when it is on): a job's scenario on show, or the scenario's problems. */
+export function runBlocked(viewing, problems) {
+  if (viewing) return 'Viewing a job’s scenario: “Edit a copy” to change or plan it.';
+  const n = problems.length;
+  if (!n) return '';
+  return `Fix ${n === 1 ? 'the problem' : `the ${n} problems`} first: ${problems[0].message}${n > 1 ? ' …' : ''}`;
+}
 
 /** The actions, always in view at the foot of the panel: Run and Compare (off while the scenario
  * has problems, with the reason beside them), Cancel for the newest live job and, for a running
  * GPSO job, Finish now (keep its best plan so far). */
 function runBar() {
-  const bar = h('div.runbar', { id: 'run-bar', role: 'group', 'aria-label': 'Run' },
-    h('button.primary', { type: 'button', id: 'run-gpso', onclick: () => emit('run', { algorithms: ['gpso'] }) }, 'Run GPSO'),
-    h('button', { type: 'button', id: 'run-compare', onclick: () => emit('run', { algorithms: ['gpso', 'rigid', 'independent'] }) },
-      'Compare GPSO · rigid · independent'),
-    h('button', { type: 'button', id: 'run-cancel', onclick: () => { const j = liveJobs()[0]; if (j) emit('cancel', { jobId: j.id }); } }, 'Cancel'),
-    h('button', { type: 'button', id: 'run-finish', title: 'Stop now and keep the best plan so far',
-      onclick: () => { const j = liveJobs()[0]; if (j) emit('finish', { jobId: j.id }); } }, 'Finish now'),
-    h('button', { type: 'button', id: 'run-replan', title: 'Plan the edited scenario again, seeded with the plan on show',
-      onclick: () => emit('replan') }, 'Replan'),
-    h('label.inline', { title: 'Replan on every dropped drag of an obstacle, start or target' },
-      h('input', { type: 'checkbox', id: 'auto-replan', checked: autoReplan(),
-        onchange: (e) => localStorage.setItem(AUTO_KEY, e.target.checked ? 'on' : 'off') }), ' auto'),
-    h('p.hint', { id: 'run-why', 'aria-live': 'polite' }));
-  return bar;
-}
-
-/** Run is off while the scenario has problems, and says why; Cancel only while a job runs. */
-function updateRunBar() {
-  const n = state.problems.length;
-  const why = root.querySelector('#run-why');
-  if (!why) return;
-  for (const id of ['#run-gpso', '#run-compare']) root.querySelector(id).disabled = n > 0 || Boolean(state.viewing);
-  why.textContent = state.viewing ? 'Viewing a job’s scenario: “Edit a copy” to change or plan it.'
-    : n ? `Fix ${n === 1 ? 'the problem' : `the ${n} problems`} first: ${state.problems[0].message}${n > 1 ? ' …' : ''}` : '';
+  const why = runBlocked(state.viewing, state.problems);
   const live = liveJobs();
-  const cancel = root.querySelector('#run-cancel');
-  cancel.hidden = live.length === 0;
-  cancel.textContent = live.length ? `Cancel ${live[0].algorithm} ${live[0].id.slice(0, 8)}` : 'Cancel';
-  root.querySelector('#run-finish').hidden = !(live.length && finishable(live[0]));
-  root.querySelector('#run-replan').disabled = !replanOk();
+  const newest = live[0];
+  return html`<div class="runbar" id="run-bar" role="group" aria-label="Run">
+    <button class="primary" type="button" id="run-gpso" ?disabled=${Boolean(why)}
+      @click=${() => run({ algorithms: ['gpso'] })}>Run GPSO</button>
+    <button type="button" id="run-compare" ?disabled=${Boolean(why)}
+      @click=${() => run({ algorithms: ['gpso', 'rigid', 'independent'] })}>Compare GPSO · rigid · independent</button>
+    <button type="button" id="run-cancel" ?hidden=${!newest} @click=${() => newest && cancel(newest.id)}>${
+      newest ? `Cancel ${newest.algorithm} ${newest.id.slice(0, 8)}` : 'Cancel'
+    }</button>
+    <button type="button" id="run-finish" title="Stop now and keep the best plan so far"
+      ?hidden=${!(newest && finishable(newest))} @click=${() => newest && finishNow(newest.id)}>Finish now</button>
+    <button type="button" id="run-replan" title="Plan the edited scenario again, seeded with the plan on show"
+      ?disabled=${!replanOk()} @click=${replan}>Replan</button>
+    <label class="inline" title="Replan on every dropped drag of an obstacle, start or target"><input type="checkbox"
+      id="auto-replan" ?disabled=${off()} .checked=${autoReplan()} @change=${(e) => setAutoReplan(e.target.checked)}> auto</label>
+    <p class="hint" id="run-why" aria-live="polite">${why}</p>
+  </div>`;
 }
 
-/** Re-render the whole panel (after structural changes, loads and drags elsewhere). */
-export function render() {
+/** The panel as it is now. */
+function draw() {
   const s = state.scenario;
-  if (!s) return;
-  const focused = document.activeElement?.getAttribute('aria-label');
-  clear(root).append(
-    h('ul.problems', { id: 'editor-problems', 'aria-live': 'polite' }),
-    generalSection(s), terrainSection(s), obstacleSection(s), uavSection(s), formationSection(s),
-    budgetSection(), runBar());
-  if (state.viewing) readOnly();
-  if (focused) root.querySelector(`[aria-label="${CSS.escape(focused)}"]`)?.focus();
+  if (!s || !root) return;
+  render(
+    html`${
+      state.viewing
+        ? html`<p class="hint read-only" id="read-only-note">Read-only: the scenario the job on show was planned with. “Edit a copy” (above the map) to change it.</p>`
+        : nothing
+    }<ul class="problems" id="editor-problems" aria-live="polite"></ul>
+      ${generalSection(s)}${terrainSection(s)}${obstacleSection(s)}${uavSection(s)}
+      ${formationSection(s)}${budgetSection()}${runBar()}`,
+    root,
+  );
   showProblems();
-  updateRunBar();
-}
-
-/** A job's scenario on show: every control but Cancel off, said at the top (the values stay
- * readable and focusable for screen readers through their labels). */
-function readOnly() {
-  for (const el of root.querySelectorAll('input, select, button, textarea')) {
-    if (el.id !== 'run-cancel' && el.id !== 'run-finish') el.disabled = true;
-  }
-  // A wide table scrolls: with its fields off, the region itself takes the keyboard's focus.
-  for (const el of root.querySelectorAll('.scroll')) el.tabIndex = 0;
-  root.prepend(h('p.hint.read-only', { id: 'read-only-note' },
-    'Read-only: the scenario the job on show was planned with. “Edit a copy” (above the map) to change it.'));
 }
 
 /** Mark each problem at its input (or the nearest row/section holding it); the rest in a list. */
 function showProblems() {
   for (const el of root.querySelectorAll('[aria-invalid]')) el.removeAttribute('aria-invalid');
   for (const el of root.querySelectorAll('.err')) el.textContent = '';
-  const slots = new Map([...root.querySelectorAll('.err[data-for]')].map((el) => [el.dataset.for, el]));
+  const slots = new Map(
+    [...root.querySelectorAll('.err[data-for]')].map((el) => [el.dataset.for, el]),
+  );
   const inputs = [...root.querySelectorAll('[data-loc]')];
   const summary = root.querySelector('#editor-problems');
-  if (summary) clear(summary);
+  summary.replaceChildren();
   for (const p of state.problems) {
-    for (const el of inputs.filter((i) => i.dataset.loc === p.loc)) el.setAttribute('aria-invalid', 'true');
+    for (const el of inputs.filter((i) => i.dataset.loc === p.loc))
+      el.setAttribute('aria-invalid', 'true');
     const slot = owner(p.loc, [...slots.keys()]);
+    const said = `${placeName(p.loc, state.scenario)}: ${p.message}`;
     if (slot !== null) {
       const el = slots.get(slot);
-      const said = `${placeName(p.loc, state.scenario)}: ${p.message}`;
       el.textContent = el.textContent ? `${el.textContent}; ${p.message}` : said;
-      el.title = p.loc;  // the field path, as REST clients see it
-    } else if (summary) {
-      summary.append(h('li', { title: p.loc }, `${placeName(p.loc, state.scenario)}: ${p.message}`));
+      el.title = p.loc; // the field path, as REST clients see it
+    } else {
+      const li = document.createElement('li');
+      li.title = p.loc;
+      li.textContent = said;
+      summary.append(li);
     }
   }
 }
 
+/** The DEMs the server has, for the terrain's file list. */
 export async function refreshDems() {
-  try { dems = await get('/api/dems'); } catch { dems = []; }
+  try {
+    dems = await get('/api/dems');
+  } catch {
+    dems = [];
+  }
+  draw();
 }
 
-on('scenario', (d) => { if (d.source !== 'form' || d.structure) render(); });
-on('viewing', render);
-on('problems', showProblems);
-on('problems', updateRunBar);
-on('jobs', updateRunBar);
-on('plan', updateRunBar);
+/** Draw the editor into `el` and keep it drawn as the scenario, its problems and the jobs change. */
+export function mount(el) {
+  root = el;
+  for (const topic of ['scenario', 'viewing', 'problems', 'jobs', 'plan']) on(topic, draw);
+  draw();
+}

@@ -11,7 +11,7 @@ export function fmt(value, unit = '', digits = 1) {
   if (value === null || value === undefined || value === '') return '—';
   const v = typeof value === 'string' ? Number(value) : value;
   if (Number.isNaN(v)) return '—';
-  const text = Number.isFinite(v) ? v.toFixed(digits) : (v > 0 ? '∞' : '−∞');
+  const text = Number.isFinite(v) ? v.toFixed(digits) : v > 0 ? '∞' : '−∞';
   return unit ? `${text} ${unit}` : text;
 }
 
@@ -30,7 +30,7 @@ export function duration(seconds) {
 export function timing(startedIso, fraction, now = Date.now()) {
   if (!startedIso) return '';
   const elapsed = Math.max(0, (now - Date.parse(startedIso)) / 1000);
-  const left = fraction > 0.02 && fraction < 1 ? elapsed * (1 - fraction) / fraction : null;
+  const left = fraction > 0.02 && fraction < 1 ? (elapsed * (1 - fraction)) / fraction : null;
   return `${duration(elapsed)} elapsed${left !== null ? ` · ~${duration(left)} left` : ''}`;
 }
 

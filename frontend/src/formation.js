@@ -38,9 +38,19 @@ export function presetCount(preset, current, wanted = current) {
  * @returns {Array<[number, number]>}
  */
 export function shapeOffsets(preset, n, s) {
-  if (preset === 'triangle') return [[0, 0], [-s / 2, -s * SQRT3_2], [s / 2, -s * SQRT3_2]];
+  if (preset === 'triangle')
+    return [
+      [0, 0],
+      [-s / 2, -s * SQRT3_2],
+      [s / 2, -s * SQRT3_2],
+    ];
   if (preset === 'diamond') {
-    return [[0, 0], [-s / 2, -s * SQRT3_2], [s / 2, -s * SQRT3_2], [0, -2 * s * SQRT3_2]];
+    return [
+      [0, 0],
+      [-s / 2, -s * SQRT3_2],
+      [s / 2, -s * SQRT3_2],
+      [0, -2 * s * SQRT3_2],
+    ];
   }
   if (preset === 'line') {
     // The leader in the middle, followers alternately left and right of it.
@@ -52,14 +62,20 @@ export function shapeOffsets(preset, n, s) {
   if (preset === 'v') {
     return Array.from({ length: n }, (_, j) => {
       const rank = Math.ceil(j / 2);
-      return [(j % 2 === 1 ? -1 : 1) * rank * s / 2, -rank * s * SQRT3_2];
+      return [((j % 2 === 1 ? -1 : 1) * rank * s) / 2, -rank * s * SQRT3_2];
     });
   }
   if (preset === 'grid') {
     // Rows of ⌈√n⌉ behind the leader, who flies in the middle of the front row.
     const cols = Math.ceil(Math.sqrt(n));
-    const cells = Array.from({ length: Math.ceil(n / cols) * cols }, (_, j) => [j % cols, Math.floor(j / cols)])
-      .sort(([ca, ra], [cb, rb]) => ra - rb || Math.abs(ca - (cols - 1) / 2) - Math.abs(cb - (cols - 1) / 2) || ca - cb)
+    const cells = Array.from({ length: Math.ceil(n / cols) * cols }, (_, j) => [
+      j % cols,
+      Math.floor(j / cols),
+    ])
+      .sort(
+        ([ca, ra], [cb, rb]) =>
+          ra - rb || Math.abs(ca - (cols - 1) / 2) - Math.abs(cb - (cols - 1) / 2) || ca - cb,
+      )
       .slice(0, n);
     const [c0, r0] = cells[0];
     return cells.map(([c, r]) => [(c - c0) * s, (r0 - r) * s]);
@@ -67,9 +83,15 @@ export function shapeOffsets(preset, n, s) {
   if (preset === 'ring') {
     // Equally spaced on a circle whose neighbours are s apart; the leader at its front.
     const radius = s / (2 * Math.sin(Math.PI / n));
-    const at = (j) => { const a = Math.PI / 2 + (2 * Math.PI * j) / n; return [radius * Math.cos(a), radius * Math.sin(a)]; };
+    const at = (j) => {
+      const a = Math.PI / 2 + (2 * Math.PI * j) / n;
+      return [radius * Math.cos(a), radius * Math.sin(a)];
+    };
     const [x0, y0] = at(0);
-    return Array.from({ length: n }, (_, j) => { const [x, y] = at(j); return [x - x0, y - y0]; });
+    return Array.from({ length: n }, (_, j) => {
+      const [x, y] = at(j);
+      return [x - x0, y - y0];
+    });
   }
   throw new Error(`unknown formation preset ${preset}`);
 }
@@ -84,7 +106,9 @@ export function shapeOffsets(preset, n, s) {
 export function presetEdges(ids, offsets = null, spacing = Infinity) {
   const [leader, ...followers] = ids;
   const edges = followers.map((f) => [leader, f]);
-  const near = (a, b) => !offsets || Math.hypot(offsets[a][0] - offsets[b][0], offsets[a][1] - offsets[b][1]) <= spacing * 1.001;
+  const near = (a, b) =>
+    !offsets ||
+    Math.hypot(offsets[a][0] - offsets[b][0], offsets[a][1] - offsets[b][1]) <= spacing * 1.001;
   for (let a = 1; a < ids.length; a += 1) {
     for (let b = a + 1; b < ids.length; b += 1) if (near(a, b)) edges.push([ids[a], ids[b]]);
   }
@@ -97,11 +121,13 @@ export function presetEdges(ids, offsets = null, spacing = Infinity) {
  */
 export function defaultWeights(uavs, edges) {
   const leaderOf = Object.fromEntries(uavs.map((u) => [u.id, u.leader ?? null]));
-  return uavs.map((u) => edges.map(([a, b]) => {
-    if (a !== u.id && b !== u.id) return 0;
-    const other = a === u.id ? b : a;
-    return leaderOf[u.id] === other || leaderOf[other] === u.id ? 1 : 0.01;
-  }));
+  return uavs.map((u) =>
+    edges.map(([a, b]) => {
+      if (a !== u.id && b !== u.id) return 0;
+      const other = a === u.id ? b : a;
+      return leaderOf[u.id] === other || leaderOf[other] === u.id ? 1 : 0.01;
+    }),
+  );
 }
 
 /** Unit vectors (right, forward) in the local frame for an orientation. */
@@ -130,22 +156,33 @@ const round = (v) => Math.round(v * 1000) / 1000;
  *   the UAVs wanted, for the presets of any count
  * @returns {object} the new scenario
  */
-export function applyPreset(scenario, preset, { spacing = 10, orientation = 'north', count: wanted } = {}) {
+export function applyPreset(
+  scenario,
+  preset,
+  { spacing = 10, orientation = 'north', count: wanted } = {},
+) {
   const current = scenario.uavs;
   const root = current.find((u) => !u.leader) ?? current[0];
   const others = current.filter((u) => u !== root);
   const count = presetCount(preset, current.length, wanted ?? current.length);
-  const template = (j) => others[j - 1] ?? {
-    id: `f${j}`, role: 'follower', start: root.start, target: root.target,
-    body_radius_m: root.body_radius_m ?? 0.5, weights: null, edge_weights: [],
-  };
+  const template = (j) =>
+    others[j - 1] ?? {
+      id: `f${j}`,
+      role: 'follower',
+      start: root.start,
+      target: root.target,
+      body_radius_m: root.body_radius_m ?? 0.5,
+      weights: null,
+      edge_weights: [],
+    };
   const members = [root, ...Array.from({ length: count - 1 }, (_, j) => template(j + 1))];
   const ids = uniqueIds(members.map((u) => u.id));
   let uavs;
   let offsets = null; // the shape's, for its neighbour edges ("starts" has no shape)
   if (preset === 'starts') {
     uavs = members.map((u, j) => ({
-      ...u, id: ids[j],
+      ...u,
+      id: ids[j],
       target: [
         round(root.target[0] + u.start[0] - root.start[0]),
         round(root.target[1] + u.start[1] - root.start[1]),
@@ -154,16 +191,22 @@ export function applyPreset(scenario, preset, { spacing = 10, orientation = 'nor
     }));
   } else {
     const { right, forward } = axes(orientation, root);
-    const place = (p, [r, f]) => [round(p[0] + r * right[0] + f * forward[0]),
-      round(p[1] + r * right[1] + f * forward[1]), p[2]];
+    const place = (p, [r, f]) => [
+      round(p[0] + r * right[0] + f * forward[0]),
+      round(p[1] + r * right[1] + f * forward[1]),
+      p[2],
+    ];
     offsets = shapeOffsets(preset, count, spacing);
     uavs = members.map((u, j) => {
       const off = offsets[j];
       return { ...u, id: ids[j], start: place(root.start, off), target: place(root.target, off) };
     });
   }
-  uavs = uavs.map((u, j) => ({ ...u, role: j === 0 ? 'leader' : 'follower',
-    leader: j === 0 ? null : ids[0] }));
+  uavs = uavs.map((u, j) => ({
+    ...u,
+    role: j === 0 ? 'leader' : 'follower',
+    leader: j === 0 ? null : ids[0],
+  }));
   const edges = offsets ? presetEdges(ids, offsets, spacing) : presetEdges(ids);
   const weights = defaultWeights(uavs, edges);
   uavs = uavs.map((u, j) => ({ ...u, edge_weights: weights[j] }));
@@ -175,7 +218,10 @@ function uniqueIds(ids) {
   return ids.map((id, j) => {
     let out = id;
     let k = j;
-    while (seen.has(out)) { k += 1; out = `f${k}`; }
+    while (seen.has(out)) {
+      k += 1;
+      out = `f${k}`;
+    }
     seen.add(out);
     return out;
   });

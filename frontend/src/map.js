@@ -15,21 +15,18 @@ import { basemapChoice, basemapProblem, onBasemapChange } from './basemap.js';
 import { colorOf } from './palette.js';
 import { editScenario, on, state } from './state.js';
 import { placeName, problemsAt } from './validation.js';
-import { clear, h } from './dom.js';
+import { element, html, render } from './dom.js';
 
-const map = L.map('map', { crs: L.CRS.Simple, minZoom: -6, maxZoom: 6, zoomSnap: 0.25,
-  attributionControl: false, keyboard: true });
-// A scale bar at every zoom (the map's units are local metres, so Leaflet's metric scale reads
-// true distances in CRS.Simple) and a north arrow (the local frame is north-up: grid north of the
-// DEM's projection, or true north of the tangent plane for flat maps).
-L.control.scale({ imperial: false, maxWidth: 160, position: 'bottomleft' }).addTo(map);
-const north = L.control({ position: 'topleft' });
-north.onAdd = () => h('div.leaflet-control.north-arrow', { title: 'North (the map is north-up)', role: 'img', 'aria-label': 'north arrow' }, '▲', h('span', {}, 'N'));
-north.addTo(map);
-const backdrop = L.layerGroup().addTo(map);
-const editLayer = L.layerGroup().addTo(map);
-const planLayer = L.layerGroup().addTo(map);
-const liveLayer = L.layerGroup().addTo(map);
+let map = null;
+let mapEl = null;
+let backdrop = null;
+let editLayer = null;
+let planLayer = null;
+let liveLayer = null;
+let legendControl = null;
+let liveNote = null;
+let problemList = null;
+let readout = null;
 /** Editable markers by the loc their problems name ("uavs[2].start", "obstacles[0]"). */
 const markers = new Map();
 let dragging = false;
@@ -46,8 +43,11 @@ const round = (v) => Math.round(v * 100) / 100;
 
 function icon(kind, color, label) {
   const cls = `marker ${kind}`;
-  return L.divIcon({ className: '', iconSize: [0, 0],
-    html: `<div class="${cls}" style="--c:${color}"><span>${label}</span></div>` });
+  return L.divIcon({
+    className: '',
+    iconSize: [0, 0],
+    html: `<div class="${cls}" style="--c:${color}"><span>${label}</span></div>`,
+  });
 }
 
 /** The terrain backdrop (and the basemap), fetched again only when the terrain, the window or
@@ -61,7 +61,9 @@ async function drawBackdrop(s) {
   const bounds = L.latLngBounds(ll(w.x_min_m, w.y_min_m), ll(w.x_max_m, w.y_max_m));
   backdrop.clearLayers();
   dropImagery();
-  L.rectangle(bounds, { color: '#333', weight: 1, fill: false, interactive: false }).addTo(backdrop);
+  L.rectangle(bounds, { color: '#333', weight: 1, fill: false, interactive: false }).addTo(
+    backdrop,
+  );
   if (s.terrain.kind === 'flat') drawGrid(w);
   const wkey = JSON.stringify(s.window);
   if (wkey !== framedWindow) {
@@ -71,43 +73,55 @@ async function drawBackdrop(s) {
   if (s.terrain.kind === 'flat' && !id) return;
   // Pictures are fetched once the window or terrain stops changing (e.g. while typing).
   clearTimeout(backdropTimer);
-  await new Promise((r) => { backdropTimer = setTimeout(r, 200); });
+  await new Promise((r) => {
+    backdropTimer = setTimeout(r, 200);
+  });
   if (key !== backdropKey) return; // changed meanwhile
   const placed = { terrain: s.terrain, window: s.window, geo_origin: s.geo_origin ?? undefined };
   const [shade, photo] = await Promise.allSettled([
-    s.terrain.kind === 'flat' ? null : post('/api/scenarios/terrain.png', { terrain: s.terrain, window: s.window }, { as: 'blob' }),
-    id ? post(`/api/basemaps/${id}/window.png?size=1024`, placed, { as: 'blob' }) : null]);
+    s.terrain.kind === 'flat'
+      ? null
+      : post(
+          '/api/scenarios/terrain.png',
+          { terrain: s.terrain, window: s.window },
+          { as: 'blob' },
+        ),
+    id ? post(`/api/basemaps/${id}/window.png?size=1024`, placed, { as: 'blob' }) : null,
+  ]);
   if (key !== backdropKey) return;
   if (shade.status === 'fulfilled' && shade.value) {
     if (backdropUrl) URL.revokeObjectURL(backdropUrl);
     backdropUrl = URL.createObjectURL(shade.value);
-    L.imageOverlay(backdropUrl, bounds, { interactive: false, className: 'terrain' }).addTo(backdrop).bringToBack();
+    L.imageOverlay(backdropUrl, bounds, { interactive: false, className: 'terrain' })
+      .addTo(backdrop)
+      .bringToBack();
   } else if (shade.status === 'rejected') {
     drawGrid(w);
     document.getElementById('status').textContent = `terrain not shown: ${describe(shade.reason)}`;
   }
   if (photo.status === 'fulfilled' && photo.value) {
     const url = URL.createObjectURL(photo.value);
-    const overlay = L.imageOverlay(url, bounds, { interactive: false, className: 'basemap',
-      opacity: basemapChoice().opacity, alt: 'basemap imagery' }).addTo(backdrop).bringToBack();
+    const overlay = L.imageOverlay(url, bounds, {
+      interactive: false,
+      className: 'basemap',
+      opacity: basemapChoice().opacity,
+      alt: 'basemap imagery',
+    })
+      .addTo(backdrop)
+      .bringToBack();
     imagery = { overlay, url };
     basemapProblem(null);
   } else if (photo.status === 'rejected') {
     basemapProblem(`basemap not shown: ${describe(photo.reason)}`);
   }
-  document.getElementById('map').classList.toggle('with-basemap', imagery !== null);
+  mapEl.classList.toggle('with-basemap', imagery !== null);
 }
 
 function dropImagery() {
   if (imagery) URL.revokeObjectURL(imagery.url);
   imagery = null;
-  document.getElementById('map').classList.remove('with-basemap');
+  mapEl.classList.remove('with-basemap');
 }
-
-onBasemapChange((choice, { opacityOnly }) => {
-  if (opacityOnly && imagery) imagery.overlay.setOpacity(choice.opacity);
-  else if (state.scenario) drawBackdrop(state.scenario);
-});
 
 /** Grid lines every "nice" spacing (1, 2 or 5 × 10ⁿ m, about ten lines across). */
 function drawGrid(w) {
@@ -118,40 +132,76 @@ function drawGrid(w) {
   const style = { color: '#999', weight: 0.5, interactive: false };
   for (let x = Math.ceil(w.x_min_m / step) * step; x <= w.x_max_m; x += step) {
     L.polyline([ll(x, w.y_min_m), ll(x, w.y_max_m)], style).addTo(backdrop);
-    L.marker(ll(x, w.y_min_m), { interactive: false, keyboard: false, icon: L.divIcon({ className: 'grid-label', html: `${round(x)} m`, iconSize: [0, 0] }) }).addTo(backdrop);
+    L.marker(ll(x, w.y_min_m), {
+      interactive: false,
+      keyboard: false,
+      icon: L.divIcon({ className: 'grid-label', html: `${round(x)} m`, iconSize: [0, 0] }),
+    }).addTo(backdrop);
   }
   for (let y = Math.ceil(w.y_min_m / step) * step; y <= w.y_max_m; y += step) {
     L.polyline([ll(w.x_min_m, y), ll(w.x_max_m, y)], style).addTo(backdrop);
-    L.marker(ll(w.x_min_m, y), { interactive: false, keyboard: false, icon: L.divIcon({ className: 'grid-label', html: `${round(y)} m`, iconSize: [0, 0] }) }).addTo(backdrop);
+    L.marker(ll(w.x_min_m, y), {
+      interactive: false,
+      keyboard: false,
+      icon: L.divIcon({ className: 'grid-label', html: `${round(y)} m`, iconSize: [0, 0] }),
+    }).addTo(backdrop);
   }
 }
 
 function drawObstacles(s) {
   s.obstacles.forEach((o, k) => {
-    const ring = L.circle(ll(o.x, o.y), { radius: o.radius_m + s.safety_clearance_m, color: '#d08020',
-      weight: 1, dashArray: '4 3', fill: false, interactive: false }).addTo(editLayer);
-    const circle = L.circle(ll(o.x, o.y), { radius: o.radius_m, color: '#a33',
-      weight: 2, fillOpacity: 0.35, interactive: false }).addTo(editLayer);
-    const centre = L.marker(ll(o.x, o.y), { draggable: !state.viewing, keyboard: true, title: `obstacle ${o.name}`,
-      alt: `obstacle ${o.name}`, icon: icon('obstacle', '#a33', o.name), zIndexOffset: 1000 }).addTo(editLayer);
+    const ring = L.circle(ll(o.x, o.y), {
+      radius: o.radius_m + s.safety_clearance_m,
+      color: '#d08020',
+      weight: 1,
+      dashArray: '4 3',
+      fill: false,
+      interactive: false,
+    }).addTo(editLayer);
+    const circle = L.circle(ll(o.x, o.y), {
+      radius: o.radius_m,
+      color: '#a33',
+      weight: 2,
+      fillOpacity: 0.35,
+      interactive: false,
+    }).addTo(editLayer);
+    const centre = L.marker(ll(o.x, o.y), {
+      draggable: !state.viewing,
+      keyboard: true,
+      title: `obstacle ${o.name}`,
+      alt: `obstacle ${o.name}`,
+      icon: icon('obstacle', '#a33', o.name),
+      zIndexOffset: 1000,
+    }).addTo(editLayer);
     markers.set(`obstacles[${k}]`, { marker: centre, label: `obstacle ${o.name}` });
-    keyboardMovable(centre, (dx, dy) => editScenario((sc) => {
-      sc.obstacles[k].x = round(sc.obstacles[k].x + dx);
-      sc.obstacles[k].y = round(sc.obstacles[k].y + dy);
-    }));
-    const handle = L.marker(ll(o.x + o.radius_m, o.y), { draggable: !state.viewing, title: `radius of ${o.name}`,
-      alt: `radius of ${o.name}`, icon: icon('handle', '#a33', '', false) }).addTo(editLayer);
+    keyboardMovable(centre, (dx, dy) =>
+      editScenario((sc) => {
+        sc.obstacles[k].x = round(sc.obstacles[k].x + dx);
+        sc.obstacles[k].y = round(sc.obstacles[k].y + dy);
+      }),
+    );
+    const handle = L.marker(ll(o.x + o.radius_m, o.y), {
+      draggable: !state.viewing,
+      title: `radius of ${o.name}`,
+      alt: `radius of ${o.name}`,
+      icon: icon('handle', '#a33', '', false),
+    }).addTo(editLayer);
     centre.on('drag', (e) => {
       const p = e.target.getLatLng();
       circle.setLatLng(p);
       ring.setLatLng(p);
       handle.setLatLng(ll(p.lng + o.radius_m, p.lat));
     });
-    for (const m of [centre, handle]) m.on('dragstart', () => { dragging = true; });
+    for (const m of [centre, handle])
+      m.on('dragstart', () => {
+        dragging = true;
+      });
     centre.on('dragend', (e) => {
       dragging = false;
       const p = e.target.getLatLng();
-      editScenario((sc) => { Object.assign(sc.obstacles[k], { x: round(p.lng), y: round(p.lat) }); }, DRAG);
+      editScenario((sc) => {
+        Object.assign(sc.obstacles[k], { x: round(p.lng), y: round(p.lat) });
+      }, DRAG);
     });
     handle.on('drag', (e) => {
       const p = e.target.getLatLng();
@@ -162,7 +212,9 @@ function drawObstacles(s) {
     handle.on('dragend', (e) => {
       dragging = false;
       const p = e.target.getLatLng();
-      editScenario((sc) => { sc.obstacles[k].radius_m = Math.max(round(Math.hypot(p.lng - o.x, p.lat - o.y)), 0.01); }, DRAG);
+      editScenario((sc) => {
+        sc.obstacles[k].radius_m = Math.max(round(Math.hypot(p.lng - o.x, p.lat - o.y)), 0.01);
+      }, DRAG);
     });
   });
 }
@@ -171,18 +223,29 @@ function drawUavs(s) {
   s.uavs.forEach((u, n) => {
     for (const end of ['start', 'target']) {
       const [x, y] = u[end];
-      const marker = L.marker(ll(x, y), { draggable: !state.viewing, keyboard: true, title: `${u.id} ${end}`,
-        alt: `${u.id} ${end}`, icon: icon(end, colorOf(n), u.id) }).addTo(editLayer);
+      const marker = L.marker(ll(x, y), {
+        draggable: !state.viewing,
+        keyboard: true,
+        title: `${u.id} ${end}`,
+        alt: `${u.id} ${end}`,
+        icon: icon(end, colorOf(n), u.id),
+      }).addTo(editLayer);
       markers.set(`uavs[${n}].${end}`, { marker, label: `${u.id} ${end}` });
-      keyboardMovable(marker, (dx, dy) => editScenario((sc) => {
-        const p = sc.uavs[n][end];
-        sc.uavs[n][end] = [round(p[0] + dx), round(p[1] + dy), p[2]];
-      }));
-      marker.on('dragstart', () => { dragging = true; });
+      keyboardMovable(marker, (dx, dy) =>
+        editScenario((sc) => {
+          const p = sc.uavs[n][end];
+          sc.uavs[n][end] = [round(p[0] + dx), round(p[1] + dy), p[2]];
+        }),
+      );
+      marker.on('dragstart', () => {
+        dragging = true;
+      });
       marker.on('dragend', (e) => {
         dragging = false;
         const p = e.target.getLatLng();
-        editScenario((sc) => { sc.uavs[n][end] = [round(p.lng), round(p.lat), sc.uavs[n][end][2]]; }, DRAG);
+        editScenario((sc) => {
+          sc.uavs[n][end] = [round(p.lng), round(p.lat), sc.uavs[n][end][2]];
+        }, DRAG);
       });
     }
   });
@@ -194,39 +257,61 @@ function drawMargins(plan) {
     const w = c.where;
     if (!w) continue;
     const text = `${c.message}`;
-    L.marker(ll(w.x_m, w.y_m), { title: text, alt: text, keyboard: false, zIndexOffset: 2000,
-      icon: L.divIcon({ className: '', iconSize: [0, 0],
-        html: `<div class="margin ${c.passed ? 'pass' : 'fail'}" data-constraint="${c.constraint}"><span>${c.passed ? '' : '!'}</span></div>` }) })
-      .bindTooltip(text).addTo(planLayer);
+    L.marker(ll(w.x_m, w.y_m), {
+      title: text,
+      alt: text,
+      keyboard: false,
+      zIndexOffset: 2000,
+      icon: L.divIcon({
+        className: '',
+        iconSize: [0, 0],
+        html: `<div class="margin ${c.passed ? 'pass' : 'fail'}" data-constraint="${c.constraint}"><span>${c.passed ? '' : '!'}</span></div>`,
+      }),
+    })
+      .bindTooltip(text)
+      .addTo(planLayer);
   }
 }
 
 /** Line styles of the plans compared with the one on show, and the ones the operator hid. */
-const DASHES = { gpso: null, rigid: '10 6', independent: '2 6', 'stag-hunt': '12 4 2 4', spso: '6 3 2 3' };
-const SWATCH = { gpso: 'solid', rigid: 'dashed', independent: 'dotted', 'stag-hunt': 'dashed', spso: 'dashed' };
+const DASHES = {
+  gpso: null,
+  rigid: '10 6',
+  independent: '2 6',
+  'stag-hunt': '12 4 2 4',
+  spso: '6 3 2 3',
+};
+const SWATCH = {
+  gpso: 'solid',
+  rigid: 'dashed',
+  independent: 'dotted',
+  'stag-hunt': 'dashed',
+  spso: 'dashed',
+};
 const hiddenPlans = new Set();
 
 /** The plans of the comparison on show, by algorithm (the shown one first). */
 function plansOnMap() {
   const plan = state.plan;
-  const others = Object.entries(state.comparison?.plans ?? {})
-    .filter(([alg, p]) => p && alg !== plan.algorithm && p.scenario.name === plan.scenario.name);
+  const others = Object.entries(state.comparison?.plans ?? {}).filter(
+    ([alg, p]) => p && alg !== plan.algorithm && p.scenario.name === plan.scenario.name,
+  );
   return [[plan.algorithm, plan, true], ...others.map(([alg, p]) => [alg, p, false])];
 }
 
 /** A legend with one toggle per plan: the one on show solid, the others dashed. */
 function legend(entries) {
-  const box = h('div.map-legend', { role: 'group', 'aria-label': 'Plans on the map' },
-    ...entries.map(([alg, , shown]) => h('label', {},
-      h('input', { type: 'checkbox', checked: !hiddenPlans.has(alg), 'aria-label': `show the ${alg} plan`,
-        onchange: (e) => { if (e.target.checked) hiddenPlans.delete(alg); else hiddenPlans.add(alg); drawPlan(); } }),
-      h('span.swatch', { 'aria-hidden': 'true', style: `border-top-style:${SWATCH[alg] ?? 'dashed'}` }),
-      ` ${alg}${shown ? ' (on show)' : ''}`)));
-  return box;
+  const toggle = (alg) => (e) => {
+    if (e.target.checked) hiddenPlans.delete(alg);
+    else hiddenPlans.add(alg);
+    drawPlan();
+  };
+  return html`<div class="map-legend" role="group" aria-label="Plans on the map">${entries.map(
+    ([alg, , shown]) => html`<label><input type="checkbox" .checked=${!hiddenPlans.has(alg)}
+      aria-label=${`show the ${alg} plan`} @change=${toggle(alg)}><span class="swatch" aria-hidden="true"
+      style=${`border-top-style:${SWATCH[alg] ?? 'dashed'}`}></span> ${alg}${shown ? ' (on show)' : ''}</label>`,
+  )}</div>`;
 }
-
-const legendControl = L.control({ position: 'topright' });
-legendControl.onAdd = () => h('div.leaflet-control');
 
 /** The plan on show: paths, numbered waypoints (every waypoint of short plans), and where each
  * safety margin is smallest. */
@@ -239,15 +324,24 @@ function drawPlan() {
   if (entries.length > 1) {
     legendControl.addTo(map);
     const el = legendControl.getContainer();
-    clear(el).append(legend(entries));
+    render(legend(entries), el);
     L.DomEvent.disableClickPropagation(el);
   }
   for (const [alg, other, shown] of entries) {
     if (shown || hiddenPlans.has(alg)) continue;
     other.uavs.forEach((u, n) => {
-      L.polyline(u.waypoints.map(([x, y]) => ll(x, y)), { color: colorOf(n), weight: 2, opacity: 0.8,
-        dashArray: DASHES[alg] ?? '4 4', className: `overlay-path overlay-${alg}` })
-        .bindTooltip(`${u.id} (${alg}): ${u.length_m.toFixed(1)} m`).addTo(planLayer);
+      L.polyline(
+        u.waypoints.map(([x, y]) => ll(x, y)),
+        {
+          color: colorOf(n),
+          weight: 2,
+          opacity: 0.8,
+          dashArray: DASHES[alg] ?? '4 4',
+          className: `overlay-path overlay-${alg}`,
+        },
+      )
+        .bindTooltip(`${u.id} (${alg}): ${u.length_m.toFixed(1)} m`)
+        .addTo(planLayer);
     });
   }
   if (hiddenPlans.has(plan.algorithm)) return;
@@ -255,17 +349,22 @@ function drawPlan() {
   plan.uavs.forEach((u, n) => {
     const pts = u.waypoints.map(([x, y]) => ll(x, y));
     L.polyline(pts, { color: colorOf(n), weight: 3, className: `plan-path path-${u.id}` })
-      .bindTooltip(`${u.id}: ${u.length_m.toFixed(1)} m`).addTo(planLayer);
+      .bindTooltip(`${u.id}: ${u.length_m.toFixed(1)} m`)
+      .addTo(planLayer);
     pts.forEach((p, k) => {
       if (k === 0 || k === pts.length - 1) return;
-      L.marker(p, { interactive: false, keyboard: false, icon: L.divIcon({ className: '', iconSize: [0, 0],
-        html: `<div class="wp" style="--c:${colorOf(n)}">${k}</div>` }) }).addTo(planLayer);
+      L.marker(p, {
+        interactive: false,
+        keyboard: false,
+        icon: L.divIcon({
+          className: '',
+          iconSize: [0, 0],
+          html: `<div class="wp" style="--c:${colorOf(n)}">${k}</div>`,
+        }),
+      }).addTo(planLayer);
     });
   });
 }
-
-const liveNote = L.control({ position: 'bottomright' });
-liveNote.onAdd = () => h('div.leaflet-control.live-note', { id: 'live-note', role: 'status' });
 
 /** The running job's best plan so far (state.live), dashed, with what it is and how far. */
 function drawLive() {
@@ -276,19 +375,28 @@ function drawLive() {
   state.scenario?.uavs.forEach((u, n) => {
     const pts = live.paths[u.id];
     if (!pts) return;
-    L.polyline(pts.map(([x, y]) => ll(x, y)), { color: colorOf(n), weight: 3, dashArray: '2 6',
-      className: `live-path live-${u.id}`, interactive: false }).addTo(liveLayer);
+    L.polyline(
+      pts.map(([x, y]) => ll(x, y)),
+      {
+        color: colorOf(n),
+        weight: 3,
+        dashArray: '2 6',
+        className: `live-path live-${u.id}`,
+        interactive: false,
+      },
+    ).addTo(liveLayer);
   });
   liveNote.addTo(map);
   liveNote.getContainer().textContent = `best so far — gpso ${live.jobId.slice(0, 8)}, iteration ${live.iteration} of ${live.iterations} (Finish now keeps it)`;
 }
 
-on('live', drawLive);
-on('plan', drawLive);
-
 function listProblems() {
-  const list = clear(document.getElementById('map-problems'));
-  for (const p of state.problems) list.append(h('li', { title: p.loc }, `${placeName(p.loc, state.scenario)}: ${p.message}`));
+  render(
+    state.problems.map(
+      (p) => html`<li title=${p.loc}>${placeName(p.loc, state.scenario)}: ${p.message}</li>`,
+    ),
+    problemList,
+  );
 }
 
 /**
@@ -297,7 +405,9 @@ function listProblems() {
  */
 function keyboardMovable(marker, move) {
   marker.getElement()?.addEventListener('keydown', (e) => {
-    const dir = { ArrowLeft: [-1, 0], ArrowRight: [1, 0], ArrowUp: [0, 1], ArrowDown: [0, -1] }[e.key];
+    const dir = { ArrowLeft: [-1, 0], ArrowRight: [1, 0], ArrowUp: [0, 1], ArrowDown: [0, -1] }[
+      e.key
+    ];
     if (!dir) return;
     e.preventDefault();
     const w = state.scenario.window;
@@ -313,15 +423,24 @@ function keyboardMovable(marker, move) {
 function markProblems() {
   for (const [loc, { marker, label }] of markers) {
     const messages = problemsAt(state.problems, loc).map((p) => p.message);
-    marker.getElement()?.querySelector('.marker')?.classList.toggle('invalid', messages.length > 0);
+    marker
+      .getElement()
+      ?.querySelector('.marker')
+      ?.classList.toggle('invalid', messages.length > 0);
     marker.unbindTooltip();
     if (messages.length) {
-      marker.bindTooltip(`${label}: ${messages.join('; ')}`, { permanent: true, direction: 'right', className: 'problem-tip' }).openTooltip();
+      marker
+        .bindTooltip(`${label}: ${messages.join('; ')}`, {
+          permanent: true,
+          direction: 'right',
+          className: 'problem-tip',
+        })
+        .openTooltip();
     }
   }
 }
 
-function render() {
+function draw() {
   const s = state.scenario;
   if (!s || dragging) return;
   const focused = document.activeElement?.closest?.('.leaflet-marker-icon')?.getAttribute('title');
@@ -331,18 +450,14 @@ function render() {
   drawObstacles(s);
   drawUavs(s);
   markProblems();
-  if (focused) document.querySelector(`.leaflet-marker-icon[title="${CSS.escape(focused)}"]`)?.focus();
+  if (focused)
+    document.querySelector(`.leaflet-marker-icon[title="${CSS.escape(focused)}"]`)?.focus();
 }
-
-on('scenario', (d) => { if (d.loaded) framedWindow = null; render(); });
-on('problems', () => { if (!dragging) markProblems(); listProblems(); });
-on('plan', drawPlan);
 
 // ----------------------------------------------------------------- where the cursor is
 // Latitude/longitude and ground height come from the server (POST /api/scenarios/where: the
 // frame the exports and uploads use, the terrain the planner reads); one request at a time, the
 // latest cursor position next.
-const readout = document.getElementById('cursor-readout');
 let asking = false;
 let nextPoint = null;
 
@@ -361,30 +476,104 @@ function nearestWaypoint(x, y) {
 }
 
 async function ask(x, y) {
-  if (asking) { nextPoint = [x, y]; return; }
+  if (asking) {
+    nextPoint = [x, y];
+    return;
+  }
   asking = true;
   try {
     const s = state.scenario;
-    const [p] = await post('/api/scenarios/where', { terrain: s.terrain, window: s.window,
-      geo_origin: s.geo_origin ?? undefined, points: [[x, y]] });
-    const where = p.lat_deg === null ? 'no geographic frame (DEM pixels)'
-      : `${hemi(p.lat_deg, 'N', 'S')}, ${hemi(p.lon_deg, 'E', 'W')}`;
+    const [p] = await post('/api/scenarios/where', {
+      terrain: s.terrain,
+      window: s.window,
+      geo_origin: s.geo_origin ?? undefined,
+      points: [[x, y]],
+    });
+    const where =
+      p.lat_deg === null
+        ? 'no geographic frame (DEM pixels)'
+        : `${hemi(p.lat_deg, 'N', 'S')}, ${hemi(p.lon_deg, 'E', 'W')}`;
     const near = nearestWaypoint(x, y);
-    const path = near ? ` · nearest path point: ${near.id} waypoint ${near.k}, ${near.z.toFixed(1)} m AGL (${near.d.toFixed(0)} m away)` : '';
+    const path = near
+      ? ` · nearest path point: ${near.id} waypoint ${near.k}, ${near.z.toFixed(1)} m AGL (${near.d.toFixed(0)} m away)`
+      : '';
     readout.textContent = `x ${p.x_m.toFixed(1)} m, y ${p.y_m.toFixed(1)} m · ${where} · ground ${p.ground_m.toFixed(1)} m AMSL${path}`;
     readout.dataset.lat = p.lat_deg ?? '';
     readout.dataset.lon = p.lon_deg ?? '';
     readout.dataset.x = p.x_m;
     readout.dataset.y = p.y_m;
-  } catch { /* mid-edit terrain the server refuses: the validation says why */ }
+  } catch {
+    /* mid-edit terrain the server refuses: the validation says why */
+  }
   asking = false;
-  if (nextPoint) { const [nx, ny] = nextPoint; nextPoint = null; ask(nx, ny); }
+  if (nextPoint) {
+    const [nx, ny] = nextPoint;
+    nextPoint = null;
+    ask(nx, ny);
+  }
 }
 
-map.on('mousemove', (e) => {
-  if (!state.scenario) return;
-  ask(Math.round(e.latlng.lng * 10) / 10, Math.round(e.latlng.lat * 10) / 10);
-});
+/** Leaflet measures its container: call when it may have changed size (the sidebar resized). */
+export function resize() {
+  map?.invalidateSize();
+}
 
-/** Leaflet measures its container: call when the map's tab becomes visible. */
-export function resize() { map.invalidateSize(); }
+/**
+ * The map in `el`, the problems listed in `problems`, the cursor said in `cursor`: Leaflet
+ * with a scale bar at every zoom (the map's units are local metres, so Leaflet's metric scale
+ * reads true distances in CRS.Simple) and a north arrow (the local frame is north-up: grid north
+ * of the DEM's projection, or true north of the tangent plane for flat maps).
+ */
+export function mount(el, problems, cursor) {
+  mapEl = el;
+  problemList = problems;
+  readout = cursor;
+  map = L.map(el, {
+    crs: L.CRS.Simple,
+    minZoom: -6,
+    maxZoom: 6,
+    zoomSnap: 0.25,
+    attributionControl: false,
+    keyboard: true,
+  });
+  L.control.scale({ imperial: false, maxWidth: 160, position: 'bottomleft' }).addTo(map);
+  const north = L.control({ position: 'topleft' });
+  north.onAdd = () =>
+    element('leaflet-control north-arrow', html`▲<span>N</span>`, {
+      title: 'North (the map is north-up)',
+      role: 'img',
+      'aria-label': 'north arrow',
+    });
+  north.addTo(map);
+  backdrop = L.layerGroup().addTo(map);
+  editLayer = L.layerGroup().addTo(map);
+  planLayer = L.layerGroup().addTo(map);
+  liveLayer = L.layerGroup().addTo(map);
+  legendControl = L.control({ position: 'topright' });
+  legendControl.onAdd = () => element('leaflet-control');
+  liveNote = L.control({ position: 'bottomright' });
+  liveNote.onAdd = () =>
+    element('leaflet-control live-note', null, { id: 'live-note', role: 'status' });
+  map.on('mousemove', (e) => {
+    if (!state.scenario) return;
+    ask(Math.round(e.latlng.lng * 10) / 10, Math.round(e.latlng.lat * 10) / 10);
+  });
+  onBasemapChange((choice, { opacityOnly }) => {
+    if (opacityOnly && imagery) imagery.overlay.setOpacity(choice.opacity);
+    else if (state.scenario) drawBackdrop(state.scenario);
+  });
+  on('scenario', (d) => {
+    if (d.loaded) framedWindow = null;
+    draw();
+  });
+  on('problems', () => {
+    if (!dragging) markProblems();
+    listProblems();
+  });
+  on('plan', drawPlan);
+  on('live', drawLive);
+  on('plan', drawLive);
+  on('tab', ({ tab }) => {
+    if (tab === 'map') resize();
+  });
+}

@@ -26,5 +26,8 @@ export function locOf(path) {
   if (typeof last === 'number' && ['start', 'target', 'origin'].includes(parent)) {
     parts = path.slice(0, -1);
   }
-  return parts.reduce((out, k) => (typeof k === 'number' ? `${out}[${k}]` : out ? `${out}.${k}` : k), '');
+  return parts.reduce(
+    (out, k) => (typeof k === 'number' ? `${out}[${k}]` : out ? `${out}.${k}` : k),
+    '',
+  );
 }

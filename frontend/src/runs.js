@@ -1,25 +1,38 @@
 /**
  * Runs: submitting GPSO alone or the comparison (GPSO, rigid, independent) for the edited
- * scenario, the job list with a progress bar per job from its event stream, cancel, and the live
- * convergence plot (leader's best cost and the followers' costs per outer iteration, Fig. 6).
+ * scenario, the job list with a progress bar per job from its event stream, cancel, finish now,
+ * replanning from the plan on show, and the live convergence plot (leader's best cost and the
+ * followers' costs per outer iteration, Fig. 6). The commands are this module's functions; the
+ * job table is a lit-html template rendered again on every change.
  */
+import { repeat } from 'lit-html/directives/repeat.js';
 import { describe, followJob, get, post } from './api.js';
-import { autoReplan, budget, finishable, replanOk } from './editor.js';
-import { clear, h, progressBar } from './dom.js';
-import { costValue, fmt, timing } from './format.js';
+import { html, nothing, progressBar, render, say } from './dom.js';
+import { costValue, fmt } from './format.js';
 import { colorOf } from './palette.js';
 import { chart } from './plots.js';
-import { backToMine, discardOk, emit, myScenario, on, sameScenario, setScenario, state, viewJobScenario } from './state.js';
+import { autoReplan, budget, finishable, isLive, progressText, replanOk } from './runstate.js';
+import {
+  backToMine,
+  discardOk,
+  emit,
+  myScenario,
+  on,
+  sameScenario,
+  setScenario,
+  state,
+  viewJobScenario,
+} from './state.js';
+import { showTab } from './tabs.js';
 
-const tbody = document.querySelector('#job-table tbody');
-const plotEl = document.getElementById('convergence-plot');
+let panel = null;
 const streams = new Map();
 /** Jobs submitted from this editor: their best plans so far are drawn on the map. */
 const mine = new Set();
 /** The job whose convergence is plotted: the newest submitted, or the one last shown. */
 let focusJob = null;
-
-function status(text) { document.getElementById('status').textContent = text; }
+/** The replan in flight (cancelled when the next edit asks for another). */
+let replanJob = null;
 
 function budgetFields(s) {
   return { preset: budget.preset === 'custom' ? null : budget.preset, seed: s.seed };
@@ -27,13 +40,19 @@ function budgetFields(s) {
 
 /** Submit the edited scenario with `algorithms` (one job, or a comparison of several);
  * `warmFrom`: a finished job whose plan seeds the swarms (replanning). */
-async function run({ algorithms, warmFrom = null }) {
+export async function run({ algorithms, warmFrom = null }) {
   const s = state.scenario;
   try {
     let jobs;
     if (algorithms.length === 1) {
       const warm = warmFrom ? { warm_start_from: warmFrom } : {};
-      const job = await post('/api/jobs', { scenario: s, algorithm: algorithms[0], trials: s.trials, ...budgetFields(s), ...warm });
+      const job = await post('/api/jobs', {
+        scenario: s,
+        algorithm: algorithms[0],
+        trials: s.trials,
+        ...budgetFields(s),
+        ...warm,
+      });
       if (warmFrom) replanJob = job.id;
       jobs = [job];
       state.comparison = { id: null, jobs: { [job.algorithm]: job }, plans: {} };
@@ -44,51 +63,69 @@ async function run({ algorithms, warmFrom = null }) {
     }
     emit('plan');
     focusJob = jobs[0].id;
-    for (const job of jobs) { mine.add(job.id); track(job); }
-    status(`queued ${jobs.map((j) => j.algorithm).join(', ')} for ${s.name}${warmFrom ? `, seeded with plan ${warmFrom.slice(0, 8)}` : ''}`);
-    if (!warmFrom) emit('show-tab', { tab: 'runs' }); // a replan is watched on the map
+    for (const job of jobs) {
+      mine.add(job.id);
+      track(job);
+    }
+    const seeded = warmFrom ? `, seeded with plan ${warmFrom.slice(0, 8)}` : '';
+    say(`queued ${jobs.map((j) => j.algorithm).join(', ')} for ${s.name}${seeded}`);
+    if (!warmFrom) showTab('runs'); // a replan is watched on the map
   } catch (e) {
-    status(`not submitted: ${describe(e)}`);
-    if (e.errors?.length) { state.problems = e.errors; emit('problems'); }
+    say(`not submitted: ${describe(e)}`);
+    if (e.errors?.length) {
+      state.problems = e.errors;
+      emit('problems');
+    }
   }
 }
 
 /** Keep `job` in the list and follow its events until it finishes. */
 function track(job) {
   state.jobs.set(job.id, { ...job, live: state.jobs.get(job.id)?.live ?? [] });
-  renderJobs();
-  if (streams.has(job.id) || ['done', 'failed', 'cancelled'].includes(job.status)) return;
-  streams.set(job.id, followJob(job.id, {
-    progress: (d) => {
-      const j = state.jobs.get(job.id);
-      j.status = 'running';
-      j.iteration = d.iteration;
-      j.iterations = d.iterations;
-      j.progress = Math.min(1, (d.iteration + 1) / (d.iterations + 1));
-      j.best_costs = d.best_costs;
-      j.live.push({ iteration: d.iteration, costs: d.best_costs });
-      if (d.paths && mine.has(job.id) && job.algorithm === 'gpso') {
-        state.live = { jobId: job.id, iteration: d.iteration, iterations: d.iterations, paths: d.paths };
-        emit('live');
-      }
-      renderJobs();
-      if (focusJob === job.id) plotConvergence();
-    },
-    done: () => finished(job.id),
-    failed: (d) => finished(job.id, d.error),
-    cancelled: (d) => finished(job.id, d.error),
-  }));
+  changed();
+  if (streams.has(job.id) || !isLive(job)) return;
+  streams.set(
+    job.id,
+    followJob(job.id, {
+      progress: (d) => {
+        const j = state.jobs.get(job.id);
+        j.status = 'running';
+        j.iteration = d.iteration;
+        j.iterations = d.iterations;
+        j.progress = Math.min(1, (d.iteration + 1) / (d.iterations + 1));
+        j.best_costs = d.best_costs;
+        j.live.push({ iteration: d.iteration, costs: d.best_costs });
+        if (d.paths && mine.has(job.id) && job.algorithm === 'gpso') {
+          state.live = {
+            jobId: job.id,
+            iteration: d.iteration,
+            iterations: d.iterations,
+            paths: d.paths,
+          };
+          emit('live');
+        }
+        changed();
+        if (focusJob === job.id) plotConvergence();
+      },
+      done: () => finished(job.id),
+      failed: (d) => finished(job.id, d.error),
+      cancelled: (d) => finished(job.id, d.error),
+    }),
+  );
 }
 
 async function finished(jobId, error) {
   streams.get(jobId)?.close();
   streams.delete(jobId);
-  if (state.live?.jobId === jobId) { state.live = null; emit('live'); }
+  if (state.live?.jobId === jobId) {
+    state.live = null;
+    emit('live');
+  }
   const job = await get(`/api/jobs/${jobId}`);
   state.jobs.set(jobId, { ...job, live: state.jobs.get(jobId)?.live ?? [] });
-  renderJobs();
+  changed();
   if (job.status !== 'done') {
-    status(`${job.algorithm} ${job.status}${error ? `: ${error}` : ''}`);
+    say(`${job.algorithm} ${job.status}${error ? `: ${error}` : ''}`);
     return;
   }
   const c = state.comparison;
@@ -98,7 +135,8 @@ async function finished(jobId, error) {
     c.jobs[job.algorithm] = job;
     if (job.algorithm === 'gpso' || !state.plan) show(plan, jobId);
     else emit('plan');
-    status(`${job.algorithm} done: ${plan.feasible ? 'feasible' : 'NOT feasible'}, ${fmt(plan.metrics.total_length_m, 'm')} in total`);
+    const feasible = plan.feasible ? 'feasible' : 'NOT feasible';
+    say(`${job.algorithm} done: ${feasible}, ${fmt(plan.metrics.total_length_m, 'm')} in total`);
   }
 }
 
@@ -120,26 +158,33 @@ async function showJob(jobId) {
     // operator's work is kept aside for "back to my scenario".
     if (sameScenario(plan.scenario, myScenario())) backToMine();
     else viewJobScenario(plan.scenario, { jobId, algorithm: job.algorithm });
-    state.comparison = { id: null, jobs: { [job.algorithm]: job }, plans: { [job.algorithm]: plan } };
+    state.comparison = {
+      id: null,
+      jobs: { [job.algorithm]: job },
+      plans: { [job.algorithm]: plan },
+    };
     if (job.comparison_id) await loadComparison(job.comparison_id);
     show(plan, jobId);
-    emit('show-tab', { tab: 'map' });
+    showTab('map');
   } catch (e) {
-    status(`cannot show the plan: ${describe(e)}`);
+    say(`cannot show the plan: ${describe(e)}`);
   }
 }
 
 /** The job's scenario on show becomes the operator's own: a new, unsaved scenario (Save as
  * new stores it), with the plan still on show. */
-function editCopy() {
+export function editCopy() {
   if (!state.viewing || !discardOk('Edit a copy of the job’s scenario')) return;
-  const { scenario: { initial_paths: _seed, ...scenario }, plan, planJobId } = state;  // a replan's seed stays with its job
+  // a replan's seed stays with its job
+  const {
+    scenario: { initial_paths: _seed, ...scenario },
+    plan,
+    planJobId,
+  } = state;
   setScenario(scenario, null, { saved: null });
   show(plan, planJobId);
-  status(`editing a copy of “${scenario.name}” (not stored yet: Save as new)`);
+  say(`editing a copy of “${scenario.name}” (not stored yet: Save as new)`);
 }
-
-on('edit-copy', editCopy);
 
 async function loadComparison(id) {
   const c = await get(`/api/comparisons/${id}`);
@@ -150,69 +195,73 @@ async function loadComparison(id) {
   state.comparison = { id, jobs: c.jobs, plans };
 }
 
-function renderJobs() {
-  emit('jobs');
-  const jobs = [...state.jobs.values()].sort((a, b) => (a.created_at < b.created_at ? 1 : -1)).slice(0, 30);
-  clear(tbody).append(...jobs.map((j) => {
-    const text = j.status === 'running'
-      ? [`${j.iteration + 1} / ${j.iterations + 1} iterations`, timing(j.started_at, j.progress ?? 0)].filter(Boolean).join(' · ')
-      : j.status === 'done' ? 'done' : j.status;
-    const live = ['queued', 'running'].includes(j.status);
-    return h('tr', { dataset: { job: j.id, status: j.status } },
-      h('td', {}, h('code', {}, j.id.slice(0, 8))),
-      h('td', {}, j.algorithm),
-      h('td', {}, j.scenario_name),
-      h('td', { class: `state ${j.status}` }, j.status + (j.error ? ` — ${j.error}` : '')),
-      h('td', {}, progressBar(j.progress ?? 0, text, `progress of ${j.algorithm} job ${j.id.slice(0, 8)}`)),
-      h('td', {}, fmt(costValue(j.best_costs?.leader), '', 1)),
-      h('td', {},
-        live ? h('button', { type: 'button', onclick: () => cancel(j.id) }, 'Cancel') : null,
-        finishable(j) ? h('button', { type: 'button', title: 'Stop now and keep the best plan so far',
-          onclick: () => finishNow(j.id) }, 'Finish now') : null,
-        j.status === 'done' ? h('button', { type: 'button', onclick: () => showJob(j.id) }, 'Show') : null,
-        h('button', { type: 'button', onclick: () => { focusJob = j.id; plotConvergence(); } }, 'Plot')));
-  }));
+/** The 30 newest jobs, newest first. */
+export const shownJobs = (jobs) =>
+  [...jobs.values()].sort((a, b) => (a.created_at < b.created_at ? 1 : -1)).slice(0, 30);
+
+function jobRow(j) {
+  const focus = () => {
+    focusJob = j.id;
+    plotConvergence();
+  };
+  return html`<tr data-job=${j.id} data-status=${j.status}>
+    <td><code>${j.id.slice(0, 8)}</code></td>
+    <td>${j.algorithm}</td>
+    <td>${j.scenario_name}</td>
+    <td class=${`state ${j.status}`}>${j.status + (j.error ? ` — ${j.error}` : '')}</td>
+    <td>${progressBar(j.progress ?? 0, progressText(j), `progress of ${j.algorithm} job ${j.id.slice(0, 8)}`)}</td>
+    <td>${fmt(costValue(j.best_costs?.leader), '', 1)}</td>
+    <td>${isLive(j) ? html`<button type="button" @click=${() => cancel(j.id)}>Cancel</button>` : nothing}${
+      finishable(j)
+        ? html`<button type="button" title="Stop now and keep the best plan so far" @click=${() => finishNow(j.id)}>Finish now</button>`
+        : nothing
+    }${j.status === 'done' ? html`<button type="button" @click=${() => showJob(j.id)}>Show</button>` : nothing}<button
+      type="button" @click=${focus}>Plot</button></td>
+  </tr>`;
 }
 
-async function cancel(jobId) {
-  try {
-    const job = await post(`/api/jobs/${jobId}/cancel`);
-    track(job);
-  } catch (e) {
-    status(`cancel failed: ${describe(e)}`);
+/** The job list changed: redraw it and tell the other views. */
+function changed() {
+  emit('jobs');
+  if (panel) {
+    const tbody = panel.querySelector('#job-table tbody');
+    render(
+      repeat(shownJobs(state.jobs), (j) => j.id, jobRow),
+      tbody,
+    );
   }
 }
 
-async function finishNow(jobId) {
+export async function cancel(jobId) {
+  try {
+    track(await post(`/api/jobs/${jobId}/cancel`));
+  } catch (e) {
+    say(`cancel failed: ${describe(e)}`);
+  }
+}
+
+export async function finishNow(jobId) {
   try {
     track(await post(`/api/jobs/${jobId}/finish`));
-    status('finishing: the best plan so far is kept');
+    say('finishing: the best plan so far is kept');
   } catch (e) {
-    status(`cannot finish early: ${describe(e)}`);
+    say(`cannot finish early: ${describe(e)}`);
   }
 }
 
-on('finish', ({ jobId }) => finishNow(jobId));
-
-// ----------------------------------------------------------------- replanning
-/** The replan in flight (cancelled when the next edit asks for another). */
-let replanJob = null;
-
-/** Replan the edited scenario seeded with the GPSO plan on show (its best so far drawn live). */
-async function replan() {
+/** Replan the edited scenario seeded with the GPSO plan on show (its best so far drawn live);
+ * the replan still in flight, if any, is cancelled first. */
+export async function replan() {
   const base = state.planJobId;
   if (!replanOk()) return;
   const previous = replanJob && state.jobs.get(replanJob);
-  if (previous && ['queued', 'running'].includes(previous.status)) await cancel(previous.id);
+  if (previous && isLive(previous)) await cancel(previous.id);
   await run({ algorithms: ['gpso'], warmFrom: base });
 }
 
-on('replan', replan);
-// "auto": every committed drag (map or 3-D) replans, the previous replan cancelled.
-on('scenario', (d) => { if (d.committed && autoReplan()) replan(); });
-
 /** The focused job's convergence: its plan's history when shown, its live events otherwise. */
 function plotConvergence() {
+  if (!panel) return;
   const job = state.jobs.get(focusJob);
   const plan = state.planJobId === focusJob ? state.plan : null;
   let x = [];
@@ -220,18 +269,27 @@ function plotConvergence() {
   if (plan) {
     x = plan.history.leader.map((_, i) => i);
     series = [{ label: 'leader', color: colorOf(0), values: plan.history.leader.map(costValue) }];
-    Object.entries(plan.history.followers).forEach(([id, values]) => {
+    for (const [id, values] of Object.entries(plan.history.followers)) {
       const n = plan.uavs.findIndex((u) => u.id === id);
       series.push({ label: id, color: colorOf(n), values: values.map(costValue) });
-    });
+    }
   } else if (job?.live.length) {
     x = job.live.map((e) => e.iteration);
     const ids = Object.keys(job.live[job.live.length - 1].costs);
-    series = ids.map((id, n) => ({ label: id, color: colorOf(n), values: job.live.map((e) => costValue(e.costs[id])) }));
+    series = ids.map((id, n) => ({
+      label: id,
+      color: colorOf(n),
+      values: job.live.map((e) => costValue(e.costs[id])),
+    }));
   }
-  document.getElementById('convergence-title').textContent = job
-    ? `Convergence — ${job.algorithm} ${job.id.slice(0, 8)} (${job.status})` : 'Convergence';
-  chart(plotEl, x, series, { xLabel: 'outer iteration', yLabel: 'best cost', log: true });
+  panel.querySelector('#convergence-title').textContent = job
+    ? `Convergence — ${job.algorithm} ${job.id.slice(0, 8)} (${job.status})`
+    : 'Convergence';
+  chart(panel.querySelector('#convergence-plot'), x, series, {
+    xLabel: 'outer iteration',
+    yLabel: 'best cost',
+    log: true,
+  });
 }
 
 /** The jobs already on the server (other clients, scripts), kept fresh every few seconds. */
@@ -242,9 +300,20 @@ export async function refreshJobs() {
       const known = state.jobs.get(j.id);
       if (!known || known.status !== j.status) track({ ...j, live: known?.live ?? [] });
     }
-  } catch { /* the status line shows connection problems from the health poll */ }
+  } catch {
+    /* the status line shows connection problems from the health poll */
+  }
 }
 
-on('run', run);
-on('cancel', ({ jobId }) => cancel(jobId));
-on('tab', ({ tab }) => { if (tab === 'runs') plotConvergence(); });
+/** The Runs tab in `el` (its job table, convergence title and plot). */
+export function mount(el) {
+  panel = el;
+  // "auto": every committed drag (map or 3-D) replans, the previous replan cancelled.
+  on('scenario', (d) => {
+    if (d.committed && autoReplan()) replan();
+  });
+  on('tab', ({ tab }) => {
+    if (tab === 'runs') plotConvergence();
+  });
+  changed();
+}

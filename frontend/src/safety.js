@@ -5,7 +5,7 @@
  * The other views use `verdict` and `failures` to say the same thing everywhere.
  */
 import { describe, get } from './api.js';
-import { clear, h } from './dom.js';
+import { html, nothing, render } from './dom.js';
 import { fmt } from './format.js';
 import { colorOf } from './palette.js';
 import { chart } from './plots.js';
@@ -23,10 +23,23 @@ export function failures(plan) {
  */
 export function verdict(plan) {
   const cert = plan?.certificate;
-  if (!cert) return { safe: false, text: 'Not certified (planned before safety certificates): plan it again', reasons: ['no safety certificate'] };
+  if (!cert)
+    return {
+      safe: false,
+      text: 'Not certified (planned before safety certificates): plan it again',
+      reasons: ['no safety certificate'],
+    };
   const reasons = failures(plan).map((c) => c.message);
-  if (cert.mode !== 'field') reasons.unshift('planned in paper mode (waypoint-only checks, soft dₛ): for reproduction, not for flight');
-  if (cert.field_safe && cert.mode === 'field') return { safe: true, text: 'Field-safe: every margin holds along the whole planned and flown trajectories', reasons };
+  if (cert.mode !== 'field')
+    reasons.unshift(
+      'planned in paper mode (waypoint-only checks, soft dₛ): for reproduction, not for flight',
+    );
+  if (cert.field_safe && cert.mode === 'field')
+    return {
+      safe: true,
+      text: 'Field-safe: every margin holds along the whole planned and flown trajectories',
+      reasons,
+    };
   return { safe: false, text: `NOT field-safe — ${reasons.join('; ')}`, reasons };
 }
 
@@ -43,33 +56,45 @@ const NAMES = {
 /** The certificate as a table: value, limit, margin, where and when, pass or fail. */
 export function checksTable(plan) {
   const cert = plan?.certificate;
-  if (!cert) return h('p.hint', {}, 'This plan carries no safety certificate.');
-  const where = (w) => (w ? `${w.uavs.join(' & ')}${w.obstacle ? ` at ${w.obstacle}` : ''}, leg ${w.segment}, t = ${fmt(w.time_s, 's', 1)}` : '—');
-  return h('table.grid.checks', { id: 'safety-checks' },
-    h('thead', {}, h('tr', {}, ...['Constraint', 'Smallest', 'Limit', 'Margin', 'Where', ''].map((t) => h('th', { scope: 'col' }, t)))),
-    h('tbody', {}, cert.checks.map((c) => h('tr', { class: c.passed ? 'pass' : 'fail', dataset: { constraint: c.constraint } },
-      h('th', { scope: 'row' }, NAMES[c.constraint] ?? c.constraint),
-      h('td', {}, fmt(c.value_m, 'm', 2)), h('td', {}, fmt(c.limit_m, 'm', 2)),
-      h('td', {}, fmt(c.margin_m, 'm', 2)), h('td', {}, where(c.where)),
-      h('td', { class: c.passed ? 'good' : 'bad' }, c.passed ? 'holds' : 'FAILS')))));
+  if (!cert) return html`<p class="hint">This plan carries no safety certificate.</p>`;
+  const where = (w) =>
+    w
+      ? `${w.uavs.join(' & ')}${w.obstacle ? ` at ${w.obstacle}` : ''}, leg ${w.segment}, t = ${fmt(w.time_s, 's', 1)}`
+      : '—';
+  const head = ['Constraint', 'Smallest', 'Limit', 'Margin', 'Where', ''];
+  return html`<table class="grid checks" id="safety-checks">
+    <thead><tr>${head.map((t) => html`<th scope="col">${t}</th>`)}</tr></thead>
+    <tbody>${cert.checks.map(
+      (c) => html`<tr class=${c.passed ? 'pass' : 'fail'} data-constraint=${c.constraint}>
+        <th scope="row">${NAMES[c.constraint] ?? c.constraint}</th>
+        <td>${fmt(c.value_m, 'm', 2)}</td><td>${fmt(c.limit_m, 'm', 2)}</td>
+        <td>${fmt(c.margin_m, 'm', 2)}</td><td>${where(c.where)}</td>
+        <td class=${c.passed ? 'good' : 'bad'}>${c.passed ? 'holds' : 'FAILS'}</td>
+      </tr>`,
+    )}</tbody>
+  </table>`;
 }
 
 /** The verdict as a banner: green when field-safe, red with the reasons otherwise. */
 export function banner(plan, id) {
   const v = verdict(plan);
-  return h('div', { id, class: `safety ${v.safe ? 'safe' : 'unsafe'}`, role: v.safe ? 'status' : 'alert' },
-    h('strong', {}, v.safe ? 'Field-safe' : 'NOT field-safe'), ' ',
-    v.safe ? `— ${plan.algorithm}, ${plan.scenario.name}: every margin holds along the whole flight`
-      : `— ${plan.algorithm}, ${plan.scenario.name}: ${v.reasons.join('; ')}`,
-    stoppedEarly(plan));
+  const about = v.safe
+    ? `— ${plan.algorithm}, ${plan.scenario.name}: every margin holds along the whole flight`
+    : `— ${plan.algorithm}, ${plan.scenario.name}: ${v.reasons.join('; ')}`;
+  return html`<div id=${id} class=${`safety ${v.safe ? 'safe' : 'unsafe'}`} role=${v.safe ? 'status' : 'alert'}><strong>${
+    v.safe ? 'Field-safe' : 'NOT field-safe'
+  }</strong> ${about}${stoppedEarly(plan)}</div>`;
 }
 
 /** Said of a plan kept by "Finish now": how far it got (its equilibrium is not measured). */
-const stoppedEarly = (plan) => (plan.metrics.stopped_early_at === null || plan.metrics.stopped_early_at === undefined ? null
-  : h('span.hint.stopped-early', {}, ` · finished early after ${plan.metrics.stopped_early_at} of ${plan.scenario.pso.outer.iterations} outer iterations (best so far kept; equilibrium not measured)`));
+const stoppedEarly = (plan) => {
+  const at = plan.metrics.stopped_early_at;
+  if (at === null || at === undefined) return nothing;
+  return html`<span class="hint stopped-early"> · finished early after ${at} of ${plan.scenario.pso.outer.iterations} outer iterations (best so far kept; equilibrium not measured)</span>`;
+};
 
 // ----------------------------------------------------------------- under the map
-const strip = document.getElementById('map-safety');
+let strip = null;
 let profiles = null;
 let profileJob = null;
 let shownUav = null;
@@ -86,34 +111,55 @@ async function loadProfiles() {
   } catch (e) {
     profiles = { error: describe(e) };
   }
-  render();
+  draw();
 }
 
-function render() {
-  clear(strip);
-  const plan = state.plan;
-  strip.hidden = !plan;
-  if (!plan) return;
-  strip.append(banner(plan, 'map-verdict'));
-  if (!profiles) { strip.append(h('p.hint', {}, 'Loading the altitude profiles…')); return; }
-  if (profiles.error) { strip.append(h('p.err', {}, `no altitude profile: ${profiles.error}`)); return; }
+function profileView(plan) {
+  if (!profiles) return html`<p class="hint">Loading the altitude profiles…</p>`;
+  if (profiles.error) return html`<p class="err">no altitude profile: ${profiles.error}</p>`;
   const ids = profiles.map((p) => p.uav_id);
   if (!ids.includes(shownUav)) shownUav = ids[0];
   const p = profiles.find((x) => x.uav_id === shownUav);
-  const n = plan.uavs.findIndex((u) => u.id === shownUav);
-  const plot = h('div.plot', { id: 'profile-plot' });
-  strip.append(h('div.row', {},
-    h('label.inline', {}, 'Altitude profile of ', h('select', { 'aria-label': 'Altitude profile of',
-      onchange: (e) => { shownUav = e.target.value; render(); } },
-    ids.map((id) => h('option', { value: id, selected: id === shownUav }, id)))),
-    h('span.hint', {}, `terrain, path and band [${plan.scenario.altitude.h_min_m}, ${plan.scenario.altitude.h_max_m}] m above it, m AMSL; lowest clearance ${fmt(Math.min(...p.altitude_m.map((a, i) => a - p.ground_m[i])), 'm', 2)}`)),
-  plot);
-  chart(plot, p.distance_m, [
-    { label: 'terrain', color: '#7a5a2f', values: p.ground_m },
-    { label: `h_min above terrain`, color: '#d08020', values: p.band_low_m },
-    { label: `h_max above terrain`, color: '#9aa5b1', values: p.band_high_m },
-    { label: `${p.uav_id} path`, color: colorOf(n), values: p.altitude_m },
-  ], { xLabel: 'distance along the path (m)', yLabel: 'altitude (m AMSL)', height: 180 });
+  const lowest = Math.min(...p.altitude_m.map((a, i) => a - p.ground_m[i]));
+  const band = plan.scenario.altitude;
+  const choose = (e) => {
+    shownUav = e.target.value;
+    draw();
+  };
+  return html`<div class="row"><label class="inline">Altitude profile of <select aria-label="Altitude profile of" @change=${choose}>
+      ${ids.map((id) => html`<option value=${id} .selected=${id === shownUav}>${id}</option>`)}
+    </select></label><span class="hint">terrain, path and band [${band.h_min_m}, ${band.h_max_m}] m
+      above it, m AMSL; lowest clearance ${fmt(lowest, 'm', 2)}</span></div>
+    <div class="plot" id="profile-plot"></div>`;
 }
 
-on('plan', () => { render(); loadProfiles(); });
+function draw() {
+  const plan = state.plan;
+  strip.hidden = !plan;
+  render(plan ? html`${banner(plan, 'map-verdict')}${profileView(plan)}` : nothing, strip);
+  const plot = strip.querySelector('#profile-plot');
+  if (!plan || !plot) return;
+  const p = profiles.find((x) => x.uav_id === shownUav);
+  const n = plan.uavs.findIndex((u) => u.id === shownUav);
+  chart(
+    plot,
+    p.distance_m,
+    [
+      { label: 'terrain', color: '#7a5a2f', values: p.ground_m },
+      { label: 'h_min above terrain', color: '#d08020', values: p.band_low_m },
+      { label: 'h_max above terrain', color: '#9aa5b1', values: p.band_high_m },
+      { label: `${p.uav_id} path`, color: colorOf(n), values: p.altitude_m },
+    ],
+    { xLabel: 'distance along the path (m)', yLabel: 'altitude (m AMSL)', height: 180 },
+  );
+}
+
+/** The verdict and the altitude profile under the map, in `el`. */
+export function mount(el) {
+  strip = el;
+  on('plan', () => {
+    draw();
+    loadProfiles();
+  });
+  draw();
+}

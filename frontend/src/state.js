@@ -1,11 +1,16 @@
 /**
- * The client's state and its change events. Views read `state` and subscribe to what they show:
+ * The client's state and its change events. Views read `state` and subscribe to what they show;
+ * the bus carries state changes only (a view that wants something done calls the module that
+ * does it: `runs.run`, `tabs.showTab` …). The topics:
  *   "scenario"  – the edited scenario changed (structure or values); detail says what
- *   "problems"  – the validation result of the current scenario
- *   "jobs"      – the job list or a job's progress
+ *                 ({source: "form" | "drag" | "3d", committed, structure, loaded, path})
+ *   "history"   – undo, redo or the unsaved state changed
+ *   "problems"  – the validation result of the current scenario (state.problems)
+ *   "jobs"      – the job list or a job's progress (state.jobs)
  *   "plan"      – the plan shown as result (state.plan) or the comparison changed
  *   "viewing"   – a job's scenario went on show read-only, or the operator's own came back
  *   "live"      – the best plan so far of a job running from this editor (state.live) changed
+ *   "tab"       – the view on show changed ({tab: "map" | "runs" | "results" | "3d" | "fleet"})
  */
 
 export const state = {
@@ -62,8 +67,13 @@ let mine = null;
 function keep() {
   const own = mine ?? { scenario: state.scenario, storedId: state.storedId, savedJson };
   try {
-    localStorage.setItem(WORKING_KEY, JSON.stringify({ scenario: own.scenario, storedId: own.storedId, savedJson: own.savedJson }));
-  } catch { /* storage full or off: the work is still on screen */ }
+    localStorage.setItem(
+      WORKING_KEY,
+      JSON.stringify({ scenario: own.scenario, storedId: own.storedId, savedJson: own.savedJson }),
+    );
+  } catch {
+    /* storage full or off: the work is still on screen */
+  }
 }
 
 /**
@@ -77,7 +87,7 @@ export function editScenario(mutate, detail = {}) {
   const before = state.scenario;
   const copy = structuredClone(before);
   mutate(copy);
-  const key = detail.path ? JSON.stringify(detail.path) : detail.source ?? null;
+  const key = detail.path ? JSON.stringify(detail.path) : (detail.source ?? null);
   const now = Date.now();
   if (!(key && key === lastEdit.key && now - lastEdit.at < MERGE_MS)) {
     done.push(before);
@@ -113,7 +123,10 @@ export const canRedo = () => undone.length > 0 && !state.viewing;
  * loaded or saved. */
 export const unsaved = () => {
   const own = mine ?? { scenario: state.scenario, savedJson };
-  return own.scenario !== null && (own.savedJson === null || JSON.stringify(own.scenario) !== own.savedJson);
+  return (
+    own.scenario !== null &&
+    (own.savedJson === null || JSON.stringify(own.scenario) !== own.savedJson)
+  );
 };
 
 /** The scenario as it is now is what the store holds (after a save). */
@@ -131,7 +144,11 @@ export function discardOk(what) {
 
 /** The working scenario this browser kept (null if none): {scenario, storedId, savedJson}. */
 export function keptWork() {
-  try { return JSON.parse(localStorage.getItem(WORKING_KEY) ?? 'null'); } catch { return null; }
+  try {
+    return JSON.parse(localStorage.getItem(WORKING_KEY) ?? 'null');
+  } catch {
+    return null;
+  }
 }
 
 /** A scenario loaded or imported: it replaces the edited one, and no plan of it is on show.
@@ -152,8 +169,16 @@ export function setScenario(scenario, storedId = null, { saved = scenario } = {}
 /** Key order and the planner's seed (`initial_paths`, a replan's) aside, the same scenario (a
  * plan's copy of it, say). */
 export function sameScenario(a, b) {
-  const canon = (v) => (Array.isArray(v) ? v.map(canon)
-    : v && typeof v === 'object' ? Object.fromEntries(Object.keys(v).sort().map((k) => [k, canon(v[k])])) : v);
+  const canon = (v) =>
+    Array.isArray(v)
+      ? v.map(canon)
+      : v && typeof v === 'object'
+        ? Object.fromEntries(
+            Object.keys(v)
+              .sort()
+              .map((k) => [k, canon(v[k])]),
+          )
+        : v;
   const flight = ({ initial_paths: _seed, ...rest }) => canon(rest);
   return JSON.stringify(flight(a)) === JSON.stringify(flight(b));
 }
@@ -164,7 +189,13 @@ export const myScenario = () => (mine ?? state).scenario;
 /** Put a job's scenario on show read-only (its plan is then shown by the caller); the operator's
  * own scenario, its undo history and unsaved changes are kept aside, and in the browser. */
 export function viewJobScenario(scenario, { jobId, algorithm }) {
-  mine ??= { scenario: state.scenario, storedId: state.storedId, savedJson, done: [...done], undone: [...undone] };
+  mine ??= {
+    scenario: state.scenario,
+    storedId: state.storedId,
+    savedJson,
+    done: [...done],
+    undone: [...undone],
+  };
   state.viewing = { jobId, algorithm };
   state.scenario = structuredClone(scenario);
   state.storedId = null;

@@ -8,8 +8,9 @@
 
 /** Problems whose loc is `path` or inside it. */
 export function problemsAt(problems, path) {
-  return problems.filter((p) => p.loc === path || p.loc.startsWith(`${path}.`)
-    || p.loc.startsWith(`${path}[`));
+  return problems.filter(
+    (p) => p.loc === path || p.loc.startsWith(`${path}.`) || p.loc.startsWith(`${path}[`),
+  );
 }
 
 /**
@@ -37,11 +38,26 @@ export function byLoc(problems) {
 
 /** Names of the scenario's parts as the operator calls them. */
 const PARTS = {
-  window: 'map window', altitude: 'altitude band', terrain: 'terrain', 'terrain.path': 'DEM file',
-  'terrain.origin': 'DEM origin', formation: 'formation', safety_clearance_m: 'safety clearance dₛ',
-  waypoints: 'waypoints K', pso: 'budget', seed: 'seed', trials: 'trials', name: 'name',
+  window: 'map window',
+  altitude: 'altitude band',
+  terrain: 'terrain',
+  'terrain.path': 'DEM file',
+  'terrain.origin': 'DEM origin',
+  formation: 'formation',
+  safety_clearance_m: 'safety clearance dₛ',
+  waypoints: 'waypoints K',
+  pso: 'budget',
+  seed: 'seed',
+  trials: 'trials',
+  name: 'name',
 };
-const ENDS = { start: 'start', target: 'target', edge_weights: 'edge weights μ', body_radius_m: 'body radius', weights: 'weights' };
+const ENDS = {
+  start: 'start',
+  target: 'target',
+  edge_weights: 'edge weights μ',
+  body_radius_m: 'body radius',
+  weights: 'weights',
+};
 
 /**
  * A problem's place as the operator names it: "leader's start", "obstacle c2", "edge leader–f1"

@@ -1,11 +1,26 @@
 import { describe, expect, it } from 'vitest';
-import { applyPreset, defaultWeights, MAX_UAVS, presetCount, presetEdges, shapeOffsets } from '../src/formation.js';
+import {
+  applyPreset,
+  defaultWeights,
+  MAX_UAVS,
+  presetCount,
+  presetEdges,
+  shapeOffsets,
+} from '../src/formation.js';
 
 const base = {
   name: 't',
   formation: { edges: [], reference: null },
-  uavs: [{ id: 'leader', role: 'leader', leader: null, start: [15, 18.66, 20],
-    target: [85, 88.66, 20], edge_weights: [] }],
+  uavs: [
+    {
+      id: 'leader',
+      role: 'leader',
+      leader: null,
+      start: [15, 18.66, 20],
+      target: [85, 88.66, 20],
+      edge_weights: [],
+    },
+  ],
 };
 
 describe('formation presets', () => {
@@ -15,9 +30,17 @@ describe('formation presets', () => {
     expect(s.uavs[1].start).toEqual([10, 10, 20]);
     expect(s.uavs[2].start).toEqual([20, 10, 20]);
     expect(s.uavs[2].target).toEqual([90, 80, 20]);
-    expect(s.formation.edges).toEqual([['leader', 'f1'], ['leader', 'f2'], ['f1', 'f2']]);
+    expect(s.formation.edges).toEqual([
+      ['leader', 'f1'],
+      ['leader', 'f2'],
+      ['f1', 'f2'],
+    ]);
     // The triangle scenario's weight vectors.
-    expect(s.uavs.map((u) => u.edge_weights)).toEqual([[1, 1, 0], [1, 0, 0.01], [0, 1, 0.01]]);
+    expect(s.uavs.map((u) => u.edge_weights)).toEqual([
+      [1, 1, 0],
+      [1, 0, 0.01],
+      [0, 1, 0.01],
+    ]);
   });
 
   it('reproduces the diamond of section IV.B (side 80 m)', () => {
@@ -30,14 +53,26 @@ describe('formation presets', () => {
 
   it('orients along the track when asked', () => {
     const leader = { ...base.uavs[0], start: [0, 0, 20], target: [100, 0, 20] };
-    const s = applyPreset({ ...base, uavs: [leader] }, 'line', { spacing: 5, orientation: 'track' });
+    const s = applyPreset({ ...base, uavs: [leader] }, 'line', {
+      spacing: 5,
+      orientation: 'track',
+    });
     // Heading east: "right" is south, so the first follower (left) is north of the leader.
     expect(s.uavs[1].start).toEqual([0, 5, 20]);
   });
 
   it('keeps the drawn starts and copies their shape to the target', () => {
-    const uavs = [base.uavs[0], { id: 'a', role: 'follower', leader: 'leader', start: [5, 5, 10],
-      target: [0, 0, 10], edge_weights: [] }];
+    const uavs = [
+      base.uavs[0],
+      {
+        id: 'a',
+        role: 'follower',
+        leader: 'leader',
+        start: [5, 5, 10],
+        target: [0, 0, 10],
+        edge_weights: [],
+      },
+    ];
     const s = applyPreset({ ...base, uavs }, 'starts');
     expect(s.uavs[1].start).toEqual([5, 5, 10]);
     expect(s.uavs[1].target).toEqual([75, 75, 10]);
@@ -89,14 +124,27 @@ describe('formation presets', () => {
 
 describe('edges and weights', () => {
   it('joins leader to followers then followers pairwise', () => {
-    expect(presetEdges(['l', 'a', 'b', 'c'])).toEqual(
-      [['l', 'a'], ['l', 'b'], ['l', 'c'], ['a', 'b'], ['a', 'c'], ['b', 'c']],
-    );
+    expect(presetEdges(['l', 'a', 'b', 'c'])).toEqual([
+      ['l', 'a'],
+      ['l', 'b'],
+      ['l', 'c'],
+      ['a', 'b'],
+      ['a', 'c'],
+      ['b', 'c'],
+    ]);
   });
 
   it('weights 1 to leader/followers, 0.01 to peers, 0 elsewhere', () => {
     const uavs = [{ id: 'l' }, { id: 'a', leader: 'l' }, { id: 'b', leader: 'a' }];
-    const w = defaultWeights(uavs, [['l', 'a'], ['a', 'b'], ['l', 'b']]);
-    expect(w).toEqual([[1, 0, 0.01], [1, 1, 0], [0, 1, 0.01]]);
+    const w = defaultWeights(uavs, [
+      ['l', 'a'],
+      ['a', 'b'],
+      ['l', 'b'],
+    ]);
+    expect(w).toEqual([
+      [1, 0, 0.01],
+      [1, 1, 0],
+      [0, 1, 0.01],
+    ]);
   });
 });

@@ -1,0 +1,94 @@
+// The fleet panel's logic: the connection rule's words, the vehicles as assigned, what keeps an
+// upload back, the summary and the advice after one.
+import { describe, expect, it } from 'vitest';
+import {
+  advice,
+  assignments,
+  connectionProblem,
+  notReady,
+  probeOf,
+  summary,
+} from '../src/fleet.js';
+
+// The server's rule for connection strings, as its OpenAPI publishes it (gpso.vehicle.link).
+const PORT =
+  '([1-9][0-9]{0,3}|[1-5][0-9]{4}|6[0-4][0-9]{3}|65[0-4][0-9]{2}|655[0-2][0-9]|6553[0-5])';
+const RULE = new RegExp(
+  `^(udpin|udpout|udp|tcp):[A-Za-z0-9.-]+:${PORT}$|^/dev/tty[A-Za-z0-9]+(:(9600|57600|115200))?$`,
+);
+
+describe('connection strings', () => {
+  it('are checked by the server’s rule, in its words', () => {
+    expect(connectionProblem('udpout:127.0.0.1:14550', RULE)).toBe('');
+    expect(connectionProblem('/dev/ttyUSB0:57600', RULE)).toBe('');
+    expect(connectionProblem('', RULE)).toBe('no vehicle connection');
+    expect(connectionProblem('udpout:127.0.0.1:70000', RULE)).toBe(
+      'port 70000 is outside 1..65535',
+    );
+    expect(connectionProblem('/dev/ttyUSB0:1234', RULE)).toMatch('baud rate 1234');
+    expect(connectionProblem('file:/etc/passwd', RULE)).toMatch('expected udpin:/udpout:/tcp');
+  });
+
+  it('before the rule is known, only an empty one is refused', () => {
+    expect(connectionProblem('anything', null)).toBe('');
+  });
+});
+
+describe('the vehicles', () => {
+  const uavs = [{ id: 'leader' }, { id: 'f1' }, { id: 'f2' }];
+
+  it('are as kept in the browser, else unassigned with the UAV’s place as system id', () => {
+    const saved = { f1: { connection: 'udpout:127.0.0.1:14551', system_id: 7 } };
+    expect(assignments(uavs, saved)).toEqual([
+      { uav_id: 'leader', connection: '', system_id: 1 },
+      { uav_id: 'f1', connection: 'udpout:127.0.0.1:14551', system_id: 7 },
+      { uav_id: 'f2', connection: '', system_id: 3 },
+    ]);
+  });
+
+  it('a probe counts only for the link it was made on', () => {
+    const v = { uav_id: 'f1', connection: 'udpout:127.0.0.1:14551', system_id: 2 };
+    const probes = new Map([['f1', { ...v, ready: true, problems: [] }]]);
+    expect(probeOf(probes, v)).not.toBeNull();
+    expect(probeOf(probes, { ...v, system_id: 3 })).toBeNull();
+  });
+
+  it('what keeps each from being ready is named', () => {
+    const list = [
+      { uav_id: 'leader', connection: 'udpout:127.0.0.1:1', system_id: 1 },
+      { uav_id: 'f1', connection: 'udpout:127.0.0.1:2', system_id: 2 },
+      { uav_id: 'f2', connection: '', system_id: 3 },
+    ];
+    const probes = new Map([
+      ['leader', { ...list[0], ready: true, problems: [] }],
+      ['f1', { ...list[1], ready: false, problems: ['no 3-D GPS fix'] }],
+    ]);
+    expect(notReady(list, probes, (c) => connectionProblem(c, RULE))).toEqual([
+      'f1: no 3-D GPS fix',
+      'f2: no vehicle connection',
+    ]);
+  });
+});
+
+describe('after an upload', () => {
+  it('says how many drones verified, and which did not', () => {
+    const drones = [
+      { uav_id: 'leader', status: 'verified' },
+      { uav_id: 'f1', status: 'failed' },
+    ];
+    expect(summary({ drones })).toBe('1 of 2 drones verified — f1 not.');
+    expect(summary({ drones: [drones[0]] })).toBe('1 of 1 drones verified.');
+  });
+
+  it('advises by the kind of failure', () => {
+    expect(advice({ status: 'failed', message: 'no heartbeat from system 3' })).toMatch(
+      'No heartbeat',
+    );
+    expect(advice({ status: 'unknown', message: 'vehicle rejected the mission' })).toMatch(
+      'rejected an item',
+    );
+    expect(advice({ status: 'unknown', message: 'no answer after 4 of 25 items' })).toMatch(
+      'link dropped',
+    );
+  });
+});
