@@ -7,12 +7,12 @@ import shutil
 import signal
 import socket
 import subprocess
-import time
 from pathlib import Path
 
 import httpx
 
 from tests.support.scenarios import REPO
+from tests.support.waiting import wait_until
 
 #: The console script: on PATH, or the checkout's .venv.
 GPSO = shutil.which("gpso") or str(REPO / ".venv/bin/gpso")
@@ -58,14 +58,15 @@ class Server:
             start_new_session=True,
             env=self.env,
         )
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline:
+
+        def healthy() -> bool:
             try:
-                if httpx.get(f"{self.url}/api/health", timeout=1).status_code == 200:
-                    return self
+                return httpx.get(f"{self.url}/api/health", timeout=1).status_code == 200
             except httpx.HTTPError:
-                time.sleep(0.2)
-        raise AssertionError("gpso serve did not come up")
+                return False
+
+        wait_until(healthy, 60, f"gpso serve coming up on {self.url}", every=0.2)
+        return self
 
     def kill(self) -> None:
         assert self.proc is not None

@@ -8,12 +8,12 @@ import os
 import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
 from gpso.vehicle.link import Vehicle
 from tests.support.scenarios import REPO
+from tests.support.waiting import wait_until
 
 
 def free_udp_port() -> int:
@@ -51,12 +51,13 @@ class Peer:
     def received(self, at_least: int = 0, timeout_s: float = 5.0) -> list[list[dict[str, Any]]]:
         """The missions received so far, waiting up to ``timeout_s`` for ``at_least`` of them:
         MAVSDK reports a mission to its subscriber a moment after the protocol completes."""
-        deadline = time.monotonic() + timeout_s
-        while True:
-            lines = self.out.read_text().splitlines() if self.out.exists() else []
-            if len(lines) >= at_least or time.monotonic() > deadline:
-                return [json.loads(line)["items"] for line in lines]
-            time.sleep(0.05)
+
+        def lines() -> list[str]:
+            return self.out.read_text().splitlines() if self.out.exists() else []
+
+        if at_least:
+            wait_until(lambda: len(lines()) >= at_least, timeout_s, f"{at_least} missions")
+        return [json.loads(line)["items"] for line in lines()]
 
     def stop(self) -> None:
         self.proc.kill()
