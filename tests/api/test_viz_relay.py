@@ -20,7 +20,6 @@ from gpso.viz.scene import private_loopback
 from tests.support.scenarios import small_triangle
 from tests.support.server import Server
 from tests.support.viser_client import PROTOCOL, click_node, drag_gizmo
-from tests.support.waiting import wait_until
 
 TOKEN = "relay-token-1"
 AUTH = {"Authorization": f"Bearer {TOKEN}", "X-GPSO-Client": "test"}
@@ -82,15 +81,22 @@ def test_the_browser_path_relays_the_scene_and_its_gizmo_drags(server: Server) -
         assert ws.subprotocol == PROTOCOL
         first = ws.recv(timeout=10)  # viser sends the scene as soon as a client connects
         assert isinstance(first, bytes) and len(first) > 1000  # (compressed msgpack)
+
     # A gizmo drag relayed upstream moves the obstacle, as the editor then sees it.
-    click_node(_relay(server), "/obstacles/c2/cylinder", cookie)  # its arrows show
-    drag_gizmo(_relay(server), "/obstacles/c2", (33.5, 47.25, 40.0), cookie)
-
-    def revised() -> dict[str, Any] | None:
+    def viz() -> dict[str, Any]:
         state: dict[str, Any] = httpx.get(f"{server.url}/api/viz", headers=AUTH).json()
-        return state if state["revision"] != before else None
+        return state
 
-    state = wait_until(revised, 10, "the obstacle's move reaching the scene's state", every=0.1)
+    # its arrows show
+    click_node(_relay(server), "/obstacles/c2/cylinder", lambda: viz()["selected"] == "c2", cookie)
+    drag_gizmo(
+        _relay(server),
+        "/obstacles/c2",
+        (33.5, 47.25, 40.0),
+        lambda: viz()["revision"] != before,
+        cookie,
+    )
+    state = viz()
     moved = {o["name"]: (o["x"], o["y"]) for o in state["obstacles"]}
     assert moved["c2"] == (33.5, 47.25)
 

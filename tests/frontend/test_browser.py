@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 import rasterio
 from PIL import Image
-from playwright.sync_api import Browser, Dialog, Page, expect, sync_playwright
+from playwright.sync_api import Browser, Dialog, Frame, Page, expect, sync_playwright
 from rasterio.transform import from_origin
 
 from gpso.scenario import Plan
@@ -90,6 +90,18 @@ def _reload(page: Page) -> Dialog | None:
     finally:
         page.remove_listener("dialog", leave)
     return asked[0] if asked else None
+
+
+def _frames(frame: Frame, n: int) -> None:
+    """Wait for ``n`` animation frames of ``frame`` (drawn, for a screenshot that shows it)."""
+    frame.evaluate(
+        """(n) => new Promise((done) => {
+            let seen = 0;
+            const step = () => (++seen >= n ? done() : requestAnimationFrame(step));
+            requestAnimationFrame(step);
+        })""",
+        n,
+    )
 
 
 def _ready(page: Page) -> None:
@@ -274,9 +286,13 @@ def test_trials_histogram_and_the_3d_view_with_obstacle_drags(page: Page, server
     frame = page.frame_locator("#viz-frame")
     expect(frame.locator("canvas").first).to_be_visible(timeout=30_000)
 
+    def scene() -> dict[str, Any]:
+        state: dict[str, Any] = httpx.get(f"{server.url}/api/viz").json()
+        return state
+
     def connected() -> dict[str, Any] | None:  # the viewer's websocket, showing this job
-        viz: dict[str, Any] = httpx.get(f"{server.url}/api/viz").json()
-        return viz if viz["clients"] >= 1 and viz["job_id"] == job_id else None
+        state = scene()
+        return state if state["clients"] >= 1 and state["job_id"] == job_id else None
 
     viz = wait_until(connected, 20, "the 3-D viewer connecting", every=0.2)
     for node in (
@@ -288,21 +304,29 @@ def test_trials_histogram_and_the_3d_view_with_obstacle_drags(page: Page, server
     ):
         assert node in viz["nodes"]
     frame.get_by_role("button", name="Play").click()  # the formation flies its timed paths
-    wait_until(lambda: httpx.get(f"{server.url}/api/viz").json()["time_s"] > 0, 5, "playback")
-    page.wait_for_timeout(1000)  # let the software renderer draw a few frames
+    wait_until(lambda: scene()["time_s"] > 0, 5, "playback")
+    _frames(next(f for f in page.frames if "/api/viz/scene" in f.url), 10)  # drawn a few times
     _shot(page, "3d-view")
 
     # The operator drags obstacle c2's gizmo in the viewer. The job's scenario is on show
     # read-only, so the move is refused and said; on an editable copy the editor takes it.
     relay = server.url.replace("http://", "ws://") + "/api/viz/scene"
-    click_node(relay, "/obstacles/c2/cylinder", {"Origin": server.url})  # its arrows show
-    assert httpx.get(f"{server.url}/api/viz").json()["selected"] == "c2"
-    drag_gizmo(relay, "/obstacles/c2", (30.0, 45.0, 40.0), {"Origin": server.url})
+    origin = {"Origin": server.url}
+    # its arrows show
+    click_node(relay, "/obstacles/c2/cylinder", lambda: scene()["selected"] == "c2", origin)
+    before = scene()["revision"]
+    drag_gizmo(
+        relay, "/obstacles/c2", (30.0, 45.0, 40.0), lambda: scene()["revision"] != before, origin
+    )
     expect(page.locator("#viz-status")).to_contain_text("not taken while a job’s scenario")
     expect(page.get_by_label("c2 x (m)")).to_have_value("40")
     page.click("#edit-copy")
-    click_node(relay, "/obstacles/c2/cylinder", {"Origin": server.url})  # the scene was reset
-    drag_gizmo(relay, "/obstacles/c2", (33.5, 47.25, 40.0), {"Origin": server.url})
+    # the scene was reset
+    click_node(relay, "/obstacles/c2/cylinder", lambda: scene()["selected"] == "c2", origin)
+    before = scene()["revision"]
+    drag_gizmo(
+        relay, "/obstacles/c2", (33.5, 47.25, 40.0), lambda: scene()["revision"] != before, origin
+    )
     expect(page.get_by_label("c2 x (m)")).to_have_value("33.5", timeout=10_000)
     expect(page.get_by_label("c2 y (m)")).to_have_value("47.25")
     expect(page.locator("#viz-status")).to_contain_text("Moved in the 3-D view: c2")
@@ -400,7 +424,7 @@ def test_undo_redo_reload_and_the_unsaved_changes_prompt(page: Page) -> None:
     page.locator("body").press("Control+Shift+Z")
     # The sidebar widened by its corner keeps its width, like the work.
     page.evaluate("document.getElementById('editor').style.width = '600px'")
-    page.wait_for_timeout(200)  # the resize observer stores it
+    page.wait_for_function("Number(localStorage.getItem('gpso-sidebar-width')) >= 590")
     # A reload keeps the work, unsaved changes included (and, with unsaved changes, asks).
     leaving = _reload(page)
     assert leaving is not None and leaving.type == "beforeunload"
@@ -537,8 +561,15 @@ def test_the_keyboard_reaches_the_views_and_run_first(page: Page) -> None:
     readout = page.locator("#cursor-readout")
     expect(readout).to_have_attribute("data-lat", re.compile(r"^-?\d"))
     expect(readout).to_contain_text("ground 0.0 m AMSL")
-    page.wait_for_timeout(500)  # the last answer in (one request at a time, the latest next)
-    got = readout.evaluate("(el) => [el.dataset.x, el.dataset.y, el.dataset.lat, el.dataset.lon]")
+    # The last answer in (one request at a time, the latest next): the reading stops changing.
+    read = "(el) => [el.dataset.x, el.dataset.y, el.dataset.lat, el.dataset.lon]"
+    seen: list[list[str]] = []
+
+    def settled() -> list[str] | None:
+        seen.append(readout.evaluate(read))
+        return seen[-1] if len(seen) > 1 and seen[-1] == seen[-2] else None
+
+    got = wait_until(settled, 10, "the cursor's reading settling", every=0.2)
     x, y, lat_read, lon_read = (float(v) for v in got)  # one reading: the four agree
     lat, lon = local_frame(load_scenario("triangle")[0]).geodetic([x], [y])
     assert lat_read == pytest.approx(lat[0], abs=1e-9)
@@ -591,7 +622,7 @@ def test_no_serious_accessibility_violations_with_a_plan_on_show(
     found: dict[str, list[str]] = {}
     for tab in ("map", "runs", "results", "fleet"):
         page.click(f"#tab-{tab}")
-        page.wait_for_timeout(300)
+        expect(page.locator(f"#panel-{tab}")).to_be_visible()
         page.add_script_tag(path=str(AXE))
         violations = page.evaluate("""async () => (await axe.run(document, {
             runOnly: ['wcag2a', 'wcag2aa', 'best-practice'], exclude: [['#viz-frame']]}))
@@ -625,7 +656,7 @@ def test_the_best_plan_so_far_is_drawn_live_and_finish_now_keeps_it(page: Page) 
         re.compile(r"best so far — gpso \w{8}, iteration \d+ of 400")
     )
     expect(page.locator("#run-finish")).to_be_visible()
-    page.wait_for_timeout(1500)  # a few iterations
+    expect(page.locator("#live-note")).to_contain_text(re.compile(r"iteration ([3-9]|\d\d+) of"))
     _shot(page, "map-live-plan")
     page.click("#run-finish")
     expect(page.locator("path.plan-path")).to_have_count(3, timeout=30_000)

@@ -148,14 +148,25 @@ def test_only_the_selected_obstacle_has_arrows_and_moves(
         for o in triangle_plan.scenario.obstacles
     )
     before = scene.state().revision
-    drag_gizmo(scene.internal_url, "/obstacles/c2", (33.5, 47.25, 45.0))  # no arrows: ignored
+    gizmo = scene._nodes["/obstacles/c2"]
+    # No arrows on it: the server takes the gizmo's pose, but it is not a move of the obstacle.
+    drag_gizmo(
+        scene.internal_url,
+        "/obstacles/c2",
+        (33.5, 47.25, 45.0),
+        lambda: tuple(gizmo.position[:2]) == (33.5, 47.25),
+    )
     assert scene.state().revision == before
-    click_node(scene.internal_url, "/obstacles/c2/cylinder")  # the operator clicks c2
-    assert scene.state().selected == "c2"
+    # the operator clicks c2
+    click_node(scene.internal_url, "/obstacles/c2/cylinder", lambda: scene.state().selected == "c2")
     assert scene._nodes["/obstacles/c2"].active_axes == (True, True, False)
     assert scene._nodes["/obstacles/c1"].active_axes == (False, False, False)
-    drag_gizmo(scene.internal_url, "/obstacles/c2", (33.5, 47.25, 45.0))
-    wait_until(lambda: scene.state().revision != before, 5, "the drag reaching the scene")
+    drag_gizmo(
+        scene.internal_url,
+        "/obstacles/c2",
+        (33.5, 47.25, 45.0),
+        lambda: scene.state().revision != before,
+    )
     moved = {o.name: (o.x, o.y) for o in scene.state().obstacles}
     assert moved["c2"] == (33.5, 47.25)
     assert moved["c1"] == (60.0, 20.0)
