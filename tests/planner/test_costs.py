@@ -295,25 +295,7 @@ class TestFieldMode:
 
     def test_the_buffer_is_no_larger_than_the_room_at_the_starts(self) -> None:
         # Starts 2.5 m apart: r_a + r_b + d_s = 2 m leaves 0.5 m of buffer for this pair.
-        sc = two_uavs(
-            uavs=[
-                {
-                    "id": "a",
-                    "role": "leader",
-                    "start": [0, 0, 20],
-                    "target": [20, 0, 20],
-                    "edge_weights": [2.0],
-                },
-                {
-                    "id": "b",
-                    "role": "follower",
-                    "leader": "a",
-                    "start": [0, 2.5, 20],
-                    "target": [20, 10, 20],
-                    "edge_weights": [1.0],
-                },
-            ]
-        )
+        sc = two_uavs(b_start=(0, 2.5, 20))
         assert problem(sc).arrays.separation[0, 1] == pytest.approx(2.5)
         assert problem(two_uavs()).arrays.separation[0, 1] == pytest.approx(3.0)
 

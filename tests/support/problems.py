@@ -14,8 +14,10 @@ from gpso.terrain import HeightGrid, load_height_grid
 from gpso.terrain.validation import load_scenario
 
 
-def two_uavs(**overrides: Any) -> Scenario:
-    """Two UAVs flying east 10 m apart, K = 1, one edge (a, b), d_s = 1, r_n = 0.5."""
+def two_uavs(b_start: tuple[float, float, float] = (0, 10, 20), **overrides: Any) -> Scenario:
+    """Two UAVs flying east 10 m apart, K = 1, one edge (a, b), d_s = 1, r_n = 0.5.
+
+    ``b_start`` moves the follower's start (its target stays at (20, 10, 20))."""
     data: dict[str, Any] = {
         "window": {"x_min_m": -50, "x_max_m": 50, "y_min_m": -50, "y_max_m": 50},
         "uavs": [
@@ -30,7 +32,7 @@ def two_uavs(**overrides: Any) -> Scenario:
                 "id": "b",
                 "role": "follower",
                 "leader": "a",
-                "start": [0, 10, 20],
+                "start": list(b_start),
                 "target": [20, 10, 20],
                 "edge_weights": [1.0],
             },
