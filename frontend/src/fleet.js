@@ -4,9 +4,13 @@
  * them all at once after a confirmation, with per-drone progress and the readback result.
  *
  * While the tab is open, every assigned vehicle is probed live (POST /api/vehicles/probe, one
- * round after another): heartbeat from the right system id, autopilot, armed, GPS, home, battery.
- * The upload is enabled once every vehicle is ready; otherwise only with a second override that
- * names what is not ready. No probe runs during an upload (it would share the links).
+ * round after another): heartbeat from the right system id's autopilot, armed, GPS, home,
+ * battery, and the flight parameters the certificate's flown check uses. Each mission is laid out
+ * for the autopilot its vehicle reports (the Autopilot choice is for the exported files). The
+ * upload is enabled once every vehicle is ready; otherwise only with a second override that names
+ * what is not ready, and for an armed vehicle a third that says it may be flying (the server
+ * takes armed_override 2 and refuses otherwise). No probe runs during an upload (it would share
+ * the links).
  *
  * Only a plan certified field-safe goes without more ado. For any other (paper mode, a failing
  * margin, no certificate) exports and the upload are blocked until the operator ticks the
@@ -33,6 +37,7 @@ let message = '';
 let probes = new Map();
 let probeError = '';
 let acceptNotReady = false;
+let acceptArmed = false;
 let fleetOpen = false;
 let probing = null;
 /** Set while an upload is confirmed or running: the probe rounds stop so as not to share links. */
@@ -125,6 +130,46 @@ export function notReady(list, probes, problem = connectionProblem) {
   });
 }
 
+/** The UAVs whose vehicles report they are armed. */
+export function armedOnes(list, probes) {
+  return list.filter((v) => probeOf(probes, v)?.armed).map((v) => v.uav_id);
+}
+
+/** What a probe says of a vehicle, one short line: autopilot, type, GPS, home, battery, and
+ * how it will fly (its speed, acceleration, waypoint radius, return altitude). */
+export function vehicleFacts(p) {
+  const fix =
+    p.gps_fix == null
+      ? null
+      : p.gps_fix >= 3
+        ? 'GPS 3-D fix'
+        : p.gps_fix === 2
+          ? 'GPS 2-D fix'
+          : 'no GPS fix';
+  const lim = p.limits;
+  const num = (v, unit) => (v == null ? null : `${Number(v.toFixed(2))} ${unit}`);
+  const flight = lim
+    ? [
+        num(lim.cruise_mps, 'm/s'),
+        num(lim.acceleration_mps2, 'm/s²'),
+        lim.waypoint_radius_m == null ? null : `radius ${num(lim.waypoint_radius_m, 'm')}`,
+        lim.rtl_altitude_m == null ? null : `RTL ${num(lim.rtl_altitude_m, 'm')}`,
+      ]
+        .filter(Boolean)
+        .join(', ')
+    : null;
+  return [
+    p.autopilot,
+    p.vehicle_type,
+    fix && `${fix}, ${p.satellites ?? '?'} sats`,
+    p.home_set ? 'home set' : null,
+    p.battery_percent != null ? `battery ${p.battery_percent} %` : null,
+    flight && `flies ${flight}`,
+  ]
+    .filter(Boolean)
+    .join(' · ');
+}
+
 /** "2 of 3 drones verified — f2 not." */
 export function summary(u) {
   const ok = u.drones.filter((d) => d.status === 'verified').length;
@@ -178,23 +223,7 @@ function readyCell(v) {
   if (!p) {
     return html`<td class="ready" data-uav=${v.uav_id} data-ready="checking"><span class="hint">checking…</span></td>`;
   }
-  const fix =
-    p.gps_fix == null
-      ? null
-      : p.gps_fix >= 3
-        ? 'GPS 3-D fix'
-        : p.gps_fix === 2
-          ? 'GPS 2-D fix'
-          : 'no GPS fix';
-  const facts = [
-    p.autopilot,
-    p.vehicle_type,
-    fix && `${fix}, ${p.satellites ?? '?'} sats`,
-    p.home_set ? 'home set' : null,
-    p.battery_percent != null ? `battery ${p.battery_percent} %` : null,
-  ]
-    .filter(Boolean)
-    .join(' · ');
+  const facts = vehicleFacts(p);
   return html`<td class="ready" data-uav=${v.uav_id} data-ready=${p.ready ? 'yes' : 'no'}>
     <span class=${p.ready ? 'badge good' : 'badge bad'}>${p.ready ? 'ready' : 'not ready'}</span>${
       facts ? html`<p class="detail">${facts}</p>` : nothing
@@ -284,17 +313,27 @@ function override(safety, blocked) {
   </div>`;
 }
 
-/** What is not ready, and the second override that uploads anyway. */
-function unready(waiting) {
+/** What is not ready, the second override that uploads anyway, and for armed vehicles the
+ * third (the server replaces an armed vehicle's mission only when told armed_override 2). */
+function unready(waiting, armed) {
   if (!waiting.length) return nothing;
   const tick = (e) => {
     acceptNotReady = e.target.checked;
     draw();
   };
+  const tickArmed = (e) => {
+    acceptArmed = e.target.checked;
+    draw();
+  };
   return html`<div class="override" id="fleet-not-ready">
     <p role="status" class="warn">Not every vehicle is ready: ${waiting.join(' · ')}</p>
     <label><input type="checkbox" id="accept-not-ready" .checked=${acceptNotReady}
-      @change=${tick}> Upload anyway to the vehicles as they are</label>
+      @change=${tick}> Upload anyway to the vehicles as they are</label>${
+        armed.length && acceptNotReady
+          ? html`<label class="err"><input type="checkbox" id="accept-armed" .checked=${acceptArmed}
+      @change=${tickArmed}> ${armed.join(', ')} armed, possibly flying: replace the mission anyway</label>`
+          : nothing
+      }
   </div>`;
 }
 
@@ -310,12 +349,14 @@ function draw() {
   const safety = verdict(state.plan);
   const blocked = !safety.safe && !acceptRisk;
   const waiting = notReady(current, probes);
+  const armed = armedOnes(current, probes);
   const running = Boolean(upload && !upload.done);
   const uploadOff =
     blocked ||
     running ||
     current.some((v) => connectionProblem(v.connection)) ||
-    (waiting.length > 0 && !acceptNotReady);
+    (waiting.length > 0 && !acceptNotReady) ||
+    (armed.length > 0 && !acceptArmed);
   const rows = current.map(
     (v, n) =>
       html`<tr data-uav=${v.uav_id}><th scope="row">${v.uav_id}</th>${connectionCell(n)}${systemIdCell(n)}${readyCell(v)}<td>${exportCell(
@@ -333,7 +374,7 @@ function draw() {
           ['ardupilot', 'ArduPilot'],
           ['px4', 'PX4'],
         ],
-        'Autopilot',
+        'Autopilot (files)',
       )}${select(
         'altitude_frame',
         [
@@ -351,7 +392,7 @@ function draw() {
         <th>Vehicle state</th><th>Export</th><th>Upload</th></tr></thead><tbody>${rows}</tbody></table>
       <div id="fleet-live">${
         probeError ? html`<p role="alert" class="err" id="probe-error">${probeError}</p>` : nothing
-      }${unready(waiting)}<div class="row actions"><button class="primary" type="button" id="upload-fleet"
+      }${unready(waiting, armed)}<div class="row actions"><button class="primary" type="button" id="upload-fleet"
         ?disabled=${uploadOff} @click=${confirmUpload}>Upload to fleet</button></div>${
           upload?.warnings?.length
             ? html`<p class="warn" id="upload-warnings">${upload.warnings.join('; ')}</p>`
@@ -382,12 +423,13 @@ function confirmUpload() {
     list.map((v) => {
       const p = probeOf(probes, v);
       const how = p?.ready ? 'ready' : `NOT READY: ${p ? p.problems.join('; ') : 'not checked'}`;
-      return html`<li>${v.uav_id} → ${v.connection} (system ${v.system_id}): ${how}</li>`;
+      const layout = p?.autopilot ? `, ${p.autopilot} mission` : '';
+      return html`<li>${v.uav_id} → ${v.connection} (system ${v.system_id}${layout}): ${how}</li>`;
     }),
     dialog.querySelector('#upload-summary'),
   );
   render(
-    html`<p>Plan ${state.planJobId.slice(0, 8)}: ${plan.algorithm} on ${plan.scenario.name}, ${options.autopilot}, altitudes ${options.altitude_frame}.</p>${
+    html`<p>Plan ${state.planJobId.slice(0, 8)}: ${plan.algorithm} on ${plan.scenario.name}, each mission laid out for the autopilot its vehicle reports, altitudes ${options.altitude_frame}.</p>${
       safety.safe
         ? html`<p class="good">Field-safe: every margin holds along the whole flight.</p>`
         : html`<p class="err" id="upload-risk">You accept the risk: ${safety.reasons.join('; ')}</p>`
@@ -412,8 +454,10 @@ async function start(list) {
   try {
     upload = await post(`/api/jobs/${state.planJobId}/fleet-upload`, {
       vehicles: list,
-      ...options,
+      altitude_frame: options.altitude_frame,
       accept_risk: acceptRisk,
+      // the two overrides the operator ticked for armed vehicles (not ready, and armed)
+      armed_override: acceptArmed && acceptNotReady ? 2 : 0,
     });
   } catch (e) {
     message = `upload refused: ${describe(e)}`;
@@ -453,6 +497,7 @@ export function mount(el, confirm) {
       message = '';
       acceptRisk = false;
       acceptNotReady = false;
+      acceptArmed = false;
       current = state.plan ? assignments(state.plan.uavs, savedAssignments()) : [];
     }
     draw();

@@ -3,11 +3,13 @@
 import { describe, expect, it } from 'vitest';
 import {
   advice,
+  armedOnes,
   assignments,
   connectionProblem,
   notReady,
   probeOf,
   summary,
+  vehicleFacts,
 } from '../src/fleet.js';
 
 // The server's rule for connection strings, as its OpenAPI publishes it (gpso.vehicle.link).
@@ -90,5 +92,39 @@ describe('after an upload', () => {
     expect(advice({ status: 'unknown', message: 'no answer after 4 of 25 items' })).toMatch(
       'link dropped',
     );
+  });
+});
+
+describe('what a probe shows of a vehicle', () => {
+  const probe = {
+    autopilot: 'px4',
+    vehicle_type: 'quadrotor',
+    gps_fix: 3,
+    satellites: 12,
+    home_set: true,
+    battery_percent: 87,
+    armed: false,
+    limits: { cruise_mps: 5, acceleration_mps2: 3, waypoint_radius_m: 10, rtl_altitude_m: 60 },
+  };
+
+  it('names its autopilot, GPS, home, battery and how it will fly', () => {
+    expect(vehicleFacts(probe)).toBe(
+      'px4 · quadrotor · GPS 3-D fix, 12 sats · home set · battery 87 % · flies 5 m/s, 3 m/s², radius 10 m, RTL 60 m',
+    );
+    expect(vehicleFacts({ ...probe, limits: null, gps_fix: 1 })).toBe(
+      'px4 · quadrotor · no GPS fix, 12 sats · home set · battery 87 %',
+    );
+  });
+
+  it('the armed ones are listed (their upload needs the third override)', () => {
+    const list = [
+      { uav_id: 'leader', connection: 'udpout:127.0.0.1:1', system_id: 1 },
+      { uav_id: 'f1', connection: 'udpout:127.0.0.1:2', system_id: 2 },
+    ];
+    const probes = new Map([
+      ['leader', { ...list[0], ...probe }],
+      ['f1', { ...list[1], ...probe, armed: true }],
+    ]);
+    expect(armedOnes(list, probes)).toEqual(['f1']);
   });
 });

@@ -17,6 +17,8 @@ from gpso.vehicle.link import CONNECTION_PATTERN, Vehicle
 from tests.support.api import api_client, finished_job, wait_for
 from tests.support.plans import PAPER_TRIANGLE, load_plan
 from tests.support.scenarios import small_triangle
+from tests.support.vehicles.ardupilot import ArduCopter
+from tests.support.vehicles.links import UdpVehicle
 from tests.support.vehicles.mavsdk_peer import Peer, free_udp_port
 from tests.support.waiting import wait_until
 
@@ -44,15 +46,22 @@ def _wait_upload(client: TestClient, upload_id: str) -> dict[str, Any]:
 
 
 @pytest.mark.integration
-def test_fleet_upload_three_successes_then_one_drone_down(
-    client: TestClient, tmp_path: Path
-) -> None:
+def test_fleet_upload_three_successes_then_one_drone_down(client: TestClient) -> None:
+    """Three scripted ArduCopters on UDP (tests/support/vehicles): all verified, each laid out
+    for the autopilot its heartbeat names; with one gone, the other two still go and the silent
+    one ends "failed: no heartbeat" (nothing reached it)."""
     job_id = finished_job(client, load_plan())
-    peers = [Peer(n, tmp_path / f"v{n}.jsonl") for n in (1, 2, 3)]
+    copters = [
+        UdpVehicle(ArduCopter(Vehicle(f"v{n}", "udp", n)), free_udp_port()) for n in (1, 2, 3)
+    ]
     try:
         vehicles = [
-            {"uav_id": u, "connection": f"udpout:127.0.0.1:{p.port}", "system_id": p.sysid}
-            for u, p in zip(("leader", "f1", "f2"), peers, strict=True)
+            {
+                "uav_id": u,
+                "connection": f"udpout:127.0.0.1:{c.sock.getsockname()[1]}",
+                "system_id": n,
+            }
+            for n, (u, c) in enumerate(zip(("leader", "f1", "f2"), copters, strict=True), 1)
         ]
         r = client.post(
             f"/api/jobs/{job_id}/fleet-upload",
@@ -62,7 +71,7 @@ def test_fleet_upload_three_successes_then_one_drone_down(
         state = _wait_upload(client, r.json()["id"])
         assert [d["status"] for d in state["drones"]] == ["verified"] * 3
         assert all(d["sent"] == d["total"] == 25 for d in state["drones"])
-        peers[2].stop()
+        copters[2].stop()
         vehicles[2]["connection"] = f"udpout:127.0.0.1:{free_udp_port()}"
         state = _wait_upload(
             client,
@@ -74,9 +83,29 @@ def test_fleet_upload_three_successes_then_one_drone_down(
         statuses = [d["status"] for d in state["drones"]]
         assert statuses == ["verified", "verified", "failed"]
         assert "no heartbeat" in state["drones"][2]["message"]
+        # armed: refused (409) unless overridden twice
+        copters[0].autopilot.state.armed = True
+        two = {"vehicles": vehicles[:2], "heartbeat_timeout_s": 2}
+        r = client.post(f"/api/jobs/{job_id}/fleet-upload", json=two)
+        assert r.status_code == 422  # f2 has no vehicle: the fleet does not fit the plan
+        r = client.post(f"/api/jobs/{job_id}/fleet-upload", json={**two, "vehicles": vehicles})
+        assert r.status_code == 409 and "leader armed" in r.json()["message"]
+        assert r.json()["errors"] == [{"loc": "vehicles.leader", "message": "armed"}]
+        r = client.post(
+            f"/api/jobs/{job_id}/fleet-upload",
+            json={"vehicles": vehicles, "heartbeat_timeout_s": 2, "armed_override": 2},
+        )
+        assert r.status_code == 202
+        wrong = {"vehicles": vehicles, "heartbeat_timeout_s": 2, "autopilot": "px4"}
+        r = client.post(f"/api/jobs/{job_id}/fleet-upload", json=wrong)
+        assert r.status_code == 422
+        assert (
+            "leader: the autopilot was given as px4, but its heartbeat says ardupilot"
+            in (r.json()["message"])
+        )
     finally:
-        for p in peers[:2]:
-            p.stop()
+        for c in copters[:2]:
+            c.stop()
 
 
 def test_fleet_upload_refusals(client: TestClient) -> None:
@@ -144,14 +173,26 @@ def test_a_plan_not_certified_field_safe_is_refused_unless_the_risk_is_accepted(
             for u, p in zip(("leader", "f1", "f2"), peers, strict=True)
         ]
         url = f"/api/jobs/{paper['id']}/fleet-upload"
-        r = client.post(url, json={"vehicles": vehicles, "heartbeat_timeout_s": 3})
+        # MAVSDK's autopilot is neither ArduPilot nor PX4: the layout is named
+        r = client.post(
+            url, json={"vehicles": vehicles, "heartbeat_timeout_s": 3, "autopilot": "ardupilot"}
+        )
         assert r.status_code == 409 and "paper mode" in r.json()["message"]
         assert not any(p.received() for p in peers)
         r = client.post(
-            url, json={"vehicles": vehicles, "heartbeat_timeout_s": 3, "accept_risk": True}
+            url,
+            json={
+                "vehicles": vehicles,
+                "heartbeat_timeout_s": 3,
+                "autopilot": "ardupilot",
+                "accept_risk": True,
+            },
         )
         assert r.status_code == 202, r.text
-        assert r.json()["warnings"] and r.json()["warnings"][0].startswith("risk accepted")
+        warnings = r.json()["warnings"]
+        assert warnings and all(w.startswith("risk accepted") for w in warnings)
+        # MAVSDK has none of ArduCopter's parameters: that too is a risk the operator took
+        assert any("did not give its flight parameters" in w for w in warnings)
         state = _wait_upload(client, r.json()["id"])
         assert [d["status"] for d in state["drones"]] == ["verified"] * 3
     finally:
@@ -227,10 +268,8 @@ def test_an_upload_interrupted_by_a_restart_is_still_listed(settings: Settings) 
 def test_the_fleet_is_probed_before_an_upload(client: TestClient) -> None:
     """``POST /api/vehicles/probe`` over real UDP to the scripted ArduCopter
     (tests/support/vehicles/ardupilot.py): the ready vehicle and the one that does not answer."""
-    from tests.support.vehicles.ardupilot import UdpArduCopter
-
     port = free_udp_port()
-    copter = UdpArduCopter(1, port)
+    copter = UdpVehicle(ArduCopter(Vehicle("v1", "udp", 1)), port)
     try:
         body = {
             "vehicles": [
@@ -247,6 +286,7 @@ def test_the_fleet_is_probed_before_an_upload(client: TestClient) -> None:
         assert r.status_code == 200, r.text
         ready, silent = r.json()
         assert ready["ready"] and ready["autopilot"] == "ardupilot" and ready["satellites"] == 12
+        assert ready["limits"]["waypoint_radius_m"] == 2.0 and ready["mission_int"] is True
         assert not silent["ready"] and silent["problems"] == ["no heartbeat from system 2"]
         bad = {
             "vehicles": [{"uav_id": "x", "connection": "udpout:127.0.0.1:99999", "system_id": 1}]

@@ -24,12 +24,17 @@ from rasterio.transform import from_origin
 from gpso.scenario import Plan
 from gpso.terrain.frame import local_frame
 from gpso.terrain.validation import load_scenario
-from gpso.vehicle.layout import build_missions
+from gpso.vehicle.layout import MissionSettings, build_missions
+from gpso.vehicle.link import Vehicle
 from tests.support.api import wait_for
 from tests.support.scenarios import REPO, small_triangle
 from tests.support.server import Server
-from tests.support.vehicles.ardupilot import UdpArduCopter
-from tests.support.vehicles.mavsdk_peer import Peer, free_udp_port
+from tests.support.vehicles.ardupilot import ArduCopter
+from tests.support.vehicles.autopilot import State
+from tests.support.vehicles.holding import holds
+from tests.support.vehicles.links import UdpVehicle
+from tests.support.vehicles.mavsdk_peer import free_udp_port
+from tests.support.vehicles.px4 import Px4
 from tests.support.viser_client import click_node, drag_gizmo
 from tests.support.waiting import wait_until
 
@@ -335,12 +340,17 @@ def test_trials_histogram_and_the_3d_view_with_obstacle_drags(page: Page, server
 def test_upload_to_a_fleet_of_three_then_with_one_drone_down(
     page: Page, server: Server, tmp_path: Path
 ) -> None:
-    """The fleet panel against three vehicles that behave as ArduCopter does on real UDP ports
-    (tests/support/vehicles/ardupilot.py): each shows ready live before the upload is enabled; with
-    one gone, it says so and the upload needs the operator's second override."""
+    """The fleet panel against a mixed fleet on real UDP ports, two vehicles that behave as
+    ArduCopter does and one as PX4 does (tests/support/vehicles): each shows ready live, with its
+    flight parameters, before the upload is enabled; each mission is laid out for its vehicle's
+    autopilot; with one gone, it says so and the upload needs the operator's second override."""
     job_id = _done_job(server, seed=5)
     ports = [free_udp_port() for _ in range(3)]
-    copters = [UdpArduCopter(n, port) for n, port in zip((1, 2, 3), ports, strict=True)]
+    kinds: list[type[ArduCopter | Px4]] = [ArduCopter, Px4, ArduCopter]
+    copters = [
+        UdpVehicle(kind(Vehicle(f"v{n}", "udp", n)), port)
+        for n, kind, port in zip((1, 2, 3), kinds, ports, strict=True)
+    ]
     try:
         _show(page, job_id)
         page.click("#tab-fleet")
@@ -356,18 +366,24 @@ def test_upload_to_a_fleet_of_three_then_with_one_drone_down(
             page.get_by_label(f"{uav} system id").fill(str(n))
         ready = page.locator('td.ready[data-ready="yes"]')
         expect(ready).to_have_count(3, timeout=30_000)  # probed live: heartbeat, GPS, home
-        expect(page.locator('td.ready[data-uav="f1"]')).to_contain_text("ardupilot")
+        expect(page.locator('td.ready[data-uav="leader"]')).to_contain_text("ardupilot")
+        f1 = page.locator('td.ready[data-uav="f1"]')
+        expect(f1).to_contain_text("px4")
+        expect(f1).to_contain_text("flies 5 m/s, 3 m/s², radius 10 m, RTL 60 m")
         expect(page.locator("#upload-fleet")).to_be_enabled()
         page.click("#upload-fleet")
         expect(page.locator("#upload-dialog")).to_be_visible()
         expect(page.locator("#upload-summary li")).to_have_count(3)
-        expect(page.locator("#upload-summary")).to_contain_text("(system 2): ready")
+        expect(page.locator("#upload-summary")).to_contain_text("(system 2, px4 mission): ready")
         page.click("#upload-confirm")
         expect(page.locator('td.drone[data-status="verified"]')).to_have_count(3, timeout=60_000)
         expect(page.locator("#upload-result")).to_have_text("3 of 3 drones verified.")
         plan = Plan.model_validate(httpx.get(f"{server.url}/api/jobs/{job_id}/plan").json())
-        for c, m in zip(copters, build_missions(plan), strict=True):
-            assert [row[2] for row in c.copter.stored] == [it.command for it in m.items]
+        for c, autopilot, m in zip(
+            copters, ("ardupilot", "px4", "ardupilot"), plan.uavs, strict=True
+        ):
+            missions = build_missions(plan, MissionSettings(autopilot=autopilot))
+            assert holds(c.autopilot, next(x for x in missions if x.uav_id == m.id))
         _shot(page, "fleet-verified")
 
         copters[1].stop()  # f1's vehicle is gone
@@ -845,7 +861,13 @@ def test_a_paper_mode_plan_shows_what_fails_and_needs_the_override_to_fly(
     page: Page, server: Server, tmp_path: Path
 ) -> None:
     job_id = _done_job(server, seed=5, safety={"mode": "paper"})
-    peers = [Peer(n, tmp_path / f"vehicle{n}.jsonl") for n in (1, 2, 3)]
+    copters = [
+        UdpVehicle(
+            ArduCopter(Vehicle(f"v{n}", "udp", n), State(satellites=3 if n == 2 else 12)),
+            free_udp_port(),
+        )
+        for n in (1, 2, 3)
+    ]
     try:
         _show(page, job_id)
         # Under the map: the verdict names the failing constraint, the altitude profile is drawn,
@@ -861,16 +883,18 @@ def test_a_paper_mode_plan_shows_what_fails_and_needs_the_override_to_fly(
         expect(page.locator("#fleet-blocked")).to_contain_text("Blocked")
         expect(page.locator("#upload-fleet")).to_be_disabled()
         expect(page.locator("#fleet-table")).not_to_contain_text(".plan")  # no export either
-        for uav, p in zip(("leader", "f1", "f2"), peers, strict=True):
-            page.get_by_label(f"{uav} connection").fill(f"udpout:127.0.0.1:{p.port}")
-            page.get_by_label(f"{uav} system id").fill(str(p.sysid))
+        for n, (uav, c) in enumerate(zip(("leader", "f1", "f2"), copters, strict=True), 1):
+            page.get_by_label(f"{uav} connection").fill(
+                f"udpout:127.0.0.1:{c.sock.getsockname()[1]}"
+            )
+            page.get_by_label(f"{uav} system id").fill(str(n))
         # The override names what is accepted; the confirmation says it again.
         override = page.locator("label", has=page.locator("#accept-risk"))
         expect(override).to_contain_text("planned in paper mode")
         page.check("#accept-risk")
         expect(page.locator("#fleet-table a", has_text=".plan")).to_have_count(3)
-        # MAVSDK's vehicle (the second peer) reports no GPS and no home: not ready, named.
-        expect(page.locator("#fleet-not-ready")).to_contain_text("no GPS report", timeout=30_000)
+        # The second vehicle has three satellites: no 3-D fix, not ready, named.
+        expect(page.locator("#fleet-not-ready")).to_contain_text("no 3-D GPS fix", timeout=30_000)
         expect(page.locator("#upload-fleet")).to_be_disabled()
         page.check("#accept-not-ready")
         expect(page.locator("#upload-fleet")).to_be_enabled()
@@ -884,5 +908,5 @@ def test_a_paper_mode_plan_shows_what_fails_and_needs_the_override_to_fly(
         )
         expect(page.locator("#upload-warnings")).to_contain_text("risk accepted")
     finally:
-        for p in peers:
-            p.stop()
+        for c in copters:
+            c.stop()

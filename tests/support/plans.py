@@ -1,10 +1,10 @@
 """Committed plans for the tests that need a finished plan but not the planner (missions, uploads,
-the API's mission routes): a plan of the bundled triangle, field-safe, and the same scenario
-planned in the paper's model (not certified for flight). Loading one takes milliseconds; planning
-it took a second or two in each test that needed one.
+the API's mission routes): a plan of the bundled triangle, field-safe, the same scenario planned
+in the paper's model (not certified for flight), and six UAVs for a mixed fleet. Loading one
+takes milliseconds; planning it took a second or two in each test that needed one.
 
 They are plans as ``gpso plan`` writes them; ``python -m tests.support.plans`` makes them again
-(after a change to the Plan model). tests/vehicle/test_release.py checks that today's certificate
+(after a change to the Plan model). tests/safety/test_field_plans.py checks that today's certificate
 still calls the first field-safe and refuses the second.
 """
 
@@ -14,15 +14,17 @@ import sys
 from functools import cache
 from pathlib import Path
 
-from gpso.scenario import Plan, SafetyMode
+from gpso.scenario import Plan, SafetyMode, Scenario
 
-__all__ = ["PAPER_TRIANGLE", "TRIANGLE", "load_plan"]
+__all__ = ["PAPER_TRIANGLE", "SIX", "TRIANGLE", "load_plan"]
 
 HERE = Path(__file__).resolve().parent / "plans"
 #: The triangle at a test-sized budget (10 × 8 in both loops), seed 1, field mode.
 TRIANGLE = HERE / "triangle.json"
 #: The same, planned in the paper's model.
 PAPER_TRIANGLE = HERE / "triangle-paper.json"
+#: Six UAVs (tests/support/scenarios.py ``six_uavs``), seed 1, field mode: a mixed fleet's plan.
+SIX = HERE / "six.json"
 
 
 @cache
@@ -38,14 +40,18 @@ def load_plan(path: Path = TRIANGLE) -> Plan:
 def _make() -> None:
     from gpso.planner import plan
     from gpso.terrain.validation import require_valid
-    from tests.support.scenarios import small_triangle
+    from tests.support.scenarios import six_uavs, small_triangle
 
-    scenario = require_valid(small_triangle())
-    modes: tuple[tuple[Path, SafetyMode], ...] = ((TRIANGLE, "field"), (PAPER_TRIANGLE, "paper"))
-    for path, mode in modes:
-        made = plan(scenario.in_safety_mode(mode), "gpso", 1)
-        path.write_text(made.model_dump_json(indent=1) + "\n")
-        print(f"wrote {path} (feasible {made.feasible})", file=sys.stderr)
+    triangle = require_valid(small_triangle())
+    made: tuple[tuple[Path, Scenario, SafetyMode], ...] = (
+        (TRIANGLE, triangle, "field"),
+        (PAPER_TRIANGLE, triangle, "paper"),
+        (SIX, require_valid(six_uavs()), "field"),
+    )
+    for path, scenario, mode in made:
+        result = plan(scenario.in_safety_mode(mode), "gpso", 1)
+        path.write_text(result.model_dump_json(indent=1) + "\n")
+        print(f"wrote {path} (feasible {result.feasible})", file=sys.stderr)
 
 
 if __name__ == "__main__":

@@ -14,10 +14,12 @@ from gpso.terrain import HeightGrid, load_height_grid
 from gpso.terrain.validation import load_scenario
 
 
-def two_uavs(b_start: tuple[float, float, float] = (0, 10, 20), **overrides: Any) -> Scenario:
+def two_uavs(**overrides: Any) -> Scenario:
     """Two UAVs flying east 10 m apart, K = 1, one edge (a, b), d_s = 1, r_n = 0.5.
 
-    ``b_start`` moves the follower's start (its target stays at (20, 10, 20))."""
+    ``b_start=(x, y, z)`` moves the follower's start (its target stays at (20, 10, 20)); the
+    other ``overrides`` replace scenario fields."""
+    b_start = overrides.pop("b_start", (0, 10, 20))
     data: dict[str, Any] = {
         "window": {"x_min_m": -50, "x_max_m": 50, "y_min_m": -50, "y_max_m": 50},
         "uavs": [

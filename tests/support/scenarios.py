@@ -43,3 +43,42 @@ needs_dem = pytest.mark.skipif(
     reason="the Christmas Island DEM is absent "
     "(neither ../shared/dem/ChrismasTerrain.tif nor $GPSO_DEM_DIR)",
 )
+
+
+def six_uavs(particles: int = 10, iterations: int = 8) -> dict[str, Any]:
+    """Six UAVs (a leader and five followers in a ring, 10 m apart) crossing the triangle's
+    space with two cylinders: the size of a mixed fleet of three ArduCopters and three PX4s."""
+    offsets = [(0, 0), (-10, -5), (10, -5), (-10, -15), (10, -15), (0, -20)]
+    ids = ["leader", "f1", "f2", "f3", "f4", "f5"]
+    ring = [(0, 1), (0, 2), (1, 3), (2, 4), (3, 5), (4, 5)]
+    uavs = []
+    for n, (uid, (dx, dy)) in enumerate(zip(ids, offsets, strict=True)):
+        weights = [1.0 if n in edge else 0.0 for edge in ring]
+        uav: dict[str, Any] = {
+            "id": uid,
+            "role": "leader" if n == 0 else "follower",
+            "start": [30 + dx, 30 + dy, 20],
+            "target": [110 + dx, 120 + dy, 20],
+            "edge_weights": weights,
+        }
+        if n:
+            uav["leader"] = "leader"
+        uavs.append(uav)
+    s = {"particles": particles, "iterations": iterations}
+    return {
+        "name": "six",
+        "window": {"x_min_m": 0, "x_max_m": 140, "y_min_m": 0, "y_max_m": 140},
+        "altitude": {"h_min_m": 5, "h_max_m": 35},
+        "terrain": {"kind": "flat", "elevation_m": 0},
+        "obstacles": [
+            {"name": "c1", "x": 60, "y": 80, "radius_m": 4},
+            {"name": "c2", "x": 95, "y": 60, "radius_m": 4},
+        ],
+        "uavs": uavs,
+        "formation": {"edges": [[ids[a], ids[b]] for a, b in ring]},
+        "safety_clearance_m": 1.0,
+        "waypoints": 6,
+        "nu_ref_mps": 1.0,
+        "seed": 0,
+        "pso": {"outer": s, "inner": s},
+    }

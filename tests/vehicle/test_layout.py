@@ -20,7 +20,8 @@ from gpso.terrain.frame import local_frame
 from gpso.terrain.validation import load_scenario
 from gpso.vehicle.files import to_qgc_plan, to_wpl, zip_missions
 from gpso.vehicle.layout import POSITIONED, Mission, MissionSettings, build_missions
-from tests.support.plans import PAPER_TRIANGLE, load_plan
+from gpso.vehicle.release import release_check
+from tests.support.plans import PAPER_TRIANGLE, SIX, TRIANGLE, load_plan
 from tests.support.scenarios import needs_dem, small_budget
 from tests.support.server import GPSO
 
@@ -125,7 +126,10 @@ def _wpl_items(m: Mission, tmp_path: Path) -> mavwp.MAVWPLoader:
     path = tmp_path / f"{m.uav_id}.waypoints"
     path.write_text(to_wpl(m))
     loader = mavwp.MAVWPLoader()
-    assert loader.load(str(path)) == len(m.items)
+    home_line = (
+        m.autopilot != "ardupilot"
+    )  # PX4's missions get one in front (ArduPilot's is item 0)
+    assert loader.load(str(path)) == len(m.items) + home_line
     return loader
 
 
@@ -135,14 +139,27 @@ def test_wpl_loads_in_pymavlink_in_every_frame(
     triangle_plan: Plan, tmp_path: Path, autopilot: Autopilot, altitude_frame: AltitudeFrame
 ) -> None:
     """pymavlink's own loader reads every item as written, with the plain frames a WPL file
-    carries (3 relative, 0 AMSL, 10 terrain; 2 for commands without a position)."""
+    carries (3 relative, 0 AMSL, 10 terrain; 2 for commands without a position), after the home
+    line every WPL file starts with (ArduPilot's item 0; for PX4 the start's ground, its items
+    from 1). PX4 with the terrain frame is refused: PX4 has none."""
+    if autopilot == "px4" and altitude_frame == "terrain":
+        with pytest.raises(ValueError, match="PX4 has no terrain altitude frame"):
+            MissionSettings(autopilot=autopilot, altitude_frame=altitude_frame)
+        return
     settings = MissionSettings(autopilot=autopilot, altitude_frame=altitude_frame)
     plain = {"relative": 3, "amsl": 0, "terrain": 10}[altitude_frame]
     for m in build_missions(triangle_plan, settings):
         loader = _wpl_items(m, tmp_path)
+        first = 0 if autopilot == "ardupilot" else 1
+        home = loader.wp(0)
+        assert (home.frame, home.command) == (
+            mavlink.MAV_FRAME_GLOBAL,
+            mavlink.MAV_CMD_NAV_WAYPOINT,
+        )
+        assert (home.x, home.y, home.z) == pytest.approx(m.home, abs=1e-6)
         for n, it in enumerate(m.items):
-            w = loader.wp(n)
-            assert (w.seq, w.command) == (it.seq, it.command)
+            w = loader.wp(n + first)
+            assert (w.seq, w.command) == (it.seq + first, it.command)
             if it.command in POSITIONED and not (autopilot == "ardupilot" and n == 0):
                 assert w.frame == plain
             elif it.command not in POSITIONED:
@@ -300,3 +317,14 @@ def test_a_plan_file_reads_back_the_altitudes_the_plan_means(
             _qgc_altitude_amsl(it, home[2], g) for it, g in zip(positioned, grounds, strict=True)
         ]
         np.testing.assert_allclose(read, wanted, atol=0.01)
+
+
+def test_the_committed_plans_are_judged_by_todays_certificate() -> None:
+    """tests/support/plans: the field plans still pass today's release rule with the missions
+    as laid out now; the paper-mode one is still refused for being paper mode."""
+    for path in (TRIANGLE, SIX):
+        plan = load_plan(path)
+        assert release_check(plan, build_missions(plan)) == [], path.name
+    paper = load_plan(PAPER_TRIANGLE)
+    refusals = release_check(paper, build_missions(paper))
+    assert any("planned in paper mode" in r.message for r in refusals)

@@ -10,7 +10,9 @@ from collections.abc import Callable
 from gpso.vehicle.link import MemoryLink, Vehicle
 from gpso.vehicle.probe import probe, probe_all
 from tests.support.server import GPSO
-from tests.support.vehicles.ardupilot import ArduCopter, UdpArduCopter
+from tests.support.vehicles.ardupilot import ArduCopter
+from tests.support.vehicles.autopilot import State
+from tests.support.vehicles.links import UdpVehicle
 from tests.support.vehicles.mavsdk_peer import free_udp_port
 
 
@@ -22,14 +24,20 @@ def test_a_disarmed_copter_with_a_fix_and_a_home_is_ready() -> None:
     v = Vehicle("leader", "scripted", 1)
     s = probe(v, listen_s=1.0, connect=_connect(ArduCopter(v)))
     assert s.heartbeat and s.ready and s.problems == []
-    assert (s.autopilot, s.vehicle_type, s.armed) == ("ardupilot", "quadrotor", False)
+    assert (s.autopilot, s.vehicle_type, s.armed, s.mission_int) == (
+        "ardupilot",
+        "quadrotor",
+        False,
+        True,
+    )
     assert (s.gps_fix, s.satellites, s.home_set, s.battery_percent) == (3, 12, True, 87)
     assert s.battery_v == 15.8
 
 
 def test_what_keeps_a_vehicle_from_being_ready_is_named() -> None:
     v = Vehicle("f1", "scripted", 2)
-    armed = probe(v, listen_s=1.0, connect=_connect(ArduCopter(v, armed=True, satellites=3)))
+    copter = ArduCopter(v, State(armed=True, satellites=3))
+    armed = probe(v, listen_s=1.0, connect=_connect(copter))
     assert not armed.ready
     assert armed.problems == [
         "armed: a mission is uploaded to a disarmed vehicle",
@@ -37,11 +45,15 @@ def test_what_keeps_a_vehicle_from_being_ready_is_named() -> None:
     ]
 
 
-def test_gpso_vehicles_over_udp_names_a_wrong_system_id() -> None:
+def test_gpso_vehicles_over_udp_names_a_wrong_system_id_and_shows_the_parameters() -> None:
     """Two real UDP vehicles: one configured right, one configured as system 7 while it is
-    system 2; ``gpso vehicles`` shows the first ready and names what the second link hears."""
+    system 2; ``gpso vehicles`` shows the first ready with its flight parameters and names what
+    the second link hears."""
     ports = [free_udp_port(), free_udp_port()]
-    copters = [UdpArduCopter(n, port) for n, port in zip((1, 2), ports, strict=True)]
+    copters = [
+        UdpVehicle(ArduCopter(Vehicle(f"v{n}", "udp", n)), port)
+        for n, port in zip((1, 2), ports, strict=True)
+    ]
     try:
         configured = [
             Vehicle("leader", f"udpout:127.0.0.1:{ports[0]}", 1),
@@ -68,6 +80,8 @@ def test_gpso_vehicles_over_udp_names_a_wrong_system_id() -> None:
         assert r.returncode == 1, r.stdout + r.stderr  # one is not ready
         assert "ready" in r.stdout and "not" in r.stdout  # "not ready" may wrap in the table
         assert "f1 no heartbeat from system 7 (heard system 2" in r.stderr
+        # leader's flight parameters: WPNAV_SPEED 10 m/s, WPNAV_ACCEL 2.5 m/s², radius 2 m
+        assert "10.0" in r.stdout and "2.5" in r.stdout and "2.0" in r.stdout
     finally:
         for c in copters:
             c.stop()

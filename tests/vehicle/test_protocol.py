@@ -14,14 +14,11 @@ import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
 from gpso.vehicle.layout import Mission, build_missions
-from gpso.vehicle.link import Codec, MemoryLink, Message, Peer, Vehicle
-from gpso.vehicle.mission_protocol import Timeouts, UploadResult, upload_all, upload_mission
+from gpso.vehicle.link import GCS_COMPONENT, GCS_SYSTEM, Codec, MemoryLink, Message, Vehicle
+from gpso.vehicle.mission_protocol import Timeouts, UploadResult, upload_mission
 from tests.support.plans import load_plan
-from tests.support.vehicles.ardupilot import ArduCopter, LossyLink
 
 FAST = Timeouts(heartbeat_s=0.5, reply_s=0.05, retries=3)
-#: The default retries over a lossy link (the scripted vehicles answer at once: short waits).
-LOSSY = Timeouts(heartbeat_s=3.0, reply_s=0.05)
 MISSION = mavlink.MAV_MISSION_TYPE_MISSION
 
 
@@ -65,10 +62,12 @@ class ScriptedVehicle:
         self.inbox.append(msg)
 
     def _ack(self, code: int) -> None:
-        self._reply(mavlink.MAVLink_mission_ack_message(255, 190, code, MISSION))
+        self._reply(mavlink.MAVLink_mission_ack_message(GCS_SYSTEM, GCS_COMPONENT, code, MISSION))
 
     def _request(self, seq: int) -> None:
-        self._reply(mavlink.MAVLink_mission_request_int_message(255, 190, seq, MISSION))
+        self._reply(
+            mavlink.MAVLink_mission_request_int_message(GCS_SYSTEM, GCS_COMPONENT, seq, MISSION)
+        )
 
     def handle(self, msg: Message) -> None:
         name = msg.get_type().lower()
@@ -87,6 +86,8 @@ class ScriptedVehicle:
                 return
             if seq == f.get("stall_at"):
                 return  # the vehicle stops answering
+            if seq != len(self.stored):
+                return  # not the item it waits for (a duplicate, or one pushed ahead): ignored
             self.stored.append(_item_copy(msg))
             if seq + 1 < self.count:
                 self._request(seq + 1)
@@ -95,7 +96,9 @@ class ScriptedVehicle:
         elif name == "mission_request_list":
             if not f.get("no_readback_count"):
                 n = len(self.stored) + f.get("extra_items", 0)
-                self._reply(mavlink.MAVLink_mission_count_message(255, 190, n, MISSION))
+                self._reply(
+                    mavlink.MAVLink_mission_count_message(GCS_SYSTEM, GCS_COMPONENT, n, MISSION)
+                )
         elif name == "mission_request_int":
             seq = msg.seq
             if seq == f.get("lose_item_on_readback"):
@@ -143,7 +146,7 @@ def _upload(mission: Mission, **faults: Any) -> tuple[UploadResult, ScriptedVehi
 def _item_copy(msg: Message, **changes: Any) -> Message:
     """A MISSION_ITEM_INT with ``msg``'s fields but ``changes``, addressed to the station."""
     fields = {f: getattr(msg, f) for f in mavlink.MAVLink_mission_item_int_message.fieldnames}
-    fields |= {"target_system": 255, "target_component": 190, **changes}
+    fields |= {"target_system": GCS_SYSTEM, "target_component": GCS_COMPONENT, **changes}
     return mavlink.MAVLink_mission_item_int_message(**fields)
 
 
@@ -159,7 +162,10 @@ def test_a_vehicle_that_follows_the_protocol_is_verified(mission: Mission) -> No
     n = len(mission.items)
     assert (result.status, result.sent, result.total, result.message) == ("verified", n, n, "")
     assert [m.seq for m in v.stored] == list(range(n))
-    assert v.sent[:2] == ["mission_clear_all", "mission_count"]
+    # it is identified (AUTOPILOT_VERSION asked: this one never answers), cleared, then sent
+    mission_kinds = [k for k in v.sent if k != "command_long"]
+    assert v.sent[0] == "command_long"
+    assert mission_kinds[:2] == ["mission_clear_all", "mission_count"]
     assert v.sent[-1] == "mission_ack"  # the readback is acknowledged
 
 
@@ -174,10 +180,13 @@ def test_a_lost_count_is_sent_again(mission: Mission) -> None:
     assert result.status == "verified" and v.sent.count("mission_count") == 2
 
 
-def test_a_nack_is_reported_by_name_and_the_state_is_unknown(mission: Mission) -> None:
+def test_a_nack_is_reported_with_its_meaning_and_the_state_is_unknown(mission: Mission) -> None:
     result, _ = _upload(mission, nack_at=3)
     assert result.status == "unknown"
-    assert "vehicle rejected the mission: no space" in result.message
+    assert (
+        "vehicle rejected the mission at item 3: no space (Mission items exceed storage space)"
+        in result.message
+    )
 
 
 def test_a_request_outside_the_mission_is_rejected(mission: Mission) -> None:
@@ -190,17 +199,21 @@ def test_a_vehicle_that_stops_answering_mid_upload_times_out(mission: Mission) -
     result, v = _upload(mission, stall_at=4)
     assert result.status == "unknown" and result.sent == 5  # item 4 went, never acknowledged
     assert "no answer after 4 of" in result.message  # items 0..3 held
-    assert v.sent.count("mission_item_int") == 5 + FAST.retries  # item 4 re-sent on silence
+    # on each silence item 4 again, and item 5 in case item 5's request was what got lost
+    assert v.sent.count("mission_item_int") == 5 + 2 * FAST.retries
 
 
 def test_a_readback_without_a_count_times_out(mission: Mission) -> None:
     result, v = _upload(mission, no_readback_count=True)
     assert result.status == "unknown"
-    assert "no MISSION_COUNT when reading the mission back" in result.message
-    assert v.sent.count("mission_request_list") == FAST.retries + 1
+    passes = FAST.retries + 1
+    assert f"no MISSION_COUNT when reading the mission back (in {passes} readbacks)" in (
+        result.message
+    )
+    assert v.sent.count("mission_request_list") == passes * (FAST.retries + 1)
 
 
-def test_an_item_lost_on_readback_restarts_the_readback_then_times_out(
+def test_an_item_lost_on_readback_restarts_the_readback_from_item_0_then_times_out(
     mission: Mission,
 ) -> None:
     result, v = _upload(mission, lose_item_on_readback=2)
@@ -208,8 +221,8 @@ def test_an_item_lost_on_readback_restarts_the_readback_then_times_out(
     assert result.status == "unknown"
     assert f"item 2 did not come back (in {passes} readbacks)" in result.message
     assert v.sent.count("mission_request_list") == passes
-    # each pass goes on from item 2: items 0 and 1 are read once
-    assert v.sent.count("mission_request_int") == 2 + passes * (FAST.retries + 1)
+    # each pass starts again from item 0 (PX4 answers only the next item or the one before)
+    assert v.sent.count("mission_request_int") == passes * (2 + FAST.retries + 1)
 
 
 @pytest.mark.parametrize(
@@ -233,94 +246,61 @@ def test_a_mission_read_back_different_is_a_mismatch(
     assert words.format(n=n, n1=n + 1) in result.message
 
 
-# ----------------------------------------------------------------------------- ArduCopter
-def _holds(vehicle: ArduCopter, mission: Mission) -> bool:
-    """Whether the vehicle holds the mission (checked on what it stored, not on a readback):
-    every item's command and position, slot 0 included."""
-    if len(vehicle.stored) != len(mission.items):
-        return False
-    return all(
-        (row[0], row[2], row[9], row[10])
-        == (it.seq, it.command, round(it.lat_deg * 1e7), round(it.lon_deg * 1e7))
-        and abs(row[11] - it.alt_m) <= 0.01
-        for row, it in zip(vehicle.stored, mission.items, strict=True)
-    )
-
-
-def _the(vehicle: Peer) -> Callable[[Vehicle], MemoryLink]:
-    """``connect`` for one scripted vehicle."""
-    return lambda v: MemoryLink(v, vehicle)
-
-
-def _fleet(
-    missions: list[Mission],
-    seed: int,
-    drop: float,
-    duplicate: float,
-    legacy: bool = False,
-    reorder: float = 0.0,
-) -> tuple[list[UploadResult], list[ArduCopter]]:
-    vehicles = [Vehicle(m.uav_id, f"scripted-{n}", n + 1) for n, m in enumerate(missions)]
-    made: dict[str, ArduCopter] = {}
-
-    def connect(v: Vehicle) -> LossyLink:
-        made[v.uav_id] = ArduCopter(v, legacy=legacy)
-        link = MemoryLink(v, made[v.uav_id])
-        return LossyLink(link, seed * 31 + v.system_id, drop, duplicate, reorder)
-
-    results = upload_all(vehicles, missions, timeouts=LOSSY, connect=connect)
-    return results, [made[v.uav_id] for v in vehicles]
-
-
-@pytest.fixture(scope="module")
-def missions() -> list[Mission]:
-    return build_missions(load_plan())
-
-
-def test_an_arducopter_is_verified_as_it_keeps_the_mission(mission: Mission) -> None:
-    """Home in slot 0, frames normalised, waypoint param2 dropped: verified; compared item by
-    item as sent (as if it were a verbatim store), the same vehicle would never verify."""
-    for legacy in (False, True):
-        copter = ArduCopter(Vehicle("leader", "scripted", 1), legacy=legacy)
-        r = upload_mission(copter.vehicle, mission, timeouts=FAST, connect=_the(copter))
-        assert r.status == "verified", (legacy, r.message)
-        assert _holds(copter, mission)
-    verbatim = ArduCopter(Vehicle("leader", "scripted", 1))
-    r = upload_mission(
-        verbatim.vehicle, mission, timeouts=FAST, connect=_the(verbatim), autopilot="generic"
-    )
-    assert r.status == "unknown" and "item 0" in r.message
-
-
-@pytest.mark.parametrize("seed", range(5))
-def test_three_arducopters_behind_lossy_duplicating_reordering_links_all_verify(
-    missions: list[Mission], seed: int
-) -> None:
-    results, copters = _fleet(missions, seed, drop=0.10, duplicate=0.10, reorder=0.10)
-    assert [r.status for r in results] == ["verified"] * 3, [r.message for r in results]
-    assert all(_holds(c, m) for c, m in zip(copters, missions, strict=True))
-
-
-def test_at_30_percent_loss_nearly_all_verify_and_none_falsely(missions: list[Mission]) -> None:
-    verified = held = 0
-    for seed in range(3):  # nine vehicles
-        results, copters = _fleet(missions, 100 + seed, drop=0.30, duplicate=0.10)
-        for r, c, m in zip(results, copters, missions, strict=True):
-            verified += r.status == "verified"
-            held += _holds(c, m)
-            assert r.status != "verified" or _holds(c, m), r  # never a false "verified"
-    assert verified >= 8, (verified, held)
-
-
-def test_a_legacy_vehicle_and_a_vehicle_that_keeps_re_requesting_are_bounded(
-    missions: list[Mission],
-) -> None:
-    results, copters = _fleet(missions, 7, drop=0.10, duplicate=0.10, legacy=True)
-    assert [r.status for r in results] == ["verified"] * 3, [r.message for r in results]
-    assert all(_holds(c, m) for c, m in zip(copters, missions, strict=True))
-    # A vehicle that asks for item 0 again and again: at most sends_per_item answers, then a
-    # clear reason, not a hang.
+def test_a_vehicle_that_keeps_re_requesting_is_bounded(mission: Mission) -> None:
+    """A vehicle that asks for item 0 again and again: at most sends_per_item answers, then a
+    clear reason, not a hang."""
     stuck = _Nagging(Vehicle("leader", "scripted", 1))
-    r = upload_mission(stuck.vehicle, missions[0], timeouts=FAST, connect=_the(stuck))
-    assert r.status == "unknown" and "requested 10 times" in r.message
+    r = upload_mission(
+        stuck.vehicle, mission, timeouts=FAST, connect=lambda v: MemoryLink(v, stuck)
+    )
+    assert r.status == "unknown" and "requested more than 10 times" in r.message
     assert stuck.sent.count("mission_item_int") == FAST.sends_per_item
+
+
+class _Crowded(ScriptedVehicle):
+    """A vehicle also talking to another station (QGroundControl's 255:190) and about its fence:
+    before each of its own requests it sends a request and a NACK meant for the other station,
+    and a NACK about the fence list."""
+
+    def _request(self, seq: int) -> None:
+        self._reply(mavlink.MAVLink_mission_request_int_message(255, 190, seq + 3, MISSION))
+        self._reply(
+            mavlink.MAVLink_mission_ack_message(255, 190, mavlink.MAV_MISSION_DENIED, MISSION)
+        )
+        fence = mavlink.MAV_MISSION_TYPE_FENCE
+        self._reply(
+            mavlink.MAVLink_mission_ack_message(
+                GCS_SYSTEM, GCS_COMPONENT, mavlink.MAV_MISSION_NO_SPACE, fence
+            )
+        )
+        super()._request(seq)
+
+
+def test_messages_for_another_station_or_another_list_are_ignored(mission: Mission) -> None:
+    crowded = _Crowded(Vehicle("leader", "scripted", 1))
+    r = upload_mission(
+        crowded.vehicle, mission, timeouts=FAST, connect=lambda v: MemoryLink(v, crowded)
+    )
+    assert r.status == "verified", r.message
+    assert [m.seq for m in crowded.stored] == list(range(len(mission.items)))
+
+
+class _Refusing(ScriptedVehicle):
+    """A vehicle that refuses to clear its mission (ArduPilot while its mission runs)."""
+
+    def handle(self, msg: Message) -> None:
+        if msg.get_type() == "MISSION_CLEAR_ALL":
+            self.sent.append("mission_clear_all")
+            self._ack(mavlink.MAV_MISSION_ERROR)
+            return
+        super().handle(msg)
+
+
+def test_a_refused_clear_ends_the_upload_before_anything_is_sent(mission: Mission) -> None:
+    refusing = _Refusing(Vehicle("leader", "scripted", 1))
+    r = upload_mission(
+        refusing.vehicle, mission, timeouts=FAST, connect=lambda v: MemoryLink(v, refusing)
+    )
+    assert r.status == "failed" and r.sent == 0
+    assert "refused to clear its mission: error" in r.message
+    assert "mission_count" not in refusing.sent

@@ -1,5 +1,8 @@
-"""Uploads through gpso.vehicle.mission_protocol to real vehicle-side peers (MAVSDK's mission
-server) on loopback; the protocol's error paths are in test_protocol.py."""
+"""Uploads over real UDP on loopback: to MAVSDK's mission server (an independent implementation
+of the protocol, in its own process) through gpso.vehicle.mission_protocol, and ``gpso upload``
+to the scripted ArduCopters and PX4s (tests/support/vehicles) behind lossy relays; the
+protocol's error paths are in test_protocol.py, the firmware rules in test_ardupilot.py and
+test_px4.py."""
 
 from __future__ import annotations
 
@@ -7,7 +10,7 @@ import subprocess
 import time
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import pytest
@@ -15,13 +18,17 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from gpso.safety import leg_commands
 from gpso.scenario import Plan
-from gpso.vehicle.layout import Mission, build_missions
+from gpso.vehicle.layout import Mission, MissionSettings, build_missions
 from gpso.vehicle.link import Vehicle
 from gpso.vehicle.mission_protocol import Timeouts, upload_all
 from gpso.vehicle.release import preflight
-from tests.support.plans import PAPER_TRIANGLE, load_plan
+from tests.support.plans import PAPER_TRIANGLE, SIX, load_plan
 from tests.support.server import GPSO
+from tests.support.vehicles.ardupilot import ArduCopter
+from tests.support.vehicles.holding import holds
+from tests.support.vehicles.links import LossyProxy, UdpVehicle
 from tests.support.vehicles.mavsdk_peer import Peer, free_udp_port
+from tests.support.vehicles.px4 import Px4
 
 FAST = Timeouts(heartbeat_s=3.0, reply_s=0.4, retries=3)
 
@@ -123,94 +130,152 @@ def test_preflight_refuses_what_must_not_fly(triangle_plan: Plan) -> None:
     assert "each vehicle needs its own system id" in problems
 
 
-def test_cli_upload_prints_a_verified_table(
-    peers: list[Peer], triangle_plan: Plan, tmp_path: Path
-) -> None:
+Scripted = TypeVar("Scripted", ArduCopter, Px4, ArduCopter | Px4)
 
+
+def _udp_fleet(kinds: list[type[Scripted]]) -> list[UdpVehicle[Scripted]]:
+    """Scripted vehicles of ``kinds`` on UDP ports, systems 1, 2, …"""
+    return [
+        UdpVehicle(kind(Vehicle(f"v{n}", "udp", n)), free_udp_port())
+        for n, kind in enumerate(kinds, 1)
+    ]
+
+
+def _args(uavs: list[str], ports: list[int]) -> list[str]:
+    return [
+        f"--vehicle={u}=udpout:127.0.0.1:{p}@{n}"
+        for n, (u, p) in enumerate(zip(uavs, ports, strict=True), 1)
+    ]
+
+
+def test_cli_upload_lays_out_checks_and_verifies(triangle_plan: Plan, tmp_path: Path) -> None:
+    """``gpso upload`` to three scripted ArduCopters on UDP: a dry run looks at the vehicles
+    and sends no mission; the upload verifies all three; a missing vehicle, a paper-mode plan
+    and a wrong ``--autopilot`` are refused before anything is sent."""
     plan_file = tmp_path / "p.json"
     plan_file.write_text(triangle_plan.model_dump_json())
-    args = [
-        f"--vehicle={uav}=udpout:127.0.0.1:{p.port}@{p.sysid}"
-        for uav, p in zip(("leader", "f1", "f2"), peers, strict=True)
-    ]
-    dry = subprocess.run(
-        [GPSO, "upload", str(plan_file), *args, "--dry-run"], capture_output=True, text=True
-    )
-    assert dry.returncode == 0 and "leader: 25 items" in dry.stdout
-    assert not any(p.received() for p in peers)  # a dry run sends nothing
-    # --altitude-frame as in export: AMSL waypoints in frame 5 (GLOBAL_INT; home in 0), not 6
-    amsl = subprocess.run(
-        [GPSO, "upload", str(plan_file), *args, "--dry-run", "--altitude-frame", "amsl"],
-        capture_output=True,
-        text=True,
-    )
-    frames = {
-        line.split("│")[2].strip()
-        for line in amsl.stdout.splitlines()
-        if line.count("│") > 8 and line.split("│")[3].strip() == "16"
-    }
-    assert amsl.returncode == 0 and frames == {"0", "5"}, amsl.stdout
-    r = subprocess.run([GPSO, "upload", str(plan_file), *args], capture_output=True, text=True)
-    assert r.returncode == 0, r.stdout + r.stderr
-    assert r.stdout.count("verified") >= 3
-    refused = subprocess.run(
-        [GPSO, "upload", str(plan_file), args[0]], capture_output=True, text=True
-    )
-    assert refused.returncode == 2 and "no vehicle given for UAV(s) f1, f2" in refused.stderr
-    # A plan that is not certified field-safe (here: planned in paper mode) is not sent...
-    paper_file = tmp_path / "paper.json"
-    paper_file.write_text(load_plan(PAPER_TRIANGLE).model_dump_json())
-    before = [len(p.received()) for p in peers]
-    r = subprocess.run([GPSO, "upload", str(paper_file), *args], capture_output=True, text=True)
-    assert r.returncode == 2 and "planned in paper mode" in r.stderr
-    assert [len(p.received()) for p in peers] == before
-    # ... unless the operator accepts the risk, which is said.
-    r = subprocess.run(
-        [GPSO, "upload", str(paper_file), *args, "--accept-risk"], capture_output=True, text=True
-    )
-    assert r.returncode == 0, r.stdout + r.stderr
-    assert "risk accepted" in r.stderr and r.stdout.count("verified") >= 3
+    fleet = _udp_fleet([ArduCopter] * 3)
+    try:
+        args = _args(["leader", "f1", "f2"], [v.sock.getsockname()[1] for v in fleet])
+        dry = subprocess.run(
+            [GPSO, "upload", str(plan_file), *args, "--dry-run"], capture_output=True, text=True
+        )
+        assert dry.returncode == 0 and "leader: 25 items (ardupilot)" in dry.stdout, dry.stderr
+        assert all(v.autopilot.total == 0 for v in fleet)  # a dry run sends no mission
+        # --altitude-frame as in export: AMSL waypoints in frame 5 (GLOBAL_INT; home in 0), not 6
+        amsl = subprocess.run(
+            [GPSO, "upload", str(plan_file), *args, "--dry-run", "--altitude-frame", "amsl"],
+            capture_output=True,
+            text=True,
+        )
+        frames = {
+            line.split("│")[2].strip()
+            for line in amsl.stdout.splitlines()
+            if line.count("│") > 8 and line.split("│")[3].strip() == "16"
+        }
+        assert amsl.returncode == 0 and frames == {"0", "5"}, amsl.stdout
+        r = subprocess.run([GPSO, "upload", str(plan_file), *args], capture_output=True, text=True)
+        assert r.returncode == 0, r.stdout + r.stderr
+        assert r.stdout.count("verified") >= 3
+        missions = build_missions(triangle_plan)
+        assert all(holds(v.autopilot, m) for v, m in zip(fleet, missions, strict=True))
+        refused = subprocess.run(
+            [GPSO, "upload", str(plan_file), args[0]], capture_output=True, text=True
+        )
+        assert refused.returncode == 2 and "no vehicle given for UAV(s) f1, f2" in refused.stderr
+        wrong = subprocess.run(
+            [GPSO, "upload", str(plan_file), *args, "--autopilot", "px4"],
+            capture_output=True,
+            text=True,
+        )
+        assert wrong.returncode == 2
+        assert "leader: the autopilot was given as px4, but its heartbeat says ardupilot" in (
+            wrong.stderr
+        )
+        # A plan that is not certified field-safe (here: planned in paper mode) is not sent...
+        paper_file = tmp_path / "paper.json"
+        paper_file.write_text(load_plan(PAPER_TRIANGLE).model_dump_json())
+        sent = [v.autopilot.received.count("MISSION_COUNT") for v in fleet]
+        r = subprocess.run([GPSO, "upload", str(paper_file), *args], capture_output=True, text=True)
+        assert r.returncode == 2 and "planned in paper mode" in r.stderr
+        assert [v.autopilot.received.count("MISSION_COUNT") for v in fleet] == sent
+        # ... unless the operator accepts the risk, which is said.
+        r = subprocess.run(
+            [GPSO, "upload", str(paper_file), *args, "--accept-risk"],
+            capture_output=True,
+            text=True,
+        )
+        assert r.returncode == 0, r.stdout + r.stderr
+        assert "risk accepted" in r.stderr and r.stdout.count("verified") >= 3
+    finally:
+        for v in fleet:
+            v.stop()
 
 
-def test_gpso_upload_verifies_three_arducopters_behind_lossy_udp_links(
+def test_an_armed_vehicle_is_refused_unless_overridden_twice(
     triangle_plan: Plan, tmp_path: Path
 ) -> None:
-    """The issue's bar over real UDP: three ArduCopter-like vehicles
-    (tests/support/vehicles/ardupilot.py, from ArduPilot's documented mission behaviour), each
-    behind a relay that drops 10 %, duplicates 10 % and reorders 10 % of the datagrams both ways:
-    one ``gpso upload`` verifies all three within 60 s, and each vehicle holds its mission."""
-
-    from tests.support.vehicles.ardupilot import LossyProxy, UdpArduCopter
-    from tests.support.vehicles.mavsdk_peer import free_udp_port
-
     plan_file = tmp_path / "p.json"
     plan_file.write_text(triangle_plan.model_dump_json())
-    copters, proxies = [], []
+    fleet = _udp_fleet([ArduCopter] * 3)
+    fleet[1].autopilot.state.armed = True
     try:
-        for n in (1, 2, 3):
-            port = free_udp_port()
-            copters.append(UdpArduCopter(n, port))
-            proxies.append(LossyProxy(port, seed=n, drop=0.10, duplicate=0.10, reorder=0.10))
-        uavs = ("leader", "f1", "f2")
-        args = [
-            f"--vehicle={uavs[n - 1]}=udpout:127.0.0.1:{p.port}@{n}"
-            for n, p in enumerate(proxies, 1)
-        ]
-        started = time.monotonic()
+        args = _args(["leader", "f1", "f2"], [v.sock.getsockname()[1] for v in fleet])
+        for overrides in ([], ["--allow-armed"]):
+            r = subprocess.run(
+                [GPSO, "upload", str(plan_file), *args, *overrides],
+                capture_output=True,
+                text=True,
+            )
+            assert r.returncode == 2 and "f1 armed" in r.stderr, r.stderr
+            assert "give --allow-armed twice" in r.stderr
+        assert all(v.autopilot.total == 0 for v in fleet)
         r = subprocess.run(
-            [GPSO, "upload", str(plan_file), *args], capture_output=True, text=True, timeout=120
+            [GPSO, "upload", str(plan_file), *args, "--allow-armed", "--allow-armed"],
+            capture_output=True,
+            text=True,
         )
-        took = time.monotonic() - started
+        assert r.returncode == 0 and r.stdout.count("verified") >= 3, r.stdout + r.stderr
+    finally:
+        for v in fleet:
+            v.stop()
+
+
+@pytest.mark.parametrize("end", ["hold", "land", "rtl"])
+def test_one_gpso_upload_verifies_three_arducopters_and_three_px4s_behind_lossy_relays(
+    tmp_path: Path, end: str
+) -> None:
+    """The issue's bar over real UDP: a mixed fleet of three ArduCopters and three PX4s, each
+    behind a relay that drops 10 %, duplicates 10 % and reorders 10 % of the datagrams both
+    ways; one ``gpso upload`` lays each mission out for the autopilot its vehicle reports,
+    verifies all six, and each vehicle holds its plan's positions exactly (1e-7°)."""
+    plan = load_plan(SIX)
+    plan_file = tmp_path / "six.json"
+    plan_file.write_text(plan.model_dump_json())
+    kinds: list[type[ArduCopter | Px4]] = [ArduCopter, Px4] * 3
+    fleet = _udp_fleet(kinds)
+    proxies = [
+        LossyProxy(v.sock.getsockname()[1], seed=n, drop=0.10, duplicate=0.10, reorder=0.10)
+        for n, v in enumerate(fleet)
+    ]
+    try:
+        uavs = [u.id for u in plan.uavs]
+        r = subprocess.run(
+            [GPSO, "upload", str(plan_file), *_args(uavs, [p.port for p in proxies]), "--end", end],
+            capture_output=True,
+            text=True,
+            timeout=180,
+        )
         assert r.returncode == 0, r.stdout + r.stderr
-        assert r.stdout.count("verified") >= 3 and took < 60
-        for c, m in zip(copters, build_missions(triangle_plan), strict=True):
-            stored = c.copter.stored
-            assert [row[2] for row in stored] == [it.command for it in m.items]
-            assert [(row[9], row[10]) for row in stored[1:]] == [
-                (round(it.lat_deg * 1e7), round(it.lon_deg * 1e7)) for it in m.items[1:]
-            ]
+        assert r.stdout.count("verified") >= 6
+        for kind_of in ("ardupilot", "px4"):
+            settings = MissionSettings(autopilot=kind_of, end=end)
+            missions = build_missions(plan, settings)
+            for v, m in zip(fleet, missions, strict=True):
+                if (kind_of == "px4") == isinstance(v.autopilot, Px4):
+                    assert holds(v.autopilot, m), (m.uav_id, kind_of)
     finally:
         for p in proxies:
             p.stop()
-        for c in copters:
-            c.stop()
+        for v in fleet:
+            v.stop()

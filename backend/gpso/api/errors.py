@@ -19,7 +19,7 @@ from gpso.core.errors import Conflict, NotFound, QueueFull, Refused, ServiceErro
 from gpso.scenario import FlatTerrain, GeoTiffTerrain
 from gpso.scenario.problems import Problem, ScenarioError, client_dem_problem, format_loc
 from gpso.terrain import TerrainError
-from gpso.vehicle.release import FleetMismatch, NotCertified
+from gpso.vehicle.release import ArmedVehicles, FleetMismatch, NotCertified
 
 __all__ = [
     "RESOURCE_ERRORS",
@@ -112,6 +112,11 @@ def install_error_handlers(app: FastAPI) -> None:
     @app.exception_handler(FleetMismatch)
     async def _fleet_mismatch(_: Request, exc: FleetMismatch) -> JSONResponse:
         return problems_response(422, "refused: " + "; ".join(exc.problems), [])
+
+    @app.exception_handler(ArmedVehicles)
+    async def _armed(_: Request, exc: ArmedVehicles) -> JSONResponse:
+        problems = [Problem(f"vehicles.{uav}", "armed") for uav in exc.uavs]
+        return problems_response(409, f"refused: {exc} (armed_override 2)", problems)
 
     @app.exception_handler(NotCertified)
     async def _not_certified(_: Request, exc: NotCertified) -> JSONResponse:

@@ -16,29 +16,29 @@ from gpso.scenario import Plan
 
 if TYPE_CHECKING:
     from gpso.vehicle.layout import MissionSettings
-    from gpso.vehicle.link import Vehicle
-    from gpso.vehicle.release import Release
+    from gpso.vehicle.probe import VehicleState
+    from gpso.vehicle.release import Fleet, Release
 
 
 def _released(
-    plan: Plan, settings: MissionSettings, accept_risk: bool, vehicles: list[Vehicle] | None = None
+    plan: Plan, settings: MissionSettings, accept_risk: bool, fleet: Fleet | None = None
 ) -> Release:
     """The one release path (gpso.vehicle.release): refused with exit 2 naming every reason, or
     with ``--accept-risk`` on, saying what was accepted."""
     from gpso.core.settings import Folders
-    from gpso.vehicle.release import FleetMismatch, NotCertified, release
+    from gpso.vehicle.release import ArmedVehicles, FleetMismatch, NotCertified, release
 
     try:
         out = release(
-            plan,
-            settings,
-            accept_risk=accept_risk,
-            vehicles=vehicles,
-            base_dir=Folders().dem_folders,
+            plan, settings, accept_risk=accept_risk, fleet=fleet, base_dir=Folders().dem_folders
         )
     except FleetMismatch as e:
         for p in e.problems:
             console.print(f"[red]refused[/red] {p}")
+        raise typer.Exit(2) from None
+    except ArmedVehicles as e:
+        console.print(f"[red]refused[/red] {e}")
+        console.print("give --allow-armed twice to upload to an armed vehicle")
         raise typer.Exit(2) from None
     except NotCertified as e:
         for r in e.refusals:
@@ -50,6 +50,13 @@ def _released(
     return out
 
 
+End = Annotated[
+    Literal["hold", "land", "rtl"],
+    typer.Option(
+        help="How each mission ends: hold over the target, land there, or return to launch "
+        "(which the safety certificate does not cover: it says so)."
+    ),
+]
 AcceptRisk = Annotated[
     bool,
     typer.Option(
@@ -69,6 +76,7 @@ def export(
     out_dir: Annotated[Path, typer.Option("--out", help="Folder for the files.")] = Path("."),
     autopilot: Annotated[Autopilot, typer.Option()] = "ardupilot",
     altitude_frame: Annotated[AltitudeFrame, typer.Option()] = ("relative"),
+    end: End = "land",
     accept_risk: AcceptRisk = False,
 ) -> None:
     """Write each UAV's mission: QGroundControl .plan, QGC WPL 110 text, or a zip of both.
@@ -82,7 +90,11 @@ def export(
     except (OSError, ValueError) as e:
         console.print(f"[red]error[/red] {plan_file}: {e}")
         raise typer.Exit(2) from None
-    settings = MissionSettings(autopilot=autopilot, altitude_frame=altitude_frame)
+    try:
+        settings = MissionSettings(autopilot=autopilot, altitude_frame=altitude_frame, end=end)
+    except ValueError as e:
+        console.print(f"[red]error[/red] {_first_error(e)}")
+        raise typer.Exit(2) from None
     missions = _released(plan, settings, accept_risk).missions
     out_dir.mkdir(parents=True, exist_ok=True)
     for m in missions:
@@ -139,11 +151,46 @@ def vehicles(
             ready,
         )
     out.print(t)
+    out.print(_limits_table(states))
     for s in states:
         for p in s.problems:
             console.print(f"[red]{s.uav_id}[/red] {p}", soft_wrap=True)
     if not all(s.ready for s in states):
         raise typer.Exit(1)
+
+
+def _limits_table(states: list[VehicleState]) -> Table:
+    """How each vehicle will fly, from its parameters: what the certificate's flown check uses."""
+    t = Table(title="Flight parameters (what the flown check uses)")
+    cols = ("UAV", "speed m/s", "max m/s", "accel m/s²", "radius m", "up/down m/s", "RTL alt m")
+    for col in (*cols, "terrain"):
+        t.add_column(col, justify="right")
+    for s in states:
+        lim = s.limits
+        if lim is None:
+            t.add_row(s.uav_id, *["—"] * (len(cols) - 1), "—")
+            continue
+
+        def num(v: float | None) -> str:
+            return "—" if v is None else f"{v:.1f}"
+
+        t.add_row(
+            s.uav_id,
+            num(lim.cruise_mps),
+            num(lim.max_speed_mps),
+            num(lim.acceleration_mps2),
+            num(lim.waypoint_radius_m),
+            f"{num(lim.climb_mps)}/{num(lim.descent_mps)}",
+            num(lim.rtl_altitude_m),
+            _yes(lim.terrain_following),
+        )
+    return t
+
+
+def _first_error(e: ValueError) -> str:
+    """A settings error's own message (pydantic's, without its decoration)."""
+    errors = getattr(e, "errors", None)
+    return str(errors()[0]["msg"]).removeprefix("Value error, ") if errors else str(e)
 
 
 def _yes(v: bool | None) -> str:
@@ -156,8 +203,16 @@ def upload(
     vehicle: Annotated[
         list[str], typer.Option(help="UAV=CONNECTION@SYSID, e.g. leader=udpout:127.0.0.1:14551@1")
     ],
-    dry_run: Annotated[bool, typer.Option(help="Print the items; send nothing.")] = False,
-    autopilot: Annotated[Autopilot, typer.Option()] = "ardupilot",
+    dry_run: Annotated[
+        bool, typer.Option(help="Look at the vehicles and print the items; send no mission.")
+    ] = False,
+    autopilot: Annotated[
+        Autopilot | None,
+        typer.Option(
+            help="The mission layout. Default: each vehicle's heartbeat decides; given, it must "
+            "agree with the heartbeat (or name the layout of a vehicle that is neither)."
+        ),
+    ] = None,
     altitude_frame: Annotated[
         AltitudeFrame,
         typer.Option(
@@ -165,18 +220,31 @@ def upload(
             "autopilot's own terrain data between waypoints); amsl. As gpso export."
         ),
     ] = "relative",
+    end: End = "land",
     heartbeat_timeout: Annotated[float, typer.Option(help="Seconds to wait for a vehicle.")] = 5.0,
+    allow_armed: Annotated[
+        int,
+        typer.Option(
+            "--allow-armed",
+            count=True,
+            help="Upload to an armed (possibly flying) vehicle: give it twice to mean it.",
+        ),
+    ] = 0,
     accept_risk: AcceptRisk = False,
 ) -> None:
     """Upload every UAV's mission to its vehicle at once, and verify it by reading it back.
 
-    Only for a plan certified field-safe, unless --accept-risk."""
+    Each vehicle is looked at first (its autopilot, armed state and flight parameters); the
+    missions are laid out and checked for those vehicles. Only for a plan certified
+    field-safe, unless --accept-risk."""
     from rich.live import Live
 
     from gpso.vehicle.fleet import FleetUpload, UploadState
     from gpso.vehicle.layout import MissionSettings
     from gpso.vehicle.link import Vehicle
     from gpso.vehicle.mission_protocol import Timeouts
+    from gpso.vehicle.probe import probe_all
+    from gpso.vehicle.release import Fleet
 
     try:
         plan = Plan.model_validate_json(plan_file.read_text())
@@ -184,12 +252,14 @@ def upload(
     except (OSError, ValueError) as e:
         console.print(f"[red]error[/red] {e}")
         raise typer.Exit(2) from None
-    ms = MissionSettings(autopilot=autopilot, altitude_frame=altitude_frame)
-    released = _released(plan, ms, accept_risk, vehicles)
+    states = probe_all(vehicles, listen_s=max(3.0, heartbeat_timeout))
+    fleet = Fleet(vehicles, states, autopilot, allow_armed)
+    ms = MissionSettings(altitude_frame=altitude_frame, end=end)
+    released = _released(plan, ms, accept_risk, fleet)
     missions = released.missions
     if dry_run:
         for m in missions:
-            t = Table(title=f"{m.uav_id}: {len(m.items)} items")
+            t = Table(title=f"{m.uav_id}: {len(m.items)} items ({m.autopilot})")
             for col in ("seq", "frame", "command", "p1", "p2", "lat", "lon", "alt"):
                 t.add_column(col, justify="right")
             for it in m.items:
@@ -223,7 +293,9 @@ def upload(
             )
         return t
 
-    upload = FleetUpload(plan_file.name, vehicles, missions, released.warnings)
+    upload = FleetUpload(
+        plan_file.name, vehicles, missions, released.warnings, allow_armed=allow_armed >= 2
+    )
     with Live(table(upload.state), console=out, refresh_per_second=8) as live:
         upload.on_change = lambda state: live.update(table(state))
         final = upload.run(Timeouts(heartbeat_s=heartbeat_timeout))

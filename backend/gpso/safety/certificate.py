@@ -18,6 +18,7 @@ the two cross-check each other.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from itertools import combinations
 
@@ -32,7 +33,16 @@ from gpso.safety.geometry import (
     lowest_above_terrain,
 )
 from gpso.safety.timing import leg_commands
-from gpso.scenario import Certificate, Check, Constraint, FlownFlight, Place, Plan, Scenario
+from gpso.scenario import (
+    Certificate,
+    Check,
+    Constraint,
+    FlightModel,
+    FlownFlight,
+    Place,
+    Plan,
+    Scenario,
+)
 from gpso.terrain import HeightGrid
 
 __all__ = ["TimedPaths", "certify"]
@@ -77,15 +87,18 @@ def certify(
     paths: TimedPaths,
     terrain: HeightGrid,
     commands: tuple[Array, Array] | None = None,
+    models: Sequence[FlightModel] | None = None,
 ) -> Certificate:
     """Measure every constraint of ``scenario``'s field-safety model on ``paths``.
 
     ``commands``: the missions' horizontal speed and hold per leg, each (S, K+1), as the
     vehicles will be told them (default: ``timing.leg_commands`` with the default speed
-    limits, which is what ``gpso.vehicle.layout`` writes by default).
+    limits, which is what ``gpso.vehicle.layout`` writes by default). ``models``: how each UAV
+    flies (its vehicle's parameters, read by the probe; default: the scenario's flight model
+    for every UAV).
     """
     xyz = paths.xyz
-    model = scenario.safety.flight
+    model: FlightModel | Sequence[FlightModel] = models or scenario.safety.flight
     speeds, holds = leg_commands(xyz, paths.times, model) if commands is None else commands
     flight = fly(xyz, speeds, holds, model, float(paths.times.sum()))
     flown = _Flown(

@@ -21,12 +21,14 @@ The time loop is compiled with numba: thousands of small steps are what NumPy do
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
 from gpso.core.jit import kernel
+from gpso.safety.timing import per_uav
 from gpso.scenario import FlightModel
 
 __all__ = ["Flight", "fly"]
@@ -55,15 +57,16 @@ class Flight:
 
 
 @kernel
-def _fly(waypoints, hspeed, holds, accel, radius, climb, descent, dt, steps, xyz, arrivals):  # type: ignore[no-untyped-def]
+def _fly(waypoints, hspeed, holds, accels, radii, climbs, descents, dt, steps, xyz, arrivals):  # type: ignore[no-untyped-def]
     """Integrate every UAV's flight; fills ``xyz`` (S, steps, 3) and ``arrivals`` (S, K+1):
     the time of closest approach to each waypoint (the end of the hold where it holds).
     Returns the number of steps used (all UAVs stopped at their targets, or ``steps``).
 
     Parameters: ``waypoints`` (S, K+2, 3) local metres, true altitudes; ``hspeed`` (S, K+1) each
-    leg's commanded horizontal speed and ``holds`` (S, K+1) the hold at its end, seconds; ``accel``
-    m/s², ``radius`` the waypoint radius (m), ``climb``, ``descent`` the vertical speed limits
-    (m/s), ``dt`` the step (s), ``steps`` the most steps; ``xyz``, ``arrivals`` out, as above.
+    leg's commanded horizontal speed and ``holds`` (S, K+1) the hold at its end, seconds; per UAV
+    (S,): ``accels`` m/s², ``radii`` the waypoint radius (m), ``climbs``, ``descents`` the vertical
+    speed limits (m/s); ``dt`` the step (s), ``steps`` the most steps; ``xyz``, ``arrivals`` out,
+    as above.
     """
     S = waypoints.shape[0]
     legs = waypoints.shape[1] - 1
@@ -74,6 +77,7 @@ def _fly(waypoints, hspeed, holds, accel, radius, climb, descent, dt, steps, xyz
     closest = np.empty(legs)
     used = 1
     for n in range(S):
+        accel, radius, climb, descent = accels[n], radii[n], climbs[n], descents[n]
         for c in range(3):
             pos[c] = waypoints[n, 0, c]
             vel[c] = 0.0
@@ -172,17 +176,24 @@ def _fly(waypoints, hspeed, holds, accel, radius, climb, descent, dt, steps, xyz
 
 
 def fly(
-    waypoints: Array, horizontal_speeds: Array, holds: Array, model: FlightModel, planned_s: float
+    waypoints: Array,
+    horizontal_speeds: Array,
+    holds: Array,
+    model: FlightModel | Sequence[FlightModel],
+    planned_s: float,
 ) -> Flight:
     """Fly every UAV's mission from its start, all leaving together at t = 0.
 
     ``waypoints`` (S, K+2, 3): local x, y, altitude AMSL; ``horizontal_speeds`` (S, K+1): the
     DO_CHANGE_SPEED of each leg (m/s, horizontal); ``holds`` (S, K+1): the hold at the end of
-    each leg (s; the UAV stops on that waypoint and waits). The simulation runs until every
-    UAV has stopped on its target, or for twice the planned duration plus a minute.
+    each leg (s; the UAV stops on that waypoint and waits); ``model``: how they fly (one for all,
+    or one per UAV: each vehicle's own parameters). The simulation runs until every UAV has
+    stopped on its target, or for twice the planned duration plus a minute.
     """
+    models = per_uav(model, waypoints.shape[0])
+    accels = np.array([m.acceleration_mps2 for m in models], dtype=np.float64)
     fastest = max(float(horizontal_speeds.max(initial=0.0)), 0.1)
-    dt = min(0.05, 0.25 * fastest / model.acceleration_mps2 + 0.01)
+    dt = min(0.05, 0.25 * fastest / float(accels.max(initial=1.0)) + 0.01)
     horizon = 2.0 * planned_s + float(holds.sum(axis=1).max(initial=0.0)) + 60.0
     dt = max(dt, horizon / MAX_STEPS)
     steps = int(np.ceil(horizon / dt)) + 1
@@ -193,10 +204,10 @@ def fly(
         np.ascontiguousarray(waypoints, dtype=np.float64),
         np.ascontiguousarray(np.maximum(horizontal_speeds, 0.0), dtype=np.float64),
         np.ascontiguousarray(np.maximum(holds, 0.0), dtype=np.float64),
-        model.acceleration_mps2,
-        model.waypoint_radius_m,
-        model.climb_mps,
-        model.descent_mps,
+        accels,
+        np.array([m.waypoint_radius_m for m in models], dtype=np.float64),
+        np.array([m.climb_mps for m in models], dtype=np.float64),
+        np.array([m.descent_mps for m in models], dtype=np.float64),
         dt,
         steps,
         xyz,

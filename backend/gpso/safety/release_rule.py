@@ -10,6 +10,7 @@ keeps the reasons as warnings.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,7 +19,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from gpso.safety.certificate import TimedPaths, certify
 from gpso.safety.timing import leg_commands
-from gpso.scenario import Check, Plan
+from gpso.scenario import Check, FlightModel, Plan
 from gpso.terrain import HeightGrid
 
 __all__ = ["Refusal", "mission_commands", "release_problems"]
@@ -61,12 +62,14 @@ def release_problems(
     plan: Plan,
     grid: HeightGrid,
     commands: tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]] | None = None,
+    models: Sequence[FlightModel] | None = None,
 ) -> list[Refusal]:
     """Why ``plan`` must not reach a drone; empty when it may.
 
     ``commands``: the horizontal speed and hold per leg its missions command
-    (``mission_commands``); when they differ from what the certificate assumed, the flight is
-    simulated again with them. ``grid``: the plan's terrain, for that simulation.
+    (``mission_commands``); ``models``: how each UAV's vehicle flies (its parameters, read by
+    the probe). When either differs from what the certificate assumed, the flight is simulated
+    again with them. ``grid``: the plan's terrain, for that simulation.
     """
     cert = plan.certificate
     if cert is None:
@@ -93,12 +96,14 @@ def release_problems(
     refusals += [_refusal(c) for c in cert.failures()]
     paths = TimedPaths.of(plan)
     assumed = leg_commands(paths.xyz, paths.times, plan.scenario.safety.flight)
-    if commands is not None and not all(
+    changed = commands is not None and not all(
         np.allclose(a, b, rtol=1e-6, atol=1e-6) for a, b in zip(commands, assumed, strict=True)
-    ):
-        flown = certify(plan.scenario, paths, grid, commands=commands)
+    )
+    if changed or models is not None:
+        flown = certify(plan.scenario, paths, grid, commands=commands or assumed, models=models)
         known = {r.message for r in refusals}
+        how = "as the vehicles fly the missions" if models is not None else "as the missions fly"
         for c in flown.failures():
             if c.constraint.startswith("flown_") and c.message not in known:
-                refusals.append(Refusal(c.constraint, f"as the missions fly, {c.message}"))
+                refusals.append(Refusal(c.constraint, f"{how}, {c.message}"))
     return refusals

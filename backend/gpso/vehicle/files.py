@@ -30,9 +30,9 @@ _QGC_FRAME = {
 _FIRMWARE = {"ardupilot": mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, "px4": mavlink.MAV_AUTOPILOT_PX4}
 
 
-def _mission_items(mission: Mission, settings: MissionSettings) -> list[MissionItem]:
+def _mission_items(mission: Mission) -> list[MissionItem]:
     """The items without ArduPilot's home item (a .plan carries home separately)."""
-    return mission.items[1:] if settings.autopilot == "ardupilot" else mission.items
+    return mission.items[1:] if mission.autopilot == "ardupilot" else mission.items
 
 
 def to_qgc_plan(mission: Mission, settings: MissionSettings | None = None) -> dict[str, Any]:
@@ -40,7 +40,7 @@ def to_qgc_plan(mission: Mission, settings: MissionSettings | None = None) -> di
     settings = settings or MissionSettings()
     frame, mode = _QGC_FRAME[settings.altitude_frame]
     items = []
-    for n, it in enumerate(_mission_items(mission, settings), start=1):
+    for n, it in enumerate(_mission_items(mission), start=1):
         params = [it.param1, it.param2, it.param3, it.param4, it.lat_deg, it.lon_deg, it.alt_m]
         item: dict[str, Any] = {
             "type": "SimpleItem",
@@ -66,7 +66,7 @@ def to_qgc_plan(mission: Mission, settings: MissionSettings | None = None) -> di
         "groundStation": "gpso-gcs",
         "mission": {
             "version": 2,
-            "firmwareType": _FIRMWARE[settings.autopilot],
+            "firmwareType": _FIRMWARE[mission.autopilot],
             "vehicleType": mavlink.MAV_TYPE_QUADROTOR,
             "cruiseSpeed": settings.max_speed_mps,
             "hoverSpeed": settings.max_speed_mps,
@@ -81,9 +81,24 @@ def to_qgc_plan(mission: Mission, settings: MissionSettings | None = None) -> di
 def to_wpl(mission: Mission) -> str:
     """The mission as ``QGC WPL 110`` text (the format of ArduPilot's ground stations): float
     coordinates, so the plain frames (3 relative, 0 AMSL, 10 terrain), as Mission Planner writes
-    them."""
+    them. Line 0 is always home, which QGroundControl and Mission Planner read as home and not
+    as an item: ArduPilot's own item 0, or for PX4 (which has no home item) the start's ground,
+    its items following from 1."""
+    items = mission.items
+    if mission.autopilot != "ardupilot":
+        lat, lon, alt = mission.home
+        home = MissionItem(
+            seq=0,
+            frame=mavlink.MAV_FRAME_GLOBAL,
+            command=mavlink.MAV_CMD_NAV_WAYPOINT,
+            current=1,
+            lat_deg=lat,
+            lon_deg=lon,
+            alt_m=alt,
+        )
+        items = [home, *(it.model_copy(update={"seq": it.seq + 1}) for it in items)]
     lines = ["QGC WPL 110"]
-    for it in mission.items:
+    for it in items:
         p4 = 0.0 if it.param4 != it.param4 else it.param4  # NaN is not a valid WPL number
         lines.append(
             "\t".join(

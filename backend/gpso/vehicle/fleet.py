@@ -1,8 +1,9 @@
 """Fleet uploads: one tracker of every drone's progress, shared by ``gpso upload`` and the API,
 and the API's stored lifecycle of uploads.
 
-- ``FleetUpload`` runs ``mavlink.upload_all`` and keeps each drone's state (items sent, status,
-  message), calling back after every change: the CLI redraws its table, the service stores it.
+- ``FleetUpload`` runs ``mission_protocol.upload_all`` and keeps each drone's state (items
+  sent, status, message), calling back after every change: the CLI redraws its table, the
+  service stores it.
 - ``Uploads`` keeps fleet uploads in the job store (table ``uploads``): the state survives a
   restart, and an upload the server stopped in the middle reads ``interrupted`` for the drones
   that had not finished (what such a vehicle holds is unknown); uploads beyond the newest
@@ -62,9 +63,12 @@ class FleetUpload:
         missions: list[Mission],
         warnings: list[str],
         on_change: Callable[[UploadState], None] = lambda _state: None,
+        *,
+        allow_armed: bool = False,
     ) -> None:
         by_id = {m.uav_id: m for m in missions}
         self.vehicles, self.missions, self.on_change = vehicles, missions, on_change
+        self.allow_armed = allow_armed
         self.state = UploadState(
             id=new_id(),
             job_id=job_id,
@@ -85,7 +89,13 @@ class FleetUpload:
 
     def run(self, timeouts: Timeouts) -> UploadState:
         """Upload and verify every mission (never raises); the final state."""
-        results = upload_all(self.vehicles, self.missions, timeouts=timeouts, progress=self._sent)
+        results = upload_all(
+            self.vehicles,
+            self.missions,
+            allow_armed=self.allow_armed,
+            timeouts=timeouts,
+            progress=self._sent,
+        )
         with self._lock:
             for r in results:
                 d = self._drones[r.uav_id]

@@ -12,8 +12,20 @@ autopilot does not wait for the others, so without it a UAV meant to hover would
 the formation. A leg that needs more than the maximum speed gets a warning naming the UAV and
 the segment. The mission ends with a hold, a landing or a return to launch. ArduPilot reads item
 0 as home: the ground at the start is written there (the vehicle keeps its own) and the mission
-begins at 1; PX4 has no home item. Commands without a position are in MAV_FRAME_MISSION, and
-take-off and landing keep the heading (yaw NaN).
+begins at 1; PX4 has no home item. Commands without a position are in MAV_FRAME_MISSION.
+
+What each autopilot accepts and keeps decides the rest:
+
+- yaw NaN ("keep the heading") only where the autopilot allows it: ArduPilot's
+  ``AP_Mission::sanity_check_params`` takes NaN only in param4 of a waypoint, a take-off or a
+  landing (a NaN elsewhere refuses the mission: MAV_MISSION_INVALID_PARAM4), so its loiter gets
+  0; PX4 keeps NaN as "no heading" everywhere (``parse_mavlink_mission_item``);
+- ArduCopter keeps a waypoint's hold in whole seconds (a ``uint16_t``, waited as
+  ``loiter_time_max``: ArduCopter/mode_auto.cpp ``do_nav_wp``), so its holds are whole seconds
+  and the legs re-timed around them (``gpso.safety.timing.leg_commands``, ``whole_seconds``);
+- PX4 has no terrain frame (frames 10/11: MAV_MISSION_UNSUPPORTED_FRAME): refused here;
+- the slowest speed is 0.2 m/s: ArduCopter ignores a DO_CHANGE_SPEED below it
+  (AC_WPNav ``set_speed_NE_cms``, WPNAV_WP_SPEED_MIN).
 
 The files ground stations read are ``gpso.vehicle.files``; what may leave the ground station is
 ``gpso.vehicle.release``.
@@ -21,15 +33,16 @@ The files ground stations read are ``gpso.vehicle.files``; what may leave the gr
 
 from __future__ import annotations
 
-from typing import Literal
+from collections.abc import Sequence
+from typing import Literal, Self
 
 import numpy as np
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, Field, model_validator
 from pymavlink.dialects.v20 import common as mavlink
 
 from gpso.core.types import AltitudeFrame, Autopilot
 from gpso.safety import MAX_SPEED_MPS, MIN_SPEED_MPS, TimedPaths, leg_commands
-from gpso.scenario import Plan
+from gpso.scenario import FlightModel, Plan
 from gpso.terrain import DemFolders
 from gpso.terrain.frame import altitudes, local_frame
 
@@ -76,8 +89,17 @@ class MissionSettings(BaseModel):
     acceptance_radius_m: float = Field(1.0, gt=0.0, le=100.0)
     hold_s: float = Field(0.0, ge=0.0, le=3600.0)
     end: Literal["hold", "land", "rtl"] = "land"
-    min_speed_mps: float = Field(MIN_SPEED_MPS, gt=0.0, le=50.0)
+    min_speed_mps: float = Field(MIN_SPEED_MPS, ge=MIN_SPEED_MPS, le=50.0)
     max_speed_mps: float = Field(MAX_SPEED_MPS, gt=0.0, le=100.0)
+
+    @model_validator(mode="after")
+    def _px4_has_no_terrain_frame(self) -> Self:
+        if self.autopilot == "px4" and self.altitude_frame == "terrain":
+            raise ValueError(
+                "altitude_frame terrain: PX4 has no terrain altitude frame (its mission manager "
+                "refuses frames 10 and 11: MAV_MISSION_UNSUPPORTED_FRAME); use relative or amsl"
+            )
+        return self
 
 
 class MissionItem(BaseModel):
@@ -98,9 +120,10 @@ class MissionItem(BaseModel):
 
 
 class Mission(BaseModel):
-    """One UAV's mission: home, items, warnings."""
+    """One UAV's mission: home, items, warnings, and the autopilot it is laid out for."""
 
     uav_id: str
+    autopilot: Autopilot = "ardupilot"
     home: tuple[float, float, float] = Field(description="Start: lat, lon, alt AMSL.")
     items: list[MissionItem]
     warnings: list[str] = Field(default_factory=list)
@@ -121,10 +144,15 @@ def _item(seq: int, frame: int, command: int, *params: float, **pos: float) -> M
 
 
 def build_missions(
-    plan: Plan, settings: MissionSettings | None = None, base_dir: DemFolders = None
+    plan: Plan,
+    settings: MissionSettings | None = None,
+    base_dir: DemFolders = None,
+    models: Sequence[FlightModel] | None = None,
 ) -> list[Mission]:
-    """Every UAV's mission from the plan, in its UAV order."""
+    """Every UAV's mission from the plan, in its UAV order; ``models``: how each UAV's vehicle
+    flies (its parameters; default: the scenario's flight model)."""
     settings = settings or MissionSettings()
+    ardupilot = settings.autopilot == "ardupilot"
     frame = local_frame(plan.scenario, base_dir)
     alt_frame = _FRAMES[settings.altitude_frame]
     paths = TimedPaths.of(plan)
@@ -132,10 +160,11 @@ def build_missions(
     leg_speeds, holds = leg_commands(
         xyz,
         times,
-        plan.scenario.safety.flight,
+        models or plan.scenario.safety.flight,
         min_speed_mps=settings.min_speed_mps,
         max_speed_mps=settings.max_speed_mps,
         extra_hold_s=settings.hold_s,
+        whole_seconds=ardupilot,
     )
     wanted = np.linalg.norm(np.diff(xyz[..., :2], axis=1), axis=2) / np.where(times > 0, times, 1)
     missions = []
@@ -147,7 +176,7 @@ def build_missions(
         warnings: list[str] = []
         items: list[MissionItem] = []
         seq = 0
-        if settings.autopilot == "ardupilot":  # item 0 is home: the ground at the start (AMSL)
+        if ardupilot:  # item 0 is home: the ground at the start (AMSL)
             home = _item(
                 0,
                 mavlink.MAV_FRAME_GLOBAL,
@@ -211,6 +240,8 @@ def build_missions(
             seq += 2
         end = _END[settings.end]
         if end in POSITIONED:
+            # ArduPilot refuses a NaN yaw in a loiter (sanity_check_params); it ignores that yaw
+            keep_heading = 0.0 if ardupilot and end == _END["hold"] else float("nan")
             items.append(
                 _item(
                     seq,
@@ -219,7 +250,7 @@ def build_missions(
                     0.0,
                     0.0,
                     0.0,
-                    float("nan"),
+                    keep_heading,
                     lat_deg=lat[-1],
                     lon_deg=lon[-1],
                     alt_m=alt[-1],
@@ -227,6 +258,19 @@ def build_missions(
             )
         else:  # the return to launch: no place of its own
             items.append(_item(seq, mavlink.MAV_FRAME_MISSION, end))
+            warnings.append(
+                f"{u.id}: the return to launch is not covered by the safety certificate (the "
+                "vehicle climbs to its own return altitude, RTL_ALT or RTL_RETURN_ALT, and "
+                "flies straight home, over whatever lies between)"
+            )
         start = (float(lat[0]), float(lon[0]), float(ground[0]))
-        missions.append(Mission(uav_id=u.id, home=start, items=items, warnings=warnings))
+        missions.append(
+            Mission(
+                uav_id=u.id,
+                autopilot=settings.autopilot,
+                home=start,
+                items=items,
+                warnings=warnings,
+            )
+        )
     return missions

@@ -8,10 +8,19 @@ out), and its two implementations.
 - ``MemoryLink`` talks to a peer in the same process (a scripted vehicle in the tests) through
   pymavlink's real encoder and decoder (``Codec``), so what the wire does to a value (a float
   field is a float32) happens exactly as on a radio.
+
+What counts as the vehicle's: a message from its system *and* its autopilot component
+(``Vehicle.component_id``; a gimbal or companion computer of the same system does not speak for
+the autopilot, nor flip "armed"), addressed to us when it has a target (system 0 or ours,
+component 0 or ours: MAVLink's routing rule, ArduPilot's MAVLink_routing.cpp
+``check_and_forward``). Our identity is system 255, component MAV_COMP_ID_PATHPLANNER: not
+QGroundControl's and Mission Planner's 255:190, so a ground station connected to the same
+vehicle is another partner to it (a second uploader is refused, not interleaved).
 """
 
 from __future__ import annotations
 
+import os
 import re
 import threading
 import time
@@ -27,6 +36,13 @@ from pymavlink.dialects.v20 import common as mavlink
 # (``mavlink.MAVLink_mission_count_message`` …), the objects its encoder packs and its decoder
 # returns.
 from pymavlink.dialects.v20.common import MAVLink_message as Message
+
+# MAVLink 2 from the first byte: pymavlink's mavutil speaks MAVLink 1 until it hears a MAVLink 2
+# frame unless MAVLINK20 is set when its dialect is chosen (mavutil.set_dialect), and MAVLink 1
+# drops the extension fields (mission_type among them). Chosen again here, so that whatever
+# imported mavutil first, this process speaks MAVLink 2 (pymavlink's mavwp included).
+os.environ["MAVLINK20"] = "1"
+mavutil.set_dialect("common")
 
 __all__ = [
     "BAUDS",
@@ -94,18 +110,29 @@ class Vehicle:
         return cls(uav_id, conn, int(sysid))
 
 
-def heard_note(system_id: int, heard: Iterable[int]) -> str:
-    """`` (heard system 2: is the system id right?)`` when other systems answer on a link where
-    ``system_id`` does not; empty otherwise."""
-    others = sorted(set(heard) - {system_id})
-    if not others:
-        return ""
-    return f" (heard system {', '.join(map(str, others))}: is the system id right?)"
+def heard_note(vehicle: Vehicle, heard: Iterable[tuple[int, int]]) -> str:
+    """Why a link where ``vehicle`` does not answer may be misconfigured, from the heartbeats
+    heard on it ((system, component) pairs): `` (heard system 2: is the system id right?)``, or
+    `` (heard only component 154 of system 1, not its autopilot, component 1)``; empty if
+    nothing was heard."""
+    heard = set(heard)
+    mine = sorted(c for s, c in heard if s == vehicle.system_id and c != vehicle.component_id)
+    others = sorted({s for s, _ in heard} - {vehicle.system_id})
+    if others:
+        return f" (heard system {', '.join(map(str, others))}: is the system id right?)"
+    if mine:
+        return (
+            f" (heard only component {', '.join(map(str, mine))} of system {vehicle.system_id}"
+            f", not its autopilot, component {vehicle.component_id})"
+        )
+    return ""
 
 
-#: The ground station's own identity on every link (MAVLink's convention for a GCS).
+#: The ground station's own identity on every link: system 255 (a GCS, which ArduPilot's
+#: SYSID_MYGCS expects), component MAV_COMP_ID_PATHPLANNER ("a component that supplies a
+#: mission"), distinct from QGroundControl's and Mission Planner's MAV_COMP_ID_MISSIONPLANNER.
 GCS_SYSTEM = 255
-GCS_COMPONENT = mavlink.MAV_COMP_ID_MISSIONPLANNER
+GCS_COMPONENT = mavlink.MAV_COMP_ID_PATHPLANNER
 
 
 class Link(Protocol):
@@ -115,8 +142,8 @@ class Link(Protocol):
     process, through the same encoder and decoder."""
 
     vehicle: Vehicle
-    #: System ids heard on the link (from their heartbeats), for a clear "no heartbeat".
-    heard: set[int]
+    #: (system, component) of every heartbeat heard on the link, for a clear "no heartbeat".
+    heard: set[tuple[int, int]]
 
     def send(self, msg: Message) -> None: ...
 
@@ -126,11 +153,17 @@ class Link(Protocol):
 
 
 def _ours(link: Link, msg: Message) -> bool:
-    """Whether a received message is from the link's vehicle; a heartbeat's system is noted
-    in ``heard`` whoever sent it."""
+    """Whether a received message is the link's vehicle's (its system and autopilot
+    component) and, if it has a target, addressed to us; a heartbeat is noted in ``heard``
+    whoever sent it."""
+    source = (msg.get_srcSystem(), msg.get_srcComponent())
     if msg.get_type() == "HEARTBEAT":
-        link.heard.add(msg.get_srcSystem())
-    return bool(msg.get_srcSystem() == link.vehicle.system_id)
+        link.heard.add(source)
+    if source != (link.vehicle.system_id, link.vehicle.component_id):
+        return False
+    system = getattr(msg, "target_system", 0)
+    component = getattr(msg, "target_component", 0)
+    return system in (0, GCS_SYSTEM) and component in (0, GCS_COMPONENT)
 
 
 class MavlinkLink:
@@ -145,7 +178,7 @@ class MavlinkLink:
             autoreconnect=False,
             dialect="common",
         )
-        self.heard: set[int] = set()
+        self.heard: set[tuple[int, int]] = set()
         self._stop = threading.Event()
         self._lock = threading.Lock()
         self._beat = threading.Thread(target=self._heartbeat, daemon=True)
@@ -222,7 +255,7 @@ class MemoryLink:
 
     def __init__(self, vehicle: Vehicle, peer: Peer) -> None:
         self.vehicle, self.peer = vehicle, peer
-        self.heard: set[int] = set()
+        self.heard: set[tuple[int, int]] = set()
         self.closed = False
         self._codec = Codec(GCS_SYSTEM, GCS_COMPONENT)
         self._received: deque[Message] = deque()

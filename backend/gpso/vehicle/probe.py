@@ -1,11 +1,14 @@
-"""Which vehicles are there, and are they ready: a look at each link before an upload.
+"""Which vehicles are there, what they are and how they will fly: a look at each link before an
+upload.
 
-For each configured vehicle, over its own link (``mavlink.Link``): wait for its heartbeat (or
-name the system ids that *are* heard on that link), ask for its home position
-(MAV_CMD_REQUEST_MESSAGE, HOME_POSITION), and listen for its status for a few seconds:
-autopilot and vehicle type and armed state (HEARTBEAT), GPS fix and satellites (GPS_RAW_INT),
-battery (SYS_STATUS), home (HOME_POSITION). A vehicle is *ready* for a mission upload when it
-answers, is disarmed, has a 3-D fix and a home.
+For each configured vehicle, over its own link (``gpso.vehicle.link``): its autopilot's heartbeat
+and AUTOPILOT_VERSION (``gpso.vehicle.identity``; or the system ids and components that *are*
+heard on that link), then, asked again every half second until each comes or ``listen_s`` passes:
+its home position (MAV_CMD_REQUEST_MESSAGE, HOME_POSITION) and the parameters that shape its
+flight (PARAM_REQUEST_READ, ``gpso.vehicle.parameters``); meanwhile its GPS fix and satellites
+(GPS_RAW_INT), battery (SYS_STATUS) and current mission item (MISSION_CURRENT). A vehicle is
+*ready* for a mission upload when it answers as a known autopilot, is disarmed, has a 3-D fix and
+a home, and gave every parameter the certificate's flown check needs.
 """
 
 from __future__ import annotations
@@ -17,8 +20,10 @@ from concurrent.futures import ThreadPoolExecutor
 from pydantic import BaseModel, Field
 from pymavlink.dialects.v20 import common as mavlink
 
+from gpso.core.types import Autopilot
+from gpso.vehicle.identity import ASK_AGAIN_S, identify, request_message
 from gpso.vehicle.link import Link, MavlinkLink, Vehicle, heard_note
-from gpso.vehicle.readback import autopilot_of
+from gpso.vehicle.parameters import NAMES, VehicleLimits, decode, limits_of
 
 __all__ = ["VehicleState", "probe", "probe_all"]
 
@@ -36,16 +41,26 @@ class VehicleState(BaseModel):
     uav_id: str
     connection: str
     system_id: int
-    heartbeat: bool = Field(description="A heartbeat from this system id was heard.")
+    component_id: int = mavlink.MAV_COMP_ID_AUTOPILOT1
+    heartbeat: bool = Field(description="A heartbeat from this system's autopilot was heard.")
     heard_systems: list[int] = Field(description="Every system id heard on the link.")
-    autopilot: str | None = None
+    autopilot: Autopilot | None = None
     vehicle_type: str | None = None
     armed: bool | None = None
+    mission_int: bool | None = Field(
+        None, description="It takes MISSION_ITEM_INT (AUTOPILOT_VERSION's capabilities)."
+    )
+    capabilities: int | None = Field(None, description="AUTOPILOT_VERSION's bitmask.")
     gps_fix: int | None = Field(None, description="GPS_FIX_TYPE: 3 is a 3-D fix.")
     satellites: int | None = None
     home_set: bool | None = None
     battery_percent: int | None = None
     battery_v: float | None = None
+    mission_item: int | None = Field(None, description="MISSION_CURRENT: the item it is at.")
+    mission_items: int | None = Field(None, description="MISSION_CURRENT: how many it holds.")
+    limits: VehicleLimits | None = Field(
+        None, description="How it will fly a mission, from its parameters."
+    )
     ready: bool = False
     problems: list[str] = Field(default_factory=list, description="Why it is not ready.")
 
@@ -58,6 +73,7 @@ def probe(
         uav_id=vehicle.uav_id,
         connection=vehicle.connection,
         system_id=vehicle.system_id,
+        component_id=vehicle.component_id,
         heartbeat=False,
         heard_systems=[],
     )
@@ -67,67 +83,83 @@ def probe(
         state.problems.append(f"cannot open {vehicle.connection}: {e}")
         return state
     try:
-        _listen(link, vehicle, listen_s, state)
+        _look(link, listen_s, state)
     finally:
         link.close()
-    state.heard_systems = sorted(link.heard)
-    _judge(state)
+    state.heard_systems = sorted({s for s, _ in link.heard})
+    _judge(state, heard_note(vehicle, link.heard))
     return state
 
 
-def _listen(link: Link, vehicle: Vehicle, listen_s: float, state: VehicleState) -> None:
+def _look(link: Link, listen_s: float, state: VehicleState) -> None:
     end = time.monotonic() + listen_s
-    asked = False
-    kinds = ["HEARTBEAT", "GPS_RAW_INT", "SYS_STATUS", "HOME_POSITION"]
+    who = identify(link, heartbeat_s=listen_s, version_s=min(2.0, listen_s))
+    if who is None:
+        return
+    state.heartbeat = True
+    state.autopilot, state.armed = who.autopilot, who.armed
+    state.vehicle_type = _TYPES.get(who.vehicle_type, str(who.vehicle_type))
+    state.capabilities, state.mission_int = who.capabilities, who.mission_int
+    wanted = list(NAMES[who.autopilot]) if who.autopilot else []
+    read: dict[str, float] = {}
+    kinds = ["HOME_POSITION", "PARAM_VALUE", "GPS_RAW_INT", "SYS_STATUS", "MISSION_CURRENT"]
+    asked_at = -1.0
     while (left := end - time.monotonic()) > 0:
-        msg = link.recv(kinds, min(left, 0.5))
+        missing = [n for n in wanted if n not in read]
+        if not state.home_set or missing:
+            if time.monotonic() - asked_at >= ASK_AGAIN_S:  # ask again for what has not come
+                asked_at = time.monotonic()
+                if not state.home_set:
+                    request_message(link, mavlink.MAVLINK_MSG_ID_HOME_POSITION)
+                for name in missing:
+                    _request_param(link, name)
+        elif None not in (state.gps_fix, state.battery_percent):
+            break  # everything it will tell
+        msg = link.recv(kinds, min(left, ASK_AGAIN_S))
         if msg is None:
             continue
         kind = msg.get_type()
-        if kind == "HEARTBEAT":
-            state.heartbeat = True
-            state.autopilot = autopilot_of(msg)
-            state.vehicle_type = _TYPES.get(msg.type, str(msg.type))
-            state.armed = bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
-            if not asked:  # now that it answers: its home
-                link.send(
-                    mavlink.MAVLink_command_long_message(
-                        vehicle.system_id,
-                        vehicle.component_id,
-                        mavlink.MAV_CMD_REQUEST_MESSAGE,
-                        confirmation=0,
-                        param1=mavlink.MAVLINK_MSG_ID_HOME_POSITION,
-                        param2=0,
-                        param3=0,
-                        param4=0,
-                        param5=0,
-                        param6=0,
-                        param7=0,
-                    )
-                )
-                asked = True
+        if kind == "HOME_POSITION":
+            state.home_set = True
+        elif kind == "PARAM_VALUE":
+            name = msg.param_id.rstrip("\x00") if isinstance(msg.param_id, str) else ""
+            if name in wanted:
+                read[name] = decode(msg.param_value, msg.param_type, who.bytewise_params)
         elif kind == "GPS_RAW_INT":
             state.gps_fix, state.satellites = msg.fix_type, msg.satellites_visible
         elif kind == "SYS_STATUS":
             state.battery_percent = None if msg.battery_remaining < 0 else msg.battery_remaining
             state.battery_v = None if msg.voltage_battery == 65535 else msg.voltage_battery / 1000
-        elif kind == "HOME_POSITION":
-            state.home_set = True
-        if state.heartbeat and None not in (state.gps_fix, state.battery_percent, state.home_set):
-            return  # everything it will tell
+        elif kind == "MISSION_CURRENT":
+            state.mission_item = msg.seq
+            state.mission_items = None if msg.total == 65535 else msg.total
+    if who.autopilot:
+        state.limits = limits_of(who.autopilot, read, who.terrain)
 
 
-def _judge(state: VehicleState) -> None:
+def _request_param(link: Link, name: str) -> None:
+    v = link.vehicle
+    link.send(
+        mavlink.MAVLink_param_request_read_message(v.system_id, v.component_id, name.encode(), -1)
+    )
+
+
+def _judge(state: VehicleState, heard: str) -> None:
     if not state.heartbeat:
-        heard = heard_note(state.system_id, state.heard_systems)
         state.problems.append(f"no heartbeat from system {state.system_id}{heard}")
         return
+    if state.autopilot is None:
+        state.problems.append("its autopilot is neither ArduPilot nor PX4: no mission layout")
     if state.armed:
         state.problems.append("armed: a mission is uploaded to a disarmed vehicle")
     if state.gps_fix is None or state.gps_fix < _3D_FIX:
         state.problems.append("no 3-D GPS fix" if state.gps_fix is not None else "no GPS report")
     if not state.home_set:
         state.problems.append("no home position")
+    if state.limits is not None and state.limits.missing:
+        state.problems.append(
+            f"did not give {', '.join(state.limits.missing)}: the flown check needs them"
+        )
     state.ready = not state.problems
 
 

@@ -1,379 +1,559 @@
-"""A vehicle that keeps a mission as ArduCopter does (behind a ``MemoryLink``, or on a real UDP
-socket), and links that lose, duplicate and reorder messages.
+"""A scripted ArduCopter: its mission protocol and mission store, written function by function
+from ArduPilot's source (ArduPilot/ardupilot), each behaviour naming what it follows:
 
-Written from ArduPilot's documented mission behaviour (``MissionItemProtocol.cpp``,
-``AP_Mission.cpp``; ArduPilot's "Mission Protocol" developer page), not from its code:
+- libraries/GCS_MAVLink/MissionItemProtocol.cpp (``handle_mission_count``,
+  ``handle_mission_item``, ``handle_mission_request_list``, ``handle_mission_request_int``,
+  ``handle_mission_request``, ``handle_mission_clear_all``, ``queued_request_send``,
+  ``update``; the 8 s ``upload_timeout_ms`` of MissionItemProtocol.h);
+- libraries/GCS_MAVLink/MissionItemProtocol_Waypoints.cpp (``get_item``, ``append_item``,
+  ``replace_item``, ``truncate``);
+- libraries/GCS_MAVLink/GCS_Common.cpp (``handle_mission_item``: MISSION_ITEM converted, an item
+  outside a transfer refused) and MAVLink_routing.cpp (``check_and_forward``: what is processed);
+- libraries/AP_Mission/AP_Mission.cpp (``mavlink_int_to_mission_cmd``,
+  ``mission_cmd_to_mavlink_int``, ``convert_MISSION_ITEM_to_MISSION_ITEM_INT``,
+  ``convert_MISSION_ITEM_INT_to_MISSION_ITEM``, ``sanity_check_params``,
+  ``read_cmd_from_storage``, ``stored_in_location``, ``clear``, ``truncate``, ``add_cmd``);
+- libraries/GCS_MAVLink/GCS_Param.cpp (``handle_param_request_read``, ``param_io_timer``) and
+  ArduCopter/GCS_Mavlink.cpp (``capabilities``).
 
-- it sends a HEARTBEAT every second (autopilot ARDUPILOTMEGA, armed or not), with its GPS
-  (GPS_RAW_INT) and battery (SYS_STATUS), and answers MAV_CMD_REQUEST_MESSAGE for HOME_POSITION;
-- it asks for items with MISSION_REQUEST_INT (MISSION_REQUEST when ``legacy``), one after
-  another, and asks again for the one it waits for about every second of silence;
-- an item other than the one it waits for (a duplicate, a stale one) gets an INVALID_SEQUENCE
-  NACK, and it goes on waiting;
-- it stores items normalised: ``_INT`` frames as their plain frames (6 → 3, 5 → 0), frame 0 for
-  commands without a position, only param1 of NAV_WAYPOINT, altitudes to the centimetre;
-- slot 0 reads back as its own home, whatever was sent there;
-- ``legacy``: it asks for items with MISSION_REQUEST (taking MISSION_ITEM or MISSION_ITEM_INT in
-  answer, as ``MissionItemProtocol::handle_mission_item`` does), and when read back it ignores
-  MISSION_REQUEST_INT and answers MISSION_REQUEST with MISSION_ITEM (float32 degrees).
+C's conversions are reproduced: a float parameter stored in a ``uint16_t`` is truncated (a 2.5 s
+hold is kept as 2), an altitude in ``int32_t`` centimetres is ``z * 100.0f`` truncated, a
+MISSION_ITEM's degrees are multiplied by ``1.0e7f`` in float32. Only the commands a gpso mission
+uses are modelled (waypoint, loiter, land, take-off, return to launch, speed change); the real
+firmware takes many more, this one answers them MAV_MISSION_UNSUPPORTED. Fence and rally
+transfers are not modelled either (answered unsupported).
 """
 
 from __future__ import annotations
 
-import random
-import socket
-import threading
-import time
-from collections import deque
-from collections.abc import Sequence
-from typing import Any
+from dataclasses import dataclass
 
+import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from gpso.vehicle.link import Codec, Link, Message, Vehicle
+from gpso.vehicle.link import Message, Vehicle
+from tests.support.vehicles.autopilot import HOME, MISSION, Param, ScriptedAutopilot, State
 
-MISSION = mavlink.MAV_MISSION_TYPE_MISSION
-#: Where this vehicle's own home is (it reads back in slot 0).
-HOME = (-10.4907, 105.6312, 190.0)
-
-
-def _normalised(
-    seq: int, frame: int, command: int, p: list[float], x: int, y: int, z: float
-) -> tuple[Any, ...]:
-    if command not in range(16, 96):
-        frame = 0
-    frame = {
-        mavlink.MAV_FRAME_GLOBAL_INT: 0,
-        mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: 3,
-        mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: 10,
-    }.get(frame, frame)
-    if command == mavlink.MAV_CMD_NAV_WAYPOINT:
-        p = [p[0], 0.0, 0.0, 0.0]
-    return (seq, frame, command, 0, 1, *p, x, y, round(z * 100) / 100)
+WP = mavlink.MAV_CMD_NAV_WAYPOINT
+LOITER_UNLIM = mavlink.MAV_CMD_NAV_LOITER_UNLIM
+RTL = mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH
+LAND = mavlink.MAV_CMD_NAV_LAND
+TAKEOFF = mavlink.MAV_CMD_NAV_TAKEOFF
+CHANGE_SPEED = mavlink.MAV_CMD_DO_CHANGE_SPEED
+#: AP_Mission::stored_in_location, for the modelled commands.
+STORED_IN_LOCATION = frozenset({WP, LOITER_UNLIM, LAND, TAKEOFF})
+#: AP_Common/Location.h LOCATION_ALT_MAX_M.
+LOCATION_ALT_MAX_M = 83000
+#: AP_MISSION_CMD_INDEX_NONE: no nav command running.
+CMD_INDEX_NONE = 65535
 
 
-class ArduCopter:
-    """One vehicle, a ``Peer`` of ``MemoryLink``: it reads the ground station's bytes with
-    pymavlink's decoder and answers through its encoder, as system ``vehicle.system_id``.
-    ``stored`` is what it holds, as (seq, frame, command, current, autocontinue, p1..p4, x, y,
-    z) tuples."""
+def _f32(x: float) -> np.float32:
+    return np.float32(x)
 
-    #: What its HEARTBEAT says it is (the PX4 vehicle of tests/support/vehicles/px4.py says PX4).
+
+def _uint16(x: float) -> int:
+    """C's float → uint16_t: truncated toward zero (wrapping, as the hardware does, above)."""
+    return int(np.trunc(np.float32(x))) & 0xFFFF if bool(np.isfinite(x)) else 0
+
+
+def _uint8(x: float) -> int:
+    return int(np.trunc(np.float32(x))) & 0xFF if bool(np.isfinite(x)) else 0
+
+
+@dataclass
+class Location:
+    """AP_Mission's PackedLocation: lat/lng in 1e-7°, alt in cm (24-bit), its flags."""
+
+    lat: int
+    lng: int
+    alt_cm: int
+    relative_alt: bool = False
+    terrain_alt: bool = False
+    loiter_ccw: bool = False
+
+
+@dataclass
+class Command:
+    """AP_Mission::Mission_Command, for the modelled commands."""
+
+    index: int
+    id: int
+    p1: int = 0
+    location: Location | None = None
+    #: DO_CHANGE_SPEED's Change_Speed_Command: speed_type (uint8), target_ms, throttle_pct.
+    speed: tuple[int, float, float] | None = None
+
+
+class ArduCopter(ScriptedAutopilot):
+    """One ArduCopter (a ``Peer``). ``commands`` is its mission storage (index → Command) and
+    ``total`` its MIS_TOTAL; slot 0 is always read as its home."""
+
     AUTOPILOT = mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
+    #: ArduCopter/GCS_Mavlink.cpp ``GCS_MAVLINK_Copter::capabilities`` with GCS_Common's base
+    #: (MAVLink 2, C-cast parameters, FTP, fence, rally); TERRAIN when terrain is enabled.
+    CAPABILITIES = (
+        mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
+        | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+        | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
+        | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
+        | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
+        | mavlink.MAV_PROTOCOL_CAPABILITY_FLIGHT_TERMINATION
+        | mavlink.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
+        | mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+        | mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_C_CAST
+        | mavlink.MAV_PROTOCOL_CAPABILITY_FTP
+        | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+        | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
+    )
+    #: MissionItemProtocol.h: an upload silent this long is cancelled.
+    UPLOAD_TIMEOUT_MS = 8000
+    #: MissionItemProtocol::update: the awaited item is asked for again after this (ms).
+    RESEND_MS = 1000
 
     def __init__(
-        self, vehicle: Vehicle, legacy: bool = False, armed: bool = False, satellites: int = 12
+        self, vehicle: Vehicle, state: State | None = None, *, capacity: int = 700
     ) -> None:
-        self.vehicle, self.legacy = vehicle, legacy
-        self.armed, self.satellites = armed, satellites
-        self.codec = Codec(vehicle.system_id, mavlink.MAV_COMP_ID_AUTOPILOT1)
-        self.inbox: deque[Message] = deque()
-        self.stored: list[tuple[Any, ...]] = []
-        self.receiving: list[tuple[Any, ...]] | None = None
-        self.count = 0
-        self.lock = threading.Lock()
-        beat = mavlink.MAVLink_heartbeat_message(
-            mavlink.MAV_TYPE_QUADROTOR, self.AUTOPILOT, 0, 0, 4, 3
-        )
-        self.inbox.append(beat)
+        super().__init__(vehicle, state)
+        self.capacity = capacity  # AP_Mission::num_commands_max
+        self.commands: dict[int, Command] = {}
+        self.total = 0
+        # MissionItemProtocol's transfer state
+        self.receiving = False
+        self.request_i = self.request_last = 0
+        self.dest: tuple[int, int] = (0, 0)
+        self.timelast_receive_ms = self.timelast_request_ms = 0
+        #: AP_Mission's running nav command (none: the mission does not run here).
+        self.current_nav_index = CMD_INDEX_NONE
+        #: Every MISSION_ACK it sent: (result, to system, to component).
+        self.acks: list[tuple[int, int, int]] = []
 
-    # ------------------------------------------------------------------ the Peer of a MemoryLink
-    def receive(self, data: bytes) -> None:
-        """The ground station's bytes: every message addressed to this system is handled."""
-        for msg in self.codec.unpack(data):
-            if getattr(msg, "target_system", self.vehicle.system_id) in (0, self.vehicle.system_id):
-                self.handle(msg)
-
-    def transmit(self) -> bytes:
-        """What it has to send, as bytes."""
-        return b"".join(self.codec.pack(m) for m in self.outbox())
-
-    def outbox(self) -> list[Message]:
-        """Take every message it has to send."""
-        with self.lock:
-            out = list(self.inbox)
-            self.inbox.clear()
-            return out
-
-    # ------------------------------------------------------------------ its behaviour
-    def _request(self, seq: int) -> None:
-        if self.legacy:
-            self.inbox.append(mavlink.MAVLink_mission_request_message(255, 190, seq, MISSION))
-        else:
-            self.inbox.append(mavlink.MAVLink_mission_request_int_message(255, 190, seq, MISSION))
-
-    def _ack(self, code: int) -> None:
-        self.inbox.append(mavlink.MAVLink_mission_ack_message(255, 190, code, MISSION))
-
-    def _item(self, row: tuple[Any, ...], legacy: bool) -> Message:
-        seq, frame, command, current, auto, p1, p2, p3, p4, x, y, z = row
-        fields = {
-            "target_system": 255,
-            "target_component": 190,
-            "seq": seq,
-            "frame": frame,
-            "command": command,
-            "current": current,
-            "autocontinue": auto,
-            "param1": p1,
-            "param2": p2,
-            "param3": p3,
-            "param4": p4,
-            "z": z,
-            "mission_type": MISSION,
+    def default_params(self) -> dict[str, Param]:
+        """AC_WPNav.cpp's defaults (cm, cm/s, cm/s²), Copter's RTL_ALT (cm), AP_Terrain's
+        TERRAIN_ENABLE."""
+        i32, i8 = mavlink.MAV_PARAM_TYPE_INT32, mavlink.MAV_PARAM_TYPE_INT8
+        return {
+            "WPNAV_SPEED": Param(1000.0),
+            "WPNAV_ACCEL": Param(250.0),
+            "WPNAV_RADIUS": Param(200.0),
+            "WPNAV_SPEED_UP": Param(250.0),
+            "WPNAV_SPEED_DN": Param(150.0),
+            "RTL_ALT": Param(1500.0, i32),
+            "TERRAIN_ENABLE": Param(1.0, i8),
         }
-        if legacy:
-            return mavlink.MAVLink_mission_item_message(x=x / 1e7, y=y / 1e7, **fields)
-        return mavlink.MAVLink_mission_item_int_message(x=x, y=y, **fields)
+
+    @property
+    def terrain_enabled(self) -> bool:
+        return self.state.params["TERRAIN_ENABLE"].value > 0
+
+    def autopilot_version(self) -> Message:
+        msg = super().autopilot_version()
+        if self.terrain_enabled:
+            msg.capabilities |= mavlink.MAV_PROTOCOL_CAPABILITY_TERRAIN
+        return msg
+
+    # ---------------------------------------------------------------- routing
+    def for_me(self, msg: Message) -> bool:
+        """MAVLink_routing.cpp ``check_and_forward``: processed when the target system is 0 or
+        ours (or absent) and the target component 0 or ours (or absent); a message for another
+        component of this system is processed here too when no route to it is known (1e) —
+        with a gimbal on board its route is known, so it is not."""
+        if (msg.get_srcSystem(), msg.get_srcComponent()) == (self.sysid, self.COMPONENT):
+            return True  # a loopback of its own message
+        system = getattr(msg, "target_system", -1)
+        component = getattr(msg, "target_component", -1)
+        if system not in (-1, 0, self.sysid):
+            return False
+        known = {mavlink.MAV_COMP_ID_GIMBAL} if self.state.gimbal else set()
+        return component in (-1, 0, self.COMPONENT) or component not in known
+
+    # ---------------------------------------------------------------- commands and parameters
+    def handle_command_long(self, msg: Message) -> None:
+        """GCS_Common.cpp ``handle_command_request_message``: the message is queued, the
+        command ACCEPTED (HOME_POSITION is only sent once home is set: ``send_home_position``)."""
+        if msg.command != mavlink.MAV_CMD_REQUEST_MESSAGE:
+            return
+        wanted = int(msg.param1)
+        if wanted == mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
+            self.send(self.autopilot_version())
+        elif wanted == mavlink.MAVLINK_MSG_ID_HOME_POSITION:
+            if self.home_set:
+                self.send(self.home_position())
+        else:
+            self._command_ack(msg, mavlink.MAV_RESULT_FAILED)
+            return
+        self._command_ack(msg, mavlink.MAV_RESULT_ACCEPTED)
+
+    def _command_ack(self, msg: Message, result: int) -> None:
+        self.send(
+            mavlink.MAVLink_command_ack_message(
+                msg.command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()
+            )
+        )
+
+    def handle_param_request_read(self, msg: Message) -> None:
+        """GCS_Param.cpp: queued, answered by name by ``param_io_timer`` (every type as a
+        C-cast float); an unknown name gets no answer."""
+        name = msg.param_id if isinstance(msg.param_id, str) else msg.param_id.decode()
+        if (reply := self.param_reply(name.rstrip("\x00"))) is not None:
+            self.send(reply)
+
+    # ---------------------------------------------------------------- MissionItemProtocol
+    def _ack(self, result: int, to: tuple[int, int]) -> None:
+        """MissionItemProtocol::send_mission_ack."""
+        self.acks.append((result, *to))
+        self.send(mavlink.MAVLink_mission_ack_message(to[0], to[1], result, MISSION))
 
     @staticmethod
-    def position(msg: Message) -> tuple[int, int]:
-        """An item's latitude and longitude in 1e-7° (a MISSION_ITEM's are float32 degrees)."""
-        if msg.get_type() == "MISSION_ITEM":
-            return round(msg.x * 1e7), round(msg.y * 1e7)
-        return int(msg.x), int(msg.y)
+    def _sender(msg: Message) -> tuple[int, int]:
+        return msg.get_srcSystem(), msg.get_srcComponent()
 
-    def handle(self, msg: Message) -> None:
-        with self.lock:
-            self._handle(msg)
-
-    def _handle(self, msg: Message) -> None:
-        kind = msg.get_type()
-        if kind == "COMMAND_LONG" and msg.command == mavlink.MAV_CMD_REQUEST_MESSAGE:
-            if msg.param1 == mavlink.MAVLINK_MSG_ID_HOME_POSITION:
-                lat, lon, alt = HOME
-                self.inbox.append(
-                    mavlink.MAVLink_home_position_message(
-                        latitude=round(lat * 1e7),
-                        longitude=round(lon * 1e7),
-                        altitude=round(alt * 1000),
-                        x=0,
-                        y=0,
-                        z=0,
-                        q=[1, 0, 0, 0],
-                        approach_x=0,
-                        approach_y=0,
-                        approach_z=0,
-                    )
-                )
-        elif kind == "MISSION_CLEAR_ALL":
-            self.stored = []
-            self._ack(mavlink.MAV_MISSION_ACCEPTED)
-        elif kind == "MISSION_COUNT":
-            self.count, self.receiving = msg.count, []
-            self._request(0)
-        elif kind in ("MISSION_ITEM_INT", "MISSION_ITEM"):
-            if self.receiving is None:
-                return
-            if msg.seq != len(self.receiving):
-                self._ack(mavlink.MAV_MISSION_INVALID_SEQUENCE)
-                return
-            x, y = self.position(msg)
-            params = [msg.param1, msg.param2, msg.param3, msg.param4]
-            self.receiving.append(_normalised(msg.seq, msg.frame, msg.command, params, x, y, msg.z))
-            if len(self.receiving) < self.count:
-                self._request(len(self.receiving))
-            else:
-                self.stored, self.receiving = self.receiving, None
-                self._ack(mavlink.MAV_MISSION_ACCEPTED)
-        elif kind == "MISSION_REQUEST_LIST":
-            self.inbox.append(
-                mavlink.MAVLink_mission_count_message(255, 190, len(self.stored), MISSION)
-            )
-        elif kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
-            seq = msg.seq
-            if (kind == "MISSION_REQUEST_INT" and self.legacy) or not 0 <= seq < len(self.stored):
-                return
-            row = self.stored[seq]
-            if seq == 0:  # its own home
-                lat, lon, alt = HOME
-                row = (
-                    0,
-                    0,
-                    mavlink.MAV_CMD_NAV_WAYPOINT,
-                    0,
-                    1,
-                    0.0,
-                    0.0,
-                    0.0,
-                    0.0,
-                    round(lat * 1e7),
-                    round(lon * 1e7),
-                    alt,
-                )
-            self.inbox.append(self._item(row, kind == "MISSION_REQUEST"))
-
-    def tick(self) -> None:
-        """What it does every second: its heartbeat, and the request for the item it waits
-        for."""
-        with self.lock:
-            mode = mavlink.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0
-            beat = mavlink.MAVLink_heartbeat_message(
-                mavlink.MAV_TYPE_QUADROTOR, self.AUTOPILOT, mode, 0, 4, 3
-            )
-            fix = (
-                mavlink.GPS_FIX_TYPE_3D_FIX if self.satellites >= 6 else mavlink.GPS_FIX_TYPE_NO_FIX
-            )
-            lat, lon, alt = (round(HOME[0] * 1e7), round(HOME[1] * 1e7), round(HOME[2] * 1000))
-            gps = mavlink.MAVLink_gps_raw_int_message(
-                0, fix, lat, lon, alt, 80, 120, 0, 0, self.satellites
-            )
-            battery = mavlink.MAVLink_sys_status_message(
-                0, 0, 0, 0, 15800, 120, 87, 0, 0, 0, 0, 0, 0
-            )
-            self.inbox.extend([beat, gps, battery])
-            if self.receiving is not None:
-                self._request(len(self.receiving))
-
-
-class LossyLink:
-    """``inner`` behind a link that drops, duplicates and reorders messages both ways (seeded):
-    a reordered message arrives after the one sent next."""
-
-    def __init__(
-        self, inner: Link, seed: int, drop: float, duplicate: float, reorder: float = 0.0
-    ) -> None:
-        self.inner, self.vehicle, self.heard = inner, inner.vehicle, inner.heard
-        self.rng = random.Random(seed)
-        self.drop, self.duplicate, self.reorder = drop, duplicate, reorder
-        self.late: deque[Message] = deque()
-        self.held: Message | None = None
-
-    def send(self, msg: Message) -> None:
-        if self.rng.random() < self.drop:
+    def handle_mission_count(self, msg: Message) -> None:
+        """MissionItemProtocol::handle_mission_count."""
+        if msg.mission_type != MISSION:
+            self._ack(mavlink.MAV_MISSION_UNSUPPORTED, self._sender(msg))  # not modelled
             return
-        if self.held is None and self.rng.random() < self.reorder:
-            self.held = msg  # overtaken by the next message
+        if self.receiving and self._sender(msg) != self.dest:
+            self._ack(mavlink.MAV_MISSION_DENIED, self._sender(msg))  # someone else uploads
             return
-        self.inner.send(msg)
-        if self.rng.random() < self.duplicate:
-            self.inner.send(msg)
-        if self.held is not None:
-            late, self.held = self.held, None
-            self.inner.send(late)
+        if msg.count > self.capacity:
+            self._ack(mavlink.MAV_MISSION_NO_SPACE, self._sender(msg))
+            return
+        if self.total > msg.count:  # MissionItemProtocol_Waypoints::truncate
+            self.total = msg.count
+        if msg.count == 0:
+            self._ack(mavlink.MAV_MISSION_ACCEPTED, self._sender(msg))  # transfer_is_complete
+            return
+        # init_send_requests
+        self.timelast_receive_ms = self.timelast_request_ms = self.now_ms
+        self.receiving, self.request_i, self.request_last = True, 0, msg.count - 1
+        self.dest = self._sender(msg)
+        self._queued_request_send()
 
-    def recv(self, types: Sequence[str], timeout: float) -> Message | None:
-        while self.late:
-            msg = self.late.popleft()
-            if msg.get_type() in types:
-                return msg
-        while (msg := self.inner.recv(types, timeout)) is not None:
-            if self.rng.random() < self.drop:
-                continue
-            if self.rng.random() < self.duplicate:
-                self.late.append(msg)
-            if self.rng.random() < self.reorder:  # comes after the next one
-                self.late.append(msg)
-                continue
-            return msg
-        if self.held is not None:  # nothing followed it: it arrives late, but arrives
-            late, self.held = self.held, None
-            self.inner.send(late)
-        return None
-
-    def close(self) -> None:
-        self.inner.close()
-
-
-class UdpArduCopter:
-    """The same vehicle (or another scripted one: ``kind``) on a real UDP socket (pymavlink
-    ``udpin``), ticking every second: the peer ``gpso upload`` talks to over loopback, through
-    a LossyProxy."""
-
-    def __init__(self, system_id: int, port: int, kind: type[ArduCopter] | None = None) -> None:
-        from pymavlink import mavutil
-
-        vehicle = Vehicle(f"v{system_id}", f"udpin:127.0.0.1:{port}", system_id)
-        self.copter = (kind or ArduCopter)(vehicle)
-        self.conn = mavutil.mavlink_connection(
-            f"udpin:127.0.0.1:{port}", source_system=system_id, dialect="common"
+    def _queued_request_send(self) -> None:
+        """MissionItemProtocol::queued_request_send: the non-INT MISSION_REQUEST."""
+        if not self.receiving or self.request_i > self.request_last:
+            return
+        self.send(
+            mavlink.MAVLink_mission_request_message(
+                self.dest[0], self.dest[1], self.request_i, MISSION
+            )
         )
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-        self._thread.start()
+        self.timelast_request_ms = self.now_ms
 
-    def _run(self) -> None:
-        me = self.copter.vehicle.system_id
-        next_tick = 0.0
-        while not self._stop.is_set():
-            now = time.monotonic()
-            if now >= next_tick:
-                self.copter.tick()
-                next_tick = now + 1.0
-            msg = self.conn.recv_match(blocking=True, timeout=0.05)
-            ours = msg is not None and getattr(msg, "target_system", me) == me
-            if ours and msg.get_type() != "BAD_DATA":
-                self.copter.handle(msg)
-            for out in self.copter.outbox():  # dropped until a station has written to it
-                self.conn.mav.send(out)
+    def handle_mission_item(self, msg: Message) -> None:
+        """GCS_Common.cpp ``handle_mission_item``: a MISSION_ITEM converted to the INT form
+        (``convert_MISSION_ITEM_to_MISSION_ITEM_INT``), then as a MISSION_ITEM_INT."""
+        x, y = _f32(msg.x), _f32(msg.y)
+        if abs(x) > 90:
+            self._ack(mavlink.MAV_MISSION_INVALID_PARAM5_X, self._sender(msg))
+            return
+        if abs(y) > 180:
+            self._ack(mavlink.MAV_MISSION_INVALID_PARAM6_Y, self._sender(msg))
+            return
+        # mav_cmd.x = packet.x * 1.0e7f: a float32 product, truncated into an int32
+        item = _Item.of(msg, int(x * np.float32(1.0e7)), int(y * np.float32(1.0e7)))
+        self._take_item(msg, item)
 
-    def stop(self) -> None:
-        self._stop.set()
-        self._thread.join(timeout=5)
-        self.conn.close()
+    def handle_mission_item_int(self, msg: Message) -> None:
+        self._take_item(msg, _Item.of(msg, int(msg.x), int(msg.y)))
+
+    def _take_item(self, msg: Message, item: _Item) -> None:
+        """GCS_Common.cpp ``handle_mission_item`` then MissionItemProtocol::handle_mission_item."""
+        sender = self._sender(msg)
+        if item.mission_type != MISSION:
+            self._ack(mavlink.MAV_MISSION_UNSUPPORTED, sender)
+            return
+        if not self.receiving:
+            self._ack(mavlink.MAV_MISSION_ERROR, sender)
+            return
+        if item.seq != self.request_i:
+            self._ack(mavlink.MAV_MISSION_INVALID_SEQUENCE, sender)
+            return
+        if sender != self.dest:
+            self._ack(mavlink.MAV_MISSION_DENIED, sender)
+            return
+        result, cmd = mavlink_int_to_mission_cmd(item)
+        if cmd is not None:
+            if item.seq < self.total:  # replace_item
+                self.commands[item.seq] = cmd
+            elif item.seq == self.total and self.total < self.capacity:  # append_item: add_cmd
+                self.commands[item.seq] = cmd
+                self.total += 1
+            else:
+                result = mavlink.MAV_MISSION_ERROR
+        if result != mavlink.MAV_MISSION_ACCEPTED:
+            self._ack(result, sender)
+            self.receiving = False
+            return
+        self.timelast_receive_ms = self.now_ms
+        self.request_i += 1
+        if self.request_i > self.request_last:  # transfer_is_complete
+            self._ack(mavlink.MAV_MISSION_ACCEPTED, sender)
+            self.receiving = False
+            return
+        self._queued_request_send()
+
+    def handle_mission_request_list(self, msg: Message) -> None:
+        """MissionItemProtocol::handle_mission_request_list."""
+        if self.receiving:
+            self._ack(mavlink.MAV_MISSION_DENIED, self._sender(msg))
+            return
+        self.send(mavlink.MAVLink_mission_count_message(*self._sender(msg), self.total, MISSION))
+
+    def handle_mission_request_int(self, msg: Message) -> None:
+        """MissionItemProtocol::handle_mission_request_int."""
+        if self.receiving:
+            self._ack(mavlink.MAV_MISSION_DENIED, self._sender(msg))
+            return
+        result, item = self._get_item(msg)
+        if item is None:
+            self._ack(result, self._sender(msg))
+            return
+        self.send(item.int_message(*self._sender(msg)))
+
+    def handle_mission_request(self, msg: Message) -> None:
+        """MissionItemProtocol::handle_mission_request: the item as for MISSION_REQUEST_INT,
+        converted to a float MISSION_ITEM (``convert_MISSION_ITEM_INT_to_MISSION_ITEM``:
+        ``x * 1.0e-7f`` in float32)."""
+        result, item = self._get_item(msg)
+        if item is None:
+            self._ack(result, self._sender(msg))
+            return
+        self.send(item.float_message(*self._sender(msg)))
+
+    def _get_item(self, msg: Message) -> tuple[int, _Item | None]:
+        """MissionItemProtocol_Waypoints::get_item: slot 0 is always readable (home); beyond the
+        mission the ground station is told its size and gets an error."""
+        seq = msg.seq
+        if seq != 0 and seq >= self.total:
+            self.send(
+                mavlink.MAVLink_mission_count_message(*self._sender(msg), self.total, MISSION)
+            )
+            return mavlink.MAV_MISSION_ERROR, None
+        cmd = self._read_cmd_from_storage(seq)
+        item = mission_cmd_to_mavlink_int(cmd) if cmd is not None else None
+        if item is None:
+            return mavlink.MAV_MISSION_ERROR, None
+        # get_item compares the command's *id* with the running nav command's index
+        item.current = int(cmd is not None and cmd.id == self.current_nav_index)
+        item.seq, item.mission_type = seq, msg.mission_type
+        return mavlink.MAV_MISSION_ACCEPTED, item
+
+    def _read_cmd_from_storage(self, index: int) -> Command | None:
+        """AP_Mission::read_cmd_from_storage: index 0 is home (a waypoint at AHRS home)."""
+        if index == 0:
+            lat, lon, alt = HOME
+            home = Location(round(lat * 1e7), round(lon * 1e7), round(alt * 100))
+            return Command(0, WP, 0, home)
+        if index >= self.total:
+            return None
+        return self.commands.get(index)
+
+    def handle_mission_clear_all(self, msg: Message) -> None:
+        """MissionItemProtocol::handle_mission_clear_all: refused while receiving, and by
+        AP_Mission::clear while the mission runs."""
+        if self.receiving or self.state.running:
+            self._ack(mavlink.MAV_MISSION_ERROR, self._sender(msg))
+            return
+        self.total = 0
+        self._ack(mavlink.MAV_MISSION_ACCEPTED, self._sender(msg))
+
+    def update(self) -> None:
+        """MissionItemProtocol::update: a silent upload cancelled after 8 s, the awaited item
+        asked for again every second."""
+        if not self.receiving:
+            return
+        if self.now_ms - self.timelast_receive_ms > self.UPLOAD_TIMEOUT_MS:
+            self.receiving = False
+            self._ack(mavlink.MAV_MISSION_OPERATION_CANCELLED, self.dest)
+            return
+        if self.now_ms - self.timelast_request_ms > self.RESEND_MS:
+            self._queued_request_send()
+
+    # ---------------------------------------------------------------- what it holds
+    @property
+    def stored(self) -> list[_Item]:
+        """The mission as it would be read back, item by item (slot 0: its home)."""
+        items = []
+        for seq in range(self.total):
+            cmd = self._read_cmd_from_storage(seq)
+            item = mission_cmd_to_mavlink_int(cmd) if cmd is not None else None
+            if item is not None:
+                item.seq = seq
+                items.append(item)
+        return items
 
 
-class LossyProxy:
-    """A UDP relay on 127.0.0.1 that drops, duplicates and reorders datagrams both ways
-    (seeded), between a ground station sending to ``port`` and a vehicle listening on
-    ``vehicle_port``. A reordered datagram is sent after the next one in its direction (or
-    after 0.1 s of silence)."""
+@dataclass
+class _Item:
+    """mavlink_mission_item_int_t, as the firmware fills it (x, y in 1e-7°; z float32)."""
 
-    def __init__(
-        self, vehicle_port: int, seed: int, drop: float, duplicate: float, reorder: float = 0.0
-    ) -> None:
-        self.rng = random.Random(seed)
-        self.lock = threading.Lock()
-        self.drop, self.duplicate, self.reorder = drop, duplicate, reorder
-        self.outer = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.outer.bind(("127.0.0.1", 0))
-        self.port = self.outer.getsockname()[1]
-        self.inner = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.inner.bind(("127.0.0.1", 0))
-        self.vehicle = ("127.0.0.1", vehicle_port)
-        self.station: tuple[str, int] | None = None
-        self._stop = threading.Event()
-        self._threads = [
-            threading.Thread(target=self._pump, args=(up,), daemon=True) for up in (True, False)
-        ]
-        for t in self._threads:
-            t.start()
+    seq: int
+    frame: int
+    command: int
+    current: int
+    autocontinue: int
+    param1: float
+    param2: float
+    param3: float
+    param4: float
+    x: int
+    y: int
+    z: float
+    mission_type: int = MISSION
 
-    def _pump(self, up: bool) -> None:
-        source = self.outer if up else self.inner
-        sink = self.inner if up else self.outer
-        source.settimeout(0.1)
-        held: bytes | None = None
-        while not self._stop.is_set():
-            target = self.vehicle if up else self.station
-            try:
-                data, addr = source.recvfrom(65536)
-            except (TimeoutError, OSError):
-                if held is not None and target is not None:
-                    sink.sendto(held, target)
-                held = None
-                continue
-            if up:
-                self.station = addr
-            target = self.vehicle if up else self.station
-            with self.lock:
-                lost = self.rng.random() < self.drop
-                copies = 2 if self.rng.random() < self.duplicate else 1
-                late = held is None and self.rng.random() < self.reorder
-            if target is None or lost:
-                continue
-            if late:
-                held = data
-                continue
-            for _ in range(copies):
-                sink.sendto(data, target)
-            if held is not None:
-                sink.sendto(held, target)
-                held = None
+    @classmethod
+    def of(cls, msg: Message, x: int, y: int) -> _Item:
+        return cls(
+            msg.seq,
+            msg.frame,
+            msg.command,
+            msg.current,
+            msg.autocontinue,
+            msg.param1,
+            msg.param2,
+            msg.param3,
+            msg.param4,
+            x,
+            y,
+            msg.z,
+            msg.mission_type,
+        )
 
-    def stop(self) -> None:
-        self._stop.set()
-        for t in self._threads:
-            t.join(timeout=2)
-        self.outer.close()
-        self.inner.close()
+    def _fields(self, system: int, component: int) -> dict[str, object]:
+        return {
+            "target_system": system,
+            "target_component": component,
+            "seq": self.seq,
+            "frame": self.frame,
+            "command": self.command,
+            "current": self.current,
+            "autocontinue": self.autocontinue,
+            "param1": self.param1,
+            "param2": self.param2,
+            "param3": self.param3,
+            "param4": self.param4,
+            "z": self.z,
+            "mission_type": self.mission_type,
+        }
+
+    def int_message(self, system: int, component: int) -> Message:
+        return mavlink.MAVLink_mission_item_int_message(
+            x=self.x, y=self.y, **self._fields(system, component)
+        )
+
+    def float_message(self, system: int, component: int) -> Message:
+        x = float(np.float32(self.x) * np.float32(1.0e-7))
+        y = float(np.float32(self.y) * np.float32(1.0e-7))
+        return mavlink.MAVLink_mission_item_message(x=x, y=y, **self._fields(system, component))
+
+
+def sanity_check_params(item: _Item) -> int:
+    """AP_Mission::sanity_check_params: NaN only in param4 of a waypoint, a landing or a
+    take-off (params 3 and 4 of a VTOL landing); infinity nowhere."""
+    nan_ok = {WP: {4}, LAND: {4}, TAKEOFF: {4}, mavlink.MAV_CMD_NAV_VTOL_TAKEOFF: {4}}.get(
+        item.command, set()
+    )
+    if item.command == mavlink.MAV_CMD_NAV_VTOL_LAND:
+        nan_ok = {3, 4}
+    codes = (
+        mavlink.MAV_MISSION_INVALID_PARAM1,
+        mavlink.MAV_MISSION_INVALID_PARAM2,
+        mavlink.MAV_MISSION_INVALID_PARAM3,
+        mavlink.MAV_MISSION_INVALID_PARAM4,
+    )
+    for k, code in enumerate(codes, start=1):
+        v = getattr(item, f"param{k}")
+        if np.isinf(v) or (np.isnan(v) and k not in nan_ok):
+            return int(code)
+    return int(mavlink.MAV_MISSION_ACCEPTED)
+
+
+def mavlink_int_to_mission_cmd(item: _Item) -> tuple[int, Command | None]:
+    """AP_Mission::mavlink_int_to_mission_cmd (ArduCopter's branches)."""
+    if (check := sanity_check_params(item)) != mavlink.MAV_MISSION_ACCEPTED:
+        return check, None
+    cmd = Command(item.seq, item.command)
+    loiter_ccw = False
+    if item.command == 0:
+        return mavlink.MAV_MISSION_INVALID, None
+    if item.command == WP:
+        cmd.p1 = _uint16(item.param1)  # delay at the waypoint, whole seconds
+    elif item.command == LOITER_UNLIM:
+        cmd.p1 = _uint16(abs(item.param3))
+        loiter_ccw = item.param3 < 0
+    elif item.command == RTL:
+        pass
+    elif item.command == LAND:
+        cmd.p1 = _uint16(item.param1)
+        loiter_ccw = bool(item.param4 <= -np.finfo(np.float32).eps)  # is_negative (NaN: no)
+    elif item.command == TAKEOFF:
+        cmd.p1 = _uint16(item.param1)
+    elif item.command == CHANGE_SPEED:
+        cmd.speed = (_uint8(item.param1), float(_f32(item.param2)), float(_f32(item.param3)))
+    else:
+        return mavlink.MAV_MISSION_UNSUPPORTED, None
+    if item.command in STORED_IN_LOCATION:
+        if not -900000000 <= item.x <= 900000000:  # check_lat
+            return mavlink.MAV_MISSION_INVALID_PARAM5_X, None
+        if not -1800000000 <= item.y <= 1800000000:  # check_lng
+            return mavlink.MAV_MISSION_INVALID_PARAM6_Y, None
+        if np.isnan(item.z) or abs(item.z) >= LOCATION_ALT_MAX_M:
+            return mavlink.MAV_MISSION_INVALID_PARAM7, None
+        alt_cm = int(_f32(item.z) * np.float32(100.0))  # packet.z * 100.0f, truncated
+        loc = Location(item.x, item.y, alt_cm, loiter_ccw=loiter_ccw)
+        if item.frame in (
+            mavlink.MAV_FRAME_MISSION,
+            mavlink.MAV_FRAME_GLOBAL,
+            mavlink.MAV_FRAME_GLOBAL_INT,
+        ):
+            loc.relative_alt = False
+        elif item.frame in (
+            mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+            mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+        ):
+            loc.relative_alt = True
+        elif item.frame in (
+            mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT,
+            mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
+        ):  # AP_TERRAIN_AVAILABLE in a Copter build
+            loc.relative_alt = loc.terrain_alt = True
+        else:
+            return mavlink.MAV_MISSION_UNSUPPORTED_FRAME, None
+        cmd.location = loc
+    return mavlink.MAV_MISSION_ACCEPTED, cmd
+
+
+def mission_cmd_to_mavlink_int(cmd: Command) -> _Item | None:
+    """AP_Mission::mission_cmd_to_mavlink_int (ArduCopter's branches): the plain frames (3, 0,
+    10), the altitude ``alt / 100.0f``, autocontinue 1; a command without a location in frame 0
+    (the packet is zero-initialised)."""
+    p = [0.0, 0.0, 0.0, 0.0]
+    if cmd.id == WP:
+        p[0] = float(cmd.p1)
+    elif cmd.id == LOITER_UNLIM:
+        p[2] = float(cmd.p1) * (-1 if cmd.location and cmd.location.loiter_ccw else 1)
+    elif cmd.id == LAND:
+        p[0] = float(cmd.p1)
+        p[3] = -1.0 if cmd.location and cmd.location.loiter_ccw else 1.0
+    elif cmd.id == TAKEOFF:
+        p[0] = float(cmd.p1)
+    elif cmd.id == CHANGE_SPEED and cmd.speed is not None:
+        p[:3] = [float(cmd.speed[0]), cmd.speed[1], cmd.speed[2]]
+    elif cmd.id != RTL:
+        return None
+    x = y = 0
+    z = 0.0
+    frame = mavlink.MAV_FRAME_GLOBAL
+    if cmd.id in STORED_IN_LOCATION and cmd.location is not None:
+        loc = cmd.location
+        x, y = loc.lat, loc.lng
+        z = float(np.float32(loc.alt_cm) / np.float32(100.0))
+        frame = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT if loc.relative_alt else frame
+        if loc.terrain_alt:
+            if not loc.relative_alt:
+                return None  # never returns a non-relative terrain item
+            z = float(np.float32(loc.alt_cm) * np.float32(0.01))
+            frame = mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT
+    return _Item(0, frame, cmd.id, 0, 1, p[0], p[1], p[2], p[3], x, y, z)

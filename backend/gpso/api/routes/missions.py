@@ -6,13 +6,14 @@ import json
 from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Query, Response
-from pydantic import BaseModel, Field, field_validator
+from pydantic import BaseModel, Field, ValidationError, field_validator
 
 from gpso.api.deps import JobsDep, SettingsDep, UploadsDep
 from gpso.api.errors import ApiError
 from gpso.api.schemas import ErrorBody
 from gpso.core.types import AltitudeFrame, Autopilot
 from gpso.safety.profile import Profile, altitude_profiles
+from gpso.scenario.problems import Problem
 from gpso.terrain import load_height_grid
 from gpso.vehicle.files import to_qgc_plan, to_wpl, zip_missions
 from gpso.vehicle.fleet import FleetUpload, UploadState
@@ -20,7 +21,7 @@ from gpso.vehicle.layout import MissionSettings
 from gpso.vehicle.link import CONNECTION_PATTERN, Vehicle, connection_problem
 from gpso.vehicle.mission_protocol import Timeouts
 from gpso.vehicle.probe import VehicleState, probe_all
-from gpso.vehicle.release import release
+from gpso.vehicle.release import Fleet, release
 
 router = APIRouter(tags=["missions"])
 _ERRORS: dict[int | str, dict[str, Any]] = {
@@ -44,7 +45,7 @@ def mission_files(
     """The job's missions: a QGroundControl .plan or QGC WPL 110 file for one UAV (``uav``),
     a zip of every drone's files, or the mission items as JSON. Only for a plan certified
     field-safe (409 naming the failing constraints otherwise), unless ``accept_risk``."""
-    ms = MissionSettings(autopilot=autopilot, altitude_frame=altitude_frame)
+    ms = _settings(autopilot=autopilot, altitude_frame=altitude_frame)
     plan = jobs.plan(job_id)
     missions = release(plan, ms, accept_risk=accept_risk, base_dir=settings.dem_folders).missions
     if fmt == "zip":
@@ -66,6 +67,21 @@ def mission_files(
             json.dumps(to_qgc_plan(chosen[0], ms), indent=2), media_type="application/json"
         )
     return Response(to_wpl(chosen[0]), media_type="text/plain")
+
+
+def _settings(**fields: Any) -> MissionSettings:
+    """MissionSettings, or a 422 naming what does not go together (PX4 and the terrain frame)."""
+    try:
+        return MissionSettings(**fields)
+    except ValidationError as e:
+        problems = [
+            Problem(
+                ".".join(str(p) for p in err["loc"]) or "altitude_frame",
+                str(err["msg"]).removeprefix("Value error, "),
+            )
+            for err in e.errors()
+        ]
+        raise ApiError(422, problems[0].message, problems) from None
 
 
 @router.get("/jobs/{job_id}/profile", responses=_ERRORS)
@@ -97,7 +113,11 @@ class VehicleSpec(BaseModel):
 
 class FleetUploadRequest(BaseModel):
     vehicles: list[VehicleSpec] = Field(min_length=1, max_length=32)
-    autopilot: Autopilot = "ardupilot"
+    autopilot: Autopilot | None = Field(
+        None,
+        description="The mission layout; default: each vehicle's heartbeat decides. Given, it "
+        "must agree with the heartbeat (or name the layout of a vehicle that is neither).",
+    )
     altitude_frame: AltitudeFrame = "relative"
     heartbeat_timeout_s: float = Field(5.0, gt=0, le=60)
     accept_risk: bool = Field(
@@ -105,20 +125,33 @@ class FleetUploadRequest(BaseModel):
         description="Upload although the plan is not certified field-safe (the operator's "
         "explicit override; the reasons come back as warnings).",
     )
+    armed_override: int = Field(
+        0,
+        ge=0,
+        le=2,
+        description="Upload to armed (possibly flying) vehicles: 2 when the operator confirmed "
+        "it twice; anything less is refused with 409.",
+    )
 
 
 @router.post("/jobs/{job_id}/fleet-upload", status_code=202, responses=_ERRORS)
 def fleet_upload(
     job_id: str, body: FleetUploadRequest, jobs: JobsDep, uploads: UploadsDep, settings: SettingsDep
 ) -> UploadState:
-    """Upload every drone's mission at once; follow it at ``GET /api/uploads/{id}``."""
+    """Look at every vehicle (autopilot, armed state, flight parameters: a few seconds), lay
+    each mission out and check it for its vehicle, and upload them all at once; follow it at
+    ``GET /api/uploads/{id}``."""
     plan = jobs.plan(job_id)
     vehicles = [Vehicle(v.uav_id, v.connection, v.system_id) for v in body.vehicles]
-    ms = MissionSettings(autopilot=body.autopilot, altitude_frame=body.altitude_frame)
+    states = probe_all(vehicles, listen_s=max(3.0, min(body.heartbeat_timeout_s, 10.0)))
+    fleet = Fleet(vehicles, states, body.autopilot, body.armed_override)
+    ms = MissionSettings(altitude_frame=body.altitude_frame)
     out = release(
-        plan, ms, accept_risk=body.accept_risk, vehicles=vehicles, base_dir=settings.dem_folders
+        plan, ms, accept_risk=body.accept_risk, fleet=fleet, base_dir=settings.dem_folders
     )
-    upload = FleetUpload(job_id, vehicles, out.missions, out.warnings)
+    upload = FleetUpload(
+        job_id, vehicles, out.missions, out.warnings, allow_armed=body.armed_override >= 2
+    )
     return uploads.start(upload, Timeouts(heartbeat_s=body.heartbeat_timeout_s))
 
 
@@ -137,6 +170,7 @@ class ProbeRequest(BaseModel):
 @router.post("/vehicles/probe", responses=_ERRORS)
 def probe_vehicles(body: ProbeRequest) -> list[VehicleState]:
     """Which vehicles answer on their links, and whether each is ready for an upload
-    (heartbeat from the right system id, disarmed, 3-D GPS fix, home set; battery shown)."""
+    (heartbeat from the right system id's autopilot, disarmed, 3-D GPS fix, home set, flight
+    parameters read; battery and those parameters shown)."""
     vehicles = [Vehicle(v.uav_id, v.connection, v.system_id) for v in body.vehicles]
     return probe_all(vehicles, body.listen_s)
