@@ -8,12 +8,14 @@ import shutil
 import socket
 import subprocess
 import tempfile
+import threading
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
 from gpso.core.settings import Settings
+from gpso.jobs.service import Jobs
 from gpso.scenario import Plan
 from gpso.store import JobRow, Store
 from gpso.terrain.validation import load_scenario
@@ -85,5 +87,32 @@ def test_concurrent_submissions_on_postgresql(postgres_url: str) -> None:
         with store.session() as s:  # the module's other test left its jobs
             s.query(JobRow).delete()
         assert_fifo_and_exact_limit(store, load_scenario("triangle")[0])
+    finally:
+        store.dispose()
+
+
+def test_a_cancel_racing_the_claim_is_never_lost_on_postgresql(postgres_url: str) -> None:
+    """Under READ COMMITTED a cancel that read "queued" while the dispatcher was claiming the
+    job used to write "cancelled" over "running" (the worker ran on, unflagged, to "done"). A
+    cancel waits for the queue lock, as the claim holds it: it sees the job running and flags
+    it, so the worker stops."""
+    store = Store(postgres_url)
+    try:
+        jobs = Jobs(store)
+        job_id = jobs.submit(load_scenario("triangle")[0], "triangle", ["gpso"])[0].id
+        with store.locked() as s:  # the dispatcher's claim, caught half-way
+            row = s.get(JobRow, job_id)
+            assert row is not None and row.status == "queued"
+            row.status = "running"
+            s.flush()
+            cancel = threading.Thread(target=jobs.cancel, args=(job_id,))
+            cancel.start()
+            cancel.join(0.5)
+            assert cancel.is_alive()  # waiting for the claim to commit
+        cancel.join(10)
+        with store.session() as s:
+            row = s.get(JobRow, job_id)
+            assert row is not None
+            assert (row.status, row.cancel_requested) == ("running", True)
     finally:
         store.dispose()

@@ -8,8 +8,9 @@ from a previous server's death. Every change of a job's state is a transition of
 ``gpso.jobs.service.Jobs``; the runner only decides when. Cancellation is a flag in the job's
 row that the worker reads, so it works wherever the job runs.
 
-- ``LocalRunner``: one spawned process per job on this machine (a crash or a kill touches no
-  other job; the ~1 s start-up with numba's cache is small next to a plan).
+- ``LocalRunner``: one process per job on this machine, forked by a fork server that has
+  imported the planner (a crash or a kill touches no other job, and a job starts in
+  milliseconds instead of the ~1-2 s a spawned interpreter takes to import numba).
 - ``DaskRunner``: one task per job on a dask.distributed cluster; a multi-trial job spreads its
   trials over the cluster's workers. The workers need the package installed and must reach the
   job store (a PostgreSQL URL for workers on other machines; the SQLite file for a cluster on
@@ -22,6 +23,7 @@ import multiprocessing
 import os
 import signal
 import threading
+from multiprocessing.context import ForkServerContext, SpawnContext
 from multiprocessing.process import BaseProcess
 from pathlib import Path
 from typing import Any
@@ -121,7 +123,14 @@ class LocalRunner(Runner):
         super().__init__(jobs, dem_folders, poll_s, timeout_s)
         self._workers = workers
         self.threads = max(1, (os.cpu_count() or 1) // workers)
-        self._ctx = multiprocessing.get_context("spawn")
+        # A fork server that has imported the worker (numpy, numba, the planner) forks each
+        # job: a fresh process per job as with spawn, without ~1-2 s of imports per job. It
+        # only imports, so no numba thread pool exists yet when it forks. (Spawn where there is
+        # no fork server, on Windows.)
+        self._ctx: ForkServerContext | SpawnContext = multiprocessing.get_context("spawn")
+        if "forkserver" in multiprocessing.get_all_start_methods():
+            self._ctx = multiprocessing.get_context("forkserver")
+            multiprocessing.set_forkserver_preload(["gpso.jobs.worker"])
 
     @property
     def workers(self) -> int:

@@ -15,9 +15,11 @@ else writes a job's status.
     recover           running → cancelled if a cancel was requested; else → queued once, then
                       → failed                        (a server died while it ran)
 
-Submissions and claims run under the store's queue lock (``Store.locked``): job numbers are
-distinct and in order, the queue limit holds exactly under concurrent submissions, and the
-dispatcher starts jobs in the order they were numbered.
+Every transition that reads a job's status, decides and writes runs under the store's queue
+lock (``Store.locked``): job numbers are distinct and in order, the queue limit holds exactly
+under concurrent submissions, the dispatcher starts jobs in the order they were numbered, and a
+cancel racing a claim is never lost (PostgreSQL's READ COMMITTED would let one overwrite the
+other).
 """
 
 from __future__ import annotations
@@ -300,7 +302,7 @@ class Jobs:
     def cancel(self, job_id: str) -> JobRow:
         """A queued job is cancelled at once; a running one is flagged and its worker stops at
         its next check. Conflict if it has already finished."""
-        with self.store.session() as s:
+        with self.store.locked() as s:
             job = s.get(JobRow, job_id)
             if job is None:
                 raise NotFound("job", job_id)
@@ -318,7 +320,7 @@ class Jobs:
     def finish_now(self, job_id: str) -> JobRow:
         """Ask a running single-trial GPSO job to stop and end done with its best plan so far
         (the operator's "good enough"); Conflict for any other job, which has no such plan."""
-        with self.store.session() as s:
+        with self.store.locked() as s:
             job = s.get(JobRow, job_id)
             if job is None:
                 raise NotFound("job", job_id)
@@ -354,7 +356,7 @@ class Jobs:
         (within ``wait_s``: its kernels stop within about a second; Conflict if not yet)."""
         deadline = time.monotonic() + wait_s
         while True:
-            with self.store.session() as s:
+            with self.store.locked() as s:
                 row = s.get(JobRow, job_id)
                 if row is None:
                     raise NotFound("job", job_id)
@@ -384,7 +386,7 @@ class Jobs:
         """A job whose process or task ended while it was still running: queued again once if a
         signal killed its process (e.g. the machine ran out of memory) and no cancel was asked,
         else failed with ``reason``. One that finished meanwhile keeps its state."""
-        with self.store.session() as s:
+        with self.store.locked() as s:
             job = s.get(JobRow, job_id)
             if job is None or job.status != "running":
                 return
@@ -399,7 +401,7 @@ class Jobs:
 
     def recover(self) -> None:
         """Jobs left running by a server that died: queued again once, then failed."""
-        with self.store.session() as s:
+        with self.store.locked() as s:
             for job in s.scalars(select(JobRow).where(JobRow.status == "running")):
                 if job.cancel_requested:  # asked before the server died: never run again
                     job.status, job.finished_at = "cancelled", now()
@@ -441,7 +443,7 @@ class Jobs:
     ) -> None:
         """The worker's end of a job: done with its plan, failed or cancelled with the reason."""
         assert status in FINISHED
-        with self.store.session() as s:
+        with self.store.locked() as s:
             row = s.get(JobRow, job_id)
             if row is None:
                 return
