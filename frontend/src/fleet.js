@@ -164,6 +164,11 @@ export function vehicleFacts(p) {
     fix && `${fix}, ${p.satellites ?? '?'} sats`,
     p.home_set ? 'home set' : null,
     p.battery_percent != null ? `battery ${p.battery_percent} %` : null,
+    p.mission_items == null
+      ? null
+      : p.mission_items === 0
+        ? 'no mission'
+        : `holds ${p.mission_items} items, at ${p.mission_item}`,
     flight && `flies ${flight}`,
   ]
     .filter(Boolean)

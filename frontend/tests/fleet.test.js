@@ -114,6 +114,12 @@ describe('what a probe shows of a vehicle', () => {
     expect(vehicleFacts({ ...probe, limits: null, gps_fix: 1 })).toBe(
       'px4 · quadrotor · no GPS fix, 12 sats · home set · battery 87 %',
     );
+    const facts = (m) =>
+      vehicleFacts({ ...probe, limits: null, ...m })
+        .split(' · ')
+        .at(-1);
+    expect(facts({ mission_items: 25, mission_item: 3 })).toBe('holds 25 items, at 3');
+    expect(facts({ mission_items: 0, mission_item: 0 })).toBe('no mission');
   });
 
   it('the armed ones are listed (their upload needs the third override)', () => {

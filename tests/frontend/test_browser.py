@@ -32,7 +32,7 @@ from tests.support.server import Server
 from tests.support.vehicles.ardupilot import ArduCopter
 from tests.support.vehicles.autopilot import State
 from tests.support.vehicles.holding import holds
-from tests.support.vehicles.links import UdpVehicle
+from tests.support.vehicles.links import LossyProxy, UdpVehicle
 from tests.support.vehicles.mavsdk_peer import free_udp_port
 from tests.support.vehicles.px4 import Px4
 from tests.support.viser_client import click_node, drag_gizmo
@@ -341,9 +341,11 @@ def test_upload_to_a_fleet_of_three_then_with_one_drone_down(
     page: Page, server: Server, tmp_path: Path
 ) -> None:
     """The fleet panel against a mixed fleet on real UDP ports, two vehicles that behave as
-    ArduCopter does and one as PX4 does (tests/support/vehicles): each shows ready live, with its
-    flight parameters, before the upload is enabled; each mission is laid out for its vehicle's
-    autopilot; with one gone, it says so and the upload needs the operator's second override."""
+    ArduCopter does and one as PX4 does (tests/support/vehicles), each behind a relay that
+    drops, duplicates and reorders 10 % of the datagrams both ways: each shows ready live, with
+    its flight parameters, before the upload is enabled; one click verifies all three, each
+    mission laid out for its vehicle's autopilot; with one gone, it says so and the upload
+    needs the operator's second override."""
     job_id = _done_job(server, seed=5)
     ports = [free_udp_port() for _ in range(3)]
     kinds: list[type[ArduCopter | Px4]] = [ArduCopter, Px4, ArduCopter]
@@ -351,6 +353,10 @@ def test_upload_to_a_fleet_of_three_then_with_one_drone_down(
         UdpVehicle(kind(Vehicle(f"v{n}", "udp", n)), port)
         for n, kind, port in zip((1, 2, 3), kinds, ports, strict=True)
     ]
+    relays = [
+        LossyProxy(port, n, drop=0.10, duplicate=0.10, reorder=0.10) for n, port in enumerate(ports)
+    ]
+    ports = [r.port for r in relays]
     try:
         _show(page, job_id)
         page.click("#tab-fleet")
@@ -410,6 +416,8 @@ def test_upload_to_a_fleet_of_three_then_with_one_drone_down(
         expect(page.locator('td.drone[data-status="verified"]')).to_have_count(2)
         _shot(page, "fleet-one-down")
     finally:
+        for r in relays:
+            r.stop()
         for c in copters:
             c.stop()
 

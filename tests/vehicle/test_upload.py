@@ -9,19 +9,22 @@ from __future__ import annotations
 import subprocess
 import time
 from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, Literal, TypeVar
 
 import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
+from gpso.core.types import AltitudeFrame
 from gpso.safety import leg_commands
 from gpso.scenario import Plan
 from gpso.vehicle.layout import Mission, MissionSettings, build_missions
 from gpso.vehicle.link import Vehicle
 from gpso.vehicle.mission_protocol import Timeouts, upload_all
-from gpso.vehicle.release import preflight
+from gpso.vehicle.probe import probe_all
+from gpso.vehicle.release import Fleet, FleetMismatch, preflight, release
 from tests.support.plans import PAPER_TRIANGLE, SIX, load_plan
 from tests.support.server import GPSO
 from tests.support.vehicles.ardupilot import ArduCopter
@@ -279,3 +282,50 @@ def test_one_gpso_upload_verifies_three_arducopters_and_three_px4s_behind_lossy_
             p.stop()
         for v in fleet:
             v.stop()
+
+
+def _upload_over_lossy_udp(
+    plan: Plan, frame: AltitudeFrame, end: Literal["hold", "land", "rtl"]
+) -> None:
+    """One fleet's upload in ``frame`` with ``end`` (see the test below)."""
+    kinds: list[type[ArduCopter | Px4]] = [ArduCopter, Px4, ArduCopter]
+    if frame == "terrain":
+        kinds = [ArduCopter] * 3
+    fleet = _udp_fleet(kinds)
+    proxies = [
+        LossyProxy(v.sock.getsockname()[1], seed=n, drop=0.10, duplicate=0.10, reorder=0.10)
+        for n, v in enumerate(fleet)
+    ]
+    try:
+        vehicles = [
+            Vehicle(u.id, f"udpout:127.0.0.1:{p.port}", n)
+            for n, (u, p) in enumerate(zip(plan.uavs, proxies, strict=True), 1)
+        ]
+        states = probe_all(vehicles, listen_s=5.0)
+        settings = MissionSettings(altitude_frame=frame, end=end)
+        if frame == "relative":  # the mixed fleet, asked for terrain-frame missions
+            terrain = settings.model_copy(update={"altitude_frame": "terrain"})
+            with pytest.raises(FleetMismatch, match="f1: PX4 has no terrain altitude frame"):
+                release(plan, terrain, fleet=Fleet(vehicles, states))
+        missions = release(plan, settings, fleet=Fleet(vehicles, states)).missions
+        results = upload_all(vehicles, missions, timeouts=Timeouts(heartbeat_s=5.0))
+        assert [r.status for r in results] == ["verified"] * 3, (frame, end, results)
+        for v, m in zip(fleet, missions, strict=True):
+            assert m.autopilot == ("px4" if isinstance(v.autopilot, Px4) else "ardupilot")
+            assert holds(v.autopilot, m), (frame, end, m.uav_id)
+    finally:
+        for p in proxies:
+            p.stop()
+        for v in fleet:
+            v.stop()
+
+
+def test_both_layouts_every_frame_and_end_over_lossy_udp(triangle_plan: Plan) -> None:
+    """Each altitude frame × mission end, nine fleets at once, each vehicle behind a relay
+    that drops, duplicates and reorders 10 % of the datagrams both ways, on the path the CLI
+    and the API take (probe → release → upload): an ArduCopter, a PX4 and an ArduCopter end
+    verified and hold their layout's mission exactly. PX4 has no terrain frame: a mixed fleet
+    asked for one is refused naming the PX4 vehicle, and three ArduCopters take it."""
+    combos = [(f, e) for f in ("relative", "amsl", "terrain") for e in ("hold", "land", "rtl")]
+    with ThreadPoolExecutor(len(combos)) as pool:
+        list(pool.map(lambda c: _upload_over_lossy_udp(triangle_plan, *c), combos))

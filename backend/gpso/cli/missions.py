@@ -132,12 +132,14 @@ def vehicles(
         console.print(f"[red]error[/red] {e}")
         raise typer.Exit(2) from None
     t = Table(title="Vehicles")
-    for col in ("UAV", "system", "autopilot", "type", "armed", "GPS", "home", "battery", "ready"):
+    cols = ("UAV", "system", "autopilot", "type", "armed", "GPS", "home", "battery", "mission")
+    for col in (*cols, "ready"):
         t.add_column(col)
     states = probe_all(fleet, listen)
     for s in states:
         gps = "—" if s.gps_fix is None else f"fix {s.gps_fix}, {s.satellites} sats"
         battery = "—" if s.battery_percent is None else f"{s.battery_percent} %"
+        mission = _mission_held(s)
         ready = "[green]ready[/green]" if s.ready else "[red]not ready[/red]"
         t.add_row(
             s.uav_id,
@@ -148,6 +150,7 @@ def vehicles(
             gps,
             _yes(s.home_set),
             battery,
+            mission,
             ready,
         )
     out.print(t)
@@ -157,6 +160,15 @@ def vehicles(
             console.print(f"[red]{s.uav_id}[/red] {p}", soft_wrap=True)
     if not all(s.ready for s in states):
         raise typer.Exit(1)
+
+
+def _mission_held(s: VehicleState) -> str:
+    """What MISSION_CURRENT says the vehicle holds: "—" if it did not say."""
+    if s.mission_items is None:
+        return "—"
+    if s.mission_items == 0:
+        return "none"
+    return f"{s.mission_items} items, at {s.mission_item}"
 
 
 def _limits_table(states: list[VehicleState]) -> Table:

@@ -57,7 +57,9 @@ class VehicleState(BaseModel):
     battery_percent: int | None = None
     battery_v: float | None = None
     mission_item: int | None = Field(None, description="MISSION_CURRENT: the item it is at.")
-    mission_items: int | None = Field(None, description="MISSION_CURRENT: how many it holds.")
+    mission_items: int | None = Field(
+        None, description="MISSION_CURRENT: how many items it holds (0: none; null: not said)."
+    )
     limits: VehicleLimits | None = Field(
         None, description="How it will fly a mission, from its parameters."
     )
@@ -132,7 +134,8 @@ def _look(link: Link, listen_s: float, state: VehicleState) -> None:
             state.battery_v = None if msg.voltage_battery == 65535 else msg.voltage_battery / 1000
         elif kind == "MISSION_CURRENT":
             state.mission_item = msg.seq
-            state.mission_items = None if msg.total == 65535 else msg.total
+            # common.xml: total 0 means "not supported", UINT16_MAX "no mission on the vehicle"
+            state.mission_items = {0: None, 65535: 0}.get(msg.total, msg.total)
     if who.autopilot:
         state.limits = limits_of(who.autopilot, read, who.terrain)
 
