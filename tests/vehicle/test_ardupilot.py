@@ -15,17 +15,15 @@ from gpso.safety.certificate import TimedPaths
 from gpso.scenario import Plan
 from gpso.vehicle.layout import Mission, MissionSettings, build_missions
 from gpso.vehicle.link import Codec, Link, MemoryLink, Message, Vehicle
-from gpso.vehicle.mission_protocol import Timeouts, upload_all, upload_mission
+from gpso.vehicle.mission_protocol import Timeouts, upload_mission
 from gpso.vehicle.probe import probe
 from gpso.vehicle.release import release_check
 from tests.support.plans import load_plan
 from tests.support.vehicles.ardupilot import ArduCopter
 from tests.support.vehicles.autopilot import HOME, MISSION, Param, State
-from tests.support.vehicles.holding import holds
-from tests.support.vehicles.links import LossyLink
+from tests.support.vehicles.holding import holds, upload_behind_lossy_links
 
 FAST = Timeouts(heartbeat_s=0.5, reply_s=0.05, retries=3)
-LOSSY = Timeouts(heartbeat_s=3.0, reply_s=0.05)
 
 
 @pytest.fixture(scope="module")
@@ -263,35 +261,22 @@ def test_the_probe_reads_the_parameters_that_shape_the_flight() -> None:
     assert not s.capabilities & mavlink.MAV_PROTOCOL_CAPABILITY_TERRAIN
 
 
-def _fleet(
-    missions: list[Mission], seed: int, drop: float, duplicate: float, reorder: float = 0.0
-) -> tuple[list[str], list[bool]]:
-    vehicles = [Vehicle(m.uav_id, f"scripted-{n}", n + 1) for n, m in enumerate(missions)]
-    made: dict[str, ArduCopter] = {}
-
-    def connect(v: Vehicle) -> LossyLink:
-        made[v.uav_id] = ArduCopter(v)
-        return LossyLink(
-            MemoryLink(v, made[v.uav_id]), seed * 31 + v.system_id, drop, duplicate, reorder
-        )
-
-    results = upload_all(vehicles, missions, timeouts=LOSSY, connect=connect)
-    by_id = {m.uav_id: m for m in missions}
-    return [r.status for r in results], [holds(made[v.uav_id], by_id[v.uav_id]) for v in vehicles]
-
-
 @pytest.mark.parametrize("seed", range(4))
 def test_three_arducopters_behind_lossy_duplicating_reordering_links_verify(
     plan: Plan, seed: int
 ) -> None:
-    statuses, held = _fleet(build_missions(plan), seed, 0.10, 0.10, 0.10)
+    statuses, held = upload_behind_lossy_links(
+        ArduCopter, build_missions(plan), seed, 0.10, 0.10, 0.10
+    )
     assert statuses == ["verified"] * 3 and all(held)
 
 
 def test_at_30_percent_loss_nearly_all_verify_and_none_falsely(plan: Plan) -> None:
     verified = 0
     for seed in range(3):  # nine vehicles
-        statuses, held = _fleet(build_missions(plan), 100 + seed, 0.30, 0.10)
+        statuses, held = upload_behind_lossy_links(
+            ArduCopter, build_missions(plan), 100 + seed, 0.30, 0.10
+        )
         for status, ok in zip(statuses, held, strict=True):
             verified += status == "verified"
             assert status != "verified" or ok  # never a false "verified"
