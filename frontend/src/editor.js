@@ -185,14 +185,15 @@ async function uploadDem(file) {
     };
     dems = await get('/api/dems');
     const [left, bottom, right, top] = info.bounds;
+    const [perX, perY] = metresPerUnit(info);
     // The window (and everything placed in it) keeps its size and place in the local frame; the
-    // origin puts it over the middle of the DEM.
+    // origin (in the DEM's CRS: degrees for SRTM-like DEMs) puts it over the middle of the DEM.
     editScenario(
       (s) => {
         const w = s.window;
         const origin = [
-          (left + right) / 2 - (w.x_min_m + w.x_max_m) / 2,
-          (bottom + top) / 2 - (w.y_min_m + w.y_max_m) / 2,
+          (left + right) / 2 - (w.x_min_m + w.x_max_m) / 2 / perX,
+          (bottom + top) / 2 - (w.y_min_m + w.y_max_m) / 2 / perY,
         ];
         s.terrain = {
           kind: 'geotiff',
@@ -209,19 +210,34 @@ async function uploadDem(file) {
   }
 }
 
+/** Metres on the ground per unit of a stored DEM's CRS, east and north (at its centre): 1 for
+ * a UTM-like grid, about 111 km for degrees. */
+export function metresPerUnit(dem) {
+  const [left, bottom, right, top] = dem.bounds;
+  const [width, height] = dem.size;
+  return [
+    dem.resolution_m[0] / ((right - left) / width),
+    dem.resolution_m[1] / ((top - bottom) / height),
+  ];
+}
+
 /** The operator's explicit choice: the map window becomes the DEM's whole extent. */
 function fitWindowToDem() {
   const dem = dems.find((d) => d.file_name === state.scenario.terrain.path);
   if (!dem) return;
   const [left, bottom, right, top] = dem.bounds;
+  const [perX, perY] = metresPerUnit(dem);
+  // A DEM warped into metres (not a UTM-like grid) is not a rectangle in the local plane: keep
+  // the window 1 % inside it.
+  const inside = Math.abs(perX - 1) > 1e-3 || Math.abs(perY - 1) > 1e-3 ? 0.99 : 1;
   editScenario(
     (s) => {
       s.terrain = { ...s.terrain, origin: [left, bottom], units: 'crs' };
       s.window = {
         x_min_m: 0,
         y_min_m: 0,
-        x_max_m: Math.min(right - left, 100000),
-        y_max_m: Math.min(top - bottom, 100000),
+        x_max_m: Math.min((right - left) * perX * inside, 100000),
+        y_max_m: Math.min((top - bottom) * perY * inside, 100000),
       };
     },
     { structure: true },

@@ -47,7 +47,7 @@ const NAMES = {
   obstacle_clearance: 'Obstacle clearance (body to cylinder)',
   separation: 'Separation (centres, timed motion)',
   terrain_clearance: 'Height above terrain',
-  altitude_band: 'Top of the band at waypoints',
+  altitude_band: 'Ceiling: height above terrain, whole flight',
   flown_separation: 'Separation as flown',
   flown_obstacle_clearance: 'Obstacle contact as flown',
   flown_terrain_clearance: 'Terrain contact as flown',
@@ -71,6 +71,21 @@ export function checksTable(plan) {
         <td>${fmt(c.margin_m, 'm', 2)}</td><td>${where(c.where)}</td>
         <td class=${c.passed ? 'good' : 'bad'}>${c.passed ? 'holds' : 'FAILS'}</td>
       </tr>`,
+    )}</tbody>
+  </table>${highestTable(cert, where)}`;
+}
+
+/** Each path's highest point above the terrain (the ceiling, along the whole flight). */
+function highestTable(cert, where) {
+  const rows = cert.highest_agl ?? [];
+  if (!rows.length) return nothing;
+  const ceiling = cert.checks.find((c) => c.constraint === 'altitude_band')?.limit_m;
+  return html`<table class="grid checks" id="highest-agl">
+    <caption>Highest above the terrain, per UAV (ceiling ${fmt(ceiling, 'm', 0)})</caption>
+    <thead><tr><th scope="col">UAV</th><th scope="col">Highest</th><th scope="col">Where</th></tr></thead>
+    <tbody>${rows.map(
+      (h) => html`<tr data-uav=${h.uav}><th scope="row">${h.uav}</th>
+        <td>${fmt(h.agl_m, 'm', 2)}</td><td>${where(h.where)}</td></tr>`,
     )}</tbody>
   </table>`;
 }

@@ -11,6 +11,7 @@ import {
   removeUav,
   runBlocked,
   setLeader,
+  metresPerUnit,
 } from '../src/editor.js';
 import { emit, setScenario, state } from '../src/state.js';
 import { triangle } from './scenario.js';
@@ -154,5 +155,20 @@ describe('the panel', () => {
     state.viewing = null;
     emit('viewing');
     expect(input('h max').disabled).toBe(false);
+  });
+});
+
+describe('a DEM in degrees', () => {
+  it('converts its CRS units to metres on the ground for the window and the origin', () => {
+    const srtm = {
+      bounds: [105.5, -10.6, 105.7, -10.4],
+      size: [720, 720],
+      resolution_m: [30.4, 30.7],
+    };
+    const [perX, perY] = metresPerUnit(srtm);
+    expect(perX).toBeCloseTo(30.4 * 3600, 6);
+    expect(perY).toBeCloseTo(30.7 * 3600, 6);
+    const utm = { bounds: [0, 0, 800, 800], size: [160, 160], resolution_m: [5.0003, 5.0003] };
+    expect(metresPerUnit(utm)[0]).toBeCloseTo(1.00006, 6);
   });
 });

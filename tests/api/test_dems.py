@@ -9,6 +9,7 @@ from pathlib import Path
 
 import httpx
 import numpy as np
+import pytest
 import rasterio
 from fastapi.testclient import TestClient
 from PIL import Image
@@ -33,7 +34,7 @@ def _store_files(settings: Settings) -> list[str]:
     )
 
 
-def _raster(path: Path, data: np.ndarray, crs: str, nodata: float | None = -9999.0) -> Path:
+def _raster(path: Path, data: np.ndarray, crs: str | None, nodata: float | None = -9999.0) -> Path:
     transform = rasterio.transform.from_origin(334000.0, 6250800.0, 5.0, 5.0)
     if crs == "EPSG:4326":
         transform = rasterio.transform.from_origin(151.19, -33.87, 0.0001, 0.0001)
@@ -64,7 +65,8 @@ def test_synthetic_dem_upload_metadata_preview_heights_and_a_job(
     assert info["id"] == sha and info["file_name"] == f"{sha}.tif"
     assert info["original_name"] == "../../etc/evil name.tif"  # kept as text, never as a path
     assert _store_files(settings) == [f"{sha}.tif"]
-    assert info["size"] == [160, 160] and info["resolution_m"] == [5.0, 5.0]
+    assert info["size"] == [160, 160]
+    assert info["resolution_m"] == pytest.approx([5.0, 5.0], rel=1e-3)  # on the ground
     assert info["epsg"] == 32756 and info["nodata_share"] == 0.0
     with rasterio.open(path) as ds:
         assert info["min_m"] == float(ds.read(1).min())
@@ -108,12 +110,12 @@ def test_bad_files_are_refused_and_leave_the_store_unchanged(
     truncated = tmp_path / "cut.tif"
     truncated.write_bytes(good.read_bytes()[: good.stat().st_size // 3])
     nodata = _raster(tmp_path / "empty.tif", np.full((30, 30), -9999.0), "EPSG:32756")
-    geographic = _raster(tmp_path / "geo.tif", np.ones((30, 30)), "EPSG:4326")
+    placeless = _raster(tmp_path / "nowhere.tif", np.ones((30, 30)), None)
     cases = {
         png: "not GeoTIFF",
         truncated: "",
         nodata: "every cell is nodata",
-        geographic: "geographic",
+        placeless: "has no CRS",
     }
     for path, words in cases.items():
         r = _upload(client, path)
@@ -124,6 +126,20 @@ def test_bad_files_are_refused_and_leave_the_store_unchanged(
         assert words in body["errors"][0]["message"], body
     assert _store_files(settings) == before
     assert len(client.get("/api/dems").json()) == 1
+
+
+def test_a_geographic_dem_is_stored_with_its_cells_in_metres(
+    client: TestClient, tmp_path: Path
+) -> None:
+    """SRTM-like DEMs come in degrees: stored, their cells given in metres on the ground (the
+    planner warps them into the local tangent plane)."""
+    geographic = _raster(tmp_path / "geo.tif", np.ones((30, 30)), "EPSG:4326")
+    r = _upload(client, geographic)
+    assert r.status_code == 201, r.text
+    info = r.json()
+    assert info["crs_units"] == "degree"
+    east, north = info["resolution_m"]  # 0.0001° at 33.87° S
+    assert east == pytest.approx(9.26, abs=0.01) and north == pytest.approx(11.09, abs=0.01)
 
 
 def test_over_the_size_limit(tmp_path: Path) -> None:

@@ -13,12 +13,13 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from gpso.planner.kernels.field import TERRAIN_SCRATCH, separation_violation, terrain_violations
-from gpso.planner.problem import terrain_bounds
-from gpso.safety.geometry import closest_approach, lowest_above_terrain
+from gpso.planner.problem import ceiling_bounds, terrain_bounds
+from gpso.safety.geometry import closest_approach, highest_above_terrain, lowest_above_terrain
 from gpso.terrain import HeightGrid
 from tests.support.problems import paths, problem, two_uavs
 
 H_MIN = 5.0
+H_MAX = 35.0
 
 
 def hills(seed: int, cells: int = 40, cell_m: float = 5.0) -> HeightGrid:
@@ -32,17 +33,21 @@ def hills(seed: int, cells: int = 40, cell_m: float = 5.0) -> HeightGrid:
     return HeightGrid(h, -10.0, -10.0, cell_m, cell_m)
 
 
-def kernel_violation(grid: HeightGrid, legs: np.ndarray) -> np.ndarray:
-    """The kernel's terrain violation of each one-leg candidate in ``legs`` (N, 2, 3) given as
-    x, y, z AGL."""
-    limits, highest, log2 = terrain_bounds(grid, H_MIN, 300.0)
+def kernel_violation(grid: HeightGrid, legs: np.ndarray, ceiling: bool = False) -> np.ndarray:
+    """The kernel's terrain violation (h_min; with ``ceiling``, H_MAX) of each one-leg
+    candidate in ``legs`` (N, 2, 3) given as x, y, z AGL."""
+    _, _, log2 = terrain_bounds(grid, H_MIN, 300.0)
+    if ceiling:
+        heights, limits, highest = ceiling_bounds(grid, H_MAX, 300.0)
+    else:
+        heights, (limits, highest, _) = grid.heights, terrain_bounds(grid, H_MIN, 300.0)
     N = legs.shape[0]
     cand = np.empty((4, 2, N))
     cand[:3] = legs.transpose(2, 1, 0)
     cand[3] = grid.sample(cand[0], cand[1])
     out = np.zeros(N)
     terrain_violations(
-        grid.heights,
+        heights,
         np.array([grid.x0, grid.y0, grid.dx, grid.dy]),
         limits,
         highest,
@@ -51,6 +56,7 @@ def kernel_violation(grid: HeightGrid, legs: np.ndarray) -> np.ndarray:
         np.full(N, np.inf),
         out,
         np.empty(TERRAIN_SCRATCH),
+        -1.0 if ceiling else 1.0,
     )
     return out
 
@@ -84,6 +90,30 @@ def test_terrain_kernel_agrees_with_the_exact_lowest_point(seed: int) -> None:
 
 
 @given(seed=st.integers(0, 100_000))
+def test_ceiling_kernel_agrees_with_the_exact_highest_point(seed: int) -> None:
+    """The band's ceiling between waypoints: the same walk over the terrain turned upside down
+    finds every leg that gets more than h_max above the ground (over a valley, or off a
+    ridge), and by no more than the highest excess."""
+    rng = np.random.default_rng(seed)
+    grid = hills(seed % 17)
+    N = 64
+    legs = np.empty((N, 2, 3))
+    legs[:, 0, :2] = rng.uniform(-20.0, 200.0, (N, 2))
+    legs[:, 1, :2] = np.clip(legs[:, 0, :2] + rng.uniform(-70.0, 70.0, (N, 2)), -20.0, 200.0)
+    legs[:, :, 2] = rng.uniform(H_MIN, H_MAX, (N, 2))
+    legs[: N // 4, rng.integers(0, 2), 2] = H_MAX  # held at the ceiling by the decoder
+    got = kernel_violation(grid, legs, ceiling=True)
+    for i in range(N):
+        p, q = (legs[i, j] + (0.0, 0.0, grid.sample(*legs[i, j, :2])[()]) for j in (0, 1))
+        high, _ = highest_above_terrain(grid, p, q)
+        if high <= H_MAX + 1e-12:
+            assert got[i] == 0.0, (i, high, got[i])
+        elif high > H_MAX + 1e-9:
+            assert 0.0 < got[i] <= high - H_MAX + 1e-9, (i, high, got[i])
+    assert np.all(got >= 0.0)
+
+
+@given(seed=st.integers(0, 100_000))
 def test_a_legs_terrain_violation_does_not_depend_on_the_rest_of_its_batch(seed: int) -> None:
     """The kernel clears a batch's legs at once where each stays above the highest terrain under
     all of them (a swarm that has gathered): a leg's answer must be the same, to the bit, in a
@@ -111,6 +141,19 @@ def test_terrain_kernel_finds_a_spike_between_waypoints() -> None:
     )
     legs = np.array([[(0.0, 0.0, 20.0), (40.0, 0.0, 20.0)]])
     assert kernel_violation(grid, legs)[0] == pytest.approx(H_MIN - 2.0)
+
+
+def test_ceiling_kernel_finds_a_trench_between_waypoints() -> None:
+    """Both ends 30 m above flat ground, a 12 m deep trench one cell wide between them: the
+    leg is 42 m above its floor, 7 m over H_MAX (the waypoints alone say 30 m). The kernel
+    stops at the first point it finds over (the optimiser needs how far off, not the worst)."""
+    xs = np.arange(0.0, 41.0)
+    grid = HeightGrid(
+        np.tile(np.where(np.abs(xs - 23) < 1e-9, -12.0, 0.0), (5, 1)), 0.0, -2.0, 1.0, 1.0
+    )
+    legs = np.array([[(0.0, 0.0, 30.0), (40.0, 0.0, 30.0)]])
+    assert kernel_violation(grid, legs)[0] == 0.0
+    assert 0.0 < kernel_violation(grid, legs, ceiling=True)[0] <= 42.0 - H_MAX
 
 
 @given(st.lists(st.floats(-30.0, 30.0), min_size=12, max_size=12))

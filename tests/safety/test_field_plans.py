@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+import rasterio
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -72,13 +73,14 @@ def scenario(seed: int, uavs: int, cylinders: int, dem: str) -> Scenario:
     return Scenario.model_validate(data)
 
 
-def dense_margins(p: Plan, grid: Any) -> tuple[float, float, float]:
-    """(obstacle clearance − d_s, separation − need, AGL − h_min): the smallest margins of the
-    timed trajectories sampled every 5 cm of the longest leg, terrain by the planner's sampler."""
+def dense_margins(p: Plan, grid: Any, step_m: float = 0.05) -> tuple[float, float, float, float]:
+    """(obstacle clearance − d_s, separation − need, AGL − h_min, h_max − AGL): the smallest
+    margins of the timed trajectories sampled every ``step_m`` of the longest leg, terrain by
+    the planner's sampler."""
     sc = p.scenario
     xyz = np.array([u.waypoints for u in p.uavs])
     xyz[..., 2] += np.array([u.ground for u in p.uavs])
-    legs = max(1, int(np.ceil(np.linalg.norm(np.diff(xyz, axis=1), axis=2).max() / 0.05)))
+    legs = max(1, int(np.ceil(np.linalg.norm(np.diff(xyz, axis=1), axis=2).max() / step_m)))
     t = np.linspace(0.0, 1.0, legs + 1)
     track = xyz[:, :-1, None] + t[None, None, :, None] * np.diff(xyz, axis=1)[:, :, None]
     track = track.reshape(len(p.uavs), -1, 3)  # (S, samples, 3), same instants for all
@@ -94,7 +96,8 @@ def dense_margins(p: Plan, grid: Any) -> tuple[float, float, float]:
             separation, float(np.linalg.norm(track[a] - track[b], axis=1).min()) - need
         )
     agl = track[..., 2] - grid.sample(track[..., 0], track[..., 1])
-    return obstacle, separation, float(agl.min()) - sc.altitude.h_min_m
+    band = sc.altitude
+    return obstacle, separation, float(agl.min()) - band.h_min_m, band.h_max_m - float(agl.max())
 
 
 @pytest.mark.slow
@@ -120,3 +123,69 @@ def test_field_safe_plans_are_safe_along_the_whole_flight(
         assert release_problems(p, grid) == []
     else:
         assert release_problems(p, grid), "an unsafe plan must be refused"
+
+
+def write_valley_dem(path: Path) -> None:
+    """A 600 m × 200 m DEM (UTM 56S, 5 m cells): ground at 60 m falling into a valley 40 m
+    deep in the middle, across the whole width."""
+    xs = np.arange(120) * 5.0 + 2.5
+    h = 60.0 - 40.0 * np.exp(-(((xs - 300.0) / 80.0) ** 2))
+    grid = np.tile(h, (40, 1)).astype(np.float32)
+    transform = rasterio.transform.from_origin(ORIGIN[0], ORIGIN[1] + 200.0, 5.0, 5.0)
+    with rasterio.open(
+        path, "w", driver="GTiff", width=120, height=40, count=1, dtype="float32",
+        crs="EPSG:32756", transform=transform,
+    ) as dst:  # fmt: skip
+        dst.write(grid, 1)
+
+
+def valley_scenario() -> Scenario:
+    """Two UAVs from one rim of the valley (``write_valley_dem``) to the other, 30 m above
+    the ground at both ends, in a 10-50 m band."""
+    ends = {"leader": (30.0, 100.0), "f1": (30.0, 80.0)}
+    data: dict[str, Any] = {
+        "name": "valley",
+        "window": {"x_min_m": 0, "x_max_m": 600, "y_min_m": 0, "y_max_m": 200},
+        "terrain": {"kind": "geotiff", "path": "valley.tif", "origin": list(ORIGIN)},
+        "altitude": {"h_min_m": 10, "h_max_m": 50},
+        "uavs": [
+            {
+                "id": u,
+                "role": "leader" if u == "leader" else "follower",
+                "leader": None if u == "leader" else "leader",
+                "start": [x, y, 30.0],
+                "target": [600.0 - x, y, 30.0],
+                "edge_weights": [1.0],
+            }
+            for u, (x, y) in ends.items()
+        ],
+        "formation": {"edges": [("leader", "f1")]},
+        "waypoints": 6,
+        "pso": {
+            "outer": {"particles": 12, "iterations": 8},
+            "inner": {"particles": 12, "iterations": 8},
+        },
+    }
+    return Scenario.model_validate(data)
+
+
+def test_the_ceiling_holds_over_a_valley(tmp_path: Path) -> None:
+    """Start and target 30 m above the valley's rims: the straight line would be 70 m above
+    the valley floor, over the band's 50 m ceiling. A field-safe plan dips into the valley
+    between its waypoints: no point of any path, sampled every 0.5 m, is more than h_max above
+    the DEM, and the certificate's highest point per path is the dense samples' highest."""
+    write_valley_dem(tmp_path / "valley.tif")
+    sc = valley_scenario()
+    grid = load_height_grid(sc, tmp_path)
+    p = plan(sc, base_dir=tmp_path)
+    assert p.feasible and p.certificate is not None and p.certificate.field_safe
+    assert min(dense_margins(p, grid, step_m=0.5)) >= -1e-6
+    xyz = TimedPaths.of(p).xyz
+    for n, high in enumerate(p.certificate.highest_agl):
+        fine = np.linspace(0.0, 1.0, 2001)
+        track = xyz[n, :-1, None] + fine[None, :, None] * np.diff(xyz[n], axis=0)[:, None]
+        track = track.reshape(-1, 3)
+        dense = float((track[:, 2] - grid.sample(track[:, 0], track[:, 1])).max())
+        assert high.uav == p.uavs[n].id
+        assert dense - 1e-9 <= high.agl_m <= dense + 0.01, (high, dense)
+        assert high.agl_m <= 50.0 + 1e-9

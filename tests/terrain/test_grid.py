@@ -68,12 +68,12 @@ def test_negative_and_nodata_cells_become_sea_level(tmp_path: Path) -> None:
         count=1,
         dtype="float32",
         crs="EPSG:32756",
-        transform=rasterio.transform.from_origin(0, 100, 5, 5),
+        transform=rasterio.transform.from_origin(500_000, 6_250_100, 5, 5),
         nodata=-9999.0,
     ) as dst:
         dst.write(data, 1)
     d = json.loads((REPO / "scenarios/demo-terrain.json").read_text())
-    d["terrain"] = {"kind": "geotiff", "path": str(path), "origin": [0, 0]}
+    d["terrain"] = {"kind": "geotiff", "path": str(path), "origin": [500_000, 6_250_000]}
     d["window"] = {"x_min_m": 0, "x_max_m": 100, "y_min_m": 0, "y_max_m": 100}
     d["obstacles"] = []
     for u, x in zip(d["uavs"], (10, 20, 30), strict=True):
@@ -86,7 +86,9 @@ def test_negative_and_nodata_cells_become_sea_level(tmp_path: Path) -> None:
     assert grid.sample(50, 12.5) == 50.0
 
 
-def test_geographic_crs_is_refused(tmp_path: Path) -> None:
+def test_an_origin_the_dems_crs_cannot_place_is_named(tmp_path: Path) -> None:
+    """A geographic DEM is planned on (warped into metres: test_placement.py), but its origin
+    is in degrees: an origin in UTM metres is no place on Earth in EPSG:4326."""
     path = tmp_path / "geo.tif"
     with rasterio.open(
         path,
@@ -103,8 +105,8 @@ def test_geographic_crs_is_refused(tmp_path: Path) -> None:
     d = json.loads((REPO / "scenarios/demo-terrain.json").read_text())
     d["terrain"]["path"] = str(path)
     _, problems = validate_scenario(d)
-    assert problems[0].loc == "terrain.path"
-    assert "geographic" in problems[0].message
+    assert problems[0].loc == "terrain.origin"
+    assert "outside what WGS 84 can place on Earth" in problems[0].message
 
 
 def test_not_a_geotiff_is_refused(tmp_path: Path) -> None:

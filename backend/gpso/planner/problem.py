@@ -20,6 +20,7 @@ __all__ = [
     "ANGLE_RANGE",
     "Problem",
     "build_problem",
+    "ceiling_bounds",
     "initial_profile",
     "swarm_params",
     "terrain_bounds",
@@ -152,7 +153,9 @@ def build_problem(
     )
     buffer = np.clip(room - base, 0.0, scenario.safety.separation_buffer_m)
     # The largest box the terrain check bounds in one go: the longest free segment's.
-    limits, highest, log2 = terrain_bounds(grid, band.h_min_m, float(hi[:, 0::3].max()))
+    reach = float(hi[:, 0::3].max())
+    limits, highest, log2 = terrain_bounds(grid, band.h_min_m, reach)
+    ceiling = ceiling_bounds(grid, band.h_max_m, reach)
     arrays = ProblemArrays(
         start=start,
         target=target,
@@ -184,6 +187,9 @@ def build_problem(
         terrain_limits=limits,
         highest=highest,
         log2=log2,
+        ceiling_heights=ceiling[0],
+        ceiling_limits=ceiling[1],
+        ceiling_highest=ceiling[2],
         stop=np.zeros(1, dtype=np.int64) if stop is None else stop,
     )
     return Problem(scenario, arrays, ids, grid, straight, _anticipating(scenario, ids, arrays))
@@ -232,6 +238,15 @@ def terrain_bounds(
     log2[1:] = np.floor(np.log2(np.arange(1, log2.size))).astype(np.int64)
     limits = np.array([h_min_m, EXACT_PIECE_CELLS * grid.cell_m, 1.0 / grid.dx, 1.0 / grid.dy])
     return limits, highest, log2
+
+
+def ceiling_bounds(grid: HeightGrid, h_max_m: float, reach_m: float) -> tuple[Array, Array, Array]:
+    """What the field-mode ceiling check reads (``kernels.field.terrain_violations`` with sign
+    −1): the terrain turned upside down, −heights, with its ``terrain_bounds`` for the floor
+    −h_max (its sparse table holds the lowest nodes, negated)."""
+    mirrored = HeightGrid(np.ascontiguousarray(-grid.heights), grid.x0, grid.y0, grid.dx, grid.dy)
+    limits, lowest, _ = terrain_bounds(mirrored, -h_max_m, reach_m)
+    return mirrored.heights, limits, lowest
 
 
 def swarm_params(s: SwarmSettings, warm_spread: float | None = None) -> SwarmParams:

@@ -6,7 +6,9 @@ k + 1 in the same T_k):
   ≥ d_s on every leg;
 - separation: centre distance of every pair, ≥ r_i + r_j + d_s at every instant;
 - terrain clearance: height above the bilinear terrain, ≥ h_min everywhere on every leg;
-- altitude band: ≤ h_max above ground at every waypoint.
+- altitude band's ceiling: height above the bilinear terrain ≤ h_max everywhere on every leg
+  (over a valley a straight leg is higher above the ground than at either end); the highest
+  point of each path, where and when, is reported beside the checks.
 Flown (``gpso.safety.flight``: the missions as ArduCopter flies them):
 - flown separation: ≥ r_i + r_j + d_s at every instant;
 - flown obstacle and terrain clearance: no contact (≥ 0): corner cutting may eat into d_s and
@@ -30,6 +32,7 @@ from gpso.safety.geometry import (
     bilinear,
     closest_approach,
     cylinder_distance,
+    highest_above_terrain,
     lowest_above_terrain,
 )
 from gpso.safety.timing import leg_commands
@@ -39,6 +42,7 @@ from gpso.scenario import (
     Constraint,
     FlightModel,
     FlownFlight,
+    PathHighest,
     Place,
     Plan,
     Scenario,
@@ -106,11 +110,12 @@ def certify(
         obstacles=_flown_obstacles(scenario, flight),
         terrain=_flown_terrain(flight, terrain),
     )
+    highest = _highest_per_path(paths, xyz, terrain)
     checks = [
         _obstacles(scenario, paths, xyz),
         _separation(scenario, paths, xyz),
         _terrain(scenario, paths, xyz, terrain),
-        _band(scenario, paths),
+        _ceiling(scenario, highest),
         *_flown(paths, flight, flown),
     ]
     return Certificate(
@@ -118,6 +123,7 @@ def certify(
         field_safe=all(c.passed for c in checks),
         checks=checks,
         flown=_flown_summary(scenario, paths, flight, flown),
+        highest_agl=highest,
     )
 
 
@@ -230,25 +236,28 @@ def _terrain(scenario: Scenario, paths: TimedPaths, xyz: Array, terrain: HeightG
     )
 
 
-def _band(scenario: Scenario, paths: TimedPaths) -> Check:
-    n, k = (
-        int(i) for i in np.unravel_index(int(np.argmax(paths.pts[..., 2])), paths.pts.shape[:2])
-    )
-    p = paths.pts[n, k]
-    place = Place(
-        uavs=[paths.ids[n]],
-        segment=min(k, paths.times.size - 1),
-        time_s=float(paths.times[:k].sum()),
-        x_m=float(p[0]),
-        y_m=float(p[1]),
-        alt_amsl_m=float(p[2] + paths.gnd[n, k]),
-    )
+def _highest_per_path(paths: TimedPaths, xyz: Array, terrain: HeightGrid) -> list[PathHighest]:
+    """Each path's highest point above the terrain, exact along every leg."""
+    out = []
+    for n in range(xyz.shape[0]):
+        legs = [
+            highest_above_terrain(terrain, xyz[n, k], xyz[n, k + 1])
+            for k in range(xyz.shape[1] - 1)
+        ]
+        k = int(np.argmax([h for h, _ in legs]))
+        high, s = legs[k]
+        out.append(PathHighest(uav=paths.ids[n], agl_m=high, where=_place(paths, xyz, [n], k, s)))
+    return out
+
+
+def _ceiling(scenario: Scenario, highest: list[PathHighest]) -> Check:
+    top = max(highest, key=lambda h: h.agl_m)
     return _check(
         "altitude_band",
-        float(p[2]),
+        top.agl_m,
         scenario.altitude.h_max_m,
-        place,
-        "top of the altitude band at waypoints",
+        top.where,
+        "height above the terrain (the band's ceiling)",
         upper=True,
     )
 

@@ -75,6 +75,20 @@ def lowest_above_terrain(t: HeightGrid, p: Array, q: Array) -> tuple[float, floa
     height above ground is then piecewise quadratic too; each piece's minimum is at one of its
     ends or at its vertex.
     """
+    return _extreme_above_terrain(t, p, q, 1.0)
+
+
+def highest_above_terrain(t: HeightGrid, p: Array, q: Array) -> tuple[float, float]:
+    """The exact highest height above the bilinear terrain on the leg p → q, and where (the
+    band's ceiling between waypoints: over a valley the leg is higher above the ground than at
+    either end)."""
+    low, s = _extreme_above_terrain(t, p, q, -1.0)
+    return -low, s
+
+
+def _extreme_above_terrain(t: HeightGrid, p: Array, q: Array, sign: float) -> tuple[float, float]:
+    """The lowest of ``sign`` × the height above the terrain on p → q, and where (see
+    ``lowest_above_terrain``)."""
     ny, nx = t.heights.shape
     breaks = [np.array([0.0, 1.0])]
     for start, end, origin, step, n in ((p[0], q[0], t.x0, t.dx, nx), (p[1], q[1], t.y0, t.dy, ny)):
@@ -89,7 +103,7 @@ def lowest_above_terrain(t: HeightGrid, p: Array, q: Array) -> tuple[float, floa
 
     def above(u: Array) -> Array:
         x, y, z = (p[None, :] + u[:, None] * (q - p)[None, :]).T
-        height: Array = z - bilinear(t, x, y)
+        height: Array = sign * (z - bilinear(t, x, y))
         return height
 
     f0, fm, f1 = above(s0), above(sm), above(s1)

@@ -1,6 +1,13 @@
 """Scenario and Plan models: the single source of truth for the CLI, the API and the UI."""
 
-from gpso.scenario.certificate import Certificate, Check, Constraint, FlownFlight, Place
+from gpso.scenario.certificate import (
+    Certificate,
+    Check,
+    Constraint,
+    FlownFlight,
+    PathHighest,
+    Place,
+)
 from gpso.scenario.models import (
     LIMITS,
     AltitudeBand,
@@ -50,6 +57,7 @@ __all__ = [
     "MapWindow",
     "Metrics",
     "Obstacle",
+    "PathHighest",
     "Place",
     "Plan",
     "PlanSummary",

@@ -3,7 +3,7 @@
 Each ``Check`` is one constraint measured along the whole trajectories by ``gpso.safety`` (plain
 NumPy, independent of the planner's kernels): its smallest margin, where that is, and whether it
 holds. ``margin_m`` ≥ 0 is a pass: for a lower limit (clearances) it is value − limit, for an
-upper one (the band's top at waypoints) limit − value.
+upper one (the band's ceiling, along the whole flight) limit − value.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from gpso.scenario.models import FlightModel, SafetyMode
 
-__all__ = ["Certificate", "Check", "Constraint", "FlownFlight", "Place"]
+__all__ = ["Certificate", "Check", "Constraint", "FlownFlight", "PathHighest", "Place"]
 
 Constraint = Literal[
     "obstacle_clearance",
@@ -73,6 +73,14 @@ class FlownFlight(_Out):
     min_agl_m: float
 
 
+class PathHighest(_Out):
+    """The highest one UAV's path gets above the terrain, and where and when."""
+
+    uav: str
+    agl_m: float = Field(description="Highest height above the DEM along the whole path.")
+    where: Place
+
+
 class Certificate(_Out):
     """Every safety constraint measured along the whole trajectories, planned and flown."""
 
@@ -80,6 +88,10 @@ class Certificate(_Out):
     field_safe: bool = Field(description="Every check passes.")
     checks: list[Check]
     flown: FlownFlight
+    highest_agl: list[PathHighest] = Field(
+        default_factory=list,
+        description="Per UAV: its highest point above the terrain along its whole path.",
+    )
 
     def failures(self) -> list[Check]:
         return [c for c in self.checks if not c.passed]

@@ -1,7 +1,9 @@
 """DEM files: where a name is looked up, what makes a raster usable, and whether it covers a
 scenario's map window.
 
-DEM rules: one band; for ``units="crs"`` a projected CRS in metres, north-up. DEMs are named by
+DEM rules: one band, north-up; for ``units="crs"`` any CRS PROJ can place on Earth (one that
+does not measure metres on the ground is warped into the local tangent plane: ``placement``).
+DEMs are named by
 file name and looked up in the DEM folders (``dem_search_path``); a client's name never reaches
 the disk as given (``gpso.scenario.problems.client_dem_problem``).
 """
@@ -13,10 +15,14 @@ from pathlib import Path
 from typing import Protocol
 
 import rasterio
+from pyproj import CRS
+from pyproj.exceptions import CRSError
 from rasterio.errors import RasterioIOError
+from rasterio.warp import transform_bounds
 
 from gpso.core.settings import Folders
 from gpso.scenario import FlatTerrain, GeoTiffTerrain, MapWindow
+from gpso.terrain.placement import place_dem
 
 __all__ = [
     "DemFolders",
@@ -80,11 +86,20 @@ def resolve_dem(path: str, base_dir: DemFolders = None) -> Path:
 def _window_in_dem(
     ds: rasterio.DatasetReader, terrain: GeoTiffTerrain, window: MapWindow
 ) -> tuple[float, float, float, float]:
-    """The map window in the DEM's own coordinates (CRS metres, or 1-based pixels)."""
+    """The map window in the DEM's own coordinates (its CRS, or 1-based pixels): for a DEM
+    warped into the tangent plane, the box of the window's outline there."""
     if terrain.units == "pixels":
         return window.x_min_m, window.y_min_m, window.x_max_m, window.y_max_m
-    ox, oy = terrain.origin
-    return ox + window.x_min_m, oy + window.y_min_m, ox + window.x_max_m, oy + window.y_max_m
+    try:
+        placed = place_dem(CRS.from_user_input(ds.crs), terrain.origin, window)
+    except ValueError as e:
+        raise TerrainError(("terrain", "origin"), str(e)) from None
+    ox, oy = placed.offset
+    box = (ox + window.x_min_m, oy + window.y_min_m, ox + window.x_max_m, oy + window.y_max_m)
+    if placed.native:
+        return box
+    left, bottom, right, top = transform_bounds(placed.plane, ds.crs, *box, densify_pts=21)
+    return left, bottom, right, top
 
 
 def check_dem(ds: rasterio.DatasetReader, units: str = "crs") -> None:
@@ -103,15 +118,14 @@ def check_dem(ds: rasterio.DatasetReader, units: str = "crs") -> None:
     if units == "crs":
         if ds.crs is None:
             raise TerrainError(loc, "the GeoTIFF has no CRS")
-        if not ds.crs.is_projected:
+        try:
+            crs = CRS.from_user_input(ds.crs)
+        except CRSError as e:
+            raise TerrainError(loc, f"PROJ cannot place the DEM's CRS on Earth: {e}") from None
+        if not (crs.is_projected or crs.is_geographic):
             raise TerrainError(
-                loc,
-                f"the CRS ({ds.crs.to_string()}) is geographic (degrees); reproject the DEM to "
-                "a projected CRS in metres first, e.g. gdalwarp -t_srs EPSG:<its UTM zone>",
+                loc, f"the CRS ({crs.name}) is neither projected nor geographic: no map"
             )
-        linear = (ds.crs.linear_units or "").lower()
-        if linear not in ("metre", "meter", "m", "metres", "meters"):
-            raise TerrainError(loc, f"the CRS units are {linear!r}; metres are required")
 
 
 def _pixel_bounds(ds: rasterio.DatasetReader, terrain: GeoTiffTerrain) -> tuple[float, ...]:

@@ -18,11 +18,13 @@ from pathlib import Path
 import numpy as np
 import rasterio
 from pydantic import BaseModel, Field
+from pyproj import CRS
 from rasterio.errors import NotGeoreferencedWarning, RasterioError
 from rasterio.windows import from_bounds
 
 from gpso.core.errors import Refused
 from gpso.terrain import TerrainError, check_dem
+from gpso.terrain.placement import cell_sides_m
 from gpso.terrain.relief import hillshade_png
 
 __all__ = [
@@ -51,8 +53,13 @@ class DemInfo(BaseModel):
     original_name: str = Field(description="The uploaded file's name (information only).")
     crs: str
     epsg: int | None
-    bounds: tuple[float, float, float, float] = Field(description="left, bottom, right, top")
-    resolution_m: tuple[float, float]
+    crs_units: str = Field(description="The unit of the CRS's coordinates (metre, degree, …).")
+    bounds: tuple[float, float, float, float] = Field(
+        description="left, bottom, right, top, in the CRS's units"
+    )
+    resolution_m: tuple[float, float] = Field(
+        description="A cell's east and north sides in metres on the ground (at the centre)."
+    )
     size: tuple[int, int] = Field(description="width, height in cells")
     min_m: float
     max_m: float
@@ -118,14 +125,19 @@ def _describe(
     if valid == 0:
         raise Refused("every cell is nodata: the DEM holds no heights")
     b = ds.bounds
+    crs = CRS.from_user_input(ds.crs)
+    units = (crs.axis_info[0].unit_name or "unknown") if crs.axis_info else "unknown"
+    t = ds.transform
+    centre = ((b.left + b.right) / 2, (b.bottom + b.top) / 2)
     return DemInfo(
         id=sha,
         file_name=f"{sha}.tif",
         original_name=original[:200],
         crs=ds.crs.to_string(),
         epsg=ds.crs.to_epsg(),
+        crs_units=units,
         bounds=(b.left, b.bottom, b.right, b.top),
-        resolution_m=(ds.transform.a, -ds.transform.e),
+        resolution_m=cell_sides_m(crs, t.a, t.e, centre),
         size=(ds.width, ds.height),
         min_m=float(values.min()),
         max_m=float(values.max()),

@@ -1,12 +1,15 @@
 """The local frame (x east, y north, metres) to WGS84 latitude/longitude, and altitude frames.
 
 All geodesy is pyproj's:
-- with a DEM in a projected CRS: local (x, y) = the DEM CRS's (E, N) minus the scenario's
-  origin in that CRS, then the DEM's CRS → EPSG:4326 (Christmas Island: EPSG:28348);
+- with a DEM whose CRS measures metres on the ground over the window (``placement``): local
+  (x, y) = the DEM CRS's (E, N) minus the scenario's origin in that CRS, then the DEM's CRS →
+  EPSG:4326 (Christmas Island: EPSG:28348);
+- with any other DEM (degrees, Web Mercator, ...): the tangent plane at the origin, into which
+  the planner's height grid is warped (``grid``), → EPSG:4326;
 - without a DEM: a local tangent plane (east-north-up) at the scenario's geographic origin, as a
   PROJ pipeline (inverse topocentric → inverse geocentric → degrees).
 ``LocalFrame.crs`` names the same plane as a CRS for GDAL's warper (basemaps): the DEM's CRS, or
-the ellipsoidal orthographic projection at the origin (``_tangent_crs``).
+the ellipsoidal orthographic projection at the origin (``placement.tangent_crs``).
 Altitudes: AMSL = ground + AGL; relative to home = AMSL − the ground under the UAV's start (its
 launch point), which on flat ground is the AGL height itself.
 """
@@ -22,8 +25,9 @@ import rasterio
 from pyproj import CRS, Transformer
 
 from gpso.core.types import AltitudeFrame
-from gpso.scenario import FlatTerrain, GeoOrigin, GeoTiffTerrain, Plan
+from gpso.scenario import FlatTerrain, GeoOrigin, GeoTiffTerrain, MapWindow, Plan
 from gpso.terrain import DemFolders, resolve_dem
+from gpso.terrain.placement import place_dem, tangent_crs
 
 __all__ = ["LocalFrame", "altitudes", "local_frame", "plan_to_geo"]
 
@@ -72,20 +76,23 @@ class Placed(Protocol):
     def terrain(self) -> FlatTerrain | GeoTiffTerrain: ...
     @property
     def geo_origin(self) -> GeoOrigin: ...
+    @property
+    def window(self) -> MapWindow: ...
 
 
 def local_frame(scenario: Placed, base_dir: DemFolders = None) -> LocalFrame:
-    """The scenario's local frame: the DEM's CRS when it has a DEM in CRS units, else a local
-    tangent plane at ``scenario.geo_origin``."""
+    """The scenario's local frame: for a DEM in CRS units, its CRS or the tangent plane at its
+    origin (``placement.place_dem``); else a local tangent plane at ``scenario.geo_origin``."""
     terrain = scenario.terrain
     if isinstance(terrain, GeoTiffTerrain) and terrain.units == "crs":
         with rasterio.open(resolve_dem(terrain.path, base_dir)) as ds:
-            crs = ds.crs
+            crs = CRS.from_user_input(ds.crs)
+        placed = place_dem(crs, terrain.origin, scenario.window)
         return LocalFrame(
-            Transformer.from_crs(crs, "EPSG:4326", always_xy=True),
-            Transformer.from_crs("EPSG:4326", crs, always_xy=True),
-            terrain.origin,
-            CRS.from_user_input(crs),
+            Transformer.from_crs(placed.plane, "EPSG:4326", always_xy=True),
+            Transformer.from_crs("EPSG:4326", placed.plane, always_xy=True),
+            placed.offset,
+            placed.plane,
         )
     if isinstance(terrain, GeoTiffTerrain):
         raise ValueError("a map in DEM pixel units has no geographic frame")
@@ -94,17 +101,7 @@ def local_frame(scenario: Placed, base_dir: DemFolders = None) -> LocalFrame:
         _enu_pipeline(o.lat_deg, o.lon_deg, o.alt_m, inverse=False),
         _enu_pipeline(o.lat_deg, o.lon_deg, o.alt_m, inverse=True),
         (0.0, 0.0),
-        _tangent_crs(o),
-    )
-
-
-def _tangent_crs(o: GeoOrigin) -> CRS:
-    """The tangent plane at ``o`` as a CRS: the orthographic projection of the WGS84 ellipsoid
-    grown by the origin's height, whose east/north are the topocentric ones of points at that
-    height (within 1 cm over 10 km; tests/terrain/test_frame.py)."""
-    a, b = 6378137.0 + o.alt_m, 6356752.314245179 + o.alt_m
-    return CRS.from_proj4(
-        f"+proj=ortho +lat_0={o.lat_deg!r} +lon_0={o.lon_deg!r} +a={a!r} +b={b!r} +units=m"
+        tangent_crs(o),
     )
 
 

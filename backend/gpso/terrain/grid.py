@@ -7,21 +7,31 @@ the local frame, row ``iy`` at ``y = y0 + iy * dy`` (rows run north), column ``i
 
 Nodata cells are masked and, like negative elevations (sea), set to 0 m, as the authors' SPSO
 code does with ``H(H < 0) = 0``.
+
+A DEM whose CRS does not measure metres on the ground over the window (``placement``) is warped
+by GDAL (rasterio.warp.reproject, bilinear) into the local tangent plane, on square cells of
+the DEM's own cell size in metres; the few margin cells past the DEM's edge take the nearest
+edge cell's height, as ``ground_at`` holds the grid's edge.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 import rasterio
-from rasterio.windows import Window
+from pyproj import CRS
+from rasterio.transform import from_origin
+from rasterio.warp import Resampling, reproject, transform_bounds
+from rasterio.windows import Window, from_bounds
 
 from gpso.core.jit import kernel
 from gpso.scenario import GeoTiffTerrain, MapWindow
 from gpso.terrain.dem import DemFolders, Sited, TerrainError, dem_problems, resolve_dem
+from gpso.terrain.placement import Placement, cell_size_m, place_dem
 
 __all__ = ["HeightGrid", "ground_at", "load_height_grid"]
 
@@ -114,7 +124,10 @@ def load_height_grid(scenario: Sited, base_dir: DemFolders = None) -> HeightGrid
     with rasterio.open(resolve_dem(terrain.path, base_dir)) as ds:
         if terrain.units == "pixels":
             return _read_pixels(ds, window)
-        return _read_crs(ds, terrain, window)
+        placed = place_dem(CRS.from_user_input(ds.crs), terrain.origin, window)
+        if placed.native:
+            return _read_crs(ds, terrain, window)
+        return _read_warped(ds, terrain, placed, window)
 
 
 def _clean(a: np.ma.MaskedArray) -> npt.NDArray[np.float64]:
@@ -140,6 +153,68 @@ def _read_crs(ds: rasterio.DatasetReader, terrain: GeoTiffTerrain, window: MapWi
     x0 = ds.transform.c + (col0 + 0.5) * dx - ox
     y0 = ds.transform.f - (row1 + 0.5) * dy - oy
     return HeightGrid(np.ascontiguousarray(data), x0, y0, dx, dy)
+
+
+def _read_warped(
+    ds: rasterio.DatasetReader, terrain: GeoTiffTerrain, placed: Placement, window: MapWindow
+) -> HeightGrid:
+    """The window (plus the margin) of a DEM warped into the tangent plane of ``placed``."""
+    t = ds.transform
+    cell = cell_size_m(placed.dem_crs, t.a, t.e, terrain.origin)
+    pad = MARGIN_CELLS * cell
+    x0, y0 = window.x_min_m - pad, window.y_min_m - pad
+    nx = math.ceil((window.x_max_m + pad - x0) / cell) + 1
+    ny = math.ceil((window.y_max_m + pad - y0) / cell) + 1
+    top = y0 + (ny - 1) * cell  # nodes at cell centres; row 0 of the warp is the north one
+    box = (x0 - cell, y0 - cell, x0 + nx * cell, top + cell)
+    src_box = transform_bounds(placed.plane, ds.crs, *box, densify_pts=21)
+    win = (
+        from_bounds(*src_box, transform=t)
+        .round_offsets(op="floor")
+        .round_lengths(op="ceil")
+        .intersection(Window(0, 0, ds.width, ds.height))
+    )
+    src = np.ma.filled(ds.read(1, window=win, masked=True).astype(np.float64), np.nan)
+    kw: dict[str, Any] = {
+        "src_transform": ds.window_transform(win),
+        "src_crs": ds.crs,
+        "dst_transform": from_origin(x0 - cell / 2, top + cell / 2, cell, cell),
+        "dst_crs": placed.plane,
+    }
+    heights = np.full((ny, nx), np.nan)
+    reproject(
+        src, heights, src_nodata=np.nan, dst_nodata=np.nan, resampling=Resampling.bilinear, **kw
+    )
+    inside = np.zeros((ny, nx), dtype=np.uint8)
+    ones = np.ones(src.shape, dtype=np.uint8)
+    reproject(ones, inside, dst_nodata=0, resampling=Resampling.nearest, **kw)
+    held = _held_at_edge(heights, inside.astype(bool))
+    data = _clean(np.ma.masked_invalid(held))[::-1].copy()
+    return HeightGrid(np.ascontiguousarray(data), x0, y0, cell, cell)
+
+
+def _held_at_edge(
+    h: npt.NDArray[np.float64], inside: npt.NDArray[np.bool_]
+) -> npt.NDArray[np.float64]:
+    """Cells outside the DEM's footprint (the margin past its edge) take the mean of their
+    known 4-neighbours, ring by ring; nodata inside the footprint stays nodata."""
+    out = np.where(inside, h, np.nan)
+    known = inside.copy()
+    rows, cols = out.shape
+    for _ in range(MARGIN_CELLS + 2):
+        if known.all():
+            break
+        values = np.pad(np.nan_to_num(out), 1)
+        have = np.pad(known, 1)
+        total, count = np.zeros_like(out), np.zeros_like(out)
+        for dy, dx in ((0, 1), (2, 1), (1, 0), (1, 2)):
+            near = have[dy : dy + rows, dx : dx + cols]
+            total += np.where(near, values[dy : dy + rows, dx : dx + cols], 0.0)
+            count += near
+        grown = ~known & (count > 0)
+        out[grown] = total[grown] / count[grown]
+        known |= grown
+    return out
 
 
 def _read_pixels(ds: rasterio.DatasetReader, window: MapWindow) -> HeightGrid:

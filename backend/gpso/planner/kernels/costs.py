@@ -474,23 +474,46 @@ def _field_violations(P, n, cand, pts, gnd, cost, bound, violation, enough, work
     for i in range(N):
         violation[i] += separation[i]
         enough[i] = _enough(cost[i], violation[i], bound[i])
-    if P.params[4] == 0.0:  # not flat: the terrain may rise between waypoints
-        terrain_violations(
-            P.heights,
-            P.grid,
-            P.terrain_limits,
-            P.highest,
-            P.log2,
-            cand,
-            enough,
-            violation,
-            work[: _terrain_size()],
-        )
+    if P.params[4] == 0.0:  # not flat: the terrain may rise or fall between waypoints
+        _band_violations(P, cand, enough, violation, work[: _terrain_size()])
     carries = False
     for m in range(pts.shape[0]):
         carries = carries or P.carried[n, m] != 0.0
     if carries:
         _carried_violations(P, n, cand, pts, gnd, cost, bound, violation, work[_terrain_size() :])
+
+
+@kernel
+def _band_violations(P, cand, enough, violation, scratch):
+    """Field mode on real terrain: ``violation`` += how far each candidate's segments go below
+    h_min or above h_max over the terrain between its waypoints (the decoder holds the
+    waypoints themselves in the band); ``enough`` and ``scratch`` as
+    ``field.terrain_violations`` takes them, the floor's leftover ``enough`` bounding the
+    ceiling's work."""
+    terrain_violations(
+        P.heights,
+        P.grid,
+        P.terrain_limits,
+        P.highest,
+        P.log2,
+        cand,
+        enough,
+        violation,
+        scratch,
+        1.0,
+    )
+    terrain_violations(
+        P.ceiling_heights,
+        P.grid,
+        P.ceiling_limits,
+        P.ceiling_highest,
+        P.log2,
+        cand,
+        enough,
+        violation,
+        scratch,
+        -1.0,
+    )
 
 
 @kernel(inline=True)
@@ -568,9 +591,7 @@ def _carried_violations(P, n, cand, pts, gnd, cost, bound, violation, work):
             extra[j] += part[j]
             enough[j] = _enough(cost[i], violation[i] + extra[j], bound[i])
         if not flat:
-            terrain_violations(
-                P.heights, P.grid, P.terrain_limits, P.highest, P.log2, moved, enough, extra, rest
-            )
+            _band_violations(P, moved, enough, extra, rest)
         for j in range(M):
             violation[int(idx[j])] += extra[j]
 
@@ -594,17 +615,7 @@ def solo_violation(P, n, pts, gnd):
     out = np.zeros(1)
     _j3_threat(P, n, cand, out, work)
     if P.params[4] == 0.0:
-        terrain_violations(
-            P.heights,
-            P.grid,
-            P.terrain_limits,
-            P.highest,
-            P.log2,
-            cand,
-            np.full(1, INF),
-            out,
-            work[1:],
-        )
+        _band_violations(P, cand, np.full(1, INF), out, work[1:])
     return out[0]
 
 

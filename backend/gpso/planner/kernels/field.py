@@ -5,13 +5,15 @@
   P(k) + s (P(k+1) − P(k)); the relative position of two UAVs is linear in s and their closest
   approach is the minimum of a quadratic: exact, in closed form.
 - Terrain: the lowest height above the bilinear terrain along a straight segment, by
-  bisection. A long piece is safe if its lowest point clears the highest terrain node of the
-  cells its box touches by h_min; if not, it is halved. A piece of at most two cells is solved
-  exactly: on it the terrain is piecewise quadratic in the segment's fraction (one piece per
-  cell crossed), and so is the height above it. The answer is exact (conservative only past
-  ``PIECES`` halvings of one segment), and costs a few box look-ups for a segment well above
-  the ground. A batch of candidates shares its first bounds: the highest node under segment k
-  of all of them, whole and in quarters, clears most of a gathered swarm at once.
+  bisection (and the highest, for the band's ceiling h_max, by the same walk over the
+  terrain turned upside down). A long piece is safe if its lowest point clears the highest
+  terrain node of the cells its box touches by h_min; if not, it is halved. A piece of at
+  most two cells is solved exactly: on it the terrain is piecewise quadratic in the
+  segment's fraction (one piece per cell crossed), and so is the height above it. The answer
+  is exact (conservative only past ``PIECES`` halvings of one segment), and costs a few box
+  look-ups for a segment well above the ground. A batch of candidates shares its first
+  bounds: the highest node under segment k of all of them, whole and in quarters, clears
+  most of a gathered swarm at once.
 
 Violations are in metres and summed; the cost kernels turn them into an infeasible cost.
 """
@@ -247,11 +249,18 @@ def _region_highest(highest, log2, grid, limits, cand, k, enough, s0, s1):
 
 
 @kernel
-def terrain_violations(heights, grid, limits, highest, log2, cand, enough, out, scratch):
+def terrain_violations(heights, grid, limits, highest, log2, cand, enough, out, scratch, sign):
     """``out[i]`` += Σ over the K+1 segments of candidate i (``cand`` (4, K+2, N)) of
     max(0, h_min − the lowest height above the terrain along the segment). Candidates with
     ``enough[i] < 0`` are skipped; the others stop once their sum exceeds ``enough[i]``
     (∞: the whole sum; the array is used up).
+
+    ``sign`` −1.0 checks the ceiling instead: with the terrain turned upside down (heights,
+    limits and highest from ``problem.ceiling_bounds``: −heights, −h_max and the sparse table
+    of −heights, i.e. of the lowest nodes) and every altitude negated as it is read, "at most
+    h_max above the terrain" is "at least −h_max above the mirrored terrain", and the same
+    walk bounds the lowest ground under each piece. Negation is exact: ``sign`` 1.0 reads the
+    candidates bit for bit as before.
 
     The terrain: ``heights`` on ``grid`` (x0, y0, dx, dy) as ``ground_at`` reads them; limits
     (h_min, the longest piece solved exactly, 1/dx, 1/dy); highest and log2 from
@@ -279,7 +288,8 @@ def terrain_violations(heights, grid, limits, highest, log2, cand, enough, out, 
 
     Parameters: ``heights``, ``grid``, ``limits``, ``highest``, ``log2`` the terrain, as above;
     ``cand`` (4, K+2, N) the candidates' paths (x, y, z_agl, ground per waypoint); ``enough`` (N,)
-    as above; ``out`` (N,) in and out, metres; ``scratch`` as above.
+    as above; ``out`` (N,) in and out, metres; ``scratch`` as above; ``sign`` 1.0 (the floor) or
+    −1.0 (the ceiling).
     """
     stack = scratch[: 4 * STACK].reshape((STACK, 4))
     quarter = scratch[4 * STACK : 4 * STACK + QUARTERS]
@@ -294,10 +304,10 @@ def terrain_violations(heights, grid, limits, highest, log2, cand, enough, out, 
         # held at h_min clears none).
         crowd = 0
         for i in range(cand.shape[2]):
-            za = cand[2, k, i]
-            zb = cand[2, k + 1, i]
-            ta = za + cand[3, k, i]
-            tb = zb + cand[3, k + 1, i]
+            za = sign * cand[2, k, i]
+            zb = sign * cand[2, k + 1, i]
+            ta = za + sign * cand[3, k, i]
+            tb = zb + sign * cand[3, k + 1, i]
             left = _lowest_altitude(ta, tb, 0.0, 1.0) - whole < hmin
             crowd += 1 if (enough[i] >= 0.0) & (za > hmin) & (zb > hmin) & left else 0
         use_quarters = crowd >= QUARTER_CROWD
@@ -307,12 +317,12 @@ def terrain_violations(heights, grid, limits, highest, log2, cand, enough, out, 
                 continue
             xa = cand[0, k, i]
             ya = cand[1, k, i]
-            za = cand[2, k, i]
+            za = sign * cand[2, k, i]
             dx = cand[0, k + 1, i] - xa
             dy = cand[1, k + 1, i] - ya
-            zb = cand[2, k + 1, i]
-            ta = za + cand[3, k, i]
-            tb = zb + cand[3, k + 1, i]
+            zb = sign * cand[2, k + 1, i]
+            ta = za + sign * cand[3, k, i]
+            tb = zb + sign * cand[3, k + 1, i]
             if _lowest_altitude(ta, tb, 0.0, 1.0) - whole >= hmin:
                 continue  # the walk's first piece: clear of every candidate's highest node
             clear = use_quarters and za > hmin and zb > hmin

@@ -30,7 +30,9 @@ class ProblemArrays(NamedTuple):
     params: (d_s, β1, β2, field mode 0/1, flat terrain 0/1, the authors' cost 0/1);
     heights + grid (x0, y0, dx, dy): the terrain; terrain_limits, highest, log2: its bounds
     for the field-mode terrain check (``problem.terrain_bounds``,
-    ``kernels.field.terrain_violations``); stop: (1,) int64, set non-zero by another thread to
+    ``kernels.field.terrain_violations``); ceiling_heights, ceiling_limits, ceiling_highest: the
+    same for the band's ceiling, of the terrain turned upside down (``problem.ceiling_bounds``);
+    stop: (1,) int64, set non-zero by another thread to
     end the game early (``game.StopSignal``; ``kernels.nash`` reads it per leader candidate and
     per inner iteration).
     """
@@ -54,6 +56,9 @@ class ProblemArrays(NamedTuple):
     terrain_limits: np.ndarray
     highest: np.ndarray
     log2: np.ndarray
+    ceiling_heights: np.ndarray
+    ceiling_limits: np.ndarray
+    ceiling_highest: np.ndarray
     stop: np.ndarray
 
 
