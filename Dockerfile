@@ -21,6 +21,10 @@ ENV PYTHONUNBUFFERED=1 \
     GPSO_FRONTEND_DIR=/app/frontend/dist \
     NUMBA_CACHE_DIR=/tmp/numba-cache
 
+# PROJ's EGM96 geoid grid (Debian proj-data): DEMs in ellipsoidal heights are turned into AMSL.
+RUN apt-get update -qq && apt-get install -y -qq --no-install-recommends proj-data \
+    && rm -rf /var/lib/apt/lists/*
+
 WORKDIR /app
 COPY pyproject.toml README.md ./
 COPY backend ./backend

@@ -132,7 +132,7 @@ function terrainSection(s) {
     const names = new Map(
       dems.map((d) => [
         d.file_name,
-        `${d.original_name} (${d.size[0]}×${d.size[1]}, ${d.resolution_m[0]} m)`,
+        `${d.original_name} (${d.size[0]}×${d.size[1]}, ${d.resolution_m[0].toFixed(2)} m)`,
       ]),
     );
     if (t.path && !names.has(t.path)) names.set(t.path, t.path);
@@ -180,7 +180,7 @@ async function uploadDem(file) {
       fraction: 1,
       text: `${file.name}: stored`,
       detail:
-        `${file.name}: ${info.size[0]} × ${info.size[1]} cells of ${info.resolution_m[0]} m, ground ${info.min_m.toFixed(0)}–${info.max_m.toFixed(0)} m. ` +
+        `${file.name}: ${info.size[0]} × ${info.size[1]} cells of ${info.resolution_m[0].toFixed(2)} m, ground ${info.min_m.toFixed(0)}–${info.max_m.toFixed(0)} m; ${info.heights}. ` +
         'The map window stays as it was, centred on the DEM; “Fit window to DEM” uses all of it.',
     };
     dems = await get('/api/dems');

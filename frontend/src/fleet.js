@@ -42,8 +42,9 @@ let fleetOpen = false;
 let probing = null;
 /** Set while an upload is confirmed or running: the probe rounds stop so as not to share links. */
 let holdProbes = false;
-/** How long each probe round listens to the links, and the pause between rounds (s). */
-const LISTEN_S = 2;
+/** How long each probe round listens to the links (as `gpso vehicles`: a lossy radio link needs
+ * the re-asks of a few seconds), and the pause between rounds (s). */
+const LISTEN_S = 3;
 const PAUSE_MS = 1500;
 /** The vehicles as assigned on screen (the inputs edit them; kept in the browser per scenario). */
 let current = [];

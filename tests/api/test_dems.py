@@ -138,6 +138,7 @@ def test_a_geographic_dem_is_stored_with_its_cells_in_metres(
     assert r.status_code == 201, r.text
     info = r.json()
     assert info["crs_units"] == "degree"
+    assert info["heights"] == "no vertical datum declared: heights taken as AMSL"
     east, north = info["resolution_m"]  # 0.0001° at 33.87° S
     assert east == pytest.approx(9.26, abs=0.01) and north == pytest.approx(11.09, abs=0.01)
 

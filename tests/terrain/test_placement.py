@@ -18,7 +18,7 @@ from rasterio.transform import from_origin
 
 from gpso.planner import plan
 from gpso.scenario import GeoTiffTerrain, Plan, Scenario
-from gpso.terrain import load_height_grid, resolve_dem
+from gpso.terrain import dem_problems, load_height_grid, resolve_dem
 from gpso.terrain.frame import local_frame, plan_to_geo
 from gpso.terrain.placement import place_dem
 from gpso.terrain.validation import load_scenario
@@ -165,3 +165,53 @@ def test_the_christmas_island_grid_is_planned_as_it_is() -> None:
             placed = place_dem(CRS.from_user_input(ds.crs), sc.terrain.origin, sc.window)
         assert placed.native, placed.describe()
         assert placed.scale is not None and all(abs(k - 1.0) < 1e-3 for k in placed.scale)
+
+
+def _split(path: Path, west: Path, east: Path, gap_cols: int = 0) -> None:
+    """``path`` cut into two tiles at its middle column (``gap_cols`` columns dropped there)."""
+    with rasterio.open(path) as ds:
+        data, profile, t = ds.read(1), ds.profile, ds.transform
+    half = data.shape[1] // 2
+    for out, cols in ((west, slice(0, half)), (east, slice(half + gap_cols, None))):
+        part = data[:, cols]
+        start = cols.start or 0
+        profile.update(width=part.shape[1], transform=t @ rasterio.Affine.translation(start, 0))
+        with rasterio.open(out, "w", **profile) as dst:
+            dst.write(part, 1)
+
+
+def test_a_window_across_two_geographic_tiles_plans_field_safe(tmp_path: Path) -> None:
+    """Two 1-arc-second tiles side by side are one surface: the same heights as the whole DEM,
+    and a plan across their border is field-safe. A gap between them, or a window past their
+    edge, is named; so is a tile in another CRS."""
+    crs, lat0, lon0, cells, step = CASES["geographic-1s"]
+    write_dem(tmp_path / "whole.tif", crs, lat0, lon0, cells, step)
+    _split(tmp_path / "whole.tif", tmp_path / "west.tif", tmp_path / "east.tif")
+    origin = Transformer.from_crs("EPSG:4326", crs, always_xy=True).transform(lon0, lat0)
+    whole = scenario("whole.tif", origin)
+    tiled = whole.model_copy(
+        update={
+            "terrain": whole.terrain.model_copy(update={"path": "west.tif", "tiles": ["east.tif"]})
+        }
+    )
+    xs, ys = np.meshgrid(np.linspace(-190, 190, 13), np.linspace(-140, 140, 13))
+    np.testing.assert_allclose(
+        load_height_grid(tiled, tmp_path).sample(xs, ys),
+        load_height_grid(whole, tmp_path).sample(xs, ys),
+        atol=1e-9,
+    )
+    p = plan(tiled, base_dir=tmp_path)
+    assert p.feasible and p.certificate is not None and p.certificate.field_safe
+
+    _split(tmp_path / "whole.tif", tmp_path / "west.tif", tmp_path / "east.tif", gap_cols=4)
+    problems = dem_problems(tiled, tmp_path)
+    assert problems and problems[0][0] == ("window",)
+    assert "on none of the DEM's 2 tiles: a gap between the tiles" in problems[0][1]
+    wide = tiled.model_copy(update={"window": tiled.window.model_copy(update={"x_max_m": 5000.0})})
+    assert "south-east corner is on none" in dem_problems(wide, tmp_path)[0][1]
+    write_dem(tmp_path / "mercator.tif", "EPSG:3857", lat0, lon0, 40, 30.0)
+    mixed = tiled.model_copy(
+        update={"terrain": tiled.terrain.model_copy(update={"tiles": ["mercator.tif"]})}
+    )
+    loc, message = dem_problems(mixed, tmp_path)[0]
+    assert loc == ("terrain", "tiles", "0") and "share one CRS" in message

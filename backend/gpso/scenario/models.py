@@ -53,6 +53,7 @@ LIMITS: dict[str, int] = {
     # Every other number has a bound too, generous for any real use:
     "coordinate_m": 10_000_000,  # |local x, y| (the window, obstacles): 10,000 km
     "crs_coordinate_m": 100_000_000,  # |DEM origin| in its CRS
+    "dem_tiles": 16,  # DEM files of one surface besides terrain.path
     "elevation_m": 10_000,  # |ground or origin elevation| above mean sea level
     "agl_m": 10_000,  # the altitude band's top
     "weight": 1_000_000,  # ω, μ and β
@@ -134,9 +135,28 @@ class GeoTiffTerrain(_Model):
         examples=["ChrismasTerrain.tif"],
     )
     origin: tuple[CrsCoordinate, CrsCoordinate] = Field(
-        (0.0, 0.0), description="The local frame's origin (x=0, y=0) in the DEM's CRS."
+        (0.0, 0.0),
+        description="The local frame's origin (x=0, y=0) in the DEM's CRS (easting, northing; "
+        "longitude, latitude for a DEM in degrees).",
     )
     units: Literal["crs", "pixels"] = "crs"
+    tiles: list[str] = Field(
+        default_factory=list,
+        max_length=LIMITS["dem_tiles"],
+        description="More DEM files (same CRS) used with ``path`` as one surface, e.g. the "
+        "neighbouring 1° tiles of SRTM; looked up as ``path`` is.",
+    )
+
+    @property
+    def files(self) -> list[str]:
+        """Every DEM file of the surface: ``path``, then ``tiles``."""
+        return [self.path, *self.tiles]
+
+    @model_validator(mode="after")
+    def _tiles_in_crs_units(self) -> GeoTiffTerrain:
+        if self.tiles and self.units == "pixels":
+            raise ValueError("tiles are placed by their CRS: a map in DEM pixels has one file")
+        return self
 
 
 Terrain = Annotated[FlatTerrain | GeoTiffTerrain, Field(discriminator="kind")]

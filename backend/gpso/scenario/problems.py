@@ -52,10 +52,14 @@ def client_dem_problem(terrain: FlatTerrain | GeoTiffTerrain) -> Problem | None:
     learn nothing about the server's files from it."""
     if not isinstance(terrain, GeoTiffTerrain):
         return None
-    if _DEM_NAME.match(terrain.path) and ".." not in terrain.path:
-        return None
-    return Problem(
-        "terrain.path",
-        "must be the file name of a DEM in the DEM store or the "
-        "bundled DEMs (letters, digits, '._-'; no folder)",
-    )
+    named = [("terrain.path", terrain.path)] + [
+        (f"terrain.tiles.{n}", tile) for n, tile in enumerate(terrain.tiles)
+    ]
+    for loc, name in named:
+        if not (_DEM_NAME.match(name) and ".." not in name):
+            return Problem(
+                loc,
+                "must be the file name of a DEM in the DEM store or the "
+                "bundled DEMs (letters, digits, '._-'; no folder)",
+            )
+    return None

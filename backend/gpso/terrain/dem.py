@@ -10,12 +10,14 @@ the disk as given (``gpso.scenario.problems.client_dem_problem``).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
 from typing import Protocol
 
+import numpy as np
 import rasterio
-from pyproj import CRS
+from pyproj import CRS, Transformer
 from pyproj.exceptions import CRSError
 from rasterio.errors import RasterioIOError
 from rasterio.warp import transform_bounds
@@ -31,6 +33,7 @@ __all__ = [
     "check_dem",
     "dem_problems",
     "dem_search_path",
+    "open_dems",
     "resolve_dem",
 ]
 
@@ -137,21 +140,73 @@ def _pixel_bounds(ds: rasterio.DatasetReader, terrain: GeoTiffTerrain) -> tuple[
 
 
 def dem_problems(scenario: Sited, base_dir: DemFolders = None) -> list[tuple[tuple[str, ...], str]]:
-    """Problems that need the DEM file itself: missing, unusable, or not covering the window."""
+    """Problems that need the DEM files themselves: missing, unusable, tiles that do not fit
+    together, or not covering the window."""
     terrain = scenario.terrain
     if not isinstance(terrain, GeoTiffTerrain):
         return []
     try:
-        path = resolve_dem(terrain.path, base_dir)
-        with rasterio.open(path) as ds:
-            check_dem(ds, terrain.units)
-            left, bottom, right, top = _window_in_dem(ds, terrain, scenario.window)
-            dl, db, dr, dt = _pixel_bounds(ds, terrain)
+        with open_dems(terrain, base_dir) as datasets:
+            for loc, ds in datasets:
+                try:
+                    check_dem(ds, terrain.units)
+                except TerrainError as e:  # named by the file's own field
+                    raise TerrainError(loc, e.message) from None
+            _one_crs(terrain, datasets)
+            box = _window_in_dem(datasets[0][1], terrain, scenario.window)
+            if len(datasets) == 1:
+                return _single_covers(datasets[0][1], terrain, box)
+            return _tiles_cover(datasets, terrain, scenario.window)
     except TerrainError as e:
         return [(e.loc, e.message)]
-    except RasterioIOError as e:  # GDAL's text names the file by its full path: not for clients
-        reason = str(e).replace(str(path), path.name)
-        return [(("terrain", "path"), f"cannot read DEM {terrain.path!r}: {reason}")]
+
+
+def _locs(terrain: GeoTiffTerrain) -> list[tuple[str, ...]]:
+    return [("terrain", "path")] + [("terrain", "tiles", str(n)) for n in range(len(terrain.tiles))]
+
+
+@contextmanager
+def open_dems(
+    terrain: GeoTiffTerrain, base_dir: DemFolders = None
+) -> Iterator[list[tuple[tuple[str, ...], rasterio.DatasetReader]]]:
+    """Every DEM file of the terrain (``path``, then ``tiles``) open, each with the field that
+    names it; TerrainError naming the field of one that is missing or unreadable."""
+    with ExitStack() as stack:
+        opened = []
+        for loc, name in zip(_locs(terrain), terrain.files, strict=True):
+            try:
+                path = resolve_dem(name, base_dir)
+            except TerrainError as e:
+                raise TerrainError(loc, e.message) from None
+            try:
+                ds = stack.enter_context(rasterio.open(path))
+            except RasterioIOError as e:  # GDAL's text names the full path: not for clients
+                reason = str(e).replace(str(path), path.name)
+                raise TerrainError(loc, f"cannot read DEM {name!r}: {reason}") from None
+            opened.append((loc, ds))
+        yield opened
+
+
+def _one_crs(
+    terrain: GeoTiffTerrain, datasets: list[tuple[tuple[str, ...], rasterio.DatasetReader]]
+) -> None:
+    """Tiles of one surface share the first file's CRS (horizontal and vertical)."""
+    first = CRS.from_user_input(datasets[0][1].crs)
+    for (loc, ds), name in zip(datasets[1:], terrain.tiles, strict=True):
+        crs = CRS.from_user_input(ds.crs)
+        if crs != first:
+            raise TerrainError(
+                loc,
+                f"{name!r} is in {crs.name}, {terrain.path!r} in {first.name}: the tiles of one "
+                "surface share one CRS and vertical datum (reproject them alike first)",
+            )
+
+
+def _single_covers(
+    ds: rasterio.DatasetReader, terrain: GeoTiffTerrain, box: tuple[float, float, float, float]
+) -> list[tuple[tuple[str, ...], str]]:
+    left, bottom, right, top = box
+    dl, db, dr, dt = _pixel_bounds(ds, terrain)
     if left < dl or bottom < db or right > dr or top > dt:
         return [
             (
@@ -160,4 +215,41 @@ def dem_problems(scenario: Sited, base_dir: DemFolders = None) -> list[tuple[tup
                 f"[{left:.1f}, {right:.1f}] x [{bottom:.1f}, {top:.1f}]",
             )
         ]
+    return []
+
+
+#: Points of the window checked against the tiles: its corners, then a grid inside (a gap).
+_COVER_STEPS = 9
+
+
+def _tiles_cover(
+    datasets: list[tuple[tuple[str, ...], rasterio.DatasetReader]],
+    terrain: GeoTiffTerrain,
+    window: MapWindow,
+) -> list[tuple[tuple[str, ...], str]]:
+    """Whether every corner of the window, and a grid of points inside it, is on some tile."""
+    placed = place_dem(CRS.from_user_input(datasets[0][1].crs), terrain.origin, window)
+    to_dem = Transformer.from_crs(placed.plane, datasets[0][1].crs, always_xy=True)
+    corners = {
+        "south-west corner": (window.x_min_m, window.y_min_m),
+        "south-east corner": (window.x_max_m, window.y_min_m),
+        "north-west corner": (window.x_min_m, window.y_max_m),
+        "north-east corner": (window.x_max_m, window.y_max_m),
+    }
+    fx = np.linspace(window.x_min_m, window.x_max_m, _COVER_STEPS)
+    fy = np.linspace(window.y_min_m, window.y_max_m, _COVER_STEPS)
+    inside = {f"point ({x:.1f}, {y:.1f})": (x, y) for x in fx for y in fy}
+    for what, (x, y) in {**corners, **inside}.items():
+        ex, ny = to_dem.transform(x + placed.offset[0], y + placed.offset[1])
+        if not any(
+            ds.bounds.left <= ex <= ds.bounds.right and ds.bounds.bottom <= ny <= ds.bounds.top
+            for _, ds in datasets
+        ):
+            gap = "" if "corner" in what else ": a gap between the tiles"
+            return [
+                (
+                    ("window",),
+                    f"the window's {what} is on none of the DEM's {len(datasets)} tiles{gap}",
+                )
+            ]
     return []

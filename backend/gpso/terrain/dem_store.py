@@ -24,6 +24,7 @@ from rasterio.windows import from_bounds
 
 from gpso.core.errors import Refused
 from gpso.terrain import TerrainError, check_dem
+from gpso.terrain.datum import describe as describe_heights
 from gpso.terrain.placement import cell_sides_m
 from gpso.terrain.relief import hillshade_png
 
@@ -54,6 +55,10 @@ class DemInfo(BaseModel):
     crs: str
     epsg: int | None
     crs_units: str = Field(description="The unit of the CRS's coordinates (metre, degree, …).")
+    heights: str = Field(
+        description="What the heights are measured from (its vertical datum), and how they are "
+        "made AMSL: e.g. 'no vertical datum declared: heights taken as AMSL'."
+    )
     bounds: tuple[float, float, float, float] = Field(
         description="left, bottom, right, top, in the CRS's units"
     )
@@ -136,6 +141,7 @@ def _describe(
         crs=ds.crs.to_string(),
         epsg=ds.crs.to_epsg(),
         crs_units=units,
+        heights=describe_heights(crs),
         bounds=(b.left, b.bottom, b.right, b.top),
         resolution_m=cell_sides_m(crs, t.a, t.e, centre),
         size=(ds.width, ds.height),

@@ -11,26 +11,29 @@ code does with ``H(H < 0) = 0``.
 A DEM whose CRS does not measure metres on the ground over the window (``placement``) is warped
 by GDAL (rasterio.warp.reproject, bilinear) into the local tangent plane, on square cells of
 the DEM's own cell size in metres; the few margin cells past the DEM's edge take the nearest
-edge cell's height, as ``ground_at`` holds the grid's edge.
+edge cell's height, as ``ground_at`` holds the grid's edge. Heights on the ellipsoid become
+heights above the geoid (``datum``).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 import rasterio
-from pyproj import CRS
+from affine import Affine
+from pyproj import CRS, Transformer
+from rasterio.merge import merge
 from rasterio.transform import from_origin
 from rasterio.warp import Resampling, reproject, transform_bounds
 from rasterio.windows import Window, from_bounds
 
 from gpso.core.jit import kernel
 from gpso.scenario import GeoTiffTerrain, MapWindow
-from gpso.terrain.dem import DemFolders, Sited, TerrainError, dem_problems, resolve_dem
+from gpso.terrain.datum import ellipsoidal_to_amsl, vertical_datum
+from gpso.terrain.dem import DemFolders, Sited, TerrainError, dem_problems, open_dems
 from gpso.terrain.placement import Placement, cell_size_m, place_dem
 
 __all__ = ["HeightGrid", "ground_at", "load_height_grid"]
@@ -121,13 +124,38 @@ def load_height_grid(scenario: Sited, base_dir: DemFolders = None) -> HeightGrid
     if problems:
         loc, message = problems[0]
         raise TerrainError(loc, message)
-    with rasterio.open(resolve_dem(terrain.path, base_dir)) as ds:
+    with open_dems(terrain, base_dir) as opened:
+        datasets = [ds for _, ds in opened]
+        first = datasets[0]
         if terrain.units == "pixels":
-            return _read_pixels(ds, window)
-        placed = place_dem(CRS.from_user_input(ds.crs), terrain.origin, window)
-        if placed.native:
-            return _read_crs(ds, terrain, window)
-        return _read_warped(ds, terrain, placed, window)
+            return _read_pixels(first, window)
+        crs = CRS.from_user_input(first.crs)
+        placed = place_dem(crs, terrain.origin, window)
+        if not placed.native:
+            grid = _read_warped(datasets, terrain, placed, window)
+        elif len(datasets) == 1:
+            grid = _read_crs(first, terrain, window)
+        else:
+            grid = _read_mosaic(datasets, terrain, window)
+    if vertical_datum(crs) == "ellipsoidal":
+        return _above_the_geoid(grid, placed)
+    return grid
+
+
+def _above_the_geoid(grid: HeightGrid, placed: Placement) -> HeightGrid:
+    """Ellipsoidal heights turned into AMSL ones (``datum``); land only: cells at 0 m are sea
+    or nodata already."""
+    ny, nx = grid.heights.shape
+    xs = grid.x0 + grid.dx * np.arange(nx) + placed.offset[0]
+    ys = grid.y0 + grid.dy * np.arange(ny) + placed.offset[1]
+    gx, gy = np.meshgrid(xs, ys)
+    lon, lat = Transformer.from_crs(placed.plane, "EPSG:4326", always_xy=True).transform(gx, gy)
+    try:
+        amsl = ellipsoidal_to_amsl(np.asarray(lon), np.asarray(lat), grid.heights)
+    except ValueError as e:
+        raise TerrainError(("terrain", "path"), str(e)) from None
+    heights = np.where(grid.heights > 0.0, np.maximum(amsl, 0.0), 0.0)
+    return HeightGrid(np.ascontiguousarray(heights), grid.x0, grid.y0, grid.dx, grid.dy)
 
 
 def _clean(a: np.ma.MaskedArray) -> npt.NDArray[np.float64]:
@@ -155,11 +183,71 @@ def _read_crs(ds: rasterio.DatasetReader, terrain: GeoTiffTerrain, window: MapWi
     return HeightGrid(np.ascontiguousarray(data), x0, y0, dx, dy)
 
 
-def _read_warped(
-    ds: rasterio.DatasetReader, terrain: GeoTiffTerrain, placed: Placement, window: MapWindow
+def _read_box(
+    datasets: list[rasterio.DatasetReader], box: tuple[float, float, float, float]
+) -> tuple[npt.NDArray[np.float64], Affine]:
+    """The heights inside ``box`` (DEM CRS, clipped to the files), NaN where there are none,
+    and their transform: one file's window, or the tiles mosaicked (rasterio.merge, on the
+    first tile's cells)."""
+    first = datasets[0]
+    if len(datasets) == 1:
+        win = (
+            from_bounds(*box, transform=first.transform)
+            .round_offsets(op="floor")
+            .round_lengths(op="ceil")
+            .intersection(Window(0, 0, first.width, first.height))
+        )
+        data = first.read(1, window=win, masked=True).astype(np.float64)
+        return np.ma.filled(data, np.nan), first.window_transform(win)
+    union = (
+        min(ds.bounds.left for ds in datasets),
+        min(ds.bounds.bottom for ds in datasets),
+        max(ds.bounds.right for ds in datasets),
+        max(ds.bounds.top for ds in datasets),
+    )
+    # On the first tile's cell edges, so that the mosaic's cells are its cells (no resampling).
+    t = first.transform
+    left = t.c + math.floor((max(box[0], union[0]) - t.c) / t.a) * t.a
+    right = t.c + math.ceil((min(box[2], union[2]) - t.c) / t.a) * t.a
+    top = t.f + math.floor((min(box[3], union[3]) - t.f) / t.e) * t.e
+    bottom = t.f + math.ceil((max(box[1], union[1]) - t.f) / t.e) * t.e
+    mosaic, transform = merge(
+        datasets, bounds=(left, bottom, right, top), res=first.res, dtype="float64", masked=True
+    )
+    return np.ma.filled(mosaic[0], np.nan), transform
+
+
+def _read_mosaic(
+    datasets: list[rasterio.DatasetReader], terrain: GeoTiffTerrain, window: MapWindow
 ) -> HeightGrid:
-    """The window (plus the margin) of a DEM warped into the tangent plane of ``placed``."""
-    t = ds.transform
+    """The window (plus the margin) of tiles in a CRS planned in as it is."""
+    ox, oy = terrain.origin
+    rx, ry = datasets[0].res
+    box = (
+        ox + window.x_min_m - (MARGIN_CELLS + 1) * rx,
+        oy + window.y_min_m - (MARGIN_CELLS + 1) * ry,
+        ox + window.x_max_m + (MARGIN_CELLS + 1) * rx,
+        oy + window.y_max_m + (MARGIN_CELLS + 1) * ry,
+    )
+    heights, t = _read_box(datasets, box)
+    data = _clean(np.ma.masked_invalid(heights))[::-1].copy()
+    rows = data.shape[0]
+    # Cell centres: column c at t.c + (c + 0.5) dx; the flipped row 0 is the southmost.
+    x0 = t.c + 0.5 * t.a - ox
+    y0 = t.f + (rows - 0.5) * t.e - oy
+    return HeightGrid(np.ascontiguousarray(data), x0, y0, t.a, -t.e)
+
+
+def _read_warped(
+    datasets: list[rasterio.DatasetReader],
+    terrain: GeoTiffTerrain,
+    placed: Placement,
+    window: MapWindow,
+) -> HeightGrid:
+    """The window (plus the margin) of a DEM (one file or tiles) warped into the tangent plane
+    of ``placed``."""
+    first = datasets[0]
+    t = first.transform
     cell = cell_size_m(placed.dem_crs, t.a, t.e, terrain.origin)
     pad = MARGIN_CELLS * cell
     x0, y0 = window.x_min_m - pad, window.y_min_m - pad
@@ -167,28 +255,30 @@ def _read_warped(
     ny = math.ceil((window.y_max_m + pad - y0) / cell) + 1
     top = y0 + (ny - 1) * cell  # nodes at cell centres; row 0 of the warp is the north one
     box = (x0 - cell, y0 - cell, x0 + nx * cell, top + cell)
-    src_box = transform_bounds(placed.plane, ds.crs, *box, densify_pts=21)
-    win = (
-        from_bounds(*src_box, transform=t)
-        .round_offsets(op="floor")
-        .round_lengths(op="ceil")
-        .intersection(Window(0, 0, ds.width, ds.height))
+    src, src_transform = _read_box(
+        datasets, transform_bounds(placed.plane, first.crs, *box, densify_pts=21)
     )
-    src = np.ma.filled(ds.read(1, window=win, masked=True).astype(np.float64), np.nan)
-    kw: dict[str, Any] = {
-        "src_transform": ds.window_transform(win),
-        "src_crs": ds.crs,
-        "dst_transform": from_origin(x0 - cell / 2, top + cell / 2, cell, cell),
-        "dst_crs": placed.plane,
-    }
     heights = np.full((ny, nx), np.nan)
     reproject(
-        src, heights, src_nodata=np.nan, dst_nodata=np.nan, resampling=Resampling.bilinear, **kw
+        src,
+        heights,
+        src_transform=src_transform,
+        src_crs=first.crs,
+        dst_transform=from_origin(x0 - cell / 2, top + cell / 2, cell, cell),
+        dst_crs=placed.plane,
+        src_nodata=np.nan,
+        dst_nodata=np.nan,
+        resampling=Resampling.bilinear,
     )
-    inside = np.zeros((ny, nx), dtype=np.uint8)
-    ones = np.ones(src.shape, dtype=np.uint8)
-    reproject(ones, inside, dst_nodata=0, resampling=Resampling.nearest, **kw)
-    held = _held_at_edge(heights, inside.astype(bool))
+    # Which nodes are on a file (row 0 north, as the warp's): the rest is the margin past the
+    # DEM's edge.
+    gx, gy = np.meshgrid(x0 + cell * np.arange(nx), top - cell * np.arange(ny))
+    ex, ny_ = Transformer.from_crs(placed.plane, first.crs, always_xy=True).transform(gx, gy)
+    inside = np.zeros(gx.shape, dtype=bool)
+    for ds in datasets:
+        b = ds.bounds
+        inside |= (ex >= b.left) & (ex <= b.right) & (ny_ >= b.bottom) & (ny_ <= b.top)
+    held = _held_at_edge(heights, inside)
     data = _clean(np.ma.masked_invalid(held))[::-1].copy()
     return HeightGrid(np.ascontiguousarray(data), x0, y0, cell, cell)
 
