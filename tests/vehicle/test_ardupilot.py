@@ -14,7 +14,7 @@ from gpso.safety import leg_commands
 from gpso.safety.certificate import TimedPaths
 from gpso.scenario import Plan
 from gpso.vehicle.layout import Mission, MissionSettings, build_missions
-from gpso.vehicle.link import Codec, Link, MemoryLink, Message, Vehicle
+from gpso.vehicle.link import Codec, Link, MemoryLink, Message, TerrainServer, Vehicle
 from gpso.vehicle.mission_protocol import Timeouts, upload_mission
 from gpso.vehicle.probe import probe
 from gpso.vehicle.release import release_check
@@ -191,6 +191,15 @@ class _CutAfter:
     def __init__(self, inner: Link, items: int) -> None:
         self.inner, self.vehicle, self.heard = inner, inner.vehicle, inner.heard
         self.items = items
+
+    @property
+    def terrain(self) -> TerrainServer | None:
+        """The inner link answers terrain requests itself (not through this one's faults)."""
+        return self.inner.terrain
+
+    @terrain.setter
+    def terrain(self, server: TerrainServer | None) -> None:
+        self.inner.terrain = server
 
     def send(self, msg: Message) -> None:
         if msg.get_type() == "MISSION_ITEM_INT":

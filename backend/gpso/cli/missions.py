@@ -306,7 +306,12 @@ def upload(
         return t
 
     upload = FleetUpload(
-        plan_file.name, vehicles, missions, released.warnings, allow_armed=allow_armed >= 2
+        plan_file.name,
+        vehicles,
+        missions,
+        released.warnings,
+        allow_armed=allow_armed >= 2,
+        terrain=released.terrain,
     )
     with Live(table(upload.state), console=out, refresh_per_second=8) as live:
         upload.on_change = lambda state: live.update(table(state))

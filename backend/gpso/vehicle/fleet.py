@@ -23,7 +23,7 @@ from gpso.core.errors import NotFound
 from gpso.core.types import DroneStatus
 from gpso.store import Store, UploadRow, new_id, now
 from gpso.vehicle.layout import Mission
-from gpso.vehicle.link import Vehicle
+from gpso.vehicle.link import TerrainServer, Vehicle
 from gpso.vehicle.mission_protocol import Timeouts, upload_all
 
 __all__ = ["KEEP", "DroneProgress", "FleetUpload", "UploadState", "Uploads"]
@@ -65,10 +65,11 @@ class FleetUpload:
         on_change: Callable[[UploadState], None] = lambda _state: None,
         *,
         allow_armed: bool = False,
+        terrain: TerrainServer | None = None,
     ) -> None:
         by_id = {m.uav_id: m for m in missions}
         self.vehicles, self.missions, self.on_change = vehicles, missions, on_change
-        self.allow_armed = allow_armed
+        self.allow_armed, self.terrain = allow_armed, terrain
         self.state = UploadState(
             id=new_id(),
             job_id=job_id,
@@ -95,6 +96,7 @@ class FleetUpload:
             allow_armed=self.allow_armed,
             timeouts=timeouts,
             progress=self._sent,
+            terrain=self.terrain,
         )
         with self._lock:
             for r in results:

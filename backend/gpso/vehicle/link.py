@@ -135,6 +135,12 @@ GCS_SYSTEM = 255
 GCS_COMPONENT = mavlink.MAV_COMP_ID_PATHPLANNER
 
 
+class TerrainServer(Protocol):
+    """What answers an autopilot's TERRAIN_REQUEST (``terrain_data.TerrainSource``)."""
+
+    def answer(self, request: Message) -> list[Message]: ...
+
+
 class Link(Protocol):
     """What the mission protocol and the probe need from a connection to one vehicle: send a
     message, receive the next message of some types from that vehicle (None after the timeout),
@@ -144,12 +150,24 @@ class Link(Protocol):
     vehicle: Vehicle
     #: (system, component) of every heartbeat heard on the link, for a clear "no heartbeat".
     heard: set[tuple[int, int]]
+    #: Answers the vehicle's TERRAIN_REQUESTs whenever the link is read (None: not served).
+    terrain: TerrainServer | None
 
     def send(self, msg: Message) -> None: ...
 
     def recv(self, types: Sequence[str], timeout: float) -> Message | None: ...
 
     def close(self) -> None: ...
+
+
+def _served(link: Link, msg: Message) -> bool:
+    """A TERRAIN_REQUEST of the link's vehicle answered from its terrain (ArduPilot asks
+    whenever it lacks terrain, whatever else the link is doing)."""
+    if link.terrain is None or msg.get_type() != "TERRAIN_REQUEST":
+        return False
+    for reply in link.terrain.answer(msg):
+        link.send(reply)
+    return True
 
 
 def _ours(link: Link, msg: Message) -> bool:
@@ -179,6 +197,7 @@ class MavlinkLink:
             dialect="common",
         )
         self.heard: set[tuple[int, int]] = set()
+        self.terrain: TerrainServer | None = None
         self._stop = threading.Event()
         self._lock = threading.Lock()
         self._beat = threading.Thread(target=self._heartbeat, daemon=True)
@@ -196,9 +215,15 @@ class MavlinkLink:
     def recv(self, types: Sequence[str], timeout: float) -> Message | None:
         """The next message of ``types`` from our vehicle, or None after ``timeout``."""
         deadline = time.monotonic() + timeout
+        wanted = [*types, "TERRAIN_REQUEST"] if self.terrain is not None else list(types)
         while (left := deadline - time.monotonic()) > 0:
-            msg = self.conn.recv_match(type=list(types), blocking=True, timeout=min(left, 0.2))
-            if msg is not None and _ours(self, msg):
+            msg = self.conn.recv_match(type=wanted, blocking=True, timeout=min(left, 0.2))
+            if (
+                msg is not None
+                and _ours(self, msg)
+                and not _served(self, msg)
+                and (msg.get_type() in types)
+            ):
                 return msg
         return None
 
@@ -256,6 +281,7 @@ class MemoryLink:
     def __init__(self, vehicle: Vehicle, peer: Peer) -> None:
         self.vehicle, self.peer = vehicle, peer
         self.heard: set[tuple[int, int]] = set()
+        self.terrain: TerrainServer | None = None
         self.closed = False
         self._codec = Codec(GCS_SYSTEM, GCS_COMPONENT)
         self._received: deque[Message] = deque()
@@ -269,7 +295,7 @@ class MemoryLink:
         self._received.extend(self._codec.unpack(self.peer.transmit()))
         while self._received:
             msg = self._received.popleft()
-            if msg.get_type() in types and _ours(self, msg):
+            if _ours(self, msg) and not _served(self, msg) and msg.get_type() in types:
                 return msg
         return None
 

@@ -54,8 +54,9 @@ from pymavlink.dialects.v20 import common as mavlink
 from gpso.core.types import UploadOutcome
 from gpso.vehicle.identity import Identity, identify
 from gpso.vehicle.layout import PLAIN_FRAME, Mission, MissionItem
-from gpso.vehicle.link import Link, MavlinkLink, Message, Vehicle, heard_note
+from gpso.vehicle.link import Link, MavlinkLink, Message, TerrainServer, Vehicle, heard_note
 from gpso.vehicle.readback import difference
+from gpso.vehicle.terrain_check import TERRAIN_WAIT_S, TerrainNotLoaded, await_terrain
 
 __all__ = [
     "HeartbeatTimeout",
@@ -118,14 +119,16 @@ class UploadResult:
 class Timeouts:
     """How long to wait for the vehicle's heartbeat and for each reply, how many silent waits a
     stage allows (``retries × reply_s`` of silence, however short each wait is on a fast link),
-    how often the vehicle may ask for one item, and the bound on one vehicle's whole upload and
-    readback."""
+    how often the vehicle may ask for one item, the bound on one vehicle's whole upload and
+    readback, and on the wait for its terrain before a terrain-frame mission
+    (``terrain_check``)."""
 
     heartbeat_s: float = 5.0
     reply_s: float = 1.5
     retries: int = 5
     sends_per_item: int = 10
     total_s: float = 60.0
+    terrain_s: float = TERRAIN_WAIT_S
 
 
 #: The mission list every message here is about (not the fence, not the rally points).
@@ -472,10 +475,13 @@ def upload_mission(
     timeouts: Timeouts | None = None,
     progress: Callable[[int, int], None] | None = None,
     connect: Callable[[Vehicle], Link] = MavlinkLink,
+    terrain: TerrainServer | None = None,
 ) -> UploadResult:
     """Upload one mission over ``connect(vehicle)`` and verify it by reading it back, compared
     as the vehicle's autopilot keeps it (``gpso.vehicle.readback``); never raises, never runs
-    past ``timeouts.total_s``."""
+    past ``timeouts.total_s``. With ``terrain`` the link answers the vehicle's terrain
+    requests from it, and a terrain-frame mission goes to ArduPilot only once the vehicle has
+    the terrain of its waypoints (``terrain_check``)."""
     t = timeouts or Timeouts()
     report = progress or (lambda _sent, _total: None)
     total, sent = len(mission.items), 0
@@ -498,6 +504,13 @@ def upload_mission(
                 f"{t.heartbeat_s:g} s{heard_note(vehicle, link.heard)}"
             )
         _allowed(who, mission, allow_armed)
+        if terrain is not None:
+            link.terrain = terrain
+            if who.autopilot == "ardupilot":
+                try:
+                    await_terrain(link, mission, t.terrain_s)
+                except TerrainNotLoaded as e:
+                    raise MissionUploadError(str(e)) from None
         clock = _Clock(t)
         if clear:
             _clear(link, t, clock)
@@ -524,6 +537,7 @@ def upload_all(
     timeouts: Timeouts | None = None,
     progress: Callable[[str, int, int], None] | None = None,
     connect: Callable[[Vehicle], Link] = MavlinkLink,
+    terrain: TerrainServer | None = None,
 ) -> list[UploadResult]:
     """Upload every UAV's mission to its vehicle, all at once; results in vehicle order."""
     by_id = {m.uav_id: m for m in missions}
@@ -538,6 +552,7 @@ def upload_all(
             timeouts=timeouts,
             progress=lambda s, n: report(v.uav_id, s, n),
             connect=connect,
+            terrain=terrain,
         )
 
     with ThreadPoolExecutor(max(1, len(vehicles))) as pool:

@@ -40,9 +40,11 @@ from gpso.core.types import Autopilot
 from gpso.safety.release_rule import Refusal, mission_commands, release_problems
 from gpso.scenario import FlightModel, Plan
 from gpso.terrain import DemFolders, load_height_grid
+from gpso.terrain.frame import local_frame
 from gpso.vehicle.layout import Mission, MissionSettings, build_missions
 from gpso.vehicle.link import Vehicle
 from gpso.vehicle.probe import VehicleState
+from gpso.vehicle.terrain_data import TerrainSource
 
 __all__ = [
     "ArmedVehicles",
@@ -85,6 +87,8 @@ class Release:
 
     missions: list[Mission]
     accepted: list[Refusal]
+    #: The plan's terrain for the autopilots to ask for, with a terrain-frame mission.
+    terrain: TerrainSource | None = None
 
     @property
     def warnings(self) -> list[str]:
@@ -150,7 +154,12 @@ def release(
         refusals += release_check(plan, missions, base_dir, models)
     if refusals and not accept_risk:
         raise NotCertified(refusals)
-    return Release(missions, refusals)
+    terrain = None
+    if settings.altitude_frame == "terrain":
+        terrain = TerrainSource(
+            load_height_grid(plan.scenario, base_dir), local_frame(plan.scenario, base_dir)
+        )
+    return Release(missions, refusals, terrain)
 
 
 def fleet_problems(fleet: Fleet, settings: MissionSettings) -> list[str]:

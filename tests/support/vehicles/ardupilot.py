@@ -13,6 +13,7 @@ from ArduPilot's source (ArduPilot/ardupilot), each behaviour naming what it fol
   ``mission_cmd_to_mavlink_int``, ``convert_MISSION_ITEM_to_MISSION_ITEM_INT``,
   ``convert_MISSION_ITEM_INT_to_MISSION_ITEM``, ``sanity_check_params``,
   ``read_cmd_from_storage``, ``stored_in_location``, ``clear``, ``truncate``, ``add_cmd``);
+- libraries/AP_Terrain (``ap_terrain``: the terrain it asks the ground station for);
 - libraries/GCS_MAVLink/GCS_Param.cpp (``handle_param_request_read``, ``param_io_timer``) and
   ArduCopter/GCS_Mavlink.cpp (``capabilities``).
 
@@ -32,6 +33,7 @@ import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
 from gpso.vehicle.link import Message, Vehicle
+from tests.support.vehicles.ap_terrain import ApTerrain
 from tests.support.vehicles.autopilot import HOME, MISSION, Param, ScriptedAutopilot, State
 
 WP = mavlink.MAV_CMD_NAV_WAYPOINT
@@ -127,6 +129,13 @@ class ArduCopter(ScriptedAutopilot):
         self.current_nav_index = CMD_INDEX_NONE
         #: Every MISSION_ACK it sent: (result, to system, to component).
         self.acks: list[tuple[int, int, int]] = []
+        #: AP_Terrain, on the ground at HOME.
+        self.terrain = ApTerrain(
+            self.send,
+            lambda: self.now_ms,
+            lambda: (round(HOME[0] * 1e7), round(HOME[1] * 1e7)),
+            spacing=int(self.state.params["TERRAIN_SPACING"].value),
+        )
 
     def default_params(self) -> dict[str, Param]:
         """AC_WPNav.cpp's defaults (cm, cm/s, cm/s²), Copter's RTL_ALT (cm), AP_Terrain's
@@ -140,11 +149,29 @@ class ArduCopter(ScriptedAutopilot):
             "WPNAV_SPEED_DN": Param(150.0),
             "RTL_ALT": Param(1500.0, i32),
             "TERRAIN_ENABLE": Param(1.0, i8),
+            "TERRAIN_SPACING": Param(100.0, mavlink.MAV_PARAM_TYPE_INT16),
         }
 
     @property
     def terrain_enabled(self) -> bool:
         return self.state.params["TERRAIN_ENABLE"].value > 0
+
+    def _telemetry(self) -> None:
+        super()._telemetry()
+        if self.terrain_enabled:  # GCS_Common.cpp MSG_TERRAIN: AP_Terrain::send_request
+            self.terrain.send_request()
+
+    def handle_terrain_data(self, msg: Message) -> None:
+        """GCS_Common.cpp ``handle_message`` → AP_Terrain::handle_data."""
+        if self.terrain_enabled:
+            self.terrain.handle_terrain_data(msg)
+
+    def handle_terrain_check(self, msg: Message) -> None:
+        """AP_Terrain::handle_terrain_check (a disabled library answers no terrain: spacing 0)."""
+        if self.terrain_enabled:
+            self.terrain.handle_terrain_check(msg)
+        else:
+            self.send(mavlink.MAVLink_terrain_report_message(msg.lat, msg.lon, 0, 0.0, 0.0, 0, 0))
 
     def autopilot_version(self) -> Message:
         msg = super().autopilot_version()

@@ -12,7 +12,7 @@ from collections import deque
 from collections.abc import Sequence
 from typing import Generic, TypeVar
 
-from gpso.vehicle.link import Link, Message
+from gpso.vehicle.link import Link, Message, TerrainServer
 from tests.support.vehicles.autopilot import ScriptedAutopilot
 
 A = TypeVar("A", bound=ScriptedAutopilot)
@@ -30,6 +30,15 @@ class LossyLink:
         self.drop, self.duplicate, self.reorder = drop, duplicate, reorder
         self.late: deque[Message] = deque()
         self.held: Message | None = None
+
+    @property
+    def terrain(self) -> TerrainServer | None:
+        """The inner link answers terrain requests itself (not through this one's faults)."""
+        return self.inner.terrain
+
+    @terrain.setter
+    def terrain(self, server: TerrainServer | None) -> None:
+        self.inner.terrain = server
 
     def send(self, msg: Message) -> None:
         if self.rng.random() < self.drop:

@@ -150,7 +150,12 @@ def fleet_upload(
         plan, ms, accept_risk=body.accept_risk, fleet=fleet, base_dir=settings.dem_folders
     )
     upload = FleetUpload(
-        job_id, vehicles, out.missions, out.warnings, allow_armed=body.armed_override >= 2
+        job_id,
+        vehicles,
+        out.missions,
+        out.warnings,
+        allow_armed=body.armed_override >= 2,
+        terrain=out.terrain,
     )
     return uploads.start(upload, Timeouts(heartbeat_s=body.heartbeat_timeout_s))
 

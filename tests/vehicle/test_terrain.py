@@ -1,0 +1,86 @@
+"""Terrain for the autopilots: a scripted ArduCopter (tests/support/vehicles/ap_terrain.py,
+written from AP_Terrain) asks for its terrain, the link answers from the DEM the plan was
+certified on, and a terrain-frame mission is uploaded only once the vehicle has the terrain of
+every waypoint."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gpso.planner import plan
+from gpso.terrain import load_height_grid
+from gpso.terrain.frame import local_frame
+from gpso.vehicle.layout import Mission, MissionSettings, build_missions
+from gpso.vehicle.link import MemoryLink, Vehicle
+from gpso.vehicle.mission_protocol import Timeouts, upload_mission
+from gpso.vehicle.terrain_check import terrain_points
+from gpso.vehicle.terrain_data import TerrainSource, offset_latlng
+from tests.safety.test_field_plans import valley_scenario, write_valley_dem
+from tests.support.vehicles.ap_terrain import BLOCK_SIZE_X, BLOCK_SIZE_Y, VALID
+from tests.support.vehicles.ardupilot import ArduCopter
+from tests.support.vehicles.autopilot import Param, State
+
+FAST = Timeouts(heartbeat_s=0.5, reply_s=0.05, retries=3, terrain_s=20.0)
+
+
+@pytest.fixture(scope="module")
+def valley(tmp_path_factory: pytest.TempPathFactory) -> tuple[Mission, TerrainSource]:
+    """The leader's terrain-frame mission over the valley DEM, and the DEM's terrain."""
+    folder = tmp_path_factory.mktemp("valley")
+    write_valley_dem(folder / "valley.tif")
+    sc = valley_scenario()
+    p = plan(sc, base_dir=folder)
+    mission = build_missions(p, MissionSettings(altitude_frame="terrain"), folder)[0]
+    return mission, TerrainSource(load_height_grid(sc, folder), local_frame(sc, folder))
+
+
+def _copter(**params: Param) -> ArduCopter:
+    return ArduCopter(Vehicle("leader", "scripted", 1), State(params=dict(params)))
+
+
+def test_the_autopilot_gets_the_dems_terrain_before_a_terrain_frame_mission(
+    valley: tuple[Mission, TerrainSource],
+) -> None:
+    """At 30 m spacing: every grid point the vehicle holds is the DEM's height where the
+    vehicle places that point (Location::offset), rounded to the metre; at each waypoint its
+    bilinear terrain is the DEM's within the grid's interpolation; the mission verifies."""
+    mission, source = valley
+    copter = _copter(TERRAIN_SPACING=Param(30.0))
+    link = lambda v: MemoryLink(v, copter)  # noqa: E731
+    result = upload_mission(copter.vehicle, mission, timeouts=FAST, connect=link, terrain=source)
+    assert result.status == "verified", result.message
+    assert copter.received.index("TERRAIN_CHECK") < copter.received.index("MISSION_COUNT")
+    loaded = [c for c in copter.terrain.cache if c.state >= VALID and c.bitmap]
+    assert loaded
+    for c in loaded:
+        for x in range(0, BLOCK_SIZE_X, 3):
+            for y in range(0, BLOCK_SIZE_Y, 3):
+                lat, lon = offset_latlng(c.lat, c.lon, x * 30.0, y * 30.0)
+                want = source.heights(np.array([lat * 1e-7]), np.array([lon * 1e-7]))[0]
+                assert c.height[x, y] == round(want), (x, y)
+    for lat, lon in terrain_points(mission):
+        flown = copter.terrain.height_amsl(lat, lon)
+        dem = source.heights(np.array([lat * 1e-7]), np.array([lon * 1e-7]))[0]
+        assert flown is not None and flown == pytest.approx(dem, abs=2.0)
+    assert copter.terrain.get_statistics()[0] == 0  # nothing pending
+
+
+def test_a_vehicle_without_terrain_gets_no_terrain_frame_mission(
+    valley: tuple[Mission, TerrainSource],
+) -> None:
+    mission, source = valley
+    copter = _copter(TERRAIN_ENABLE=Param(0.0))
+    quick = Timeouts(heartbeat_s=0.5, reply_s=0.05, retries=3, terrain_s=1.0)
+    result = upload_mission(
+        copter.vehicle,
+        mission,
+        timeouts=quick,
+        connect=lambda v: MemoryLink(v, copter),
+        terrain=source,
+    )
+    assert result.status == "failed"
+    n = len(terrain_points(mission))
+    assert f"has terrain at 0 of the mission's {n} terrain-frame waypoints" in result.message
+    assert "nothing was sent" in result.message
+    assert "MISSION_COUNT" not in copter.received
