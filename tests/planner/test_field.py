@@ -61,24 +61,29 @@ def kernel_violation(grid: HeightGrid, legs: np.ndarray, ceiling: bool = False) 
     return out
 
 
+def random_legs(seed: int, held_at: float, n: int = 64) -> tuple[HeightGrid, np.ndarray]:
+    """Hills and ``n`` one-leg candidates over them, (n, 2, 3) x, y, z AGL in the band.
+
+    Legs up to ~100 m (20 cells): within the PIECES halvings the kernel's answer is exact; a
+    longer leg grazing the limit over a long stretch may end on the conservative bound
+    (kernels.field), which an equality cannot allow. A quarter of the legs start or end at a
+    waypoint held at ``held_at``, as the decoder clamps many (the kernel walks down to that
+    end without bounds)."""
+    rng = np.random.default_rng(seed)
+    legs = np.empty((n, 2, 3))
+    legs[:, 0, :2] = rng.uniform(-20.0, 200.0, (n, 2))
+    legs[:, 1, :2] = np.clip(legs[:, 0, :2] + rng.uniform(-70.0, 70.0, (n, 2)), -20.0, 200.0)
+    legs[:, :, 2] = rng.uniform(H_MIN, H_MAX, (n, 2))
+    legs[: n // 8, 0, 2] = held_at
+    legs[n // 8 : n // 4, 1, 2] = held_at
+    return hills(seed % 17), legs
+
+
 @given(seed=st.integers(0, 100_000))
 def test_terrain_kernel_agrees_with_the_exact_lowest_point(seed: int) -> None:
-    rng = np.random.default_rng(seed)
-    grid = hills(seed % 17)
-    N = 64
-    legs = np.empty((N, 2, 3))
-    # Legs up to ~100 m (20 cells): within the PIECES halvings the kernel's answer is exact;
-    # a longer leg grazing h_min over a long stretch may end on the conservative bound
-    # (kernels.field), which this equality cannot allow.
-    legs[:, 0, :2] = rng.uniform(-20.0, 200.0, (N, 2))
-    legs[:, 1, :2] = np.clip(legs[:, 0, :2] + rng.uniform(-70.0, 70.0, (N, 2)), -20.0, 200.0)
-    legs[:, :, 2] = rng.uniform(H_MIN, 35.0, (N, 2))
-    # A quarter of the legs start or end at a waypoint held at h_min, as the decoder clamps
-    # many (the kernel walks down to that end without bounds).
-    legs[: N // 8, 0, 2] = H_MIN
-    legs[N // 8 : N // 4, 1, 2] = H_MIN
+    grid, legs = random_legs(seed, held_at=H_MIN)
     got = kernel_violation(grid, legs)
-    for i in range(N):
+    for i in range(legs.shape[0]):
         p, q = (legs[i, j] + (0.0, 0.0, grid.sample(*legs[i, j, :2])[()]) for j in (0, 1))
         low, _ = lowest_above_terrain(grid, p, q)
         if low >= H_MIN - 1e-12:
@@ -94,16 +99,9 @@ def test_ceiling_kernel_agrees_with_the_exact_highest_point(seed: int) -> None:
     """The band's ceiling between waypoints: the same walk over the terrain turned upside down
     finds every leg that gets more than h_max above the ground (over a valley, or off a
     ridge), and by no more than the highest excess."""
-    rng = np.random.default_rng(seed)
-    grid = hills(seed % 17)
-    N = 64
-    legs = np.empty((N, 2, 3))
-    legs[:, 0, :2] = rng.uniform(-20.0, 200.0, (N, 2))
-    legs[:, 1, :2] = np.clip(legs[:, 0, :2] + rng.uniform(-70.0, 70.0, (N, 2)), -20.0, 200.0)
-    legs[:, :, 2] = rng.uniform(H_MIN, H_MAX, (N, 2))
-    legs[: N // 4, rng.integers(0, 2), 2] = H_MAX  # held at the ceiling by the decoder
+    grid, legs = random_legs(seed, held_at=H_MAX)
     got = kernel_violation(grid, legs, ceiling=True)
-    for i in range(N):
+    for i in range(legs.shape[0]):
         p, q = (legs[i, j] + (0.0, 0.0, grid.sample(*legs[i, j, :2])[()]) for j in (0, 1))
         high, _ = highest_above_terrain(grid, p, q)
         if high <= H_MAX + 1e-12:

@@ -4,7 +4,7 @@ an upload is accepted, stored as planned and verified, one test each, over the L
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -14,7 +14,7 @@ from gpso.safety import leg_commands
 from gpso.safety.certificate import TimedPaths
 from gpso.scenario import Plan
 from gpso.vehicle.layout import Mission, MissionSettings, build_missions
-from gpso.vehicle.link import Codec, Link, MemoryLink, Message, TerrainServer, Vehicle
+from gpso.vehicle.link import Codec, Link, MemoryLink, Message, Vehicle
 from gpso.vehicle.mission_protocol import Timeouts, upload_mission
 from gpso.vehicle.probe import probe
 from gpso.vehicle.release import release_check
@@ -22,6 +22,7 @@ from tests.support.plans import load_plan
 from tests.support.vehicles.ardupilot import ArduCopter
 from tests.support.vehicles.autopilot import HOME, MISSION, Param, State
 from tests.support.vehicles.holding import holds, upload_behind_lossy_links
+from tests.support.vehicles.links import WrappedLink
 
 FAST = Timeouts(heartbeat_s=0.5, reply_s=0.05, retries=3)
 
@@ -185,21 +186,12 @@ def test_a_second_uploader_is_denied(plan: Plan) -> None:
     assert copter.total == 0
 
 
-class _CutAfter:
+class _CutAfter(WrappedLink):
     """A link that stops carrying the station's messages after ``items`` mission items."""
 
     def __init__(self, inner: Link, items: int) -> None:
-        self.inner, self.vehicle, self.heard = inner, inner.vehicle, inner.heard
+        super().__init__(inner)
         self.items = items
-
-    @property
-    def terrain(self) -> TerrainServer | None:
-        """The inner link answers terrain requests itself (not through this one's faults)."""
-        return self.inner.terrain
-
-    @terrain.setter
-    def terrain(self, server: TerrainServer | None) -> None:
-        self.inner.terrain = server
 
     def send(self, msg: Message) -> None:
         if msg.get_type() == "MISSION_ITEM_INT":
@@ -207,12 +199,6 @@ class _CutAfter:
             if self.items < 0:
                 return
         self.inner.send(msg)
-
-    def recv(self, types: Sequence[str], timeout: float) -> Message | None:
-        return self.inner.recv(types, timeout)
-
-    def close(self) -> None:
-        self.inner.close()
 
 
 def test_an_upload_silent_for_8_s_is_cancelled_by_the_vehicle_and_said_so(plan: Plan) -> None:

@@ -18,27 +18,43 @@ from tests.support.vehicles.autopilot import ScriptedAutopilot
 A = TypeVar("A", bound=ScriptedAutopilot)
 
 
-class LossyLink:
+class WrappedLink:
+    """A ``Link`` in front of ``inner`` (the faults are the subclass's): the same vehicle, the
+    heartbeats it heard; the inner link answers terrain requests itself."""
+
+    def __init__(self, inner: Link) -> None:
+        self.inner, self.vehicle, self.heard = inner, inner.vehicle, inner.heard
+
+    @property
+    def terrain(self) -> TerrainServer | None:
+        return self.inner.terrain
+
+    @terrain.setter
+    def terrain(self, server: TerrainServer | None) -> None:
+        self.inner.terrain = server
+
+    def send(self, msg: Message) -> None:
+        self.inner.send(msg)
+
+    def recv(self, types: Sequence[str], timeout: float) -> Message | None:
+        return self.inner.recv(types, timeout)
+
+    def close(self) -> None:
+        self.inner.close()
+
+
+class LossyLink(WrappedLink):
     """``inner`` behind a link that drops, duplicates and reorders messages both ways (seeded):
     a reordered message arrives after the one sent next."""
 
     def __init__(
         self, inner: Link, seed: int, drop: float, duplicate: float, reorder: float = 0.0
     ) -> None:
-        self.inner, self.vehicle, self.heard = inner, inner.vehicle, inner.heard
+        super().__init__(inner)
         self.rng = random.Random(seed)
         self.drop, self.duplicate, self.reorder = drop, duplicate, reorder
         self.late: deque[Message] = deque()
         self.held: Message | None = None
-
-    @property
-    def terrain(self) -> TerrainServer | None:
-        """The inner link answers terrain requests itself (not through this one's faults)."""
-        return self.inner.terrain
-
-    @terrain.setter
-    def terrain(self, server: TerrainServer | None) -> None:
-        self.inner.terrain = server
 
     def send(self, msg: Message) -> None:
         if self.rng.random() < self.drop:
@@ -71,9 +87,6 @@ class LossyLink:
             late, self.held = self.held, None
             self.inner.send(late)
         return None
-
-    def close(self) -> None:
-        self.inner.close()
 
 
 class UdpVehicle(Generic[A]):
