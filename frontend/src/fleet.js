@@ -171,6 +171,7 @@ export function vehicleFacts(p) {
         ? 'no mission'
         : `holds ${p.mission_items} items, at ${p.mission_item}`,
     flight && `flies ${flight}`,
+    p.terrain ?? null,
   ]
     .filter(Boolean)
     .join(' · ');
@@ -201,7 +202,14 @@ async function probeLoop() {
     const list = current.filter((v) => !connectionProblem(v.connection));
     if (list.length) {
       try {
-        const states = await post('/api/vehicles/probe', { vehicles: list, listen_s: LISTEN_S });
+        // With a terrain-frame mission the server serves each ArduPilot vehicle the plan's
+        // terrain while it looks, and says how much of its waypoints' terrain it has.
+        const states = await post('/api/vehicles/probe', {
+          vehicles: list,
+          listen_s: LISTEN_S,
+          job_id: state.planJobId,
+          altitude_frame: options.altitude_frame,
+        });
         probes = new Map(states.map((st) => [st.uav_id, st]));
         probeError = '';
       } catch (e) {

@@ -120,6 +120,9 @@ describe('what a probe shows of a vehicle', () => {
         .at(-1);
     expect(facts({ mission_items: 25, mission_item: 3 })).toBe('holds 25 items, at 3');
     expect(facts({ mission_items: 0, mission_item: 0 })).toBe('no mission');
+    const terrain =
+      "terrain at 3 of the mission's 12 terrain-frame waypoints (40 4x4 grids pending)";
+    expect(facts({ terrain })).toBe(terrain);
   });
 
   it('the armed ones are listed (their upload needs the third override)', () => {

@@ -14,6 +14,7 @@ from gpso.terrain.frame import local_frame
 from gpso.vehicle.layout import Mission, MissionSettings, build_missions
 from gpso.vehicle.link import MemoryLink, Vehicle
 from gpso.vehicle.mission_protocol import Timeouts, upload_mission
+from gpso.vehicle.probe import TerrainAsk, probe
 from gpso.vehicle.terrain_check import terrain_points
 from gpso.vehicle.terrain_data import TerrainSource, offset_latlng
 from tests.safety.test_field_plans import valley_scenario, write_valley_dem
@@ -84,3 +85,27 @@ def test_a_vehicle_without_terrain_gets_no_terrain_frame_mission(
     assert f"has terrain at 0 of the mission's {n} terrain-frame waypoints" in result.message
     assert "nothing was sent" in result.message
     assert "MISSION_COUNT" not in copter.received
+
+
+def test_the_probe_serves_the_terrain_and_says_how_much_the_vehicle_has(
+    valley: tuple[Mission, TerrainSource],
+) -> None:
+    """The fleet panel's look at a vehicle before a terrain-frame upload: the terrain loads
+    over the probe's link, and the vehicle is ready once it has it at every waypoint."""
+    mission, source = valley
+    ask = TerrainAsk(source, frozenset(terrain_points(mission)))
+    n = len(ask.points)
+    copter = _copter(TERRAIN_SPACING=Param(30.0))
+    state = probe(copter.vehicle, 2.0, lambda v: MemoryLink(v, copter), ask)
+    assert state.ready, state.problems
+    assert (
+        state.terrain
+        == f"terrain at {n} of the mission's {n} terrain-frame waypoints (0 4x4 grids pending)"
+    )
+    off = _copter(TERRAIN_ENABLE=Param(0.0))
+    state = probe(off.vehicle, 0.5, lambda v: MemoryLink(v, off), ask)
+    assert not state.ready
+    assert any(
+        p.startswith("its terrain is still loading from this link: terrain at 0 of")
+        for p in state.problems
+    )

@@ -9,6 +9,12 @@ flight (PARAM_REQUEST_READ, ``gpso.vehicle.parameters``); meanwhile its GPS fix 
 (GPS_RAW_INT), battery (SYS_STATUS) and current mission item (MISSION_CURRENT). A vehicle is
 *ready* for a mission upload when it answers as a known autopilot, is disarmed, has a 3-D fix and
 a home, and gave every parameter the certificate's flown check needs.
+
+Before a terrain-frame upload to ArduPilot the probe is given the plan's terrain and the
+mission's terrain-frame waypoints (``TerrainAsk``): the link answers the vehicle's terrain
+requests while it looks (so the terrain loads while the operator checks the fleet), asks
+TERRAIN_CHECK at the waypoints, and the vehicle is ready only once it has terrain at all of
+them and nothing pending (``terrain_check``).
 """
 
 from __future__ import annotations
@@ -16,16 +22,27 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 
 from pydantic import BaseModel, Field
 from pymavlink.dialects.v20 import common as mavlink
 
 from gpso.core.types import Autopilot
 from gpso.vehicle.identity import ASK_AGAIN_S, identify, request_message
-from gpso.vehicle.link import Link, MavlinkLink, Vehicle, heard_note
+from gpso.vehicle.link import Link, MavlinkLink, TerrainServer, Vehicle, heard_note
 from gpso.vehicle.parameters import NAMES, VehicleLimits, decode, limits_of
+from gpso.vehicle.terrain_check import TerrainProgress
 
-__all__ = ["VehicleState", "probe", "probe_all"]
+__all__ = ["TerrainAsk", "VehicleState", "probe", "probe_all"]
+
+
+@dataclass(frozen=True)
+class TerrainAsk:
+    """The terrain to serve a vehicle and the points (1e-7°) it must have it at."""
+
+    source: TerrainServer
+    points: frozenset[tuple[int, int]]
+
 
 _TYPES = {
     v: k.removeprefix("MAV_TYPE_").lower().replace("_", " ")
@@ -63,12 +80,20 @@ class VehicleState(BaseModel):
     limits: VehicleLimits | None = Field(
         None, description="How it will fly a mission, from its parameters."
     )
+    terrain: str | None = Field(
+        None,
+        description="For a terrain-frame mission: the terrain the vehicle has of it, e.g. "
+        "'terrain at 12 of the mission's 12 terrain-frame waypoints (0 4x4 grids pending)'.",
+    )
     ready: bool = False
     problems: list[str] = Field(default_factory=list, description="Why it is not ready.")
 
 
 def probe(
-    vehicle: Vehicle, listen_s: float = 3.0, connect: Callable[[Vehicle], Link] = MavlinkLink
+    vehicle: Vehicle,
+    listen_s: float = 3.0,
+    connect: Callable[[Vehicle], Link] = MavlinkLink,
+    terrain: TerrainAsk | None = None,
 ) -> VehicleState:
     """Look at one vehicle's link for up to about ``listen_s`` seconds (never raises)."""
     state = VehicleState(
@@ -84,20 +109,28 @@ def probe(
     except Exception as e:  # a bad connection string, a missing serial port
         state.problems.append(f"cannot open {vehicle.connection}: {e}")
         return state
+    progress = None
     try:
-        _look(link, listen_s, state)
+        progress = _look(link, listen_s, state, terrain)
     finally:
         link.close()
     state.heard_systems = sorted({s for s, _ in link.heard})
-    _judge(state, heard_note(vehicle, link.heard))
+    _judge(state, heard_note(vehicle, link.heard), progress)
     return state
 
 
-def _look(link: Link, listen_s: float, state: VehicleState) -> None:
+def _look(
+    link: Link, listen_s: float, state: VehicleState, terrain: TerrainAsk | None
+) -> TerrainProgress | None:
+    """Fill ``state`` from the link; the terrain's progress if it was asked about."""
     end = time.monotonic() + listen_s
     who = identify(link, heartbeat_s=listen_s, version_s=min(2.0, listen_s))
     if who is None:
-        return
+        return None
+    progress = None
+    if terrain is not None and who.autopilot == "ardupilot" and terrain.points:
+        link.terrain = terrain.source
+        progress = TerrainProgress(set(terrain.points))
     state.heartbeat = True
     state.autopilot, state.armed = who.autopilot, who.armed
     state.vehicle_type = _TYPES.get(who.vehicle_type, str(who.vehicle_type))
@@ -105,16 +138,20 @@ def _look(link: Link, listen_s: float, state: VehicleState) -> None:
     wanted = list(NAMES[who.autopilot]) if who.autopilot else []
     read: dict[str, float] = {}
     kinds = ["HOME_POSITION", "PARAM_VALUE", "GPS_RAW_INT", "SYS_STATUS", "MISSION_CURRENT"]
+    kinds += ["TERRAIN_REPORT"] if progress is not None else []
     asked_at = -1.0
     while (left := end - time.monotonic()) > 0:
         missing = [n for n in wanted if n not in read]
-        if not state.home_set or missing:
+        terrain_due = progress is not None and not progress.loaded
+        if not state.home_set or missing or terrain_due:
             if time.monotonic() - asked_at >= ASK_AGAIN_S:  # ask again for what has not come
                 asked_at = time.monotonic()
                 if not state.home_set:
                     request_message(link, mavlink.MAVLINK_MSG_ID_HOME_POSITION)
                 for name in missing:
                     _request_param(link, name)
+                if progress is not None and terrain_due:
+                    progress.ask(link)
         elif None not in (state.gps_fix, state.battery_percent):
             break  # everything it will tell
         msg = link.recv(kinds, min(left, ASK_AGAIN_S))
@@ -132,12 +169,17 @@ def _look(link: Link, listen_s: float, state: VehicleState) -> None:
         elif kind == "SYS_STATUS":
             state.battery_percent = None if msg.battery_remaining < 0 else msg.battery_remaining
             state.battery_v = None if msg.voltage_battery == 65535 else msg.voltage_battery / 1000
+        elif kind == "TERRAIN_REPORT" and progress is not None:
+            progress.note(msg)
         elif kind == "MISSION_CURRENT":
             state.mission_item = msg.seq
             # common.xml: total 0 means "not supported", UINT16_MAX "no mission on the vehicle"
             state.mission_items = {0: None, 65535: 0}.get(msg.total, msg.total)
     if who.autopilot:
         state.limits = limits_of(who.autopilot, read, who.terrain)
+    if progress is not None:
+        state.terrain = progress.summary()
+    return progress
 
 
 def _request_param(link: Link, name: str) -> None:
@@ -147,7 +189,7 @@ def _request_param(link: Link, name: str) -> None:
     )
 
 
-def _judge(state: VehicleState, heard: str) -> None:
+def _judge(state: VehicleState, heard: str, terrain: TerrainProgress | None) -> None:
     if not state.heartbeat:
         state.problems.append(f"no heartbeat from system {state.system_id}{heard}")
         return
@@ -159,6 +201,11 @@ def _judge(state: VehicleState, heard: str) -> None:
         state.problems.append("no 3-D GPS fix" if state.gps_fix is not None else "no GPS report")
     if not state.home_set:
         state.problems.append("no home position")
+    if terrain is not None and not terrain.loaded:
+        state.problems.append(
+            f"its terrain is still loading from this link: {terrain.summary()}; a "
+            "terrain-frame mission flies on it"
+        )
     if state.limits is not None and state.limits.missing:
         state.problems.append(
             f"did not give {', '.join(state.limits.missing)}: the flown check needs them"
@@ -167,8 +214,12 @@ def _judge(state: VehicleState, heard: str) -> None:
 
 
 def probe_all(
-    vehicles: list[Vehicle], listen_s: float = 3.0, connect: Callable[[Vehicle], Link] = MavlinkLink
+    vehicles: list[Vehicle],
+    listen_s: float = 3.0,
+    connect: Callable[[Vehicle], Link] = MavlinkLink,
+    terrain: dict[str, TerrainAsk] | None = None,
 ) -> list[VehicleState]:
-    """Every vehicle at once; in the vehicles' order."""
+    """Every vehicle at once; in the vehicles' order (``terrain`` by UAV id)."""
+    asks = terrain or {}
     with ThreadPoolExecutor(max(1, len(vehicles))) as pool:
-        return list(pool.map(lambda v: probe(v, listen_s, connect), vehicles))
+        return list(pool.map(lambda v: probe(v, listen_s, connect, asks.get(v.uav_id)), vehicles))

@@ -43,7 +43,8 @@ from gpso.terrain import DemFolders, load_height_grid
 from gpso.terrain.frame import local_frame
 from gpso.vehicle.layout import Mission, MissionSettings, build_missions
 from gpso.vehicle.link import Vehicle
-from gpso.vehicle.probe import VehicleState
+from gpso.vehicle.probe import TerrainAsk, VehicleState
+from gpso.vehicle.terrain_check import terrain_points
 from gpso.vehicle.terrain_data import TerrainSource
 
 __all__ = [
@@ -57,6 +58,8 @@ __all__ = [
     "preflight",
     "release",
     "release_check",
+    "terrain_asks",
+    "terrain_source",
 ]
 
 
@@ -154,12 +157,26 @@ def release(
         refusals += release_check(plan, missions, base_dir, models)
     if refusals and not accept_risk:
         raise NotCertified(refusals)
-    terrain = None
-    if settings.altitude_frame == "terrain":
-        terrain = TerrainSource(
-            load_height_grid(plan.scenario, base_dir), local_frame(plan.scenario, base_dir)
-        )
+    terrain = terrain_source(plan, base_dir) if settings.altitude_frame == "terrain" else None
     return Release(missions, refusals, terrain)
+
+
+def terrain_source(plan: Plan, base_dir: DemFolders = None) -> TerrainSource:
+    """The plan's certified terrain, for the autopilots that ask for theirs."""
+    return TerrainSource(
+        load_height_grid(plan.scenario, base_dir), local_frame(plan.scenario, base_dir)
+    )
+
+
+def terrain_asks(plan: Plan, base_dir: DemFolders = None) -> dict[str, TerrainAsk]:
+    """Per UAV id: the plan's terrain and the waypoints its ArduPilot terrain-frame mission
+    flies above the terrain (what the probe checks the vehicle has)."""
+    settings = MissionSettings(autopilot="ardupilot", altitude_frame="terrain")
+    source = terrain_source(plan, base_dir)
+    return {
+        m.uav_id: TerrainAsk(source, frozenset(terrain_points(m)))
+        for m in build_missions(plan, settings, base_dir)
+    }
 
 
 def fleet_problems(fleet: Fleet, settings: MissionSettings) -> list[str]:

@@ -18,9 +18,15 @@ import time
 from pymavlink.dialects.v20 import common as mavlink
 
 from gpso.vehicle.layout import Mission
-from gpso.vehicle.link import Link
+from gpso.vehicle.link import Link, Message
 
-__all__ = ["TERRAIN_WAIT_S", "TerrainNotLoaded", "await_terrain", "terrain_points"]
+__all__ = [
+    "TERRAIN_WAIT_S",
+    "TerrainNotLoaded",
+    "TerrainProgress",
+    "await_terrain",
+    "terrain_points",
+]
 
 #: The longest wait for the vehicle's terrain (s): ~2 s per 28 × 32 block it asks for.
 TERRAIN_WAIT_S = 60.0
@@ -43,32 +49,56 @@ def terrain_points(mission: Mission) -> set[tuple[int, int]]:
     }
 
 
+class TerrainProgress:
+    """What the vehicle has reported of the terrain at ``points`` (1e-7 degrees)."""
+
+    def __init__(self, points: set[tuple[int, int]]) -> None:
+        self.points = points
+        self.have: set[tuple[int, int]] = set()
+        self.pending: int | None = None
+
+    def ask(self, link: Link) -> None:
+        """A TERRAIN_CHECK at every point it has not reported terrain at yet."""
+        for lat, lon in sorted(self.points - self.have):
+            link.send(mavlink.MAVLink_terrain_check_message(lat, lon))
+
+    def note(self, report: Message) -> None:
+        """Take in a TERRAIN_REPORT (its ``pending`` is over the vehicle's whole cache)."""
+        if (report.lat, report.lon) in self.points and report.spacing != 0:
+            self.have.add((report.lat, report.lon))
+        self.pending = report.pending
+
+    @property
+    def loaded(self) -> bool:
+        return self.have == self.points and self.pending == 0
+
+    def summary(self) -> str:
+        waiting = "no report" if self.pending is None else f"{self.pending} 4x4 grids pending"
+        return (
+            f"terrain at {len(self.have)} of the mission's {len(self.points)} terrain-frame "
+            f"waypoints ({waiting})"
+        )
+
+
 def await_terrain(link: Link, mission: Mission, wait_s: float = TERRAIN_WAIT_S) -> None:
     """Return once the vehicle reports terrain at every terrain-frame waypoint and none
     pending; TerrainNotLoaded after ``wait_s``."""
-    points = terrain_points(mission)
-    if not points:
+    progress = TerrainProgress(terrain_points(mission))
+    if not progress.points:
         return
-    have: set[tuple[int, int]] = set()
-    pending: int | None = None
     deadline = time.monotonic() + wait_s
     asked = -1.0
     while time.monotonic() < deadline:
         if time.monotonic() - asked >= 1.0:
             asked = time.monotonic()
-            for lat, lon in sorted(points - have):
-                link.send(mavlink.MAVLink_terrain_check_message(lat, lon))
+            progress.ask(link)
         msg = link.recv(["TERRAIN_REPORT"], 0.5)
         if msg is None:
             continue
-        if (msg.lat, msg.lon) in points and msg.spacing != 0:
-            have.add((msg.lat, msg.lon))
-        pending = msg.pending
-        if have == points and pending == 0:
+        progress.note(msg)
+        if progress.loaded:
             return
-    waiting = "no report" if pending is None else f"{pending} 4x4 grids still pending"
     raise TerrainNotLoaded(
-        f"the vehicle has terrain at {len(have)} of the mission's {len(points)} terrain-frame "
-        f"waypoints after {wait_s:g} s ({waiting}): a terrain-frame mission flies on the "
-        "autopilot's terrain, so nothing was sent"
+        f"the vehicle has {progress.summary()} after {wait_s:g} s: a terrain-frame mission "
+        "flies on the autopilot's terrain, so nothing was sent"
     )

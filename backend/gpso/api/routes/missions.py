@@ -9,19 +9,19 @@ from fastapi import APIRouter, Query, Response
 from pydantic import BaseModel, Field, ValidationError, field_validator
 
 from gpso.api.deps import JobsDep, SettingsDep, UploadsDep
-from gpso.api.errors import ApiError
+from gpso.api.errors import ApiError, terrain_refused
 from gpso.api.schemas import ErrorBody
 from gpso.core.types import AltitudeFrame, Autopilot
 from gpso.safety.profile import Profile, altitude_profiles
 from gpso.scenario.problems import Problem
-from gpso.terrain import load_height_grid
+from gpso.terrain import TerrainError, load_height_grid
 from gpso.vehicle.files import to_qgc_plan, to_wpl, zip_missions
 from gpso.vehicle.fleet import FleetUpload, UploadState
 from gpso.vehicle.layout import MissionSettings
 from gpso.vehicle.link import CONNECTION_PATTERN, Vehicle, connection_problem
 from gpso.vehicle.mission_protocol import Timeouts
 from gpso.vehicle.probe import VehicleState, probe_all
-from gpso.vehicle.release import Fleet, release
+from gpso.vehicle.release import Fleet, release, terrain_asks
 
 router = APIRouter(tags=["missions"])
 _ERRORS: dict[int | str, dict[str, Any]] = {
@@ -170,12 +170,28 @@ def upload_state(upload_id: str, uploads: UploadsDep) -> UploadState:
 class ProbeRequest(BaseModel):
     vehicles: list[VehicleSpec] = Field(min_length=1, max_length=32)
     listen_s: float = Field(3.0, gt=0, le=30, description="How long to listen to each link.")
+    job_id: str | None = Field(
+        None,
+        max_length=64,
+        description="With altitude_frame 'terrain': the plan whose terrain an ArduPilot "
+        "vehicle is served and checked for (it is ready once it has the terrain of its "
+        "mission's waypoints).",
+    )
+    altitude_frame: AltitudeFrame = "relative"
 
 
 @router.post("/vehicles/probe", responses=_ERRORS)
-def probe_vehicles(body: ProbeRequest) -> list[VehicleState]:
+def probe_vehicles(body: ProbeRequest, jobs: JobsDep, settings: SettingsDep) -> list[VehicleState]:
     """Which vehicles answer on their links, and whether each is ready for an upload
     (heartbeat from the right system id's autopilot, disarmed, 3-D GPS fix, home set, flight
-    parameters read; battery and those parameters shown)."""
+    parameters read; battery and those parameters shown). For a terrain-frame mission of
+    ``job_id``'s plan, an ArduPilot vehicle is served the plan's terrain while it is looked
+    at, and is ready once it has the terrain of its waypoints."""
     vehicles = [Vehicle(v.uav_id, v.connection, v.system_id) for v in body.vehicles]
-    return probe_all(vehicles, body.listen_s)
+    asks = None
+    if body.job_id is not None and body.altitude_frame == "terrain":
+        try:
+            asks = terrain_asks(jobs.plan(body.job_id), settings.dem_folders)
+        except TerrainError as e:
+            raise terrain_refused(e) from None
+    return probe_all(vehicles, body.listen_s, terrain=asks)
