@@ -77,11 +77,15 @@ function originRow(s) {
     if (derivedOrigin.key !== key) {
       // asked once per DEM and window, not at every render
       derivedOrigin = { key, text: 'Origin: from the DEM’s projection…' };
-      post('/api/scenarios/where', { terrain: s.terrain, window: s.window, points: [[0, 0]] })
-        .then(([p]) => {
+      const body = { terrain: s.terrain, window: s.window };
+      Promise.all([
+        post('/api/scenarios/where', { ...body, points: [[0, 0]] }),
+        post('/api/scenarios/placement', body),
+      ])
+        .then(([[p], placed]) => {
           derivedOrigin = {
             key,
-            text: `Origin (0, 0): ${p.lat_deg.toFixed(6)}°, ${p.lon_deg.toFixed(6)}°, from the DEM’s projection (read-only)`,
+            text: `Origin (0, 0): ${p.lat_deg.toFixed(6)}°, ${p.lon_deg.toFixed(6)}°, from the DEM’s projection (read-only). The DEM is ${placed.frame}; ${placed.heights}.`,
           };
         })
         .catch(() => {
@@ -210,15 +214,17 @@ async function uploadDem(file) {
   }
 }
 
-/** Metres on the ground per unit of a stored DEM's CRS, east and north (at its centre): 1 for
- * a UTM-like grid, about 111 km for degrees. */
+/** Local metres per unit of a stored DEM's CRS, east and north (at its centre): 1 for a
+ * UTM-like grid, whose scale within 1e-3 of 1 the planner keeps (gpso.terrain.placement);
+ * else metres on the ground: about 111 km for degrees. */
 export function metresPerUnit(dem) {
   const [left, bottom, right, top] = dem.bounds;
   const [width, height] = dem.size;
-  return [
+  const per = [
     dem.resolution_m[0] / ((right - left) / width),
     dem.resolution_m[1] / ((top - bottom) / height),
   ];
+  return per.every((k) => Math.abs(k - 1) <= 1e-3) ? [1, 1] : per;
 }
 
 /** The operator's explicit choice: the map window becomes the DEM's whole extent. */
@@ -229,7 +235,7 @@ function fitWindowToDem() {
   const [perX, perY] = metresPerUnit(dem);
   // A DEM warped into metres (not a UTM-like grid) is not a rectangle in the local plane: keep
   // the window 1 % inside it.
-  const inside = Math.abs(perX - 1) > 1e-3 || Math.abs(perY - 1) > 1e-3 ? 0.99 : 1;
+  const inside = perX === 1 && perY === 1 ? 1 : 0.99;
   editScenario(
     (s) => {
       s.terrain = { ...s.terrain, origin: [left, bottom], units: 'crs' };

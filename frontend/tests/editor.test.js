@@ -169,6 +169,6 @@ describe('a DEM in degrees', () => {
     expect(perX).toBeCloseTo(30.4 * 3600, 6);
     expect(perY).toBeCloseTo(30.7 * 3600, 6);
     const utm = { bounds: [0, 0, 800, 800], size: [160, 160], resolution_m: [5.0003, 5.0003] };
-    expect(metresPerUnit(utm)[0]).toBeCloseTo(1.00006, 6);
+    expect(metresPerUnit(utm)).toEqual([1, 1]); // planned in its own CRS: window in its units
   });
 });

@@ -141,6 +141,22 @@ def test_a_geographic_dem_is_stored_with_its_cells_in_metres(
     assert info["heights"] == "no vertical datum declared: heights taken as AMSL"
     east, north = info["resolution_m"]  # 0.0001° at 33.87° S
     assert east == pytest.approx(9.26, abs=0.01) and north == pytest.approx(11.09, abs=0.01)
+    # The editor is told how the planner places it: warped into metres, heights as AMSL.
+    terrain = {"kind": "geotiff", "path": info["file_name"], "origin": [151.1915, -33.8715]}
+    window = {"x_min_m": 0, "x_max_m": 100, "y_min_m": 0, "y_max_m": 100}
+    placed = client.post("/api/scenarios/placement", json={"terrain": terrain, "window": window})
+    assert placed.status_code == 200, placed.text
+    assert placed.json()["frame"].startswith("warped from WGS 84 (its coordinates are degrees)")
+    assert placed.json()["heights"] == "no vertical datum declared: heights taken as AMSL"
+    demo = json.loads((REPO / "scenarios/demo-terrain.json").read_text())
+    kept = client.post(
+        "/api/scenarios/placement", json={"terrain": demo["terrain"], "window": demo["window"]}
+    ).json()
+    assert kept["frame"].startswith("planned in WGS 84 / UTM zone 56S itself"), kept
+    flat = client.post(
+        "/api/scenarios/placement", json={"terrain": {"kind": "flat"}, "window": window}
+    )
+    assert flat.status_code == 422 and flat.json()["errors"][0]["loc"] == "terrain"
 
 
 def test_over_the_size_limit(tmp_path: Path) -> None:

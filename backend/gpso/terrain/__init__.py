@@ -10,6 +10,7 @@ from gpso.terrain.dem import (
     check_dem,
     dem_problems,
     dem_search_path,
+    open_dems,
     resolve_dem,
 )
 from gpso.terrain.grid import HeightGrid, ground_at, load_height_grid
@@ -24,5 +25,6 @@ __all__ = [
     "dem_search_path",
     "ground_at",
     "load_height_grid",
+    "open_dems",
     "resolve_dem",
 ]

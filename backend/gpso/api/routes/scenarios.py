@@ -7,11 +7,12 @@ from typing import Any
 
 import numpy as np
 from fastapi import APIRouter, Body, Response
-from pydantic import BaseModel
+from pydantic import BaseModel, Field
+from pyproj import CRS
 from sqlalchemy import select
 
 from gpso.api.deps import SettingsDep, StoreDep, found
-from gpso.api.errors import client_terrain, terrain_refused
+from gpso.api.errors import ApiError, client_terrain, terrain_refused
 from gpso.api.schemas import (
     ErrorBody,
     FieldProblem,
@@ -23,9 +24,12 @@ from gpso.api.schemas import (
 )
 from gpso.core.settings import Settings
 from gpso.scenario import GeoTiffTerrain, Scenario
+from gpso.scenario.problems import Problem
 from gpso.store import ScenarioRow, now
-from gpso.terrain import TerrainError, load_height_grid
+from gpso.terrain import TerrainError, load_height_grid, open_dems
+from gpso.terrain.datum import describe as describe_heights
 from gpso.terrain.frame import local_frame
+from gpso.terrain.placement import place_dem
 from gpso.terrain.relief import hillshade_png, window_heights
 from gpso.terrain.validation import require_valid, validate_scenario
 
@@ -108,6 +112,37 @@ def terrain_png(body: TerrainRequest, settings: SettingsDep) -> Response:
         raise terrain_refused(e) from None
     dx, dy = heights.spacing
     return Response(hillshade_png(heights.z, dx, dy), media_type="image/png")
+
+
+class Placement(BaseModel):
+    """How a DEM scenario's local frame sits on Earth, in the operator's words."""
+
+    frame: str = Field(description="The CRS kept as it is, or warped into metres, and why.")
+    heights: str = Field(description="The DEM's vertical datum and how heights become AMSL.")
+
+
+@router.post("/placement", responses=_ERRORS)
+def placement(body: TerrainRequest, settings: SettingsDep) -> Placement:
+    """For a DEM in CRS units: whether the planner works in its CRS (its scale within 1e-3
+    of 1 over the window) or in the DEM warped into the tangent plane at the origin, and what
+    its heights are measured from (gpso.terrain.placement, gpso.terrain.datum)."""
+    client_terrain(body.terrain)
+    terrain = body.terrain
+    if not isinstance(terrain, GeoTiffTerrain) or terrain.units != "crs":
+        raise ApiError(
+            422,
+            "no placement to describe",
+            [Problem("terrain", "only a DEM in CRS units has a place on Earth to describe")],
+        )
+    try:
+        with open_dems(terrain, settings.dem_folders) as opened:
+            crs = CRS.from_user_input(opened[0][1].crs)
+        placed = place_dem(crs, terrain.origin, body.window)
+    except TerrainError as e:
+        raise terrain_refused(e) from None
+    except ValueError as e:
+        raise terrain_refused(TerrainError(("terrain", "origin"), str(e))) from None
+    return Placement(frame=placed.describe(), heights=describe_heights(crs))
 
 
 class Where(BaseModel):
