@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import subprocess
 from collections.abc import Callable
+from pathlib import Path
 
 from gpso.vehicle.link import MemoryLink, Vehicle
 from gpso.vehicle.probe import probe, probe_all
@@ -85,3 +86,20 @@ def test_gpso_vehicles_over_udp_names_a_wrong_system_id_and_shows_the_parameters
     finally:
         for c in copters:
             c.stop()
+
+
+def test_gpso_vehicles_names_a_terrain_plan_it_cannot_read(tmp_path: Path) -> None:
+    missing = tmp_path / "nowhere.json"
+    r = subprocess.run(
+        [
+            GPSO,
+            "vehicles",
+            "--vehicle=leader=udpout:127.0.0.1:14551@1",
+            "--terrain-for",
+            str(missing),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert r.returncode == 2 and "nowhere.json" in r.stdout + r.stderr

@@ -121,21 +121,34 @@ def vehicles(
         list[str], typer.Option(help="UAV=CONNECTION@SYSID, e.g. leader=udpout:127.0.0.1:14551@1")
     ],
     listen: Annotated[float, typer.Option(help="Seconds to listen to each link.")] = 3.0,
+    terrain_for: Annotated[
+        Path | None,
+        typer.Option(
+            "--terrain-for",
+            help="A plan.json: serve each ArduPilot vehicle that plan's terrain while listening "
+            "and say how much of its terrain-frame mission's terrain it has.",
+        ),
+    ] = None,
 ) -> None:
     """Which vehicles answer, and whether each is ready for an upload (exit 1 if one is not)."""
     from gpso.vehicle.link import Vehicle
     from gpso.vehicle.probe import probe_all
+    from gpso.vehicle.release import terrain_asks
 
     try:
         fleet = [Vehicle.parse(v) for v in vehicle]
-    except ValueError as e:
+        asks = None
+        if terrain_for is not None:
+            plan = Plan.model_validate_json(terrain_for.read_text())
+            asks = terrain_asks(plan, terrain_for.parent)
+    except (OSError, ValueError) as e:
         console.print(f"[red]error[/red] {e}")
         raise typer.Exit(2) from None
     t = Table(title="Vehicles")
     cols = ("UAV", "system", "autopilot", "type", "armed", "GPS", "home", "battery", "mission")
     for col in (*cols, "ready"):
         t.add_column(col)
-    states = probe_all(fleet, listen)
+    states = probe_all(fleet, listen, terrain=asks)
     for s in states:
         gps = "—" if s.gps_fix is None else f"fix {s.gps_fix}, {s.satellites} sats"
         battery = "—" if s.battery_percent is None else f"{s.battery_percent} %"
@@ -156,6 +169,8 @@ def vehicles(
     out.print(t)
     out.print(_limits_table(states))
     for s in states:
+        if s.terrain:
+            out.print(f"{s.uav_id}: {s.terrain}")
         for p in s.problems:
             console.print(f"[red]{s.uav_id}[/red] {p}", soft_wrap=True)
     if not all(s.ready for s in states):
