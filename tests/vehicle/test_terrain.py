@@ -5,10 +5,14 @@ every waypoint."""
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+from typing import Literal
+
 import numpy as np
 import pytest
 
 from gpso.planner import plan
+from gpso.scenario import Plan
 from gpso.terrain import load_height_grid
 from gpso.terrain.frame import local_frame
 from gpso.vehicle.layout import Mission, MissionSettings, build_missions
@@ -17,12 +21,21 @@ from gpso.vehicle.mission_protocol import Timeouts, upload_mission
 from gpso.vehicle.probe import TerrainAsk, probe
 from gpso.vehicle.terrain_check import terrain_points
 from gpso.vehicle.terrain_data import TerrainSource, offset_latlng
-from tests.safety.test_field_plans import valley_scenario, write_valley_dem
+from tests.support.plans import load_plan
+from tests.support.valley import valley_scenario, write_valley_dem
 from tests.support.vehicles.ap_terrain import BLOCK_SIZE_X, BLOCK_SIZE_Y, VALID
 from tests.support.vehicles.ardupilot import ArduCopter
 from tests.support.vehicles.autopilot import Param, State
+from tests.support.vehicles.udp_fleet import upload_over_lossy_udp
 
 FAST = Timeouts(heartbeat_s=0.5, reply_s=0.05, retries=3, terrain_s=20.0)
+End = Literal["hold", "land", "rtl"]
+ENDS: tuple[End, ...] = ("hold", "land", "rtl")
+
+
+@pytest.fixture(scope="module")
+def triangle_plan() -> Plan:
+    return load_plan()
 
 
 @pytest.fixture(scope="module")
@@ -109,3 +122,14 @@ def test_the_probe_serves_the_terrain_and_says_how_much_the_vehicle_has(
         p.startswith("its terrain is still loading from this link: terrain at 0 of")
         for p in state.problems
     )
+
+
+def test_terrain_frame_missions_over_lossy_udp_wait_for_each_vehicles_terrain(
+    triangle_plan: Plan,
+) -> None:
+    """Three ArduCopters per mission end, behind 10 % drop / duplicate / reorder relays: each
+    link serves its vehicle the plan's terrain (the vehicle's own blocks and its mission's,
+    at its own 2 s request pace), and each terrain-frame mission goes, and verifies, once its
+    vehicle reports the terrain of every waypoint (TERRAIN_CHECK)."""
+    with ThreadPoolExecutor(3) as pool:
+        list(pool.map(lambda end: upload_over_lossy_udp(triangle_plan, "terrain", end), ENDS))

@@ -11,27 +11,26 @@ import time
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import Any, Literal, TypeVar
+from typing import Any
 
 import numpy as np
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
-from gpso.core.types import AltitudeFrame
 from gpso.safety import leg_commands
 from gpso.scenario import Plan
 from gpso.vehicle.layout import Mission, MissionSettings, build_missions
 from gpso.vehicle.link import Vehicle
 from gpso.vehicle.mission_protocol import Timeouts, upload_all
-from gpso.vehicle.probe import probe_all
-from gpso.vehicle.release import Fleet, FleetMismatch, preflight, release
+from gpso.vehicle.release import preflight
 from tests.support.plans import PAPER_TRIANGLE, SIX, load_plan
 from tests.support.server import GPSO
 from tests.support.vehicles.ardupilot import ArduCopter
 from tests.support.vehicles.holding import holds
-from tests.support.vehicles.links import LossyProxy, UdpVehicle
+from tests.support.vehicles.links import LossyProxy
 from tests.support.vehicles.mavsdk_peer import Peer, free_udp_port
 from tests.support.vehicles.px4 import Px4
+from tests.support.vehicles.udp_fleet import udp_fleet, upload_over_lossy_udp
 
 FAST = Timeouts(heartbeat_s=3.0, reply_s=0.4, retries=3)
 
@@ -133,17 +132,6 @@ def test_preflight_refuses_what_must_not_fly(triangle_plan: Plan) -> None:
     assert "each vehicle needs its own system id" in problems
 
 
-Scripted = TypeVar("Scripted", ArduCopter, Px4, ArduCopter | Px4)
-
-
-def _udp_fleet(kinds: list[type[Scripted]]) -> list[UdpVehicle[Scripted]]:
-    """Scripted vehicles of ``kinds`` on UDP ports, systems 1, 2, …"""
-    return [
-        UdpVehicle(kind(Vehicle(f"v{n}", "udp", n)), free_udp_port())
-        for n, kind in enumerate(kinds, 1)
-    ]
-
-
 def _args(uavs: list[str], ports: list[int]) -> list[str]:
     return [
         f"--vehicle={u}=udpout:127.0.0.1:{p}@{n}"
@@ -157,7 +145,7 @@ def test_cli_upload_lays_out_checks_and_verifies(triangle_plan: Plan, tmp_path: 
     and a wrong ``--autopilot`` are refused before anything is sent."""
     plan_file = tmp_path / "p.json"
     plan_file.write_text(triangle_plan.model_dump_json())
-    fleet = _udp_fleet([ArduCopter] * 3)
+    fleet = udp_fleet([ArduCopter] * 3)
     try:
         args = _args(["leader", "f1", "f2"], [v.sock.getsockname()[1] for v in fleet])
         dry = subprocess.run(
@@ -220,7 +208,7 @@ def test_an_armed_vehicle_is_refused_unless_overridden_twice(
 ) -> None:
     plan_file = tmp_path / "p.json"
     plan_file.write_text(triangle_plan.model_dump_json())
-    fleet = _udp_fleet([ArduCopter] * 3)
+    fleet = udp_fleet([ArduCopter] * 3)
     fleet[1].autopilot.state.armed = True
     try:
         args = _args(["leader", "f1", "f2"], [v.sock.getsockname()[1] for v in fleet])
@@ -256,7 +244,7 @@ def test_one_gpso_upload_verifies_three_arducopters_and_three_px4s_behind_lossy_
     plan_file = tmp_path / "six.json"
     plan_file.write_text(plan.model_dump_json())
     kinds: list[type[ArduCopter | Px4]] = [ArduCopter, Px4] * 3
-    fleet = _udp_fleet(kinds)
+    fleet = udp_fleet(kinds)
     proxies = [
         LossyProxy(v.sock.getsockname()[1], seed=n, drop=0.10, duplicate=0.10, reorder=0.10)
         for n, v in enumerate(fleet)
@@ -284,48 +272,13 @@ def test_one_gpso_upload_verifies_three_arducopters_and_three_px4s_behind_lossy_
             v.stop()
 
 
-def _upload_over_lossy_udp(
-    plan: Plan, frame: AltitudeFrame, end: Literal["hold", "land", "rtl"]
-) -> None:
-    """One fleet's upload in ``frame`` with ``end`` (see the test below)."""
-    kinds: list[type[ArduCopter | Px4]] = [ArduCopter, Px4, ArduCopter]
-    if frame == "terrain":
-        kinds = [ArduCopter] * 3
-    fleet = _udp_fleet(kinds)
-    proxies = [
-        LossyProxy(v.sock.getsockname()[1], seed=n, drop=0.10, duplicate=0.10, reorder=0.10)
-        for n, v in enumerate(fleet)
-    ]
-    try:
-        vehicles = [
-            Vehicle(u.id, f"udpout:127.0.0.1:{p.port}", n)
-            for n, (u, p) in enumerate(zip(plan.uavs, proxies, strict=True), 1)
-        ]
-        states = probe_all(vehicles, listen_s=5.0)
-        settings = MissionSettings(altitude_frame=frame, end=end)
-        if frame == "relative":  # the mixed fleet, asked for terrain-frame missions
-            terrain = settings.model_copy(update={"altitude_frame": "terrain"})
-            with pytest.raises(FleetMismatch, match="f1: PX4 has no terrain altitude frame"):
-                release(plan, terrain, fleet=Fleet(vehicles, states))
-        missions = release(plan, settings, fleet=Fleet(vehicles, states)).missions
-        results = upload_all(vehicles, missions, timeouts=Timeouts(heartbeat_s=5.0))
-        assert [r.status for r in results] == ["verified"] * 3, (frame, end, results)
-        for v, m in zip(fleet, missions, strict=True):
-            assert m.autopilot == ("px4" if isinstance(v.autopilot, Px4) else "ardupilot")
-            assert holds(v.autopilot, m), (frame, end, m.uav_id)
-    finally:
-        for p in proxies:
-            p.stop()
-        for v in fleet:
-            v.stop()
-
-
 def test_both_layouts_every_frame_and_end_over_lossy_udp(triangle_plan: Plan) -> None:
-    """Each altitude frame × mission end, nine fleets at once, each vehicle behind a relay
-    that drops, duplicates and reorders 10 % of the datagrams both ways, on the path the CLI
-    and the API take (probe → release → upload): an ArduCopter, a PX4 and an ArduCopter end
-    verified and hold their layout's mission exactly. PX4 has no terrain frame: a mixed fleet
-    asked for one is refused naming the PX4 vehicle, and three ArduCopters take it."""
-    combos = [(f, e) for f in ("relative", "amsl", "terrain") for e in ("hold", "land", "rtl")]
+    """The relative and AMSL frames × every mission end, six fleets at once, each vehicle
+    behind a relay that drops, duplicates and reorders 10 % of the datagrams both ways, on the
+    path the CLI and the API take (probe → release → upload): an ArduCopter, a PX4 and an
+    ArduCopter end verified and hold their layout's mission exactly; the mixed fleet asked for
+    terrain-frame missions is refused naming the PX4 vehicle. (The terrain frame, which waits
+    for each vehicle's terrain, is in test_terrain.py.)"""
+    combos = [(f, e) for f in ("relative", "amsl") for e in ("hold", "land", "rtl")]
     with ThreadPoolExecutor(len(combos)) as pool:
-        list(pool.map(lambda c: _upload_over_lossy_udp(triangle_plan, *c), combos))
+        list(pool.map(lambda c: upload_over_lossy_udp(triangle_plan, *c), combos))
