@@ -102,4 +102,5 @@ def test_gpso_vehicles_names_a_terrain_plan_it_cannot_read(tmp_path: Path) -> No
         text=True,
         timeout=60,
     )
-    assert r.returncode == 2 and "nowhere.json" in r.stdout + r.stderr
+    assert r.returncode == 2
+    assert "--terrain-for nowhere.json: No such file or directory" in r.stderr

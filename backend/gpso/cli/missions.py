@@ -139,10 +139,13 @@ def vehicles(
         fleet = [Vehicle.parse(v) for v in vehicle]
         asks = None
         if terrain_for is not None:
-            plan = Plan.model_validate_json(terrain_for.read_text())
-            asks = terrain_asks(plan, terrain_for.parent)
-    except (OSError, ValueError) as e:
-        console.print(f"[red]error[/red] {e}")
+            try:
+                text = terrain_for.read_text()
+            except OSError as e:
+                raise ValueError(f"--terrain-for {terrain_for.name}: {e.strerror}") from None
+            asks = terrain_asks(Plan.model_validate_json(text), terrain_for.parent)
+    except ValueError as e:
+        console.print(f"[red]error[/red] {e}", soft_wrap=True)
         raise typer.Exit(2) from None
     t = Table(title="Vehicles")
     cols = ("UAV", "system", "autopilot", "type", "armed", "GPS", "home", "battery", "mission")
