@@ -15,7 +15,9 @@ from tests.support.server import Server
 
 
 def test_api_conforms_to_its_schema(tmp_path: Path) -> None:
-    server = Server(tmp_path / "data", workers=1, viz=True).start()
+    # The fuzzed jobs plan on one core: the schema is under test, not the planner, and the
+    # suite's other process keeps the second core.
+    server = Server(tmp_path / "data", workers=1, viz=True, env={"NUMBA_NUM_THREADS": "1"}).start()
     try:
         schema = schemathesis.openapi.from_url(f"{server.url}/openapi.json")
         failures: list[str] = []

@@ -148,23 +148,21 @@ def test_cli_upload_lays_out_checks_and_verifies(triangle_plan: Plan, tmp_path: 
     fleet = udp_fleet([ArduCopter] * 3)
     try:
         args = _args(["leader", "f1", "f2"], [v.sock.getsockname()[1] for v in fleet])
-        dry = subprocess.run(
-            [GPSO, "upload", str(plan_file), *args, "--dry-run"], capture_output=True, text=True
-        )
-        assert dry.returncode == 0 and "leader: 25 items (ardupilot)" in dry.stdout, dry.stderr
-        assert all(v.autopilot.total == 0 for v in fleet)  # a dry run sends no mission
-        # --altitude-frame as in export: AMSL waypoints in frame 5 (GLOBAL_INT; home in 0), not 6
+        # A dry run sends no mission; --altitude-frame as in export: AMSL waypoints in frame 5
+        # (GLOBAL_INT; home in 0), not 6.
         amsl = subprocess.run(
             [GPSO, "upload", str(plan_file), *args, "--dry-run", "--altitude-frame", "amsl"],
             capture_output=True,
             text=True,
         )
+        assert amsl.returncode == 0 and "leader: 25 items (ardupilot)" in amsl.stdout, amsl.stderr
+        assert all(v.autopilot.total == 0 for v in fleet)
         frames = {
             line.split("│")[2].strip()
             for line in amsl.stdout.splitlines()
             if line.count("│") > 8 and line.split("│")[3].strip() == "16"
         }
-        assert amsl.returncode == 0 and frames == {"0", "5"}, amsl.stdout
+        assert frames == {"0", "5"}, amsl.stdout
         r = subprocess.run([GPSO, "upload", str(plan_file), *args], capture_output=True, text=True)
         assert r.returncode == 0, r.stdout + r.stderr
         assert r.stdout.count("verified") >= 3

@@ -145,7 +145,11 @@ def _followers_game(
     seeds = np.array([stream_seed(seed, int(b), 0) for b in chosen], dtype=np.uint64)
     n = chosen.size
     pts, gnd = prob.decode_all(x_ctx)
-    warm_players = warm[chosen][:, players] if warm is not None else np.zeros((n, F, D))
+    # C-contiguous, as every other game's: a strided view would compile nash_batch again
+    # for its layout (a 50 s first plan of a deeper formation on a fresh cache).
+    warm_players = (
+        np.ascontiguousarray(warm[chosen][:, players]) if warm is not None else np.zeros((n, F, D))
+    )
     game = Game(
         players=players,
         parent=leader,
