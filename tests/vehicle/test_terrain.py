@@ -124,6 +124,7 @@ def test_the_probe_serves_the_terrain_and_says_how_much_the_vehicle_has(
     )
 
 
+@pytest.mark.integration  # real UDP vehicles and relays, ~45 s of their terrain pace
 def test_terrain_frame_missions_over_lossy_udp_wait_for_each_vehicles_terrain(
     triangle_plan: Plan,
 ) -> None:
