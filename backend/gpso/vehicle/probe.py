@@ -95,7 +95,8 @@ def probe(
     connect: Callable[[Vehicle], Link] = MavlinkLink,
     terrain: TerrainAsk | None = None,
 ) -> VehicleState:
-    """Look at one vehicle's link for up to about ``listen_s`` seconds (never raises)."""
+    """Look at one vehicle's link: up to ``listen_s`` seconds for its heartbeat, then up to
+    as long for its answers (never raises)."""
     state = VehicleState(
         uav_id=vehicle.uav_id,
         connection=vehicle.connection,
@@ -122,11 +123,13 @@ def probe(
 def _look(
     link: Link, listen_s: float, state: VehicleState, terrain: TerrainAsk | None
 ) -> TerrainProgress | None:
-    """Fill ``state`` from the link; the terrain's progress if it was asked about."""
-    end = time.monotonic() + listen_s
+    """Fill ``state`` from the link; the terrain's progress if it was asked about. The
+    vehicle has ``listen_s`` to be heard, then as long again to answer what it is asked (on a
+    slow, lossy radio the heartbeat and AUTOPILOT_VERSION can take most of the first)."""
     who = identify(link, heartbeat_s=listen_s, version_s=min(2.0, listen_s))
     if who is None:
         return None
+    end = time.monotonic() + listen_s
     progress = None
     if terrain is not None and who.autopilot == "ardupilot" and terrain.points:
         link.terrain = terrain.source
