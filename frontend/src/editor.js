@@ -143,8 +143,9 @@ function terrainSection(s) {
     const unit = t.units === 'pixels' ? 'px' : 'm';
     body = [
       field('DEM file', ['terrain', 'path'], { options: [...names.entries()] }),
+      tilesField(t),
       html`<button type="button" id="fit-window" ?disabled=${off()} @click=${fitWindowToDem}
-        title="Make the map window the whole DEM (the origin moves to its corner)">Fit window to DEM</button>`,
+        title="Make the map window the whole DEM and its tiles (the origin moves to their corner)">Fit window to DEM</button>`,
       row(
         field('Origin E', ['terrain', 'origin', 0], { unit, width: '9em' }),
         field('Origin N', ['terrain', 'origin', 1], { unit, width: '9em' }),
@@ -171,6 +172,39 @@ function terrainSection(s) {
     }`;
   }
   return section('Terrain', kind, body, file, progress);
+}
+
+/** The stored DEMs in the DEM file's CRS, each a tick box: ticked, it is one of the
+ * scenario's ``terrain.tiles``, used with the DEM file as one surface (gpso.terrain mosaics
+ * them). Tiles the scenario names that are not stored stay listed, ticked, so that the
+ * problem the server names for them has a place. */
+function tilesField(t) {
+  const main = dems.find((d) => d.file_name === t.path);
+  const tiles = t.tiles ?? [];
+  const same = main ? dems.filter((d) => d.file_name !== t.path && d.crs === main.crs) : [];
+  const rows = [
+    ...same.map((d) => [d.file_name, `${d.original_name} (${d.size[0]}×${d.size[1]})`]),
+    ...tiles.filter((n) => !same.some((d) => d.file_name === n)).map((n) => [n, n]),
+  ];
+  if (rows.length === 0) return nothing;
+  return html`<fieldset class="tiles" data-loc="terrain.tiles"><legend>Tiles used with it</legend>
+    ${rows.map(
+      ([name, label]) => html`<label class="check"><input type="checkbox" data-tile=${name}
+        .checked=${tiles.includes(name)} ?disabled=${off()}
+        @change=${(e) => toggleTile(name, e.target.checked)}> ${label}</label>`,
+    )}
+    <p class="hint">Stored DEMs in the same CRS, one surface with the DEM file (neighbouring
+      SRTM tiles, say).</p>${err('terrain.tiles')}</fieldset>`;
+}
+
+function toggleTile(name, on) {
+  editScenario(
+    (s) => {
+      const tiles = (s.terrain.tiles ?? []).filter((n) => n !== name);
+      s.terrain = { ...s.terrain, tiles: on ? [...tiles, name] : tiles };
+    },
+    { structure: true },
+  );
 }
 
 async function uploadDem(file) {
@@ -227,11 +261,17 @@ export function metresPerUnit(dem) {
   return per.every((k) => Math.abs(k - 1) <= 1e-3) ? [1, 1] : per;
 }
 
-/** The operator's explicit choice: the map window becomes the DEM's whole extent. */
+/** The operator's explicit choice: the map window becomes the whole extent of the DEM and
+ * its tiles. */
 function fitWindowToDem() {
-  const dem = dems.find((d) => d.file_name === state.scenario.terrain.path);
+  const t = state.scenario.terrain;
+  const dem = dems.find((d) => d.file_name === t.path);
   if (!dem) return;
-  const [left, bottom, right, top] = dem.bounds;
+  const parts = [dem, ...dems.filter((d) => (t.tiles ?? []).includes(d.file_name))];
+  const left = Math.min(...parts.map((d) => d.bounds[0]));
+  const bottom = Math.min(...parts.map((d) => d.bounds[1]));
+  const right = Math.max(...parts.map((d) => d.bounds[2]));
+  const top = Math.max(...parts.map((d) => d.bounds[3]));
   const [perX, perY] = metresPerUnit(dem);
   // A DEM warped into metres (not a UTM-like grid) is not a rectangle in the local plane: keep
   // the window 1 % inside it.

@@ -43,6 +43,7 @@ const PARTS = {
   terrain: 'terrain',
   'terrain.path': 'DEM file',
   'terrain.origin': 'DEM origin',
+  'terrain.tiles': 'DEM tiles',
   formation: 'formation',
   safety_clearance_m: 'safety clearance dₛ',
   waypoints: 'waypoints K',

@@ -13,11 +13,15 @@ import pytest
 from fastapi.testclient import TestClient
 
 from gpso.core.settings import Settings
+from gpso.planner import plan
 from gpso.vehicle.link import CONNECTION_PATTERN, Vehicle
+from gpso.vehicle.release import terrain_asks
 from tests.support.api import api_client, finished_job, wait_for
 from tests.support.plans import PAPER_TRIANGLE, load_plan
 from tests.support.scenarios import small_triangle
+from tests.support.valley import valley_scenario, write_valley_dem
 from tests.support.vehicles.ardupilot import ArduCopter
+from tests.support.vehicles.autopilot import Param, State
 from tests.support.vehicles.links import UdpVehicle
 from tests.support.vehicles.mavsdk_peer import Peer, free_udp_port
 from tests.support.waiting import wait_until
@@ -295,3 +299,49 @@ def test_the_fleet_is_probed_before_an_upload(client: TestClient) -> None:
         assert r.status_code == 422 and r.json()["errors"][0]["loc"] == "vehicles[0].connection"
     finally:
         copter.stop()
+
+
+@pytest.mark.integration
+def test_the_probe_serves_a_terrain_frame_plans_terrain(settings: Settings) -> None:
+    """``POST /api/vehicles/probe`` with a plan and the terrain frame, as the fleet panel asks
+    before a terrain-frame upload: over real UDP the scripted ArduCopter (AP_Terrain's
+    requests) is served the plan's DEM while it is looked at, and is ready once it has the
+    terrain of every waypoint; a plan that is not stored, or whose DEM is gone, is refused."""
+    settings.dem_store.mkdir(parents=True, exist_ok=True)
+    write_valley_dem(settings.dem_store / "valley.tif")
+    valley = plan(valley_scenario(), base_dir=settings.dem_folders)
+    port = free_udp_port()
+    copter = UdpVehicle(
+        ArduCopter(Vehicle("leader", "udp", 1), State(params={"TERRAIN_SPACING": Param(30.0)})),
+        port,
+    )
+    with api_client(settings, run_jobs=False) as client:
+        job_id = finished_job(client, valley)
+        spec = {"uav_id": "leader", "connection": f"udpout:127.0.0.1:{port}", "system_id": 1}
+        body = {"vehicles": [spec], "listen_s": 3.0, "job_id": job_id, "altitude_frame": "terrain"}
+        try:
+            first = client.post("/api/vehicles/probe", json=body)
+            assert first.status_code == 200, first.text
+
+            def ready() -> dict[str, Any] | None:
+                (state,) = client.post("/api/vehicles/probe", json=body).json()
+                return state if state["ready"] else None
+
+            state = (
+                first.json()[0]
+                if first.json()[0]["ready"]
+                else wait_until(ready, 40, "the vehicle's terrain loading", every=0.0)
+            )
+        finally:
+            copter.stop()
+        n = len(terrain_asks(valley, settings.dem_folders)["leader"].points)
+        assert state["terrain"] == (
+            f"terrain at {n} of the mission's {n} terrain-frame waypoints (0 4x4 grids pending)"
+        )
+        assert copter.autopilot.terrain.get_statistics()[0] == 0
+        unknown = client.post("/api/vehicles/probe", json={**body, "job_id": "nope"})
+        assert unknown.status_code == 404, unknown.text
+        (settings.dem_store / "valley.tif").unlink()
+        gone = client.post("/api/vehicles/probe", json=body)
+        assert gone.status_code == 422, gone.text
+        assert gone.json()["errors"][0]["loc"] == "terrain.path"

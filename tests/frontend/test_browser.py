@@ -27,6 +27,7 @@ from gpso.terrain.validation import load_scenario
 from gpso.vehicle.layout import MissionSettings, build_missions
 from gpso.vehicle.link import Vehicle
 from tests.support.api import wait_for
+from tests.support.dems import split_dem
 from tests.support.scenarios import REPO, small_triangle
 from tests.support.server import Server
 from tests.support.vehicles.ardupilot import ArduCopter
@@ -853,6 +854,22 @@ def test_store_export_import_and_dem_upload_with_the_token(
     expect(page.locator("#basemap-opacity")).to_have_value("0.4")
     page.select_option("#basemap-select", "")
     expect(page.locator("img.basemap")).to_have_count(0)
+    # The same DEM as two tiles: the second uploaded is the DEM file, the first ticked as a
+    # tile with it (the list offers the stored DEMs in its CRS); the window fits both.
+    split_dem(
+        REPO / "scenarios/dem/synthetic-hills.tif", tmp_path / "west.tif", tmp_path / "east.tif"
+    )
+    for tile in ("west", "east"):
+        page.set_input_files("#dem-file", str(tmp_path / f"{tile}.tif"))
+        expect(page.get_by_role("progressbar", name="DEM upload")).to_contain_text(
+            f"{tile}.tif: stored"
+        )
+    page.get_by_label(re.compile(r"west\.tif \(")).check()
+    page.click("#fit-window")
+    expect(page.get_by_label("x max", exact=True)).to_have_value("800")  # both halves
+    expect(page.locator("#validity")).to_have_text("valid")
+    expect(page.locator("img.leaflet-image-layer")).to_have_count(1)
+    _shot(page, "editor-dem-tiles")
     # The 3-D view comes through the API's relay on the same session: page and websocket.
     page.click("#tab-3d")
     expect(page.frame_locator("#viz-frame").locator("canvas").first).to_be_visible(timeout=30_000)

@@ -22,6 +22,7 @@ from gpso.terrain import dem_problems, load_height_grid, resolve_dem
 from gpso.terrain.frame import local_frame, plan_to_geo
 from gpso.terrain.placement import place_dem
 from gpso.terrain.validation import load_scenario
+from tests.support.dems import split_dem
 from tests.support.scenarios import needs_dem
 
 GEOD = Geod(ellps="WGS84")
@@ -29,7 +30,7 @@ GEOD = Geod(ellps="WGS84")
 
 def ground(e: np.ndarray, n: np.ndarray) -> np.ndarray:
     """Heights as a smooth function of metres east and north of the scenario's origin."""
-    return 80.0 + 6.0 * np.sin(e / 90.0) * np.cos(n / 70.0) + 0.01 * e
+    return np.asarray(80.0 + 6.0 * np.sin(e / 90.0) * np.cos(n / 70.0) + 0.01 * e)
 
 
 def write_dem(path: Path, crs: str, lat0: float, lon0: float, cells: int, step: float) -> None:
@@ -86,7 +87,7 @@ def _dense(plan_: Plan, per_leg: int = 200) -> np.ndarray:
     xyz[..., 2] += np.array([u.ground for u in plan_.uavs])
     t = np.linspace(0.0, 1.0, per_leg + 1)
     track = xyz[:, :-1, None] + t[None, None, :, None] * np.diff(xyz, axis=1)[:, :, None]
-    return track.reshape(len(plan_.uavs), -1, 3)
+    return np.asarray(track.reshape(len(plan_.uavs), -1, 3))
 
 
 def _geodesic_lengths(geo: Plan) -> list[float]:
@@ -167,26 +168,13 @@ def test_the_christmas_island_grid_is_planned_as_it_is() -> None:
         assert placed.scale is not None and all(abs(k - 1.0) < 1e-3 for k in placed.scale)
 
 
-def _split(path: Path, west: Path, east: Path, gap_cols: int = 0) -> None:
-    """``path`` cut into two tiles at its middle column (``gap_cols`` columns dropped there)."""
-    with rasterio.open(path) as ds:
-        data, profile, t = ds.read(1), ds.profile, ds.transform
-    half = data.shape[1] // 2
-    for out, cols in ((west, slice(0, half)), (east, slice(half + gap_cols, None))):
-        part = data[:, cols]
-        start = cols.start or 0
-        profile.update(width=part.shape[1], transform=t @ rasterio.Affine.translation(start, 0))
-        with rasterio.open(out, "w", **profile) as dst:
-            dst.write(part, 1)
-
-
 def test_a_window_across_two_geographic_tiles_plans_field_safe(tmp_path: Path) -> None:
     """Two 1-arc-second tiles side by side are one surface: the same heights as the whole DEM,
     and a plan across their border is field-safe. A gap between them, or a window past their
     edge, is named; so is a tile in another CRS."""
     crs, lat0, lon0, cells, step = CASES["geographic-1s"]
     write_dem(tmp_path / "whole.tif", crs, lat0, lon0, cells, step)
-    _split(tmp_path / "whole.tif", tmp_path / "west.tif", tmp_path / "east.tif")
+    split_dem(tmp_path / "whole.tif", tmp_path / "west.tif", tmp_path / "east.tif")
     origin = Transformer.from_crs("EPSG:4326", crs, always_xy=True).transform(lon0, lat0)
     whole = scenario("whole.tif", origin)
     tiled = whole.model_copy(
@@ -203,7 +191,7 @@ def test_a_window_across_two_geographic_tiles_plans_field_safe(tmp_path: Path) -
     p = plan(tiled, base_dir=tmp_path)
     assert p.feasible and p.certificate is not None and p.certificate.field_safe
 
-    _split(tmp_path / "whole.tif", tmp_path / "west.tif", tmp_path / "east.tif", gap_cols=4)
+    split_dem(tmp_path / "whole.tif", tmp_path / "west.tif", tmp_path / "east.tif", gap_cols=4)
     problems = dem_problems(tiled, tmp_path)
     assert problems and problems[0][0] == ("window",)
     assert "on none of the DEM's 2 tiles: a gap between the tiles" in problems[0][1]
