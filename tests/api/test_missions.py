@@ -123,6 +123,35 @@ def test_fleet_upload_refusals(client: TestClient) -> None:
     assert client.get("/api/uploads/nope").status_code == 404
 
 
+def test_an_upload_for_an_earlier_scenario_is_refused_naming_the_difference(
+    client: TestClient,
+) -> None:
+    """The client's upload carries its working scenario: an obstacle dragged since the plan is
+    a 409 naming it, before any vehicle is looked at; the operator's override sends it with the
+    difference as a warning. The same scenario (renamed, another seed) goes."""
+    p = load_plan()
+    job_id = finished_job(client, p)
+    vehicles = [
+        {"uav_id": u.id, "connection": f"udpout:127.0.0.1:{free_udp_port()}", "system_id": n}
+        for n, u in enumerate(p.uavs, 1)
+    ]
+    moved = p.scenario.model_dump(mode="json")
+    moved["obstacles"][1]["y"] += 20.0
+    body = {"vehicles": vehicles, "heartbeat_timeout_s": 0.5, "scenario": moved}
+    r = client.post(f"/api/jobs/{job_id}/fleet-upload", json=body)
+    assert r.status_code == 409, r.text
+    assert r.json()["errors"] == [{"loc": "scenario", "message": "obstacle c2: moved 20.0 m"}]
+    assert "accept_outdated overrides" in r.json()["message"]
+    r = client.post(f"/api/jobs/{job_id}/fleet-upload", json={**body, "accept_outdated": True})
+    assert r.status_code == 202, r.text
+    state = _wait_upload(client, r.json()["id"])
+    assert "out of date, sent anyway: obstacle c2: moved 20.0 m" in state["warnings"]
+    same = {**p.scenario.model_dump(mode="json"), "name": "renamed", "seed": 9}
+    r = client.post(f"/api/jobs/{job_id}/fleet-upload", json={**body, "scenario": same})
+    assert r.status_code == 202, r.text
+    assert _wait_upload(client, r.json()["id"])["warnings"] == []
+
+
 @pytest.mark.parametrize(
     ("connection", "problem"),
     [

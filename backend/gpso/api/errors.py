@@ -19,7 +19,7 @@ from gpso.core.errors import Conflict, NotFound, QueueFull, Refused, ServiceErro
 from gpso.scenario import FlatTerrain, GeoTiffTerrain
 from gpso.scenario.problems import Problem, ScenarioError, client_dem_problem, format_loc
 from gpso.terrain import TerrainError
-from gpso.vehicle.release import ArmedVehicles, FleetMismatch, NotCertified
+from gpso.vehicle.release import ArmedVehicles, FleetMismatch, NotCertified, OutOfDate
 
 __all__ = [
     "RESOURCE_ERRORS",
@@ -129,6 +129,13 @@ def install_error_handlers(app: FastAPI) -> None:
         )
         problems = [Problem(f"certificate.{r.what}", r.message) for r in exc.refusals]
         return problems_response(409, message, problems)
+
+    @app.exception_handler(OutOfDate)
+    async def _out_of_date(_: Request, exc: OutOfDate) -> JSONResponse:
+        """The plan is for an earlier scenario or terrain: each difference named; a client that
+        overrides (accept_outdated) gets them back as warnings."""
+        problems = [Problem("scenario", d) for d in exc.differences]
+        return problems_response(409, f"refused: {exc} (accept_outdated overrides)", problems)
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(_: Request, exc: RequestValidationError) -> JSONResponse:

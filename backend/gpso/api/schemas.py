@@ -10,6 +10,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from gpso.core.types import Algorithm, JobStatus, Preset
 from gpso.scenario import LIMITS, GeoOrigin, MapWindow, Scenario, Terrain
 from gpso.scenario.models import Coordinate
+from gpso.scenario.plan import Fingerprint
 from gpso.store import JobRow
 
 __all__ = [
@@ -80,6 +81,11 @@ class ScenarioPublic(BaseModel):
 class ValidationReport(BaseModel):
     valid: bool
     problems: list[FieldProblem]
+    fingerprint: Fingerprint | None = Field(
+        None,
+        description="A valid scenario's fingerprint, as a plan of it would carry: a plan whose "
+        "own differs is out of date for this scenario (gpso.terrain.fingerprint).",
+    )
 
 
 class JobCreate(BaseModel):

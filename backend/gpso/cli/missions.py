@@ -21,17 +21,37 @@ if TYPE_CHECKING:
 
 
 def _released(
-    plan: Plan, settings: MissionSettings, accept_risk: bool, fleet: Fleet | None = None
+    plan: Plan,
+    settings: MissionSettings,
+    accept_risk: bool,
+    accept_outdated: bool,
+    fleet: Fleet | None = None,
 ) -> Release:
     """The one release path (gpso.vehicle.release): refused with exit 2 naming every reason, or
-    with ``--accept-risk`` on, saying what was accepted."""
+    with ``--accept-risk`` / ``--accept-outdated`` on, saying what was accepted."""
     from gpso.core.settings import Folders
-    from gpso.vehicle.release import ArmedVehicles, FleetMismatch, NotCertified, release
+    from gpso.vehicle.release import (
+        ArmedVehicles,
+        FleetMismatch,
+        NotCertified,
+        OutOfDate,
+        release,
+    )
 
     try:
         out = release(
-            plan, settings, accept_risk=accept_risk, fleet=fleet, base_dir=Folders().dem_folders
+            plan,
+            settings,
+            accept_risk=accept_risk,
+            fleet=fleet,
+            base_dir=Folders().dem_folders,
+            accept_outdated=accept_outdated,
         )
+    except OutOfDate as e:
+        for d in e.differences:
+            console.print(f"[red]refused[/red] out of date: {d}")
+        console.print("nothing was written or sent; replan, or --accept-outdated overrides")
+        raise typer.Exit(2) from None
     except FleetMismatch as e:
         for p in e.problems:
             console.print(f"[red]refused[/red] {p}")
@@ -45,6 +65,8 @@ def _released(
             console.print(f"[red]refused[/red] {r.what}: {r.message}")
         console.print("nothing was written or sent; --accept-risk overrides (at your risk)")
         raise typer.Exit(2) from None
+    for d in out.outdated:
+        console.print(f"[yellow]out of date, sent anyway[/yellow] {d}")
     for r in out.accepted:
         console.print(f"[yellow]risk accepted[/yellow] {r.what}: {r.message}")
     return out
@@ -55,6 +77,15 @@ End = Annotated[
     typer.Option(
         help="How each mission ends: hold over the target, land there, or return to launch "
         "(which the safety certificate does not cover: it says so)."
+    ),
+]
+AcceptOutdated = Annotated[
+    bool,
+    typer.Option(
+        "--accept-outdated",
+        help="Go on although the plan's terrain no longer reads as when it was planned (a DEM "
+        "file replaced), or the plan is older than plans' fingerprints: the reasons are "
+        "printed as warnings.",
     ),
 ]
 AcceptRisk = Annotated[
@@ -78,6 +109,7 @@ def export(
     altitude_frame: Annotated[AltitudeFrame, typer.Option()] = ("relative"),
     end: End = "land",
     accept_risk: AcceptRisk = False,
+    accept_outdated: AcceptOutdated = False,
 ) -> None:
     """Write each UAV's mission: QGroundControl .plan, QGC WPL 110 text, or a zip of both.
 
@@ -95,7 +127,7 @@ def export(
     except ValueError as e:
         console.print(f"[red]error[/red] {_first_error(e)}")
         raise typer.Exit(2) from None
-    missions = _released(plan, settings, accept_risk).missions
+    missions = _released(plan, settings, accept_risk, accept_outdated).missions
     out_dir.mkdir(parents=True, exist_ok=True)
     for m in missions:
         for w in m.warnings:
@@ -261,6 +293,7 @@ def upload(
         ),
     ] = 0,
     accept_risk: AcceptRisk = False,
+    accept_outdated: AcceptOutdated = False,
 ) -> None:
     """Upload every UAV's mission to its vehicle at once, and verify it by reading it back.
 
@@ -285,7 +318,7 @@ def upload(
     states = probe_all(vehicles, listen_s=max(3.0, heartbeat_timeout))
     fleet = Fleet(vehicles, states, autopilot, allow_armed)
     ms = MissionSettings(altitude_frame=altitude_frame, end=end)
-    released = _released(plan, ms, accept_risk, fleet)
+    released = _released(plan, ms, accept_risk, accept_outdated, fleet)
     missions = released.missions
     if dry_run:
         for m in missions:

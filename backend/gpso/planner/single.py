@@ -20,6 +20,7 @@ from gpso.planner.speeds import segment_lengths, speed_profiles
 from gpso.safety import TimedPaths, certify
 from gpso.scenario import Equilibrium, History, Metrics, Plan, Scenario, UavPlan
 from gpso.terrain import DemFolders, load_height_grid
+from gpso.terrain.fingerprint import fingerprint
 
 __all__ = ["plan_seed"]
 
@@ -209,4 +210,5 @@ def _assemble(
         metrics=metrics,
         history=history,
         equilibrium=equilibrium,
+        fingerprint=fingerprint(sc, prob.grid),
     )

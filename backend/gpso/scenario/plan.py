@@ -16,6 +16,7 @@ from gpso.scenario.models import Point3, Scenario
 
 __all__ = [
     "Equilibrium",
+    "Fingerprint",
     "History",
     "Metrics",
     "Plan",
@@ -160,6 +161,17 @@ class PlanSummary(_Out):
     wall_s: float
 
 
+class Fingerprint(_Out):
+    """What a plan was planned for (``gpso.terrain.fingerprint``): a plan is out of date once
+    either differs from the working scenario's."""
+
+    scenario: str = Field(
+        description="sha256 of the scenario's flight-relevant fields (the world, the UAVs, "
+        "the formation, the safety settings; not its name or the optimiser's settings)."
+    )
+    terrain: str = Field(description="sha256 of the terrain's heights as the planner read them.")
+
+
 class Plan(_Out):
     """A planned formation flight; see docs/plan-json.md."""
 
@@ -182,6 +194,11 @@ class Plan(_Out):
     history: History
     equilibrium: Equilibrium
     trials: list[TrialResult] | None = None
+    fingerprint: Fingerprint | None = Field(
+        None,
+        description="What it was planned for (None: planned before plans carried one; such a "
+        "plan's terrain cannot be checked, and it goes to vehicles only with the override).",
+    )
 
     @property
     def root(self) -> UavPlan:

@@ -5,6 +5,11 @@ for a vehicle.
 
 The steps, in order:
 
+0. ``plan_differences`` (``gpso.terrain.fingerprint``): the plan is still one for the world —
+   its terrain reads as it did when it was planned, and the scenario the missions were asked
+   for (``planned_for``, the web client's working scenario) is the plan's. Otherwise
+   ``OutOfDate`` naming each difference, unless the operator overrides it
+   (``accept_outdated``); then the differences travel as ``Release.outdated``.
 1. When the missions go to vehicles (a ``Fleet``: the vehicles and what ``gpso.vehicle.probe``
    found on each link): ``preflight`` — a vehicle for every UAV and no other, distinct system
    ids, waypoints inside the altitude band — and ``fleet_problems`` — each vehicle answered as
@@ -32,14 +37,15 @@ Refusals::
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from gpso.core.types import Autopilot
 from gpso.safety.release_rule import Refusal, mission_commands, release_problems
-from gpso.scenario import FlightModel, Plan
+from gpso.scenario import FlightModel, Plan, Scenario
 from gpso.terrain import DemFolders, load_height_grid
+from gpso.terrain.fingerprint import plan_differences
 from gpso.terrain.frame import local_frame
 from gpso.vehicle.layout import Mission, MissionSettings, build_missions
 from gpso.vehicle.link import Vehicle
@@ -52,12 +58,14 @@ __all__ = [
     "Fleet",
     "FleetMismatch",
     "NotCertified",
+    "OutOfDate",
     "Release",
     "ReleaseRefused",
     "fleet_problems",
     "preflight",
     "release",
     "release_check",
+    "still_current",
     "terrain_asks",
     "terrain_source",
 ]
@@ -92,11 +100,15 @@ class Release:
     accepted: list[Refusal]
     #: The plan's terrain for the autopilots to ask for, with a terrain-frame mission.
     terrain: TerrainSource | None = None
+    #: How the plan is out of date, where the operator sent it anyway.
+    outdated: list[str] = field(default_factory=list)
 
     @property
     def warnings(self) -> list[str]:
         """The overridden reasons, as an upload's warnings."""
-        return [f"risk accepted: {r.message}" for r in self.accepted]
+        return [f"out of date, sent anyway: {d}" for d in self.outdated] + [
+            f"risk accepted: {r.message}" for r in self.accepted
+        ]
 
 
 class ReleaseRefused(Exception):
@@ -132,6 +144,30 @@ class NotCertified(ReleaseRefused):
         self.refusals = refusals
 
 
+class OutOfDate(ReleaseRefused):
+    """The plan is not one for the world it would fly in: ``differences`` names how (the
+    scenario asked for differs from the plan's, or the terrain no longer reads as it did)."""
+
+    def __init__(self, differences: list[str]) -> None:
+        super().__init__("the plan is for an earlier scenario: " + "; ".join(differences))
+        self.differences = differences
+
+
+def still_current(
+    plan: Plan,
+    planned_for: Scenario | None = None,
+    base_dir: DemFolders = None,
+    accept_outdated: bool = False,
+) -> list[str]:
+    """Step 0 of ``release``: OutOfDate unless the plan is still one for ``planned_for`` and
+    its terrain (or the operator overrode it: then the differences, for the warnings). The
+    fleet upload route asks it before it looks at the vehicles, to refuse at once."""
+    outdated = plan_differences(plan, planned_for, base_dir)
+    if outdated and not accept_outdated:
+        raise OutOfDate(outdated)
+    return outdated
+
+
 def release(
     plan: Plan,
     settings: MissionSettings,
@@ -139,10 +175,13 @@ def release(
     accept_risk: bool = False,
     fleet: Fleet | None = None,
     base_dir: DemFolders = None,
+    planned_for: Scenario | None = None,
+    accept_outdated: bool = False,
 ) -> Release:
     """The missions of ``plan`` that may leave (see the module's docstring): laid out as
     ``settings`` says, or, when they go to a ``fleet``, for each vehicle as it was found;
-    FleetMismatch, ArmedVehicles or NotCertified otherwise."""
+    OutOfDate, FleetMismatch, ArmedVehicles or NotCertified otherwise."""
+    outdated = still_current(plan, planned_for, base_dir, accept_outdated)
     if fleet is None:
         missions = build_missions(plan, settings, base_dir)
         refusals = release_check(plan, missions, base_dir)
@@ -158,7 +197,7 @@ def release(
     if refusals and not accept_risk:
         raise NotCertified(refusals)
     terrain = terrain_source(plan, base_dir) if settings.altitude_frame == "terrain" else None
-    return Release(missions, refusals, terrain)
+    return Release(missions, refusals, terrain, outdated)
 
 
 def terrain_source(plan: Plan, base_dir: DemFolders = None) -> TerrainSource:

@@ -12,12 +12,14 @@ from typing import Any
 
 from anyio import to_thread
 from fastapi import APIRouter, Query, Request, Response
+from pydantic import BaseModel, Field
 from sse_starlette.sse import EventSourceResponse
 
-from gpso.api.deps import JobsDep
+from gpso.api.deps import JobsDep, SettingsDep
 from gpso.api.schemas import ErrorBody, JobCreate, JobList, JobPublic
 from gpso.core.types import FINISHED, JobStatus
-from gpso.scenario import Plan
+from gpso.scenario import Plan, Scenario
+from gpso.terrain.fingerprint import plan_differences
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
 _ERRORS: dict[int | str, dict[str, Any]] = {
@@ -87,6 +89,27 @@ def delete(job_id: str, jobs: JobsDep) -> Response:
 def get_plan(job_id: str, jobs: JobsDep) -> Response:
     """The plan.json of a finished job (the CLI's ``--out`` file, byte for byte)."""
     return Response(jobs.plan_json(job_id), media_type="application/json")
+
+
+class DifferencesRequest(BaseModel):
+    scenario: Scenario = Field(description="The working scenario, to compare with the plan's.")
+
+
+class Differences(BaseModel):
+    current: bool = Field(description="The plan is still one for this scenario and its terrain.")
+    differences: list[str] = Field(
+        description="How it is not, in the operator's words (gpso.terrain.fingerprint)."
+    )
+
+
+@router.post("/{job_id}/differences", responses=_ERRORS)
+def plan_differences_route(
+    job_id: str, body: DifferencesRequest, jobs: JobsDep, settings: SettingsDep
+) -> Differences:
+    """How the job's plan differs from ``scenario`` (what the web client names when its plan
+    on show is out of date); an upload made for ``scenario`` is refused for the same reasons."""
+    found = plan_differences(jobs.plan(job_id), body.scenario, settings.dem_folders)
+    return Differences(current=not found, differences=found)
 
 
 @router.get("/{job_id}/events", responses=_ERRORS)

@@ -13,6 +13,7 @@ from gpso.api.errors import ApiError, terrain_refused
 from gpso.api.schemas import ErrorBody
 from gpso.core.types import AltitudeFrame, Autopilot
 from gpso.safety.profile import Profile, altitude_profiles
+from gpso.scenario import Scenario
 from gpso.scenario.problems import Problem
 from gpso.terrain import TerrainError, load_height_grid
 from gpso.vehicle.files import to_qgc_plan, to_wpl, zip_missions
@@ -21,7 +22,7 @@ from gpso.vehicle.layout import MissionSettings
 from gpso.vehicle.link import CONNECTION_PATTERN, Vehicle, connection_problem
 from gpso.vehicle.mission_protocol import Timeouts
 from gpso.vehicle.probe import VehicleState, probe_all
-from gpso.vehicle.release import Fleet, release, terrain_asks
+from gpso.vehicle.release import Fleet, release, still_current, terrain_asks
 
 router = APIRouter(tags=["missions"])
 _ERRORS: dict[int | str, dict[str, Any]] = {
@@ -41,13 +42,21 @@ def mission_files(
     autopilot: Autopilot = "ardupilot",
     altitude_frame: AltitudeFrame = "relative",
     accept_risk: bool = False,
+    accept_outdated: bool = False,
 ) -> Response:
     """The job's missions: a QGroundControl .plan or QGC WPL 110 file for one UAV (``uav``),
     a zip of every drone's files, or the mission items as JSON. Only for a plan certified
-    field-safe (409 naming the failing constraints otherwise), unless ``accept_risk``."""
+    field-safe (409 naming the failing constraints otherwise), unless ``accept_risk``; and
+    only while its terrain reads as when it was planned (409), unless ``accept_outdated``."""
     ms = _settings(autopilot=autopilot, altitude_frame=altitude_frame)
     plan = jobs.plan(job_id)
-    missions = release(plan, ms, accept_risk=accept_risk, base_dir=settings.dem_folders).missions
+    missions = release(
+        plan,
+        ms,
+        accept_risk=accept_risk,
+        base_dir=settings.dem_folders,
+        accept_outdated=accept_outdated,
+    ).missions
     if fmt == "zip":
         disposition = f'attachment; filename="{job_id}.zip"'
         return Response(
@@ -132,6 +141,17 @@ class FleetUploadRequest(BaseModel):
         description="Upload to armed (possibly flying) vehicles: 2 when the operator confirmed "
         "it twice; anything less is refused with 409.",
     )
+    scenario: Scenario | None = Field(
+        None,
+        description="The scenario the upload is made for (the web client's working "
+        "scenario): if the plan's differs in anything the flight depends on, 409 naming each "
+        "difference (gpso.terrain.fingerprint).",
+    )
+    accept_outdated: bool = Field(
+        False,
+        description="Upload although the plan is for an earlier scenario or terrain (the "
+        "operator's explicit override; the differences come back as warnings).",
+    )
 
 
 @router.post("/jobs/{job_id}/fleet-upload", status_code=202, responses=_ERRORS)
@@ -142,12 +162,19 @@ def fleet_upload(
     each mission out and check it for its vehicle, and upload them all at once; follow it at
     ``GET /api/uploads/{id}``."""
     plan = jobs.plan(job_id)
+    still_current(plan, body.scenario, settings.dem_folders, body.accept_outdated)
     vehicles = [Vehicle(v.uav_id, v.connection, v.system_id) for v in body.vehicles]
     states = probe_all(vehicles, listen_s=max(3.0, min(body.heartbeat_timeout_s, 10.0)))
     fleet = Fleet(vehicles, states, body.autopilot, body.armed_override)
     ms = MissionSettings(altitude_frame=body.altitude_frame)
     out = release(
-        plan, ms, accept_risk=body.accept_risk, fleet=fleet, base_dir=settings.dem_folders
+        plan,
+        ms,
+        accept_risk=body.accept_risk,
+        fleet=fleet,
+        base_dir=settings.dem_folders,
+        planned_for=body.scenario,
+        accept_outdated=body.accept_outdated,
     )
     upload = FleetUpload(
         job_id,

@@ -28,6 +28,7 @@ from gpso.scenario.problems import Problem
 from gpso.store import ScenarioRow, now
 from gpso.terrain import TerrainError, load_height_grid, open_dems
 from gpso.terrain.datum import describe as describe_heights
+from gpso.terrain.fingerprint import current_fingerprint
 from gpso.terrain.frame import local_frame
 from gpso.terrain.placement import place_dem
 from gpso.terrain.relief import hillshade_png, window_heights
@@ -94,10 +95,14 @@ def scenario_schema() -> dict[str, Any]:
 
 @router.post("/validate")
 def validate(settings: SettingsDep, data: dict[str, Any] = ScenarioBody) -> ValidationReport:
-    """All problems of a scenario, without storing it."""
-    _, problems = validate_scenario(data, settings.dem_folders, trusted=False)
+    """All problems of a scenario, without storing it; a valid one's fingerprint."""
+    scenario, problems = validate_scenario(data, settings.dem_folders, trusted=False)
     return ValidationReport(
-        valid=not problems, problems=[FieldProblem(loc=p.loc, message=p.message) for p in problems]
+        valid=not problems,
+        problems=[FieldProblem(loc=p.loc, message=p.message) for p in problems],
+        fingerprint=None
+        if scenario is None
+        else current_fingerprint(scenario, settings.dem_folders),
     )
 
 
