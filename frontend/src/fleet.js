@@ -5,32 +5,47 @@
  *
  * While the tab is open, every assigned vehicle is probed live (POST /api/vehicles/probe, one
  * round after another): heartbeat from the right system id's autopilot, armed, GPS, home,
- * battery, and the flight parameters the certificate's flown check uses. Each mission is laid out
- * for the autopilot its vehicle reports (the Autopilot choice is for the exported files). The
- * upload is enabled once every vehicle is ready; otherwise only with a second override that names
- * what is not ready, and for an armed vehicle a third that says it may be flying (the server
- * takes armed_override 2 and refuses otherwise). No probe runs during an upload (it would share
- * the links).
+ * battery, and the flight parameters the certificate's flown check uses; each vehicle shows when
+ * it was last checked and last heard. One owner starts the rounds (`restartProbing`): opening the
+ * tab, another plan on show, a vehicle's link edited, the altitude frame changed, an upload
+ * ended; a newer start ends the older rounds. Each mission is laid out for the autopilot its
+ * vehicle reports (the Autopilot choice is for the exported files). The upload is enabled once
+ * every vehicle is ready; otherwise only with a second override that names what is not ready, and
+ * for an armed vehicle a third that says it may be flying (the server takes armed_override 2 and
+ * refuses otherwise). No probe runs during an upload (it would share the links). A disabled
+ * upload says why, next to it.
  *
- * Only a plan certified field-safe goes without more ado. For any other (paper mode, a failing
- * margin, no certificate) exports and the upload are blocked until the operator ticks the
- * override, which names what is accepted; the confirmation repeats it and the server is told
- * (accept_risk), and refuses otherwise.
+ * Only a plan certified field-safe and still for the working scenario goes without more ado.
+ * For any other (paper mode, a failing margin, no certificate; out of date) exports and the
+ * upload are blocked until the operator ticks the override, which names what is accepted; the
+ * confirmation repeats it and the server is told (accept_risk, accept_outdated with the working
+ * scenario), and refuses otherwise.
+ *
+ * A UAV without a vehicle is named in red (the formation is incomplete — do not launch); the
+ * upload then goes to the assigned vehicles only, after a confirmation that names the missing
+ * UAVs (incomplete_ok). A drone that failed can be retried alone, and any drone's mission
+ * cleared; the outcome over the whole plan stands at the top, red unless every UAV verified.
  *
  * The panel is one lit-html template rendered again whenever anything in it changes (a probe
  * answer, a keystroke, the upload's progress): the field being typed in stays as it is.
  */
 import { describe, get, post } from './api.js';
 import { html, nothing, progressBar, render } from './dom.js';
+import { freshness, outdatedText } from './freshness.js';
 import { banner, verdict } from './safety.js';
 import { on, state } from './state.js';
 
 let root = null;
 let dialog = null;
 const options = { autopilot: 'ardupilot', altitude_frame: 'relative' };
-/** The operator's override for a plan that is not field-safe (reset for every plan shown). */
+/** The operator's overrides for a plan that is not field-safe, and for one that is out of date
+ * (reset for every plan shown). */
 let acceptRisk = false;
+let acceptOutdated = false;
+/** The upload running or last run, and each UAV's latest outcome over the uploads, retries and
+ * clears of this plan (uav id → DroneProgress, or {status: 'cleared'}). */
 let upload = null;
+let outcomes = new Map();
 let message = '';
 /** The latest probe per UAV id (gpso.vehicle.probe.VehicleState), and the override for
  * vehicles that are not ready. */
@@ -39,7 +54,13 @@ let probeError = '';
 let acceptNotReady = false;
 let acceptArmed = false;
 let fleetOpen = false;
-let probing = null;
+/** The probe rounds' owner: each start bumps the generation, and a round of an older one ends;
+ * the probe request in flight (an upload waits for it: they would share the links). */
+let generation = 0;
+let inflight = null;
+/** When each vehicle was last checked and last heard (uav id → {key, at}: the link it was on). */
+const lastChecked = new Map();
+const lastHeard = new Map();
 /** Set while an upload is confirmed or running: the probe rounds stop so as not to share links. */
 let holdProbes = false;
 /** How long each probe round listens to the links (as `gpso vehicles`: a lossy radio link needs
@@ -111,6 +132,7 @@ function missionUrl(format, uav) {
   });
   if (uav) q.set('uav', uav);
   if (acceptRisk) q.set('accept_risk', 'true');
+  if (acceptOutdated) q.set('accept_outdated', 'true');
   return `/api/jobs/${state.planJobId}/mission?${q}`;
 }
 
@@ -120,9 +142,13 @@ export function probeOf(probes, v) {
   return p && p.connection === v.connection && p.system_id === v.system_id ? p : null;
 }
 
-/** The vehicles that are not ready, each with its reasons (empty when all are). */
+/** The UAVs without a vehicle (no connection given). */
+export const unassigned = (list) => list.filter((v) => !v.connection).map((v) => v.uav_id);
+
+/** The assigned vehicles that are not ready, each with its reasons (empty when all are). */
 export function notReady(list, probes, problem = connectionProblem) {
   return list.flatMap((v) => {
+    if (!v.connection) return [];
     const p = probeOf(probes, v);
     const bad = problem(v.connection);
     if (bad) return [`${v.uav_id}: ${bad}`];
@@ -177,11 +203,37 @@ export function vehicleFacts(p) {
     .join(' · ');
 }
 
-/** "2 of 3 drones verified — f2 not." */
-export function summary(u) {
-  const ok = u.drones.filter((d) => d.status === 'verified').length;
-  const not = u.drones.filter((d) => d.status !== 'verified').map((d) => d.uav_id);
-  return `${ok} of ${u.drones.length} drones verified${not.length ? ` — ${not.join(', ')} not` : ''}.`;
+/** The outcome over every UAV of the plan: {complete, text}, e.g. "3 of 4 drones verified —
+ * f3 not: the formation is incomplete — do not launch". */
+export function summary(uavIds, outcomes) {
+  const ok = uavIds.filter((u) => outcomes.get(u)?.status === 'verified');
+  const not = uavIds.filter((u) => !ok.includes(u));
+  if (!not.length) return { complete: true, text: `All ${uavIds.length} drones verified.` };
+  return {
+    complete: false,
+    text: `${ok.length} of ${uavIds.length} drones verified — ${not.join(', ')} not: the formation is incomplete — do not launch.`,
+  };
+}
+
+/** Why the upload button is off (empty: it is on), each reason in the operator's words. */
+export function uploadBlockers(s) {
+  return [
+    s.outdated &&
+      !s.acceptOutdated &&
+      'the plan is out of date: replan, or tick the override above',
+    s.unsafe && !s.acceptRisk && 'the plan is not certified field-safe (see the override above)',
+    s.running && 'an upload is running',
+    s.assigned === 0 && 'no UAV has a vehicle: give each a connection',
+    ...s.badConnections.map((b) => `fix ${b}`),
+    s.waiting && !s.acceptNotReady && 'not every vehicle is ready (see above)',
+    s.armed.length && !s.acceptArmed && `${s.armed.join(', ')} armed (see above)`,
+  ].filter(Boolean);
+}
+
+/** "4 s ago" (seconds, then minutes). */
+export function ago(at, now = Date.now()) {
+  const s = Math.max(0, Math.round((now - at) / 1000));
+  return s < 120 ? `${s} s ago` : `${Math.round(s / 60)} min ago`;
 }
 
 /** What to do about a failed upload, from the kind of failure. */
@@ -196,23 +248,34 @@ export function advice(d) {
   return 'Upload again once the vehicle is reachable.';
 }
 
-/** Probe rounds while the tab is open and no upload runs; one round at a time. */
-async function probeLoop() {
-  while (fleetOpen && state.planJobId && !holdProbes) {
-    const list = current.filter((v) => !connectionProblem(v.connection));
+const linkKey = (v) => `${v.connection}#${v.system_id}`;
+
+/** Probe rounds of generation `gen`, while it is the newest; one round at a time. */
+async function probeLoop(gen) {
+  while (gen === generation) {
+    const list = current.filter((v) => v.connection && !connectionProblem(v.connection));
     if (list.length) {
+      // With a terrain-frame mission the server serves each ArduPilot vehicle the plan's
+      // terrain while it looks, and says how much of its waypoints' terrain it has.
+      inflight = post('/api/vehicles/probe', {
+        vehicles: list,
+        listen_s: LISTEN_S,
+        job_id: state.planJobId,
+        altitude_frame: options.altitude_frame,
+      });
       try {
-        // With a terrain-frame mission the server serves each ArduPilot vehicle the plan's
-        // terrain while it looks, and says how much of its waypoints' terrain it has.
-        const states = await post('/api/vehicles/probe', {
-          vehicles: list,
-          listen_s: LISTEN_S,
-          job_id: state.planJobId,
-          altitude_frame: options.altitude_frame,
-        });
+        const states = await inflight;
+        if (gen !== generation) return;
         probes = new Map(states.map((st) => [st.uav_id, st]));
+        const at = Date.now();
+        for (const st of states) {
+          const key = linkKey(st);
+          lastChecked.set(st.uav_id, { key, at });
+          if (st.heartbeat) lastHeard.set(st.uav_id, { key, at });
+        }
         probeError = '';
       } catch (e) {
+        if (gen !== generation) return;
         probeError = `vehicle check refused: ${describe(e)}`;
       }
       draw();
@@ -221,32 +284,60 @@ async function probeLoop() {
       setTimeout(r, PAUSE_MS);
     });
   }
-  probing = null;
 }
 
-function startProbing() {
-  if (!probing) probing = probeLoop();
+/** The one start of the probe rounds (see the module's docstring): ends the older rounds and,
+ * while the tab is open with a plan and no upload holds the links, starts new ones at once. */
+function restartProbing() {
+  generation += 1;
+  if (fleetOpen && state.planJobId && !holdProbes) probeLoop(generation);
+}
+
+/** When vehicle `v` (on its link as assigned now) was last checked and last heard. */
+function heardLine(v) {
+  const key = linkKey(v);
+  const checked = lastChecked.get(v.uav_id);
+  const heard = lastHeard.get(v.uav_id);
+  const now = Date.now();
+  return [
+    checked?.key === key ? `checked ${ago(checked.at, now)}` : 'not checked yet',
+    heard?.key === key ? `heard ${ago(heard.at, now)}` : 'never heard on this link',
+  ].join(' · ');
 }
 
 /** The readiness cell of one vehicle: what its link shows, or why it is not ready. */
 function readyCell(v) {
   const p = probeOf(probes, v);
+  if (!v.connection) {
+    return html`<td class="ready" data-uav=${v.uav_id} data-ready="none"><span class="err">no vehicle</span></td>`;
+  }
   if (connectionProblem(v.connection)) {
     return html`<td class="ready" data-uav=${v.uav_id} data-ready="no"><span class="hint">not checked: fix the connection</span></td>`;
   }
   if (!p) {
-    return html`<td class="ready" data-uav=${v.uav_id} data-ready="checking"><span class="hint">checking…</span></td>`;
+    return html`<td class="ready" data-uav=${v.uav_id} data-ready="checking"><span class="hint">checking…</span><p class="detail heard">${heardLine(v)}</p></td>`;
   }
   const facts = vehicleFacts(p);
   return html`<td class="ready" data-uav=${v.uav_id} data-ready=${p.ready ? 'yes' : 'no'}>
     <span class=${p.ready ? 'badge good' : 'badge bad'}>${p.ready ? 'ready' : 'not ready'}</span>${
       facts ? html`<p class="detail">${facts}</p>` : nothing
-    }${p.problems.length ? html`<p class="err">${p.problems.join('; ')}</p>` : nothing}</td>`;
+    }${p.problems.length ? html`<p class="err">${p.problems.join('; ')}</p>` : nothing}<p class="detail heard">${heardLine(v)}</p></td>`;
 }
 
-function droneCell(uavId) {
-  const d = upload?.drones.find((x) => x.uav_id === uavId);
-  if (!d) return html`<td>—</td>`;
+function droneCell(v) {
+  const uavId = v.uav_id;
+  const live = upload && !upload.done ? upload.drones.find((x) => x.uav_id === uavId) : null;
+  const d = live ?? outcomes.get(uavId);
+  const clear = v.connection
+    ? html`<button type="button" class="small" data-clear=${uavId} ?disabled=${Boolean(live) || holdProbes}
+        @click=${() => clearOne(v)}>Clear mission</button>`
+    : nothing;
+  if (!d) return html`<td data-uav=${uavId}>—${v.connection ? html` ${clear}` : nothing}</td>`;
+  if (d.status === 'cleared' || d.status === 'not cleared') {
+    const cls = d.status === 'cleared' ? 'hint' : 'err';
+    return html`<td class=${`drone ${d.status.replace(' ', '-')}`} data-uav=${uavId} data-status=${d.status}>
+      <p class=${cls}>${d.message}</p>${clear}</td>`;
+  }
   const text =
     d.status === 'pending' ? 'waiting for heartbeat' : `${d.status}: ${d.sent} / ${d.total} items`;
   const detail =
@@ -255,20 +346,23 @@ function droneCell(uavId) {
       : d.message
         ? `${d.status}: ${d.message}`
         : '';
+  const failed = ['failed', 'unknown', 'interrupted'].includes(d.status);
   return html`<td class=${`drone ${d.status}`} data-uav=${uavId} data-status=${d.status}>${progressBar(
     d.total ? d.sent / d.total : 0,
     text,
     `upload of ${uavId}`,
   )}${detail ? html`<p class="detail">${detail}</p>` : nothing}${
     d.warnings?.length ? html`<p class="hint">${d.warnings.join('; ')}</p>` : nothing
-  }${
-    d.status === 'failed' || d.status === 'unknown'
-      ? html`<p class="err" role="alert">${advice(d)}</p>`
+  }${failed ? html`<p class="err" role="alert">${advice(d)}</p>` : nothing}${
+    failed && !live
+      ? html`<button type="button" class="small" data-retry=${uavId} ?disabled=${holdProbes}
+          @click=${() => start([{ ...v }], true)}>Retry ${uavId}</button> `
       : nothing
-  }</td>`;
+  }${live ? nothing : clear}</td>`;
 }
 
-/** The connection field of vehicle `n`, checked as it is typed (its message under it). */
+/** The connection field of vehicle `n`, checked as it is typed (its message under it); a
+ * changed link is probed at once. */
 function connectionCell(n) {
   const v = current[n];
   const id = `conn-err-${v.uav_id}`;
@@ -280,7 +374,7 @@ function connectionCell(n) {
   };
   return html`<td><input type="text" .value=${v.connection} placeholder="udpout:127.0.0.1:14550"
     aria-label=${`${v.uav_id} connection`} aria-describedby=${id} aria-invalid=${problem ? 'true' : 'false'}
-    size="26" @input=${typed}><span class="err" id=${id} role="alert">${problem}</span></td>`;
+    size="26" @input=${typed} @change=${restartProbing}><span class="err" id=${id} role="alert">${problem}</span></td>`;
 }
 
 function systemIdCell(n) {
@@ -291,11 +385,11 @@ function systemIdCell(n) {
     draw();
   };
   return html`<td><input type="number" .value=${String(v.system_id)} min="1" max="255" step="1"
-    aria-label=${`${v.uav_id} system id`} style="width:5em" @input=${typed}></td>`;
+    aria-label=${`${v.uav_id} system id`} style="width:5em" @input=${typed} @change=${restartProbing}></td>`;
 }
 
 function exportCell(uav, blocked) {
-  if (blocked) return html`<span class="hint">blocked</span>`;
+  if (blocked) return html`<span class="hint">blocked (see above)</span>`;
   return html`<a href=${missionUrl('plan', uav)} download=${`${uav}.plan`}>.plan</a> · <a
     href=${missionUrl('wpl', uav)} download=${`${uav}.waypoints`}>WPL</a>`;
 }
@@ -304,6 +398,7 @@ function select(key, choices, label) {
   const choose = (e) => {
     options[key] = e.target.value;
     draw();
+    if (key === 'altitude_frame') restartProbing(); // the terrain asked of the vehicles
   };
   return html`<label class="inline">${label} <select aria-label=${label} @change=${choose}>
     ${choices.map(([v, t]) => html`<option value=${v} .selected=${options[key] === v}>${t}</option>`)}
@@ -324,6 +419,25 @@ function override(safety, blocked) {
     }</p>
     <label><input type="checkbox" id="accept-risk" .checked=${acceptRisk}
       @change=${tick}> I accept the risk of flying it: ${safety.reasons.join('; ')}</label>
+  </div>`;
+}
+
+/** The override for a plan that is out of date: it names that the plan is for an earlier
+ * scenario, and how. */
+function outdatedOverride(outdated) {
+  if (!outdated) return nothing;
+  const tick = (e) => {
+    acceptOutdated = e.target.checked;
+    draw();
+  };
+  return html`<div class="override">
+    <p role="alert" class="err" id="fleet-outdated">${
+      acceptOutdated
+        ? 'Override on: the missions of a plan for an earlier scenario go.'
+        : 'Blocked: the plan is OUT OF DATE — replan. Nothing is exported or uploaded.'
+    }</p>
+    <label><input type="checkbox" id="accept-outdated" .checked=${acceptOutdated}
+      @change=${tick}> Send it anyway, knowing that ${outdatedText()}</label>
   </div>`;
 }
 
@@ -351,6 +465,24 @@ function unready(waiting, armed) {
   </div>`;
 }
 
+/** The UAVs without a vehicle, in red above the upload button. */
+function incomplete(missing) {
+  if (!missing.length) return nothing;
+  return html`<ul class="err" id="fleet-incomplete" role="alert">${missing.map(
+    (u) => html`<li>${u} has no vehicle: the formation is incomplete — do not launch</li>`,
+  )}</ul>`;
+}
+
+function outcomeLine(plan) {
+  if (!outcomes.size) return nothing;
+  const s = summary(
+    plan.uavs.map((u) => u.id),
+    outcomes,
+  );
+  return html`<p id="upload-result" class=${`outcome ${s.complete ? 'good' : 'err'}`}
+    role=${s.complete ? 'status' : 'alert'}>${s.text}</p>`;
+}
+
 function draw() {
   if (!root) return;
   if (!state.plan || !state.planJobId) {
@@ -360,28 +492,39 @@ function draw() {
     );
     return;
   }
-  const safety = verdict(state.plan);
-  const blocked = !safety.safe && !acceptRisk;
+  const plan = state.plan;
+  const safety = verdict(plan);
+  const outdated = freshness(plan) !== 'current';
+  const blocked = (!safety.safe && !acceptRisk) || (outdated && !acceptOutdated);
   const waiting = notReady(current, probes);
   const armed = armedOnes(current, probes);
-  const running = Boolean(upload && !upload.done);
-  const uploadOff =
-    blocked ||
-    running ||
-    current.some((v) => connectionProblem(v.connection)) ||
-    (waiting.length > 0 && !acceptNotReady) ||
-    (armed.length > 0 && !acceptArmed);
+  const missing = unassigned(current);
+  const assigned = current.filter((v) => v.connection);
+  const why = uploadBlockers({
+    outdated,
+    acceptOutdated,
+    unsafe: !safety.safe,
+    acceptRisk,
+    running: Boolean(upload && !upload.done),
+    assigned: assigned.length,
+    badConnections: assigned
+      .filter((v) => connectionProblem(v.connection))
+      .map((v) => `${v.uav_id}'s connection`),
+    waiting: waiting.length > 0,
+    acceptNotReady,
+    armed,
+    acceptArmed,
+  });
   const rows = current.map(
     (v, n) =>
       html`<tr data-uav=${v.uav_id}><th scope="row">${v.uav_id}</th>${connectionCell(n)}${systemIdCell(n)}${readyCell(v)}<td>${exportCell(
         v.uav_id,
         blocked,
-      )}</td>${droneCell(v.uav_id)}</tr>`,
+      )}</td>${droneCell(v)}</tr>`,
   );
-  const plan = state.plan;
   render(
     html`<h2>Missions of plan ${state.planJobId.slice(0, 8)} (${plan.algorithm}, ${plan.scenario.name})</h2>
-      ${banner(plan, 'fleet-verdict')}${override(safety, blocked)}
+      ${outcomeLine(plan)}${banner(plan, 'fleet-verdict')}${outdatedOverride(outdated)}${override(safety, !safety.safe && !acceptRisk)}
       <div class="row">${select(
         'autopilot',
         [
@@ -406,31 +549,23 @@ function draw() {
         <th>Vehicle state</th><th>Export</th><th>Upload</th></tr></thead><tbody>${rows}</tbody></table>
       <div id="fleet-live">${
         probeError ? html`<p role="alert" class="err" id="probe-error">${probeError}</p>` : nothing
-      }${unready(waiting, armed)}<div class="row actions"><button class="primary" type="button" id="upload-fleet"
-        ?disabled=${uploadOff} @click=${confirmUpload}>Upload to fleet</button></div>${
+      }${unready(waiting, armed)}${incomplete(missing)}<div class="row actions"><button class="primary" type="button" id="upload-fleet"
+        aria-describedby="upload-why" ?disabled=${why.length > 0} @click=${confirmUpload}>${
+          missing.length ? 'Upload to the assigned vehicles only…' : 'Upload to fleet'
+        }</button><span class="hint" id="upload-why">${
+          why.length ? `Upload is off: ${why.join('; ')}.` : ''
+        }</span></div>${
           upload?.warnings?.length
             ? html`<p class="warn" id="upload-warnings">${upload.warnings.join('; ')}</p>`
             : nothing
-        }${message ? html`<p role="alert" class="err">${message}</p>` : nothing}${
-          upload?.done ? html`<p role="status" id="upload-result">${summary(upload)}</p>` : nothing
-        }</div>`,
+        }${message ? html`<p role="alert" class="err">${message}</p>` : nothing}</div>`,
     root,
   );
 }
 
 function confirmUpload() {
-  // The connection strings are checked as typed, by the server's rule; none that breaks it
-  // reaches the confirmation (the override covers vehicles that are not ready, not this).
-  const list = current.map((v) => ({ ...v }));
-  const bad = list
-    .map((v) => [v.uav_id, connectionProblem(v.connection)])
-    .filter(([, p]) => p)
-    .map(([uav, p]) => `${uav}: ${p}`);
-  message = bad.join('; ');
-  if (bad.length) {
-    draw();
-    return;
-  }
+  const list = current.filter((v) => v.connection).map((v) => ({ ...v }));
+  const missing = unassigned(current);
   const plan = state.plan;
   const safety = verdict(plan);
   render(
@@ -444,6 +579,16 @@ function confirmUpload() {
   );
   render(
     html`<p>Plan ${state.planJobId.slice(0, 8)}: ${plan.algorithm} on ${plan.scenario.name}, each mission laid out for the autopilot its vehicle reports, altitudes ${options.altitude_frame}.</p>${
+      missing.length
+        ? html`<p class="err" id="upload-incomplete">Only the assigned vehicles get a mission: ${missing.join(
+            ', ',
+          )} ${missing.length > 1 ? 'get' : 'gets'} none — the formation is incomplete: do not launch it as planned.</p>`
+        : nothing
+    }${
+      freshness(plan) !== 'current'
+        ? html`<p class="err" id="upload-outdated">OUT OF DATE: ${outdatedText()}.</p>`
+        : nothing
+    }${
       safety.safe
         ? html`<p class="good">Field-safe: every margin holds along the whole flight.</p>`
         : html`<p class="err" id="upload-risk">You accept the risk: ${safety.reasons.join('; ')}</p>`
@@ -455,16 +600,30 @@ function confirmUpload() {
   dialog.addEventListener(
     'close',
     () => {
-      if (dialog.returnValue === 'ok') start(list);
+      if (dialog.returnValue === 'ok') start(list, missing.length > 0);
     },
     { once: true },
   );
 }
 
-async function start(list) {
-  message = '';
+/** Hold the probe rounds and wait for the one in flight: an upload or a clear owns the links. */
+async function holdLinks() {
   holdProbes = true;
-  if (probing) await probing;
+  generation += 1;
+  if (inflight) await inflight.catch(() => null);
+}
+
+function releaseLinks() {
+  holdProbes = false;
+  restartProbing();
+}
+
+/** Upload the missions of `list`'s vehicles (`partial`: not every UAV of the plan, as the
+ * operator confirmed, or one drone retried); each drone's outcome kept over the uploads. */
+async function start(list, partial) {
+  message = '';
+  await holdLinks();
+  draw();
   try {
     upload = await post(`/api/jobs/${state.planJobId}/fleet-upload`, {
       vehicles: list,
@@ -472,13 +631,15 @@ async function start(list) {
       accept_risk: acceptRisk,
       // the two overrides the operator ticked for armed vehicles (not ready, and armed)
       armed_override: acceptArmed && acceptNotReady ? 2 : 0,
+      incomplete_ok: partial,
+      scenario: state.scenario,
+      accept_outdated: acceptOutdated,
     });
   } catch (e) {
     message = `upload refused: ${describe(e)}`;
     upload = null;
-    holdProbes = false;
+    releaseLinks();
     draw();
-    if (fleetOpen) startProbing();
     return;
   }
   draw();
@@ -495,8 +656,35 @@ async function start(list) {
     }
     draw();
   }
-  holdProbes = false;
-  if (fleetOpen) startProbing();
+  if (upload?.id === id && upload.done) {
+    for (const d of upload.drones) outcomes.set(d.uav_id, d);
+  }
+  releaseLinks();
+  draw();
+}
+
+/** Clear one drone's mission (a drone that failed, or is not wanted in this flight). */
+async function clearOne(v) {
+  if (!window.confirm(`Clear the mission on ${v.uav_id} (${v.connection}, system ${v.system_id})?`))
+    return;
+  await holdLinks();
+  draw();
+  try {
+    const r = await post('/api/vehicles/clear-mission', { vehicle: { ...v } });
+    outcomes.set(v.uav_id, {
+      uav_id: v.uav_id,
+      status: r.cleared ? 'cleared' : 'not cleared',
+      message: r.cleared ? 'mission cleared: it holds none' : `not cleared: ${r.message}`,
+    });
+  } catch (e) {
+    outcomes.set(v.uav_id, {
+      uav_id: v.uav_id,
+      status: 'not cleared',
+      message: `not cleared: ${describe(e)}`,
+    });
+  }
+  releaseLinks();
+  draw();
 }
 
 /** The Fleet tab in `el`, its confirmation in the dialog `confirm`. */
@@ -508,21 +696,27 @@ export function mount(el, confirm) {
     if (state.planJobId !== shownJob) {
       shownJob = state.planJobId;
       upload = null;
+      outcomes = new Map();
       message = '';
       acceptRisk = false;
+      acceptOutdated = false;
       acceptNotReady = false;
       acceptArmed = false;
       current = state.plan ? assignments(state.plan.uavs, savedAssignments()) : [];
+      restartProbing();
     }
     draw();
-    if (fleetOpen) startProbing();
   });
+  on('freshness', draw);
   on('tab', async ({ tab }) => {
     fleetOpen = tab === 'fleet';
-    if (!fleetOpen) return;
+    if (!fleetOpen) {
+      generation += 1; // the rounds end with the tab
+      return;
+    }
     await loadConnectionRule();
     draw();
-    startProbing();
+    restartProbing();
   });
   draw();
 }

@@ -35,7 +35,8 @@ export function differences() {
 /** How the plan on show is out of date, as one sentence. */
 export function outdatedText() {
   const d = differences();
-  if (!state.plan?.fingerprint) return 'this plan was made before plans recorded what they were planned for';
+  if (!state.plan?.fingerprint)
+    return 'this plan was made before plans recorded what they were planned for';
   return `this plan is for an earlier scenario${d.length ? `: ${d.join('; ')}` : ''}`;
 }
 

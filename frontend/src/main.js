@@ -10,6 +10,7 @@ import * as basemap from './basemap.js';
 import { download, html, nothing, render, say } from './dom.js';
 import * as editor from './editor.js';
 import * as fleet from './fleet.js';
+import * as freshness from './freshness.js';
 import * as map from './map.js';
 import * as results from './results.js';
 import * as runs from './runs.js';
@@ -72,8 +73,10 @@ function validateSoon() {
       const report = await post('/api/scenarios/validate', state.scenario);
       if (seq !== validateSeq) return; // an older answer
       state.problems = report.problems;
+      state.fingerprint = report.fingerprint ?? null;
     } catch (e) {
       state.problems = e.errors?.length ? e.errors : [{ loc: '', message: describe(e) }];
+      state.fingerprint = null;
     }
     const n = state.problems.length;
     $('validity').textContent = n ? `${n} problem${n > 1 ? 's' : ''}` : 'valid';
@@ -232,6 +235,7 @@ async function health() {
 
 async function boot() {
   setTokenPrompt(askToken);
+  freshness.watch();
   tabs.mount(document.querySelector('[role="tablist"]'));
   map.mount($('map'), $('map-problems'), $('cursor-readout'));
   safety.mount($('map-safety'));

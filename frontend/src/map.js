@@ -12,6 +12,7 @@ import L from 'leaflet';
 import 'leaflet/dist/leaflet.css';
 import { describe, post } from './api.js';
 import { basemapChoice, basemapProblem, onBasemapChange } from './basemap.js';
+import { freshness } from './freshness.js';
 import { colorOf } from './palette.js';
 import { editScenario, on, state } from './state.js';
 import { placeName, problemsAt } from './validation.js';
@@ -345,10 +346,18 @@ function drawPlan() {
     });
   }
   if (hiddenPlans.has(plan.algorithm)) return;
+  const stale = freshness(plan) === 'outdated';
   drawMargins(plan);
   plan.uavs.forEach((u, n) => {
     const pts = u.waypoints.map(([x, y]) => ll(x, y));
-    L.polyline(pts, { color: colorOf(n), weight: 3, className: `plan-path path-${u.id}` })
+    // Out of date (the scenario changed since): kept on show dashed until a new plan is
+    // certified, as the last one planned, not as the plan for what is on the map.
+    L.polyline(pts, {
+      color: colorOf(n),
+      weight: 3,
+      dashArray: stale ? '8 6' : null,
+      className: `plan-path path-${u.id}${stale ? ' outdated' : ''}`,
+    })
       .bindTooltip(`${u.id}: ${u.length_m.toFixed(1)} m`)
       .addTo(planLayer);
     pts.forEach((p, k) => {
@@ -571,6 +580,7 @@ export function mount(el, problems, cursor) {
     listProblems();
   });
   on('plan', drawPlan);
+  on('freshness', drawPlan);
   on('live', drawLive);
   on('plan', drawLive);
   on('tab', ({ tab }) => {

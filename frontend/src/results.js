@@ -197,6 +197,7 @@ function draw() {
 export function mount(el) {
   panel = el;
   on('plan', draw);
+  on('freshness', safetyOfPlan);
   on('tab', ({ tab }) => {
     if (tab === 'results') draw();
   });

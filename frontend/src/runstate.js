@@ -10,8 +10,9 @@ import { state } from './state.js';
 export const budget = { preset: 'quick' };
 
 const AUTO_KEY = 'gpso-auto-replan';
-/** "auto": replan on every committed drag (kept in this browser). */
-export const autoReplan = () => localStorage.getItem(AUTO_KEY) === 'on';
+/** "auto": replan on every committed drag (kept in this browser; on unless turned off), so
+ * that a small edit brings a new certified plan without being asked. */
+export const autoReplan = () => localStorage.getItem(AUTO_KEY) !== 'off';
 export const setAutoReplan = (on) => localStorage.setItem(AUTO_KEY, on ? 'on' : 'off');
 
 /** A running single-trial GPSO job can stop early and keep its best plan so far. */

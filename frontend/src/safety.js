@@ -9,6 +9,7 @@ import { html, nothing, render } from './dom.js';
 import { fmt } from './format.js';
 import { colorOf } from './palette.js';
 import { chart } from './plots.js';
+import { freshness, outdatedText } from './freshness.js';
 import { on, state } from './state.js';
 
 /** The certificate's checks that fail ([] when field-safe or when there is no certificate). */
@@ -90,9 +91,18 @@ function highestTable(cert, where) {
   </table>`;
 }
 
-/** The verdict as a banner: green when field-safe, red with the reasons otherwise. */
+/** The verdict as a banner: green when field-safe, red with the reasons otherwise; for the plan
+ * on show once the scenario has changed since it was planned, "OUT OF DATE — replan" (never
+ * green), and while an edit is being checked, neither. */
 export function banner(plan, id) {
   const v = verdict(plan);
+  const fresh = plan === state.plan ? freshness(plan) : 'current';
+  if (fresh === 'checking')
+    return html`<div id=${id} class="safety checking" role="status"><strong>Checking</strong> the plan against the edited scenario…</div>`;
+  if (fresh === 'outdated') {
+    const was = v.safe ? 'it was field-safe for that one, not for this' : v.reasons.join('; ');
+    return html`<div id=${id} class="safety outdated" role="alert"><strong>OUT OF DATE — replan</strong> — ${outdatedText()} (${was})</div>`;
+  }
   const about = v.safe
     ? `— ${plan.algorithm}, ${plan.scenario.name}: every margin holds along the whole flight`
     : `— ${plan.algorithm}, ${plan.scenario.name}: ${v.reasons.join('; ')}`;
@@ -176,5 +186,6 @@ export function mount(el) {
     draw();
     loadProfiles();
   });
+  on('freshness', draw);
   draw();
 }

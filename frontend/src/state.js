@@ -5,7 +5,10 @@
  *   "scenario"  – the edited scenario changed (structure or values); detail says what
  *                 ({source: "form" | "drag" | "3d", committed, structure, loaded, path})
  *   "history"   – undo, redo or the unsaved state changed
- *   "problems"  – the validation result of the current scenario (state.problems)
+ *   "problems"  – the validation result of the current scenario (state.problems, and its
+ *                 fingerprint state.fingerprint)
+ *   "freshness" – whether the plan on show is still for the working scenario may have changed
+ *                 (freshness.js)
  *   "jobs"      – the job list or a job's progress (state.jobs)
  *   "plan"      – the plan shown as result (state.plan) or the comparison changed
  *   "viewing"   – a job's scenario went on show read-only, or the operator's own came back
@@ -20,6 +23,9 @@ export const state = {
   storedId: null,
   /** [{loc, message}] from the last validation. */
   problems: [],
+  /** The working scenario's fingerprint from its last validation ({scenario, terrain}; null
+   * when it is invalid; undefined while an edit is not validated yet). */
+  fingerprint: undefined,
   /** Job id → JobPublic, with `live` = [{iteration, best_costs}] from its event stream. */
   jobs: new Map(),
   /** The plan on show (plan.json) and its job id. */

@@ -3,12 +3,15 @@
 import { describe, expect, it } from 'vitest';
 import {
   advice,
+  ago,
   armedOnes,
   assignments,
   connectionProblem,
   notReady,
   probeOf,
   summary,
+  unassigned,
+  uploadBlockers,
   vehicleFacts,
 } from '../src/fleet.js';
 
@@ -55,7 +58,7 @@ describe('the vehicles', () => {
     expect(probeOf(probes, { ...v, system_id: 3 })).toBeNull();
   });
 
-  it('what keeps each from being ready is named', () => {
+  it('what keeps each assigned one from being ready is named; the others have no vehicle', () => {
     const list = [
       { uav_id: 'leader', connection: 'udpout:127.0.0.1:1', system_id: 1 },
       { uav_id: 'f1', connection: 'udpout:127.0.0.1:2', system_id: 2 },
@@ -67,19 +70,56 @@ describe('the vehicles', () => {
     ]);
     expect(notReady(list, probes, (c) => connectionProblem(c, RULE))).toEqual([
       'f1: no 3-D GPS fix',
-      'f2: no vehicle connection',
     ]);
+    expect(unassigned(list)).toEqual(['f2']);
+  });
+
+  it('a disabled upload says every reason, in the operator’s words', () => {
+    const none = {
+      outdated: false,
+      unsafe: false,
+      running: false,
+      assigned: 3,
+      badConnections: [],
+      waiting: false,
+      armed: [],
+    };
+    expect(uploadBlockers(none)).toEqual([]);
+    expect(
+      uploadBlockers({ ...none, outdated: true, waiting: true, armed: ['f1'], assigned: 0 }),
+    ).toEqual([
+      'the plan is out of date: replan, or tick the override above',
+      'no UAV has a vehicle: give each a connection',
+      'not every vehicle is ready (see above)',
+      'f1 armed (see above)',
+    ]);
+    expect(uploadBlockers({ ...none, outdated: true, acceptOutdated: true })).toEqual([]);
+    expect(uploadBlockers({ ...none, badConnections: ["f2's connection"] })).toEqual([
+      "fix f2's connection",
+    ]);
+  });
+
+  it('when each was last checked and heard', () => {
+    expect(ago(1000, 4400)).toBe('3 s ago');
+    expect(ago(0, 600_000)).toBe('10 min ago');
   });
 });
 
 describe('after an upload', () => {
-  it('says how many drones verified, and which did not', () => {
-    const drones = [
-      { uav_id: 'leader', status: 'verified' },
-      { uav_id: 'f1', status: 'failed' },
-    ];
-    expect(summary({ drones })).toBe('1 of 2 drones verified — f1 not.');
-    expect(summary({ drones: [drones[0]] })).toBe('1 of 1 drones verified.');
+  it('says over the whole plan how many drones verified; red unless all did', () => {
+    const outcomes = new Map([
+      ['leader', { uav_id: 'leader', status: 'verified' }],
+      ['f1', { uav_id: 'f1', status: 'failed' }],
+    ]);
+    expect(summary(['leader', 'f1', 'f2'], outcomes)).toEqual({
+      complete: false,
+      text: '1 of 3 drones verified — f1, f2 not: the formation is incomplete — do not launch.',
+    });
+    outcomes.set('f1', { uav_id: 'f1', status: 'verified' });
+    expect(summary(['leader', 'f1'], outcomes)).toEqual({
+      complete: true,
+      text: 'All 2 drones verified.',
+    });
   });
 
   it('advises by the kind of failure', () => {

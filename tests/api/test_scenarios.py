@@ -29,10 +29,10 @@ def test_schema_and_validate(client: TestClient) -> None:
     assert report["valid"] is False
     assert report["problems"][0]["loc"] == "uavs[2].start"
     assert "inside obstacle 'c1'" in report["problems"][0]["message"]
-    assert client.post("/api/scenarios/validate", json=small_triangle()).json() == {
-        "valid": True,
-        "problems": [],
-    }
+    valid = client.post("/api/scenarios/validate", json=small_triangle()).json()
+    assert valid["valid"] is True and valid["problems"] == []
+    assert set(valid["fingerprint"]) == {"scenario", "terrain"}  # what a plan of it carries
+    assert report["fingerprint"] is None  # an invalid scenario: no plan is for it
 
 
 def test_create_replace_delete(client: TestClient) -> None:

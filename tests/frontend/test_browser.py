@@ -28,7 +28,7 @@ from gpso.vehicle.layout import MissionSettings, build_missions
 from gpso.vehicle.link import Vehicle
 from tests.support.api import wait_for
 from tests.support.dems import split_dem
-from tests.support.scenarios import REPO, small_triangle
+from tests.support.scenarios import REPO, six_uavs, small_triangle
 from tests.support.server import Server
 from tests.support.vehicles.ardupilot import ArduCopter
 from tests.support.vehicles.autopilot import State
@@ -384,7 +384,7 @@ def test_upload_to_a_fleet_of_three_then_with_one_drone_down(
         expect(page.locator("#upload-summary")).to_contain_text("(system 2, px4 mission): ready")
         page.click("#upload-confirm")
         expect(page.locator('td.drone[data-status="verified"]')).to_have_count(3, timeout=60_000)
-        expect(page.locator("#upload-result")).to_have_text("3 of 3 drones verified.")
+        expect(page.locator("#upload-result")).to_have_text("All 3 drones verified.")
         plan = Plan.model_validate(httpx.get(f"{server.url}/api/jobs/{job_id}/plan").json())
         for c, autopilot, m in zip(
             copters, ("ardupilot", "px4", "ardupilot"), plan.uavs, strict=True
@@ -409,7 +409,7 @@ def test_upload_to_a_fleet_of_three_then_with_one_drone_down(
         expect(page.locator("#upload-summary")).to_contain_text("NOT READY")
         page.click("#upload-confirm")
         result = page.locator("#upload-result")
-        expect(result).to_contain_text("2 of 3 drones verified", timeout=60_000)
+        expect(result).to_contain_text("2 of 3 drones verified — f1 not", timeout=60_000)
         failed = page.locator('td.drone[data-uav="f1"]')
         expect(failed).to_have_attribute("data-status", "failed")
         expect(failed).to_contain_text("no heartbeat")
@@ -929,9 +929,146 @@ def test_a_paper_mode_plan_shows_what_fails_and_needs_the_override_to_fly(
         _shot(page, "fleet-override")
         page.click("#upload-confirm")
         expect(page.locator("#upload-result")).to_have_text(
-            "3 of 3 drones verified.", timeout=60_000
+            "All 3 drones verified.", timeout=60_000
         )
         expect(page.locator("#upload-warnings")).to_contain_text("risk accepted")
     finally:
         for c in copters:
             c.stop()
+
+
+def test_the_plan_on_show_is_tied_to_its_scenario_and_an_incomplete_fleet_is_named(
+    page: Page, server: Server, tmp_path: Path
+) -> None:
+    """At 1366×768, four UAVs and three vehicles. The Fleet tab opened before any plan still
+    probes once one is on show (Run, and Show after a reload). Three vehicles for four UAVs:
+    the missing one is named in red, the upload goes to the assigned vehicles only after a
+    confirmation naming it, a drone that failed is retried alone, one mission is cleared, and
+    the outcome over the plan stays red. Then an obstacle dragged onto the paths: the map,
+    Results and Fleet say OUT OF DATE (never green), the upload is blocked in the client and
+    by the API (409 naming the obstacle); auto replan brings a new certified plan."""
+    (tmp_path / "four.json").write_text(json.dumps(six_uavs(count=4)))
+    page.set_input_files("#import-file", str(tmp_path / "four.json"))
+    expect(page.locator("#validity")).to_have_text("valid")
+    page.uncheck("#auto-replan")  # on by default; this test replans when it says so
+    page.click("#tab-fleet")  # before any plan is on show
+    expect(page.locator("#fleet")).to_contain_text("Show a finished plan first")
+    page.click("#run-gpso")
+    expect(page.locator("path.plan-path")).to_have_count(4, timeout=LONG)
+    expect(page.locator("#map-verdict")).to_have_class(re.compile(r"\bsafe\b"))
+    page.click("#tab-fleet")
+    expect(page.locator("#fleet-verdict")).to_contain_text("Field-safe")
+
+    ports = [free_udp_port() for _ in range(3)]
+    copters = [
+        UdpVehicle(ArduCopter(Vehicle(f"v{n}", "udp", n)), port)
+        for n, port in zip((1, 2), ports[:2], strict=True)
+    ]
+    try:
+        for uav, n, port in zip(("leader", "f1", "f2"), (1, 2, 3), ports, strict=True):
+            page.get_by_label(f"{uav} connection").fill(f"udpout:127.0.0.1:{port}")
+            page.get_by_label(f"{uav} system id").fill(str(n))
+        page.get_by_label("f2 system id").press("Tab")
+        ready = page.locator('td.ready[data-ready="yes"]')
+        expect(ready).to_have_count(2, timeout=30_000)  # probed: the loop did not hang
+        expect(page.locator('td.ready[data-uav="leader"] .heard')).to_contain_text("heard")
+        expect(page.locator('td.ready[data-uav="f3"]')).to_have_text("no vehicle")
+        expect(page.locator("#fleet-incomplete")).to_have_text(
+            "f3 has no vehicle: the formation is incomplete — do not launch"
+        )
+        upload = page.locator("#upload-fleet")
+        expect(upload).to_have_text("Upload to the assigned vehicles only…")
+        expect(upload).to_be_disabled()  # f2's vehicle is silent
+        expect(page.locator("#upload-why")).to_contain_text("not every vehicle is ready")
+        page.check("#accept-not-ready")
+        expect(upload).to_be_enabled()
+        expect(page.locator("#upload-why")).to_have_text("")
+        upload.click()
+        expect(page.locator("#upload-incomplete")).to_contain_text(
+            "f3 gets none — the formation is incomplete"
+        )
+        _shot(page, "fleet-incomplete-confirm")
+        page.click("#upload-confirm")
+        result = page.locator("#upload-result")
+        expect(result).to_contain_text("2 of 4 drones verified — f2, f3 not", timeout=60_000)
+        expect(result).to_have_class(re.compile(r"\berr\b"))
+        expect(page.locator("#upload-warnings")).to_contain_text("f3 has no vehicle")
+        # f2's vehicle comes up: retried alone, the others keep their outcome.
+        copters.append(UdpVehicle(ArduCopter(Vehicle("v3", "udp", 3)), ports[2]))
+        page.locator('button[data-retry="f2"]').click()
+        expect(result).to_contain_text("3 of 4 drones verified — f3 not", timeout=60_000)
+        expect(page.locator('td.drone[data-status="verified"]')).to_have_count(3)
+        _shot(page, "fleet-retried")
+        page.once("dialog", lambda d: d.accept())
+        page.locator('button[data-clear="leader"]').click()
+        cleared = page.locator('td.drone[data-uav="leader"]')
+        expect(cleared).to_have_attribute("data-status", "cleared", timeout=30_000)
+        expect(cleared).to_contain_text("mission cleared")
+        expect(result).to_contain_text("2 of 4 drones verified — leader, f3 not")
+        assert copters[0].autopilot.total == 0  # MIS_TOTAL: AP_Mission::clear
+
+        # An obstacle dragged onto the paths: the plan on show is out of date everywhere.
+        page.click("#tab-map")
+        on_path = _midpoint(_marker(page, "leader start"), _marker(page, "leader target"))
+        _drag(page, _marker(page, "obstacle c1"), on_path)
+        banner = page.locator("#map-verdict")
+        expect(banner).to_contain_text("OUT OF DATE — replan")
+        expect(banner).to_contain_text("obstacle c1: moved")
+        expect(banner).not_to_have_class(re.compile(r"\bsafe\b"))
+        expect(page.locator("path.plan-path.outdated")).to_have_count(4)  # kept, dashed
+        _shot(page, "map-out-of-date")
+        page.click("#tab-results")
+        expect(page.locator("#results-verdict")).to_contain_text("OUT OF DATE")
+        page.click("#tab-fleet")
+        expect(page.locator("#fleet-verdict")).to_contain_text("OUT OF DATE")
+        expect(page.locator("#fleet-outdated")).to_contain_text("Blocked")
+        expect(upload).to_be_disabled()
+        expect(page.locator("#upload-why")).to_contain_text("the plan is out of date")
+        expect(page.locator("#fleet-table")).not_to_contain_text(".plan")  # no export either
+        _shot(page, "fleet-out-of-date")
+        working = json.loads(
+            page.evaluate("() => window.localStorage.getItem('gpso-working-scenario')")
+        )["scenario"]
+        shown = page.evaluate("() => document.querySelector('#fleet h2').textContent")
+        job_id = next(
+            j["id"]
+            for j in httpx.get(f"{server.url}/api/jobs?limit=50").json()["items"]
+            if j["id"].startswith(shown.split()[3])
+        )
+        vehicles = [
+            {"uav_id": u, "connection": f"udpout:127.0.0.1:{p}", "system_id": n}
+            for u, n, p in zip(("leader", "f1", "f2"), (1, 2, 3), ports, strict=True)
+        ]
+        r = httpx.post(
+            f"{server.url}/api/jobs/{job_id}/fleet-upload",
+            json={"vehicles": vehicles, "incomplete_ok": True, "scenario": working},
+        )
+        assert r.status_code == 409, r.text
+        assert "obstacle c1: moved" in r.json()["errors"][0]["message"]
+
+        # Auto replan: the next dropped drag brings a new plan, certified for what is shown.
+        page.click("#tab-map")
+        page.check("#auto-replan")
+        c1 = _marker(page, "obstacle c1")
+        _drag(page, c1, (c1[0] + 4, c1[1]))
+        expect(banner).to_have_class(re.compile(r"\bsafe\b"), timeout=LONG)
+        expect(banner).to_contain_text("Field-safe")
+        expect(page.locator("path.plan-path.outdated")).to_have_count(0)
+        _shot(page, "map-replanned")
+        page.uncheck("#auto-replan")
+
+        # After a reload, Show: the Fleet tab probes again.
+        _reload(page)
+        _ready(page)
+        page.click("#tab-fleet")
+        page.click("#tab-runs")
+        page.locator('#job-table tr[data-status="done"] button', has_text="Show").first.click()
+        page.click("#tab-fleet")
+        expect(page.locator('td.ready[data-ready="yes"]')).to_have_count(3, timeout=30_000)
+    finally:
+        for c in copters:
+            c.stop()
+
+
+def _midpoint(a: tuple[float, float], b: tuple[float, float]) -> tuple[float, float]:
+    return (a[0] + b[0]) / 2, (a[1] + b[1]) / 2

@@ -45,12 +45,14 @@ needs_dem = pytest.mark.skipif(
 )
 
 
-def six_uavs(particles: int = 10, iterations: int = 8) -> dict[str, Any]:
+def six_uavs(particles: int = 10, iterations: int = 8, count: int = 6) -> dict[str, Any]:
     """Six UAVs (a leader and five followers in a ring, 10 m apart) crossing the triangle's
-    space with two cylinders: the size of a mixed fleet of three ArduCopters and three PX4s."""
-    offsets = [(0, 0), (-10, -5), (10, -5), (-10, -15), (10, -15), (0, -20)]
-    ids = ["leader", "f1", "f2", "f3", "f4", "f5"]
-    ring = [(0, 1), (0, 2), (1, 3), (2, 4), (3, 5), (4, 5)]
+    space with two cylinders: the size of a mixed fleet of three ArduCopters and three PX4s.
+    ``count`` keeps the first UAVs of the ring (four: a formation with one UAV too many for a
+    fleet of three) and the edges between them."""
+    offsets = [(0, 0), (-10, -5), (10, -5), (-10, -15), (10, -15), (0, -20)][:count]
+    ids = ["leader", "f1", "f2", "f3", "f4", "f5"][:count]
+    ring = [e for e in [(0, 1), (0, 2), (1, 3), (2, 4), (3, 5), (4, 5)] if max(e) < count]
     uavs = []
     for n, (uid, (dx, dy)) in enumerate(zip(ids, offsets, strict=True)):
         weights = [1.0 if n in edge else 0.0 for edge in ring]
@@ -66,7 +68,7 @@ def six_uavs(particles: int = 10, iterations: int = 8) -> dict[str, Any]:
         uavs.append(uav)
     s = {"particles": particles, "iterations": iterations}
     return {
-        "name": "six",
+        "name": "six" if count == 6 else f"ring of {count}",
         "window": {"x_min_m": 0, "x_max_m": 140, "y_min_m": 0, "y_max_m": 140},
         "altitude": {"h_min_m": 5, "h_max_m": 35},
         "terrain": {"kind": "flat", "elevation_m": 0},

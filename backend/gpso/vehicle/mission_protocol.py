@@ -67,6 +67,7 @@ __all__ = [
     "Timeouts",
     "UploadResult",
     "VerifyMismatch",
+    "clear_mission",
     "meaning",
     "upload_all",
     "upload_mission",
@@ -524,6 +525,39 @@ def upload_mission(
         status: UploadOutcome = "unknown" if e.partial else "failed"
         message = str(e) + (" (vehicle mission state unknown)" if e.partial else "")
         return UploadResult(vehicle.uav_id, status, sent, total, message, mission.warnings)
+    finally:
+        link.close()
+
+
+def clear_mission(
+    vehicle: Vehicle,
+    *,
+    allow_armed: bool = False,
+    timeouts: Timeouts | None = None,
+    connect: Callable[[Vehicle], Link] = MavlinkLink,
+) -> str:
+    """Clear one vehicle's mission (the fleet panel's "clear mission" on a drone that failed,
+    or is not wanted in this flight): MISSION_CLEAR_ALL as an upload sends it first, its
+    answer honoured. "" once the vehicle accepted it, else why not; never raises. An armed
+    vehicle is left alone unless ``allow_armed`` (its mission may be flying)."""
+    t = timeouts or Timeouts()
+    try:
+        link = connect(vehicle)
+    except Exception as e:  # a bad connection string, a missing serial port
+        return f"cannot open {vehicle.connection}: {e}"
+    try:
+        who = identify(link, t.heartbeat_s)
+        if who is None:
+            return (
+                f"no heartbeat from system {vehicle.system_id} on {vehicle.connection} within "
+                f"{t.heartbeat_s:g} s{heard_note(vehicle, link.heard)}"
+            )
+        if who.armed and not allow_armed:
+            return "the vehicle is armed: its mission is not cleared while it may be flying"
+        _clear(link, t, _Clock(t))
+        return ""
+    except MissionUploadError as e:
+        return str(e)
     finally:
         link.close()
 

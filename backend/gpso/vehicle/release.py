@@ -74,13 +74,21 @@ __all__ = [
 @dataclass(frozen=True)
 class Fleet:
     """The vehicles the missions go to, what the probe found on each (in the same order), the
-    operator's ``autopilot`` override (None: each vehicle's heartbeat decides) and how many
-    times the operator overrode the armed-vehicle refusal."""
+    operator's ``autopilot`` override (None: each vehicle's heartbeat decides), how many
+    times the operator overrode the armed-vehicle refusal, and whether the operator chose to
+    upload to the assigned vehicles only (``incomplete_ok``: a UAV without a vehicle is then
+    named in the warnings — the formation is incomplete — instead of refusing)."""
 
     vehicles: list[Vehicle]
     states: list[VehicleState]
     autopilot: Autopilot | None = None
     armed_override: int = 0
+    incomplete_ok: bool = False
+
+    def missing(self, plan: Plan) -> list[str]:
+        """The plan's UAVs that no vehicle is assigned to, in the plan's order."""
+        mapped = {v.uav_id for v in self.vehicles}
+        return [u.id for u in plan.uavs if u.id not in mapped]
 
     def layout(self, state: VehicleState) -> Autopilot | None:
         """The mission layout for the vehicle of ``state``: the override, else its heartbeat's
@@ -102,13 +110,20 @@ class Release:
     terrain: TerrainSource | None = None
     #: How the plan is out of date, where the operator sent it anyway.
     outdated: list[str] = field(default_factory=list)
+    #: The plan's UAVs that get no mission (the operator uploaded to the assigned vehicles only).
+    incomplete: list[str] = field(default_factory=list)
 
     @property
     def warnings(self) -> list[str]:
         """The overridden reasons, as an upload's warnings."""
-        return [f"out of date, sent anyway: {d}" for d in self.outdated] + [
-            f"risk accepted: {r.message}" for r in self.accepted
-        ]
+        return (
+            [
+                f"{u} has no vehicle: the formation is incomplete — do not launch"
+                for u in self.incomplete
+            ]
+            + [f"out of date, sent anyway: {d}" for d in self.outdated]
+            + [f"risk accepted: {r.message}" for r in self.accepted]
+        )
 
 
 class ReleaseRefused(Exception):
@@ -182,11 +197,14 @@ def release(
     ``settings`` says, or, when they go to a ``fleet``, for each vehicle as it was found;
     OutOfDate, FleetMismatch, ArmedVehicles or NotCertified otherwise."""
     outdated = still_current(plan, planned_for, base_dir, accept_outdated)
+    incomplete: list[str] = []
     if fleet is None:
         missions = build_missions(plan, settings, base_dir)
         refusals = release_check(plan, missions, base_dir)
     else:
-        problems = preflight(plan, fleet.vehicles) + fleet_problems(fleet, settings)
+        incomplete = fleet.missing(plan)
+        problems = preflight(plan, fleet.vehicles, fleet.incomplete_ok)
+        problems += fleet_problems(fleet, settings)
         if problems:
             raise FleetMismatch(problems)
         if (armed := [s.uav_id for s in fleet.states if s.armed]) and fleet.armed_override < 2:
@@ -197,7 +215,7 @@ def release(
     if refusals and not accept_risk:
         raise NotCertified(refusals)
     terrain = terrain_source(plan, base_dir) if settings.altitude_frame == "terrain" else None
-    return Release(missions, refusals, terrain, outdated)
+    return Release(missions, refusals, terrain, outdated, incomplete)
 
 
 def terrain_source(plan: Plan, base_dir: DemFolders = None) -> TerrainSource:
@@ -256,16 +274,22 @@ def _fleet_missions(
     plan: Plan, settings: MissionSettings, fleet: Fleet, base_dir: DemFolders
 ) -> tuple[list[Mission], list[FlightModel]]:
     """Each UAV's mission laid out for its vehicle's autopilot and timed with its parameters
-    (in the plan's UAV order), and the flight model of each vehicle."""
+    (in the plan's UAV order), and the flight model of each vehicle (a UAV without a vehicle:
+    the scenario's model and the override's layout, or ArduPilot's; its mission goes nowhere)."""
     assumed = plan.scenario.safety.flight
     by_uav = {s.uav_id: s for s in fleet.states}
-    models = [
-        by_uav[u.id].limits.flight_model(settings.acceptance_radius_m, assumed)  # type: ignore[union-attr]
-        if by_uav[u.id].limits is not None
-        else assumed
+    models = []
+    for u in plan.uavs:
+        limits = by_uav[u.id].limits if u.id in by_uav else None
+        models.append(
+            assumed
+            if limits is None
+            else limits.flight_model(settings.acceptance_radius_m, assumed)
+        )
+    layouts = {
+        u.id: fleet.layout(by_uav[u.id]) if u.id in by_uav else fleet.autopilot or "ardupilot"
         for u in plan.uavs
-    ]
-    layouts = {u.id: fleet.layout(by_uav[u.id]) for u in plan.uavs}
+    }
     missions: dict[str, Mission] = {}
     for autopilot in sorted({a for a in layouts.values() if a is not None}):
         laid_out = build_missions(
@@ -285,7 +309,7 @@ def _vehicle_limits(
     speeds, _ = mission_commands([_commands(m) for m in missions])
     refusals = []
     for n, (u, model) in enumerate(zip(plan.uavs, models, strict=True)):
-        if not by_uav[u.id].heartbeat:
+        if u.id not in by_uav or not by_uav[u.id].heartbeat:
             continue  # nothing will reach it
         limits = by_uav[u.id].limits
         if limits is None or limits.missing:
@@ -336,14 +360,15 @@ def release_check(
     return release_problems(plan, load_height_grid(plan.scenario, base_dir), commands, models)
 
 
-def preflight(plan: Plan, vehicles: list[Vehicle]) -> list[str]:
-    """Reasons to refuse an upload that are about the fleet: UAVs without a vehicle (or vehicles
-    without a UAV), two UAVs on one system id, waypoints outside the altitude band. Whether the
-    plan is safe to fly is ``gpso.vehicle.release.release_check``'s question."""
+def preflight(plan: Plan, vehicles: list[Vehicle], incomplete_ok: bool = False) -> list[str]:
+    """Reasons to refuse an upload that are about the fleet: UAVs without a vehicle (unless the
+    operator chose the assigned vehicles only) or vehicles without a UAV, two UAVs on one
+    system id, waypoints outside the altitude band. Whether the plan is safe to fly is
+    ``gpso.vehicle.release.release_check``'s question."""
     problems = []
     ids = {u.id for u in plan.uavs}
     mapped = [v.uav_id for v in vehicles]
-    if missing := sorted(ids - set(mapped)):
+    if (missing := sorted(ids - set(mapped))) and not incomplete_ok:
         problems.append(f"no vehicle given for UAV(s) {', '.join(missing)}")
     if unknown := sorted(set(mapped) - ids):
         problems.append(f"the plan has no UAV(s) {', '.join(unknown)}")

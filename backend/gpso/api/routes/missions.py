@@ -20,7 +20,7 @@ from gpso.vehicle.files import to_qgc_plan, to_wpl, zip_missions
 from gpso.vehicle.fleet import FleetUpload, UploadState
 from gpso.vehicle.layout import MissionSettings
 from gpso.vehicle.link import CONNECTION_PATTERN, Vehicle, connection_problem
-from gpso.vehicle.mission_protocol import Timeouts
+from gpso.vehicle.mission_protocol import Timeouts, clear_mission
 from gpso.vehicle.probe import VehicleState, probe_all
 from gpso.vehicle.release import Fleet, release, still_current, terrain_asks
 
@@ -147,6 +147,12 @@ class FleetUploadRequest(BaseModel):
         "scenario): if the plan's differs in anything the flight depends on, 409 naming each "
         "difference (gpso.terrain.fingerprint).",
     )
+    incomplete_ok: bool = Field(
+        False,
+        description="Upload to the given vehicles only although the plan has UAVs without one "
+        "(the operator confirmed it naming them; each comes back as a warning: the formation "
+        "is incomplete — do not launch). Also how one drone is retried.",
+    )
     accept_outdated: bool = Field(
         False,
         description="Upload although the plan is for an earlier scenario or terrain (the "
@@ -165,7 +171,7 @@ def fleet_upload(
     still_current(plan, body.scenario, settings.dem_folders, body.accept_outdated)
     vehicles = [Vehicle(v.uav_id, v.connection, v.system_id) for v in body.vehicles]
     states = probe_all(vehicles, listen_s=max(3.0, min(body.heartbeat_timeout_s, 10.0)))
-    fleet = Fleet(vehicles, states, body.autopilot, body.armed_override)
+    fleet = Fleet(vehicles, states, body.autopilot, body.armed_override, body.incomplete_ok)
     ms = MissionSettings(altitude_frame=body.altitude_frame)
     out = release(
         plan,
@@ -185,6 +191,30 @@ def fleet_upload(
         terrain=out.terrain,
     )
     return uploads.start(upload, Timeouts(heartbeat_s=body.heartbeat_timeout_s))
+
+
+class ClearRequest(BaseModel):
+    vehicle: VehicleSpec
+    heartbeat_timeout_s: float = Field(5.0, gt=0, le=60)
+
+
+class ClearResult(BaseModel):
+    uav_id: str
+    cleared: bool
+    message: str = Field(description="Why the mission was not cleared ('' once it was).")
+
+
+@router.post("/vehicles/clear-mission", responses=_ERRORS)
+def clear_vehicle_mission(body: ClearRequest) -> ClearResult:
+    """Clear one vehicle's mission (MISSION_CLEAR_ALL, its MISSION_ACK honoured): the fleet
+    panel's "clear mission" on a drone that failed or is not wanted. An armed vehicle is left
+    alone."""
+    v = body.vehicle
+    why = clear_mission(
+        Vehicle(v.uav_id, v.connection, v.system_id),
+        timeouts=Timeouts(heartbeat_s=body.heartbeat_timeout_s),
+    )
+    return ClearResult(uav_id=v.uav_id, cleared=not why, message=why)
 
 
 @router.get("/uploads/{upload_id}", responses=_ERRORS)
