@@ -12,7 +12,7 @@ import { colorOf } from './palette.js';
 import { cancel, finishNow, replan, run } from './runs.js';
 import { autoReplan, budget, finishable, liveJobs, replanOk, setAutoReplan } from './runstate.js';
 import { editScenario, on, state } from './state.js';
-import { owner, placeName } from './validation.js';
+import { owner } from './validation.js';
 
 let root = null;
 let dems = [];
@@ -580,7 +580,8 @@ export function runBlocked(viewing, problems) {
   if (viewing) return 'Viewing a job’s scenario: “Edit a copy” to change or plan it.';
   const n = problems.length;
   if (!n) return '';
-  return `Fix ${n === 1 ? 'the problem' : `the ${n} problems`} first: ${problems[0].message}${n > 1 ? ' …' : ''}`;
+  const listed = problems.slice(0, 3).map((p) => p.message);
+  return `Fix ${n === 1 ? 'the problem' : `the ${n} problems`} first: ${listed.join('; ')}${n > 3 ? '; …' : ''}`;
 }
 
 /** The actions, always in view at the foot of the panel: Run and Compare (off while the scenario
@@ -636,13 +637,17 @@ function showProblems() {
   const summary = root.querySelector('#editor-problems');
   summary.replaceChildren();
   for (const p of state.problems) {
-    for (const el of inputs.filter((i) => i.dataset.loc === p.loc))
+    // The field itself, or every field of the part the problem is about (both ends of the
+    // altitude band for "the floor must be below the ceiling").
+    const inside = (loc) =>
+      loc === p.loc || (p.loc && (loc.startsWith(`${p.loc}.`) || loc.startsWith(`${p.loc}[`)));
+    for (const el of inputs.filter((i) => inside(i.dataset.loc)))
       el.setAttribute('aria-invalid', 'true');
     const slot = owner(p.loc, [...slots.keys()]);
-    const said = `${placeName(p.loc, state.scenario)}: ${p.message}`;
+    const said = p.message;
     if (slot !== null) {
       const el = slots.get(slot);
-      el.textContent = el.textContent ? `${el.textContent}; ${p.message}` : said;
+      el.textContent = el.textContent ? `${el.textContent}; ${said}` : said;
       el.title = p.loc; // the field path, as REST clients see it
     } else {
       const li = document.createElement('li');

@@ -15,7 +15,7 @@ import { basemapChoice, basemapProblem, onBasemapChange } from './basemap.js';
 import { freshness } from './freshness.js';
 import { colorOf } from './palette.js';
 import { editScenario, on, state } from './state.js';
-import { placeName, problemsAt } from './validation.js';
+import { problemsAt } from './validation.js';
 import { element, html, render } from './dom.js';
 
 let map = null;
@@ -149,10 +149,17 @@ function drawGrid(w) {
   }
 }
 
+/** A length to draw: an invalid one (negative, empty, not a number) is drawn small, so that
+ * its obstacle stays on the map, outlined as invalid, instead of vanishing. */
+const drawable = (r) => (Number.isFinite(r) && r > 0 ? r : 1);
+
 function drawObstacles(s) {
   s.obstacles.forEach((o, k) => {
+    if (!Number.isFinite(o.x) || !Number.isFinite(o.y)) return; // no place to draw it
+    const invalid = problemsAt(state.problems, `obstacles[${k}]`).length > 0;
+    const clearance = Number.isFinite(s.safety_clearance_m) ? s.safety_clearance_m : 0;
     const ring = L.circle(ll(o.x, o.y), {
-      radius: o.radius_m + s.safety_clearance_m,
+      radius: drawable(o.radius_m + clearance),
       color: '#d08020',
       weight: 1,
       dashArray: '4 3',
@@ -160,9 +167,10 @@ function drawObstacles(s) {
       interactive: false,
     }).addTo(editLayer);
     const circle = L.circle(ll(o.x, o.y), {
-      radius: o.radius_m,
-      color: '#a33',
-      weight: 2,
+      radius: drawable(o.radius_m),
+      color: invalid ? '#d00' : '#a33',
+      weight: invalid ? 4 : 2,
+      dashArray: invalid ? '3 3' : null,
       fillOpacity: 0.35,
       interactive: false,
     }).addTo(editLayer);
@@ -174,7 +182,7 @@ function drawObstacles(s) {
       icon: icon('obstacle', '#a33', o.name),
       zIndexOffset: 1000,
     }).addTo(editLayer);
-    markers.set(`obstacles[${k}]`, { marker: centre, label: `obstacle ${o.name}` });
+    markers.set(`obstacles[${k}]`, { marker: centre });
     keyboardMovable(centre, (dx, dy) =>
       editScenario((sc) => {
         sc.obstacles[k].x = round(sc.obstacles[k].x + dx);
@@ -231,7 +239,7 @@ function drawUavs(s) {
         alt: `${u.id} ${end}`,
         icon: icon(end, colorOf(n), u.id),
       }).addTo(editLayer);
-      markers.set(`uavs[${n}].${end}`, { marker, label: `${u.id} ${end}` });
+      markers.set(`uavs[${n}].${end}`, { marker });
       keyboardMovable(marker, (dx, dy) =>
         editScenario((sc) => {
           const p = sc.uavs[n][end];
@@ -401,9 +409,7 @@ function drawLive() {
 
 function listProblems() {
   render(
-    state.problems.map(
-      (p) => html`<li title=${p.loc}>${placeName(p.loc, state.scenario)}: ${p.message}</li>`,
-    ),
+    state.problems.map((p) => html`<li title=${p.loc}>${p.message}</li>`),
     problemList,
   );
 }
@@ -430,7 +436,7 @@ function keyboardMovable(marker, move) {
  * markers stay in place: a validation answer must not interrupt a drag in progress.
  */
 function markProblems() {
-  for (const [loc, { marker, label }] of markers) {
+  for (const [loc, { marker }] of markers) {
     const messages = problemsAt(state.problems, loc).map((p) => p.message);
     marker
       .getElement()
@@ -439,7 +445,7 @@ function markProblems() {
     marker.unbindTooltip();
     if (messages.length) {
       marker
-        .bindTooltip(`${label}: ${messages.join('; ')}`, {
+        .bindTooltip(messages.join('; '), {
           permanent: true,
           direction: 'right',
           className: 'problem-tip',

@@ -66,17 +66,16 @@ describe('what the operator is told', () => {
     expect(presetChange(['a'], ['a'])).toBe('');
   });
 
-  it('Run is off while a job is viewed or the scenario has problems, saying why', () => {
+  it('Run is off while a job is viewed or the scenario has problems, listing them', () => {
     expect(runBlocked(null, [])).toBe('');
     expect(runBlocked({ jobId: 'x' }, [])).toMatch('Edit a copy');
-    expect(runBlocked(null, [{ loc: 'a', message: 'too low' }])).toBe(
-      'Fix the problem first: too low',
+    const radius = 'Obstacle c2: radius must be more than 0 m (it is −5 m)';
+    expect(runBlocked(null, [{ loc: 'obstacles[1].radius_m', message: radius }])).toBe(
+      `Fix the problem first: ${radius}`,
     );
-    const two = [
-      { loc: 'a', message: 'one' },
-      { loc: 'b', message: 'two' },
-    ];
-    expect(runBlocked(null, two)).toBe('Fix the 2 problems first: one …');
+    const four = ['one', 'two', 'three', 'four'].map((message) => ({ loc: 'a', message }));
+    expect(runBlocked(null, four.slice(0, 2))).toBe('Fix the 2 problems first: one; two');
+    expect(runBlocked(null, four)).toBe('Fix the 4 problems first: one; two; three; …');
   });
 });
 

@@ -1,6 +1,6 @@
 import { describe, expect, it } from 'vitest';
 import { costValue, duration, fmt, timing } from '../src/format.js';
-import { byLoc, owner, placeName, problemsAt } from '../src/validation.js';
+import { byLoc, owner, problemsAt } from '../src/validation.js';
 
 describe('fmt', () => {
   it('puts units on numbers and marks missing and infinite values', () => {
@@ -66,26 +66,6 @@ describe('histogram', () => {
     const { centres, counts } = histogram([0, 1, 2, 3, 4, 10, Infinity], 2);
     expect(counts).toEqual([5, 1]);
     expect(centres).toEqual([2.5, 7.5]);
-  });
-});
-
-describe('problem places as the operator names them', () => {
-  const sc = {
-    uavs: [{ id: 'leader' }, { id: 'f1' }],
-    obstacles: [{ name: 'c1' }, { name: 'c2' }],
-    formation: { edges: [['leader', 'f1']] },
-  };
-  it('names UAVs, obstacles, edges and sections', () => {
-    expect(placeName('uavs[0].start', sc)).toBe("leader's start");
-    expect(placeName('uavs[1].edge_weights', sc)).toBe("f1's edge weights μ");
-    expect(placeName('uavs[1]', sc)).toBe('UAV f1');
-    expect(placeName('obstacles[1]', sc)).toBe('obstacle c2');
-    expect(placeName('obstacles[0].radius_m', sc)).toBe('obstacle c1 radius');
-    expect(placeName('formation.edges[0]', sc)).toBe('edge leader–f1');
-    expect(placeName('terrain.path', sc)).toBe('DEM file');
-    expect(placeName('window', sc)).toBe('map window');
-    expect(placeName('', sc)).toBe('scenario');
-    expect(placeName('something.else', sc)).toBe('something.else');
   });
 });
 

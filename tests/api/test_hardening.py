@@ -28,6 +28,7 @@ from tests.support.api import CLIENT, api_client, app_of, wait_for
 from tests.support.scenarios import REPO, small_triangle
 from tests.support.server import Server
 from tests.support.waiting import wait_until
+from tests.support.wording import not_in_operator_words
 
 TOKEN = "s3cret-token"
 
@@ -218,6 +219,16 @@ def test_every_numeric_field_of_the_schema_refuses_hostile_numbers(client: TestC
             # the discriminated terrain union names its tag in the path: terrain.geotiff.origin
             locs = [re.sub(r"\.(geotiff|flat)\b", "", e["loc"]) for e in r.json()["errors"]]
             assert loc in locs, (path, bad, locs)
+            # What the editor shows for the same input: the operator's words, the place named.
+            report = client.post(
+                "/api/scenarios/validate",
+                content=json.dumps(data),
+                headers={"Content-Type": "application/json"},
+            ).json()
+            for said in [e["message"] for e in r.json()["errors"]] + [
+                p["message"] for p in report["problems"]
+            ]:
+                assert not_in_operator_words(said) is None, (path, bad, said)
     assert client.get("/api/scenarios").json() == before
 
 

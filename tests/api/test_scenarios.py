@@ -47,7 +47,7 @@ def test_create_replace_delete(client: TestClient) -> None:
     assert r.status_code == 422
     assert {
         "loc": "uavs[0].role",
-        "message": "UAV 'leader' follows 'f1': role 'follower'",
+        "message": "leader: role must be 'follower' (it follows f1)",
     } in r.json()["errors"]
     assert client.get(f"/api/scenarios/{sid}").json()["scenario"]["uavs"][0]["leader"] is None
     ok = small_triangle(name="My Flight", waypoints=6)

@@ -77,7 +77,7 @@ def test_invalid_scenario_names_the_field(tmp_path: Path) -> None:
     path.write_text(json.dumps(data))
     r = run("plan", str(path))
     assert r.returncode == 2
-    assert "uavs[1].leader: unknown leader 'ghost'" in r.stderr
+    assert "uavs[1].leader: f1: leader: there is no UAV 'ghost' to follow" in r.stderr
     assert "Traceback" not in r.stderr
 
 

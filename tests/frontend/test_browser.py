@@ -38,6 +38,7 @@ from tests.support.vehicles.mavsdk_peer import free_udp_port
 from tests.support.vehicles.px4 import Px4
 from tests.support.viser_client import click_node, drag_gizmo
 from tests.support.waiting import wait_until
+from tests.support.wording import not_in_operator_words
 
 CHROMIUM = "/usr/bin/chromium"
 FLAGS = [
@@ -204,13 +205,15 @@ def test_edit_validate_run_and_compare(page: Page) -> None:
     inline = page.locator('#editor .err[data-for="uavs[2]"]')
     expect(inline).to_contain_text("f2's start: inside obstacle 'c1'")
     expect(inline).to_have_attribute("title", "uavs[2].start")
-    expect(page.locator(".problem-tip")).to_contain_text("f2 start: inside obstacle 'c1'")
+    expect(page.locator(".problem-tip")).to_contain_text("f2's start: inside obstacle 'c1'")
     expect(page.locator("#validity")).to_have_text("1 problem")
     start_x = page.locator('[data-loc="uavs[2].start"]').first
     expect(start_x).to_have_attribute("aria-invalid", "true")
     # Run stays in view at 1366×768 (the sidebar's foot) and is off, saying why.
     expect(page.locator("#run-gpso")).to_be_disabled()
-    expect(page.locator("#run-why")).to_contain_text("Fix the problem first: inside obstacle 'c1'")
+    expect(page.locator("#run-why")).to_contain_text(
+        "Fix the problem first: f2's start: inside obstacle 'c1'"
+    )
     bar = page.locator("#run-bar").bounding_box()
     assert bar is not None and bar["y"] + bar["height"] <= 768
     _shot(page, "editor-invalid")
@@ -278,6 +281,36 @@ def test_edit_validate_run_and_compare(page: Page) -> None:
     expect(page.locator("#ffi-plot canvas")).to_have_count(1)
     expect(page.locator("#speed-plot canvas")).to_have_count(1)
     _shot(page, "results")
+
+
+def test_bad_input_is_said_in_the_operators_words(page: Page) -> None:
+    """A negative radius and an empty altitude band at once: each said as the operator names
+    the place, with what it must be and what it is; both ends of the band outlined; the
+    invalid obstacle stays on the map, outlined, beside the other problem; the run bar lists
+    both. No text anywhere in the client is the validator's own or a field's internal name."""
+    _load(page, "triangle")
+    page.get_by_label("c2 radius (m)").fill("-5")
+    page.get_by_label("h max", exact=True).fill("50")
+    page.get_by_label("h min", exact=True).fill("60")
+    expect(page.locator("#validity")).to_have_text("2 problems")
+    radius = "Obstacle c2: radius must be more than 0 m (it is −5 m)"
+    band = "Altitude band: the floor (60 m) must be below the ceiling (50 m)"
+    expect(page.locator("#editor")).to_contain_text(radius)
+    expect(page.locator("#editor")).to_contain_text(band)
+    for name in ("h min", "h max"):
+        expect(page.get_by_label(name, exact=True)).to_have_attribute("aria-invalid", "true")
+    expect(page.get_by_label("c2 radius (m)")).to_have_attribute("aria-invalid", "true")
+    c2 = page.locator('.leaflet-marker-icon[title="obstacle c2"]')
+    expect(c2.locator(".marker")).to_be_visible()
+    expect(c2.locator(".marker")).to_have_class(re.compile(r"\binvalid\b"))
+    expect(page.locator(".problem-tip")).to_contain_text(radius)
+    why = page.locator("#run-why")
+    expect(why).to_contain_text("Fix the 2 problems first: ")
+    expect(why).to_contain_text(radius)
+    expect(why).to_contain_text(band)
+    _shot(page, "editor-bad-input")
+    shown = page.locator("body").inner_text()
+    assert not_in_operator_words(shown) is None, not_in_operator_words(shown)
 
 
 def test_trials_histogram_and_the_3d_view_with_obstacle_drags(page: Page, server: Server) -> None:

@@ -39,7 +39,7 @@ def test_paper_defaults() -> None:
 def test_unknown_leader() -> None:
     d = _triangle()
     d["uavs"][1]["leader"] = "ghost"
-    assert _errors(d)["uavs[1].leader"] == "unknown leader 'ghost'"
+    assert _errors(d)["uavs[1].leader"] == "there is no UAV 'ghost' to follow"
 
 
 def test_cycle_in_hierarchy() -> None:
@@ -47,13 +47,13 @@ def test_cycle_in_hierarchy() -> None:
     d["uavs"][1]["leader"] = "f2"
     d["uavs"][2]["leader"] = "f1"
     errs = _errors(d)
-    assert "cycle in the hierarchy: f1 -> f2 -> f1" in errs["uavs[1].leader"]
+    assert "a cycle in the hierarchy: f1 → f2 → f1" in errs["uavs[1].leader"]
 
 
 def test_duplicate_ids() -> None:
     d = _triangle()
     d["uavs"][2]["id"] = "f1"
-    assert "duplicate UAV id 'f1'" in _errors(d)["uavs[2].id"]
+    assert "has the same id" in _errors(d)["uavs[2].id"]
 
 
 def test_weights_length_must_match_edges() -> None:
@@ -85,7 +85,7 @@ def test_empty_altitude_band_and_negative_sizes() -> None:
     d["altitude"] = {"h_min_m": 30, "h_max_m": 30}
     d["obstacles"][0]["radius_m"] = -1
     errs = _errors(d)
-    assert "empty altitude band" in errs["altitude"]
+    assert errs["altitude"] == "Value error, the floor (30 m) must be below the ceiling (30 m)"
     assert "greater than 0" in errs["obstacles[0].radius_m"]
 
 
@@ -98,7 +98,7 @@ def test_absurd_budget_is_refused() -> None:
 def test_roles_follow_the_hierarchy() -> None:
     d = _triangle()
     d["uavs"][1]["role"] = "leader"
-    assert "follows 'leader'" in _errors(d)["uavs[1].role"]
+    assert _errors(d)["uavs[1].role"] == "must be 'follower' (it follows leader)"
 
 
 def test_window_not_covered_by_dem() -> None:
@@ -151,6 +151,6 @@ def test_the_authors_cost_needs_one_uav_and_the_papers_safety_model() -> None:
     d["uavs"] = d["uavs"][:1]
     d["uavs"][0]["edge_weights"] = []
     d["formation"] = {"edges": []}
-    assert "set safety.mode to 'paper'" in _errors(d)["cost_model"]
+    assert "set the safety model to 'paper'" in _errors(d)["cost_model"]
     d["safety"] = {"mode": "paper"}
     assert Scenario.model_validate(d).cost_model == "authors"

@@ -18,6 +18,7 @@ from gpso.api.schemas import ErrorBody, FieldProblem
 from gpso.core.errors import Conflict, NotFound, QueueFull, Refused, ServiceError
 from gpso.scenario import FlatTerrain, GeoTiffTerrain
 from gpso.scenario.problems import Problem, ScenarioError, client_dem_problem, format_loc
+from gpso.scenario.wording import in_words
 from gpso.terrain import TerrainError
 from gpso.vehicle.release import ArmedVehicles, FleetMismatch, NotCertified, OutOfDate
 
@@ -139,9 +140,10 @@ def install_error_handlers(app: FastAPI) -> None:
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(_: Request, exc: RequestValidationError) -> JSONResponse:
-        problems = [
-            Problem(format_loc(_strip_body(tuple(e["loc"]))), str(e["msg"])) for e in exc.errors()
-        ]
+        problems = []
+        for e in exc.errors():
+            err = {**e, "loc": _strip_body(tuple(e["loc"]))}
+            problems.append(Problem(format_loc(err["loc"]), in_words(err, exc.body)))  # type: ignore[arg-type]
         return problems_response(422, "the request is invalid", problems)
 
     @app.exception_handler(StarletteHTTPException)

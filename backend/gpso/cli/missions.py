@@ -250,9 +250,11 @@ def _limits_table(states: list[VehicleState]) -> Table:
 
 
 def _first_error(e: ValueError) -> str:
-    """A settings error's own message (pydantic's, without its decoration)."""
+    """A settings error in the operator's words (gpso.scenario.wording)."""
+    from gpso.scenario.wording import in_words
+
     errors = getattr(e, "errors", None)
-    return str(errors()[0]["msg"]).removeprefix("Value error, ") if errors else str(e)
+    return in_words(errors()[0]) if errors else str(e)
 
 
 def _yes(v: bool | None) -> str:

@@ -41,9 +41,10 @@ def serve(
     try:
         settings = Settings(**{k: v for k, v in given.items() if v is not None})
     except ValidationError as e:
+        from gpso.scenario.wording import in_words
+
         for err in e.errors():
-            where = ".".join(str(p) for p in err["loc"]) or "settings"
-            console.print(f"[red]error[/red] {where}: {err['msg']}")
+            console.print(f"[red]error[/red] {in_words(err)}")
         raise typer.Exit(2) from None
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="info")
 

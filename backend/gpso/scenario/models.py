@@ -87,9 +87,13 @@ class MapWindow(_Model):
         for axis in ("x", "y"):
             lo, hi = getattr(self, f"{axis}_min_m"), getattr(self, f"{axis}_max_m")
             if not hi > lo:
-                raise ValueError(f"{axis}_max_m ({hi}) must be greater than {axis}_min_m ({lo})")
+                raise ValueError(f"{axis} max ({hi:g} m) must be more than {axis} min ({lo:g} m)")
             if hi - lo > LIMITS["window_m"]:
-                raise ValueError(f"{axis} extent {hi - lo} m exceeds {LIMITS['window_m']} m")
+                across = "east–west" if axis == "x" else "north–south"
+                raise ValueError(
+                    f"it is {hi - lo:g} m {across}, more than the {LIMITS['window_m']:g} m a "
+                    "window may be"
+                )
         return self
 
     def contains(self, x: float, y: float) -> bool:
@@ -106,8 +110,7 @@ class AltitudeBand(_Model):
     def _not_empty(self) -> Self:
         if not self.h_max_m > self.h_min_m:
             raise ValueError(
-                f"empty altitude band: h_max_m ({self.h_max_m}) must exceed h_min_m "
-                f"({self.h_min_m})"
+                f"the floor ({self.h_min_m:g} m) must be below the ceiling ({self.h_max_m:g} m)"
             )
         return self
 
@@ -486,29 +489,35 @@ class Scenario(_Model):
         if self.safety.mode != "paper":
             yield (
                 ("cost_model",),
-                "the authors' cost has its own threat and terrain model: set safety.mode to "
-                "'paper' (its plans are never field-safe by construction)",
+                "the authors' cost has its own threat and terrain model: set the safety model "
+                "to 'paper' (its plans are never field-safe by construction)",
             )
 
     def _hierarchy_problems(self) -> Iterator[tuple[tuple[str | int, ...], str]]:
         seen: dict[str, int] = {}
         for i, u in enumerate(self.uavs):
             if u.id in seen:
-                yield ("uavs", i, "id"), f"duplicate UAV id {u.id!r} (also uavs[{seen[u.id]}])"
+                yield ("uavs", i, "id"), f"UAV {seen[u.id] + 1} has the same id"
             seen.setdefault(u.id, i)
         ids = set(seen)
         for i, u in enumerate(self.uavs):
             if u.leader is not None and u.leader not in ids:
-                yield ("uavs", i, "leader"), f"unknown leader {u.leader!r}"
+                yield ("uavs", i, "leader"), f"there is no UAV {u.leader!r} to follow"
             elif u.leader == u.id:
-                yield ("uavs", i, "leader"), f"UAV {u.id!r} cannot follow itself"
+                yield ("uavs", i, "leader"), "a UAV cannot follow itself"
             if u.leader is None and u.role != "leader":
-                yield ("uavs", i, "role"), "a UAV without a leader is the top leader: role 'leader'"
+                yield (
+                    ("uavs", i, "role"),
+                    "must be 'leader' (a UAV without a leader is the top leader)",
+                )
             if u.leader is not None and u.role != "follower":
-                yield ("uavs", i, "role"), f"UAV {u.id!r} follows {u.leader!r}: role 'follower'"
+                yield ("uavs", i, "role"), f"must be 'follower' (it follows {u.leader})"
         roots = [u.id for u in self.uavs if u.leader is None]
         if len(roots) != 1:
-            yield ("uavs",), f"exactly one UAV must have no leader, found {len(roots)}: {roots}"
+            yield (
+                ("uavs",),
+                f"exactly one UAV must have no leader; {len(roots)} have none: {', '.join(roots)}",
+            )
         leader_of = {u.id: u.leader for u in self.uavs}
         for i, u in enumerate(self.uavs):
             chain, node = [u.id], u.leader
@@ -518,7 +527,7 @@ class Scenario(_Model):
             if node is not None and node == u.id:
                 yield (
                     ("uavs", i, "leader"),
-                    "cycle in the hierarchy: " + " -> ".join([*chain, node]),
+                    "a cycle in the hierarchy: " + " → ".join([*chain, node]),
                 )
 
     def _formation_problems(self) -> Iterator[tuple[tuple[str | int, ...], str]]:
@@ -528,11 +537,11 @@ class Scenario(_Model):
         for j, (a, b) in enumerate(edges):
             for end in (a, b):
                 if end not in ids:
-                    yield ("formation", "edges", j), f"edge ({a}, {b}) names unknown UAV {end!r}"
+                    yield ("formation", "edges", j), f"there is no UAV {end!r}"
             if a == b:
-                yield ("formation", "edges", j), f"edge ({a}, {b}) joins a UAV to itself"
+                yield ("formation", "edges", j), "it joins a UAV to itself"
             if frozenset((a, b)) in seen:
-                yield ("formation", "edges", j), f"duplicate edge ({a}, {b})"
+                yield ("formation", "edges", j), "the same edge is listed twice"
             seen.add(frozenset((a, b)))
         for i, u in enumerate(self.uavs):
             if len(u.edge_weights) != len(edges):
@@ -545,7 +554,7 @@ class Scenario(_Model):
             missing, extra = sorted(ids - set(ref)), sorted(set(ref) - ids)
             yield (
                 ("formation", "reference"),
-                f"reference must name every UAV once: missing {missing}, unknown {extra}",
+                f"must name every UAV once: missing {missing}, unknown {extra}",
             )
         if len(self.uavs) > 1:
             groups = _components(ids, [(a, b) for a, b in edges if a in ids and b in ids])
@@ -602,15 +611,14 @@ class Scenario(_Model):
                     if d < need:
                         yield (
                             ("uavs", i, field),
-                            f"{d:.2f} m from {b.id!r}'s {field}; the bodies and d_s need "
-                            f"{need:.2f} m",
+                            f"{d:.2f} m from {b.id}'s {field}; the bodies and dₛ need {need:.2f} m",
                         )
 
     def _obstacle_name_problems(self) -> Iterator[tuple[tuple[str | int, ...], str]]:
         names: dict[str, int] = {}
         for k, ob in enumerate(self.obstacles):
             if ob.name in names:
-                yield ("obstacles", k, "name"), f"duplicate obstacle name {ob.name!r}"
+                yield ("obstacles", k, "name"), "another obstacle has the same name"
             names.setdefault(ob.name, k)
 
 

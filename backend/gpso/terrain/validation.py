@@ -16,6 +16,7 @@ from pydantic import ValidationError
 from gpso.scenario import Scenario
 from gpso.scenario.catalog import scenario_file
 from gpso.scenario.problems import Problem, ScenarioError, client_dem_problem, format_loc
+from gpso.scenario.wording import in_words
 from gpso.terrain.dem import DemFolders, dem_problems
 
 __all__ = ["load_scenario", "require_valid", "validate_scenario"]
@@ -33,7 +34,7 @@ def validate_scenario(
     try:
         scenario = Scenario.model_validate(data)
     except ValidationError as e:
-        problems = [Problem(format_loc(err["loc"]), err["msg"]) for err in e.errors()]
+        problems = [Problem(format_loc(err["loc"]), in_words(err, data)) for err in e.errors()]
         return None, problems
     if not trusted and (refused := client_dem_problem(scenario.terrain)):
         return None, [refused]

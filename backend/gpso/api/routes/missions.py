@@ -15,6 +15,7 @@ from gpso.core.types import AltitudeFrame, Autopilot
 from gpso.safety.profile import Profile, altitude_profiles
 from gpso.scenario import Scenario
 from gpso.scenario.problems import Problem
+from gpso.scenario.wording import in_words
 from gpso.terrain import TerrainError, load_height_grid
 from gpso.vehicle.files import to_qgc_plan, to_wpl, zip_missions
 from gpso.vehicle.fleet import FleetUpload, UploadState
@@ -84,10 +85,7 @@ def _settings(**fields: Any) -> MissionSettings:
         return MissionSettings(**fields)
     except ValidationError as e:
         problems = [
-            Problem(
-                ".".join(str(p) for p in err["loc"]) or "altitude_frame",
-                str(err["msg"]).removeprefix("Value error, "),
-            )
+            Problem(".".join(str(p) for p in err["loc"]) or "altitude_frame", in_words(err))
             for err in e.errors()
         ]
         raise ApiError(422, problems[0].message, problems) from None
