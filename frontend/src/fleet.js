@@ -468,9 +468,11 @@ function unready(waiting, armed) {
 /** The UAVs without a vehicle, in red above the upload button. */
 function incomplete(missing) {
   if (!missing.length) return nothing;
-  return html`<ul class="err" id="fleet-incomplete" role="alert">${missing.map(
+  if (missing.length === current.length)
+    return html`<p class="hint" id="fleet-incomplete">No UAV has a vehicle yet: give each its vehicle's connection.</p>`;
+  return html`<div role="alert"><ul class="err" id="fleet-incomplete">${missing.map(
     (u) => html`<li>${u} has no vehicle: the formation is incomplete — do not launch</li>`,
-  )}</ul>`;
+  )}</ul></div>`;
 }
 
 function outcomeLine(plan) {

@@ -235,6 +235,7 @@ async function health() {
 
 async function boot() {
   setTokenPrompt(askToken);
+  const tab = tabs.keptTab(); // the view on show before a reload (showTab keeps the new one)
   freshness.watch();
   tabs.mount(document.querySelector('[role="tablist"]'));
   map.mount($('map'), $('map-problems'), $('cursor-readout'));
@@ -270,6 +271,9 @@ async function boot() {
   }
   editor.mount($('editor'));
   await runs.refreshJobs();
+  // What was on show before a reload: the plan and its comparison, then the view.
+  await runs.restoreOnShow();
+  tabs.showTab(tab);
   setInterval(runs.refreshJobs, 3000);
   setInterval(health, 5000);
   document.body.dataset.ready = 'true'; // for scripts and tests: the first scenario is loaded

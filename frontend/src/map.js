@@ -69,7 +69,10 @@ async function drawBackdrop(s) {
   const wkey = JSON.stringify(s.window);
   if (wkey !== framedWindow) {
     framedWindow = wkey;
-    map.fitBounds(bounds.pad(0.05), { animate: false });
+    // The operator's own view of this window comes back after a reload; else the window.
+    const kept = keptView(wkey);
+    if (kept) map.setView(kept.center, kept.zoom, { animate: false });
+    else map.fitBounds(bounds.pad(0.05), { animate: false });
   }
   if (s.terrain.kind === 'flat' && !id) return;
   // Pictures are fetched once the window or terrain stops changing (e.g. while typing).
@@ -528,6 +531,27 @@ async function ask(x, y) {
   }
 }
 
+/** The map's view (centre and zoom) of one window, kept in this browser. */
+const VIEW_KEY = 'gpso-map-view';
+
+function keptView(wkey) {
+  try {
+    const v = JSON.parse(localStorage.getItem(VIEW_KEY) ?? 'null');
+    return v?.window === wkey ? v : null;
+  } catch {
+    return null;
+  }
+}
+
+function keepView() {
+  if (!framedWindow) return;
+  const c = map.getCenter();
+  localStorage.setItem(
+    VIEW_KEY,
+    JSON.stringify({ window: framedWindow, center: [c.lat, c.lng], zoom: map.getZoom() }),
+  );
+}
+
 /** Leaflet measures its container: call when it may have changed size (the sidebar resized). */
 export function resize() {
   map?.invalidateSize();
@@ -552,6 +576,7 @@ export function mount(el, problems, cursor) {
     keyboard: true,
   });
   L.control.scale({ imperial: false, maxWidth: 160, position: 'bottomleft' }).addTo(map);
+  map.on('moveend', keepView);
   const north = L.control({ position: 'topleft' });
   north.onAdd = () =>
     element('leaflet-control north-arrow', html`▲<span>N</span>`, {

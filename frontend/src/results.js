@@ -25,8 +25,17 @@ export function comparisonRows(ids) {
       'Safety',
       (p) => {
         const v = verdict(p);
-        return v.safe ? 'field-safe' : `NOT field-safe: ${v.reasons.join('; ')}`;
+        return v.safe
+          ? html`<span class="good">field-safe</span>`
+          : html`<span class="bad">NOT field-safe: ${v.reasons.join('; ')}</span>`;
       },
+    ],
+    [
+      'Planned for',
+      (p) =>
+        samePlanned(p, state.plan)
+          ? 'the scenario of the plan on show'
+          : html`<span class="bad">an earlier scenario</span>`,
     ],
     ['Optimiser feasible', (p) => (p.feasible ? 'yes' : 'NO')],
     ['Total length', (p) => fmt(p.metrics.total_length_m, 'm')],
@@ -68,6 +77,12 @@ function comparisonTable() {
     )}</tbody>
   </table>`;
 }
+
+/** Two plans made for the same scenario and terrain (their fingerprints). */
+const samePlanned = (a, b) =>
+  Boolean(a?.fingerprint && b?.fingerprint) &&
+  a.fingerprint.scenario === b.fingerprint.scenario &&
+  a.fingerprint.terrain === b.fingerprint.terrain;
 
 /** A UAV's cost J = Σ ω_i J_i, its five terms and their weights on hover (eq. 1). */
 function costCell(p, id) {

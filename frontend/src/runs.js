@@ -18,7 +18,6 @@ import {
   emit,
   myScenario,
   on,
-  sameScenario,
   setScenario,
   state,
   viewJobScenario,
@@ -55,7 +54,11 @@ export async function run({ algorithms, warmFrom = null }) {
       });
       if (warmFrom) replanJob = job.id;
       jobs = [job];
-      state.comparison = { id: null, jobs: { [job.algorithm]: job }, plans: {} };
+      // One algorithm again: its column is replaced, the comparison's others stay (each says
+      // whether it was planned for the scenario on show).
+      const before = state.comparison ?? { jobs: {}, plans: {} };
+      const { [job.algorithm]: _old, ...plans } = before.plans;
+      state.comparison = { id: null, jobs: { ...before.jobs, [job.algorithm]: job }, plans };
     } else {
       const c = await post('/api/comparisons', { scenario: s, algorithms, ...budgetFields(s) });
       jobs = Object.values(c.jobs);
@@ -140,23 +143,40 @@ async function finished(jobId, error) {
   }
 }
 
+/** What is on show is kept in this browser (the plan's job and the comparison's jobs), so
+ * that a reload brings it back (`restoreOnShow`). */
+const SHOW_KEY = 'gpso-on-show';
+
+function keepOnShow() {
+  const c = state.comparison;
+  const jobs = c ? Object.fromEntries(Object.entries(c.jobs).map(([a, j]) => [a, j.id])) : {};
+  localStorage.setItem(
+    SHOW_KEY,
+    JSON.stringify({ jobId: state.planJobId, comparison: c ? { id: c.id, jobs } : null }),
+  );
+}
+
 /** Put a plan on show (map, results, 3-D, fleet). */
 function show(plan, jobId) {
   state.plan = plan;
   state.planJobId = jobId;
   focusJob = jobId;
+  keepOnShow();
   emit('plan');
   plotConvergence();
 }
 
-async function showJob(jobId) {
+/** Put the plan of finished job `jobId` on show, with its comparison. A plan for the
+ * operator's own scenario (the server finds no difference that matters to the flight) is
+ * shown over it; a plan of any other scenario, or of this one before later edits, brings its
+ * own, read-only ("viewing job …"), and the operator's work is kept aside for "back to my
+ * scenario". */
+async function showJob(jobId, { tab = 'map' } = {}) {
   try {
-    const job = state.jobs.get(jobId);
+    const job = state.jobs.get(jobId) ?? (await get(`/api/jobs/${jobId}`));
     const plan = await get(`/api/jobs/${jobId}/plan`);
-    // A plan of the scenario being edited is shown over it; a plan of any other scenario (or
-    // of this one before later edits) brings its own, read-only ("viewing job …"), and the
-    // operator's work is kept aside for "back to my scenario".
-    if (sameScenario(plan.scenario, myScenario())) backToMine();
+    const mineNow = await post(`/api/jobs/${jobId}/differences`, { scenario: myScenario() });
+    if (mineNow.current) backToMine();
     else viewJobScenario(plan.scenario, { jobId, algorithm: job.algorithm });
     state.comparison = {
       id: null,
@@ -165,10 +185,38 @@ async function showJob(jobId) {
     };
     if (job.comparison_id) await loadComparison(job.comparison_id);
     show(plan, jobId);
-    showTab('map');
+    if (tab) showTab(tab);
   } catch (e) {
     say(`cannot show the plan: ${describe(e)}`);
   }
+}
+
+/** After a reload: the plan and the comparison that were on show (jobs still on the server). */
+export async function restoreOnShow() {
+  let kept = null;
+  try {
+    kept = JSON.parse(localStorage.getItem(SHOW_KEY) ?? 'null');
+  } catch {
+    kept = null;
+  }
+  if (!kept?.jobId) return;
+  await showJob(kept.jobId, { tab: null });
+  const c = kept.comparison;
+  if (!c || c.id || !state.plan) return; // a stored comparison came back with its job
+  const plans = { ...state.comparison.plans };
+  const jobs = { ...state.comparison.jobs };
+  for (const [alg, id] of Object.entries(c.jobs)) {
+    if (jobs[alg]) continue;
+    try {
+      jobs[alg] = await get(`/api/jobs/${id}`);
+      if (jobs[alg].status === 'done') plans[alg] = await get(`/api/jobs/${id}/plan`);
+    } catch {
+      /* a job deleted since: its column goes */
+    }
+  }
+  state.comparison = { id: null, jobs, plans };
+  keepOnShow();
+  emit('plan');
 }
 
 /** The job's scenario on show becomes the operator's own: a new, unsaved scenario (Save as

@@ -5,9 +5,16 @@
 import { emit } from './state.js';
 
 let tabs = [];
+/** The view on show is kept in this browser: a reload comes back to it. */
+const TAB_KEY = 'gpso-tab';
+
+/** The view on show before the reload ('map' the first time). */
+export const keptTab = () => localStorage.getItem(TAB_KEY) ?? 'map';
 
 /** Show the view `name` ("map", "runs", "results", "3d", "fleet"). */
 export function showTab(name) {
+  if (!tabs.some((t) => t.id === `tab-${name}`)) return;
+  localStorage.setItem(TAB_KEY, name);
   for (const t of tabs) {
     const on = t.id === `tab-${name}`;
     t.setAttribute('aria-selected', String(on));

@@ -281,6 +281,19 @@ def test_edit_validate_run_and_compare(page: Page) -> None:
     expect(page.locator("#ffi-plot canvas")).to_have_count(1)
     expect(page.locator("#speed-plot canvas")).to_have_count(1)
     _shot(page, "results")
+    # A reload brings back the tab, the plan on show (over the operator's own scenario, not a
+    # read-only copy of it) and the whole comparison.
+    _reload(page)
+    _ready(page)
+    expect(page.locator("#tab-results")).to_have_attribute("aria-selected", "true")
+    for algorithm in ("gpso", "rigid", "independent"):
+        expect(table.locator("thead")).to_contain_text(algorithm)
+    expect(table.locator('td[data-alg="rigid"]').first).not_to_be_empty()
+    expect(page.locator("#results-verdict")).to_contain_text("Field-safe")
+    expect(page.locator("#viewing")).to_be_hidden()
+    page.click("#tab-map")
+    expect(page.locator("path.plan-path")).to_have_count(3)
+    _shot(page, "results-after-reload")
 
 
 def test_bad_input_is_said_in_the_operators_words(page: Page) -> None:
@@ -515,9 +528,9 @@ def test_show_opens_a_job_read_only_and_the_own_scenario_comes_back(
     page: Page, server: Server
 ) -> None:
     """*Show* of a job planned with another scenario (the small-budget triangle) never replaces
-    the operator's work: the job's scenario is on show read-only, named, and "back to my
-    scenario" or a reload brings the own one back with its unsaved edits and undo history;
-    "edit a copy" makes the job's scenario a new, unsaved one."""
+    the operator's work: the job's scenario is on show read-only, named (a reload brings that
+    back), and "back to my scenario" brings the own one back with its unsaved edits and undo
+    history; "edit a copy" makes the job's scenario a new, unsaved one."""
     job_id = _done_job(server)
     _load(page, "triangle")
     page.get_by_label("c1 x (m)").fill("61.5")
@@ -544,9 +557,13 @@ def test_show_opens_a_job_read_only_and_the_own_scenario_comes_back(
     assert abs((after[1] - other_after[1]) - (before[1] - other[1])) <= 1.0
     expect(page.get_by_label("c4 x (m)")).to_have_value("80")
     _shot(page, "viewing-job")
-    # A reload comes back to the operator's own work (what this browser keeps).
+    # A reload brings back what was on show (the job's scenario, read-only, and its plan), and
+    # the operator's own work is still kept aside (what this browser keeps).
     _reload(page)
     _ready(page)
+    expect(banner).to_contain_text(f"Viewing job {job_id[:8]}")
+    expect(page.locator("path.plan-path")).to_have_count(3)
+    page.click("#back-to-mine")
     expect(banner).to_be_hidden()
     expect(page.get_by_label("c1 x (m)")).to_have_value("61.5")
     expect(page.locator("#unsaved")).to_be_visible()
@@ -840,7 +857,9 @@ def test_store_export_import_and_dem_upload_with_the_token(
     expect(page.locator("#validity")).to_have_text("valid")
     # A field's own problem shows at the field, as it is typed.
     page.get_by_label("h max", exact=True).fill("4")
-    expect(page.locator('#editor .err[data-for="altitude"]')).to_contain_text("empty altitude band")
+    expect(page.locator('#editor .err[data-for="altitude"]')).to_contain_text(
+        "Altitude band: the floor (5 m) must be below the ceiling (4 m)"
+    )
     page.get_by_label("h max", exact=True).fill("35")
     expect(page.locator("#validity")).to_have_text("valid")
 
