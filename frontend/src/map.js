@@ -13,10 +13,13 @@ import 'leaflet/dist/leaflet.css';
 import { describe, post } from './api.js';
 import { basemapChoice, basemapProblem, onBasemapChange } from './basemap.js';
 import { freshness } from './freshness.js';
+import { placeLabels } from './labels.js';
 import { colorOf } from './palette.js';
 import { editScenario, on, state } from './state.js';
 import { problemsAt } from './validation.js';
-import { element, html, render } from './dom.js';
+import { element, html, nothing, progressBar, render } from './dom.js';
+import { cancel, finishNow } from './runs.js';
+import { finishable, liveJobs, progressText } from './runstate.js';
 
 let map = null;
 let mapEl = null;
@@ -26,6 +29,7 @@ let planLayer = null;
 let liveLayer = null;
 let legendControl = null;
 let liveNote = null;
+let progressStrip = null;
 let problemList = null;
 let readout = null;
 /** Editable markers by the loc their problems name ("uavs[2].start", "obstacles[0]"). */
@@ -458,6 +462,42 @@ function markProblems() {
   }
 }
 
+/** The markers' labels placed without overlap (labels.js), the UAVs' first, with a leader line
+ * where a label had to go further out; again after every zoom. */
+function declutter() {
+  const entries = [];
+  for (const [loc, { marker }] of markers) {
+    const el = marker.getElement()?.querySelector('.marker');
+    const span = el?.querySelector(':scope > span');
+    if (!span?.textContent) continue;
+    const p = map.latLngToContainerPoint(marker.getLatLng());
+    const r = el.offsetWidth / 2;
+    const item = { x: p.x, y: p.y, w: span.offsetWidth, h: span.offsetHeight, r };
+    entries.push({ uav: loc.startsWith('uavs'), el, span, item });
+  }
+  entries.sort((a, b) => Number(b.uav) - Number(a.uav));
+  const placed = placeLabels(entries.map((e) => e.item));
+  entries.forEach(({ el, span, item }, k) => {
+    const { dx, dy, leader } = placed[k];
+    const cx = el.clientWidth / 2;
+    const cy = el.clientHeight / 2;
+    span.style.left = `${cx + dx}px`;
+    span.style.top = `${cy + dy}px`;
+    el.querySelector(':scope > i.leader')?.remove();
+    if (!leader) return;
+    // From the marker's centre to the label's near edge, at its middle.
+    const tx = dx > 0 ? dx : dx + item.w;
+    const ty = dy + item.h / 2;
+    const line = document.createElement('i');
+    line.className = 'leader';
+    line.style.left = `${cx}px`;
+    line.style.top = `${cy}px`;
+    line.style.width = `${Math.hypot(tx, ty)}px`;
+    line.style.transform = `rotate(${Math.atan2(ty, tx)}rad)`;
+    el.append(line);
+  });
+}
+
 function draw() {
   const s = state.scenario;
   if (!s || dragging) return;
@@ -468,6 +508,7 @@ function draw() {
   drawObstacles(s);
   drawUavs(s);
   markProblems();
+  declutter();
   if (focused)
     document.querySelector(`.leaflet-marker-icon[title="${CSS.escape(focused)}"]`)?.focus();
 }
@@ -531,6 +572,49 @@ async function ask(x, y) {
   }
 }
 
+/** The runs in flight as a compact strip on the map (Run keeps the view on show): each one's
+ * progress, with Cancel and, for a running GPSO job, Finish now. */
+function drawProgress() {
+  const live = liveJobs();
+  const el = progressStrip.getContainer();
+  if (!live.length) {
+    progressStrip.remove();
+    return;
+  }
+  if (!el?.isConnected) progressStrip.addTo(map);
+  render(
+    live.map(
+      (j) =>
+        html`<div class="run-strip" data-job=${j.id}>${progressBar(
+          j.progress ?? 0,
+          `${j.algorithm} · ${progressText(j)}`,
+          `progress of ${j.algorithm} job ${j.id.slice(0, 8)}`,
+        )}<button type="button" class="small" @click=${() => cancel(j.id)}>Cancel</button>${
+          finishable(j)
+            ? html`<button type="button" class="small" title="Stop now and keep the best plan so far"
+              @click=${() => finishNow(j.id)}>Finish now</button>`
+            : nothing
+        }</div>`,
+    ),
+    progressStrip.getContainer(),
+  );
+}
+
+/** Everything the mission involves: the window, every start and target, the plan on show. */
+function missionBounds() {
+  const s = state.scenario;
+  const w = s.window;
+  const b = L.latLngBounds(ll(w.x_min_m, w.y_min_m), ll(w.x_max_m, w.y_max_m));
+  for (const u of s.uavs) for (const p of [u.start, u.target]) b.extend(ll(p[0], p[1]));
+  for (const u of state.plan?.uavs ?? []) for (const [x, y] of u.waypoints) b.extend(ll(x, y));
+  return b;
+}
+
+/** "Fit to mission": the whole mission in view, centred. */
+export function fitMission() {
+  if (state.scenario) map.fitBounds(missionBounds().pad(0.05), { animate: false });
+}
+
 /** The map's view (centre and zoom) of one window, kept in this browser. */
 const VIEW_KEY = 'gpso-map-view';
 
@@ -577,6 +661,7 @@ export function mount(el, problems, cursor) {
   });
   L.control.scale({ imperial: false, maxWidth: 160, position: 'bottomleft' }).addTo(map);
   map.on('moveend', keepView);
+  map.on('zoomend', declutter);
   const north = L.control({ position: 'topleft' });
   north.onAdd = () =>
     element('leaflet-control north-arrow', html`▲<span>N</span>`, {
@@ -591,6 +676,27 @@ export function mount(el, problems, cursor) {
   liveLayer = L.layerGroup().addTo(map);
   legendControl = L.control({ position: 'topright' });
   legendControl.onAdd = () => element('leaflet-control');
+  const fit = L.control({ position: 'topleft' });
+  fit.onAdd = () => {
+    const el = element('leaflet-control leaflet-bar fit-mission');
+    render(
+      html`<button type="button" id="fit-mission" title="Fit to mission: the window, every start and target, and the plan"
+        aria-label="Fit to mission" @click=${fitMission}>⤢</button>`,
+      el,
+    );
+    L.DomEvent.disableClickPropagation(el);
+    return el;
+  };
+  fit.addTo(map);
+  progressStrip = L.control({ position: 'topright' });
+  progressStrip.onAdd = () => {
+    const el = element('leaflet-control progress-strip', null, {
+      id: 'map-progress',
+      role: 'status',
+    });
+    L.DomEvent.disableClickPropagation(el);
+    return el;
+  };
   liveNote = L.control({ position: 'bottomright' });
   liveNote.onAdd = () =>
     element('leaflet-control live-note', null, { id: 'live-note', role: 'status' });
@@ -612,6 +718,7 @@ export function mount(el, problems, cursor) {
   });
   on('plan', drawPlan);
   on('freshness', drawPlan);
+  on('jobs', drawProgress);
   on('live', drawLive);
   on('plan', drawLive);
   on('tab', ({ tab }) => {

@@ -72,7 +72,7 @@ export async function run({ algorithms, warmFrom = null }) {
     }
     const seeded = warmFrom ? `, seeded with plan ${warmFrom.slice(0, 8)}` : '';
     say(`queued ${jobs.map((j) => j.algorithm).join(', ')} for ${s.name}${seeded}`);
-    if (!warmFrom) showTab('runs'); // a replan is watched on the map
+    // The view stays as it is: the map shows the runs' progress and the best plan so far.
   } catch (e) {
     say(`not submitted: ${describe(e)}`);
     if (e.errors?.length) {

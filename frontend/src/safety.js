@@ -158,10 +158,31 @@ function profileView(plan) {
     <div class="plot" id="profile-plot"></div>`;
 }
 
+/** Whether the altitude profile under the map is open (kept in this browser; closed at first on
+ * a short screen, where the map needs the height). */
+const OPEN_KEY = 'gpso-profile-open';
+const profileOpen = () =>
+  (localStorage.getItem(OPEN_KEY) ?? (window.innerHeight >= 900 ? '1' : '0')) === '1';
+
+function toggled(e) {
+  const open = e.target.open;
+  if (open === profileOpen()) return;
+  localStorage.setItem(OPEN_KEY, open ? '1' : '0');
+  draw();
+  window.dispatchEvent(new Event('resize')); // the map gets or gives back the height
+}
+
 function draw() {
   const plan = state.plan;
   strip.hidden = !plan;
-  render(plan ? html`${banner(plan, 'map-verdict')}${profileView(plan)}` : nothing, strip);
+  const open = profileOpen();
+  render(
+    plan
+      ? html`${banner(plan, 'map-verdict')}<details id="profile-details" ?open=${open} @toggle=${toggled}>
+          <summary>Altitude profile</summary>${open ? profileView(plan) : nothing}</details>`
+      : nothing,
+    strip,
+  );
   const plot = strip.querySelector('#profile-plot');
   if (!plan || !plot) return;
   const p = profiles.find((x) => x.uav_id === shownUav);

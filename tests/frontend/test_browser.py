@@ -237,7 +237,10 @@ def test_edit_validate_run_and_compare(page: Page) -> None:
 
     expect(page.locator("#budget-preset")).to_have_value("quick")
     page.click("#run-compare")
-    expect(page.locator("#tab-runs")).to_have_attribute("aria-selected", "true")
+    # Run keeps the view on show: the map, with the runs' progress on it.
+    expect(page.locator("#tab-map")).to_have_attribute("aria-selected", "true")
+    expect(page.locator("#map-progress")).to_contain_text("gpso")
+    page.click("#tab-runs")
     done = page.locator('#job-table tr[data-status="done"]')
     expect(done).to_have_count(3, timeout=LONG)
     for row in done.all():
@@ -725,7 +728,10 @@ def test_the_best_plan_so_far_is_drawn_live_and_finish_now_keeps_it(page: Page) 
         page.get_by_label(name, exact=True).fill(value)
     expect(page.locator("#validity")).to_have_text("valid")
     page.click("#run-gpso")
-    page.click("#tab-map")
+    expect(page.locator("#tab-map")).to_have_attribute("aria-selected", "true")
+    strip = page.locator("#map-progress")
+    expect(strip.get_by_role("progressbar")).to_contain_text("iterations", timeout=60_000)
+    expect(strip.get_by_role("button", name="Finish now")).to_be_visible()
     expect(page.locator("path.live-path")).to_have_count(3, timeout=60_000)
     expect(page.locator("#live-note")).to_contain_text(
         re.compile(r"best so far — gpso \w{8}, iteration \d+ of 400")
@@ -741,6 +747,7 @@ def test_the_best_plan_so_far_is_drawn_live_and_finish_now_keeps_it(page: Page) 
         re.compile(r"finished early after \d+ of 400 outer iterations")
     )
     expect(page.locator("#run-finish")).to_be_hidden()
+    expect(strip).to_be_hidden()
 
 
 def test_auto_replan_on_a_dropped_drag_seeds_with_the_plan_on_show(
@@ -778,6 +785,7 @@ def test_cancel_a_paper_scale_run(page: Page) -> None:
     expect(page.get_by_label("Leader (outer loop) particles")).to_have_value("150")
     expect(page.get_by_label("Followers (inner loop) iterations")).to_have_value("100")
     page.click("#run-gpso")
+    page.click("#tab-runs")
     row = page.locator("#job-table tbody tr").first
     expect(row).to_have_attribute("data-status", "running", timeout=60_000)
     expect(row.get_by_role("progressbar")).to_contain_text("iterations")
@@ -952,6 +960,14 @@ def test_a_paper_mode_plan_shows_what_fails_and_needs_the_override_to_fly(
         verdict = page.locator("#map-verdict")
         expect(verdict).to_contain_text("NOT field-safe")
         expect(verdict).to_contain_text("paper mode")
+        # The profile is folded at 1366×768 (the map keeps the height), opened on demand, and
+        # stays as the operator left it.
+        profile = page.locator("#profile-details")
+        expect(profile).not_to_have_attribute("open", "")
+        page.click("#profile-details > summary")
+        expect(page.locator("#profile-plot canvas")).to_have_count(1)
+        _reload(page)
+        _ready(page)
         expect(page.locator("#profile-plot canvas")).to_have_count(1)
         expect(page.locator(".margin").first).to_be_attached()
         _shot(page, "map-unsafe-plan")
