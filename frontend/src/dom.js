@@ -140,5 +140,7 @@ export function element(className, template, attrs = {}) {
 
 /** Say `text` in the status line of the top bar (a polite live region). */
 export function say(text) {
-  document.getElementById('status').textContent = text;
+  const el = document.getElementById('status');
+  el.textContent = text;
+  el.title = text; // the whole message, where the line cuts it
 }

@@ -401,7 +401,8 @@ function uavSection(s) {
   });
   return section(
     `UAVs (${s.uavs.length})`,
-    html`<p class="hint">Start ● and target ■ in local metres; z is the height above ground (AGL).</p>`,
+    html`<p class="hint">Start ● and target ■ in local metres; z is the height above ground (AGL). Wider
+      tables scroll sideways; the panel widens from its lower-right corner.</p>`,
     html`<div class="scroll" tabindex=${off() ? 0 : nothing}><table class="grid compact"><thead><tr><th>Id</th><th>Follows</th>
       <th>Start ● / target ■: x, y, z (m)</th><th></th></tr></thead><tbody>${rows}</tbody></table></div>`,
     err('uavs'),

@@ -32,6 +32,7 @@
 import { describe, get, post } from './api.js';
 import { html, nothing, progressBar, render } from './dom.js';
 import { freshness, outdatedText } from './freshness.js';
+import { duration } from './format.js';
 import { banner, verdict } from './safety.js';
 import { on, state } from './state.js';
 
@@ -228,6 +229,58 @@ export function uploadBlockers(s) {
     s.waiting && !s.acceptNotReady && 'not every vehicle is ready (see above)',
     s.armed.length && !s.acceptArmed && `${s.armed.join(', ')} armed (see above)`,
   ].filter(Boolean);
+}
+
+/** The reserve a mission leaves of what the battery has: 20 % (a common field rule). */
+const RESERVE = 0.2;
+
+/** Whether a mission of `flight_s` fits a vehicle of `endurance_min` minutes at
+ * `battery_percent` (null: full) with the reserve: {fits, available_s}. */
+export function endurance(flight_s, endurance_min, battery_percent) {
+  const charge = battery_percent == null ? 1 : Math.max(0, battery_percent) / 100;
+  const available_s = endurance_min * 60 * charge;
+  return { fits: flight_s <= available_s * (1 - RESERVE), available_s };
+}
+
+/** How long the plan flies: the timetable's, or as flown (accelerations, turns) if longer. */
+const flightSeconds = (plan) =>
+  Math.max(
+    plan.segment_times.reduce((a, b) => a + b, 0),
+    plan.certificate?.flown?.duration_s ?? 0,
+  );
+
+/** Each UAV's endurance setting (minutes, kept in this browser; 20 by default). */
+const ENDURANCE_KEY = 'gpso-endurance';
+function endurances() {
+  try {
+    return JSON.parse(localStorage.getItem(ENDURANCE_KEY) ?? '{}');
+  } catch {
+    return {};
+  }
+}
+
+/** The endurance cell of vehicle `v`: the mission's flight time against what the vehicle can
+ * fly with the battery it reports, and a warning when the mission outlasts it. */
+function enduranceCell(v, plan) {
+  const minutes = Number(endurances()[v.uav_id] ?? 20);
+  const battery = probeOf(probes, v)?.battery_percent ?? null;
+  const flight = flightSeconds(plan);
+  const e = endurance(flight, minutes, battery);
+  const typed = (ev) => {
+    const all = endurances();
+    all[v.uav_id] = Number(ev.target.value);
+    localStorage.setItem(ENDURANCE_KEY, JSON.stringify(all));
+    draw();
+  };
+  const of = battery == null ? 'a full battery' : `${battery} % battery`;
+  return html`<td class="endurance" data-uav=${v.uav_id}>flies ${duration(flight)} of
+    <input type="number" min="1" max="600" step="1" .value=${String(minutes)} style="width:4.5em"
+      aria-label=${`${v.uav_id} endurance (min)`} @input=${typed}> min${
+        e.fits
+          ? nothing
+          : html`<p class="err" role="alert">The mission (${duration(flight)}) outlasts ${of} with a
+            ${RESERVE * 100} % reserve (${duration(e.available_s * (1 - RESERVE))}).</p>`
+      }</td>`;
 }
 
 /** "4 s ago" (seconds, then minutes). */
@@ -519,10 +572,10 @@ function draw() {
   });
   const rows = current.map(
     (v, n) =>
-      html`<tr data-uav=${v.uav_id}><th scope="row">${v.uav_id}</th>${connectionCell(n)}${systemIdCell(n)}${readyCell(v)}<td>${exportCell(
-        v.uav_id,
-        blocked,
-      )}</td>${droneCell(v)}</tr>`,
+      html`<tr data-uav=${v.uav_id}><th scope="row">${v.uav_id}</th>${connectionCell(n)}${systemIdCell(n)}${readyCell(v)}${enduranceCell(
+        v,
+        plan,
+      )}<td>${exportCell(v.uav_id, blocked)}</td>${droneCell(v)}</tr>`,
   );
   render(
     html`<h2>Missions of plan ${state.planJobId.slice(0, 8)} (${plan.algorithm}, ${plan.scenario.name})</h2>
@@ -548,7 +601,7 @@ function draw() {
           : html`<a class="button" href=${missionUrl('zip')} download=${`${state.planJobId}.zip`}>Download all (zip)</a>`
       }</div>
       <table class="grid" id="fleet-table"><thead><tr><th>UAV</th><th>Vehicle connection</th><th>System id</th>
-        <th>Vehicle state</th><th>Export</th><th>Upload</th></tr></thead><tbody>${rows}</tbody></table>
+        <th>Vehicle state</th><th>Flight time</th><th>Export</th><th>Upload</th></tr></thead><tbody>${rows}</tbody></table>
       <div id="fleet-live">${
         probeError ? html`<p role="alert" class="err" id="probe-error">${probeError}</p>` : nothing
       }${unready(waiting, armed)}${incomplete(missing)}<div class="row actions"><button class="primary" type="button" id="upload-fleet"

@@ -86,16 +86,27 @@ function validateSoon() {
 }
 
 // ----------------------------------------------------------------- scenario store
-async function listScenarios(selected) {
-  const items = await get('/api/scenarios');
+let storedItems = [];
+
+/** The stored scenarios in the selector; the one being edited says its UAVs as they are now
+ * (and that it is edited), not as stored. */
+function drawScenarioOptions(selected = $('scenario-select').value) {
+  const uavs = (n) => `${n} UAV${n > 1 ? 's' : ''}`;
   render(
-    items.map(
-      (s) =>
-        html`<option value=${s.id} .selected=${s.id === selected}>${s.name} (${s.uavs} UAV${s.uavs > 1 ? 's' : ''})</option>`,
-    ),
+    storedItems.map((s) => {
+      const editing = s.id === state.storedId && !state.viewing && state.scenario;
+      const n = editing ? state.scenario.uavs.length : s.uavs;
+      const note = editing && unsaved() ? ', edited' : '';
+      return html`<option value=${s.id} .selected=${s.id === selected}>${s.name} (${uavs(n)}${note})</option>`;
+    }),
     $('scenario-select'),
   );
-  return items;
+}
+
+async function listScenarios(selected) {
+  storedItems = await get('/api/scenarios');
+  drawScenarioOptions(selected);
+  return storedItems;
 }
 
 async function load(id) {
@@ -203,6 +214,7 @@ function wireHistory() {
   $('undo').addEventListener('click', () => undo());
   $('redo').addEventListener('click', () => redo());
   on('history', () => {
+    drawScenarioOptions();
     $('undo').disabled = !canUndo();
     $('redo').disabled = !canRedo();
     $('unsaved').hidden = !unsaved() || Boolean(state.viewing); // the banner speaks for it then

@@ -30,6 +30,7 @@ let liveLayer = null;
 let legendControl = null;
 let liveNote = null;
 let progressStrip = null;
+let reliefLegend = null;
 let problemList = null;
 let readout = null;
 /** Editable markers by the loc their problems name ("uavs[2].start", "obstacles[0]"). */
@@ -59,7 +60,8 @@ function icon(kind, color, label) {
  * the basemap changes. */
 async function drawBackdrop(s) {
   const { id } = basemapChoice();
-  const key = JSON.stringify([s.terrain, s.window, s.geo_origin, id]);
+  const contour = contourInterval();
+  const key = JSON.stringify([s.terrain, s.window, s.geo_origin, id, contour]);
   if (key === backdropKey) return;
   backdropKey = key;
   const w = s.window;
@@ -78,6 +80,7 @@ async function drawBackdrop(s) {
     if (kept) map.setView(kept.center, kept.zoom, { animate: false });
     else map.fitBounds(bounds.pad(0.05), { animate: false });
   }
+  if (s.terrain.kind === 'flat') drawLegend(null);
   if (s.terrain.kind === 'flat' && !id) return;
   // Pictures are fetched once the window or terrain stops changing (e.g. while typing).
   clearTimeout(backdropTimer);
@@ -91,15 +94,19 @@ async function drawBackdrop(s) {
       ? null
       : post(
           '/api/scenarios/terrain.png',
-          { terrain: s.terrain, window: s.window },
-          { as: 'blob' },
+          { terrain: s.terrain, window: s.window, contour_m: contour },
+          { as: 'response' },
         ),
     id ? post(`/api/basemaps/${id}/window.png?size=1024`, placed, { as: 'blob' }) : null,
   ]);
   if (key !== backdropKey) return;
   if (shade.status === 'fulfilled' && shade.value) {
+    const span = (shade.value.headers.get('X-Heights-M') ?? '').split(',').map(Number);
+    const blob = await shade.value.blob();
+    if (key !== backdropKey) return;
+    drawLegend(span.length === 2 && span.every(Number.isFinite) ? span : null);
     if (backdropUrl) URL.revokeObjectURL(backdropUrl);
-    backdropUrl = URL.createObjectURL(shade.value);
+    backdropUrl = URL.createObjectURL(blob);
     L.imageOverlay(backdropUrl, bounds, { interactive: false, className: 'terrain' })
       .addTo(backdrop)
       .bringToBack();
@@ -572,6 +579,40 @@ async function ask(x, y) {
   }
 }
 
+/** The contour interval of the terrain backdrop (m; null: none), kept in this browser. */
+const CONTOUR_KEY = 'gpso-contour-m';
+const CONTOURS = [1, 2, 5, 10, 20, 50, 100];
+function contourInterval() {
+  const v = Number(localStorage.getItem(CONTOUR_KEY));
+  return CONTOURS.includes(v) ? v : null;
+}
+
+/** The terrain's legend under the map: the tint from the lowest to the highest ground in the
+ * window, and the contour interval (a choice). `span`: [lowest, highest] m AMSL, or null (flat
+ * ground: no legend). */
+function drawLegend(span) {
+  if (!span) {
+    reliefLegend.remove();
+    return;
+  }
+  if (!reliefLegend.getContainer()?.isConnected) reliefLegend.addTo(map);
+  const chosen = contourInterval();
+  const choose = (e) => {
+    localStorage.setItem(CONTOUR_KEY, e.target.value);
+    if (state.scenario) drawBackdrop(state.scenario);
+  };
+  render(
+    html`<div class="tint" aria-hidden="true"></div><div class="tint-ends"><span>${Math.round(
+      span[0],
+    )} m</span><span>ground, AMSL</span><span>${Math.round(span[1])} m</span></div>
+      <label class="inline">contours <select id="contour-interval" aria-label="Contour interval"
+        @change=${choose}><option value="" .selected=${chosen === null}>off</option>${CONTOURS.map(
+          (c) => html`<option value=${c} .selected=${chosen === c}>every ${c} m</option>`,
+        )}</select></label>`,
+    reliefLegend.getContainer(),
+  );
+}
+
 /** The runs in flight as a compact strip on the map (Run keeps the view on show): each one's
  * progress, with Cancel and, for a running GPSO job, Finish now. */
 function drawProgress() {
@@ -688,6 +729,12 @@ export function mount(el, problems, cursor) {
     return el;
   };
   fit.addTo(map);
+  reliefLegend = L.control({ position: 'bottomleft' });
+  reliefLegend.onAdd = () => {
+    const el = element('leaflet-control relief-legend', null, { id: 'relief-legend' });
+    L.DomEvent.disableClickPropagation(el);
+    return el;
+  };
   progressStrip = L.control({ position: 'topright' });
   progressStrip.onAdd = () => {
     const el = element('leaflet-control progress-strip', null, {

@@ -7,6 +7,11 @@ import 'uplot/dist/uPlot.min.css';
 
 const charts = new WeakMap();
 
+/** An axis tick as the operator reads it: three significant digits, so that small values
+ * (FFI ~ 0.001) are not all "0". */
+export const tick = (v) =>
+  v === 0 || Math.abs(v) >= 1000 ? String(Math.round(v)) : String(Number(v.toPrecision(3)));
+
 function width(el) {
   return Math.max(320, el.clientWidth || el.parentElement?.clientWidth || 600);
 }
@@ -33,7 +38,10 @@ export function chart(
     width: width(el),
     height,
     scales: { x: { time: false }, y: log ? { distr: 3 } : {} },
-    axes: [{ label: xLabel }, { label: yLabel, size: 70 }],
+    axes: [
+      { label: xLabel },
+      { label: yLabel, size: 70, values: log ? undefined : (_u, ticks) => ticks.map(tick) },
+    ],
     series: [
       { label: xLabel },
       ...series.map((s) => ({

@@ -12,6 +12,7 @@ import { costValue, fmt } from './format.js';
 import { colorOf } from './palette.js';
 import { chart } from './plots.js';
 import { autoReplan, budget, finishable, isLive, progressText, replanOk } from './runstate.js';
+import { verdict } from './safety.js';
 import {
   backToMine,
   discardOk,
@@ -108,6 +109,7 @@ function track(job) {
           emit('live');
         }
         changed();
+        if (mine.has(job.id)) say(`${job.algorithm} running: ${progressText(j)}`);
         if (focusJob === job.id) plotConvergence();
       },
       done: () => finished(job.id),
@@ -247,16 +249,29 @@ async function loadComparison(id) {
 export const shownJobs = (jobs) =>
   [...jobs.values()].sort((a, b) => (a.created_at < b.created_at ? 1 : -1)).slice(0, 30);
 
+/** The plan of job `id` if this client has it (on show, or in the comparison). */
+function knownPlan(id) {
+  if (state.planJobId === id) return state.plan;
+  const c = state.comparison;
+  const alg = c && Object.keys(c.jobs).find((a) => c.jobs[a]?.id === id);
+  return alg ? c.plans[alg] : null;
+}
+
 function jobRow(j) {
   const focus = () => {
     focusJob = j.id;
     plotConvergence();
   };
+  // "done" is not "safe": a finished plan this client has says its verdict beside it.
+  const plan = j.status === 'done' ? knownPlan(j.id) : null;
+  const unsafe = plan && !verdict(plan).safe;
   return html`<tr data-job=${j.id} data-status=${j.status}>
     <td><code>${j.id.slice(0, 8)}</code></td>
     <td>${j.algorithm}</td>
     <td>${j.scenario_name}</td>
-    <td class=${`state ${j.status}`}>${j.status + (j.error ? ` — ${j.error}` : '')}</td>
+    <td class=${`state ${j.status}${unsafe ? ' unsafe' : ''}`}>${
+      j.status + (j.error ? ` — ${j.error}` : '') + (unsafe ? ' — NOT field-safe' : '')
+    }</td>
     <td>${progressBar(j.progress ?? 0, progressText(j), `progress of ${j.algorithm} job ${j.id.slice(0, 8)}`)}</td>
     <td>${fmt(costValue(j.best_costs?.leader), '', 1)}</td>
     <td>${isLive(j) ? html`<button type="button" @click=${() => cancel(j.id)}>Cancel</button>` : nothing}${
@@ -363,5 +378,6 @@ export function mount(el) {
   on('tab', ({ tab }) => {
     if (tab === 'runs') plotConvergence();
   });
+  on('plan', changed); // a plan that came says its verdict in the job list
   changed();
 }

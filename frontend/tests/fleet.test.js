@@ -7,6 +7,7 @@ import {
   armedOnes,
   assignments,
   connectionProblem,
+  endurance,
   notReady,
   probeOf,
   summary,
@@ -175,5 +176,14 @@ describe('what a probe shows of a vehicle', () => {
       ['f1', { ...list[1], ...probe, armed: true }],
     ]);
     expect(armedOnes(list, probes)).toEqual(['f1']);
+  });
+});
+
+describe('endurance', () => {
+  it('a mission fits with a 20 % reserve of what the battery has', () => {
+    // 20 min at 50 %: 600 s available, 480 s usable.
+    expect(endurance(480, 20, 50)).toEqual({ fits: true, available_s: 600 });
+    expect(endurance(481, 20, 50).fits).toBe(false);
+    expect(endurance(960, 20, null).fits).toBe(true); // no battery reported: full
   });
 });

@@ -78,3 +78,11 @@ describe('job timing', () => {
     expect(timing(null, 0.5, now)).toBe('');
   });
 });
+
+describe('chart ticks', () => {
+  it('keep three significant digits, so small values are not all 0', async () => {
+    const { tick } = await import('../src/plots.js');
+    expect([0, 0.0005, 0.001, 0.0015].map(tick)).toEqual(['0', '0.0005', '0.001', '0.0015']);
+    expect([12.345, 2500.4, -0.25].map(tick)).toEqual(['12.3', '2500', '-0.25']);
+  });
+});

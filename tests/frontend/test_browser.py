@@ -929,6 +929,13 @@ def test_store_export_import_and_dem_upload_with_the_token(
     expect(page.get_by_label("x max", exact=True)).to_have_value("800")  # both halves
     expect(page.locator("#validity")).to_have_text("valid")
     expect(page.locator("img.leaflet-image-layer")).to_have_count(1)
+    # The terrain tinted by height, with its legend; contour lines at a chosen interval.
+    legend = page.locator("#relief-legend")
+    expect(legend).to_contain_text("ground, AMSL")
+    before = page.locator("img.leaflet-image-layer").get_attribute("src")
+    page.select_option("#contour-interval", "10")
+    expect(page.locator("img.leaflet-image-layer")).not_to_have_attribute("src", before or "")
+    expect(page.locator("#contour-interval")).to_have_value("10")
     _shot(page, "editor-dem-tiles")
     # The 3-D view comes through the API's relay on the same session: page and websocket.
     page.click("#tab-3d")

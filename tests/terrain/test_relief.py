@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from gpso.terrain import load_height_grid
-from gpso.terrain.relief import hillshade_png, terrain_mesh, window_heights
+from gpso.terrain.relief import hillshade_png, relief_png, terrain_mesh, window_heights
 from gpso.terrain.validation import load_scenario
 
 
@@ -50,3 +50,27 @@ def test_mesh_covers_the_grid_with_upward_triangles() -> None:
     assert np.all(cross > 0)  # counter-clockwise seen from above
     area = np.abs(cross).sum() / 2
     assert area == pytest.approx((h.xs[-1] - h.xs[0]) * (h.ys[-1] - h.ys[0]))
+
+
+def test_the_relief_is_tinted_by_height_with_contours_where_asked() -> None:
+    """A ramp from 0 m (south) to 100 m (north): the low end green, the high end brown-white
+    (matplotlib's terrain map), north at the top, the picture's size the grid's; 25 m contours
+    darken the rows where the ramp crosses 25, 50 and 75 m, and only there."""
+    z = np.repeat(np.linspace(0.0, 100.0, 101)[:, None], 60, axis=1)
+    plain = mpimg.imread(io.BytesIO(relief_png(z, 1.0, 1.0)))[..., :3]
+    assert plain.shape[:2] == (101, 60)
+    south, middle, north = (plain[r].mean(axis=0) for r in (-1, 50, 0))
+    assert south[1] > south[0] and south[1] > south[2]  # green lowlands
+    assert middle[0] > middle[1] > middle[2]  # brown slopes
+    assert north.min() > 0.9  # white tops
+    lined = mpimg.imread(io.BytesIO(relief_png(z, 1.0, 1.0, contour_m=25.0)))[..., :3]
+    darker = (plain - lined).sum(axis=2).mean(axis=1)  # per row, top (100 m) to bottom (0 m)
+    crossed = [100 - h for h in (25, 50, 75)]
+    for row in crossed:
+        assert darker[row - 1 : row + 2].max() > 0.1, row
+    elsewhere = np.ones(101, dtype=bool)
+    for row in crossed:
+        elsewhere[row - 3 : row + 4] = False
+    assert darker[elsewhere].max() < 0.02
+    with pytest.raises(ValueError, match="choose a wider interval"):
+        relief_png(z, 1.0, 1.0, contour_m=0.1)

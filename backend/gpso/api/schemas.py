@@ -50,6 +50,15 @@ class TerrainRequest(BaseModel):
     window: MapWindow
 
 
+class ReliefRequest(TerrainRequest):
+    """The editor's terrain backdrop: the terrain under the window, tinted by height, with
+    contour lines every ``contour_m`` metres if asked."""
+
+    contour_m: float | None = Field(
+        None, gt=0.0, le=1000.0, description="Contour interval in metres (None: no contours)."
+    )
+
+
 class PlacedWindow(TerrainRequest):
     """The map window with what places the local frame on Earth (the DEM's CRS, or the
     geographic origin of a flat map): for lat/lon readouts and basemaps."""

@@ -21,7 +21,16 @@ from matplotlib.colors import LightSource
 
 from gpso.terrain import DemFolders, HeightGrid, Sited, load_height_grid
 
-__all__ = ["WindowHeights", "hillshade_png", "terrain_mesh", "window_heights"]
+__all__ = ["WindowHeights", "hillshade_png", "relief_png", "terrain_mesh", "window_heights"]
+
+#: The hypsometric tint: the land part of matplotlib's "terrain" colour map (its sea blues
+#: left out), from the lowest ground in the window (green) to the highest (brown, white),
+#: under the hillshade's light.
+TINT = matplotlib.colors.LinearSegmentedColormap.from_list(
+    "land", matplotlib.colormaps["terrain"](np.linspace(0.25, 1.0, 256))
+)
+#: Contour lines a picture may hold at most (a finer interval over high relief is refused).
+MAX_CONTOURS = 400
 
 Array = npt.NDArray[np.float64]
 
@@ -68,6 +77,46 @@ def hillshade_png(z: Array, dx: float, dy: float, north_up_rows: bool = False) -
     shade = LightSource(azdeg=315, altdeg=45).hillshade(raster, vert_exag=2.0, dx=dx, dy=dy)
     buf = io.BytesIO()
     plt.imsave(buf, shade, cmap="gray", vmin=0.0, vmax=1.0, format="png")
+    return buf.getvalue()
+
+
+def relief_png(z: Array, dx: float, dy: float, contour_m: float | None = None) -> bytes:
+    """The map's terrain backdrop: heights tinted from the lowest (green) to the highest
+    (brown) under the hillshade's light, with contour lines every ``contour_m`` metres (None:
+    none), PNG, north up, one pixel per sample of ``z`` (rows south → north). Flat ground
+    gives ``hillshade_png``'s uniform grey."""
+    lo, hi = float(z.min()), float(z.max())
+    if not hi > lo:
+        return hillshade_png(z, dx, dy)
+    raster = z[::-1]
+    rgb = LightSource(azdeg=315, altdeg=45).shade(
+        raster,
+        cmap=TINT,
+        norm=matplotlib.colors.Normalize(vmin=lo, vmax=hi),
+        blend_mode="soft",
+        vert_exag=2.0,
+        dx=dx,
+        dy=dy,
+    )
+    ny, nx = raster.shape
+    fig = plt.figure(figsize=(nx / 100.0, ny / 100.0), dpi=100)
+    try:
+        ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))
+        ax.imshow(rgb, interpolation="nearest", aspect="auto")
+        if contour_m is not None:
+            levels = np.arange(np.ceil(lo / contour_m) * contour_m, hi, contour_m)
+            if levels.size > MAX_CONTOURS:
+                raise ValueError(
+                    f"contours every {contour_m:g} m over {hi - lo:.0f} m of relief would be "
+                    f"{levels.size} lines (at most {MAX_CONTOURS}): choose a wider interval"
+                )
+            if levels.size:
+                ax.contour(raster, levels=levels, colors="#3a2a1a", linewidths=0.6, alpha=0.7)
+        ax.set_axis_off()
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=100)
+    finally:
+        plt.close(fig)
     return buf.getvalue()
 
 

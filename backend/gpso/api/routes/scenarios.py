@@ -16,6 +16,7 @@ from gpso.api.errors import ApiError, client_terrain, terrain_refused
 from gpso.api.schemas import (
     ErrorBody,
     FieldProblem,
+    ReliefRequest,
     ScenarioPublic,
     ScenarioSummary,
     TerrainRequest,
@@ -31,7 +32,7 @@ from gpso.terrain.datum import describe as describe_heights
 from gpso.terrain.fingerprint import current_fingerprint
 from gpso.terrain.frame import local_frame
 from gpso.terrain.placement import place_dem
-from gpso.terrain.relief import hillshade_png, window_heights
+from gpso.terrain.relief import relief_png, window_heights
 from gpso.terrain.validation import require_valid, validate_scenario
 
 router = APIRouter(prefix="/scenarios", tags=["scenarios"])
@@ -107,16 +108,23 @@ def validate(settings: SettingsDep, data: dict[str, Any] = ScenarioBody) -> Vali
 
 
 @router.post("/terrain.png", responses={**_ERRORS, 200: {"content": {"image/png": {}}}})
-def terrain_png(body: TerrainRequest, settings: SettingsDep) -> Response:
-    """A hillshade of the terrain over exactly the map window, north up (the editor's backdrop;
-    uniformly grey for flat terrain)."""
+def terrain_png(body: ReliefRequest, settings: SettingsDep) -> Response:
+    """The terrain over exactly the map window, north up (the editor's backdrop): tinted by
+    height under a hillshade, with contour lines every ``contour_m`` metres if asked; the
+    heights it spans in the ``X-Heights-M`` header ("lowest,highest", for the legend);
+    uniformly grey for flat terrain."""
     client_terrain(body.terrain)
     try:
         heights = window_heights(body, settings.dem_folders, max_cells=800)
     except TerrainError as e:
         raise terrain_refused(e) from None
     dx, dy = heights.spacing
-    return Response(hillshade_png(heights.z, dx, dy), media_type="image/png")
+    try:
+        png = relief_png(heights.z, dx, dy, body.contour_m)
+    except ValueError as e:
+        raise ApiError(422, str(e), [Problem("contour_m", str(e))]) from None
+    span = f"{float(heights.z.min()):.1f},{float(heights.z.max()):.1f}"
+    return Response(png, media_type="image/png", headers={"X-Heights-M": span})
 
 
 class Placement(BaseModel):
