@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from gpso.planner import plan
 from gpso.scenario import Plan
 from gpso.terrain.validation import load_scenario
-from gpso.viz.scene import SPEEDS, Scene3D, clock_text, positions_at, true_waypoints
+from gpso.viz.scene import SPEEDS, Scene3D, clock_text, margin_label, positions_at, true_waypoints
 from tests.support.scenarios import small_budget
 from tests.support.viser_client import click_node, drag_gizmo
 from tests.support.waiting import wait_until
@@ -81,12 +81,20 @@ def test_the_scene_has_the_plans_nodes_and_animates(scene: Scene3D, triangle_pla
         "/uav/f1/target",
     ):
         assert name in state.nodes
-    # Where each safety margin is smallest, with its sentence.
+    # Where each safety margin is smallest, labelled short; labels of margins near one another
+    # stacked, never at one height.
     assert triangle_plan.certificate is not None
+    heights: dict[tuple[float, float, float], list[float]] = {}
     for check in triangle_plan.certificate.checks:
         assert f"/safety/{check.constraint}" in state.nodes
         label = scene._nodes[f"/safety/{check.constraint}/label"]
-        assert label.text == check.message
+        assert label.text == margin_label(check)
+        assert f"{check.value_m:.2f} m" in label.text
+        if check.where is not None:
+            spot = (round(check.where.x_m), round(check.where.y_m), 0.0)
+            heights.setdefault(spot, []).append(float(label.position[2]))
+    for stacked in heights.values():
+        assert len(set(stacked)) == len(stacked), stacked
     assert state.duration_s == pytest.approx(sum(triangle_plan.segment_times))
     camera = scene.server.initial_camera  # far enough for the whole window (100 m here)
     assert camera.far >= 5 * 100 and camera.near <= 0.1

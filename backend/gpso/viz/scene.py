@@ -44,7 +44,7 @@ import numpy.typing as npt
 import viser
 from pydantic import BaseModel, Field
 
-from gpso.scenario import Obstacle, Plan, Scenario, UavPlan
+from gpso.scenario import Check, Obstacle, Plan, Scenario, UavPlan
 from gpso.terrain import DemFolders, HeightGrid
 from gpso.terrain.relief import terrain_mesh, window_heights
 
@@ -52,6 +52,7 @@ __all__ = [
     "Scene3D",
     "VizState",
     "clock_text",
+    "margin_label",
     "positions_at",
     "private_loopback",
     "true_waypoints",
@@ -120,6 +121,28 @@ def positions_at(plan: Plan, t: float) -> Array:
         xyz = true_waypoints(u)
         out[n] = xyz[k] + f * (xyz[k + 1] - xyz[k])
     return out
+
+
+#: The margins' short names in the 3-D view.
+_SHORT = {
+    "obstacle_clearance": "obstacle clearance",
+    "separation": "separation",
+    "terrain_clearance": "height above terrain",
+    "altitude_band": "highest above terrain",
+    "flown_separation": "separation as flown",
+    "flown_obstacle_clearance": "obstacle clearance as flown",
+    "flown_terrain_clearance": "height as flown",
+}
+
+
+def margin_label(check: Check) -> str:
+    """A margin's label in the 3-D view: what, its value and margin, or that it fails."""
+    what = _SHORT.get(check.constraint, check.constraint.replace("_", " "))
+    value = "—" if check.value_m is None else f"{check.value_m:.2f} m"
+    if not check.passed:
+        return f"{what} {value}: FAILS"
+    margin = "" if check.margin_m is None else f", margin {check.margin_m:.2f} m"
+    return f"{what} {value}{margin}"
 
 
 def clock_text(plan: Plan, t: float) -> str:
@@ -443,10 +466,16 @@ class Scene3D:
             )
 
     def _add_margins(self, plan: Plan, size: float) -> None:
+        """A sphere where each margin is smallest, labelled short ("separation 2.31 m, margin
+        0.31 m"; the full sentence is in the client's table); margins found near one another
+        get their labels stacked one above the other, so that none is written over another."""
+        placed: list[tuple[float, float]] = []
         for c in plan.certificate.checks if plan.certificate else []:
             if c.where is None:
                 continue
             at = (c.where.x_m, c.where.y_m, c.where.alt_amsl_m - self._z0)
+            near = sum(math.dist(p, at[:2]) < 12.0 * size for p in placed)
+            placed.append(at[:2])
             name = f"/safety/{c.constraint}"
             self._add(
                 name,
@@ -461,7 +490,10 @@ class Scene3D:
             self._add(
                 f"{name}/label",
                 self.server.scene.add_label(
-                    f"{name}/label", c.message, position=(0.0, 0.0, size * 2.0)
+                    f"{name}/label",
+                    margin_label(c),
+                    position=(0.0, 0.0, size * (2.0 + 3.0 * near)),
+                    anchor="bottom-center",
                 ),
             )
 
