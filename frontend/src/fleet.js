@@ -458,40 +458,49 @@ function select(key, choices, label) {
   </select></label>`;
 }
 
-function override(safety, blocked) {
-  if (safety.safe) return nothing;
+/** An override box: what is blocked (or that the override is on), and the tick box that
+ * names what the operator accepts. `set` stores the tick. */
+function overrideBox({ id, box, on, set, blocked, overridden, accepts }) {
   const tick = (e) => {
-    acceptRisk = e.target.checked;
+    set(e.target.checked);
     draw();
   };
   return html`<div class="override">
-    <p role="alert" class="err" id="fleet-blocked">${
-      blocked
-        ? 'Blocked: this plan is not certified field-safe, so nothing is exported or uploaded.'
-        : 'Override on: the missions go although the plan is not field-safe.'
-    }</p>
-    <label><input type="checkbox" id="accept-risk" .checked=${acceptRisk}
-      @change=${tick}> I accept the risk of flying it: ${safety.reasons.join('; ')}</label>
+    <p role="alert" class="err" id=${id}>${on ? overridden : blocked}</p>
+    <label><input type="checkbox" id=${box} .checked=${on} @change=${tick}> ${accepts}</label>
   </div>`;
+}
+
+function override(safety) {
+  if (safety.safe) return nothing;
+  return overrideBox({
+    id: 'fleet-blocked',
+    box: 'accept-risk',
+    on: acceptRisk,
+    set: (v) => {
+      acceptRisk = v;
+    },
+    blocked: 'Blocked: this plan is not certified field-safe, so nothing is exported or uploaded.',
+    overridden: 'Override on: the missions go although the plan is not field-safe.',
+    accepts: `I accept the risk of flying it: ${safety.reasons.join('; ')}`,
+  });
 }
 
 /** The override for a plan that is out of date: it names that the plan is for an earlier
  * scenario, and how. */
 function outdatedOverride(outdated) {
   if (!outdated) return nothing;
-  const tick = (e) => {
-    acceptOutdated = e.target.checked;
-    draw();
-  };
-  return html`<div class="override">
-    <p role="alert" class="err" id="fleet-outdated">${
-      acceptOutdated
-        ? 'Override on: the missions of a plan for an earlier scenario go.'
-        : 'Blocked: the plan is OUT OF DATE — replan. Nothing is exported or uploaded.'
-    }</p>
-    <label><input type="checkbox" id="accept-outdated" .checked=${acceptOutdated}
-      @change=${tick}> Send it anyway, knowing that ${outdatedText()}</label>
-  </div>`;
+  return overrideBox({
+    id: 'fleet-outdated',
+    box: 'accept-outdated',
+    on: acceptOutdated,
+    set: (v) => {
+      acceptOutdated = v;
+    },
+    blocked: 'Blocked: the plan is OUT OF DATE — replan. Nothing is exported or uploaded.',
+    overridden: 'Override on: the missions of a plan for an earlier scenario go.',
+    accepts: `Send it anyway, knowing that ${outdatedText()}`,
+  });
 }
 
 /** What is not ready, the second override that uploads anyway, and for armed vehicles the
@@ -579,7 +588,7 @@ function draw() {
   );
   render(
     html`<h2>Missions of plan ${state.planJobId.slice(0, 8)} (${plan.algorithm}, ${plan.scenario.name})</h2>
-      ${outcomeLine(plan)}${banner(plan, 'fleet-verdict')}${outdatedOverride(outdated)}${override(safety, !safety.safe && !acceptRisk)}
+      ${outcomeLine(plan)}${banner(plan, 'fleet-verdict')}${outdatedOverride(outdated)}${override(safety)}
       <div class="row">${select(
         'autopilot',
         [
