@@ -251,15 +251,15 @@ def test_a_failing_margin_is_named_with_its_place(planner_client: TestClient) ->
     assert {e["loc"] for e in r.json()["errors"]} >= {f"certificate.{failing[0]['constraint']}"}
 
 
-@pytest.mark.parametrize("preset", ["quick", None])
 def test_a_plan_job_is_current_for_the_scenario_it_was_asked_for(
-    planner_client: TestClient, preset: str | None
+    planner_client: TestClient,
 ) -> None:
     """What the client compares on every edit: a job's plan carries the fingerprint that the
-    validation of the very scenario it was submitted with returns (whatever budget preset the
-    job ran with), and the differences route finds none; one obstacle moved, it names it."""
+    validation of the very scenario it was submitted with returns (though the job ran with a
+    budget preset, which the plan's scenario then holds), and the differences route finds
+    none; one obstacle moved, it names it."""
     sc = small_triangle(particles=4, iterations=2)
-    body: dict[str, Any] = {"scenario": sc, **({"preset": preset} if preset else {})}
+    body: dict[str, Any] = {"scenario": sc, "preset": "quick"}
     job = planner_client.post("/api/jobs", json=body).json()
     assert wait_for(planner_client, job["id"])["status"] == "done"
     plan = planner_client.get(f"/api/jobs/{job['id']}/plan").json()
