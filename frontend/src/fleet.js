@@ -41,8 +41,7 @@ let dialog = null;
 const options = { autopilot: 'ardupilot', altitude_frame: 'relative' };
 /** The operator's overrides for a plan that is not field-safe, and for one that is out of date
  * (reset for every plan shown). */
-let acceptRisk = false;
-let acceptOutdated = false;
+const accepted = { risk: false, outdated: false };
 /** The upload running or last run, and each UAV's latest outcome over the uploads, retries and
  * clears of this plan (uav id → DroneProgress, or {status: 'cleared'}). */
 let upload = null;
@@ -132,8 +131,8 @@ function missionUrl(format, uav) {
     altitude_frame: options.altitude_frame,
   });
   if (uav) q.set('uav', uav);
-  if (acceptRisk) q.set('accept_risk', 'true');
-  if (acceptOutdated) q.set('accept_outdated', 'true');
+  if (accepted.risk) q.set('accept_risk', 'true');
+  if (accepted.outdated) q.set('accept_outdated', 'true');
   return `/api/jobs/${state.planJobId}/mission?${q}`;
 }
 
@@ -458,49 +457,38 @@ function select(key, choices, label) {
   </select></label>`;
 }
 
-/** An override box: what is blocked (or that the override is on), and the tick box that
- * names what the operator accepts. `set` stores the tick. */
-function overrideBox({ id, box, on, set, blocked, overridden, accepts }) {
+/** The two overrides the Fleet tab offers, by the flag it sets in `accepted`: its ids, and
+ * what it says blocked, overridden and accepted (`why`: the plan's reasons). */
+const OVERRIDES = {
+  risk: {
+    id: 'fleet-blocked',
+    box: 'accept-risk',
+    blocked: 'Blocked: this plan is not certified field-safe, so nothing is exported or uploaded.',
+    overridden: 'Override on: the missions go although the plan is not field-safe.',
+    accepts: (why) => `I accept the risk of flying it: ${why}`,
+  },
+  outdated: {
+    id: 'fleet-outdated',
+    box: 'accept-outdated',
+    blocked: 'Blocked: the plan is OUT OF DATE — replan. Nothing is exported or uploaded.',
+    overridden: 'Override on: the missions of a plan for an earlier scenario go.',
+    accepts: (why) => `Send it anyway, knowing that ${why}`,
+  },
+};
+
+/** An override box (`kind` of OVERRIDES): what is blocked, or that the override is on, and the
+ * tick box that names what the operator accepts. */
+function overrideBox(kind, why) {
+  const o = OVERRIDES[kind];
+  const on = accepted[kind];
   const tick = (e) => {
-    set(e.target.checked);
+    accepted[kind] = e.target.checked;
     draw();
   };
   return html`<div class="override">
-    <p role="alert" class="err" id=${id}>${on ? overridden : blocked}</p>
-    <label><input type="checkbox" id=${box} .checked=${on} @change=${tick}> ${accepts}</label>
+    <p role="alert" class="err" id=${o.id}>${on ? o.overridden : o.blocked}</p>
+    <label><input type="checkbox" id=${o.box} .checked=${on} @change=${tick}> ${o.accepts(why)}</label>
   </div>`;
-}
-
-function override(safety) {
-  if (safety.safe) return nothing;
-  return overrideBox({
-    id: 'fleet-blocked',
-    box: 'accept-risk',
-    on: acceptRisk,
-    set: (v) => {
-      acceptRisk = v;
-    },
-    blocked: 'Blocked: this plan is not certified field-safe, so nothing is exported or uploaded.',
-    overridden: 'Override on: the missions go although the plan is not field-safe.',
-    accepts: `I accept the risk of flying it: ${safety.reasons.join('; ')}`,
-  });
-}
-
-/** The override for a plan that is out of date: it names that the plan is for an earlier
- * scenario, and how. */
-function outdatedOverride(outdated) {
-  if (!outdated) return nothing;
-  return overrideBox({
-    id: 'fleet-outdated',
-    box: 'accept-outdated',
-    on: acceptOutdated,
-    set: (v) => {
-      acceptOutdated = v;
-    },
-    blocked: 'Blocked: the plan is OUT OF DATE — replan. Nothing is exported or uploaded.',
-    overridden: 'Override on: the missions of a plan for an earlier scenario go.',
-    accepts: `Send it anyway, knowing that ${outdatedText()}`,
-  });
 }
 
 /** What is not ready, the second override that uploads anyway, and for armed vehicles the
@@ -559,16 +547,16 @@ function draw() {
   const plan = state.plan;
   const safety = verdict(plan);
   const outdated = freshness(plan) !== 'current';
-  const blocked = (!safety.safe && !acceptRisk) || (outdated && !acceptOutdated);
+  const blocked = (!safety.safe && !accepted.risk) || (outdated && !accepted.outdated);
   const waiting = notReady(current, probes);
   const armed = armedOnes(current, probes);
   const missing = unassigned(current);
   const assigned = current.filter((v) => v.connection);
   const why = uploadBlockers({
     outdated,
-    acceptOutdated,
+    acceptOutdated: accepted.outdated,
     unsafe: !safety.safe,
-    acceptRisk,
+    acceptRisk: accepted.risk,
     running: Boolean(upload && !upload.done),
     assigned: assigned.length,
     badConnections: assigned
@@ -588,7 +576,9 @@ function draw() {
   );
   render(
     html`<h2>Missions of plan ${state.planJobId.slice(0, 8)} (${plan.algorithm}, ${plan.scenario.name})</h2>
-      ${outcomeLine(plan)}${banner(plan, 'fleet-verdict')}${outdatedOverride(outdated)}${override(safety)}
+      ${outcomeLine(plan)}${banner(plan, 'fleet-verdict')}${outdated ? overrideBox('outdated', outdatedText()) : nothing}${
+        safety.safe ? nothing : overrideBox('risk', safety.reasons.join('; '))
+      }
       <div class="row">${select(
         'autopilot',
         [
@@ -692,12 +682,12 @@ async function start(list, partial) {
     upload = await post(`/api/jobs/${state.planJobId}/fleet-upload`, {
       vehicles: list,
       altitude_frame: options.altitude_frame,
-      accept_risk: acceptRisk,
+      accept_risk: accepted.risk,
       // the two overrides the operator ticked for armed vehicles (not ready, and armed)
       armed_override: acceptArmed && acceptNotReady ? 2 : 0,
       incomplete_ok: partial,
       scenario: state.scenario,
-      accept_outdated: acceptOutdated,
+      accept_outdated: accepted.outdated,
     });
   } catch (e) {
     message = `upload refused: ${describe(e)}`;
@@ -762,8 +752,8 @@ export function mount(el, confirm) {
       upload = null;
       outcomes = new Map();
       message = '';
-      acceptRisk = false;
-      acceptOutdated = false;
+      accepted.risk = false;
+      accepted.outdated = false;
       acceptNotReady = false;
       acceptArmed = false;
       current = state.plan ? assignments(state.plan.uavs, savedAssignments()) : [];
