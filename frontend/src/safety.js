@@ -100,7 +100,9 @@ export function banner(plan, id) {
   if (fresh === 'checking')
     return html`<div id=${id} class="safety checking" role="status"><strong>Checking</strong> the plan against the edited scenario…</div>`;
   if (fresh === 'outdated') {
-    const was = v.safe ? 'it was field-safe for that one, not for this' : v.reasons.join('; ');
+    const was = v.safe
+      ? 'it was field-safe for that one; nothing is checked for this one'
+      : v.reasons.join('; ');
     return html`<div id=${id} class="safety outdated" role="alert"><strong>OUT OF DATE — replan</strong> — ${outdatedText()} (${was})</div>`;
   }
   const about = v.safe
