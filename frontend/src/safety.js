@@ -73,7 +73,36 @@ export function checksTable(plan) {
         <td class=${c.passed ? 'good' : 'bad'}>${c.passed ? 'holds' : 'FAILS'}</td>
       </tr>`,
     )}</tbody>
-  </table>${highestTable(cert, where)}`;
+  </table>${tolerances(cert)}${highestTable(cert, where)}`;
+}
+
+const CONSTRAINT_WORDS = {
+  obstacle_clearance: 'an obstacle',
+  separation: 'another UAV',
+  terrain_clearance: 'the ground',
+  altitude_band: 'the ceiling',
+};
+
+/** How far the flight may stray from the timed plan (the certificate's robustness). */
+function tolerances(cert) {
+  const r = cert.robustness;
+  if (!r) return nothing;
+  const pair = r.start_skew_pair ? ` (${r.start_skew_pair.join(' & ')})` : '';
+  const across =
+    r.across_track_m === null
+      ? nothing
+      : html`<li>off the track by up to <strong>${fmt(r.across_track_m, 'm', 1)}</strong> before touching ${
+          CONSTRAINT_WORDS[r.across_track_limited_by] ?? r.across_track_limited_by
+        }</li>`;
+  return html`<div id="tolerances" class="tolerances">
+    <p>The timed plan tolerates, each on its own:</p>
+    <ul>
+      <li>a start skew of <strong>${r.start_skew_capped ? 'at least ' : ''}${fmt(r.start_skew_s, 's', 2)}</strong>${pair}
+        — the UAVs must leave their starts within it</li>
+      <li>ahead of or behind the timetable by up to <strong>${fmt(r.along_track_m, 'm', 1)}</strong> along the track</li>
+      ${across}
+    </ul>
+  </div>`;
 }
 
 /** Each path's highest point above the terrain (the ceiling, along the whole flight). */

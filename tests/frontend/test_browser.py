@@ -268,6 +268,12 @@ def test_edit_validate_run_and_compare(page: Page) -> None:
     expect(table.locator('td[data-alg="gpso"]').first).to_have_text("field-safe")
     expect(page.locator("#results-verdict")).to_contain_text("Field-safe")
     expect(page.locator("#safety-checks tbody tr")).to_have_count(7)
+    # The tolerances of the timed plan, beside its checks: the start skew names its pair.
+    expect(page.locator("#tolerances")).to_contain_text(
+        re.compile(
+            r"a start skew of (at least )?\d+\.\d\d s.*along the track.*before touching", re.S
+        )
+    )
     total = table.locator("tr", has_text="Total length").locator("td")
     expect(total).to_have_count(3)
     for cell in total.all():

@@ -91,7 +91,11 @@ def safety_verdict(plan: Plan) -> str:
         else " [yellow](paper mode: never flown without an override)[/yellow]"
     )
     if cert.field_safe:
-        return f"[green]field-safe[/green] along the whole planned and flown trajectories{mode}"
+        tolerates = "" if cert.robustness is None else f"; {cert.robustness.in_words()}"
+        return (
+            f"[green]field-safe[/green] along the whole planned and flown trajectories{mode}"
+            f"{tolerates}"
+        )
     return "[red]NOT field-safe[/red]" + mode + ": " + "; ".join(c.message for c in cert.failures())
 
 

@@ -9,6 +9,8 @@ k + 1 in the same T_k):
 - altitude band's ceiling: height above the bilinear terrain ≤ h_max everywhere on every leg
   (over a valley a straight leg is higher above the ground than at either end); the highest
   point of each path, where and when, is reported beside the checks.
+Tolerances (``gpso.safety.robustness``): the start skew and the along- and across-track errors
+under which those margins still hold.
 Flown (``gpso.safety.flight``: the missions as ArduCopter flies them):
 - flown separation: ≥ r_i + r_j + d_s at every instant;
 - flown obstacle and terrain clearance: no contact (≥ 0): corner cutting may eat into d_s and
@@ -35,6 +37,7 @@ from gpso.safety.geometry import (
     highest_above_terrain,
     lowest_above_terrain,
 )
+from gpso.safety.robustness import robustness
 from gpso.safety.timing import leg_commands
 from gpso.scenario import (
     Certificate,
@@ -124,6 +127,7 @@ def certify(
         checks=checks,
         flown=_flown_summary(scenario, paths, flight, flown),
         highest_agl=highest,
+        robustness=robustness(scenario, xyz, paths.times, checks, terrain),
     )
 
 

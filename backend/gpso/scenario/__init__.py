@@ -7,6 +7,7 @@ from gpso.scenario.certificate import (
     FlownFlight,
     PathHighest,
     Place,
+    Robustness,
 )
 from gpso.scenario.models import (
     LIMITS,
@@ -62,6 +63,7 @@ __all__ = [
     "Plan",
     "PlanSummary",
     "PsoSettings",
+    "Robustness",
     "RoleWeights",
     "Safety",
     "SafetyMode",

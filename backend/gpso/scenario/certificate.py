@@ -14,7 +14,15 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from gpso.scenario.models import FlightModel, SafetyMode
 
-__all__ = ["Certificate", "Check", "Constraint", "FlownFlight", "PathHighest", "Place"]
+__all__ = [
+    "Certificate",
+    "Check",
+    "Constraint",
+    "FlownFlight",
+    "PathHighest",
+    "Place",
+    "Robustness",
+]
 
 Constraint = Literal[
     "obstacle_clearance",
@@ -81,6 +89,52 @@ class PathHighest(_Out):
     where: Place
 
 
+class Robustness(_Out):
+    """How far the flown formation may stray from the timed plan with every margin still held
+    (``gpso.safety.robustness``): each bound for that error alone."""
+
+    start_skew_s: float = Field(
+        description="Largest shift between two UAVs' timetables (a skewed start, or one "
+        "running late) under which every pair keeps its full separation r_i + r_j + d_s."
+    )
+    start_skew_capped: bool = Field(
+        description="No pair fails within the scan's cap: the tolerance is at least this."
+    )
+    start_skew_pair: list[str] | None = Field(description="The pair that limits the skew.")
+    start_skew_time_s: float | None = Field(
+        description="Mission time of that pair's closest approach just past the tolerance."
+    )
+    along_track_m: float = Field(
+        description="Largest error ahead of or behind the timed place along a UAV's own path: "
+        "start_skew_s × slowest_speed_mps / 2."
+    )
+    slowest_speed_mps: float = Field(description="The slowest timed leg of any UAV.")
+    across_track_m: float | None = Field(
+        description="Largest 3-D error from the timed place with no contact (obstacle, "
+        "another UAV, the ground) and the ceiling held; d_s is there to absorb it."
+    )
+    across_track_limited_by: Constraint | None = Field(
+        description="The constraint whose margin sets across_track_m."
+    )
+    terrain_slope: float = Field(description="Steepest slope of the terrain (rise per metre).")
+
+    def in_words(self) -> str:
+        """One line for the operator, e.g. 'tolerates a start skew of 2.75 s (leader & f1),
+        13.8 m along the track and 14.5 m across it (separation)'."""
+        at_least = "at least " if self.start_skew_capped else ""
+        pair = f" ({' & '.join(self.start_skew_pair)})" if self.start_skew_pair else ""
+        across = (
+            ""
+            if self.across_track_m is None
+            else f" and {self.across_track_m:.1f} m across it "
+            f"({(self.across_track_limited_by or '').replace('_', ' ')})"
+        )
+        return (
+            f"tolerates a start skew of {at_least}{self.start_skew_s:.2f} s{pair}, "
+            f"{self.along_track_m:.1f} m along the track{across}"
+        )
+
+
 class Certificate(_Out):
     """Every safety constraint measured along the whole trajectories, planned and flown."""
 
@@ -91,6 +145,9 @@ class Certificate(_Out):
     highest_agl: list[PathHighest] = Field(
         default_factory=list,
         description="Per UAV: its highest point above the terrain along its whole path.",
+    )
+    robustness: Robustness | None = Field(
+        None, description="The tolerances of the timed plan (None: certified before they were)."
     )
 
     def failures(self) -> list[Check]:
