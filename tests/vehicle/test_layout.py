@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import subprocess
+from datetime import UTC, datetime, timedelta, timezone
 from pathlib import Path
 
 import numpy as np
@@ -328,3 +329,37 @@ def test_the_committed_plans_are_judged_by_todays_certificate() -> None:
     paper = load_plan(PAPER_TRIANGLE)
     refusals = release_check(paper, build_missions(paper))
     assert any("planned in paper mode" in r.message for r in refusals)
+
+
+def test_a_timed_start_waits_on_the_start_until_the_utc_second(triangle_plan: Plan) -> None:
+    # 13:05:09 UTC: after the take-off, a waypoint on the start itself, then NAV_DELAY with
+    # param1 −1 (not a relative delay) and the hour, minute and second in params 2–4; the legs
+    # follow unchanged, and the delay is not taken for a leg's end by the release rule.
+    at = datetime(2026, 12, 25, 13, 5, 9, tzinfo=UTC)
+    plain = build_missions(triangle_plan)[0]
+    timed = build_missions(triangle_plan, MissionSettings(start_at=at))[0]
+    first = plain.items[1]
+    onto, wait = timed.items[2], timed.items[3]
+    assert (onto.command, onto.lat_deg, onto.lon_deg, onto.alt_m, onto.param1) == (
+        mavlink.MAV_CMD_NAV_WAYPOINT,
+        first.lat_deg,
+        first.lon_deg,
+        first.alt_m,
+        0.0,
+    )
+    assert wait.command == mavlink.MAV_CMD_NAV_DELAY and wait.frame == mavlink.MAV_FRAME_MISSION
+    assert (wait.param1, wait.param2, wait.param3, wait.param4) == (-1.0, 13.0, 5.0, 9.0)
+    assert [it.command for it in timed.items[4:]] == [it.command for it in plain.items[2:]]
+    assert (
+        release_check(triangle_plan, build_missions(triangle_plan, MissionSettings(start_at=at)))
+        == []
+    )
+    # The same instant given in another zone is the same UTC second.
+    east = at.astimezone(timezone(timedelta(hours=8)))
+    assert build_missions(triangle_plan, MissionSettings(start_at=east))[0].items[3] == wait
+    with pytest.raises(ValueError, match="time zone"):
+        MissionSettings(start_at=datetime(2026, 12, 25, 13, 5, 9))
+    with pytest.raises(ValueError, match="whole seconds"):
+        MissionSettings(start_at=at.replace(microsecond=500_000))
+    with pytest.raises(ValueError, match="ArduPilot only"):
+        MissionSettings(start_at=at, autopilot="px4")

@@ -34,6 +34,7 @@ The files ground stations read are ``gpso.vehicle.files``; what may leave the gr
 from __future__ import annotations
 
 from collections.abc import Sequence
+from datetime import UTC, datetime
 from typing import Literal, Self
 
 import numpy as np
@@ -73,9 +74,13 @@ PLAIN_FRAME = {
     mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT: mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT,
 }
 #: Commands with a position (MAVLink's NAV commands but the return to launch, whose place is the
-#: vehicle's home); the others go in MAV_FRAME_MISSION, as QGroundControl writes them and PX4
-#: requires (it refuses a return to launch in a global frame: MAV_MISSION_UNSUPPORTED).
-POSITIONED = frozenset(range(16, 96)) - {mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH}
+#: vehicle's home, and the delay, which has none); the others go in MAV_FRAME_MISSION, as
+#: QGroundControl writes them and PX4 requires (it refuses a return to launch in a global frame:
+#: MAV_MISSION_UNSUPPORTED).
+POSITIONED = frozenset(range(16, 96)) - {
+    mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH,
+    mavlink.MAV_CMD_NAV_DELAY,
+}
 
 
 class MissionSettings(BaseModel):
@@ -91,6 +96,11 @@ class MissionSettings(BaseModel):
     end: Literal["hold", "land", "rtl"] = "land"
     min_speed_mps: float = Field(MIN_SPEED_MPS, ge=MIN_SPEED_MPS, le=50.0)
     max_speed_mps: float = Field(MAX_SPEED_MPS, gt=0.0, le=100.0)
+    start_at: datetime | None = Field(
+        None,
+        description="A synchronized start: every UAV waits on its start until this UTC "
+        "instant (whole seconds), in the mission itself (ArduPilot: MAV_CMD_NAV_DELAY).",
+    )
 
     @model_validator(mode="after")
     def _px4_has_no_terrain_frame(self) -> Self:
@@ -98,6 +108,21 @@ class MissionSettings(BaseModel):
             raise ValueError(
                 "altitude_frame terrain: PX4 has no terrain altitude frame (its mission manager "
                 "refuses frames 10 and 11: MAV_MISSION_UNSUPPORTED_FRAME); use relative or amsl"
+            )
+        return self
+
+    @model_validator(mode="after")
+    def _a_start_time_is_whole_utc_seconds(self) -> Self:
+        if self.start_at is None:
+            return self
+        if self.start_at.tzinfo is None:
+            raise ValueError("start_at: give the time zone (UTC)")
+        if self.start_at.microsecond:
+            raise ValueError("start_at: whole seconds (NAV_DELAY takes hour, minute, second)")
+        if self.autopilot != "ardupilot":
+            raise ValueError(
+                "start_at: a timed start in the mission is laid out for ArduPilot only "
+                "(MAV_CMD_NAV_DELAY with a UTC time, ArduCopter mode_auto.cpp do_nav_delay)"
             )
         return self
 
@@ -141,6 +166,51 @@ def _item(seq: int, frame: int, command: int, *params: float, **pos: float) -> M
         param4=p[3],
         **pos,
     )
+
+
+def _timed_start(
+    items: list[MissionItem],
+    seq: int,
+    alt_frame: int,
+    at: datetime,
+    lat: float,
+    lon: float,
+    alt: float,
+) -> int:
+    """Onto the start, then wait there until ``at``: a NAV_WAYPOINT on the start (a take-off
+    climbs where the vehicle stands, ModeAuto::takeoff_start; the waypoint puts it on the
+    start exactly, and it stops there: ModeAuto::set_next_wp stops before any command but a
+    waypoint or a loiter) and a NAV_DELAY with param1 −1 (not a relative delay: do_nav_delay
+    takes the UTC hour, minute and second of params 2–4, AP_RTC::get_time_utc). The vehicle
+    holds its place during the delay (do_nav_delay leaves the submode as it is) and leaves
+    when ``verify_nav_delay`` sees the time pass. Returns the next sequence number."""
+    utc = at.astimezone(UTC)
+    items.append(
+        _item(
+            seq,
+            alt_frame,
+            mavlink.MAV_CMD_NAV_WAYPOINT,
+            0.0,
+            0.0,
+            0.0,
+            float("nan"),
+            lat_deg=lat,
+            lon_deg=lon,
+            alt_m=alt,
+        )
+    )
+    items.append(
+        _item(
+            seq + 1,
+            mavlink.MAV_FRAME_MISSION,
+            mavlink.MAV_CMD_NAV_DELAY,
+            -1.0,
+            float(utc.hour),
+            float(utc.minute),
+            float(utc.second),
+        )
+    )
+    return seq + 2
 
 
 def build_missions(
@@ -205,6 +275,8 @@ def build_missions(
             )
         )
         seq += 1
+        if settings.start_at is not None:
+            seq = _timed_start(items, seq, alt_frame, settings.start_at, lat[0], lon[0], alt[0])
         for k, speed in enumerate(leg_speeds[n].tolist()):
             if wanted[n, k] > settings.max_speed_mps:
                 warnings.append(

@@ -157,6 +157,8 @@ class Link(Protocol):
 
     def recv(self, types: Sequence[str], timeout: float) -> Message | None: ...
 
+    def drain(self, types: Sequence[str]) -> list[Message]: ...
+
     def close(self) -> None: ...
 
 
@@ -226,6 +228,16 @@ class MavlinkLink:
             ):
                 return msg
         return None
+
+    def drain(self, types: Sequence[str]) -> list[Message]:
+        """Every message of ``types`` from our vehicle that has arrived, without waiting (what
+        a flight's telemetry loop reads)."""
+        wanted = [*types, "TERRAIN_REQUEST"] if self.terrain is not None else list(types)
+        out = []
+        while (msg := self.conn.recv_match(type=wanted, blocking=False)) is not None:
+            if _ours(self, msg) and not _served(self, msg) and msg.get_type() in types:
+                out.append(msg)
+        return out
 
     def close(self) -> None:
         self._stop.set()
@@ -306,6 +318,13 @@ class MemoryLink:
             return msg
         self.peer.tick()
         return self._next(types)
+
+    def drain(self, types: Sequence[str]) -> list[Message]:
+        """Every message of ``types`` the peer has sent so far (no time passes)."""
+        out = []
+        while (msg := self._next(types)) is not None:
+            out.append(msg)
+        return out
 
     def close(self) -> None:
         self.closed = True

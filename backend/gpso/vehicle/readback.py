@@ -7,7 +7,8 @@ real upload a mismatch. What each keeps, from its mission code:
   slot 0 is the vehicle's own home, whatever was sent there (not compared); frames come back
   plain (5, 6, 11 as 0, 3, 10; a command without a position in 0); a waypoint keeps its hold
   (param1, whole seconds), a take-off and a landing param1, a loiter its radius (param3), a speed
-  change its type, speed and throttle (param1..3, float32); altitudes are kept in whole
+  change its type, speed and throttle (param1..3, float32), a delay its seconds and UTC hour,
+  minute and second (param1..4); altitudes are kept in whole
   centimetres (``z * 100.0f`` truncated), latitude and longitude in 1e-7°.
 - **PX4** (mavlink_mission.cpp, ``parse_mavlink_mission_item`` / ``format_mavlink_mission_item``):
   no home slot; frames in its current mode (5/6 after MISSION_ITEM_INT); a waypoint keeps its
@@ -47,6 +48,7 @@ _KEPT: dict[Autopilot | None, dict[int, tuple[int, ...]]] = {
         mavlink.MAV_CMD_NAV_TAKEOFF: (1,),
         mavlink.MAV_CMD_NAV_LAND: (1,),
         mavlink.MAV_CMD_NAV_LOITER_UNLIM: (3,),
+        mavlink.MAV_CMD_NAV_DELAY: (1, 2, 3, 4),
     },
     "px4": {
         _WP: (1, 2, 4),

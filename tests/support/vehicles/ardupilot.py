@@ -20,8 +20,8 @@ from ArduPilot's source (ArduPilot/ardupilot), each behaviour naming what it fol
 C's conversions are reproduced: a float parameter stored in a ``uint16_t`` is truncated (a 2.5 s
 hold is kept as 2), an altitude in ``int32_t`` centimetres is ``z * 100.0f`` truncated, a
 MISSION_ITEM's degrees are multiplied by ``1.0e7f`` in float32. Only the commands a gpso mission
-uses are modelled (waypoint, loiter, land, take-off, return to launch, speed change); the real
-firmware takes many more, this one answers them MAV_MISSION_UNSUPPORTED. Fence and rally
+uses are modelled (waypoint, loiter, land, take-off, return to launch, speed change, delay); the
+real firmware takes many more, this one answers them MAV_MISSION_UNSUPPORTED. Fence and rally
 transfers are not modelled either (answered unsupported).
 """
 
@@ -34,7 +34,7 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from gpso.vehicle.link import Message, Vehicle
 from tests.support.vehicles.ap_terrain import ApTerrain
-from tests.support.vehicles.autopilot import HOME, MISSION, Param, ScriptedAutopilot, State
+from tests.support.vehicles.autopilot import MISSION, Param, ScriptedAutopilot, State
 
 WP = mavlink.MAV_CMD_NAV_WAYPOINT
 LOITER_UNLIM = mavlink.MAV_CMD_NAV_LOITER_UNLIM
@@ -42,6 +42,7 @@ RTL = mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH
 LAND = mavlink.MAV_CMD_NAV_LAND
 TAKEOFF = mavlink.MAV_CMD_NAV_TAKEOFF
 CHANGE_SPEED = mavlink.MAV_CMD_DO_CHANGE_SPEED
+NAV_DELAY = mavlink.MAV_CMD_NAV_DELAY
 #: AP_Mission::stored_in_location, for the modelled commands.
 STORED_IN_LOCATION = frozenset({WP, LOITER_UNLIM, LAND, TAKEOFF})
 #: AP_Common/Location.h LOCATION_ALT_MAX_M.
@@ -61,6 +62,12 @@ def _uint16(x: float) -> int:
 
 def _uint8(x: float) -> int:
     return int(np.trunc(np.float32(x))) & 0xFF if bool(np.isfinite(x)) else 0
+
+
+def _int8(x: float) -> int:
+    """C's float → int8_t (truncated, wrapping)."""
+    v = _uint8(x)
+    return v - 256 if v > 127 else v
 
 
 @dataclass
@@ -85,6 +92,8 @@ class Command:
     location: Location | None = None
     #: DO_CHANGE_SPEED's Change_Speed_Command: speed_type (uint8), target_ms, throttle_pct.
     speed: tuple[int, float, float] | None = None
+    #: NAV_DELAY's Nav_Delay_Command: seconds (float), hour_utc, min_utc, sec_utc (int8_t).
+    delay: tuple[float, int, int, int] | None = None
 
 
 class ArduCopter(ScriptedAutopilot):
@@ -129,11 +138,11 @@ class ArduCopter(ScriptedAutopilot):
         self.current_nav_index = CMD_INDEX_NONE
         #: Every MISSION_ACK it sent: (result, to system, to component).
         self.acks: list[tuple[int, int, int]] = []
-        #: AP_Terrain, on the ground at HOME.
+        #: AP_Terrain, where the vehicle is.
         self.terrain = ApTerrain(
             self.send,
             lambda: self.now_ms,
-            lambda: (round(HOME[0] * 1e7), round(HOME[1] * 1e7)),
+            lambda: self.position()[:2],
             spacing=int(self.state.params["TERRAIN_SPACING"].value),
         )
 
@@ -370,7 +379,7 @@ class ArduCopter(ScriptedAutopilot):
     def _read_cmd_from_storage(self, index: int) -> Command | None:
         """AP_Mission::read_cmd_from_storage: index 0 is home (a waypoint at AHRS home)."""
         if index == 0:
-            lat, lon, alt = HOME
+            lat, lon, alt = self.state.home
             home = Location(round(lat * 1e7), round(lon * 1e7), round(alt * 100))
             return Command(0, WP, 0, home)
         if index >= self.total:
@@ -519,6 +528,13 @@ def mavlink_int_to_mission_cmd(item: _Item) -> tuple[int, Command | None]:
         cmd.p1 = _uint16(item.param1)
     elif item.command == CHANGE_SPEED:
         cmd.speed = (_uint8(item.param1), float(_f32(item.param2)), float(_f32(item.param3)))
+    elif item.command == NAV_DELAY:
+        cmd.delay = (
+            float(_f32(item.param1)),
+            _int8(item.param2),
+            _int8(item.param3),
+            _int8(item.param4),
+        )
     else:
         return mavlink.MAV_MISSION_UNSUPPORTED, None
     if item.command in STORED_IN_LOCATION:
@@ -568,6 +584,8 @@ def mission_cmd_to_mavlink_int(cmd: Command) -> _Item | None:
         p[0] = float(cmd.p1)
     elif cmd.id == CHANGE_SPEED and cmd.speed is not None:
         p[:3] = [float(cmd.speed[0]), cmd.speed[1], cmd.speed[2]]
+    elif cmd.id == NAV_DELAY and cmd.delay is not None:
+        p = [cmd.delay[0], float(cmd.delay[1]), float(cmd.delay[2]), float(cmd.delay[3])]
     elif cmd.id != RTL:
         return None
     x = y = 0

@@ -48,6 +48,8 @@ class State:
     running: bool = False
     satellites: int = 12
     home_at_ms: int = 0
+    #: Where it stands on the ground and its home: lat, lon (degrees), altitude AMSL (m).
+    home: tuple[float, float, float] = HOME
     #: A second component on the same system (a gimbal), with its own heartbeat.
     gimbal: bool = False
     params: dict[str, Param] = field(default_factory=dict)
@@ -165,12 +167,18 @@ class ScriptedAutopilot:
             self._out.append((self.gimbal_codec, gimbal))
         sats = self.state.satellites
         fix = mavlink.GPS_FIX_TYPE_3D_FIX if sats >= 6 else mavlink.GPS_FIX_TYPE_NO_FIX
-        lat, lon, alt = round(HOME[0] * 1e7), round(HOME[1] * 1e7), round(HOME[2] * 1000)
+        lat, lon, alt = self.position()
         self.send(mavlink.MAVLink_gps_raw_int_message(0, fix, lat, lon, alt, 80, 120, 0, 0, sats))
         self.send(mavlink.MAVLink_sys_status_message(0, 0, 0, 0, 15800, 120, 87, 0, 0, 0, 0, 0, 0))
 
+    def position(self) -> tuple[int, int, int]:
+        """Where it is: lat, lon (1e-7°), altitude AMSL (mm); on the ground at home unless it
+        flies (``copter_flight``)."""
+        lat, lon, alt = self.state.home
+        return round(lat * 1e7), round(lon * 1e7), round(alt * 1000)
+
     def home_position(self) -> Message:
-        lat, lon, alt = HOME
+        lat, lon, alt = self.state.home
         return mavlink.MAVLink_home_position_message(
             latitude=round(lat * 1e7),
             longitude=round(lon * 1e7),

@@ -39,6 +39,9 @@ class WrappedLink:
     def recv(self, types: Sequence[str], timeout: float) -> Message | None:
         return self.inner.recv(types, timeout)
 
+    def drain(self, types: Sequence[str]) -> list[Message]:
+        return self.inner.drain(types)
+
     def close(self) -> None:
         self.inner.close()
 

@@ -1,0 +1,521 @@
+"""Fly a formation: preflight, a synchronized start, live tracking against the timed plan and
+its margins, Hold / RTL / Land for all or one, and the flight's logs.
+
+The plan is a timed plan: its separation holds only if the UAVs leave their starts together
+and keep to the timetable (``gpso.safety.robustness`` says how much skew it tolerates). The
+start is a timed wait *in each mission* (``MissionSettings.start_at``: a NAV_DELAY to one UTC
+second on every ArduCopter, whose clock comes from GPS time), so it does not depend on the
+radio's latency: each vehicle leaves its start when its own clock says so.
+
+``FormationFlight`` runs on a ``Clock`` (the system's; a simulated one in the tests, where a
+fleet of scripted vehicles flies in its time) and one ``Link`` per UAV:
+
+1. ``preflight``: per vehicle the heartbeat, the autopilot (a timed start needs ArduPilot), a
+   3-D GPS fix with ≥ 6 satellites, the pre-arm bit of SYS_STATUS, the battery, not armed,
+   and its position against its UAV's planned start (horizontal and vertical); each failure
+   names the vehicle and the reason.
+2. ``start``: refused (nothing armed) unless every vehicle passes preflight and the plan's
+   start-skew tolerance covers what the method achieves (``NAV_DELAY_SKEW_S``); then the
+   missions with the common start instant are made by the caller's ``prepare`` (the release
+   path: certificate and overrides) and uploaded verified; every vehicle is put in GUIDED and
+   armed — if any refuses, every armed one is disarmed and nothing flies — then in AUTO: each
+   takes off to its start's altitude, goes onto its start and waits there for the instant. A
+   vehicle not waiting on its start ``READY_BEFORE_S`` before the instant holds the whole
+   formation (its NAV_DELAY would otherwise wait a day: ``AP_RTC::get_time_utc``).
+3. ``step``: reads every link, writes the tlogs, updates each vehicle's track, and raises the
+   alarms: a vehicle silent for ``LOST_AFTER_S`` (then the operator's policy: the others hold,
+   or go on), a pair closer than r_i + r_j + d_s, a UAV off its track by more than the plan
+   tolerates (optionally holding everyone: ``auto_hold``).
+4. ``hold`` (ArduCopter BRAKE), ``rtl``, ``land``: to all or one, each COMMAND_ACK recorded.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from itertools import combinations
+from pathlib import Path
+from typing import Literal, Protocol
+
+import numpy as np
+import numpy.typing as npt
+from pydantic import BaseModel, Field
+from pymavlink.dialects.v20 import common as mavlink
+
+from gpso.safety import TimedPaths
+from gpso.safety.tracking import Deviation, TimedMotion
+from gpso.scenario import Plan
+from gpso.terrain import DemFolders
+from gpso.terrain.frame import LocalFrame, local_frame
+from gpso.vehicle.layout import Mission
+from gpso.vehicle.link import Link, Message
+from gpso.vehicle.mission_protocol import Timeouts, UploadResult, upload_all
+from gpso.vehicle.telemetry import REQUESTED_RATES_HZ, TELEMETRY, Tlog, Track
+
+__all__ = [
+    "NAV_DELAY_SKEW_S",
+    "Clock",
+    "FlightEvent",
+    "FormationFlight",
+    "Live",
+    "PreflightCheck",
+    "StartRefused",
+    "SystemClock",
+]
+
+#: ArduCopter's custom modes (ArduCopter/mode.h Mode::Number).
+COPTER_MODES = {"auto": 3, "guided": 4, "loiter": 5, "rtl": 6, "land": 9, "hold": 17}
+#: The start skew a NAV_DELAY to a UTC second achieves between ArduCopters: their RTCs come from
+#: GPS time (AP_RTC), the wait ends at the main loop's first pass past it (verify_nav_delay,
+#: 400 Hz); 0.1 s bounds the GPS-to-RTC error of a serial GPS without a time pulse. Measured
+#: for every flight from the vehicles' own clocks (``FormationFlight.start_skew_s``).
+NAV_DELAY_SKEW_S = 0.1
+#: Every vehicle must be waiting on its start this long before the instant.
+READY_BEFORE_S = 2.0
+#: A vehicle silent this long is lost.
+LOST_AFTER_S = 3.0
+#: How long a command's COMMAND_ACK is waited for.
+ACK_WAIT_S = 3.0
+#: The polling step of the flight loop.
+STEP_S = 0.05
+
+
+class Clock(Protocol):
+    """UTC seconds, and a way to let time pass."""
+
+    def now(self) -> float: ...
+
+    def sleep(self, seconds: float) -> None: ...
+
+
+class SystemClock:
+    """The machine's clock."""
+
+    def now(self) -> float:
+        return time.time()
+
+    def sleep(self, seconds: float) -> None:
+        time.sleep(seconds)
+
+
+class PreflightCheck(BaseModel):
+    """One preflight item of one vehicle."""
+
+    uav: str
+    item: str
+    ok: bool
+    detail: str
+
+
+class FlightEvent(BaseModel):
+    """Something that happened in the flight: a command and its answers, an alarm, a text."""
+
+    utc_s: float
+    kind: Literal["command", "ack", "alarm", "text", "start", "note"]
+    uav: str | None = None
+    text: str
+
+
+class StartRefused(Exception):
+    """The formation was not started; ``problems`` name each vehicle and why."""
+
+    def __init__(self, problems: list[str]) -> None:
+        super().__init__("; ".join(problems))
+        self.problems = problems
+
+
+class FlightSettings(BaseModel):
+    """The operator's choices for a flight."""
+
+    start_tolerance_m: float = Field(
+        2.0, gt=0.0, le=100.0, description="Farthest a vehicle may stand from its start."
+    )
+    vertical_tolerance_m: float = Field(
+        5.0, gt=0.0, le=100.0, description="Largest altitude difference at the start (GPS)."
+    )
+    min_battery_pct: int = Field(30, ge=0, le=100)
+    lead_s: float = Field(
+        20.0, ge=5.0, le=600.0, description="Time for the take-offs before the start."
+    )
+    lost_policy: Literal["hold", "continue"] = Field(
+        "hold", description="When a vehicle is lost: the others hold, or go on."
+    )
+    auto_hold: bool = Field(False, description="Hold everyone when a margin is being eaten.")
+
+
+@dataclass(frozen=True)
+class Live:
+    """The flight now: mission time (None before the start), each UAV's deviation from the
+    timed plan, the pairs closer than r_i + r_j + d_s (a, b, distance m)."""
+
+    time_s: float | None
+    deviations: dict[str, Deviation]
+    close_pairs: list[tuple[str, str, float]]
+
+
+@dataclass
+class _Vehicle:
+    uav: str
+    link: Link
+    track: Track
+    tlog: Tlog | None
+    acks: list[tuple[float, int, int]] = field(default_factory=list)  # (t, command, result)
+    lost: bool = False
+
+
+class FormationFlight:
+    """One flight of ``plan``'s formation (see the module's docstring)."""
+
+    def __init__(
+        self,
+        plan: Plan,
+        links: Mapping[str, Link],
+        clock: Clock,
+        *,
+        folder: Path | None = None,
+        settings: FlightSettings | None = None,
+        base_dir: DemFolders = None,
+    ) -> None:
+        self.plan = plan
+        self.clock = clock
+        self.settings = settings or FlightSettings()
+        self.folder = folder
+        self.frame: LocalFrame = local_frame(plan.scenario, base_dir)
+        paths = TimedPaths.of(plan)
+        self.motion = TimedMotion(paths.xyz, paths.times)
+        self.vehicles = {
+            u: _Vehicle(u, link, Track(u), Tlog(folder / f"{u}.tlog") if folder else None)
+            for u, link in links.items()
+        }
+        self.events: list[FlightEvent] = []
+        self.start_at: float | None = None
+        self.alarms: dict[tuple[str, str], float] = {}
+
+    # ---------------------------------------------------------------- reading
+    def step(self) -> None:
+        """Read every link, log it, update the tracks; then the alarms."""
+        now = self.clock.now()
+        for v in self.vehicles.values():
+            for msg in v.link.drain(TELEMETRY):
+                if v.tlog is not None:
+                    v.tlog.write(msg, now)
+                v.track.update(msg, now)
+                if msg.get_type() == "COMMAND_ACK":
+                    v.acks.append((now, int(msg.command), int(msg.result)))
+                elif msg.get_type() == "STATUSTEXT":
+                    self._event("text", v.track.texts[-1][2], v.uav)
+        self._alarms(now)
+
+    def run_for(self, seconds: float) -> None:
+        """``step`` every ``STEP_S`` for ``seconds``."""
+        end = self.clock.now() + seconds
+        while self.clock.now() < end:
+            self.clock.sleep(STEP_S)
+            self.step()
+
+    def _event(self, kind: str, text: str, uav: str | None = None) -> None:
+        self.events.append(FlightEvent(utc_s=self.clock.now(), kind=kind, uav=uav, text=text))
+
+    def _alarm(self, key: str, uav: str | None, text: str) -> bool:
+        """Raise an alarm once (True the first time)."""
+        if (uav or "", key) in self.alarms:
+            return False
+        self.alarms[(uav or "", key)] = self.clock.now()
+        self._event("alarm", text, uav)
+        return True
+
+    def _alarms(self, now: float) -> None:
+        for v in self.vehicles.values():
+            heard = v.track.heard_s
+            if heard is not None and now - heard >= LOST_AFTER_S and not v.lost:
+                v.lost = True
+                self._alarm("lost", v.uav, f"{v.uav} lost: no heartbeat for {now - heard:.1f} s")
+                if self.settings.lost_policy == "hold" and self.start_at is not None:
+                    self.hold([u for u, o in self.vehicles.items() if not o.lost])
+        if self.start_at is None or now < self.start_at:
+            return
+        for a, b, d in self.live().close_pairs:
+            raised = self._alarm("separation", a, f"{a} and {b} {d:.2f} m apart")
+            if raised and self.settings.auto_hold:
+                self.hold()
+
+    # ---------------------------------------------------------------- commands
+    def command(
+        self, uavs: Sequence[str], command: int, *params: float, wait: bool = True
+    ) -> dict[str, int | None]:
+        """COMMAND_LONG to each of ``uavs``; their MAV_RESULT (None: no answer in time)."""
+        p = [*params, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0][:7]
+        sent = self.clock.now()
+        for u in uavs:
+            v = self.vehicles[u]
+            v.link.send(
+                mavlink.MAVLink_command_long_message(
+                    v.link.vehicle.system_id, v.link.vehicle.component_id, command, 0, *p
+                )
+            )
+            self._event("command", f"{_name(command)} {p[:2]}", u)
+        results: dict[str, int | None] = dict.fromkeys(uavs)
+        if not wait:
+            return results
+        while self.clock.now() - sent < ACK_WAIT_S and any(r is None for r in results.values()):
+            self.clock.sleep(STEP_S)
+            self.step()
+            for u in uavs:
+                for t, cmd, result in self.vehicles[u].acks:
+                    if cmd == command and t >= sent and results[u] is None:
+                        results[u] = result
+        for u, r in results.items():
+            self._event("ack", f"{_name(command)}: {_result(r)}", u)
+        return results
+
+    def set_mode(self, uavs: Sequence[str], mode: str) -> dict[str, int | None]:
+        return self.command(
+            uavs,
+            mavlink.MAV_CMD_DO_SET_MODE,
+            float(mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED),
+            float(COPTER_MODES[mode]),
+        )
+
+    def hold(self, uavs: Sequence[str] | None = None) -> dict[str, int | None]:
+        """Hold: every vehicle (or ``uavs``) stops where it is (ArduCopter BRAKE)."""
+        return self.set_mode(list(uavs or self.vehicles), "hold")
+
+    def rtl(self, uavs: Sequence[str] | None = None) -> dict[str, int | None]:
+        return self.set_mode(list(uavs or self.vehicles), "rtl")
+
+    def land(self, uavs: Sequence[str] | None = None) -> dict[str, int | None]:
+        return self.set_mode(list(uavs or self.vehicles), "land")
+
+    def request_rates(self) -> None:
+        """Ask each vehicle for the telemetry a flight needs (MAV_CMD_SET_MESSAGE_INTERVAL)."""
+        for msg_id, hz in REQUESTED_RATES_HZ.items():
+            self.command(
+                list(self.vehicles), mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / hz
+            )
+
+    # ---------------------------------------------------------------- preflight and start
+    def preflight(self) -> list[PreflightCheck]:
+        """Every vehicle's preflight items (see the module's docstring)."""
+        self.run_for(1.5)
+        now = self.clock.now()
+        out = []
+        starts = self.motion.xyz[:, 0]
+        ids = [u.id for u in self.plan.uavs]
+        for u in ids:
+            v = self.vehicles.get(u)
+            if v is None:
+                out.append(PreflightCheck(uav=u, item="vehicle", ok=False, detail="no vehicle"))
+                continue
+            t = v.track
+
+            def check(item: str, ok: bool, detail: str, uav: str = u) -> None:
+                out.append(PreflightCheck(uav=uav, item=item, ok=ok, detail=detail))
+
+            alive = t.heard_s is not None and now - t.heard_s < LOST_AFTER_S
+            check("heartbeat", alive, "heard" if alive else "no heartbeat")
+            ardupilot = t.autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
+            check(
+                "autopilot",
+                ardupilot,
+                "ArduPilot" if ardupilot else "not ArduPilot: no timed start",
+            )
+            gps = t.fix_type >= mavlink.GPS_FIX_TYPE_3D_FIX and t.satellites >= 6
+            check("gps", gps, f"fix type {t.fix_type}, {t.satellites} satellites")
+            check(
+                "pre-arm", t.prearm_ok is True, "healthy" if t.prearm_ok else "pre-arm checks fail"
+            )
+            battery = t.battery_pct is None or t.battery_pct >= self.settings.min_battery_pct
+            check(
+                "battery", battery, f"{t.battery_pct} %" if t.battery_pct is not None else "unknown"
+            )
+            check("disarmed", not t.armed, "armed" if t.armed else "disarmed")
+            last = t.last
+            if last is None:
+                check("position", False, "no position")
+                continue
+            x, y = self.frame.local(np.array([last.lat]), np.array([last.lon]))
+            n = ids.index(u)
+            off = float(math.hypot(float(x[0]) - starts[n, 0], float(y[0]) - starts[n, 1]))
+            ground = float(self.plan.uavs[n].ground[0])
+            up = last.alt_amsl_m - ground
+            near = off <= self.settings.start_tolerance_m
+            level = abs(up) <= self.settings.vertical_tolerance_m
+            check(
+                "position",
+                near and level,
+                f"{off:.1f} m from its start, {up:+.1f} m from the ground there",
+            )
+        return out
+
+    def start(self, prepare: Callable[[datetime], list[Mission]], timeouts: Timeouts) -> float:
+        """Start the formation (see the module's docstring); returns the start instant (UTC s).
+        StartRefused, with nothing armed, when anything is not right."""
+        self.request_rates()
+        problems = [f"{c.uav}: {c.item} — {c.detail}" for c in self.preflight() if not c.ok]
+        r = self.plan.certificate.robustness if self.plan.certificate else None
+        if r is None:
+            problems.append("the plan carries no start-skew tolerance: plan it again")
+        elif r.start_skew_s < NAV_DELAY_SKEW_S:
+            problems.append(
+                f"the plan tolerates a start skew of {r.start_skew_s:.2f} s, less than the "
+                f"{NAV_DELAY_SKEW_S:.2f} s a timed start achieves"
+            )
+        if problems:
+            raise StartRefused(problems)
+        at = math.ceil(self.clock.now() + self.settings.lead_s + self._climb_s())
+        missions = prepare(datetime.fromtimestamp(at, UTC))
+        ids = list(self.vehicles)
+        by_uav = {m.uav_id: m for m in missions}
+        results = upload_all(
+            [self.vehicles[u].link.vehicle for u in ids],
+            [by_uav[u] for u in ids],
+            timeouts=timeouts,
+            connect=lambda vehicle: _Borrowed(self.vehicles[vehicle.uav_id].link),
+        )
+        failed = [
+            f"{u}: upload — {res.message}"
+            for u, res in zip(ids, results, strict=True)
+            if not _ok(res)
+        ]
+        if failed:
+            raise StartRefused(failed)
+        # the uploads took time: the instant must still leave the take-offs their time
+        if self.clock.now() + self._climb_s() + READY_BEFORE_S > at:
+            raise StartRefused(["the uploads took too long for the chosen start: start again"])
+        self._all_or_none(self.set_mode(ids, "guided"), "guided", disarm=False)
+        self._all_or_none(
+            self.command(ids, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0), "arm", disarm=True
+        )
+        self._all_or_none(self.set_mode(ids, "auto"), "auto", disarm=True)
+        self.start_at = float(at)
+        self._event(
+            "start",
+            f"formation leaves its starts at {datetime.fromtimestamp(at, UTC):%H:%M:%S} UTC",
+        )
+        delay_seq = {u: _delay_index(by_uav[u]) for u in ids}
+        while self.clock.now() < at - READY_BEFORE_S:
+            self.clock.sleep(STEP_S)
+            self.step()
+        late = [u for u in ids if self.vehicles[u].track.mission_seq != delay_seq[u]]
+        if late:
+            self._alarm("not ready", None, f"not waiting on their starts: {', '.join(late)}")
+            self.hold()
+            raise StartRefused(
+                [f"{u}: not on its start in time: the formation holds" for u in late]
+            )
+        return float(at)
+
+    def _climb_s(self) -> float:
+        """The longest take-off: the highest start above its ground at 2.5 m/s (WPNAV_SPEED_UP)
+        plus the way onto the start."""
+        return float(max(p[0][2] for p in (u.waypoints for u in self.plan.uavs)) / 2.5 + 5.0)
+
+    def _all_or_none(self, results: dict[str, int | None], what: str, disarm: bool) -> None:
+        bad = [u for u, r in results.items() if r != mavlink.MAV_RESULT_ACCEPTED]
+        if not bad:
+            return
+        if disarm:
+            self.command(list(self.vehicles), mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0.0)
+        texts = {
+            u: "; ".join(t for _, _, t in list(self.vehicles[u].track.texts)[-2:]) for u in bad
+        }
+        raise StartRefused(
+            [
+                f"{u}: {what} refused ({_result(results[u])}){': ' + texts[u] if texts[u] else ''}"
+                for u in bad
+            ]
+        )
+
+    # ---------------------------------------------------------------- live
+    def mission_time(self) -> float | None:
+        return None if self.start_at is None else self.clock.now() - self.start_at
+
+    def positions(self) -> dict[str, npt.NDArray[np.float64]]:
+        """Each vehicle's last position in the plan's local frame (x, y, alt AMSL)."""
+        out = {}
+        for u, v in self.vehicles.items():
+            if (s := v.track.last) is not None:
+                x, y = self.frame.local(np.array([s.lat]), np.array([s.lon]))
+                out[u] = np.array([float(x[0]), float(y[0]), s.alt_amsl_m])
+        return out
+
+    def live(self) -> Live:
+        """Deviations from the timed plan and the pairs closer than they may be, now."""
+        t = self.mission_time()
+        pos = self.positions()
+        ids = [u.id for u in self.plan.uavs]
+        sc = self.plan.scenario
+        deviations = {}
+        if t is not None:
+            for n, u in enumerate(ids):
+                if u in pos:
+                    deviations[u] = self.motion.deviation(n, t, pos[u])
+        close = []
+        for a, b in combinations([u for u in ids if u in pos], 2):
+            ua, ub = sc.uavs[ids.index(a)], sc.uavs[ids.index(b)]
+            need = ua.body_radius_m + ub.body_radius_m + sc.safety_clearance_m
+            d = float(np.linalg.norm(pos[a] - pos[b]))
+            if d < need:
+                close.append((a, b, d))
+        return Live(t, deviations, close)
+
+    def close(self) -> None:
+        """Close the logs and write the flight's record beside them."""
+        for v in self.vehicles.values():
+            if v.tlog is not None:
+                v.tlog.close()
+        if self.folder is not None:
+            record = {
+                "plan_seed": self.plan.seed,
+                "scenario": self.plan.scenario.name,
+                "start_at": self.start_at,
+                "vehicles": {u: v.link.vehicle.connection for u, v in self.vehicles.items()},
+                "events": [e.model_dump() for e in self.events],
+            }
+            (self.folder / "flight.json").write_text(json.dumps(record, indent=1))
+
+
+class _Borrowed:
+    """The flight's own link lent to an upload (which closes what it opened): one connection
+    per vehicle, as a ``udpin`` port or a serial device allows."""
+
+    def __init__(self, link: Link) -> None:
+        self._link = link
+        self.vehicle, self.heard = link.vehicle, link.heard
+        self.terrain = link.terrain
+
+    def send(self, msg: Message) -> None:
+        self._link.send(msg)
+
+    def recv(self, types: Sequence[str], timeout: float) -> Message | None:
+        return self._link.recv(types, timeout)
+
+    def drain(self, types: Sequence[str]) -> list[Message]:
+        return self._link.drain(types)
+
+    def close(self) -> None:
+        """Not closed: the flight goes on with it."""
+
+
+def _delay_index(mission: Mission) -> int | None:
+    return next((it.seq for it in mission.items if it.command == mavlink.MAV_CMD_NAV_DELAY), None)
+
+
+def _ok(result: UploadResult) -> bool:
+    return result.status == "verified"
+
+
+def _name(command: int) -> str:
+    entry = mavlink.enums["MAV_CMD"].get(command)
+    return entry.name.removeprefix("MAV_CMD_") if entry is not None else str(command)
+
+
+def _result(result: int | None) -> str:
+    if result is None:
+        return "no answer"
+    entry = mavlink.enums["MAV_RESULT"].get(result)
+    return entry.name.removeprefix("MAV_RESULT_") if entry is not None else str(result)

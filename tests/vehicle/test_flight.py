@@ -1,0 +1,142 @@
+"""A formation flown by scripted ArduCopters (tests/support/vehicles/copter_flight.py) through
+gpso.vehicle.flying, on a simulated clock: preflight, the synchronized start in the missions,
+the flight against the timed plan, Hold, a lost vehicle, refusals that arm nothing."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pymavlink import mavutil
+
+from gpso.safety import TimedPaths
+from gpso.safety.tracking import TimedMotion
+from gpso.scenario import Plan
+from gpso.terrain.frame import local_frame
+from gpso.vehicle.flying import FormationFlight, StartRefused
+from gpso.vehicle.layout import Mission, MissionSettings
+from gpso.vehicle.link import Link, MemoryLink, Vehicle
+from gpso.vehicle.mission_protocol import Timeouts
+from gpso.vehicle.release import release
+from tests.support.plans import load_plan
+from tests.support.vehicles.autopilot import State
+from tests.support.vehicles.copter_flight import BRAKE, FlyingArduCopter, SimClock, SimWorld
+
+FAST = Timeouts(heartbeat_s=3.0, reply_s=0.4, retries=3)
+
+
+def _fleet(
+    plan: Plan, tmp: Path, **state: object
+) -> tuple[dict[str, FlyingArduCopter], FormationFlight]:
+    """One flying ArduCopter per UAV, on the ground at its planned start, their clocks (GPS
+    time) a few tens of milliseconds apart."""
+    world = SimWorld()
+    frame = local_frame(plan.scenario)
+    copters: dict[str, FlyingArduCopter] = {}
+    links: dict[str, Link] = {}
+    for n, u in enumerate(plan.uavs, 1):
+        lat, lon = frame.geodetic(np.array([u.waypoints[0][0]]), np.array([u.waypoints[0][1]]))
+        vehicle = Vehicle(u.id, "memory", n)
+        home = (float(lat[0]), float(lon[0]), float(u.ground[0]))
+        error = (0, 30, -40, 15, -25, 5)[(n - 1) % 6]
+        copter = FlyingArduCopter(
+            vehicle,
+            State(home=home, **state),  # type: ignore[arg-type]
+            clock_error_ms=error,
+        )
+        copters[u.id] = world.add(copter)
+        links[u.id] = MemoryLink(vehicle, copter)
+    flight = FormationFlight(plan, links, SimClock(world), folder=tmp / "flight")
+    return copters, flight
+
+
+def _prepare(plan: Plan):  # type: ignore[no-untyped-def]
+    def prepare(at: datetime) -> list[Mission]:
+        return release(plan, MissionSettings(start_at=at, end="land")).missions
+
+    return prepare
+
+
+@pytest.fixture(scope="module")
+def plan() -> Plan:
+    return load_plan()
+
+
+def test_the_formation_leaves_together_and_keeps_to_the_timetable(
+    plan: Plan, tmp_path: Path
+) -> None:
+    copters, flight = _fleet(plan, tmp_path)
+    at = flight.start(_prepare(plan), FAST)
+    flight.run_for(at - flight.clock.now() + flight.motion.duration_s + 30.0)
+    flight.close()
+    # Each left its start (the NAV_DELAY) when its own clock said so: 70 ms of clock errors
+    # and the 50 ms steps of the firmware's loop apart at most.
+    left = [c.left_at[c.nav_index_of_delay()] / 1000.0 for c in copters.values()]
+    assert max(left) - min(left) <= 0.2
+    # Against the timed plan, sampled from the telemetry (the vehicles' own UTC of each
+    # sample), the flown positions are within 1 m RMS, and every pair keeps r_i + r_j + d_s.
+    paths = TimedPaths.of(plan)
+    motion = TimedMotion(paths.xyz, paths.times)
+    frame = local_frame(plan.scenario)
+    errors = []
+    for n, u in enumerate(plan.uavs):
+        track = flight.vehicles[u.id].track
+        for s in track.samples:
+            if s.utc_s is None:
+                continue  # before its SYSTEM_TIME was heard
+            t = s.utc_s - at
+            if 0.0 <= t <= motion.duration_s:
+                x, y = frame.local(np.array([s.lat]), np.array([s.lon]))
+                pos = np.array([x[0], y[0], s.alt_amsl_m])
+                errors.append(float(np.linalg.norm(pos - motion.at(t)[n])))
+    assert len(errors) > 3 * 8 * motion.duration_s  # ≥ 8 Hz of the 10 Hz asked for
+    assert float(np.sqrt(np.mean(np.square(errors)))) <= 1.0
+    # They landed and disarmed at their targets.
+    assert all(not c.state.armed and c.flight.landed for c in copters.values())
+    # The tlogs are MAVLink telemetry logs pymavlink reads back.
+    log = mavutil.mavlink_connection(str(tmp_path / "flight" / "leader.tlog"))
+    kinds = set()
+    while (m := log.recv_match()) is not None:
+        kinds.add(m.get_type())
+    assert {"HEARTBEAT", "GLOBAL_POSITION_INT", "STATUSTEXT"} <= kinds
+
+
+def test_hold_stops_every_vehicle_within_a_second(plan: Plan, tmp_path: Path) -> None:
+    copters, flight = _fleet(plan, tmp_path)
+    at = flight.start(_prepare(plan), FAST)
+    flight.run_for(at - flight.clock.now() + 20.0)
+    results = flight.hold()
+    assert set(results.values()) == {0}  # MAV_RESULT_ACCEPTED from every vehicle
+    flight.run_for(1.0)
+    for c in copters.values():
+        assert c.mode == BRAKE and float(np.linalg.norm(c.flight.vel)) < 0.05
+
+
+def test_a_lost_vehicle_raises_the_alarm_within_three_seconds(plan: Plan, tmp_path: Path) -> None:
+    copters, flight = _fleet(plan, tmp_path)
+    at = flight.start(_prepare(plan), FAST)
+    flight.run_for(at - flight.clock.now() + 10.0)
+    copters["f2"].silent = True
+    lost_at = flight.clock.now()
+    flight.run_for(3.2)
+    alarms = [e for e in flight.events if e.kind == "alarm" and e.uav == "f2"]
+    assert alarms and alarms[0].utc_s - lost_at <= 3.0 + 0.1
+    # The policy (hold) stops the others.
+    assert copters["leader"].mode == BRAKE and copters["f1"].mode == BRAKE
+
+
+def test_a_start_with_a_vehicle_out_of_place_or_without_gps_arms_nothing(
+    plan: Plan, tmp_path: Path
+) -> None:
+    copters, flight = _fleet(plan, tmp_path)
+    copters["f1"].state.satellites = 4
+    lat, lon, alt = copters["f2"].state.home
+    copters["f2"].state.home = (lat + 1e-4, lon, alt)  # 11 m north of its start
+    with pytest.raises(StartRefused) as refused:
+        flight.start(_prepare(plan), FAST)
+    text = "; ".join(refused.value.problems)
+    assert "f1: gps" in text and "f1: pre-arm" in text
+    assert "f2: position" in text and "from its start" in text
+    assert not any(c.state.armed for c in copters.values())
