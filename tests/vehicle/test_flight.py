@@ -15,10 +15,12 @@ from gpso.safety import TimedPaths
 from gpso.safety.tracking import TimedMotion
 from gpso.scenario import Plan
 from gpso.terrain.frame import local_frame
+from gpso.vehicle.flight_log import read_tlog, report_of
 from gpso.vehicle.flying import FormationFlight, StartRefused
 from gpso.vehicle.layout import Mission, MissionSettings
 from gpso.vehicle.link import Link, MemoryLink, Vehicle
 from gpso.vehicle.mission_protocol import Timeouts
+from gpso.viz.flight_plots import plot_flight
 from gpso.vehicle.release import release
 from tests.support.plans import load_plan
 from tests.support.vehicles.autopilot import State
@@ -140,3 +142,25 @@ def test_a_start_with_a_vehicle_out_of_place_or_without_gps_arms_nothing(
     assert "f1: gps" in text and "f1: pre-arm" in text
     assert "f2: position" in text and "from its start" in text
     assert not any(c.state.armed for c in copters.values())
+
+
+def test_the_report_of_the_flight_and_of_its_tlogs_agree(plan: Plan, tmp_path: Path) -> None:
+    _, flight = _fleet(plan, tmp_path)
+    at = flight.start(_prepare(plan), FAST)
+    flight.run_for(at - flight.clock.now() + flight.motion.duration_s + 30.0)
+    live = flight.report()
+    flight.close()
+    tracks = {u.id: read_tlog(tmp_path / "flight" / f"{u.id}.tlog", u.id) for u in plan.uavs}
+    assert report_of(plan, tracks, at) == live
+    # What it says: the start skew of the vehicles' clocks (70 ms apart) and loop, every UAV
+    # within 1 m RMS of its timetable, arrivals at every waypoint, the separation held.
+    assert live.start_skew_s is not None and live.start_skew_s <= 0.2
+    for row in live.uavs:
+        assert row.rms_error_m is not None and row.rms_error_m <= 1.0
+        assert all(a is not None for a in row.arrivals_s)
+        assert row.departure_s is not None and abs(row.departure_s) <= 0.3
+    assert live.min_separation_margin_m is not None and live.min_separation_margin_m >= 0.0
+    assert all(s is not None and s < 2.0 for s in live.arrival_spread_s)
+    # and as a picture (Figs. 11-13 of a flown formation)
+    png = plot_flight(plan, live, tmp_path / "flight.png", simulated=True)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 50_000

@@ -47,10 +47,12 @@ from pydantic import BaseModel, Field
 from pymavlink.dialects.v20 import common as mavlink
 
 from gpso.safety import TimedPaths
+from gpso.safety.flight_report import FlightReport
 from gpso.safety.tracking import Deviation, TimedMotion
 from gpso.scenario import Plan
 from gpso.terrain import DemFolders
 from gpso.terrain.frame import LocalFrame, local_frame
+from gpso.vehicle.flight_log import report_of
 from gpso.vehicle.layout import Mission
 from gpso.vehicle.link import Link, Message
 from gpso.vehicle.mission_protocol import Timeouts, UploadResult, upload_all
@@ -184,6 +186,7 @@ class FormationFlight:
         self.clock = clock
         self.settings = settings or FlightSettings()
         self.folder = folder
+        self.base_dir = base_dir
         self.frame: LocalFrame = local_frame(plan.scenario, base_dir)
         paths = TimedPaths.of(plan)
         self.motion = TimedMotion(paths.xyz, paths.times)
@@ -462,6 +465,13 @@ class FormationFlight:
             if d < need:
                 close.append((a, b, d))
         return Live(t, deviations, close)
+
+    def report(self) -> FlightReport:
+        """The flight report so far (``gpso.safety.flight_report``), from the live tracks."""
+        if self.start_at is None:
+            raise ValueError("the formation has not started")
+        tracks = {u: v.track for u, v in self.vehicles.items()}
+        return report_of(self.plan, tracks, self.start_at, self.base_dir)
 
     def close(self) -> None:
         """Close the logs and write the flight's record beside them."""

@@ -52,8 +52,8 @@ REQUESTED_RATES_HZ = {
 }
 #: Status texts kept per vehicle.
 TEXTS = 50
-#: Position samples kept per vehicle for the live trail (the tlog keeps them all).
-TRAIL = 6000
+#: Position samples kept per vehicle (≈ 2.7 h at 10 Hz; the tlog keeps them all).
+TRAIL = 100_000
 
 
 @dataclass(frozen=True)
