@@ -20,8 +20,8 @@ from gpso.vehicle.flying import FormationFlight, StartRefused
 from gpso.vehicle.layout import Mission, MissionSettings
 from gpso.vehicle.link import Link, MemoryLink, Vehicle
 from gpso.vehicle.mission_protocol import Timeouts
-from gpso.viz.flight_plots import plot_flight
 from gpso.vehicle.release import release
+from gpso.viz.flight_plots import plot_flight
 from tests.support.plans import load_plan
 from tests.support.vehicles.autopilot import State
 from tests.support.vehicles.copter_flight import BRAKE, FlyingArduCopter, SimClock, SimWorld
