@@ -106,9 +106,9 @@ def flight_report(plan: Plan, terrain: HeightGrid, flown: dict[str, Flown]) -> F
         uavs.append(row)
         series[u.id] = data
     departures = [r.departure_s for r in uavs if r.departure_s is not None]
-    spread = []
+    spread: list[float | None] = []
     for k in range(paths.times.size):
-        at = [r.arrivals_s[k] for r in uavs if r.arrivals_s[k] is not None]
+        at = [a for r in uavs if (a := r.arrivals_s[k]) is not None]
         spread.append(float(max(at) - min(at)) if len(at) == len(uavs) and at else None)
     sep = _separation(plan, flown, motion.duration_s)
     return FlightReport(
