@@ -16,7 +16,7 @@ from pathlib import Path
 
 from gpso.scenario import Plan, SafetyMode, Scenario
 
-__all__ = ["PAPER_TRIANGLE", "SIX", "TRIANGLE", "load_plan"]
+__all__ = ["HOP", "PAPER_TRIANGLE", "SIX", "TRIANGLE", "load_plan"]
 
 HERE = Path(__file__).resolve().parent / "plans"
 #: The triangle at a test-sized budget (10 × 8 in both loops), seed 1, field mode.
@@ -25,6 +25,9 @@ TRIANGLE = HERE / "triangle.json"
 PAPER_TRIANGLE = HERE / "triangle-paper.json"
 #: Six UAVs (tests/support/scenarios.py ``six_uavs``), seed 1, field mode: a mixed fleet's plan.
 SIX = HERE / "six.json"
+#: Three UAVs hopping 24 m north in a line at 3 m/s (``short_hop``): a flight of seconds, for
+#: the tests that fly vehicles in real time.
+HOP = HERE / "hop.json"
 
 
 @cache
@@ -40,13 +43,14 @@ def load_plan(path: Path = TRIANGLE) -> Plan:
 def _make() -> None:
     from gpso.planner import plan
     from gpso.terrain.validation import require_valid
-    from tests.support.scenarios import six_uavs, small_triangle
+    from tests.support.scenarios import short_hop, six_uavs, small_triangle
 
     triangle = require_valid(small_triangle())
     made: tuple[tuple[Path, Scenario, SafetyMode], ...] = (
         (TRIANGLE, triangle, "field"),
         (PAPER_TRIANGLE, triangle, "paper"),
         (SIX, require_valid(six_uavs()), "field"),
+        (HOP, require_valid(short_hop()), "field"),
     )
     for path, scenario, mode in made:
         result = plan(scenario.in_safety_mode(mode), "gpso", 1)

@@ -13,7 +13,17 @@ from fastapi.staticfiles import StaticFiles
 from gpso import __version__
 from gpso.api.errors import install_error_handlers
 from gpso.api.guard import GUARD_RESPONSES, Guard
-from gpso.api.routes import basemaps, comparisons, dems, jobs, meta, missions, scenarios, viz
+from gpso.api.routes import (
+    basemaps,
+    comparisons,
+    dems,
+    flights,
+    jobs,
+    meta,
+    missions,
+    scenarios,
+    viz,
+)
 from gpso.core.settings import Settings
 from gpso.jobs.runner import DaskRunner, LocalRunner, Runner
 from gpso.jobs.service import Jobs
@@ -21,6 +31,7 @@ from gpso.scenario.catalog import bundled_scenarios
 from gpso.store import ScenarioRow, Store
 from gpso.terrain.validation import load_scenario
 from gpso.vehicle.fleet import Uploads
+from gpso.vehicle.flights import Flights
 
 __all__ = ["create_app"]
 
@@ -60,6 +71,8 @@ def create_app(settings: Settings | None = None, *, run_jobs: bool = True) -> Fa
         )
         uploads = Uploads(store)
         uploads.recover()
+        flying = Flights(store, settings.flight_store, settings.dem_folders)
+        flying.recover()
         runner: Runner | None
         if not run_jobs:
             runner = None
@@ -75,7 +88,7 @@ def create_app(settings: Settings | None = None, *, run_jobs: bool = True) -> Fa
                 jobs, settings.workers, settings.dem_folders, timeout_s=settings.job_timeout_s
             )
         app.state.settings, app.state.store, app.state.runner = settings, store, runner
-        app.state.jobs, app.state.uploads = jobs, uploads
+        app.state.jobs, app.state.uploads, app.state.flights = jobs, uploads, flying
         app.state.scene = None
         if settings.viz_port >= 0:
             from gpso.viz.scene import Scene3D  # viser starts its own server thread
@@ -118,6 +131,7 @@ def create_app(settings: Settings | None = None, *, run_jobs: bool = True) -> Fa
         jobs.router,
         comparisons.router,
         missions.router,
+        flights.router,
         viz.router,
     )
     for router in routers:

@@ -16,8 +16,10 @@ from gpso.jobs.runner import Runner
 from gpso.jobs.service import Jobs
 from gpso.store import Store
 from gpso.vehicle.fleet import Uploads
+from gpso.vehicle.flights import Flights
 
 __all__ = [
+    "FlightsDep",
     "JobsDep",
     "RunnerDep",
     "SettingsDep",
@@ -82,7 +84,13 @@ def _uploads(request: Request) -> Uploads:
     return value
 
 
+def _flights(request: Request) -> Flights:
+    value: Flights = request.app.state.flights
+    return value
+
+
 SettingsDep = Annotated[Settings, Depends(_settings)]
+FlightsDep = Annotated[Flights, Depends(_flights)]
 JobsDep = Annotated[Jobs, Depends(_jobs)]
 UploadsDep = Annotated[Uploads, Depends(_uploads)]
 StoreDep = Annotated[Store, Depends(_store)]

@@ -63,6 +63,11 @@ class Folders(BaseSettings):
         return self.data_dir / "basemaps"
 
     @property
+    def flight_store(self) -> Path:
+        """Each flight's telemetry logs (a .tlog per vehicle) and record, by flight id."""
+        return self.data_dir / "flights"
+
+    @property
     def dem_folders(self) -> list[Path]:
         """Where a DEM named by a scenario is looked up, in order: the read-only DEM folder,
         the upload store, the bundled DEMs (``scenario_dir/dem``)."""

@@ -1,8 +1,10 @@
 """Every table of the store (SQLAlchemy 2 declarative rows): stored scenarios, DEMs and basemaps,
-plan jobs with their progress events, finish requests and the queue row, and fleet uploads.
+plan jobs with their progress events, finish requests and the queue row, fleet uploads and
+flights.
 
 Which service writes each: the jobs' rows only ``gpso.jobs.service`` (its status transitions),
-the uploads ``gpso.vehicle.fleet``, scenarios, DEMs and basemaps the API's resource routes.
+the uploads ``gpso.vehicle.fleet``, the flights ``gpso.vehicle.flights``, scenarios, DEMs and
+basemaps the API's resource routes.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ __all__ = [
     "DemRow",
     "EventRow",
     "FinishRow",
+    "FlightRow",
     "JobRow",
     "QueueRow",
     "ScenarioRow",
@@ -175,4 +178,21 @@ class UploadRow(Base):
     done: Mapped[bool] = mapped_column(default=False)
     drones: Mapped[list[Any]]  # gpso.vehicle.fleet.DroneProgress, in the vehicles' order
     warnings: Mapped[list[Any]]
+    created_at: Mapped[datetime] = mapped_column(UtcDateTime, default=now, index=True)
+
+
+class FlightRow(Base):
+    """A formation flight (gpso.vehicle.flights): its job, vehicles, status, start instant,
+    events and the folder of its telemetry logs."""
+
+    __tablename__ = "flights"
+
+    id: Mapped[str] = mapped_column(String(32), primary_key=True, default=new_id)
+    job_id: Mapped[str] = mapped_column(String(32), index=True)
+    status: Mapped[str] = mapped_column(String(16))
+    vehicles: Mapped[list[Any]]  # [{uav_id, connection, system_id}]
+    settings: Mapped[dict[str, Any]]  # gpso.vehicle.flying.FlightSettings
+    start_at: Mapped[float | None] = mapped_column(Float, nullable=True)
+    problems: Mapped[list[Any]]
+    events: Mapped[list[Any]]  # gpso.vehicle.flying.FlightEvent
     created_at: Mapped[datetime] = mapped_column(UtcDateTime, default=now, index=True)

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import json
 import math
+import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -67,6 +68,8 @@ __all__ = [
     "PreflightCheck",
     "StartRefused",
     "SystemClock",
+    "mode_name",
+    "result_name",
 ]
 
 #: ArduCopter's custom modes (ArduCopter/mode.h Mode::Number).
@@ -197,10 +200,16 @@ class FormationFlight:
         self.events: list[FlightEvent] = []
         self.start_at: float | None = None
         self.alarms: dict[tuple[str, str], float] = {}
+        #: One thread at a time reads the links or commands (the flight loop, an operator).
+        self.lock = threading.RLock()
 
     # ---------------------------------------------------------------- reading
     def step(self) -> None:
         """Read every link, log it, update the tracks; then the alarms."""
+        with self.lock:
+            self._step()
+
+    def _step(self) -> None:
         now = self.clock.now()
         for v in self.vehicles.values():
             for msg in v.link.drain(TELEMETRY):
@@ -251,6 +260,12 @@ class FormationFlight:
         self, uavs: Sequence[str], command: int, *params: float, wait: bool = True
     ) -> dict[str, int | None]:
         """COMMAND_LONG to each of ``uavs``; their MAV_RESULT (None: no answer in time)."""
+        with self.lock:
+            return self._command(uavs, command, *params, wait=wait)
+
+    def _command(
+        self, uavs: Sequence[str], command: int, *params: float, wait: bool = True
+    ) -> dict[str, int | None]:
         p = [*params, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0][:7]
         sent = self.clock.now()
         for u in uavs:
@@ -272,7 +287,7 @@ class FormationFlight:
                     if cmd == command and t >= sent and results[u] is None:
                         results[u] = result
         for u, r in results.items():
-            self._event("ack", f"{_name(command)}: {_result(r)}", u)
+            self._event("ack", f"{_name(command)}: {result_name(r)}", u)
         return results
 
     def set_mode(self, uavs: Sequence[str], mode: str) -> dict[str, int | None]:
@@ -423,15 +438,13 @@ class FormationFlight:
             return
         if disarm:
             self.command(list(self.vehicles), mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0.0)
-        texts = {
-            u: "; ".join(t for _, _, t in list(self.vehicles[u].track.texts)[-2:]) for u in bad
-        }
-        raise StartRefused(
-            [
-                f"{u}: {what} refused ({_result(results[u])}){': ' + texts[u] if texts[u] else ''}"
-                for u in bad
-            ]
-        )
+        problems = []
+        for u in bad:
+            said = "; ".join(t for _, _, t in list(self.vehicles[u].track.texts)[-2:])
+            problems.append(
+                f"{u}: {what} refused ({result_name(results[u])})" + (f": {said}" if said else "")
+            )
+        raise StartRefused(problems)
 
     # ---------------------------------------------------------------- live
     def mission_time(self) -> float | None:
@@ -519,12 +532,20 @@ def _ok(result: UploadResult) -> bool:
     return result.status == "verified"
 
 
+def mode_name(custom_mode: int | None) -> str | None:
+    """An ArduCopter custom mode's name in the commands' words ('hold' for BRAKE)."""
+    if custom_mode is None:
+        return None
+    return next((k for k, v in COPTER_MODES.items() if v == custom_mode), str(custom_mode))
+
+
 def _name(command: int) -> str:
     entry = mavlink.enums["MAV_CMD"].get(command)
     return entry.name.removeprefix("MAV_CMD_") if entry is not None else str(command)
 
 
-def _result(result: int | None) -> str:
+def result_name(result: int | None) -> str:
+    """A MAV_RESULT in words ('ACCEPTED', 'DENIED' …; 'no answer' for None)."""
     if result is None:
         return "no answer"
     entry = mavlink.enums["MAV_RESULT"].get(result)

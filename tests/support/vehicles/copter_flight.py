@@ -50,6 +50,7 @@ from __future__ import annotations
 import math
 import random
 import threading
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -248,8 +249,9 @@ class FlyingArduCopter(ArduCopter):
         return [] if self.silent else out
 
     def utc_ms(self) -> int:
-        """AP_RTC: UTC from GPS time (the world's, off by ``clock_error_ms``)."""
-        base = self.world.utc_ms if self.world is not None else self.now_ms
+        """AP_RTC: UTC from GPS time (the world's, or the machine's on a real-time link such
+        as ``UdpVehicle``), off by ``clock_error_ms``."""
+        base = self.world.utc_ms if self.world is not None else round(time.time() * 1000)
         return base + self.clock_error_ms
 
     def nav_index_of_delay(self) -> int:

@@ -117,8 +117,9 @@ class UdpVehicle(Generic[A]):
                 pass
             now = time.monotonic()
             if (elapsed := int((now - last) * 1000)) >= 50:
-                self.autopilot.advance(elapsed)
-                last = now
+                steps = elapsed // 50 * 50  # whole steps; the rest carries over (no drift)
+                self.autopilot.advance(steps)
+                last += steps / 1000
             frames = self.autopilot.frames()
             if self.station is not None:  # until a station has written, it has no address
                 for frame in frames:
