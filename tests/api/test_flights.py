@@ -8,20 +8,16 @@ from __future__ import annotations
 from collections.abc import Iterator
 from typing import Any
 
-import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
 from gpso.core.settings import Settings
 from gpso.scenario import Plan
-from gpso.terrain.frame import local_frame
-from gpso.vehicle.link import Vehicle
 from tests.support.api import api_client, finished_job
 from tests.support.plans import HOP, load_plan
-from tests.support.vehicles.autopilot import State
 from tests.support.vehicles.copter_flight import FlyingArduCopter
 from tests.support.vehicles.links import UdpVehicle
-from tests.support.vehicles.mavsdk_peer import free_udp_port
+from tests.support.vehicles.udp_fleet import flying_formation
 from tests.support.waiting import wait_until
 
 pytestmark = pytest.mark.integration
@@ -30,19 +26,6 @@ pytestmark = pytest.mark.integration
 @pytest.fixture
 def hop() -> Plan:
     return load_plan(HOP)
-
-
-def _on_their_starts(plan: Plan, satellites: int = 12) -> list[UdpVehicle[FlyingArduCopter]]:
-    frame = local_frame(plan.scenario)
-    out = []
-    for n, u in enumerate(plan.uavs, 1):
-        lat, lon = frame.geodetic(np.array([u.waypoints[0][0]]), np.array([u.waypoints[0][1]]))
-        home = (float(lat[0]), float(lon[0]), float(u.ground[0]))
-        copter = FlyingArduCopter(
-            Vehicle(u.id, "udp", n), State(home=home, satellites=satellites), gps_noise_m=0.02
-        )
-        out.append(UdpVehicle(copter, free_udp_port()))
-    return out
 
 
 def _specs(plan: Plan, fleet: list[UdpVehicle[FlyingArduCopter]]) -> list[dict[str, Any]]:
@@ -63,7 +46,7 @@ def client(tmp_path: Any) -> Iterator[TestClient]:
 
 
 def test_a_formation_flies_through_the_api(client: TestClient, hop: Plan) -> None:
-    fleet = _on_their_starts(hop)
+    fleet = flying_formation(hop)
     try:
         job = finished_job(client, hop)
         vehicles = _specs(hop, fleet)
@@ -132,7 +115,7 @@ def test_a_formation_flies_through_the_api(client: TestClient, hop: Plan) -> Non
 def test_a_start_without_gps_is_refused_naming_the_vehicle_and_arms_nothing(
     client: TestClient, hop: Plan
 ) -> None:
-    fleet = _on_their_starts(hop)
+    fleet = flying_formation(hop)
     fleet[1].autopilot.state.satellites = 3
     try:
         job = finished_job(client, hop)

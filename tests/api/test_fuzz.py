@@ -27,6 +27,7 @@ WAITS = {
     "/api/vehicles/probe": "listen_s",
     "/api/vehicles/clear-mission": "heartbeat_timeout_s",
     "/api/jobs/{job_id}/fleet-upload": "heartbeat_timeout_s",
+    "/api/flights": "heartbeat_timeout_s",
 }
 
 

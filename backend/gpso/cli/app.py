@@ -1,4 +1,4 @@
-"""The ``gpso`` command: plan, serve, export, vehicles, upload, schema, bench.
+"""The ``gpso`` command: plan, serve, export, vehicles, upload, fly, report, schema, bench.
 
 Errors in a scenario are printed as ``field: reason`` lines with exit code 2, never a traceback.
 """

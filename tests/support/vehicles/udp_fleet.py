@@ -1,26 +1,46 @@
-"""Fleets of scripted vehicles on real UDP ports, and one fleet's whole upload through lossy
-relays (probe → release → upload, the path the CLI and the API take)."""
+"""Fleets of scripted vehicles on real UDP ports (some that fly a plan in real time), and one
+fleet's whole upload through lossy relays (probe → release → upload, the path the CLI and the
+API take)."""
 
 from __future__ import annotations
 
 from typing import Literal, TypeVar
 
+import numpy as np
 import pytest
 
 from gpso.core.types import AltitudeFrame
 from gpso.scenario import Plan
+from gpso.terrain.frame import local_frame
 from gpso.vehicle.layout import MissionSettings
 from gpso.vehicle.link import Vehicle
 from gpso.vehicle.mission_protocol import Timeouts, upload_all
 from gpso.vehicle.probe import probe_all
 from gpso.vehicle.release import Fleet, FleetMismatch, release
 from tests.support.vehicles.ardupilot import ArduCopter
+from tests.support.vehicles.autopilot import State
+from tests.support.vehicles.copter_flight import FlyingArduCopter
 from tests.support.vehicles.holding import holds
 from tests.support.vehicles.links import LossyProxy, UdpVehicle
 from tests.support.vehicles.mavsdk_peer import free_udp_port
 from tests.support.vehicles.px4 import Px4
 
 Scripted = TypeVar("Scripted", ArduCopter, Px4, ArduCopter | Px4)
+
+
+def flying_formation(plan: Plan, satellites: int = 12) -> list[UdpVehicle[FlyingArduCopter]]:
+    """One flying ArduCopter per UAV of ``plan`` on a UDP port, on the ground at its planned
+    start (systems 1, 2, … in the plan's order), flying in real time."""
+    frame = local_frame(plan.scenario)
+    out = []
+    for n, u in enumerate(plan.uavs, 1):
+        lat, lon = frame.geodetic(np.array([u.waypoints[0][0]]), np.array([u.waypoints[0][1]]))
+        home = (float(lat[0]), float(lon[0]), float(u.ground[0]))
+        copter = FlyingArduCopter(
+            Vehicle(u.id, "udp", n), State(home=home, satellites=satellites), gps_noise_m=0.02
+        )
+        out.append(UdpVehicle(copter, free_udp_port()))
+    return out
 
 
 def udp_fleet(kinds: list[type[Scripted]]) -> list[UdpVehicle[Scripted]]:
