@@ -63,7 +63,7 @@ def test_fly_start_ctrl_c_holds_and_the_report_of_its_logs_is_the_same(tmp_path:
         assert start.returncode == 0, err
         assert "holding the formation" in err and err.count("hold ACCEPTED") == 3
         assert all(v.autopilot.mode == 17 for v in fleet)  # BRAKE
-        assert "report.png" in out
+        assert f"{logs / 'report.png'}" in out and (logs / "report.png").is_file()
         # Land them from a second terminal.
         land = subprocess.run(
             [GPSO, "fly", "land", str(HOP), *_vehicles(plan, ports)],

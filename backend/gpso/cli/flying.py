@@ -306,4 +306,4 @@ def _write_report(plan: Plan, data: FlightReport, folder: Path, simulated: bool 
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "report.json").write_text(data.model_dump_json(indent=1))
     plot_flight(plan, data, folder / "report.png", simulated=simulated)
-    out.print(f"wrote {folder / 'report.json'} and {folder / 'report.png'}")
+    out.print(f"wrote {folder / 'report.json'} and {folder / 'report.png'}", soft_wrap=True)
