@@ -90,23 +90,31 @@ async function failure(response) {
 }
 
 /**
- * fetch with JSON in and out. `as`: "json" (default), "blob", "text" or "response".
+ * fetch with JSON in and out. `as`: "json" (default), "blob", "text" or "response"; `extra`:
+ * headers of this request (a flight's control key).
  * @returns {Promise<any>}
  */
-export async function request(method, path, { body, as = 'json', retry = true } = {}) {
+export async function request(
+  method,
+  path,
+  { body, as = 'json', retry = true, headers: extra = {} } = {},
+) {
   const sent = token.get();
   let response;
   try {
     response = await fetch(path, {
       method,
-      headers: headers(body !== undefined ? { 'Content-Type': 'application/json' } : {}),
+      headers: headers({
+        ...extra,
+        ...(body !== undefined ? { 'Content-Type': 'application/json' } : {}),
+      }),
       body: body !== undefined ? JSON.stringify(body) : undefined,
     });
   } catch (e) {
     throw new ApiError(0, `the server does not answer (${e.message}): is gpso serve running?`);
   }
   if (response.status === 401 && retry && (await tokenAfter401(sent))) {
-    return request(method, path, { body, as, retry: false });
+    return request(method, path, { body, as, retry: false, headers: extra });
   }
   if (!response.ok) throw await failure(response);
   if (as === 'response') return response;

@@ -4,14 +4,14 @@
  * bar. A view renders its whole template again on every change; lit-html keeps the elements that
  * stay, so the field being typed in keeps its focus, caret and text without any special case.
  */
-import { html, noChange, nothing, render } from 'lit-html';
+import { html, noChange, nothing, render, svg } from 'lit-html';
 import { Directive, directive, PartType } from 'lit-html/directive.js';
 import { live } from 'lit-html/directives/live.js';
 import { upload } from './api.js';
 import { getIn, locOf, setIn } from './paths.js';
 import { editScenario, state } from './state.js';
 
-export { html, nothing, render };
+export { html, nothing, render, svg };
 
 /**
  * `.value=${fieldValue(v)}` on a number input: the state's number is written into the field

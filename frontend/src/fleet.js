@@ -142,6 +142,9 @@ export function probeOf(probes, v) {
   return p && p.connection === v.connection && p.system_id === v.system_id ? p : null;
 }
 
+/** The vehicles assigned on screen now (those with a connection), for the Fly tab. */
+export const assignedVehicles = () => current.filter((v) => v.connection).map((v) => ({ ...v }));
+
 /** The UAVs without a vehicle (no connection given). */
 export const unassigned = (list) => list.filter((v) => !v.connection).map((v) => v.uav_id);
 

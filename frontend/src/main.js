@@ -10,6 +10,7 @@ import * as basemap from './basemap.js';
 import { download, html, nothing, render, say } from './dom.js';
 import * as editor from './editor.js';
 import * as fleet from './fleet.js';
+import * as fly from './fly.js';
 import * as freshness from './freshness.js';
 import * as map from './map.js';
 import * as results from './results.js';
@@ -256,6 +257,7 @@ async function boot() {
   results.mount($('panel-results'));
   view3d.mount($('viz-frame'), $('viz-status'));
   fleet.mount($('fleet'), $('upload-dialog'));
+  fly.mount($('fly'));
   keepSidebarWidth($('editor'));
   wireStore();
   wireHistory();

@@ -1,5 +1,5 @@
 /**
- * The views' tabs (Map, Runs, Results, 3-D, Fleet): one on show, arrow keys move between them.
+ * The views' tabs (Map, Runs, Results, 3-D, Fleet, Fly): one on show, arrow keys move between them.
  * `showTab` is the one way to change the view; the "tab" event tells the views.
  */
 import { emit } from './state.js';
@@ -11,7 +11,7 @@ const TAB_KEY = 'gpso-tab';
 /** The view on show before the reload ('map' the first time). */
 export const keptTab = () => localStorage.getItem(TAB_KEY) ?? 'map';
 
-/** Show the view `name` ("map", "runs", "results", "3d", "fleet"). */
+/** Show the view `name` ("map", "runs", "results", "3d", "fleet", "fly"). */
 export function showTab(name) {
   if (!tabs.some((t) => t.id === `tab-${name}`)) return;
   localStorage.setItem(TAB_KEY, name);

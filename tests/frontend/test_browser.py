@@ -28,14 +28,15 @@ from gpso.vehicle.layout import MissionSettings, build_missions
 from gpso.vehicle.link import Vehicle
 from tests.support.api import wait_for
 from tests.support.dems import split_dem
-from tests.support.scenarios import REPO, six_uavs, small_triangle
+from tests.support.scenarios import REPO, short_hop, six_uavs, small_triangle
 from tests.support.server import Server
 from tests.support.vehicles.ardupilot import ArduCopter
-from tests.support.vehicles.autopilot import State
+from tests.support.vehicles.autopilot import Param, State
 from tests.support.vehicles.holding import holds
 from tests.support.vehicles.links import LossyProxy, UdpVehicle
 from tests.support.vehicles.mavsdk_peer import free_udp_port
 from tests.support.vehicles.px4 import Px4
+from tests.support.vehicles.udp_fleet import flying_formation
 from tests.support.viser_client import click_node, drag_gizmo
 from tests.support.waiting import wait_until
 from tests.support.wording import not_in_operator_words
@@ -1153,3 +1154,90 @@ def test_the_plan_on_show_is_tied_to_its_scenario_and_an_incomplete_fleet_is_nam
 
 def _midpoint(a: tuple[float, float], b: tuple[float, float]) -> tuple[float, float]:
     return (a[0] + b[0]) / 2, (a[1] + b[1]) / 2
+
+
+def test_fly_the_formation_preflight_start_live_hold_rtl_and_report(
+    page: Page, server: Server
+) -> None:
+    """Three ArduCopters that fly in real time on UDP (tests/support/vehicles/copter_flight.py),
+    a plan of seconds (three UAVs hopping 24 m north): preflight in the Fly tab with the plan's
+    tolerances, the synchronized start after a confirmation, the live view (modes, off-track,
+    ahead/behind, the picture), Hold all and RTL all with every vehicle's answer, and the report
+    once they have landed, at 1366×768."""
+    with httpx.Client(base_url=server.url, timeout=30) as c:
+        job = c.post("/api/jobs", json={"scenario": short_hop()}).json()
+        assert wait_for(c, job["id"])["status"] == "done"
+        plan = Plan.model_validate(c.get(f"/api/jobs/{job['id']}/plan").json())
+    quick = {"RTL_ALT": Param(600.0, 6), "LAND_SPEED": Param(150.0, 4)}  # int32, int16
+    fleet = flying_formation(plan, params=quick)
+    confirmed: list[str] = []
+
+    def confirm(d: Dialog) -> None:
+        confirmed.append(d.message)
+        d.accept()
+
+    page.on("dialog", confirm)
+    try:
+        _show(page, job["id"])
+        page.click("#tab-fleet")
+        for n, (u, v) in enumerate(zip(plan.uavs, fleet, strict=True), 1):
+            page.get_by_label(f"{u.id} connection").fill(
+                f"udpout:127.0.0.1:{v.sock.getsockname()[1]}"
+            )
+            page.get_by_label(f"{u.id} system id").fill(str(n))
+        expect(page.locator('td.ready[data-ready="yes"]')).to_have_count(3, timeout=30_000)
+        page.click("#tab-fly")
+        expect(page.locator("#fly-tolerances")).to_contain_text("tolerates a start skew of")
+        expect(page.locator("#start-formation")).to_be_disabled()
+        expect(page.locator("#start-why")).to_contain_text("run the preflight")
+        page.click("#run-preflight")
+        expect(page.locator("#preflight-verdict")).to_have_text(
+            "Every vehicle is ready.", timeout=30_000
+        )
+        expect(page.locator("#preflight-table tbody tr")).to_have_count(3)
+        expect(page.locator("#preflight-table td.bad")).to_have_count(0)
+        page.get_by_label("take-off lead (s)").fill("5")
+        page.get_by_label("take-off lead (s)").press("Tab")
+        _shot(page, "fly-preflight")
+        page.click("#start-formation")
+        status = page.locator("#flight-status")
+        expect(status).to_have_text("flying", timeout=60_000)
+        expect(page.locator("#live-table tbody tr")).to_have_count(3)
+        wait_until(
+            lambda: all(v.autopilot.nav_index > v.autopilot.nav_index_of_delay() for v in fleet),
+            30,
+            "the formation leaving its starts",
+            every=0.1,
+        )
+        expect(page.locator("#live-table")).to_contain_text("auto")
+        expect(page.locator("#fly-picture circle.vehicle")).to_have_count(3)
+        _shot(page, "fly-live")
+        page.click("#hold-all")
+        expect(page.locator("#command-answers")).to_contain_text("hold:")
+        expect(page.locator("#command-answers .good")).to_have_count(3)
+        assert all(v.autopilot.mode == 17 for v in fleet)  # BRAKE, each within its answer
+        expect(page.locator("#live-table")).to_contain_text("hold")
+        page.click("#rtl-all")
+        expect(page.locator("#command-answers")).to_contain_text("rtl:")
+        expect(page.locator("#command-answers .good")).to_have_count(3)
+        assert all(v.autopilot.mode == 6 for v in fleet)
+        expect(status).to_have_text("ended", timeout=60_000)  # landed at home, disarmed
+        expect(page.locator("#report-summary")).to_contain_text("Start skew")
+        expect(page.locator("#report-table tbody tr")).to_have_count(3)
+        picture = page.locator("#report-picture")
+        expect(picture).to_be_visible()
+        wait_until(
+            lambda: picture.evaluate("img => img.complete && img.naturalWidth > 0"),
+            30,
+            "the report's picture loading",
+        )
+        page.locator("#report-picture").scroll_into_view_if_needed()
+        _shot(page, "fly-report")
+        assert any("start the formation" in m for m in confirmed)
+        assert any(m.startswith("Hold") for m in confirmed) and any(
+            m.startswith("Return to launch") for m in confirmed
+        )
+    finally:
+        page.remove_listener("dialog", confirm)
+        for v in fleet:
+            v.stop()

@@ -11,7 +11,8 @@ same report. Measured per UAV:
   duration;
 - its departure: the instant its horizontal speed first reaches ``MOVING_MPS`` near its start
   (interpolated between samples); the start skew is the spread of the departures;
-- its arrival at each waypoint: the sample closest to it within the leg's neighbourhood;
+- its arrival at each waypoint: the sample closest to it within the leg's neighbourhood, if
+  that is within ``ARRIVED_WITHIN_M`` (else it did not get there);
 - the smallest flown clearance of the obstacles (body to cylinder) and of the terrain, over
   the planned duration (not the take-off before it nor the landing after it);
 and for the formation: the arrival spread per waypoint, the smallest flown separation of every
@@ -38,6 +39,8 @@ Array = npt.NDArray[np.float64]
 
 #: A UAV moving this fast (horizontally) has left its start.
 MOVING_MPS = 0.2
+#: A UAV that came this close to a waypoint has been there (m).
+ARRIVED_WITHIN_M = 3.0
 #: The grid the pairs' separation is measured on (s).
 GRID_S = 0.1
 #: Points per UAV kept in ``FlightReport.series`` (the numbers are over every sample).
@@ -165,7 +168,9 @@ def _one(
             arrivals.append(None)
             continue
         gap = np.linalg.norm(f.xyz[window] - wp[k], axis=1)
-        arrivals.append(float(f.t[window][int(np.argmin(gap))]))
+        i = int(np.argmin(gap))
+        # a UAV that never came near the waypoint (held, turned back) did not arrive there
+        arrivals.append(float(f.t[window][i]) if gap[i] <= ARRIVED_WITHIN_M else None)
     # clearances over the planned flight (the take-off before it and the landing after it are
     # not the plan's)
     xyz = f.xyz[during]

@@ -429,8 +429,8 @@ class FormationFlight:
 
     def _climb_s(self) -> float:
         """The longest take-off: the highest start above its ground at 2.5 m/s (WPNAV_SPEED_UP)
-        plus the way onto the start."""
-        return float(max(p[0][2] for p in (u.waypoints for u in self.plan.uavs)) / 2.5 + 5.0)
+        plus 3 s for the way onto the start and the acceleration."""
+        return float(max(p[0][2] for p in (u.waypoints for u in self.plan.uavs)) / 2.5 + 3.0)
 
     def _all_or_none(self, results: dict[str, int | None], what: str, disarm: bool) -> None:
         bad = [u for u, r in results.items() if r != mavlink.MAV_RESULT_ACCEPTED]

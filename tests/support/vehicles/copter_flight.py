@@ -41,7 +41,7 @@ stops on a waypoint it must stop at; a waypoint it passes is reached once the ta
 and the vehicle within WPNAV_RADIUS (``AC_WPNav::update_wpnav``). The vehicle follows the target
 as AC_PosControl does, with its P gain of 1 /s and at most the acceleration of a 30° lean
 (ANGLE_MAX). BRAKE stops at 7.5 m/s² (mode_brake.cpp BRAKE_MODE_DECEL_RATE), LAND descends at
-LAND_SPEED_HIGH (WPNAV_SPEED_DN) to 10 m then LAND_SPEED (0.5 m/s), RTL climbs to RTL_ALT,
+LAND_SPEED_HIGH (WPNAV_SPEED_DN) to 10 m then LAND_SPEED, RTL climbs to RTL_ALT,
 flies home and lands. GPS noise (``gps_noise_m``, seeded) is added to what it reports.
 """
 
@@ -69,7 +69,7 @@ from tests.support.vehicles.ardupilot import (
     ArduCopter,
     Command,
 )
-from tests.support.vehicles.autopilot import STEP_MS, State
+from tests.support.vehicles.autopilot import STEP_MS, Param, State
 
 Array = npt.NDArray[np.float64]
 
@@ -86,8 +86,8 @@ BRAKE_DECEL = 7.5
 MAX_ACCEL = 9.80665 * math.tan(math.radians(30.0))
 #: AC_PosControl's horizontal and vertical position P gains (PSC_POSXY_P, PSC_POSZ_P).
 POS_P = 1.0
-#: mode_land.cpp: LAND_SPEED (cm/s) below LAND_ALT_LOW (cm).
-LAND_SPEED, LAND_ALT_LOW = 0.5, 10.0
+#: mode_land.cpp: LAND_SPEED applies below LAND_ALT_LOW (1000 cm).
+LAND_ALT_LOW = 10.0
 #: The telemetry each message id is sent at by default (ms), before SET_MESSAGE_INTERVAL.
 DEFAULT_INTERVALS = {
     mavlink.MAVLINK_MSG_ID_HEARTBEAT: 1000,
@@ -221,6 +221,13 @@ class FlyingArduCopter(ArduCopter):
         #: (time ms, mode) of every mode it entered, and when it left each waypoint (index → ms).
         self.modes: list[tuple[int, int]] = []
         self.left_at: dict[int, int] = {}
+
+    def default_params(self) -> dict[str, Param]:
+        """ArduCopter's, with its final descent speed (Parameters.cpp LAND_SPEED, cm/s)."""
+        return {
+            **super().default_params(),
+            "LAND_SPEED": Param(50.0, mavlink.MAV_PARAM_TYPE_INT16),
+        }
 
     # ---------------------------------------------------------------- the clock
     def tick(self) -> None:
@@ -616,7 +623,7 @@ class FlyingArduCopter(ArduCopter):
         """ModeLand: descend (LAND_SPEED_HIGH, then LAND_SPEED below 10 m); landed: disarm."""
         f = self.flight
         fast = self.state.params["WPNAV_SPEED_DN"].value / 100.0
-        rate = LAND_SPEED if f.pos[2] <= LAND_ALT_LOW else fast
+        rate = self.state.params["LAND_SPEED"].value / 100.0 if f.pos[2] <= LAND_ALT_LOW else fast
         f.vel = np.array([0.0, 0.0, -rate])
         f.pos[2] = max(0.0, f.pos[2] - rate * dt)
         if f.pos[2] <= 0.0:

@@ -18,7 +18,7 @@ from gpso.vehicle.mission_protocol import Timeouts, upload_all
 from gpso.vehicle.probe import probe_all
 from gpso.vehicle.release import Fleet, FleetMismatch, release
 from tests.support.vehicles.ardupilot import ArduCopter
-from tests.support.vehicles.autopilot import State
+from tests.support.vehicles.autopilot import Param, State
 from tests.support.vehicles.copter_flight import FlyingArduCopter
 from tests.support.vehicles.holding import holds
 from tests.support.vehicles.links import LossyProxy, UdpVehicle
@@ -28,16 +28,21 @@ from tests.support.vehicles.px4 import Px4
 Scripted = TypeVar("Scripted", ArduCopter, Px4, ArduCopter | Px4)
 
 
-def flying_formation(plan: Plan, satellites: int = 12) -> list[UdpVehicle[FlyingArduCopter]]:
+def flying_formation(
+    plan: Plan, satellites: int = 12, params: dict[str, Param] | None = None
+) -> list[UdpVehicle[FlyingArduCopter]]:
     """One flying ArduCopter per UAV of ``plan`` on a UDP port, on the ground at its planned
-    start (systems 1, 2, … in the plan's order), flying in real time."""
+    start (systems 1, 2, … in the plan's order), flying in real time; ``params``: parameters
+    set on each (a quicker landing, a lower return altitude)."""
     frame = local_frame(plan.scenario)
     out = []
     for n, u in enumerate(plan.uavs, 1):
         lat, lon = frame.geodetic(np.array([u.waypoints[0][0]]), np.array([u.waypoints[0][1]]))
         home = (float(lat[0]), float(lon[0]), float(u.ground[0]))
         copter = FlyingArduCopter(
-            Vehicle(u.id, "udp", n), State(home=home, satellites=satellites), gps_noise_m=0.02
+            Vehicle(u.id, "udp", n),
+            State(home=home, satellites=satellites, params=dict(params or {})),
+            gps_noise_m=0.02,
         )
         out.append(UdpVehicle(copter, free_udp_port()))
     return out
