@@ -13,7 +13,8 @@ from fastapi.testclient import TestClient
 
 from gpso.core.settings import Settings
 from gpso.scenario import Plan
-from tests.support.api import api_client, finished_job
+from gpso.store import FlightRow
+from tests.support.api import api_client, app_of, finished_job
 from tests.support.plans import HOP, load_plan
 from tests.support.vehicles.copter_flight import FlyingArduCopter
 from tests.support.vehicles.links import UdpVehicle
@@ -135,3 +136,41 @@ def test_a_start_without_gps_is_refused_naming_the_vehicle_and_arms_nothing(
     finally:
         for v in fleet:
             v.stop()
+
+
+def test_a_flight_the_server_stopped_reads_interrupted_with_its_record(tmp_path: Any) -> None:
+    settings = Settings(data_dir=tmp_path / "data", viz_port=-1)
+    hop = load_plan(HOP)
+    with api_client(settings, run_jobs=False) as c:
+        job = finished_job(c, hop)
+        flights = app_of(c).state.flights
+        with flights.store.session() as s:
+            s.add(
+                FlightRow(
+                    id="f" * 16,
+                    job_id=job,
+                    status="flying",
+                    vehicles=[
+                        {"uav_id": "leader", "connection": "udpout:127.0.0.1:9", "system_id": 1}
+                    ],
+                    settings={},
+                    start_at=1_798_000_000.0,
+                    problems=[],
+                    events=[
+                        {"utc_s": 1_798_000_000.0, "kind": "start", "uav": None, "text": "left"}
+                    ],
+                )
+            )
+    with api_client(settings, run_jobs=False) as c:  # the server again, after a stop
+        state = c.get(f"/api/flights/{'f' * 16}").json()
+        assert state["status"] == "interrupted"
+        assert state["events"][0]["text"] == "left"
+        assert "the vehicles fly on with their missions" in state["problems"][-1]
+        live = c.get(f"/api/flights/{'f' * 16}/live").json()
+        assert live["status"] == "interrupted" and live["uavs"] == []
+        # no log reached: a report with nothing flown, not an error
+        report = c.get(f"/api/flights/{'f' * 16}/report").json()
+        assert [u["samples"] for u in report["uavs"]] == [0, 0, 0]
+        cmd = c.post(f"/api/flights/{'f' * 16}/command", json={"action": "hold"})
+        assert cmd.status_code == 409 and "not in progress" in cmd.json()["message"]
+        assert c.get("/api/flights/nope").status_code == 404

@@ -4,73 +4,37 @@ the flight against the timed plan, Hold, a lost vehicle, refusals that arm nothi
 
 from __future__ import annotations
 
-from datetime import datetime
 from pathlib import Path
 
 import numpy as np
 import pytest
 from pymavlink import mavutil
+from pymavlink.dialects.v20 import common as mavlink
 
 from gpso.safety import TimedPaths
 from gpso.safety.tracking import TimedMotion
 from gpso.scenario import Plan
 from gpso.terrain.frame import local_frame
 from gpso.vehicle.flight_log import read_tlog, report_of
-from gpso.vehicle.flying import FormationFlight, StartRefused
-from gpso.vehicle.layout import Mission, MissionSettings
-from gpso.vehicle.link import Link, MemoryLink, Vehicle
-from gpso.vehicle.mission_protocol import Timeouts
-from gpso.vehicle.release import release
+from gpso.vehicle.flying import MAX_EVENTS, StartRefused
+from gpso.vehicle.telemetry import TEXTS
 from gpso.viz.flight_plots import plot_flight
+from tests.support.field_test import FAST, PARK_TRIANGLE, missions_for, simulated_formation
 from tests.support.plans import load_plan
-from tests.support.vehicles.autopilot import State
-from tests.support.vehicles.copter_flight import BRAKE, FlyingArduCopter, SimClock, SimWorld
-
-FAST = Timeouts(heartbeat_s=3.0, reply_s=0.4, retries=3)
-
-
-def _fleet(
-    plan: Plan, tmp: Path, **state: object
-) -> tuple[dict[str, FlyingArduCopter], FormationFlight]:
-    """One flying ArduCopter per UAV, on the ground at its planned start, their clocks (GPS
-    time) a few tens of milliseconds apart."""
-    world = SimWorld()
-    frame = local_frame(plan.scenario)
-    copters: dict[str, FlyingArduCopter] = {}
-    links: dict[str, Link] = {}
-    for n, u in enumerate(plan.uavs, 1):
-        lat, lon = frame.geodetic(np.array([u.waypoints[0][0]]), np.array([u.waypoints[0][1]]))
-        vehicle = Vehicle(u.id, "memory", n)
-        home = (float(lat[0]), float(lon[0]), float(u.ground[0]))
-        error = (0, 30, -40, 15, -25, 5)[(n - 1) % 6]
-        copter = FlyingArduCopter(
-            vehicle,
-            State(home=home, **state),  # type: ignore[arg-type]
-            clock_error_ms=error,
-        )
-        copters[u.id] = world.add(copter)
-        links[u.id] = MemoryLink(vehicle, copter)
-    flight = FormationFlight(plan, links, SimClock(world), folder=tmp / "flight")
-    return copters, flight
-
-
-def _prepare(plan: Plan):  # type: ignore[no-untyped-def]
-    def prepare(at: datetime) -> list[Mission]:
-        return release(plan, MissionSettings(start_at=at, end="land")).missions
-
-    return prepare
+from tests.support.vehicles.copter_flight import BRAKE
 
 
 @pytest.fixture(scope="module")
 def plan() -> Plan:
-    return load_plan()
+    """The paper's field test (section V): the park-triangle plan of docs/examples."""
+    return load_plan(PARK_TRIANGLE)
 
 
 def test_the_formation_leaves_together_and_keeps_to_the_timetable(
     plan: Plan, tmp_path: Path
 ) -> None:
-    copters, flight = _fleet(plan, tmp_path)
-    at = flight.start(_prepare(plan), FAST)
+    copters, flight = simulated_formation(plan, tmp_path / "flight")
+    at = flight.start(missions_for(plan), FAST)
     flight.run_for(at - flight.clock.now() + flight.motion.duration_s + 30.0)
     flight.close()
     # Each left its start (the NAV_DELAY) when its own clock said so: 70 ms of clock errors
@@ -106,8 +70,8 @@ def test_the_formation_leaves_together_and_keeps_to_the_timetable(
 
 
 def test_hold_stops_every_vehicle_within_a_second(plan: Plan, tmp_path: Path) -> None:
-    copters, flight = _fleet(plan, tmp_path)
-    at = flight.start(_prepare(plan), FAST)
+    copters, flight = simulated_formation(plan, tmp_path / "flight")
+    at = flight.start(missions_for(plan), FAST)
     flight.run_for(at - flight.clock.now() + 20.0)
     results = flight.hold()
     assert set(results.values()) == {0}  # MAV_RESULT_ACCEPTED from every vehicle
@@ -117,13 +81,13 @@ def test_hold_stops_every_vehicle_within_a_second(plan: Plan, tmp_path: Path) ->
 
 
 def test_a_lost_vehicle_raises_the_alarm_within_three_seconds(plan: Plan, tmp_path: Path) -> None:
-    copters, flight = _fleet(plan, tmp_path)
-    at = flight.start(_prepare(plan), FAST)
+    copters, flight = simulated_formation(plan, tmp_path / "flight")
+    at = flight.start(missions_for(plan), FAST)
     flight.run_for(at - flight.clock.now() + 10.0)
     copters["f2"].silent = True
     lost_at = flight.clock.now()
     flight.run_for(3.2)
-    alarms = [e for e in flight.events if e.kind == "alarm" and e.uav == "f2"]
+    alarms = [e for e in flight.raised if e.uav == "f2"]
     assert alarms and alarms[0].utc_s - lost_at <= 3.0 + 0.1
     # The policy (hold) stops the others.
     assert copters["leader"].mode == BRAKE and copters["f1"].mode == BRAKE
@@ -132,12 +96,12 @@ def test_a_lost_vehicle_raises_the_alarm_within_three_seconds(plan: Plan, tmp_pa
 def test_a_start_with_a_vehicle_out_of_place_or_without_gps_arms_nothing(
     plan: Plan, tmp_path: Path
 ) -> None:
-    copters, flight = _fleet(plan, tmp_path)
+    copters, flight = simulated_formation(plan, tmp_path / "flight")
     copters["f1"].state.satellites = 4
     lat, lon, alt = copters["f2"].state.home
     copters["f2"].state.home = (lat + 1e-4, lon, alt)  # 11 m north of its start
     with pytest.raises(StartRefused) as refused:
-        flight.start(_prepare(plan), FAST)
+        flight.start(missions_for(plan), FAST)
     text = "; ".join(refused.value.problems)
     assert "f1: gps" in text and "f1: pre-arm" in text
     assert "f2: position" in text and "from its start" in text
@@ -145,8 +109,8 @@ def test_a_start_with_a_vehicle_out_of_place_or_without_gps_arms_nothing(
 
 
 def test_the_report_of_the_flight_and_of_its_tlogs_agree(plan: Plan, tmp_path: Path) -> None:
-    _, flight = _fleet(plan, tmp_path)
-    at = flight.start(_prepare(plan), FAST)
+    _, flight = simulated_formation(plan, tmp_path / "flight")
+    at = flight.start(missions_for(plan), FAST)
     flight.run_for(at - flight.clock.now() + flight.motion.duration_s + 30.0)
     live = flight.report()
     flight.close()
@@ -164,3 +128,44 @@ def test_the_report_of_the_flight_and_of_its_tlogs_agree(plan: Plan, tmp_path: P
     # and as a picture (Figs. 11-13 of a flown formation)
     png = plot_flight(plan, live, tmp_path / "flight.png", simulated=True)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 50_000
+
+
+def test_a_plan_that_tolerates_less_skew_than_the_start_achieves_is_refused(
+    plan: Plan, tmp_path: Path
+) -> None:
+    tight = plan.model_copy(deep=True)
+    assert tight.certificate is not None and tight.certificate.robustness is not None
+    tight.certificate.robustness.start_skew_s = 0.05
+    copters, flight = simulated_formation(tight, tmp_path / "flight")
+    with pytest.raises(StartRefused) as refused:
+        flight.start(missions_for(tight), FAST)
+    assert any("tolerates a start skew of 0.05 s" in p for p in refused.value.problems)
+    assert not any(c.state.armed for c in copters.values())
+
+
+def test_a_vehicle_that_refuses_to_arm_leaves_every_vehicle_disarmed(
+    plan: Plan, tmp_path: Path
+) -> None:
+    # f2 passes preflight but its arming check fails (a sensor it finds unhealthy then): the
+    # others, armed a moment before, are disarmed again and nothing takes off.
+    copters, flight = simulated_formation(plan, tmp_path / "flight")
+    copters["f2"].arming_problem = "PreArm: Compass not healthy"
+    with pytest.raises(StartRefused) as refused:
+        flight.start(missions_for(plan), FAST)
+    assert refused.value.problems == ["f2: arm refused (FAILED): PreArm: Compass not healthy"]
+    assert not any(c.state.armed for c in copters.values())
+    assert all(c.flight.landed for c in copters.values())
+
+
+def test_a_telemetry_flood_is_bounded_and_alarms_survive_it(plan: Plan, tmp_path: Path) -> None:
+    copters, flight = simulated_formation(plan, tmp_path / "flight")
+    flight.run_for(1.0)
+    copters["f2"].silent = True
+    flight.run_for(3.5)  # f2 lost: its alarm is raised
+    for n in range(3 * MAX_EVENTS):
+        copters["f1"].send(mavlink.MAVLink_statustext_message(6, f"flood {n}".encode()))
+    flight.step()
+    assert len(flight.events) == MAX_EVENTS
+    assert len(flight.vehicles["f1"].track.texts) == TEXTS
+    assert flight.vehicles["f1"].track.texts[-1][2] == f"flood {3 * MAX_EVENTS - 1}"
+    assert [e.uav for e in flight.raised] == ["f2"]

@@ -188,7 +188,7 @@ def _live_table(flight: FormationFlight) -> Table:
     t = Table(title=f"mission time {fmt(live.time_s, ' s', 1)}")
     for col in ("UAV", "mode", "armed", "sats", "battery", "off track", "ahead", "alarm"):
         t.add_column(col)
-    alarms = {e.uav: e.text for e in flight.events if e.kind == "alarm"}
+    alarms = {e.uav: e.text for e in flight.raised}
     for u, v in flight.vehicles.items():
         d = live.deviations.get(u)
         tr = v.track

@@ -367,7 +367,7 @@ class Flights:
                 mission_time_s=f.mission_time(),
                 uavs=uavs,
                 close_pairs=now.close_pairs,
-                alarms=[e for e in f.events if e.kind == "alarm"],
+                alarms=list(f.raised),
                 tolerances={
                     "start_skew_s": None if r is None else r.start_skew_s,
                     "along_track_m": None if r is None else r.along_track_m,
@@ -384,12 +384,13 @@ class Flights:
         state = self.get(flight_id)
         if state.start_at_utc_s is None:
             raise Conflict(f"flight {flight_id} never started: there is nothing to report")
-        tracks = {
-            str(v["uav_id"]): read_tlog(
-                self.folder / flight_id / f"{v['uav_id']}.tlog", str(v["uav_id"])
-            )
+        logs = {
+            str(v["uav_id"]): self.folder / flight_id / f"{v['uav_id']}.tlog"
             for v in state.vehicles
         }
+        # a vehicle whose log is missing (the flight never reached it) has no samples
+        tracks = {u: read_tlog(p, u) for u, p in logs.items() if p.is_file()}
+
         return report_of(plan, tracks, state.start_at_utc_s, self.base_dir)
 
 

@@ -35,6 +35,7 @@ import json
 import math
 import threading
 import time
+from collections import deque
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -87,6 +88,8 @@ LOST_AFTER_S = 3.0
 ACK_WAIT_S = 3.0
 #: The polling step of the flight loop.
 STEP_S = 0.05
+#: Events kept per flight (the newest).
+MAX_EVENTS = 2000
 
 
 class Clock(Protocol):
@@ -197,7 +200,10 @@ class FormationFlight:
             u: _Vehicle(u, link, Track(u), Tlog(folder / f"{u}.tlog") if folder else None)
             for u, link in links.items()
         }
-        self.events: list[FlightEvent] = []
+        #: What happened, the newest ``MAX_EVENTS`` (a vehicle flooding status texts cannot
+        #: grow it without bound); every alarm also in ``raised``, once per kind and vehicle.
+        self.events: deque[FlightEvent] = deque(maxlen=MAX_EVENTS)
+        self.raised: list[FlightEvent] = []
         self.start_at: float | None = None
         self.alarms: dict[tuple[str, str], float] = {}
         #: One thread at a time reads the links or commands (the flight loop, an operator).
@@ -230,7 +236,10 @@ class FormationFlight:
             self.step()
 
     def _event(self, kind: str, text: str, uav: str | None = None) -> None:
-        self.events.append(FlightEvent(utc_s=self.clock.now(), kind=kind, uav=uav, text=text))
+        event = FlightEvent(utc_s=self.clock.now(), kind=kind, uav=uav, text=text)
+        self.events.append(event)
+        if kind == "alarm":
+            self.raised.append(event)
 
     def _alarm(self, key: str, uav: str | None, text: str) -> bool:
         """Raise an alarm once (True the first time)."""
@@ -436,14 +445,14 @@ class FormationFlight:
         bad = [u for u, r in results.items() if r != mavlink.MAV_RESULT_ACCEPTED]
         if not bad:
             return
-        if disarm:
-            self.command(list(self.vehicles), mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0.0)
-        problems = []
+        problems = []  # what each refusing vehicle said, before the disarming adds its own
         for u in bad:
             said = "; ".join(t for _, _, t in list(self.vehicles[u].track.texts)[-2:])
             problems.append(
                 f"{u}: {what} refused ({result_name(results[u])})" + (f": {said}" if said else "")
             )
+        if disarm:
+            self.command(list(self.vehicles), mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0.0)
         raise StartRefused(problems)
 
     # ---------------------------------------------------------------- live

@@ -218,6 +218,8 @@ class FlyingArduCopter(ArduCopter):
         self.delay_max_ms = 0
         self.speed_xy = self.state.params["WPNAV_SPEED"].value / 100.0
         self.silent = False  # a lost vehicle: it sends nothing
+        #: A check that fails only when arming (AP_Arming::arm_checks), e.g. a sensor.
+        self.arming_problem: str | None = None
         #: (time ms, mode) of every mode it entered, and when it left each waypoint (index → ms).
         self.modes: list[tuple[int, int]] = []
         self.left_at: dict[int, int] = {}
@@ -313,7 +315,8 @@ class FlyingArduCopter(ArduCopter):
             )
         if msg.param1 == 0.0:
             if self.flight.landed or msg.param2 == FORCE_DISARM:
-                self._disarm()
+                if self.state.armed:  # Copter::init_disarm_motors: nothing to do if disarmed
+                    self._disarm()
                 return int(mavlink.MAV_RESULT_ACCEPTED)
             return int(mavlink.MAV_RESULT_FAILED)
         return int(mavlink.MAV_RESULT_UNSUPPORTED)
@@ -332,6 +335,9 @@ class FlyingArduCopter(ArduCopter):
                 return False
             if self.mode not in (GUIDED, LOITER):  # ModeAuto: AUTO_OPTIONS not modelled
                 self._text(mavlink.MAV_SEVERITY_CRITICAL, "Arm: Mode not armable")
+                return False
+            if self.arming_problem is not None:
+                self._text(mavlink.MAV_SEVERITY_CRITICAL, self.arming_problem)
                 return False
         self.state.armed = True
         self._text(mavlink.MAV_SEVERITY_INFO, "Arming motors")
