@@ -60,7 +60,7 @@ def test_the_formation_leaves_together_and_keeps_to_the_timetable(
     assert len(errors) > 3 * 8 * motion.duration_s  # ≥ 8 Hz of the 10 Hz asked for
     assert float(np.sqrt(np.mean(np.square(errors)))) <= 1.0
     # They landed and disarmed at their targets.
-    assert all(not c.state.armed and c.flight.landed for c in copters.values())
+    assert all(not c.state.armed and c.body.landed for c in copters.values())
     # The tlogs are MAVLink telemetry logs pymavlink reads back.
     log = mavutil.mavlink_connection(str(tmp_path / "flight" / "leader.tlog"))
     kinds = set()
@@ -77,7 +77,7 @@ def test_hold_stops_every_vehicle_within_a_second(plan: Plan, tmp_path: Path) ->
     assert set(results.values()) == {0}  # MAV_RESULT_ACCEPTED from every vehicle
     flight.run_for(1.0)
     for c in copters.values():
-        assert c.mode == BRAKE and float(np.linalg.norm(c.flight.vel)) < 0.05
+        assert c.mode == BRAKE and float(np.linalg.norm(c.body.vel)) < 0.05
 
 
 def test_a_lost_vehicle_raises_the_alarm_within_three_seconds(plan: Plan, tmp_path: Path) -> None:
@@ -154,7 +154,7 @@ def test_a_vehicle_that_refuses_to_arm_leaves_every_vehicle_disarmed(
         flight.start(missions_for(plan), FAST)
     assert refused.value.problems == ["f2: arm refused (FAILED): PreArm: Compass not healthy"]
     assert not any(c.state.armed for c in copters.values())
-    assert all(c.flight.landed for c in copters.values())
+    assert all(c.body.landed for c in copters.values())
 
 
 def test_a_telemetry_flood_is_bounded_and_alarms_survive_it(plan: Plan, tmp_path: Path) -> None:

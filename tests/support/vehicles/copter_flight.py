@@ -48,13 +48,8 @@ flies home and lands. GPS noise (``gps_noise_m``, seeded) is added to what it re
 from __future__ import annotations
 
 import math
-import random
-import threading
-import time
-from dataclasses import dataclass, field
 
 import numpy as np
-import numpy.typing as npt
 from pymavlink.dialects.v20 import common as mavlink
 
 from gpso.vehicle.link import Message, Vehicle
@@ -69,9 +64,10 @@ from tests.support.vehicles.ardupilot import (
     ArduCopter,
     Command,
 )
-from tests.support.vehicles.autopilot import STEP_MS, Param, State
+from tests.support.vehicles.autopilot import Param, State
+from tests.support.vehicles.kinematics import Array, Flying, Leg, SimClock, SimWorld
 
-Array = npt.NDArray[np.float64]
+__all__ = ["BRAKE", "FlyingArduCopter", "SimClock", "SimWorld"]
 
 #: ArduCopter/mode.h Mode::Number.
 AUTO, GUIDED, LOITER, RTL_MODE, LAND_MODE, BRAKE = 3, 4, 5, 6, 9, 17
@@ -82,58 +78,8 @@ LOCATION_SCALING_FACTOR = 0.011131884502145034
 LOCATION_SCALING_FACTOR_INV = 89.83204953368922
 #: mode_brake.cpp BRAKE_MODE_DECEL_RATE (cm/s²), as m/s².
 BRAKE_DECEL = 7.5
-#: The acceleration of a 30° lean (ANGLE_MAX 3000 cdeg): g·tan(30°).
-MAX_ACCEL = 9.80665 * math.tan(math.radians(30.0))
-#: AC_PosControl's horizontal and vertical position P gains (PSC_POSXY_P, PSC_POSZ_P).
-POS_P = 1.0
 #: mode_land.cpp: LAND_SPEED applies below LAND_ALT_LOW (1000 cm).
 LAND_ALT_LOW = 10.0
-#: The telemetry each message id is sent at by default (ms), before SET_MESSAGE_INTERVAL.
-DEFAULT_INTERVALS = {
-    mavlink.MAVLINK_MSG_ID_HEARTBEAT: 1000,
-    mavlink.MAVLINK_MSG_ID_SYS_STATUS: 1000,
-    mavlink.MAVLINK_MSG_ID_GPS_RAW_INT: 1000,
-    mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 1000,
-    mavlink.MAVLINK_MSG_ID_ATTITUDE: 1000,
-    mavlink.MAVLINK_MSG_ID_SYSTEM_TIME: 1000,
-    mavlink.MAVLINK_MSG_ID_MISSION_CURRENT: 1000,
-}
-
-
-class SimWorld:
-    """The simulated clock of a fleet: one UTC time for every vehicle and the ground station's
-    clock (``SimClock``); ``advance`` lets ``ms`` pass for all in ``STEP_MS`` steps."""
-
-    def __init__(self, utc_s: float = 1_798_000_000.0) -> None:
-        self.utc_ms = int(utc_s * 1000)
-        self.vehicles: list[FlyingArduCopter] = []
-        self.lock = threading.RLock()  # uploads to several vehicles wait (tick) at once
-
-    def add(self, vehicle: FlyingArduCopter) -> FlyingArduCopter:
-        vehicle.world = self
-        self.vehicles.append(vehicle)
-        return vehicle
-
-    def advance(self, ms: int) -> None:
-        with self.lock:
-            for _ in range(max(1, ms // STEP_MS)):
-                self.utc_ms += STEP_MS
-                for v in self.vehicles:
-                    v.advance_own(STEP_MS)
-
-
-class SimClock:
-    """The ground station's ``gpso.vehicle.flying.Clock`` on a ``SimWorld``: its sleep is the
-    world's time passing."""
-
-    def __init__(self, world: SimWorld) -> None:
-        self.world = world
-
-    def now(self) -> float:
-        return self.world.utc_ms / 1000.0
-
-    def sleep(self, seconds: float) -> None:
-        self.world.advance(max(STEP_MS, round(seconds * 1000)))
 
 
 def offset_latlng(lat: int, lng: int, north: float, east: float) -> tuple[int, int]:
@@ -151,44 +97,7 @@ def distance_ne(lat: int, lng: int, lat2: int, lng2: int) -> tuple[float, float]
     return (lat2 - lat) * LOCATION_SCALING_FACTOR, (lng2 - lng) * LOCATION_SCALING_FACTOR * scale
 
 
-@dataclass
-class _Leg:
-    """AC_WPNav's track: from ``origin`` to ``dest`` (NEU metres from home), the position
-    target ``along`` it at ``speed``; ``stop``: it stops on ``dest``."""
-
-    origin: Array
-    dest: Array
-    stop: bool
-    along: float = 0.0
-    speed: float = 0.0
-
-    @property
-    def length(self) -> float:
-        return float(np.linalg.norm(self.dest - self.origin))
-
-    def target(self) -> Array:
-        if self.length == 0.0:
-            return self.dest.copy()
-        out: Array = self.origin + (self.dest - self.origin) * (self.along / self.length)
-        return out
-
-
-@dataclass
-class Flight:
-    """The flying state: position and velocity (NEU metres from home, m/s), the submode and
-    what it works on."""
-
-    pos: Array = field(default_factory=lambda: np.zeros(3))
-    vel: Array = field(default_factory=lambda: np.zeros(3))
-    landed: bool = True
-    leg: _Leg | None = None
-    takeoff_alt: float | None = None
-    braking: bool = False
-    landing: bool = False
-    rtl_stage: str = ""
-
-
-class FlyingArduCopter(ArduCopter):
+class FlyingArduCopter(Flying, ArduCopter):
     """An ArduCopter (the mission protocol of ``ArduCopter``) that flies its mission. ``world``
     is the fleet's clock; ``clock_error_ms`` how far its RTC (from GPS time) is off UTC."""
 
@@ -200,15 +109,9 @@ class FlyingArduCopter(ArduCopter):
         gps_noise_m: float = 0.05,
         clock_error_ms: int = 0,
     ) -> None:
-        super().__init__(vehicle, state)
-        self.world: SimWorld | None = None
+        super().__init__(vehicle, state, gps_noise_m=gps_noise_m, clock_error_ms=clock_error_ms)
         self.mode = LOITER
-        self.flight = Flight()
-        self.gps_noise_m = gps_noise_m
-        self.clock_error_ms = clock_error_ms
-        self.rng = random.Random(vehicle.system_id)
-        self.intervals = dict(DEFAULT_INTERVALS)
-        self._due: dict[int, int] = {}
+        self.takeoff_alt: float | None = None
         # AP_Mission / ModeAuto state
         self.mission_running = False
         self.nav_index = 0  # the running nav command's index (0: none yet)
@@ -217,7 +120,6 @@ class FlyingArduCopter(ArduCopter):
         self.delay_start_ms = 0
         self.delay_max_ms = 0
         self.speed_xy = self.state.params["WPNAV_SPEED"].value / 100.0
-        self.silent = False  # a lost vehicle: it sends nothing
         #: A check that fails only when arming (AP_Arming::arm_checks), e.g. a sensor.
         self.arming_problem: str | None = None
         #: (time ms, mode) of every mode it entered, and when it left each waypoint (index → ms).
@@ -231,38 +133,6 @@ class FlyingArduCopter(ArduCopter):
             "LAND_SPEED": Param(50.0, mavlink.MAV_PARAM_TYPE_INT16),
         }
 
-    # ---------------------------------------------------------------- the clock
-    def tick(self) -> None:
-        """A second passes for the whole fleet (the ground station found nothing to read)."""
-        if self.world is not None:
-            self.world.advance(1000)
-        else:
-            self.advance(1000)
-
-    def advance_own(self, ms: int) -> None:
-        """``ms`` of this vehicle's time: the firmware's periodic work and the telemetry."""
-        with self.lock:
-            self.now_ms += ms
-            self.update()
-            self._fly(ms / 1000.0)
-            self._send_due()
-
-    def advance(self, ms: int) -> None:
-        with self.lock:
-            for _ in range(max(1, ms // STEP_MS)):
-                self.advance_own(STEP_MS)
-
-    def frames(self) -> list[bytes]:
-        """What it sends; nothing once it is lost (``silent``)."""
-        out = super().frames()
-        return [] if self.silent else out
-
-    def utc_ms(self) -> int:
-        """AP_RTC: UTC from GPS time (the world's, or the machine's on a real-time link such
-        as ``UdpVehicle``), off by ``clock_error_ms``."""
-        base = self.world.utc_ms if self.world is not None else round(time.time() * 1000)
-        return base + self.clock_error_ms
-
     def nav_index_of_delay(self) -> int:
         """The index of its mission's NAV_DELAY (the synchronized start)."""
         return next(i for i, c in self.commands.items() if c.id == NAV_DELAY and i < self.total)
@@ -274,8 +144,14 @@ class FlyingArduCopter(ArduCopter):
         return round(lat * 1e7), round(lon * 1e7)
 
     def position(self) -> tuple[int, int, int]:
-        lat, lng = offset_latlng(*self.home_latlng, self.flight.pos[0], self.flight.pos[1])
-        return lat, lng, round((self.state.home[2] + self.flight.pos[2]) * 1000)
+        lat, lng = offset_latlng(*self.home_latlng, self.body.pos[0], self.body.pos[1])
+        return lat, lng, round((self.state.home[2] + self.body.pos[2]) * 1000)
+
+    def offset(self, lat: int, lng: int, north: float, east: float) -> tuple[int, int]:
+        return offset_latlng(lat, lng, north, east)
+
+    def mission_seq(self) -> int:
+        return self.nav_index
 
     def _neu(self, cmd: Command) -> Array:
         """A command's location in NEU metres from home (relative and AMSL altitudes; a zero
@@ -283,7 +159,7 @@ class FlyingArduCopter(ArduCopter):
         loc = cmd.location
         assert loc is not None
         if loc.lat == 0 and loc.lng == 0:
-            north, east = self.flight.pos[0], self.flight.pos[1]
+            north, east = self.body.pos[0], self.body.pos[1]
         else:
             north, east = distance_ne(*self.home_latlng, loc.lat, loc.lng)
         up = loc.alt_cm / 100.0 - (0.0 if loc.relative_alt else self.state.home[2])
@@ -314,7 +190,7 @@ class FlyingArduCopter(ArduCopter):
                 mavlink.MAV_RESULT_ACCEPTED if self._arm(checks) else mavlink.MAV_RESULT_FAILED
             )
         if msg.param1 == 0.0:
-            if self.flight.landed or msg.param2 == FORCE_DISARM:
+            if self.body.landed or msg.param2 == FORCE_DISARM:
                 if self.state.armed:  # Copter::init_disarm_motors: nothing to do if disarmed
                     self._disarm()
                 return int(mavlink.MAV_RESULT_ACCEPTED)
@@ -370,21 +246,7 @@ class FlyingArduCopter(ArduCopter):
         return int(mavlink.MAV_RESULT_FAILED)
 
     def _set_message_interval(self, msg: Message) -> int:
-        """GCS_MAVLINK::set_message_interval."""
-        msg_id, interval_us = int(msg.param1), int(msg.param2)
-        if interval_us == 0:
-            if msg_id not in DEFAULT_INTERVALS:
-                return int(mavlink.MAV_RESULT_FAILED)
-            ms = DEFAULT_INTERVALS[msg_id]
-        elif interval_us == -1:
-            ms = 0
-        elif interval_us < 1000:
-            ms = 1
-        else:
-            ms = min(interval_us // 1000, 60000)
-        self.intervals[msg_id] = ms
-        self._due[msg_id] = self.now_ms
-        return int(mavlink.MAV_RESULT_ACCEPTED)
+        return self.set_interval(int(msg.param1), int(msg.param2))
 
     # ---------------------------------------------------------------- modes
     def set_mode(self, mode: int) -> bool:
@@ -414,7 +276,7 @@ class FlyingArduCopter(ArduCopter):
         if self.total <= 1:
             return False
         first = self.commands.get(1)
-        if self.state.armed and self.flight.landed and (first is None or first.id != TAKEOFF):
+        if self.state.armed and self.body.landed and (first is None or first.id != TAKEOFF):
             self._text(mavlink.MAV_SEVERITY_CRITICAL, "Auto: Missing Takeoff Cmd")
             return False
         self.mission_running = self.state.running = True
@@ -425,35 +287,35 @@ class FlyingArduCopter(ArduCopter):
 
     def _hold_init(self) -> bool:
         """GUIDED and LOITER as used here: hold where it is (its stopping point)."""
-        self.flight.leg = _Leg(self.flight.pos.copy(), self._stopping_point(), stop=True)
-        self.flight.braking = False
+        self.body.leg = Leg(self.body.pos.copy(), self._stopping_point(), stop=True)
+        self.body.braking = False
         return True
 
     def _brake_init(self) -> bool:
-        self.flight.leg = None
-        self.flight.braking = True
+        self.body.leg = None
+        self.body.braking = True
         return True
 
     def _rtl_init(self) -> bool:
-        self.flight.rtl_stage = "climb"
-        climb_to = max(self.state.params["RTL_ALT"].value / 100.0, self.flight.pos[2])
-        top = np.array([self.flight.pos[0], self.flight.pos[1], climb_to])
-        self.flight.leg = _Leg(self.flight.pos.copy(), top, stop=True)
-        self.flight.braking = False
+        self.body.stage = "climb"
+        climb_to = max(self.state.params["RTL_ALT"].value / 100.0, self.body.pos[2])
+        top = np.array([self.body.pos[0], self.body.pos[1], climb_to])
+        self.body.leg = Leg(self.body.pos.copy(), top, stop=True)
+        self.body.braking = False
         return True
 
     def _land_init(self) -> bool:
-        self.flight.leg = None
-        self.flight.braking = False
-        self.flight.landing = True
+        self.body.leg = None
+        self.body.braking = False
+        self.body.landing = True
         return True
 
     def _stopping_point(self) -> Array:
-        v = self.flight.vel
+        v = self.body.vel
         speed = float(np.linalg.norm(v[:2]))
         accel = self.state.params["WPNAV_ACCEL"].value / 100.0
         ahead = v[:2] / speed * speed**2 / (2 * accel) if speed > 0 else np.zeros(2)
-        return np.array([*(self.flight.pos[:2] + ahead), self.flight.pos[2]])
+        return np.array([*(self.body.pos[:2] + ahead), self.body.pos[2]])
 
     # ---------------------------------------------------------------- the mission
     def _advance_nav(self, start: int) -> None:
@@ -487,15 +349,15 @@ class FlyingArduCopter(ArduCopter):
             self.speed_xy = target
 
     def _start_nav(self, cmd: Command) -> None:
-        f = self.flight
+        b = self.body
         if cmd.id == TAKEOFF:  # ModeAuto::takeoff_start: climb where it stands
             alt = self._neu(cmd)[2]
-            f.takeoff_alt = max(alt, f.pos[2] + (1.0 if f.landed else 0.0))
-            f.leg = _Leg(f.pos.copy(), np.array([f.pos[0], f.pos[1], f.takeoff_alt]), stop=True)
+            self.takeoff_alt = max(alt, b.pos[2] + (1.0 if b.landed else 0.0))
+            b.leg = Leg(b.pos.copy(), np.array([b.pos[0], b.pos[1], self.takeoff_alt]), stop=True)
         elif cmd.id in (WP, LOITER_UNLIM):  # do_nav_wp, do_loiter_unlimited
-            origin = f.leg.dest.copy() if f.leg is not None else f.pos.copy()
-            speed = f.leg.speed if f.leg is not None and not f.leg.stop else 0.0
-            f.leg = _Leg(origin, self._neu(cmd), stop=self._stops_at(cmd), speed=speed)
+            origin = b.leg.dest.copy() if b.leg is not None else b.pos.copy()
+            speed = b.leg.speed if b.leg is not None and not b.leg.stop else 0.0
+            b.leg = Leg(origin, self._neu(cmd), stop=self._stops_at(cmd), speed=speed)
             self.loiter_time_ms, self.loiter_time_max = 0, cmd.p1
         elif cmd.id == NAV_DELAY:  # do_nav_delay: the submode is left as it is
             assert cmd.delay is not None
@@ -538,9 +400,9 @@ class FlyingArduCopter(ArduCopter):
     def _verify_nav(self) -> bool:
         """ModeAuto::verify_command for the running NAV command."""
         cmd = self.commands[self.nav_index]
-        f = self.flight
+        b = self.body
         if cmd.id == TAKEOFF:
-            return f.leg is not None and f.leg.along >= f.leg.length - 1e-6
+            return b.leg is not None and b.leg.done
         if cmd.id == WP:
             if not self._reached():
                 return False
@@ -563,160 +425,67 @@ class FlyingArduCopter(ArduCopter):
     def _reached(self) -> bool:
         """AC_WPNav::reached_wp_destination: the target on the destination, and for a
         waypoint it passes, the vehicle within WPNAV_RADIUS of it."""
-        leg = self.flight.leg
+        leg = self.body.leg
         if leg is None or leg.along < leg.length - 1e-6:
             return False
         if leg.stop:
             return True
         radius = self.state.params["WPNAV_RADIUS"].value / 100.0
-        return bool(np.linalg.norm(self.flight.pos - leg.dest) <= radius)
+        return bool(np.linalg.norm(self.body.pos - leg.dest) <= radius)
 
     # ---------------------------------------------------------------- flying
-    def _fly(self, dt: float) -> None:
-        f = self.flight
+    def fly(self, dt: float) -> None:
+        b = self.body
         if not self.state.armed:
-            f.vel[:] = 0.0
+            b.vel[:] = 0.0
             return
         if self.mode == AUTO and self.mission_running and self._verify_nav():
             self.left_at[self.nav_index] = self.now_ms
             self._advance_nav(self.nav_index + 1)
         if self.mode == RTL_MODE:
             self._rtl_step()
-        if f.braking:
-            speed = float(np.linalg.norm(f.vel))
-            f.vel *= max(0.0, speed - BRAKE_DECEL * dt) / speed if speed > 0 else 0.0
-            f.pos += f.vel * dt
-        elif f.landing:
-            self._land_step(dt)
-        elif f.leg is not None:
-            self._track(f.leg, dt)
-        f.landed = f.pos[2] <= 0.0 and not (f.leg is not None and f.leg.dest[2] > f.pos[2])
-        if f.landed:
-            f.pos[2] = 0.0
-
-    def _track(self, leg: _Leg, dt: float) -> None:
-        """AC_WPNav: the target moves along the track within the speed limits; the vehicle
-        follows it (AC_PosControl: the target's velocity plus POS_P × the error, within the
-        lean's acceleration)."""
         p = self.state.params
-        accel = p["WPNAV_ACCEL"].value / 100.0
-        length = leg.length
-        unit = (leg.dest - leg.origin) / length if length > 0 else np.zeros(3)
-        horizontal = float(np.linalg.norm(unit[:2]))
-        limit = self.speed_xy / horizontal if horizontal > 1e-9 else math.inf
-        if unit[2] > 1e-9:
-            limit = min(limit, p["WPNAV_SPEED_UP"].value / 100.0 / unit[2])
-        elif unit[2] < -1e-9:
-            limit = min(limit, p["WPNAV_SPEED_DN"].value / 100.0 / -unit[2])
-        left = length - leg.along
-        if leg.stop:
-            limit = min(limit, math.sqrt(2 * accel * max(left, 0.0)))
-        if leg.speed < limit:
-            leg.speed = min(limit, leg.speed + accel * dt)
-        else:
-            leg.speed = max(limit, leg.speed - accel * dt)
-        leg.along = min(length, leg.along + leg.speed * dt)
-        moving = leg.speed if leg.along < length else 0.0
-        want = unit * moving + POS_P * (leg.target() - self.flight.pos)
-        change = want - self.flight.vel
-        norm = float(np.linalg.norm(change))
-        if norm > MAX_ACCEL * dt:
-            change *= MAX_ACCEL * dt / norm
-        self.flight.vel += change
-        self.flight.pos += self.flight.vel * dt
+        if b.landing:
+            self._land_step(dt)
+        elif b.braking:
+            b.brake(dt, BRAKE_DECEL)
+        else:  # AC_WPNav along its track (tests/support/vehicles/kinematics.py)
+            b.step(
+                dt,
+                self.speed_xy,
+                p["WPNAV_ACCEL"].value / 100.0,
+                p["WPNAV_SPEED_UP"].value / 100.0,
+                p["WPNAV_SPEED_DN"].value / 100.0,
+            )
+        b.settle()
 
     def _land_step(self, dt: float) -> None:
         """ModeLand: descend (LAND_SPEED_HIGH, then LAND_SPEED below 10 m); landed: disarm."""
-        f = self.flight
-        fast = self.state.params["WPNAV_SPEED_DN"].value / 100.0
-        rate = self.state.params["LAND_SPEED"].value / 100.0 if f.pos[2] <= LAND_ALT_LOW else fast
-        f.vel = np.array([0.0, 0.0, -rate])
-        f.pos[2] = max(0.0, f.pos[2] - rate * dt)
-        if f.pos[2] <= 0.0:
-            f.landing = False
-            f.vel[:] = 0.0
-            f.landed = True
+        p = self.state.params
+        low = self.body.pos[2] <= LAND_ALT_LOW
+        rate = (p["LAND_SPEED"].value if low else p["WPNAV_SPEED_DN"].value) / 100.0
+        if self.body.descend(dt, rate):
             self._text(mavlink.MAV_SEVERITY_INFO, "Land complete")
             self._disarm()
 
     def _rtl_step(self) -> None:
         """ModeRTL: climb to RTL_ALT, fly home at that altitude, then land."""
-        f = self.flight
-        if f.leg is None or f.leg.along < f.leg.length - 1e-6:
+        b = self.body
+        if b.leg is None or not b.leg.done:
             return
-        if f.rtl_stage == "climb":
-            f.rtl_stage = "return"
-            f.leg = _Leg(f.pos.copy(), np.array([0.0, 0.0, f.pos[2]]), stop=True)
-        elif f.rtl_stage == "return":
-            f.rtl_stage = "land"
-            f.leg = None
-            f.landing = True
+        if b.stage == "climb":
+            b.stage = "return"
+            b.leg = Leg(b.pos.copy(), np.array([0.0, 0.0, b.pos[2]]), stop=True)
+        elif b.stage == "return":
+            b.stage = "land"
+            b.leg = None
+            b.landing = True
 
     # ---------------------------------------------------------------- telemetry
     def heartbeat(self) -> Message:
         msg = super().heartbeat()
         msg.custom_mode = self.mode
         return msg
-
-    def _telemetry(self) -> None:
-        """The 1 Hz telemetry of ``ScriptedAutopilot`` is replaced by the scheduled streams."""
-
-    def _send_due(self) -> None:
-        if self.silent:
-            return
-        for msg_id, interval in self.intervals.items():
-            if interval <= 0 or self.now_ms < self._due.get(msg_id, 0):
-                continue
-            self._due[msg_id] = self.now_ms + interval
-            if (msg := self._stream(msg_id)) is not None:
-                self.send(msg)
-        if self.terrain_enabled and self.now_ms % 1000 < STEP_MS:
-            self.terrain.send_request()
-
-    def _noisy(self) -> tuple[int, int, int]:
-        lat, lng, alt = self.position()
-        if self.gps_noise_m <= 0:
-            return lat, lng, alt
-        n, e, u = (self.rng.gauss(0.0, self.gps_noise_m) for _ in range(3))
-        lat, lng = offset_latlng(lat, lng, n, e)
-        return lat, lng, alt + round(u * 1000)
-
-    def _stream(self, msg_id: int) -> Message | None:
-        f = self.flight
-        if msg_id == mavlink.MAVLINK_MSG_ID_HEARTBEAT:
-            return self.heartbeat()
-        if msg_id == mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT:
-            lat, lng, alt = self._noisy()
-            rel = alt - round(self.state.home[2] * 1000)
-            vn, ve, vu = (round(v * 100) for v in f.vel)
-            heading = round(math.degrees(math.atan2(f.vel[1], f.vel[0])) % 360 * 100)
-            return mavlink.MAVLink_global_position_int_message(
-                self.now_ms, lat, lng, alt, rel, vn, ve, -vu, heading
-            )
-        if msg_id == mavlink.MAVLINK_MSG_ID_GPS_RAW_INT:
-            sats = self.state.satellites
-            fix = mavlink.GPS_FIX_TYPE_3D_FIX if sats >= 6 else mavlink.GPS_FIX_TYPE_NO_FIX
-            lat, lng, alt = self._noisy()
-            ground = round(float(np.linalg.norm(f.vel[:2])) * 100)
-            return mavlink.MAVLink_gps_raw_int_message(
-                self.now_ms * 1000, fix, lat, lng, alt, 80, 120, ground, 0, sats
-            )
-        if msg_id == mavlink.MAVLINK_MSG_ID_SYS_STATUS:
-            present = mavlink.MAV_SYS_STATUS_SENSOR_GPS | mavlink.MAV_SYS_STATUS_PREARM_CHECK
-            healthy = mavlink.MAV_SYS_STATUS_SENSOR_GPS if self.state.satellites >= 6 else 0
-            if self.pre_arm_problem() is None:
-                healthy |= mavlink.MAV_SYS_STATUS_PREARM_CHECK
-            return mavlink.MAVLink_sys_status_message(
-                present, present, healthy, 0, 15800, 120, 87, 0, 0, 0, 0, 0, 0
-            )
-        if msg_id == mavlink.MAVLINK_MSG_ID_ATTITUDE:
-            yaw = math.atan2(f.vel[1], f.vel[0]) if np.linalg.norm(f.vel[:2]) > 0.1 else 0.0
-            return mavlink.MAVLink_attitude_message(self.now_ms, 0.0, 0.0, yaw, 0.0, 0.0, 0.0)
-        if msg_id == mavlink.MAVLINK_MSG_ID_SYSTEM_TIME:
-            return mavlink.MAVLink_system_time_message(self.utc_ms() * 1000, self.now_ms)
-        if msg_id == mavlink.MAVLINK_MSG_ID_MISSION_CURRENT:
-            return mavlink.MAVLink_mission_current_message(self.nav_index)
-        return None
 
     def _text(self, severity: int, text: str) -> None:
         if not self.silent:
