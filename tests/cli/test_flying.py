@@ -8,6 +8,7 @@ import signal
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from gpso.scenario import Plan
@@ -48,15 +49,16 @@ def test_fly_start_ctrl_c_holds_and_the_report_of_its_logs_is_the_same(tmp_path:
             stderr=subprocess.PIPE,
             text=True,
         )
-        # flying: every vehicle armed and in AUTO past its start
+        # flying: every vehicle past its start and on its way (faster than a walk)
         wait_until(
             lambda: (
-                all(v.autopilot.state.armed and v.autopilot.mission_running for v in fleet)
+                all(v.autopilot.mission_running for v in fleet)
                 and all(v.autopilot.nav_index > v.autopilot.nav_index_of_delay() for v in fleet)
+                and all(float(np.linalg.norm(v.autopilot.body.vel[:2])) > 1.0 for v in fleet)
             ),
             60,
             "the formation leaving its starts",
-            every=0.1,
+            every=0.05,
         )
         start.send_signal(signal.SIGINT)  # the operator's Ctrl-C: hold everyone
         out, err = start.communicate(timeout=30)
