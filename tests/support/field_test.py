@@ -1,6 +1,7 @@
 """The paper's field test (section V) flown by simulated vehicles: the park-triangle plan of
 docs/examples flown by three scripted ArduCopters (tests/support/vehicles/copter_flight.py) on a
-simulated clock, through gpso.vehicle.flying exactly as a real flight is flown. The tests use
+simulated clock, through gpso.vehicle.flying exactly as a real flight is flown (or by three
+scripted PX4s, tests/support/vehicles/px4_flight.py). The tests use
 ``simulated_formation``; ``python -m tests.support.field_test`` writes the report's picture and
 numbers for docs/reproduction.md, labelled as simulated."""
 
@@ -9,9 +10,11 @@ from __future__ import annotations
 import sys
 from datetime import datetime
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 
+from gpso.core.types import Autopilot
 from gpso.scenario import Plan
 from gpso.terrain.frame import local_frame
 from gpso.vehicle.flying import FormationFlight
@@ -23,8 +26,11 @@ from tests.support.plans import load_plan
 from tests.support.scenarios import REPO
 from tests.support.vehicles.autopilot import State
 from tests.support.vehicles.copter_flight import FlyingArduCopter, SimClock, SimWorld
+from tests.support.vehicles.kinematics import Flying
 
 __all__ = ["FAST", "PARK_TRIANGLE", "missions_for", "simulated_formation"]
+
+F = TypeVar("F", bound=Flying)
 
 #: The paper's field test as planned (docs/examples/park-triangle).
 PARK_TRIANGLE = REPO / "docs/examples/park-triangle/plan.json"
@@ -35,19 +41,22 @@ CLOCK_ERRORS_MS = (0, 30, -40, 15, -25, 5)
 
 
 def simulated_formation(
-    plan: Plan, folder: Path | None, **state: object
-) -> tuple[dict[str, FlyingArduCopter], FormationFlight]:
-    """One flying ArduCopter per UAV, on the ground at its planned start, on one simulated
-    clock with the ground station's flight (its logs in ``folder``)."""
+    plan: Plan,
+    folder: Path | None,
+    kind: type[F] = FlyingArduCopter,
+    **state: object,  # type: ignore[assignment]
+) -> tuple[dict[str, F], FormationFlight]:
+    """One flying vehicle of ``kind`` (ArduCopter or PX4) per UAV, on the ground at its planned
+    start, on one simulated clock with the ground station's flight (its logs in ``folder``)."""
     world = SimWorld()
     frame = local_frame(plan.scenario)
-    copters: dict[str, FlyingArduCopter] = {}
+    copters: dict[str, F] = {}
     links: dict[str, Link] = {}
     for n, u in enumerate(plan.uavs, 1):
         lat, lon = frame.geodetic(np.array([u.waypoints[0][0]]), np.array([u.waypoints[0][1]]))
         vehicle = Vehicle(u.id, "memory", n)
         home = (float(lat[0]), float(lon[0]), float(u.ground[0]))
-        copter = FlyingArduCopter(
+        copter = kind(
             vehicle,
             State(home=home, **state),  # type: ignore[arg-type]
             clock_error_ms=CLOCK_ERRORS_MS[(n - 1) % len(CLOCK_ERRORS_MS)],
@@ -57,12 +66,13 @@ def simulated_formation(
     return copters, FormationFlight(plan, links, SimClock(world), folder=folder)
 
 
-def missions_for(plan: Plan):  # type: ignore[no-untyped-def]
-    """The release path's missions with the start instant (what ``FormationFlight.start``
-    asks for)."""
+def missions_for(plan: Plan, autopilot: Autopilot = "ardupilot"):  # type: ignore[no-untyped-def]
+    """The release path's missions with the start instant, laid out for ``autopilot`` (what
+    ``FormationFlight.start`` asks for)."""
 
     def prepare(at: datetime) -> list[Mission]:
-        return release(plan, MissionSettings(start_at=at, end="land")).missions
+        ms = MissionSettings(start_at=at, end="land", autopilot=autopilot)
+        return release(plan, ms).missions
 
     return prepare
 

@@ -21,7 +21,8 @@ from gpso.vehicle.telemetry import TEXTS
 from gpso.viz.flight_plots import plot_flight
 from tests.support.field_test import FAST, PARK_TRIANGLE, missions_for, simulated_formation
 from tests.support.plans import load_plan
-from tests.support.vehicles.copter_flight import BRAKE
+from tests.support.vehicles.copter_flight import BRAKE, FlyingArduCopter
+from tests.support.vehicles.px4_flight import FlyingPx4
 
 
 @pytest.fixture(scope="module")
@@ -30,16 +31,20 @@ def plan() -> Plan:
     return load_plan(PARK_TRIANGLE)
 
 
+@pytest.mark.parametrize("kind", [FlyingArduCopter, FlyingPx4], ids=["ardupilot", "px4"])
 def test_the_formation_leaves_together_and_keeps_to_the_timetable(
-    plan: Plan, tmp_path: Path
+    plan: Plan, tmp_path: Path, kind: type[FlyingArduCopter | FlyingPx4]
 ) -> None:
-    copters, flight = simulated_formation(plan, tmp_path / "flight")
-    at = flight.start(missions_for(plan), FAST)
+    # Three ArduCopters (a timed wait in each mission) or three PX4s (taken off and put on
+    # their starts by the ground station, MISSION_START to all at the instant).
+    copters, flight = simulated_formation(plan, tmp_path / "flight", kind)
+    autopilot = "ardupilot" if kind is FlyingArduCopter else "px4"
+    at = flight.start(missions_for(plan, autopilot), FAST)
     flight.run_for(at - flight.clock.now() + flight.motion.duration_s + 30.0)
     flight.close()
-    # Each left its start (the NAV_DELAY) when its own clock said so: 70 ms of clock errors
-    # and the 50 ms steps of the firmware's loop apart at most.
-    left = [c.left_at[c.nav_index_of_delay()] / 1000.0 for c in copters.values()]
+    # Each left its start when its own clock said so (ArduCopter) or on the command (PX4): 70
+    # ms of clock errors and the 50 ms steps of the firmware's loop apart at most.
+    left = [c.departure_ms / 1000.0 for c in copters.values()]
     assert max(left) - min(left) <= 0.2
     # Against the timed plan, sampled from the telemetry (the vehicles' own UTC of each
     # sample), the flown positions are within 1 m RMS, and every pair keeps r_i + r_j + d_s.

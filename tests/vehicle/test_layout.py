@@ -361,5 +361,8 @@ def test_a_timed_start_waits_on_the_start_until_the_utc_second(triangle_plan: Pl
         MissionSettings(start_at=datetime(2026, 12, 25, 13, 5, 9))
     with pytest.raises(ValueError, match="whole seconds"):
         MissionSettings(start_at=at.replace(microsecond=500_000))
-    with pytest.raises(ValueError, match="ArduPilot only"):
-        MissionSettings(start_at=at, autopilot="px4")
+    # PX4 (no timed wait in a mission): its mission begins on its start, with no take-off
+    px4 = build_missions(triangle_plan, MissionSettings(start_at=at, autopilot="px4"))[0]
+    assert px4.items[0].command == mavlink.MAV_CMD_NAV_WAYPOINT
+    assert (px4.items[0].lat_deg, px4.items[0].lon_deg) == (first.lat_deg, first.lon_deg)
+    assert mavlink.MAV_CMD_NAV_DELAY not in {it.command for it in px4.items}

@@ -194,7 +194,7 @@ def _live_table(flight: FormationFlight) -> Table:
         tr = v.track
         t.add_row(
             u,
-            mode_name(tr.custom_mode) or "—",
+            mode_name(tr.custom_mode, tr.autopilot) or "—",
             "yes" if tr.armed else "no",
             str(tr.satellites),
             "—" if tr.battery_pct is None else f"{tr.battery_pct} %",

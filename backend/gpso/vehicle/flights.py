@@ -343,7 +343,7 @@ class Flights:
                         heard=t.heard_s is not None,
                         lost=v.lost,
                         armed=t.armed,
-                        mode=mode_name(t.custom_mode),
+                        mode=mode_name(t.custom_mode, t.autopilot),
                         satellites=t.satellites,
                         battery_pct=t.battery_pct,
                         lat=None if last is None else last.lat,

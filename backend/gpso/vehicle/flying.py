@@ -75,10 +75,15 @@ __all__ = [
 
 #: ArduCopter's custom modes (ArduCopter/mode.h Mode::Number).
 COPTER_MODES = {"auto": 3, "guided": 4, "loiter": 5, "rtl": 6, "land": 9, "hold": 17}
-#: The start skew a NAV_DELAY to a UTC second achieves between ArduCopters: their RTCs come from
-#: GPS time (AP_RTC), the wait ends at the main loop's first pass past it (verify_nav_delay,
-#: 400 Hz); 0.1 s bounds the GPS-to-RTC error of a serial GPS without a time pulse. Measured
-#: for every flight from the vehicles' own clocks (``FormationFlight.start_skew_s``).
+#: PX4's main mode AUTO and its sub modes (px4_custom_mode.h; "auto" is MISSION, "hold" LOITER).
+PX4_AUTO = 4
+PX4_SUB_MODES = {"ready": 1, "takeoff": 2, "hold": 3, "auto": 4, "rtl": 5, "land": 6}
+#: The start skew a synchronized start achieves: between ArduCopters, a NAV_DELAY to a UTC
+#: second (their RTCs come from GPS time, AP_RTC; the wait ends at the main loop's first pass
+#: past it, verify_nav_delay at 400 Hz; 0.1 s bounds the GPS-to-RTC error of a serial GPS
+#: without a time pulse); for PX4s, MISSION_START sent to each one after another at the
+#: instant (the sends' spread is recorded: milliseconds; the links' latency adds to it).
+#: Measured for every flight on the vehicles' own clocks (the flight report's start skew).
 NAV_DELAY_SKEW_S = 0.1
 #: Every vehicle must be waiting on its start this long before the instant.
 READY_BEFORE_S = 2.0
@@ -299,16 +304,28 @@ class FormationFlight:
             self._event("ack", f"{_name(command)}: {result_name(r)}", u)
         return results
 
+    def is_px4(self, uav: str) -> bool:
+        return bool(self.vehicles[uav].track.autopilot == mavlink.MAV_AUTOPILOT_PX4)
+
     def set_mode(self, uavs: Sequence[str], mode: str) -> dict[str, int | None]:
-        return self.command(
-            uavs,
-            mavlink.MAV_CMD_DO_SET_MODE,
-            float(mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED),
-            float(COPTER_MODES[mode]),
-        )
+        """MAV_CMD_DO_SET_MODE with each autopilot's custom mode: ArduCopter's mode number in
+        param2; PX4's main mode in param2 and sub mode in param3 (Commander::handle_command)."""
+        flag = float(mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED)
+        px4 = [u for u in uavs if self.is_px4(u)]
+        ardupilot = [u for u in uavs if u not in px4]
+        results: dict[str, int | None] = {}
+        if ardupilot:
+            results |= self.command(
+                ardupilot, mavlink.MAV_CMD_DO_SET_MODE, flag, float(COPTER_MODES[mode])
+            )
+        if px4:
+            sub = float(PX4_SUB_MODES[mode])
+            results |= self.command(px4, mavlink.MAV_CMD_DO_SET_MODE, flag, PX4_AUTO, sub)
+        return results
 
     def hold(self, uavs: Sequence[str] | None = None) -> dict[str, int | None]:
-        """Hold: every vehicle (or ``uavs``) stops where it is (ArduCopter BRAKE)."""
+        """Hold: every vehicle (or ``uavs``) stops where it is (ArduCopter BRAKE, PX4
+        HOLD)."""
         return self.set_mode(list(uavs or self.vehicles), "hold")
 
     def rtl(self, uavs: Sequence[str] | None = None) -> dict[str, int | None]:
@@ -344,12 +361,12 @@ class FormationFlight:
 
             alive = t.heard_s is not None and now - t.heard_s < LOST_AFTER_S
             check("heartbeat", alive, "heard" if alive else "no heartbeat")
-            ardupilot = t.autopilot == mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA
-            check(
-                "autopilot",
-                ardupilot,
-                "ArduPilot" if ardupilot else "not ArduPilot: no timed start",
-            )
+            known = {
+                mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA: "ArduPilot",
+                mavlink.MAV_AUTOPILOT_PX4: "PX4",
+            }
+            name = known.get(t.autopilot or -1)
+            check("autopilot", name is not None, name or "neither ArduPilot nor PX4: not flown")
             gps = t.fix_type >= mavlink.GPS_FIX_TYPE_3D_FIX and t.satellites >= 6
             check("gps", gps, f"fix type {t.fix_type}, {t.satellites} satellites")
             check(
@@ -413,35 +430,117 @@ class FormationFlight:
         # the uploads took time: the instant must still leave the take-offs their time
         if self.clock.now() + self._climb_s() + READY_BEFORE_S > at:
             raise StartRefused(["the uploads took too long for the chosen start: start again"])
-        self._all_or_none(self.set_mode(ids, "guided"), "guided", disarm=False)
-        self._all_or_none(
-            self.command(ids, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1.0), "arm", disarm=True
-        )
-        self._all_or_none(self.set_mode(ids, "auto"), "auto", disarm=True)
+        px4 = [u for u in ids if self.is_px4(u)]
+        ardupilot = [u for u in ids if u not in px4]
+        if ardupilot:
+            self._all_or_none(self.set_mode(ardupilot, "guided"), "guided", then="nothing")
+        arm = mavlink.MAV_CMD_COMPONENT_ARM_DISARM
+        self._all_or_none(self.command(ids, arm, 1.0), "arm", then="disarm")
+        if ardupilot:
+            self._all_or_none(self.set_mode(ardupilot, "auto"), "auto", then="disarm")
+        if px4:
+            self._px4_onto_starts(px4)
         self.start_at = float(at)
         self._event(
             "start",
             f"formation leaves its starts at {datetime.fromtimestamp(at, UTC):%H:%M:%S} UTC",
         )
-        delay_seq = {u: _delay_index(by_uav[u]) for u in ids}
+        delay_seq = {u: _delay_index(by_uav[u]) for u in ardupilot}
         while self.clock.now() < at - READY_BEFORE_S:
             self.clock.sleep(STEP_S)
             self.step()
-        late = [u for u in ids if self.vehicles[u].track.mission_seq != delay_seq[u]]
+        late = [u for u in ardupilot if self.vehicles[u].track.mission_seq != delay_seq[u]]
+        late += [u for u in px4 if not self._on_start(u)]
         if late:
             self._alarm("not ready", None, f"not waiting on their starts: {', '.join(late)}")
             self.hold()
             raise StartRefused(
                 [f"{u}: not on its start in time: the formation holds" for u in late]
             )
+        if px4:
+            self._px4_go(px4, at)
         return float(at)
 
     def _climb_s(self) -> float:
-        """The longest take-off: the highest start above its ground at 2.5 m/s (WPNAV_SPEED_UP)
-        plus 3 s for the way onto the start and the acceleration."""
-        return float(max(p[0][2] for p in (u.waypoints for u in self.plan.uavs)) / 2.5 + 3.0)
+        """The longest take-off: the highest start above its ground at 1.5 m/s (PX4's
+        MPC_TKO_SPEED; ArduCopter climbs at WPNAV_SPEED_UP, 2.5 m/s) plus 4 s for the way onto
+        the start and the acceleration."""
+        return float(max(p[0][2] for p in (u.waypoints for u in self.plan.uavs)) / 1.5 + 4.0)
 
-    def _all_or_none(self, results: dict[str, int | None], what: str, disarm: bool) -> None:
+    def _start_place(self, uav: str) -> tuple[float, float, float]:
+        """A UAV's planned start: latitude, longitude (°), altitude AMSL (m)."""
+        n = [u.id for u in self.plan.uavs].index(uav)
+        x, y, z = self.plan.uavs[n].waypoints[0]
+        lat, lon = self.frame.geodetic(np.array([x]), np.array([y]))
+        return float(lat[0]), float(lon[0]), float(self.plan.uavs[n].ground[0] + z)
+
+    def _on_start(self, uav: str) -> bool:
+        """Within a metre of its planned start (horizontally and in height)."""
+        now = self.positions().get(uav)
+        if now is None:
+            return False
+        n = [u.id for u in self.plan.uavs].index(uav)
+        start = self.motion.xyz[n, 0]
+        return bool(np.hypot(*(now[:2] - start[:2])) <= 1.0 and abs(now[2] - start[2]) <= 1.0)
+
+    def _px4_onto_starts(self, px4: list[str]) -> None:
+        """PX4 has no timed wait in a mission: each takes off (MAV_CMD_NAV_TAKEOFF, param7 its
+        start's altitude AMSL: AUTO_TAKEOFF, then it holds) and is put on its start
+        (MAV_CMD_DO_REPOSITION, param2 bit 0 the mode change: AUTO_LOITER there)."""
+        results: dict[str, int | None] = {}
+        for u in px4:
+            _, _, alt = self._start_place(u)
+            nan = math.nan
+            results |= self.command([u], mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, nan, nan, nan, alt)
+        self._all_or_none(results, "take-off", then="land")
+        deadline = self.clock.now() + self._climb_s() + 10.0
+        while self.clock.now() < deadline and not all(
+            (self.positions().get(u, np.zeros(3))[2] >= self._start_place(u)[2] - 0.5) for u in px4
+        ):
+            self.clock.sleep(STEP_S)
+            self.step()
+        results.clear()
+        for u in px4:
+            lat, lon, alt = self._start_place(u)
+            results |= self.command(
+                [u], mavlink.MAV_CMD_DO_REPOSITION, -1.0, 1.0, 0.0, math.nan, lat, lon, alt
+            )
+        self._all_or_none(results, "reposition", then="hold")
+
+    def _px4_go(self, px4: list[str], at: float) -> None:
+        """MISSION_START (param1 0: from the start) to every PX4 at the instant, one after
+        another without waiting between; the spread of the sends is recorded, the answers
+        checked (a refusal holds the formation)."""
+        with self.lock:
+            while (left := at - self.clock.now()) > 0:
+                self.clock.sleep(min(left, STEP_S))
+            first = self.clock.now()
+            self._command(px4, mavlink.MAV_CMD_MISSION_START, 0.0, wait=False)
+            spread = self.clock.now() - first
+        self._event("start", f"MISSION_START sent to {len(px4)} PX4 within {spread * 1000:.0f} ms")
+        sent = self.clock.now()
+        while self.clock.now() - sent < ACK_WAIT_S:
+            self.clock.sleep(STEP_S)
+            self.step()
+            answers = {u: self._ack_since(u, mavlink.MAV_CMD_MISSION_START, first) for u in px4}
+            if all(a is not None for a in answers.values()):
+                break
+        bad = [u for u in px4 if answers[u] != mavlink.MAV_RESULT_ACCEPTED]
+        for u in px4:
+            self._event("ack", f"MISSION_START: {result_name(answers[u])}", u)
+        if bad:
+            self._alarm("start refused", None, f"MISSION_START refused by {', '.join(bad)}")
+            self.hold()
+
+    def _ack_since(self, uav: str, command: int, since: float) -> int | None:
+        return next((r for t, c, r in self.vehicles[uav].acks if c == command and t >= since), None)
+
+    def _all_or_none(
+        self,
+        results: dict[str, int | None],
+        what: str,
+        then: Literal["nothing", "disarm", "hold", "land"],
+    ) -> None:
         bad = [u for u, r in results.items() if r != mavlink.MAV_RESULT_ACCEPTED]
         if not bad:
             return
@@ -451,8 +550,10 @@ class FormationFlight:
             problems.append(
                 f"{u}: {what} refused ({result_name(results[u])})" + (f": {said}" if said else "")
             )
-        if disarm:
+        if then == "disarm":  # still on the ground
             self.command(list(self.vehicles), mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0.0)
+        elif then in ("hold", "land"):  # in the air: none goes on
+            getattr(self, then)()
         raise StartRefused(problems)
 
     # ---------------------------------------------------------------- live
@@ -541,10 +642,15 @@ def _ok(result: UploadResult) -> bool:
     return result.status == "verified"
 
 
-def mode_name(custom_mode: int | None) -> str | None:
-    """An ArduCopter custom mode's name in the commands' words ('hold' for BRAKE)."""
+def mode_name(custom_mode: int | None, autopilot: int | None = None) -> str | None:
+    """A custom mode's name in the commands' words ('hold' for ArduCopter's BRAKE and PX4's
+    LOITER, 'auto' for a mission running)."""
     if custom_mode is None:
         return None
+    if autopilot == mavlink.MAV_AUTOPILOT_PX4:
+        main, sub = (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
+        names = {v: k for k, v in PX4_SUB_MODES.items()}
+        return names.get(sub, f"{main}/{sub}") if main == PX4_AUTO else f"{main}/{sub}"
     return next((k for k, v in COPTER_MODES.items() if v == custom_mode), str(custom_mode))
 
 

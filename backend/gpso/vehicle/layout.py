@@ -98,8 +98,12 @@ class MissionSettings(BaseModel):
     max_speed_mps: float = Field(MAX_SPEED_MPS, gt=0.0, le=100.0)
     start_at: datetime | None = Field(
         None,
-        description="A synchronized start: every UAV waits on its start until this UTC "
-        "instant (whole seconds), in the mission itself (ArduPilot: MAV_CMD_NAV_DELAY).",
+        description="A synchronized start at this UTC instant (whole seconds). ArduPilot: "
+        "the wait is in the mission (a waypoint on the start, then MAV_CMD_NAV_DELAY to that "
+        "second). PX4 has no timed wait (its NAV_DELAY is relative only, mission_block.cpp): "
+        "its mission begins on the start, with no take-off, and the ground station takes it "
+        "off, puts it on its start and sends MISSION_START at the instant "
+        "(gpso.vehicle.flying).",
     )
 
     @model_validator(mode="after")
@@ -119,11 +123,6 @@ class MissionSettings(BaseModel):
             raise ValueError("start_at: give the time zone (UTC)")
         if self.start_at.microsecond:
             raise ValueError("start_at: whole seconds (NAV_DELAY takes hour, minute, second)")
-        if self.autopilot != "ardupilot":
-            raise ValueError(
-                "start_at: a timed start in the mission is laid out for ArduPilot only "
-                "(MAV_CMD_NAV_DELAY with a UTC time, ArduCopter mode_auto.cpp do_nav_delay)"
-            )
         return self
 
 
@@ -258,7 +257,9 @@ def build_missions(
             home.current = 1
             items.append(home)
             seq = 1
-        first = mavlink.MAV_CMD_NAV_TAKEOFF if settings.takeoff else mavlink.MAV_CMD_NAV_WAYPOINT
+        # a PX4 started by the ground station is already on its start: no take-off item
+        takeoff = settings.takeoff and (ardupilot or settings.start_at is None)
+        first = mavlink.MAV_CMD_NAV_TAKEOFF if takeoff else mavlink.MAV_CMD_NAV_WAYPOINT
         # yaw (param4) NaN: "keep the heading" (PX4 reads 0 as "face north")
         items.append(
             _item(
@@ -275,7 +276,7 @@ def build_missions(
             )
         )
         seq += 1
-        if settings.start_at is not None:
+        if settings.start_at is not None and ardupilot:
             seq = _timed_start(items, seq, alt_frame, settings.start_at, lat[0], lon[0], alt[0])
         for k, speed in enumerate(leg_speeds[n].tolist()):
             if wanted[n, k] > settings.max_speed_mps:

@@ -133,6 +133,11 @@ class FlyingArduCopter(Flying, ArduCopter):
             "LAND_SPEED": Param(50.0, mavlink.MAV_PARAM_TYPE_INT16),
         }
 
+    @property
+    def departure_ms(self) -> int:
+        """When it left its start (the NAV_DELAY ended), on its clock."""
+        return self.left_at[self.nav_index_of_delay()]
+
     def nav_index_of_delay(self) -> int:
         """The index of its mission's NAV_DELAY (the synchronized start)."""
         return next(i for i, c in self.commands.items() if c.id == NAV_DELAY and i < self.total)
