@@ -41,10 +41,7 @@ CLOCK_ERRORS_MS = (0, 30, -40, 15, -25, 5)
 
 
 def simulated_formation(
-    plan: Plan,
-    folder: Path | None,
-    kind: type[F] = FlyingArduCopter,
-    **state: object,  # type: ignore[assignment]
+    plan: Plan, folder: Path | None, kind: type[F], **state: object
 ) -> tuple[dict[str, F], FormationFlight]:
     """One flying vehicle of ``kind`` (ArduCopter or PX4) per UAV, on the ground at its planned
     start, on one simulated clock with the ground station's flight (its logs in ``folder``)."""
@@ -81,7 +78,7 @@ def _write(folder: Path) -> None:
     from gpso.viz.flight_plots import plot_flight
 
     plan = load_plan(PARK_TRIANGLE)
-    _, flight = simulated_formation(plan, None)
+    _, flight = simulated_formation(plan, None, FlyingArduCopter)
     at = flight.start(missions_for(plan), FAST)
     flight.run_for(at - flight.clock.now() + flight.motion.duration_s + 30.0)
     report = flight.report()

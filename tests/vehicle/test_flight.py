@@ -11,6 +11,7 @@ import pytest
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import common as mavlink
 
+from gpso.core.types import Autopilot
 from gpso.safety import TimedPaths
 from gpso.safety.tracking import TimedMotion
 from gpso.scenario import Plan
@@ -38,7 +39,7 @@ def test_the_formation_leaves_together_and_keeps_to_the_timetable(
     # Three ArduCopters (a timed wait in each mission) or three PX4s (taken off and put on
     # their starts by the ground station, MISSION_START to all at the instant).
     copters, flight = simulated_formation(plan, tmp_path / "flight", kind)
-    autopilot = "ardupilot" if kind is FlyingArduCopter else "px4"
+    autopilot: Autopilot = "ardupilot" if kind is FlyingArduCopter else "px4"
     at = flight.start(missions_for(plan, autopilot), FAST)
     flight.run_for(at - flight.clock.now() + flight.motion.duration_s + 30.0)
     flight.close()
@@ -75,7 +76,7 @@ def test_the_formation_leaves_together_and_keeps_to_the_timetable(
 
 
 def test_hold_stops_every_vehicle_within_a_second(plan: Plan, tmp_path: Path) -> None:
-    copters, flight = simulated_formation(plan, tmp_path / "flight")
+    copters, flight = simulated_formation(plan, tmp_path / "flight", FlyingArduCopter)
     at = flight.start(missions_for(plan), FAST)
     flight.run_for(at - flight.clock.now() + 20.0)
     results = flight.hold()
@@ -86,7 +87,7 @@ def test_hold_stops_every_vehicle_within_a_second(plan: Plan, tmp_path: Path) ->
 
 
 def test_a_lost_vehicle_raises_the_alarm_within_three_seconds(plan: Plan, tmp_path: Path) -> None:
-    copters, flight = simulated_formation(plan, tmp_path / "flight")
+    copters, flight = simulated_formation(plan, tmp_path / "flight", FlyingArduCopter)
     at = flight.start(missions_for(plan), FAST)
     flight.run_for(at - flight.clock.now() + 10.0)
     copters["f2"].silent = True
@@ -101,7 +102,7 @@ def test_a_lost_vehicle_raises_the_alarm_within_three_seconds(plan: Plan, tmp_pa
 def test_a_start_with_a_vehicle_out_of_place_or_without_gps_arms_nothing(
     plan: Plan, tmp_path: Path
 ) -> None:
-    copters, flight = simulated_formation(plan, tmp_path / "flight")
+    copters, flight = simulated_formation(plan, tmp_path / "flight", FlyingArduCopter)
     copters["f1"].state.satellites = 4
     lat, lon, alt = copters["f2"].state.home
     copters["f2"].state.home = (lat + 1e-4, lon, alt)  # 11 m north of its start
@@ -114,7 +115,7 @@ def test_a_start_with_a_vehicle_out_of_place_or_without_gps_arms_nothing(
 
 
 def test_the_report_of_the_flight_and_of_its_tlogs_agree(plan: Plan, tmp_path: Path) -> None:
-    _, flight = simulated_formation(plan, tmp_path / "flight")
+    _, flight = simulated_formation(plan, tmp_path / "flight", FlyingArduCopter)
     at = flight.start(missions_for(plan), FAST)
     flight.run_for(at - flight.clock.now() + flight.motion.duration_s + 30.0)
     live = flight.report()
@@ -141,7 +142,7 @@ def test_a_plan_that_tolerates_less_skew_than_the_start_achieves_is_refused(
     tight = plan.model_copy(deep=True)
     assert tight.certificate is not None and tight.certificate.robustness is not None
     tight.certificate.robustness.start_skew_s = 0.05
-    copters, flight = simulated_formation(tight, tmp_path / "flight")
+    copters, flight = simulated_formation(tight, tmp_path / "flight", FlyingArduCopter)
     with pytest.raises(StartRefused) as refused:
         flight.start(missions_for(tight), FAST)
     assert any("tolerates a start skew of 0.05 s" in p for p in refused.value.problems)
@@ -153,7 +154,7 @@ def test_a_vehicle_that_refuses_to_arm_leaves_every_vehicle_disarmed(
 ) -> None:
     # f2 passes preflight but its arming check fails (a sensor it finds unhealthy then): the
     # others, armed a moment before, are disarmed again and nothing takes off.
-    copters, flight = simulated_formation(plan, tmp_path / "flight")
+    copters, flight = simulated_formation(plan, tmp_path / "flight", FlyingArduCopter)
     copters["f2"].arming_problem = "PreArm: Compass not healthy"
     with pytest.raises(StartRefused) as refused:
         flight.start(missions_for(plan), FAST)
@@ -163,7 +164,7 @@ def test_a_vehicle_that_refuses_to_arm_leaves_every_vehicle_disarmed(
 
 
 def test_a_telemetry_flood_is_bounded_and_alarms_survive_it(plan: Plan, tmp_path: Path) -> None:
-    copters, flight = simulated_formation(plan, tmp_path / "flight")
+    copters, flight = simulated_formation(plan, tmp_path / "flight", FlyingArduCopter)
     flight.run_for(1.0)
     copters["f2"].silent = True
     flight.run_for(3.5)  # f2 lost: its alarm is raised
