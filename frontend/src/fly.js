@@ -275,7 +275,7 @@ function liveTable() {
       <td>${u.lost ? html`<span class="bad">LOST</span>` : (u.mode ?? '—')}</td><td>${u.armed ? 'armed' : 'disarmed'}</td>
       <td>${u.satellites}</td><td>${u.battery_pct == null ? '—' : `${u.battery_pct} %`}</td>
       <td>${fmt(u.cross_m, 'm', 2)}</td><td>${u.ahead_s == null ? '—' : `${u.ahead_s >= 0 ? '+' : ''}${u.ahead_s.toFixed(2)} s`}</td>
-      <td class="texts">${u.texts.at(-1) ?? ''}</td>
+      <td class="texts" title=${u.texts.join('\n')}>${u.texts.at(-1) ?? ''}</td>
       <td>${
         controlled && inProgress(live?.status)
           ? html`<button type="button" @click=${() => command('hold', [u.uav])}>Hold</button><button type="button" @click=${() =>

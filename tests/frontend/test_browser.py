@@ -11,7 +11,7 @@ import json
 import re
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import httpx
 import numpy as np
@@ -32,10 +32,13 @@ from tests.support.scenarios import REPO, short_hop, six_uavs, small_triangle
 from tests.support.server import Server
 from tests.support.vehicles.ardupilot import ArduCopter
 from tests.support.vehicles.autopilot import Param, State
+from tests.support.vehicles.copter_flight import FlyingArduCopter
 from tests.support.vehicles.holding import holds
+from tests.support.vehicles.kinematics import Flying
 from tests.support.vehicles.links import LossyProxy, UdpVehicle
 from tests.support.vehicles.mavsdk_peer import free_udp_port
 from tests.support.vehicles.px4 import Px4
+from tests.support.vehicles.px4_flight import FlyingPx4
 from tests.support.vehicles.udp_fleet import flying_formation
 from tests.support.viser_client import click_node, drag_gizmo
 from tests.support.waiting import wait_until
@@ -1156,10 +1159,20 @@ def _midpoint(a: tuple[float, float], b: tuple[float, float]) -> tuple[float, fl
     return (a[0] + b[0]) / 2, (a[1] + b[1]) / 2
 
 
+def _modes(fleet: list[UdpVehicle[Flying]]) -> list[int]:
+    """Each vehicle's mode: ArduCopter's mode number, PX4's AUTO sub mode."""
+    out = []
+    for v in fleet:
+        a = v.autopilot
+        out.append(a.mode if isinstance(a, FlyingArduCopter) else cast(FlyingPx4, a).sub_mode)
+    return out
+
+
 def test_fly_the_formation_preflight_start_live_hold_rtl_and_report(
     page: Page, server: Server
 ) -> None:
-    """Three ArduCopters that fly in real time on UDP (tests/support/vehicles/copter_flight.py),
+    """Two ArduCopters and a PX4 that fly in real time on UDP (tests/support/vehicles:
+    copter_flight.py, px4_flight.py),
     a plan of seconds (three UAVs hopping 24 m north): preflight in the Fly tab with the plan's
     tolerances, the synchronized start after a confirmation, the live view (modes, off-track,
     ahead/behind, the picture), Hold all and RTL all with every vehicle's answer, and the report
@@ -1168,8 +1181,16 @@ def test_fly_the_formation_preflight_start_live_hold_rtl_and_report(
         job = c.post("/api/jobs", json={"scenario": short_hop()}).json()
         assert wait_for(c, job["id"])["status"] == "done"
         plan = Plan.model_validate(c.get(f"/api/jobs/{job['id']}/plan").json())
-    quick = {"RTL_ALT": Param(600.0, 6), "LAND_SPEED": Param(150.0, 4)}  # int32, int16
-    fleet = flying_formation(plan, params=quick)
+    # ArduCopter's and PX4's quicker return and landing (their own parameters: RTL_ALT cm,
+    # LAND_SPEED cm/s; RTL_RETURN_ALT m, MPC_LAND_SPEED m/s); f1 is a PX4
+    quick = {
+        "RTL_ALT": Param(600.0, 6),
+        "LAND_SPEED": Param(150.0, 4),
+        "RTL_RETURN_ALT": Param(6.0),
+        "MPC_LAND_SPEED": Param(1.5),
+    }
+    kinds = [FlyingArduCopter, FlyingPx4, FlyingArduCopter]
+    fleet = flying_formation(plan, params=quick, kinds=kinds)
     confirmed: list[str] = []
 
     def confirm(d: Dialog) -> None:
@@ -1204,7 +1225,7 @@ def test_fly_the_formation_preflight_start_live_hold_rtl_and_report(
         expect(status).to_have_text("flying", timeout=60_000)
         expect(page.locator("#live-table tbody tr")).to_have_count(3)
         wait_until(
-            lambda: all(v.autopilot.nav_index > v.autopilot.nav_index_of_delay() for v in fleet),
+            lambda: all(float(np.linalg.norm(v.autopilot.body.vel[:2])) > 1.0 for v in fleet),
             30,
             "the formation leaving its starts",
             every=0.1,
@@ -1215,12 +1236,13 @@ def test_fly_the_formation_preflight_start_live_hold_rtl_and_report(
         page.click("#hold-all")
         expect(page.locator("#command-answers")).to_contain_text("hold:")
         expect(page.locator("#command-answers .good")).to_have_count(3)
-        assert all(v.autopilot.mode == 17 for v in fleet)  # BRAKE, each within its answer
+        # ArduCopter BRAKE, PX4 HOLD (AUTO_LOITER), each within its answer
+        assert _modes(fleet) == [17, 3, 17]
         expect(page.locator("#live-table")).to_contain_text("hold")
         page.click("#rtl-all")
         expect(page.locator("#command-answers")).to_contain_text("rtl:")
         expect(page.locator("#command-answers .good")).to_have_count(3)
-        assert all(v.autopilot.mode == 6 for v in fleet)
+        assert _modes(fleet) == [6, 5, 6]  # ArduCopter RTL, PX4 AUTO_RTL
         expect(status).to_have_text("ended", timeout=60_000)  # landed at home, disarmed
         expect(page.locator("#report-summary")).to_contain_text("Start skew")
         expect(page.locator("#report-table tbody tr")).to_have_count(3)

@@ -2,31 +2,34 @@
 its margins, Hold / RTL / Land for all or one, and the flight's logs.
 
 The plan is a timed plan: its separation holds only if the UAVs leave their starts together
-and keep to the timetable (``gpso.safety.robustness`` says how much skew it tolerates). The
-start is a timed wait *in each mission* (``MissionSettings.start_at``: a NAV_DELAY to one UTC
-second on every ArduCopter, whose clock comes from GPS time), so it does not depend on the
-radio's latency: each vehicle leaves its start when its own clock says so.
+and keep to the timetable (``gpso.safety.robustness`` says how much skew it tolerates). On
+ArduCopter the start is a timed wait *in each mission* (``MissionSettings.start_at``: a
+NAV_DELAY to one UTC second, the vehicle's clock from GPS time), so it does not depend on the
+radio's latency; PX4 has no timed wait in a mission (its NAV_DELAY is relative only), so the
+ground station takes each PX4 off, puts it on its start and sends MISSION_START to every PX4 at
+the instant, one right after another (the spread of the sends is recorded).
 
 ``FormationFlight`` runs on a ``Clock`` (the system's; a simulated one in the tests, where a
 fleet of scripted vehicles flies in its time) and one ``Link`` per UAV:
 
-1. ``preflight``: per vehicle the heartbeat, the autopilot (a timed start needs ArduPilot), a
-   3-D GPS fix with ≥ 6 satellites, the pre-arm bit of SYS_STATUS, the battery, not armed,
-   and its position against its UAV's planned start (horizontal and vertical); each failure
-   names the vehicle and the reason.
+1. ``preflight``: per vehicle the heartbeat, the autopilot (ArduPilot or PX4), a 3-D GPS fix
+   with ≥ 6 satellites, the pre-arm bit of SYS_STATUS, the battery, not armed, and its
+   position against its UAV's planned start (horizontal and vertical); each failure names the
+   vehicle and the reason.
 2. ``start``: refused (nothing armed) unless every vehicle passes preflight and the plan's
-   start-skew tolerance covers what the method achieves (``NAV_DELAY_SKEW_S``); then the
+   start-skew tolerance covers what the start achieves (``NAV_DELAY_SKEW_S``); then the
    missions with the common start instant are made by the caller's ``prepare`` (the release
-   path: certificate and overrides) and uploaded verified; every vehicle is put in GUIDED and
-   armed — if any refuses, every armed one is disarmed and nothing flies — then in AUTO: each
-   takes off to its start's altitude, goes onto its start and waits there for the instant. A
-   vehicle not waiting on its start ``READY_BEFORE_S`` before the instant holds the whole
-   formation (its NAV_DELAY would otherwise wait a day: ``AP_RTC::get_time_utc``).
+   path: certificate and overrides) and uploaded verified; every ArduCopter is put in GUIDED,
+   every vehicle armed — if any refuses, every armed one is disarmed and nothing flies — then
+   each ArduCopter in AUTO (it takes off, goes onto its start and waits there) and each PX4
+   taken off and put on its start (``_px4_onto_starts``; a refusal in the air holds all). A
+   vehicle not on its start ``READY_BEFORE_S`` before the instant holds the whole formation
+   (an ArduCopter's NAV_DELAY would otherwise wait a day: ``AP_RTC::get_time_utc``).
 3. ``step``: reads every link, writes the tlogs, updates each vehicle's track, and raises the
    alarms: a vehicle silent for ``LOST_AFTER_S`` (then the operator's policy: the others hold,
-   or go on), a pair closer than r_i + r_j + d_s, a UAV off its track by more than the plan
-   tolerates (optionally holding everyone: ``auto_hold``).
-4. ``hold`` (ArduCopter BRAKE), ``rtl``, ``land``: to all or one, each COMMAND_ACK recorded.
+   or go on), a pair closer than r_i + r_j + d_s (optionally holding everyone: ``auto_hold``).
+4. ``hold`` (ArduCopter BRAKE, PX4 HOLD), ``rtl``, ``land``: to all or one, each COMMAND_ACK
+   recorded.
 """
 
 from __future__ import annotations

@@ -4,6 +4,7 @@ API take)."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Literal, TypeVar
 
 import numpy as np
@@ -21,6 +22,7 @@ from tests.support.vehicles.ardupilot import ArduCopter
 from tests.support.vehicles.autopilot import Param, State
 from tests.support.vehicles.copter_flight import FlyingArduCopter
 from tests.support.vehicles.holding import holds
+from tests.support.vehicles.kinematics import Flying
 from tests.support.vehicles.links import LossyProxy, UdpVehicle
 from tests.support.vehicles.mavsdk_peer import free_udp_port
 from tests.support.vehicles.px4 import Px4
@@ -29,17 +31,21 @@ Scripted = TypeVar("Scripted", ArduCopter, Px4, ArduCopter | Px4)
 
 
 def flying_formation(
-    plan: Plan, satellites: int = 12, params: dict[str, Param] | None = None
-) -> list[UdpVehicle[FlyingArduCopter]]:
-    """One flying ArduCopter per UAV of ``plan`` on a UDP port, on the ground at its planned
-    start (systems 1, 2, … in the plan's order), flying in real time; ``params``: parameters
-    set on each (a quicker landing, a lower return altitude)."""
+    plan: Plan,
+    satellites: int = 12,
+    params: dict[str, Param] | None = None,
+    kinds: Sequence[type[Flying]] = (),
+) -> list[UdpVehicle[Flying]]:
+    """One flying vehicle per UAV of ``plan`` on a UDP port (ArduCopters, or ``kinds`` in the
+    plan's UAV order), on the ground at its planned start (systems 1, 2, …), flying in real
+    time; ``params``: parameters set on each (a quicker landing, a lower return altitude)."""
     frame = local_frame(plan.scenario)
     out = []
     for n, u in enumerate(plan.uavs, 1):
         lat, lon = frame.geodetic(np.array([u.waypoints[0][0]]), np.array([u.waypoints[0][1]]))
         home = (float(lat[0]), float(lon[0]), float(u.ground[0]))
-        copter = FlyingArduCopter(
+        kind = kinds[n - 1] if kinds else FlyingArduCopter
+        copter = kind(
             Vehicle(u.id, "udp", n),
             State(home=home, satellites=satellites, params=dict(params or {})),
             gps_noise_m=0.02,
