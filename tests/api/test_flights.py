@@ -16,7 +16,7 @@ from gpso.scenario import Plan
 from gpso.store import FlightRow
 from tests.support.api import api_client, app_of, finished_job
 from tests.support.plans import HOP, load_plan
-from tests.support.vehicles.copter_flight import FlyingArduCopter
+from tests.support.vehicles.kinematics import Flying
 from tests.support.vehicles.links import UdpVehicle
 from tests.support.vehicles.udp_fleet import flying_formation
 from tests.support.waiting import wait_until
@@ -29,7 +29,7 @@ def hop() -> Plan:
     return load_plan(HOP)
 
 
-def _specs(plan: Plan, fleet: list[UdpVehicle[FlyingArduCopter]]) -> list[dict[str, Any]]:
+def _specs(plan: Plan, fleet: list[UdpVehicle[Flying]]) -> list[dict[str, Any]]:
     return [
         {
             "uav_id": u.id,

@@ -52,8 +52,7 @@ def test_fly_start_ctrl_c_holds_and_the_report_of_its_logs_is_the_same(tmp_path:
         # flying: every vehicle past its start and on its way (faster than a walk)
         wait_until(
             lambda: (
-                all(v.autopilot.mission_running for v in fleet)
-                and all(v.autopilot.nav_index > v.autopilot.nav_index_of_delay() for v in fleet)
+                all(v.autopilot.departed for v in fleet)
                 and all(float(np.linalg.norm(v.autopilot.body.vel[:2])) > 1.0 for v in fleet)
             ),
             60,
@@ -64,7 +63,7 @@ def test_fly_start_ctrl_c_holds_and_the_report_of_its_logs_is_the_same(tmp_path:
         out, err = start.communicate(timeout=30)
         assert start.returncode == 0, err
         assert "holding the formation" in err and err.count("hold ACCEPTED") == 3
-        assert all(v.autopilot.mode == 17 for v in fleet)  # BRAKE
+        assert {v.autopilot.mode_label for v in fleet} == {"hold"}  # ArduCopter BRAKE
         assert f"{logs / 'report.png'}" in out and (logs / "report.png").is_file()
         # Land them from a second terminal.
         land = subprocess.run(

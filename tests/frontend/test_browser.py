@@ -11,7 +11,7 @@ import json
 import re
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, cast
+from typing import Any
 
 import httpx
 import numpy as np
@@ -34,7 +34,6 @@ from tests.support.vehicles.ardupilot import ArduCopter
 from tests.support.vehicles.autopilot import Param, State
 from tests.support.vehicles.copter_flight import FlyingArduCopter
 from tests.support.vehicles.holding import holds
-from tests.support.vehicles.kinematics import Flying
 from tests.support.vehicles.links import LossyProxy, UdpVehicle
 from tests.support.vehicles.mavsdk_peer import free_udp_port
 from tests.support.vehicles.px4 import Px4
@@ -1159,15 +1158,6 @@ def _midpoint(a: tuple[float, float], b: tuple[float, float]) -> tuple[float, fl
     return (a[0] + b[0]) / 2, (a[1] + b[1]) / 2
 
 
-def _modes(fleet: list[UdpVehicle[Flying]]) -> list[int]:
-    """Each vehicle's mode: ArduCopter's mode number, PX4's AUTO sub mode."""
-    out = []
-    for v in fleet:
-        a = v.autopilot
-        out.append(a.mode if isinstance(a, FlyingArduCopter) else cast(FlyingPx4, a).sub_mode)
-    return out
-
-
 def test_fly_the_formation_preflight_start_live_hold_rtl_and_report(
     page: Page, server: Server
 ) -> None:
@@ -1225,7 +1215,7 @@ def test_fly_the_formation_preflight_start_live_hold_rtl_and_report(
         expect(status).to_have_text("flying", timeout=60_000)
         expect(page.locator("#live-table tbody tr")).to_have_count(3)
         wait_until(
-            lambda: all(float(np.linalg.norm(v.autopilot.body.vel[:2])) > 1.0 for v in fleet),
+            lambda: all(v.autopilot.departed for v in fleet),
             30,
             "the formation leaving its starts",
             every=0.1,
@@ -1237,12 +1227,12 @@ def test_fly_the_formation_preflight_start_live_hold_rtl_and_report(
         expect(page.locator("#command-answers")).to_contain_text("hold:")
         expect(page.locator("#command-answers .good")).to_have_count(3)
         # ArduCopter BRAKE, PX4 HOLD (AUTO_LOITER), each within its answer
-        assert _modes(fleet) == [17, 3, 17]
+        assert [v.autopilot.mode_label for v in fleet] == ["hold"] * 3
         expect(page.locator("#live-table")).to_contain_text("hold")
         page.click("#rtl-all")
         expect(page.locator("#command-answers")).to_contain_text("rtl:")
         expect(page.locator("#command-answers .good")).to_have_count(3)
-        assert _modes(fleet) == [6, 5, 6]  # ArduCopter RTL, PX4 AUTO_RTL
+        assert [v.autopilot.mode_label for v in fleet] == ["rtl"] * 3
         expect(status).to_have_text("ended", timeout=60_000)  # landed at home, disarmed
         expect(page.locator("#report-summary")).to_contain_text("Start skew")
         expect(page.locator("#report-table tbody tr")).to_have_count(3)

@@ -134,6 +134,17 @@ class FlyingArduCopter(Flying, ArduCopter):
         }
 
     @property
+    def departed(self) -> bool:
+        return any(c.id == NAV_DELAY for c in self.commands.values()) and (
+            self.nav_index_of_delay() in self.left_at
+        )
+
+    @property
+    def mode_label(self) -> str:
+        names = {AUTO: "auto", GUIDED: "guided", LOITER: "loiter", RTL_MODE: "rtl"}
+        return {**names, LAND_MODE: "land", BRAKE: "hold"}.get(self.mode, str(self.mode))
+
+    @property
     def departure_ms(self) -> int:
         """When it left its start (the NAV_DELAY ended), on its clock."""
         return self.left_at[self.nav_index_of_delay()]

@@ -218,6 +218,16 @@ class Flying(ScriptedAutopilot):
     def mission_seq(self) -> int:
         raise NotImplementedError
 
+    @property
+    def departed(self) -> bool:
+        """It has left its start in the synchronized start."""
+        raise NotImplementedError
+
+    @property
+    def mode_label(self) -> str:
+        """Its flight mode in the commands' words (hold, auto, rtl, land, …)."""
+        raise NotImplementedError
+
     # ---------------------------------------------------------------- the clock
     def tick(self) -> None:
         """A second passes for the whole fleet (the ground station found nothing to read)."""

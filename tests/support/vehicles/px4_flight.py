@@ -107,6 +107,15 @@ class FlyingPx4(Flying, Px4):
         }
 
     @property
+    def departed(self) -> bool:
+        return 0 in self.left_at
+
+    @property
+    def mode_label(self) -> str:
+        names = {TAKEOFF_SUB: "takeoff", LOITER: "hold", MISSION_SUB: "auto", RTL_SUB: "rtl"}
+        return {**names, LAND_SUB: "land"}.get(self.sub_mode, str(self.sub_mode))
+
+    @property
     def departure_ms(self) -> int:
         """When it left its start (mission item 0, the start itself, completed), on its clock."""
         return self.left_at[0]
