@@ -459,7 +459,7 @@ class FlyingArduCopter(Flying, ArduCopter):
             self.left_at[self.nav_index] = self.now_ms
             self._advance_nav(self.nav_index + 1)
         if self.mode == RTL_MODE:
-            self._rtl_step()
+            self.body.return_home()
         p = self.state.params
         if b.landing:
             self._land_step(dt)
@@ -483,19 +483,6 @@ class FlyingArduCopter(Flying, ArduCopter):
         if self.body.descend(dt, rate):
             self._text(mavlink.MAV_SEVERITY_INFO, "Land complete")
             self._disarm()
-
-    def _rtl_step(self) -> None:
-        """ModeRTL: climb to RTL_ALT, fly home at that altitude, then land."""
-        b = self.body
-        if b.leg is None or not b.leg.done:
-            return
-        if b.stage == "climb":
-            b.stage = "return"
-            b.leg = Leg(b.pos.copy(), np.array([0.0, 0.0, b.pos[2]]), stop=True)
-        elif b.stage == "return":
-            b.stage = "land"
-            b.leg = None
-            b.landing = True
 
     # ---------------------------------------------------------------- telemetry
     def heartbeat(self) -> Message:

@@ -173,6 +173,17 @@ class Body:
         if self.landed:
             self.pos[2] = 0.0
 
+    def return_home(self) -> None:
+        """A return to launch, stage by stage (ArduCopter's ModeRTL, PX4's rtl.cpp): once the
+        climb to the return altitude is done, home at that altitude, then land there."""
+        if self.leg is None or not self.leg.done:
+            return
+        if self.stage == "climb":
+            self.stage = "return"
+            self.leg = Leg(self.pos.copy(), np.array([0.0, 0.0, self.pos[2]]), stop=True)
+        elif self.stage == "return":
+            self.stage, self.leg, self.landing = "land", None, True
+
     def step(self, dt: float, speed_xy: float, accel: float, up: float, down: float) -> None:
         """Whatever it is doing but landing (the firmware descends itself)."""
         if self.braking:

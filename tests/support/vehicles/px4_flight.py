@@ -365,7 +365,7 @@ class FlyingPx4(Flying, Px4):
         if self.sub_mode == MISSION_SUB and self.state.running and not b.landing:
             self._mission_step()
         if self.sub_mode == RTL_SUB:
-            self._rtl_step()
+            self.body.return_home()
         if b.landing:
             if b.descend(dt, p["MPC_LAND_SPEED"].value):
                 self._text("Landing detected")
@@ -384,16 +384,6 @@ class FlyingPx4(Flying, Px4):
                 p["MPC_Z_V_AUTO_DN"].value,
             )
         b.settle()
-
-    def _rtl_step(self) -> None:
-        b = self.body
-        if b.leg is None or not b.leg.done:
-            return
-        if b.stage == "climb":
-            b.stage = "return"
-            b.leg = Leg(b.pos.copy(), np.array([0.0, 0.0, b.pos[2]]), stop=True)
-        elif b.stage == "return":
-            b.stage, b.leg, b.landing = "land", None, True
 
     # ---------------------------------------------------------------- telemetry
     def heartbeat(self) -> Message:
