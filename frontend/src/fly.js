@@ -271,7 +271,8 @@ function picture(plan) {
 function liveTable() {
   const controlled = Boolean(keyOf(flight.id));
   const rows = (live?.uavs ?? []).map(
-    (u) => html`<tr data-uav=${u.uav} class=${u.lost ? 'lost' : ''}><th scope="row">${u.uav}</th>
+    (u) => html`<tr data-uav=${u.uav} class=${u.lost ? 'lost' : u.margins.length ? 'eating' : ''}
+      title=${u.margins.join('; ')}><th scope="row">${u.uav}</th>
       <td>${u.lost ? html`<span class="bad">LOST</span>` : (u.mode ?? '—')}</td><td>${u.armed ? 'armed' : 'disarmed'}</td>
       <td>${u.satellites}</td><td>${u.battery_pct == null ? '—' : `${u.battery_pct} %`}</td>
       <td>${fmt(u.cross_m, 'm', 2)}</td><td>${u.ahead_s == null ? '—' : `${u.ahead_s >= 0 ? '+' : ''}${u.ahead_s.toFixed(2)} s`}</td>

@@ -65,6 +65,7 @@ def test_the_formation_leaves_together_and_keeps_to_the_timetable(
                 errors.append(float(np.linalg.norm(pos - motion.at(t)[n])))
     assert len(errors) > 3 * 8 * motion.duration_s  # ≥ 8 Hz of the 10 Hz asked for
     assert float(np.sqrt(np.mean(np.square(errors)))) <= 1.0
+    assert flight.raised == []  # no margin was eaten, no vehicle lost: no alarm
     # They landed and disarmed at their targets.
     assert all(not c.state.armed and c.body.landed for c in copters.values())
     # The tlogs are MAVLink telemetry logs pymavlink reads back.
@@ -175,3 +176,20 @@ def test_a_telemetry_flood_is_bounded_and_alarms_survive_it(plan: Plan, tmp_path
     assert len(flight.vehicles["f1"].track.texts) == TEXTS
     assert flight.vehicles["f1"].track.texts[-1][2] == f"flood {3 * MAX_EVENTS - 1}"
     assert [e.uav for e in flight.raised] == ["f2"]
+
+
+def test_a_uav_pushed_off_its_track_raises_the_alarm_and_auto_hold_holds_everyone(
+    plan: Plan, tmp_path: Path
+) -> None:
+    # A gust pushes f1 3 m sideways: more than the 1.0 m across the track the plan tolerates.
+    copters, flight = simulated_formation(plan, tmp_path / "flight", FlyingArduCopter)
+    flight.settings.auto_hold = True
+    at = flight.start(missions_for(plan), FAST)
+    flight.run_for(at - flight.clock.now() + 20.0)
+    assert flight.raised == []
+    copters["f1"].body.pos[:2] += (3.0 / np.sqrt(2), -3.0 / np.sqrt(2))
+    flight.run_for(1.0)
+    kinds = [e.text for e in flight.raised]
+    assert any(t.startswith("f1: ") and "off its track (tolerated 1.0 m)" in t for t in kinds)
+    assert all(c.mode == BRAKE for c in copters.values())
+    assert any("auto hold" in e.text for e in flight.events)

@@ -97,6 +97,7 @@ class UavLive(BaseModel):
     planned_y_m: float | None
     trail: list[tuple[float, float]] = Field(description="Recent positions, local x, y (m).")
     texts: list[str]
+    margins: list[str] = Field(description="The margins it is eating into now, in words.")
 
 
 class FlightLive(BaseModel):
@@ -358,6 +359,7 @@ class Flights:
                         planned_y_m=None if dev is None else float(dev.planned[1]),
                         trail=[(float(x), float(y)) for x, y in zip(xs, ys, strict=True)],
                         texts=[text for _, _, text in list(t.texts)[-5:]],
+                        margins=[what for _, what in now.eaten.get(u, [])],
                     )
                 )
             r = f.plan.certificate.robustness if f.plan.certificate else None

@@ -53,10 +53,12 @@ from pymavlink.dialects.v20 import common as mavlink
 
 from gpso.safety import TimedPaths
 from gpso.safety.flight_report import FlightReport
+from gpso.safety.geometry import bilinear
 from gpso.safety.tracking import Deviation, TimedMotion
 from gpso.scenario import Plan
 from gpso.terrain import DemFolders
 from gpso.terrain.frame import LocalFrame, local_frame
+from gpso.terrain.grid import load_height_grid
 from gpso.vehicle.flight_log import report_of
 from gpso.vehicle.layout import Mission
 from gpso.vehicle.link import Link, Message
@@ -166,11 +168,16 @@ class FlightSettings(BaseModel):
 @dataclass(frozen=True)
 class Live:
     """The flight now: mission time (None before the start), each UAV's deviation from the
-    timed plan, the pairs closer than r_i + r_j + d_s (a, b, distance m)."""
+    timed plan, the pairs closer than r_i + r_j + d_s / 2 (a, b, distance m), and per UAV the
+    margins being eaten during the planned flight, in words: more than half of d_s gone to an
+    obstacle, lower than h_min / 2 or higher than h_max above the terrain, further off its track
+    or its timetable than the plan tolerates. A plan that grazes d_s (an optimised one does) is
+    not an alarm at every graze: d_s is there to absorb the tracking error; half of it gone is."""
 
     time_s: float | None
     deviations: dict[str, Deviation]
     close_pairs: list[tuple[str, str, float]]
+    eaten: dict[str, list[tuple[str, str]]]  # per UAV: (kind, what)
 
 
 @dataclass
@@ -204,6 +211,7 @@ class FormationFlight:
         self.frame: LocalFrame = local_frame(plan.scenario, base_dir)
         paths = TimedPaths.of(plan)
         self.motion = TimedMotion(paths.xyz, paths.times)
+        self.grid = load_height_grid(plan.scenario, base_dir)
         self.vehicles = {
             u: _Vehicle(u, link, Track(u), Tlog(folder / f"{u}.tlog") if folder else None)
             for u, link in links.items()
@@ -267,10 +275,16 @@ class FormationFlight:
                     self.hold([u for u, o in self.vehicles.items() if not o.lost])
         if self.start_at is None or now < self.start_at:
             return
-        for a, b, d in self.live().close_pairs:
-            raised = self._alarm("separation", a, f"{a} and {b} {d:.2f} m apart")
-            if raised and self.settings.auto_hold:
-                self.hold()
+        live = self.live()
+        raised = [
+            self._alarm(f"separation {b}", a, f"{a} and {b} {d:.2f} m apart")
+            for a, b, d in live.close_pairs
+        ]
+        for u, eaten in live.eaten.items():
+            raised += [self._alarm(kind, u, f"{u}: {what}") for kind, what in eaten]
+        if any(raised) and self.settings.auto_hold:
+            self._event("note", "a margin is being eaten: holding everyone (auto hold)")
+            self.hold()
 
     # ---------------------------------------------------------------- commands
     def command(
@@ -586,11 +600,51 @@ class FormationFlight:
         close = []
         for a, b in combinations([u for u in ids if u in pos], 2):
             ua, ub = sc.uavs[ids.index(a)], sc.uavs[ids.index(b)]
-            need = ua.body_radius_m + ub.body_radius_m + sc.safety_clearance_m
+            need = ua.body_radius_m + ub.body_radius_m + sc.safety_clearance_m / 2
             d = float(np.linalg.norm(pos[a] - pos[b]))
             if d < need:
                 close.append((a, b, d))
-        return Live(t, deviations, close)
+        eaten = {u: self._eaten(ids.index(u), pos[u], deviations.get(u)) for u in pos}
+        return Live(t, deviations, close, {u: e for u, e in eaten.items() if e})
+
+    def _eaten(
+        self, n: int, pos: npt.NDArray[np.float64], dev: Deviation | None
+    ) -> list[tuple[str, str]]:
+        """The margins UAV ``n`` at ``pos`` is eating into now (see ``Live``); only once the
+        formation has left (before, it is taking off and waiting)."""
+        t = self.mission_time()
+        if dev is None or t is None or not 0.0 <= t <= self.motion.duration_s:
+            return []  # before the start it takes off and waits, after the end it lands
+        sc = self.plan.scenario
+        body = sc.uavs[n].body_radius_m
+        out: list[tuple[str, str]] = []
+        d_s = sc.safety_clearance_m
+        for ob in sc.obstacles:
+            gap = float(np.hypot(pos[0] - ob.x, pos[1] - ob.y)) - ob.radius_m - body
+            if gap < d_s / 2:
+                what = f"{gap:.1f} m from '{ob.name}' (more than half of d_s {d_s:g} m gone)"
+                out.append((f"obstacle {ob.name}", what))
+        agl = float(pos[2] - bilinear(self.grid, pos[0], pos[1]))
+        band = sc.altitude
+        if agl < band.h_min_m / 2:
+            out.append(("floor", f"{agl:.1f} m above the terrain (h_min {band.h_min_m:g} m)"))
+        if agl > band.h_max_m:
+            out.append(("ceiling", f"{agl:.1f} m above the terrain (h_max {band.h_max_m:g} m)"))
+        r = self.plan.certificate.robustness if self.plan.certificate else None
+        if r is not None and r.across_track_m is not None and dev.cross_m > r.across_track_m:
+            out.append(
+                ("track", f"{dev.cross_m:.1f} m off its track (tolerated {r.across_track_m:.1f} m)")
+            )
+        if r is not None and abs(dev.ahead_s) > r.start_skew_s / 2:
+            side = "ahead of" if dev.ahead_s > 0 else "behind"
+            tolerated = r.start_skew_s / 2
+            out.append(
+                (
+                    "timetable",
+                    f"{abs(dev.ahead_s):.1f} s {side} the timetable (tolerated {tolerated:.1f} s)",
+                )
+            )
+        return out
 
     def report(self) -> FlightReport:
         """The flight report so far (``gpso.safety.flight_report``), from the live tracks."""
