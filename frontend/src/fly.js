@@ -24,7 +24,8 @@ import { fmt } from './format.js';
 import { freshness } from './freshness.js';
 import { colorOf } from './palette.js';
 import { banner, verdict } from './safety.js';
-import { on, state } from './state.js';
+import { replan } from './runs.js';
+import { editScenario, on, state } from './state.js';
 
 let root = null;
 let checks = null;
@@ -169,6 +170,41 @@ function alarmSound(count) {
   }
 }
 
+/**
+ * The scenario with each UAV's start moved to where its vehicle is (the preflight's position
+ * items; the start's height kept): what a replan from the vehicles plans for. Null when a
+ * position is missing.
+ */
+export function startsFromVehicles(scenario, checks) {
+  const where = new Map(
+    checks.filter((c) => c.item === 'position' && c.x_m != null).map((c) => [c.uav, c]),
+  );
+  if (scenario.uavs.some((u) => !where.has(u.id))) return null;
+  const copy = structuredClone(scenario);
+  for (const u of copy.uavs) {
+    const c = where.get(u.id);
+    u.start = [Number(c.x_m.toFixed(2)), Number(c.y_m.toFixed(2)), u.start[2]];
+  }
+  return copy;
+}
+
+async function replanFromVehicles() {
+  if (state.viewing) {
+    message = 'viewing a job read-only: “Edit a copy” first, then replan from the vehicles';
+    draw();
+    return;
+  }
+  const moved = startsFromVehicles(state.scenario, checks.checks);
+  if (!moved) return;
+  editScenario((s) => {
+    for (const [n, u] of moved.uavs.entries()) s.uavs[n].start = u.start;
+  });
+  checks = null;
+  message = 'replanning from where the vehicles are (warm-started from the plan on show)';
+  draw();
+  await replan();
+}
+
 // ----------------------------------------------------------------- views
 function tolerances(plan) {
   const r = plan.certificate?.robustness;
@@ -201,7 +237,13 @@ function checksTable() {
       })}</tr>`,
   )}</tbody></table><p id="preflight-verdict" class=${checks.ready ? 'good' : 'err'}>${
     checks.ready ? 'Every vehicle is ready.' : 'Not ready: fix what is marked ✗, then check again.'
-  }</p>`;
+  }</p>${
+    checks.checks.some((c) => c.item === 'position' && !c.ok) &&
+    startsFromVehicles(state.scenario, checks.checks)
+      ? html`<p><button type="button" id="replan-from-vehicles" @click=${replanFromVehicles}>Replan from where the vehicles are</button>
+          <span class="hint">moves each UAV's start to its vehicle and plans again, warm-started from this plan</span></p>`
+      : nothing
+  }`;
 }
 
 function startSection(plan) {

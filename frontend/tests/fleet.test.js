@@ -187,3 +187,27 @@ describe('endurance', () => {
     expect(endurance(960, 20, null).fits).toBe(true); // no battery reported: full
   });
 });
+
+describe('replanning from where the vehicles are', () => {
+  it('moves each start to its vehicle and keeps its height', async () => {
+    const { startsFromVehicles } = await import('../src/fly.js');
+    const scenario = {
+      uavs: [
+        { id: 'a', start: [1, 2, 20] },
+        { id: 'b', start: [5, 5, 30] },
+      ],
+    };
+    const checks = [
+      { uav: 'a', item: 'gps', ok: true },
+      { uav: 'a', item: 'position', ok: false, x_m: 4.123, y_m: -1.5 },
+      { uav: 'b', item: 'position', ok: true, x_m: 5.0, y_m: 5.01 },
+    ];
+    const moved = startsFromVehicles(scenario, checks);
+    expect(moved.uavs.map((u) => u.start)).toEqual([
+      [4.12, -1.5, 20],
+      [5, 5.01, 30],
+    ]);
+    expect(scenario.uavs[0].start).toEqual([1, 2, 20]); // the working scenario is not touched
+    expect(startsFromVehicles(scenario, checks.slice(0, 2))).toBeNull(); // b's position missing
+  });
+});

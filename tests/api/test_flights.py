@@ -8,6 +8,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 from typing import Any
 
+import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
@@ -54,6 +55,15 @@ def test_a_formation_flies_through_the_api(client: TestClient, hop: Plan) -> Non
         pre = client.post("/api/flights/preflight", json={"job_id": job, "vehicles": vehicles})
         assert pre.status_code == 200 and pre.json()["ready"], pre.json()
         assert pre.json()["tolerances"]["start_skew_s"] > 0.1
+        # where each vehicle is, in the plan's frame (a client replans from there)
+        where = {
+            c["uav"]: (c["x_m"], c["y_m"]) for c in pre.json()["checks"] if c["item"] == "position"
+        }
+        for u in hop.uavs:
+            assert (
+                np.hypot(where[u.id][0] - u.waypoints[0][0], where[u.id][1] - u.waypoints[0][1])
+                < 0.3
+            )
         r = client.post(
             "/api/flights",
             json={"job_id": job, "vehicles": vehicles, "settings": {"lead_s": 5}},

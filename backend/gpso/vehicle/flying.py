@@ -121,12 +121,15 @@ class SystemClock:
 
 
 class PreflightCheck(BaseModel):
-    """One preflight item of one vehicle."""
+    """One preflight item of one vehicle (the position item: where the vehicle is, in the
+    plan's local frame, so that a client can replan from there)."""
 
     uav: str
     item: str
     ok: bool
     detail: str
+    x_m: float | None = None
+    y_m: float | None = None
 
 
 class FlightEvent(BaseModel):
@@ -373,8 +376,8 @@ class FormationFlight:
                 continue
             t = v.track
 
-            def check(item: str, ok: bool, detail: str, uav: str = u) -> None:
-                out.append(PreflightCheck(uav=uav, item=item, ok=ok, detail=detail))
+            def check(item: str, ok: bool, detail: str, uav: str = u, **at: float) -> None:
+                out.append(PreflightCheck(uav=uav, item=item, ok=ok, detail=detail, **at))
 
             alive = t.heard_s is not None and now - t.heard_s < LOST_AFTER_S
             check("heartbeat", alive, "heard" if alive else "no heartbeat")
@@ -409,6 +412,8 @@ class FormationFlight:
                 "position",
                 near and level,
                 f"{off:.1f} m from its start, {up:+.1f} m from the ground there",
+                x_m=float(x[0]),
+                y_m=float(y[0]),
             )
         return out
 
