@@ -25,7 +25,7 @@ import { freshness } from './freshness.js';
 import { colorOf } from './palette.js';
 import { banner, verdict } from './safety.js';
 import { replan } from './runs.js';
-import { editScenario, on, state } from './state.js';
+import { editScenario, emit, on, state } from './state.js';
 
 let root = null;
 let checks = null;
@@ -96,6 +96,8 @@ function follow(f) {
   source = new EventSource(`/api/flights/${f.id}/stream`);
   source.addEventListener('live', (e) => {
     live = JSON.parse(e.data);
+    state.flight = live; // the map draws the vehicles too
+    emit('flight');
     alarmSound(live.alarms.length);
     draw();
   });

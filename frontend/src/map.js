@@ -27,6 +27,7 @@ let backdrop = null;
 let editLayer = null;
 let planLayer = null;
 let liveLayer = null;
+let flightLayer = null;
 let legendControl = null;
 let liveNote = null;
 let progressStrip = null;
@@ -421,6 +422,41 @@ function drawLive() {
   liveNote.getContainer().textContent = `best so far — gpso ${live.jobId.slice(0, 8)}, iteration ${live.iteration} of ${live.iterations} (Finish now keeps it)`;
 }
 
+/** The formation flying now (state.flight, the Fly tab's live stream): each vehicle's trail,
+ * where it is (a dot, grey when lost) and where the timetable wants it (a ring). */
+function drawFlight() {
+  flightLayer.clearLayers();
+  const live = state.flight;
+  if (!live) return;
+  const order = (state.plan?.uavs ?? []).map((u) => u.id);
+  for (const u of live.uavs) {
+    const color = colorOf(Math.max(order.indexOf(u.uav), 0));
+    if (u.trail.length > 1)
+      L.polyline(
+        u.trail.map(([x, y]) => ll(x, y)),
+        { color, weight: 3, className: `flight-trail trail-${u.uav}`, interactive: false },
+      ).addTo(flightLayer);
+    if (u.planned_x_m != null)
+      L.circleMarker(ll(u.planned_x_m, u.planned_y_m), {
+        radius: 8,
+        color,
+        weight: 2,
+        fill: false,
+        className: 'flight-timed',
+        interactive: false,
+      }).addTo(flightLayer);
+    if (u.x_m != null)
+      L.circleMarker(ll(u.x_m, u.y_m), {
+        radius: 6,
+        color: u.lost ? '#888' : color,
+        fillOpacity: 1,
+        className: `flight-vehicle vehicle-${u.uav}`,
+      })
+        .bindTooltip(`${u.uav}: ${u.mode ?? '—'}${u.lost ? ' — LOST' : ''}`)
+        .addTo(flightLayer);
+  }
+}
+
 function listProblems() {
   render(
     state.problems.map((p) => html`<li title=${p.loc}>${p.message}</li>`),
@@ -715,6 +751,7 @@ export function mount(el, problems, cursor) {
   editLayer = L.layerGroup().addTo(map);
   planLayer = L.layerGroup().addTo(map);
   liveLayer = L.layerGroup().addTo(map);
+  flightLayer = L.layerGroup().addTo(map);
   legendControl = L.control({ position: 'topright' });
   legendControl.onAdd = () => element('leaflet-control');
   const fit = L.control({ position: 'topleft' });
@@ -767,6 +804,7 @@ export function mount(el, problems, cursor) {
   on('freshness', drawPlan);
   on('jobs', drawProgress);
   on('live', drawLive);
+  on('flight', drawFlight);
   on('plan', drawLive);
   on('tab', ({ tab }) => {
     if (tab === 'map') resize();

@@ -13,10 +13,14 @@
  *   "plan"      – the plan shown as result (state.plan) or the comparison changed
  *   "viewing"   – a job's scenario went on show read-only, or the operator's own came back
  *   "live"      – the best plan so far of a job running from this editor (state.live) changed
- *   "tab"       – the view on show changed ({tab: "map" | "runs" | "results" | "3d" | "fleet"})
+ *   "flight"    – the formation flight followed in the Fly tab (state.flight) moved on
+ *   "tab"       – the view on show changed ({tab: "map" | "runs" | "results" | "3d" | "fleet" |
+ *                 "fly"})
  */
 
 export const state = {
+  /** The live state of the flight followed (GET /api/flights/{id}/live), or null. */
+  flight: null,
   /** The edited Scenario (JSON, as GET /api/scenarios/{id} returns it). */
   scenario: null,
   /** Id of the stored scenario it came from (null for a new or imported one). */

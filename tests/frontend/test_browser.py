@@ -1223,6 +1223,12 @@ def test_fly_the_formation_preflight_start_live_hold_rtl_and_report(
         expect(page.locator("#live-table")).to_contain_text("auto")
         expect(page.locator("#fly-picture circle.vehicle")).to_have_count(3)
         _shot(page, "fly-live")
+        # ... and on the Map tab, with their trails
+        page.click("#tab-map")
+        expect(page.locator("path.flight-vehicle")).to_have_count(3)
+        expect(page.locator("path.flight-trail")).to_have_count(3)
+        _shot(page, "map-flight")
+        page.click("#tab-fly")
         page.click("#hold-all")
         expect(page.locator("#command-answers")).to_contain_text("hold:")
         expect(page.locator("#command-answers .good")).to_have_count(3)
