@@ -121,7 +121,7 @@ def test_report_refuses_what_it_cannot_read(tmp_path: Path) -> None:
     r = subprocess.run(
         [GPSO, "report", str(stray), "--plan", str(HOP)], capture_output=True, text=True, timeout=60
     )
-    assert r.returncode == 2 and "not a flight folder nor a .tlog file" in r.stderr
+    assert r.returncode == 2 and "not a flight folder, a .tlog nor a .bin file" in r.stderr
     (tmp_path / "ghost.tlog").write_bytes(b"")
     r = subprocess.run(
         [GPSO, "report", str(tmp_path / "ghost.tlog"), "--plan", str(HOP)],

@@ -16,10 +16,11 @@ from gpso.safety import TimedPaths
 from gpso.safety.tracking import TimedMotion
 from gpso.scenario import Plan
 from gpso.terrain.frame import local_frame
-from gpso.vehicle.flight_log import read_tlog, report_of
+from gpso.vehicle.flight_log import read_log, read_tlog, report_of
 from gpso.vehicle.flying import MAX_EVENTS, StartRefused
 from gpso.vehicle.telemetry import TEXTS
 from gpso.viz.flight_plots import plot_flight
+from tests.support.dataflash import write_gps_log
 from tests.support.field_test import FAST, PARK_TRIANGLE, missions_for, simulated_formation
 from tests.support.plans import load_plan
 from tests.support.vehicles.copter_flight import BRAKE, FlyingArduCopter
@@ -193,3 +194,23 @@ def test_a_uav_pushed_off_its_track_raises_the_alarm_and_auto_hold_holds_everyon
     assert any(t.startswith("f1: ") and "off its track (tolerated 1.0 m)" in t for t in kinds)
     assert all(c.mode == BRAKE for c in copters.values())
     assert any("auto hold" in e.text for e in flight.events)
+
+
+def test_the_report_of_dataflash_logs_agrees_with_the_flights(plan: Plan, tmp_path: Path) -> None:
+    # The autopilots' own logs (ArduPilot DataFlash, GPS messages at the telemetry's samples):
+    # the same flight, so the same numbers to the resolution of the log (1 cm in altitude).
+    _, flight = simulated_formation(plan, tmp_path / "flight", FlyingArduCopter)
+    at = flight.start(missions_for(plan), FAST)
+    flight.run_for(at - flight.clock.now() + flight.motion.duration_s + 30.0)
+    live = flight.report()
+    logs = {
+        u: write_gps_log(tmp_path / f"{u}.bin", list(v.track.samples))
+        for u, v in flight.vehicles.items()
+    }
+    from_bins = report_of(plan, {u: read_log(p, u) for u, p in logs.items()}, at)
+    assert from_bins.start_skew_s == pytest.approx(live.start_skew_s, abs=0.01)
+    for a, b in zip(from_bins.uavs, live.uavs, strict=True):
+        assert a.samples == b.samples
+        assert a.rms_error_m == pytest.approx(b.rms_error_m, abs=0.01)
+        assert a.min_obstacle_clearance_m == pytest.approx(b.min_obstacle_clearance_m, abs=0.02)
+    assert from_bins.min_separation_m == pytest.approx(live.min_separation_m, abs=0.02)

@@ -227,7 +227,7 @@ def report(
         list[Path],
         typer.Argument(
             help="A flight's folder (gpso fly start --log-dir: its tlogs and flight.json), or "
-            "telemetry logs named UAV.tlog."
+            "logs named UAV.tlog (telemetry) or UAV.bin (ArduPilot DataFlash)."
         ),
     ],
     plan_file: Annotated[Path, typer.Option("--plan", help="The plan.json that was flown.")],
@@ -242,10 +242,11 @@ def report(
         bool, typer.Option(help="Label the picture as a simulated flight.")
     ] = False,
 ) -> None:
-    """The flight report of a flight's logs: tracking error, arrivals, start skew, the
-    smallest flown separation and clearances; a table, report.json and report.png."""
+    """The flight report of a flight's logs (.tlog, or ArduPilot's DataFlash .bin): tracking
+    error, arrivals, start skew, the smallest flown separation and clearances; a table,
+    report.json and report.png."""
     from gpso.core.settings import Folders
-    from gpso.vehicle.flight_log import read_tlog, report_of
+    from gpso.vehicle.flight_log import read_log, report_of
 
     plan = _read_plan(plan_file)
     logs: dict[str, Path] = {}
@@ -255,10 +256,10 @@ def report(
             if (s / "flight.json").is_file():
                 record = json.loads((s / "flight.json").read_text())
             logs |= {p.stem: p for p in sorted(s.glob("*.tlog"))}
-        elif s.suffix == ".tlog" and s.is_file():
+        elif s.suffix.lower() in (".tlog", ".bin") and s.is_file():
             logs[s.stem] = s
         else:
-            console.print(f"[red]error[/red] {s}: not a flight folder nor a .tlog file")
+            console.print(f"[red]error[/red] {s}: not a flight folder, a .tlog nor a .bin file")
             raise typer.Exit(2)
     if unknown := sorted(set(logs) - {u.id for u in plan.uavs}):
         console.print(f"[red]error[/red] logs of {', '.join(unknown)}: not UAVs of the plan")
@@ -274,7 +275,7 @@ def report(
     else:
         console.print("[red]error[/red] no start instant: give --start-at (no flight.json)")
         raise typer.Exit(2)
-    tracks = {u: read_tlog(p, u) for u, p in logs.items()}
+    tracks = {u: read_log(p, u) for u, p in logs.items()}
     data = report_of(plan, tracks, at, Folders().dem_folders)
     folder = out_dir or (source[0] if source[0].is_dir() else source[0].parent)
     _write_report(plan, data, folder, simulated)

@@ -2,13 +2,17 @@
 
 A telemetry log (.tlog, as ``gpso.vehicle.telemetry.Tlog`` writes it and QGroundControl and
 Mission Planner do) is replayed through ``Track.update``, message by message, exactly as the
-live flight fed its tracks: the report of a flight and the report of its logs are the same.
+live flight fed its tracks: the report of a flight and the report of its logs are the same. An
+ArduPilot DataFlash log (.bin, the autopilot's own log) gives the samples of its GPS messages
+(AP_GPS's ``GPS``: position, ground speed and course, vertical velocity), each at the UTC
+pymavlink's DFReader gives it from the GPS week and time of week.
 The samples are placed on the mission clock by the vehicle's own UTC (its SYSTEM_TIME against
 its boot time), in the plan's local frame (``gpso.terrain.frame``).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -20,9 +24,9 @@ from gpso.scenario import Plan
 from gpso.terrain import DemFolders
 from gpso.terrain.frame import LocalFrame, local_frame
 from gpso.terrain.grid import load_height_grid
-from gpso.vehicle.telemetry import TELEMETRY, Track
+from gpso.vehicle.telemetry import TELEMETRY, Sample, Track
 
-__all__ = ["flown_samples", "read_tlog", "report_of"]
+__all__ = ["flown_samples", "read_dataflash", "read_log", "read_tlog", "report_of"]
 
 
 def read_tlog(path: Path, uav: str) -> Track:
@@ -35,6 +39,28 @@ def read_tlog(path: Path, uav: str) -> Track:
     finally:
         log.close()
     return track
+
+
+def read_dataflash(path: Path, uav: str) -> Track:
+    """``uav``'s track from an ArduPilot DataFlash log: its first GPS's 3-D fixes."""
+    track = Track(uav)
+    log = mavutil.mavlink_connection(str(path))
+    try:
+        while (m := log.recv_match(type="GPS")) is not None:
+            if getattr(m, "I", 0) != 0 or m.Status < 3:  # another receiver, or no 3-D fix
+                continue
+            course = math.radians(m.GCrs)
+            utc = float(m._timestamp)
+            vel = (m.Spd * math.cos(course), m.Spd * math.sin(course), float(m.VZ))
+            track.samples.append(Sample(utc, utc, m.Lat, m.Lng, m.Alt, vel))
+    finally:
+        log.close()
+    return track
+
+
+def read_log(path: Path, uav: str) -> Track:
+    """A telemetry log (.tlog) or a DataFlash log (.bin), by its suffix."""
+    return read_dataflash(path, uav) if path.suffix.lower() == ".bin" else read_tlog(path, uav)
 
 
 def flown_samples(track: Track, frame: LocalFrame, start_at: float) -> Flown:
