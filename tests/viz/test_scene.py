@@ -189,3 +189,49 @@ def test_the_3d_view_and_the_web_client_colour_uavs_alike() -> None:
     text = (REPO / "frontend/src/palette.js").read_text()
     hexes = re.findall(r"'#([0-9a-f]{6})'", text)
     assert [tuple(int(h[i : i + 2], 16) for i in (0, 2, 4)) for h in hexes] == PALETTE
+
+
+def test_the_formation_flying_is_shown_with_its_trails(scene: Scene3D, triangle_plan: Plan) -> None:
+    from gpso.vehicle.flights import FlightLive, UavLive
+
+    scene.show(triangle_plan.scenario, triangle_plan)
+
+    def uav(name: str, lost: bool) -> UavLive:
+        return UavLive(
+            uav=name,
+            heard=True,
+            lost=lost,
+            armed=True,
+            mode="auto",
+            satellites=12,
+            battery_pct=80,
+            lat=0.0,
+            lon=0.0,
+            alt_amsl_m=21.0,
+            x_m=30.0,
+            y_m=31.0,
+            cross_m=0.1,
+            along_m=0.0,
+            ahead_s=0.0,
+            planned_x_m=30.0,
+            planned_y_m=31.0,
+            trail=[(20.0, 20.0, 20.0), (25.0, 25.0, 20.5), (30.0, 31.0, 21.0)],
+            texts=[],
+            margins=[],
+        )
+
+    live = FlightLive(
+        id="f",
+        status="flying",
+        mission_time_s=12.0,
+        uavs=[uav("leader", False), uav("f1", True)],
+        close_pairs=[],
+        alarms=[],
+        tolerances={},
+    )
+    scene.show_flight(live)
+    scene.show_flight(live)  # again: the same nodes, moved
+    nodes = scene.state().nodes
+    for name in ("leader", "f1"):
+        assert f"/flight/{name}/vehicle" in nodes and f"/flight/{name}/trail" in nodes
+    assert nodes.count("/flight/leader/trail") == 1

@@ -96,6 +96,7 @@ def create_app(settings: Settings | None = None, *, run_jobs: bool = True) -> Fa
             # Internal, on a private loopback address whatever the API binds: viser has no token
             # of its own, so browsers reach it only through /api/viz/scene (api.viz_relay).
             app.state.scene = Scene3D(port=settings.viz_port, base_dir=settings.dem_folders)
+            flying.on_live = app.state.scene.show_flight  # the formation flying, in 3-D too
         if runner is not None:
             runner.start()
         try:

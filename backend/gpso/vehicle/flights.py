@@ -95,7 +95,9 @@ class UavLive(BaseModel):
     ahead_s: float | None = Field(description="Ahead (+) of or behind the timetable (s).")
     planned_x_m: float | None
     planned_y_m: float | None
-    trail: list[tuple[float, float]] = Field(description="Recent positions, local x, y (m).")
+    trail: list[tuple[float, float, float]] = Field(
+        description="Recent positions: local x, y and altitude AMSL (m)."
+    )
     texts: list[str]
     margins: list[str] = Field(description="The margins it is eating into now, in words.")
 
@@ -133,6 +135,9 @@ class Flights:
         connect: Callable[[Vehicle], Link] = MavlinkLink,
     ) -> None:
         self.store, self.folder, self.base_dir, self.connect = store, folder, base_dir, connect
+        #: Told the live state of the flight in progress about twice a second (the API shows
+        #: it in the 3-D view); None: nobody.
+        self.on_live: Callable[[FlightLive], None] | None = None
         self._running: dict[str, _Running] = {}
         self._lock = threading.Lock()
 
@@ -267,6 +272,8 @@ class Flights:
             if now - last_save >= SAVE_EVERY_S:
                 self._save(flight_id, run)
                 last_save = now
+                if self.on_live is not None:
+                    self.on_live(self.live(flight_id))
 
     # ---------------------------------------------------------------- control
     def _controlled(self, flight_id: str, key: str | None) -> _Running:
@@ -357,7 +364,10 @@ class Flights:
                         ahead_s=None if dev is None else dev.ahead_s,
                         planned_x_m=None if dev is None else float(dev.planned[0]),
                         planned_y_m=None if dev is None else float(dev.planned[1]),
-                        trail=[(float(x), float(y)) for x, y in zip(xs, ys, strict=True)],
+                        trail=[
+                            (float(x), float(y), s.alt_amsl_m)
+                            for x, y, s in zip(xs, ys, trail, strict=True)
+                        ],
                         texts=[text for _, _, text in list(t.texts)[-5:]],
                         margins=[what for _, what in now.eaten.get(u, [])],
                     )

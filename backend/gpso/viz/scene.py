@@ -47,6 +47,7 @@ from pydantic import BaseModel, Field
 from gpso.scenario import Check, Obstacle, Plan, Scenario, UavPlan
 from gpso.terrain import DemFolders, HeightGrid
 from gpso.terrain.relief import terrain_mesh, window_heights
+from gpso.vehicle.flights import FlightLive
 
 __all__ = [
     "Scene3D",
@@ -292,6 +293,42 @@ class Scene3D:
                 clients=len(self.server.get_clients()),
                 selected=self._selected,
             )
+
+    def show_flight(self, live: FlightLive) -> None:
+        """The formation flying now (``gpso.vehicle.flights``): each vehicle where it is
+        (grey once lost) and its trail, over the scene on show (``/flight/<uav>/…``)."""
+        plan = self._plan
+        order = [u.id for u in plan.uavs] if plan is not None else []
+        with self._lock, self.server.atomic():
+            for u in live.uavs:
+                if u.x_m is None or u.y_m is None or u.alt_amsl_m is None:
+                    continue
+                n = order.index(u.uav) if u.uav in order else 0
+                color = (128, 128, 128) if u.lost else PALETTE[n % len(PALETTE)]
+                here = (u.x_m, u.y_m, u.alt_amsl_m - self._z0)
+                name = f"/flight/{u.uav}/vehicle"
+                node = self._nodes.get(name)
+                if node is None:
+                    node = self._add(
+                        name, self.server.scene.add_box(name, color=color, dimensions=(1, 1, 0.4))
+                    )
+                node.position, node.color = here, color
+                if len(u.trail) > 1:
+                    xyz = np.array(u.trail, dtype=np.float32)
+                    xyz[:, 2] -= np.float32(self._z0)
+                    trail = f"/flight/{u.uav}/trail"
+                    if trail in self._nodes:
+                        self._nodes.pop(trail).remove()
+                    self._add(
+                        trail,
+                        self.server.scene.add_line_segments(
+                            trail,
+                            np.stack([xyz[:-1], xyz[1:]], axis=1),
+                            colors=color,
+                            thickness=2.0,
+                            thickness_units="screen",
+                        ),
+                    )
 
     def set_time(self, t: float) -> None:
         self._slide(float(np.clip(t, 0.0, self._time.max)))
