@@ -214,3 +214,15 @@ def test_the_report_of_dataflash_logs_agrees_with_the_flights(plan: Plan, tmp_pa
         assert a.rms_error_m == pytest.approx(b.rms_error_m, abs=0.01)
         assert a.min_obstacle_clearance_m == pytest.approx(b.min_obstacle_clearance_m, abs=0.02)
     assert from_bins.min_separation_m == pytest.approx(live.min_separation_m, abs=0.02)
+
+
+def test_a_link_that_carries_too_few_positions_is_named_before_start(
+    plan: Plan, tmp_path: Path
+) -> None:
+    # f2 keeps its default stream (one position a second): too slow for the live view.
+    copters, flight = simulated_formation(plan, tmp_path / "flight", FlyingArduCopter)
+    copters["f2"].set_interval = lambda msg_id, interval_us: 4  # type: ignore[method-assign]
+    flight.request_rates()
+    links = {c.uav: c for c in flight.preflight() if c.item == "link"}
+    assert links["leader"].ok and links["f1"].ok
+    assert not links["f2"].ok and links["f2"].detail == "1 positions/s (4 needed)"

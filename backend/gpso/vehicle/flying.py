@@ -12,7 +12,8 @@ the instant, one right after another (the spread of the sends is recorded).
 ``FormationFlight`` runs on a ``Clock`` (the system's; a simulated one in the tests, where a
 fleet of scripted vehicles flies in its time) and one ``Link`` per UAV:
 
-1. ``preflight``: per vehicle the heartbeat, the autopilot (ArduPilot or PX4), a 3-D GPS fix
+1. ``preflight``: per vehicle the heartbeat, the link (≥ 4 positions a second, as asked for
+   with MAV_CMD_SET_MESSAGE_INTERVAL), the autopilot (ArduPilot or PX4), a 3-D GPS fix
    with ≥ 6 satellites, the pre-arm bit of SYS_STATUS, the battery, not armed, and its
    position against its UAV's planned start (horizontal and vertical); each failure names the
    vehicle and the reason.
@@ -92,6 +93,9 @@ PX4_SUB_MODES = {"ready": 1, "takeoff": 2, "hold": 3, "auto": 4, "rtl": 5, "land
 NAV_DELAY_SKEW_S = 0.1
 #: Every vehicle must be waiting on its start this long before the instant.
 READY_BEFORE_S = 2.0
+#: How long preflight listens to every link, and the position rate a live view needs (Hz).
+PREFLIGHT_LISTEN_S = 1.5
+MIN_POSITION_HZ = 4.0
 #: A vehicle silent this long is lost.
 LOST_AFTER_S = 3.0
 #: How long a command's COMMAND_ACK is waited for.
@@ -364,7 +368,12 @@ class FormationFlight:
     # ---------------------------------------------------------------- preflight and start
     def preflight(self) -> list[PreflightCheck]:
         """Every vehicle's preflight items (see the module's docstring)."""
-        self.run_for(1.5)
+        heard = {u: v.track.positions_heard for u, v in self.vehicles.items()}
+        self.run_for(PREFLIGHT_LISTEN_S)
+        rates = {
+            u: (v.track.positions_heard - heard[u]) / PREFLIGHT_LISTEN_S
+            for u, v in self.vehicles.items()
+        }
         now = self.clock.now()
         out = []
         starts = self.motion.xyz[:, 0]
@@ -381,6 +390,12 @@ class FormationFlight:
 
             alive = t.heard_s is not None and now - t.heard_s < LOST_AFTER_S
             check("heartbeat", alive, "heard" if alive else "no heartbeat")
+            rate = rates[u]
+            check(
+                "link",
+                rate >= MIN_POSITION_HZ,
+                f"{rate:.0f} positions/s ({MIN_POSITION_HZ:g} needed)",
+            )
             known = {
                 mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA: "ArduPilot",
                 mavlink.MAV_AUTOPILOT_PX4: "PX4",
