@@ -255,7 +255,7 @@ function startSection(plan) {
   if (!checks?.ready) why.push('run the preflight until every vehicle is ready');
   if (!plan.certificate?.robustness) why.push('the plan has no start-skew tolerance');
   return html`<div class="row">
-      <label>Take-off lead <input type="number" min="5" max="600" step="1" .value=${String(settings.lead_s)}
+      <label>Take-off lead <input type="number" min="2" max="600" step="1" .value=${String(settings.lead_s)}
         @change=${(e) => {
           settings.lead_s = Number(e.target.value);
         }} aria-label="take-off lead (s)"> s</label>

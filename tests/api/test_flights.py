@@ -66,7 +66,7 @@ def test_a_formation_flies_through_the_api(client: TestClient, hop: Plan) -> Non
             )
         r = client.post(
             "/api/flights",
-            json={"job_id": job, "vehicles": vehicles, "settings": {"lead_s": 5}},
+            json={"job_id": job, "vehicles": vehicles, "settings": {"lead_s": 3}},
         )
         assert r.status_code == 202, r.json()
         flight, key = r.json()["flight"]["id"], r.json()["control_key"]
@@ -132,7 +132,7 @@ def test_a_start_without_gps_is_refused_naming_the_vehicle_and_arms_nothing(
         job = finished_job(client, hop)
         r = client.post(
             "/api/flights",
-            json={"job_id": job, "vehicles": _specs(hop, fleet), "settings": {"lead_s": 5}},
+            json={"job_id": job, "vehicles": _specs(hop, fleet), "settings": {"lead_s": 3}},
         )
         flight = r.json()["flight"]["id"]
 

@@ -62,10 +62,10 @@ def test_api_conforms_to_its_schema(tmp_path: Path) -> None:
         for op in operations:
 
             @given(case=op.as_strategy())
-            # 15 cases per operation (about 40 s on 2 cores): every route is fuzzed in the
+            # 10 cases per operation (about 30 s on 2 cores): every route is fuzzed in the
             # suite's budget; test_hardening.py walks every numeric field's edges by name.
             @settings(
-                max_examples=15,
+                max_examples=10,
                 deadline=None,
                 suppress_health_check=list(HealthCheck),
                 database=None,

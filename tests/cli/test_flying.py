@@ -41,7 +41,7 @@ def test_fly_start_ctrl_c_holds_and_the_report_of_its_logs_is_the_same(tmp_path:
                 str(HOP),
                 *_vehicles(plan, ports),
                 "--lead",
-                "5",
+                "3",
                 "--log-dir",
                 str(logs),
             ],

@@ -1207,7 +1207,7 @@ def test_fly_the_formation_preflight_start_live_hold_rtl_and_report(
         )
         expect(page.locator("#preflight-table tbody tr")).to_have_count(3)
         expect(page.locator("#preflight-table td.bad")).to_have_count(0)
-        page.get_by_label("take-off lead (s)").fill("5")
+        page.get_by_label("take-off lead (s)").fill("3")
         page.get_by_label("take-off lead (s)").press("Tab")
         _shot(page, "fly-preflight")
         page.click("#start-formation")

@@ -87,14 +87,14 @@ def six_uavs(particles: int = 10, iterations: int = 8, count: int = 6) -> dict[s
 
 
 def short_hop() -> dict[str, Any]:
-    """Three UAVs side by side 6 m apart, 6 m up, each hopping 24 m north at 3 m/s over flat
+    """Three UAVs side by side 6 m apart, 4 m up, each hopping 24 m north at 3 m/s over flat
     ground without obstacles (two waypoints): a whole flight, take-off to landing, in about
-    half a minute of real time."""
+    twenty seconds of real time."""
     data = small_triangle()
     uavs = []
     for n, old in enumerate(data["uavs"]):  # the triangle's roles and formation weights
         x = 10.0 + 6 * n
-        uavs.append({**old, "start": [x, 8.0, 6.0], "target": [x, 32.0, 6.0]})
+        uavs.append({**old, "start": [x, 8.0, 4.0], "target": [x, 32.0, 4.0]})
     data.update(
         name="hop",
         description="Three UAVs hop 24 m north side by side (tests that fly in real time).",

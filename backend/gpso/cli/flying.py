@@ -34,7 +34,7 @@ def _read_plan(path: Path) -> Plan:
     try:
         return Plan.model_validate_json(path.read_text())
     except (OSError, ValueError) as e:
-        console.print(f"[red]error[/red] {path.name}: {str(e).splitlines()[0]}")
+        console.print(f"[red]error[/red] {path.name}: {str(e).splitlines()[0]}", soft_wrap=True)
         raise typer.Exit(2) from None
 
 
@@ -44,7 +44,7 @@ def _parse(vehicle: list[str]) -> list[Vehicle]:
     try:
         return [Vehicle.parse(v) for v in vehicle]
     except ValueError as e:
-        console.print(f"[red]error[/red] {e}")
+        console.print(f"[red]error[/red] {e}", soft_wrap=True)
         raise typer.Exit(2) from None
 
 
@@ -80,12 +80,14 @@ def fly(
     vehicles = _parse(vehicle)
     known = {u.id for u in plan.uavs}
     if stray := [v.uav_id for v in vehicles if v.uav_id not in known]:
-        console.print(f"[red]error[/red] --vehicle: {', '.join(stray)} not in the plan")
+        console.print(
+            f"[red]error[/red] --vehicle: {', '.join(stray)} not in the plan", soft_wrap=True
+        )
         raise typer.Exit(2)
     try:
         settings = FlightSettings(lead_s=lead, lost_policy=lost_policy)
     except ValueError as e:
-        console.print(f"[red]error[/red] {str(e).splitlines()[-1].strip()}")
+        console.print(f"[red]error[/red] {str(e).splitlines()[-1].strip()}", soft_wrap=True)
         raise typer.Exit(2) from None
     folder = None
     if action == "start":
@@ -259,16 +261,23 @@ def report(
         elif s.suffix.lower() in (".tlog", ".bin") and s.is_file():
             logs[s.stem] = s
         else:
-            console.print(f"[red]error[/red] {s}: not a flight folder, a .tlog nor a .bin file")
+            console.print(
+                f"[red]error[/red] {s}: not a flight folder, a .tlog nor a .bin file",
+                soft_wrap=True,
+            )
             raise typer.Exit(2)
     if unknown := sorted(set(logs) - {u.id for u in plan.uavs}):
-        console.print(f"[red]error[/red] logs of {', '.join(unknown)}: not UAVs of the plan")
+        console.print(
+            f"[red]error[/red] logs of {', '.join(unknown)}: not UAVs of the plan", soft_wrap=True
+        )
         raise typer.Exit(2)
     if start_at is not None:
         try:
             at = datetime.fromisoformat(start_at).astimezone(UTC).timestamp()
         except ValueError:
-            console.print(f"[red]error[/red] --start-at {start_at!r}: not an ISO time")
+            console.print(
+                f"[red]error[/red] --start-at {start_at!r}: not an ISO time", soft_wrap=True
+            )
             raise typer.Exit(2) from None
     elif isinstance(record.get("start_at"), int | float):
         at = float(record["start_at"])  # type: ignore[arg-type]

@@ -164,7 +164,12 @@ class FlightSettings(BaseModel):
     )
     min_battery_pct: int = Field(30, ge=0, le=100)
     lead_s: float = Field(
-        20.0, ge=5.0, le=600.0, description="Time for the take-offs before the start."
+        20.0,
+        ge=2.0,
+        le=600.0,
+        description="Time for the uploads and the arming, before the take-offs' own time and "
+        "the wait on the starts (a start the uploads overran is refused: start again with "
+        "more).",
     )
     lost_policy: Literal["hold", "continue"] = Field(
         "hold", description="When a vehicle is lost: the others hold, or go on."
@@ -447,7 +452,7 @@ class FormationFlight:
             )
         if problems:
             raise StartRefused(problems)
-        at = math.ceil(self.clock.now() + self.settings.lead_s + self._climb_s())
+        at = math.ceil(self.clock.now() + self.settings.lead_s + self._climb_s() + READY_BEFORE_S)
         missions = prepare(datetime.fromtimestamp(at, UTC))
         ids = list(self.vehicles)
         by_uav = {m.uav_id: m for m in missions}
@@ -499,10 +504,11 @@ class FormationFlight:
         return float(at)
 
     def _climb_s(self) -> float:
-        """The longest take-off: the highest start above its ground at 1.5 m/s (PX4's
-        MPC_TKO_SPEED; ArduCopter climbs at WPNAV_SPEED_UP, 2.5 m/s) plus 4 s for the way onto
-        the start and the acceleration."""
-        return float(max(p[0][2] for p in (u.waypoints for u in self.plan.uavs)) / 1.5 + 4.0)
+        """The longest take-off: the highest start above its ground at the slowest climb of
+        the fleet (PX4's MPC_TKO_SPEED 1.5 m/s; ArduCopter's WPNAV_SPEED_UP 2.5 m/s), plus 3 s
+        for the way onto the start and the acceleration."""
+        climb = 1.5 if any(self.is_px4(u) for u in self.vehicles) else 2.5
+        return float(max(p[0][2] for p in (u.waypoints for u in self.plan.uavs)) / climb + 3.0)
 
     def _start_place(self, uav: str) -> tuple[float, float, float]:
         """A UAV's planned start: latitude, longitude (°), altitude AMSL (m)."""
