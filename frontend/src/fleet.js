@@ -663,14 +663,15 @@ function confirmUpload() {
   );
 }
 
-/** Hold the probe rounds and wait for the one in flight: an upload or a clear owns the links. */
-async function holdLinks() {
+/** Hold the probe rounds and wait for the one in flight: an upload, a clear, a flight's
+ * preflight or the flight itself (the Fly tab) owns the links. */
+export async function holdLinks() {
   holdProbes = true;
   generation += 1;
   if (inflight) await inflight.catch(() => null);
 }
 
-function releaseLinks() {
+export function releaseLinks() {
   holdProbes = false;
   restartProbing();
 }

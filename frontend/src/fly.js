@@ -19,7 +19,7 @@
  */
 import { describe, get, post, request } from './api.js';
 import { html, nothing, render, svg } from './dom.js';
-import { assignedVehicles } from './fleet.js';
+import { assignedVehicles, holdLinks, releaseLinks } from './fleet.js';
 import { fmt } from './format.js';
 import { freshness } from './freshness.js';
 import { colorOf } from './palette.js';
@@ -48,6 +48,7 @@ async function preflight() {
   checking = true;
   message = '';
   draw();
+  await holdLinks(); // the Fleet tab's vehicle checks would share the links
   try {
     checks = await post('/api/flights/preflight', {
       job_id: state.planJobId,
@@ -57,6 +58,7 @@ async function preflight() {
     message = `preflight: ${describe(e)}`;
     checks = null;
   }
+  if (!flight || !inProgress(flight.status)) releaseLinks();
   checking = false;
   draw();
 }
@@ -71,6 +73,7 @@ async function startFormation() {
   )
     return;
   message = '';
+  await holdLinks(); // the vehicles' links are the flight's until it is over
   try {
     const r = await post('/api/flights', {
       job_id: state.planJobId,
@@ -82,12 +85,15 @@ async function startFormation() {
     follow(r.flight);
   } catch (e) {
     message = `start refused: ${describe(e)}`;
+    releaseLinks();
     draw();
   }
 }
 
-/** Follow `f` (a FlightState) live until it is over, then fetch its report. */
+/** Follow `f` (a FlightState) live until it is over, then fetch its report; the Fleet tab's
+ * checks stay off the links meanwhile. */
 function follow(f) {
+  holdLinks();
   flight = f;
   report = null;
   answers = null;
@@ -105,6 +111,7 @@ function follow(f) {
     flight = JSON.parse(e.data);
     source.close();
     source = null;
+    releaseLinks();
     await loadReport();
     draw();
   });

@@ -67,6 +67,8 @@ def test_the_formation_leaves_together_and_keeps_to_the_timetable(
     assert len(errors) > 3 * 8 * motion.duration_s  # ≥ 8 Hz of the 10 Hz asked for
     assert float(np.sqrt(np.mean(np.square(errors)))) <= 1.0
     assert flight.raised == []  # no margin was eaten, no vehicle lost: no alarm
+    report = flight.report()
+    assert report.min_separation_margin_m is not None and report.min_separation_margin_m >= 0.0
     # They landed and disarmed at their targets.
     assert all(not c.state.armed and c.body.landed for c in copters.values())
     # The tlogs are MAVLink telemetry logs pymavlink reads back.
@@ -77,15 +79,19 @@ def test_the_formation_leaves_together_and_keeps_to_the_timetable(
     assert {"HEARTBEAT", "GLOBAL_POSITION_INT", "STATUSTEXT"} <= kinds
 
 
-def test_hold_stops_every_vehicle_within_a_second(plan: Plan, tmp_path: Path) -> None:
-    copters, flight = simulated_formation(plan, tmp_path / "flight", FlyingArduCopter)
-    at = flight.start(missions_for(plan), FAST)
+@pytest.mark.parametrize("kind", [FlyingArduCopter, FlyingPx4], ids=["ardupilot", "px4"])
+def test_hold_stops_every_vehicle_within_a_second(
+    plan: Plan, tmp_path: Path, kind: type[FlyingArduCopter | FlyingPx4]
+) -> None:
+    copters, flight = simulated_formation(plan, tmp_path / "flight", kind)
+    autopilot: Autopilot = "ardupilot" if kind is FlyingArduCopter else "px4"
+    at = flight.start(missions_for(plan, autopilot), FAST)
     flight.run_for(at - flight.clock.now() + 20.0)
     results = flight.hold()
     assert set(results.values()) == {0}  # MAV_RESULT_ACCEPTED from every vehicle
     flight.run_for(1.0)
-    for c in copters.values():
-        assert c.mode == BRAKE and float(np.linalg.norm(c.body.vel)) < 0.05
+    for c in copters.values():  # ArduCopter BRAKE, PX4 HOLD (AUTO_LOITER)
+        assert c.mode_label == "hold" and float(np.linalg.norm(c.body.vel)) < 0.05
 
 
 def test_a_lost_vehicle_raises_the_alarm_within_three_seconds(plan: Plan, tmp_path: Path) -> None:
