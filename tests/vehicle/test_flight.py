@@ -17,7 +17,7 @@ from gpso.safety.tracking import TimedMotion
 from gpso.scenario import Plan
 from gpso.terrain.frame import local_frame
 from gpso.vehicle.flight_log import read_log, read_tlog, report_of
-from gpso.vehicle.flying import MAX_EVENTS, StartRefused
+from gpso.vehicle.flying import MAX_EVENTS, FormationFlight, StartRefused
 from gpso.vehicle.telemetry import TEXTS
 from gpso.viz.flight_plots import plot_flight
 from tests.support.dataflash import write_gps_log
@@ -33,15 +33,26 @@ def plan() -> Plan:
     return load_plan(PARK_TRIANGLE)
 
 
-@pytest.mark.parametrize("kind", [FlyingArduCopter, FlyingPx4], ids=["ardupilot", "px4"])
+Kind = type[FlyingArduCopter | FlyingPx4]
+KINDS = pytest.mark.parametrize("kind", [FlyingArduCopter, FlyingPx4], ids=["ardupilot", "px4"])
+
+
+def _started(
+    plan: Plan, tmp_path: Path, kind: Kind
+) -> tuple[dict[str, FlyingArduCopter | FlyingPx4], FormationFlight, float]:
+    """Three vehicles of ``kind`` started together: their flight and its start instant."""
+    copters, flight = simulated_formation(plan, tmp_path / "flight", kind)
+    autopilot: Autopilot = "ardupilot" if kind is FlyingArduCopter else "px4"
+    return copters, flight, flight.start(missions_for(plan, autopilot), FAST)
+
+
+@KINDS
 def test_the_formation_leaves_together_and_keeps_to_the_timetable(
-    plan: Plan, tmp_path: Path, kind: type[FlyingArduCopter | FlyingPx4]
+    plan: Plan, tmp_path: Path, kind: Kind
 ) -> None:
     # Three ArduCopters (a timed wait in each mission) or three PX4s (taken off and put on
     # their starts by the ground station, MISSION_START to all at the instant).
-    copters, flight = simulated_formation(plan, tmp_path / "flight", kind)
-    autopilot: Autopilot = "ardupilot" if kind is FlyingArduCopter else "px4"
-    at = flight.start(missions_for(plan, autopilot), FAST)
+    copters, flight, at = _started(plan, tmp_path, kind)
     flight.run_for(at - flight.clock.now() + flight.motion.duration_s + 30.0)
     flight.close()
     # Each left its start when its own clock said so (ArduCopter) or on the command (PX4): 70
@@ -79,13 +90,9 @@ def test_the_formation_leaves_together_and_keeps_to_the_timetable(
     assert {"HEARTBEAT", "GLOBAL_POSITION_INT", "STATUSTEXT"} <= kinds
 
 
-@pytest.mark.parametrize("kind", [FlyingArduCopter, FlyingPx4], ids=["ardupilot", "px4"])
-def test_hold_stops_every_vehicle_within_a_second(
-    plan: Plan, tmp_path: Path, kind: type[FlyingArduCopter | FlyingPx4]
-) -> None:
-    copters, flight = simulated_formation(plan, tmp_path / "flight", kind)
-    autopilot: Autopilot = "ardupilot" if kind is FlyingArduCopter else "px4"
-    at = flight.start(missions_for(plan, autopilot), FAST)
+@KINDS
+def test_hold_stops_every_vehicle_within_a_second(plan: Plan, tmp_path: Path, kind: Kind) -> None:
+    copters, flight, at = _started(plan, tmp_path, kind)
     flight.run_for(at - flight.clock.now() + 20.0)
     results = flight.hold()
     assert set(results.values()) == {0}  # MAV_RESULT_ACCEPTED from every vehicle

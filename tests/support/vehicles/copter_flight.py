@@ -48,6 +48,7 @@ flies home and lands. GPS noise (``gps_noise_m``, seeded) is added to what it re
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
@@ -101,15 +102,9 @@ class FlyingArduCopter(Flying, ArduCopter):
     """An ArduCopter (the mission protocol of ``ArduCopter``) that flies its mission. ``world``
     is the fleet's clock; ``clock_error_ms`` how far its RTC (from GPS time) is off UTC."""
 
-    def __init__(
-        self,
-        vehicle: Vehicle,
-        state: State | None = None,
-        *,
-        gps_noise_m: float = 0.05,
-        clock_error_ms: int = 0,
-    ) -> None:
-        super().__init__(vehicle, state, gps_noise_m=gps_noise_m, clock_error_ms=clock_error_ms)
+    def __init__(self, vehicle: Vehicle, state: State | None = None, **flying: Any) -> None:
+        """``flying``: ``Flying``'s gps_noise_m and clock_error_ms."""
+        super().__init__(vehicle, state, **flying)
         self.mode = LOITER
         self.takeoff_alt: float | None = None
         # AP_Mission / ModeAuto state

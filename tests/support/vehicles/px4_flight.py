@@ -30,6 +30,7 @@ What it follows (PX4/PX4-Autopilot):
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
@@ -80,15 +81,9 @@ def reproject(ref: tuple[float, float], x: float, y: float) -> tuple[float, floa
 class FlyingPx4(Flying, Px4):
     """A PX4 (the mission manager of ``Px4``) that flies."""
 
-    def __init__(
-        self,
-        vehicle: Vehicle,
-        state: State | None = None,
-        *,
-        gps_noise_m: float = 0.05,
-        clock_error_ms: int = 0,
-    ) -> None:
-        super().__init__(vehicle, state, gps_noise_m=gps_noise_m, clock_error_ms=clock_error_ms)
+    def __init__(self, vehicle: Vehicle, state: State | None = None, **flying: Any) -> None:
+        """``flying``: ``Flying``'s gps_noise_m and clock_error_ms."""
+        super().__init__(vehicle, state, **flying)
         self.sub_mode = LOITER  # on the ground, PX4 reads "hold"
         self.cruise = self.state.params["MPC_XY_CRUISE"].value
         self.mission_seq_now = 0
