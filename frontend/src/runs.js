@@ -262,9 +262,11 @@ function jobRow(j) {
     focusJob = j.id;
     plotConvergence();
   };
-  // "done" is not "safe": a finished plan this client has says its verdict beside it.
+  // "done" is not "safe": the server's verdict of every done job (a plan this client has, or
+  // one done before the server kept verdicts, says its own).
   const plan = j.status === 'done' ? knownPlan(j.id) : null;
-  const unsafe = plan && !verdict(plan).safe;
+  const unsafe =
+    j.status === 'done' && (j.field_safe === false || (plan != null && !verdict(plan).safe));
   return html`<tr data-job=${j.id} data-status=${j.status}>
     <td><code>${j.id.slice(0, 8)}</code></td>
     <td>${j.algorithm}</td>

@@ -249,3 +249,19 @@ def test_a_job_replans_from_a_finished_jobs_plan(planner_client: TestClient) -> 
     other_k = {**data, "waypoints": 6}
     r = planner_client.post("/api/jobs", json={"scenario": other_k, "warm_start_from": first["id"]})
     assert r.status_code == 422 and "shares no UAV with this scenario at 6" in r.text
+
+
+def test_every_done_job_says_whether_its_plan_is_field_safe(client: TestClient) -> None:
+    # "done" is not "safe": the job list carries each done plan's verdict (the paper-mode plan
+    # is not certified for flight), and a deleted job takes its verdict with it.
+    from tests.support.api import finished_job
+    from tests.support.plans import PAPER_TRIANGLE, load_plan
+
+    safe = finished_job(client, load_plan())
+    paper = finished_job(client, load_plan(PAPER_TRIANGLE))
+    queued = client.post("/api/jobs", json={"scenario": small_triangle()}).json()["id"]
+    listed = {j["id"]: j["field_safe"] for j in client.get("/api/jobs").json()["items"]}
+    assert listed == {safe: True, paper: False, queued: None}
+    assert client.get(f"/api/jobs/{paper}").json()["field_safe"] is False
+    assert client.delete(f"/api/jobs/{paper}").status_code == 204
+    assert paper not in {j["id"] for j in client.get("/api/jobs").json()["items"]}

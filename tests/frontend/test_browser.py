@@ -970,6 +970,11 @@ def test_a_paper_mode_plan_shows_what_fails_and_needs_the_override_to_fly(
         for n in (1, 2, 3)
     ]
     try:
+        # The job list says it before the plan is fetched ("done" is not "safe": the server's
+        # verdict of every done job).
+        page.click("#tab-runs")
+        row = page.locator(f'#job-table tr[data-job="{job_id}"] td.state')
+        expect(row).to_have_text("done — NOT field-safe", timeout=15_000)
         _show(page, job_id)
         # Under the map: the verdict names the failing constraint, the altitude profile is drawn,
         # and the map marks where each margin is smallest.

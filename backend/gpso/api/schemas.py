@@ -177,6 +177,11 @@ class JobPublic(BaseModel):
     created_at: datetime
     started_at: datetime | None
     finished_at: datetime | None
+    field_safe: bool | None = Field(
+        None,
+        description="A done job's plan is certified field-safe in field mode (false: it is "
+        "not, or was planned in paper mode; null: not done, or done before verdicts were kept).",
+    )
 
     @classmethod
     def of(cls, row: JobRow) -> JobPublic:
@@ -200,6 +205,9 @@ class JobPublic(BaseModel):
             created_at=row.created_at,
             started_at=row.started_at,
             finished_at=row.finished_at,
+            field_safe=None
+            if row.verdict is None
+            else row.verdict.field_safe and row.verdict.mode == "field",
         )
 
 

@@ -39,7 +39,7 @@ from gpso.planner.budget import evaluations_estimate
 from gpso.planner.presets import apply_preset
 from gpso.scenario import Plan, PlanSummary, Scenario
 from gpso.scenario.problems import Problem, ScenarioError
-from gpso.store import EventRow, FinishRow, JobRow, ScenarioRow, Store, new_id, now
+from gpso.store import EventRow, FinishRow, JobRow, ScenarioRow, Store, VerdictRow, new_id, now
 from gpso.terrain import DemFolders
 from gpso.terrain.validation import require_valid
 
@@ -296,6 +296,7 @@ class Jobs:
             status="queued",
             best_costs={},
             history={},
+            verdict=None,  # a new job has none (and the row is read after its session)
         )
 
     # ------------------------------------------------------------------ operator's control
@@ -450,4 +451,14 @@ class Jobs:
             row.status, row.plan, row.error, row.finished_at = status, plan_json, error, now()
             if status == "done":
                 row.progress = 1.0
+                if plan_json is not None:
+                    row.verdict = _verdict(job_id, plan_json)
             self.store.add_event(s, job_id, status, {"status": status, "error": error})
+
+
+def _verdict(job_id: str, plan_json: str) -> VerdictRow | None:
+    """What the plan's certificate says (None for a plan without one)."""
+    cert = json.loads(plan_json).get("certificate")
+    if not cert:
+        return None
+    return VerdictRow(job_id=job_id, field_safe=bool(cert["field_safe"]), mode=str(cert["mode"]))

@@ -12,6 +12,7 @@ from gpso.store.tables import (
     QueueRow,
     ScenarioRow,
     UploadRow,
+    VerdictRow,
     new_id,
     now,
 )
@@ -27,6 +28,7 @@ __all__ = [
     "ScenarioRow",
     "Store",
     "UploadRow",
+    "VerdictRow",
     "new_id",
     "now",
 ]

@@ -24,7 +24,7 @@ from sqlalchemy import (
     Text,
     TypeDecorator,
 )
-from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
 from gpso.core.types import Algorithm, JobStatus, Preset, values
 
@@ -39,6 +39,7 @@ __all__ = [
     "QueueRow",
     "ScenarioRow",
     "UploadRow",
+    "VerdictRow",
     "new_id",
     "now",
 ]
@@ -135,6 +136,23 @@ class JobRow(Base):
     #: The leader's (and followers') best cost per outer iteration so far; kept on cancel.
     history: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
     plan: Mapped[str | None] = mapped_column(Text, nullable=True)  # plan.json, verbatim
+    #: What a finished plan's certificate says (loaded with the job).
+    verdict: Mapped[VerdictRow | None] = relationship(
+        lazy="joined", uselist=False, cascade="all, delete-orphan", passive_deletes=True
+    )
+
+
+class VerdictRow(Base):
+    """A done job's safety verdict, as its plan's certificate says it (written with the plan by
+    ``gpso.jobs.service``): the job list shows "NOT field-safe" without reading each plan. A
+    table of its own: ``create_all`` adds it to an existing store (a job done before it has
+    none)."""
+
+    __tablename__ = "plan_verdicts"
+
+    job_id: Mapped[str] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), primary_key=True)
+    field_safe: Mapped[bool] = mapped_column()
+    mode: Mapped[str] = mapped_column(String(16))
 
 
 class FinishRow(Base):
