@@ -203,13 +203,30 @@ function toggled(e) {
   window.dispatchEvent(new Event('resize')); // the map gets or gives back the height
 }
 
+/** Whether the verdict under the map shows its whole text (kept in this browser; one line at
+ * first on a short screen: its headline stays, the reasons are a click away). */
+const VERDICT_KEY = 'gpso-verdict-open';
+const verdictOpen = () =>
+  (localStorage.getItem(VERDICT_KEY) ?? (window.innerHeight >= 900 ? '1' : '0')) === '1';
+
+function toggleVerdict() {
+  localStorage.setItem(VERDICT_KEY, verdictOpen() ? '0' : '1');
+  draw();
+  window.dispatchEvent(new Event('resize'));
+}
+
 function draw() {
   const plan = state.plan;
   strip.hidden = !plan;
   const open = profileOpen();
+  const whole = verdictOpen();
   render(
     plan
-      ? html`${banner(plan, 'map-verdict')}<details id="profile-details" ?open=${open} @toggle=${toggled}>
+      ? html`<div class=${`verdict-fold ${whole ? 'open' : 'folded'}`} id="verdict-fold">${banner(plan, 'map-verdict')}<button
+          type="button" class="fold" id="verdict-toggle" aria-controls="map-verdict" aria-expanded=${String(whole)}
+          title=${whole ? 'Show the verdict on one line' : 'Show the whole verdict'} @click=${toggleVerdict}>${
+            whole ? 'less' : 'more'
+          }</button></div><details id="profile-details" ?open=${open} @toggle=${toggled}>
           <summary>Altitude profile</summary>${open ? profileView(plan) : nothing}</details>`
       : nothing,
     strip,

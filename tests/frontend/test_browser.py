@@ -981,6 +981,14 @@ def test_a_paper_mode_plan_shows_what_fails_and_needs_the_override_to_fly(
         verdict = page.locator("#map-verdict")
         expect(verdict).to_contain_text("NOT field-safe")
         expect(verdict).to_contain_text("paper mode")
+        # At 1366×768 the verdict is one line (its headline; the reasons a click away), and
+        # stays as the operator left it.
+        fold = page.locator("#verdict-fold")
+        expect(fold).to_have_class(re.compile(r"\bfolded\b"))
+        page.click("#verdict-toggle")
+        expect(fold).to_have_class(re.compile(r"\bopen\b"))
+        page.click("#verdict-toggle")
+        expect(fold).to_have_class(re.compile(r"\bfolded\b"))
         # The profile is folded at 1366×768 (the map keeps the height), opened on demand, and
         # stays as the operator left it.
         profile = page.locator("#profile-details")
