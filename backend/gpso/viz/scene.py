@@ -194,6 +194,9 @@ class Scene3D:
             host=self.host, port=port, label="gpso-gcs 3-D", verbose=False
         )
         self.page_url = page_url
+        # The viewer's controls docked beside the scene (not floating over it): no label or
+        # node of the scene runs under them, whatever the window's width.
+        self.server.gui.main_panel.dock_right()
         self._base_dir = base_dir
         self._lock = threading.RLock()
         self._nodes: dict[str, Any] = {}
