@@ -1215,8 +1215,9 @@ def test_fly_the_formation_preflight_start_live_hold_rtl_and_report(
         expect(page.locator("#start-formation")).to_be_disabled()
         expect(page.locator("#start-why")).to_contain_text("run the preflight")
         page.click("#run-preflight")
-        expect(page.locator("#preflight-verdict")).to_have_text(
-            "Every vehicle is ready.", timeout=30_000
+        expect(page.locator("#preflight-verdict")).not_to_have_text("", timeout=30_000)
+        assert page.locator("#preflight-verdict").inner_text() == "Every vehicle is ready.", (
+            page.locator("#preflight-table").inner_text()
         )
         expect(page.locator("#preflight-table tbody tr")).to_have_count(3)
         expect(page.locator("#preflight-table td.bad")).to_have_count(0)

@@ -255,6 +255,10 @@ class Flights:
             self._save(flight_id, run)
             for v in f.vehicles.values():
                 v.link.close()
+            # over: its record and logs speak for it now (a flight's tracks are not kept in
+            # memory for the server's life)
+            with self._lock:
+                self._running.pop(flight_id, None)
 
     def _loop(self, flight_id: str, run: _Running) -> None:
         f = run.flight
