@@ -375,10 +375,15 @@ class FormationFlight:
         """Every vehicle's preflight items (see the module's docstring)."""
         heard = {u: v.track.positions_heard for u, v in self.vehicles.items()}
         self.run_for(PREFLIGHT_LISTEN_S)
-        rates = {
-            u: (v.track.positions_heard - heard[u]) / PREFLIGHT_LISTEN_S
-            for u, v in self.vehicles.items()
-        }
+        # a vehicle not heard yet (a busy link, another station sharing it) gets until
+        # LOST_AFTER_S before it is called silent
+        waited = PREFLIGHT_LISTEN_S
+        while waited < LOST_AFTER_S and any(
+            v.track.heard_s is None for v in self.vehicles.values()
+        ):
+            self.run_for(0.25)
+            waited += 0.25
+        rates = {u: (v.track.positions_heard - heard[u]) / waited for u, v in self.vehicles.items()}
         now = self.clock.now()
         out = []
         starts = self.motion.xyz[:, 0]
