@@ -55,7 +55,8 @@ let acceptNotReady = false;
 let acceptArmed = false;
 let fleetOpen = false;
 /** The probe rounds' owner: each start bumps the generation, and a round of an older one ends;
- * the probe request in flight (an upload waits for it: they would share the links). */
+ * the probe request in flight (a new round and an upload wait for it: they would share the
+ * links, which the server gives one user at a time). */
 let generation = 0;
 let inflight = null;
 /** When each vehicle was last checked and last heard (uav id → {key, at}: the link it was on). */
@@ -308,6 +309,8 @@ const linkKey = (v) => `${v.connection}#${v.system_id}`;
 /** Probe rounds of generation `gen`, while it is the newest; one round at a time. */
 async function probeLoop(gen) {
   while (gen === generation) {
+    if (inflight) await inflight.catch(() => null); // an older round's request still listens
+    if (gen !== generation) return;
     const list = current.filter((v) => v.connection && !connectionProblem(v.connection));
     if (list.length) {
       // With a terrain-frame mission the server serves each ArduPilot vehicle the plan's

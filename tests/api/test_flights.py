@@ -15,6 +15,7 @@ from fastapi.testclient import TestClient
 from gpso.core.settings import Settings
 from gpso.scenario import Plan
 from gpso.store import FlightRow
+from gpso.vehicle import link as link_module
 from tests.support.api import api_client, app_of, finished_job
 from tests.support.plans import HOP, load_plan
 from tests.support.vehicles.kinematics import Flying
@@ -47,7 +48,9 @@ def client(tmp_path: Any) -> Iterator[TestClient]:
         yield c
 
 
-def test_a_formation_flies_through_the_api(client: TestClient, hop: Plan) -> None:
+def test_a_formation_flies_through_the_api(
+    client: TestClient, hop: Plan, monkeypatch: pytest.MonkeyPatch
+) -> None:
     fleet = flying_formation(hop)
     try:
         job = finished_job(client, hop)
@@ -84,6 +87,16 @@ def test_a_formation_flies_through_the_api(client: TestClient, hop: Plan) -> Non
         for u in live["uavs"]:
             assert u["armed"] and u["mode"] == "auto" and u["cross_m"] < 1.0
             assert abs(u["ahead_s"]) < 1.0 and len(u["trail"]) > 10
+        # The vehicles' links are the flight's: a vehicle check or a preflight from another
+        # tab or script is told so (it would take the vehicles' answers from the flight).
+        monkeypatch.setattr(link_module, "LEASE_WAIT_S", 0.3)
+        probed = client.post("/api/vehicles/probe", json={"vehicles": vehicles[:1]}).json()
+        assert "is in use by another check, upload or flight" in probed[0]["problems"][0]
+        pre = client.post("/api/flights/preflight", json={"job_id": job, "vehicles": vehicles})
+        busy = [c for c in pre.json()["checks"] if c["item"] == "link"]
+        assert len(busy) == 3 and not pre.json()["ready"]
+        assert all("in use" in c["detail"] for c in busy), busy
+        monkeypatch.undo()
         # Only the operator who started it commands it; another one watches.
         watcher = client.post(f"/api/flights/{flight}/command", json={"action": "hold"})
         assert watcher.status_code == 409 and "another operator" in watcher.json()["message"]

@@ -175,14 +175,33 @@ class Flights:
     # ---------------------------------------------------------------- preflight and start
     def preflight(self, plan: Plan, vehicles: list[Vehicle]) -> list[PreflightCheck]:
         """Each vehicle's preflight items, on links opened for it and closed after."""
-        links = {v.uav_id: self.connect(v) for v in vehicles}
+        links, closed = self._open(vehicles)
         try:
             flight = FormationFlight(plan, links, SystemClock(), base_dir=self.base_dir)
             flight.request_rates()
-            return flight.preflight()
+            checks = flight.preflight()
         finally:
             for link in links.values():
                 link.close()
+        # a vehicle whose link did not open: why, in its place ("no vehicle" would say nothing)
+        return [
+            PreflightCheck(uav=c.uav, item="link", ok=False, detail=closed[c.uav])
+            if c.uav in closed
+            else c
+            for c in checks
+        ]
+
+    def _open(self, vehicles: list[Vehicle]) -> tuple[dict[str, Link], dict[str, str]]:
+        """A link to each vehicle, and why the others could not be opened (by UAV id): a
+        serial port that is not there, a vehicle another user of this service has."""
+        links: dict[str, Link] = {}
+        closed: dict[str, str] = {}
+        for v in vehicles:
+            try:
+                links[v.uav_id] = self.connect(v)
+            except Exception as e:  # said per vehicle, never a 500
+                closed[v.uav_id] = f"cannot open {v.connection}: {e}"
+        return links, closed
 
     def start(
         self,
@@ -199,7 +218,11 @@ class Flights:
             flight_id = new_id()
             states = probe_all(vehicles, listen_s=3.0)
             fleet = Fleet(vehicles, states)
-            links = {v.uav_id: self.connect(v) for v in vehicles}
+            links, closed = self._open(vehicles)
+            if closed:
+                for link in links.values():
+                    link.close()
+                raise Conflict("; ".join(f"{u}: {why}" for u, why in closed.items()))
             folder = self.folder / flight_id
             flight = FormationFlight(
                 plan, links, SystemClock(), folder=folder, settings=settings, base_dir=self.base_dir

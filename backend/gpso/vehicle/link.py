@@ -4,7 +4,12 @@ out), and its two implementations.
 
 - ``MavlinkLink`` opens the connection (``udpin:``, ``udpout:``, ``tcp:``, ``/dev/tty…:baud``)
   and sends the ground station's own 1 Hz HEARTBEAT beside it (a vehicle listening with
-  ``udpin`` learns our address from it).
+  ``udpin`` learns our address from it). One user at a time per vehicle in this process
+  (``LEASES``): a vehicle answers the address that wrote to it last (ArduPilot's UDP port, a
+  telemetry bridge), so two of our sockets open to one vehicle at once — a check from one
+  browser tab while another tab's preflight or flight listens, a REST client's probe — would
+  each lose part of its answers. A second user waits for the first to close (a check takes
+  seconds), and is told the vehicle is busy after ``LEASE_WAIT_S``.
 - ``MemoryLink`` talks to a peer in the same process (a scripted vehicle in the tests) through
   pymavlink's real encoder and decoder (``Codec``), so what the wire does to a value (a float
   field is a float32) happens exactly as on a radio.
@@ -49,8 +54,11 @@ __all__ = [
     "CONNECTION_PATTERN",
     "GCS_COMPONENT",
     "GCS_SYSTEM",
+    "LEASES",
+    "LEASE_WAIT_S",
     "Codec",
     "Link",
+    "LinkInUse",
     "MavlinkLink",
     "MemoryLink",
     "Message",
@@ -186,18 +194,64 @@ def _ours(link: Link, msg: Message) -> bool:
     return system in (0, GCS_SYSTEM) and component in (0, GCS_COMPONENT)
 
 
-class MavlinkLink:
-    """One pymavlink connection with our heartbeat running beside it."""
+#: How long a second user of a vehicle waits for the first to close its link: longer than a
+#: vehicle check as the web client and the CLI make it (3 s to be heard, as long to answer), a
+#: preflight or an upload on a working link; a flight keeps its vehicles until it is over.
+LEASE_WAIT_S = 25.0
 
-    def __init__(self, vehicle: Vehicle) -> None:
+
+class LinkInUse(RuntimeError):
+    """Another check, upload, preflight or flight of this process has the vehicle's link."""
+
+
+class Leases:
+    """The vehicles this process has a link open to, one user each (see the module's
+    docstring); keyed by connection string and system id, so that several vehicles behind one
+    router keep their own links."""
+
+    def __init__(self) -> None:
+        self._changed = threading.Condition()
+        self._held: set[tuple[str, int]] = set()
+
+    def take(self, vehicle: Vehicle, wait_s: float) -> None:
+        key = (vehicle.connection.strip().lower(), vehicle.system_id)
+        with self._changed:
+            if not self._changed.wait_for(lambda: key not in self._held, timeout=wait_s):
+                raise LinkInUse(
+                    f"system {vehicle.system_id} on {vehicle.connection} is in use by another "
+                    f"check, upload or flight of this ground station (waited {wait_s:g} s)"
+                )
+            self._held.add(key)
+
+    def give(self, vehicle: Vehicle) -> None:
+        with self._changed:
+            self._held.discard((vehicle.connection.strip().lower(), vehicle.system_id))
+            self._changed.notify_all()
+
+
+#: This process's leases: every ``MavlinkLink`` takes one.
+LEASES = Leases()
+
+
+class MavlinkLink:
+    """One pymavlink connection with our heartbeat running beside it, the vehicle's lease held
+    from opening to ``close`` (``LinkInUse`` if another user keeps it past ``wait_s``, by
+    default ``LEASE_WAIT_S``)."""
+
+    def __init__(self, vehicle: Vehicle, wait_s: float | None = None) -> None:
         self.vehicle = vehicle
-        self.conn = mavutil.mavlink_connection(
-            vehicle.connection,
-            source_system=GCS_SYSTEM,
-            source_component=GCS_COMPONENT,
-            autoreconnect=False,
-            dialect="common",
-        )
+        LEASES.take(vehicle, LEASE_WAIT_S if wait_s is None else wait_s)
+        try:
+            self.conn = mavutil.mavlink_connection(
+                vehicle.connection,
+                source_system=GCS_SYSTEM,
+                source_component=GCS_COMPONENT,
+                autoreconnect=False,
+                dialect="common",
+            )
+        except BaseException:
+            LEASES.give(vehicle)
+            raise
         self.heard: set[tuple[int, int]] = set()
         self.terrain: TerrainServer | None = None
         self._stop = threading.Event()
@@ -240,9 +294,14 @@ class MavlinkLink:
         return out
 
     def close(self) -> None:
+        """Close the connection and give the vehicle's lease back (a second close does
+        nothing)."""
+        if self._stop.is_set():
+            return
         self._stop.set()
         self._beat.join(timeout=2)
         self.conn.close()
+        LEASES.give(self.vehicle)
 
 
 def _gcs_heartbeat() -> Message:
