@@ -10,7 +10,8 @@ row that the worker reads, so it works wherever the job runs.
 
 - ``LocalRunner``: one process per job on this machine, forked by a fork server that has
   imported the planner (a crash or a kill touches no other job, and a job starts in
-  milliseconds instead of the ~1-2 s a spawned interpreter takes to import numba).
+  milliseconds instead of the ~2-3 s a spawned interpreter takes to import numba and load the
+  kernels; gpso.jobs.preload).
 - ``DaskRunner``: one task per job on a dask.distributed cluster; a multi-trial job spreads its
   trials over the cluster's workers. The workers need the package installed and must reach the
   job store (a PostgreSQL URL for workers on other machines; the SQLite file for a cluster on
@@ -123,14 +124,14 @@ class LocalRunner(Runner):
         super().__init__(jobs, dem_folders, poll_s, timeout_s)
         self._workers = workers
         self.threads = max(1, (os.cpu_count() or 1) // workers)
-        # A fork server that has imported the worker (numpy, numba, the planner) forks each
-        # job: a fresh process per job as with spawn, without ~1-2 s of imports per job. It
-        # only imports, so no numba thread pool exists yet when it forks. (Spawn where there is
-        # no fork server, on Windows.)
+        # A fork server that has imported the worker (numpy, numba, the planner) and loaded
+        # the kernels' compiled code (gpso.jobs.preload: on a fork-safe threading layer) forks
+        # each job: a fresh process per job as with spawn, without ~1-2 s of imports and ~1 s
+        # of kernel loading per job. (Spawn where there is no fork server, on Windows.)
         self._ctx: ForkServerContext | SpawnContext = multiprocessing.get_context("spawn")
         if "forkserver" in multiprocessing.get_all_start_methods():
             self._ctx = multiprocessing.get_context("forkserver")
-            multiprocessing.set_forkserver_preload(["gpso.jobs.worker"])
+            multiprocessing.set_forkserver_preload(["gpso.jobs.preload"])
 
     @property
     def workers(self) -> int:
