@@ -81,18 +81,24 @@ def test_the_scene_has_the_plans_nodes_and_animates(scene: Scene3D, triangle_pla
         "/uav/f1/target",
     ):
         assert name in state.nodes
-    # Where each safety margin is smallest, labelled short; labels of margins near one another
-    # stacked, never at one height.
+    # Where each safety margin is smallest, a numbered callout, and the legend in the panel
+    # says what each number is; numbers of margins near one another stacked, never at one
+    # height.
     assert triangle_plan.certificate is not None
     heights: dict[tuple[float, float, float], list[float]] = {}
-    for check in triangle_plan.certificate.checks:
+    legend = scene._legend.content.splitlines()
+    assert legend[0].startswith("**Margins**")
+    checks = [c for c in triangle_plan.certificate.checks if c.where is not None]
+    assert len(checks) >= 3
+    for number, check in enumerate(checks, 1):
         assert f"/safety/{check.constraint}" in state.nodes
         label = scene._nodes[f"/safety/{check.constraint}/label"]
-        assert label.text == margin_label(check)
-        assert f"{check.value_m:.2f} m" in label.text
-        if check.where is not None:
-            spot = (round(check.where.x_m), round(check.where.y_m), 0.0)
-            heights.setdefault(spot, []).append(float(label.position[2]))
+        assert label.text == str(number) and check.passed
+        assert f"{number}. {margin_label(check)}" in legend
+        assert f"{check.value_m:.2f} m" in margin_label(check)
+        assert check.where is not None
+        spot = (round(check.where.x_m), round(check.where.y_m), 0.0)
+        heights.setdefault(spot, []).append(float(label.position[2]))
     for stacked in heights.values():
         assert len(set(stacked)) == len(stacked), stacked
     assert state.duration_s == pytest.approx(sum(triangle_plan.segment_times))
@@ -101,9 +107,10 @@ def test_the_scene_has_the_plans_nodes_and_animates(scene: Scene3D, triangle_pla
     scene.set_time(state.duration_s)
     body = scene._nodes["/uav/f1/body"]
     np.testing.assert_allclose(body.position, true_waypoints(triangle_plan.uavs[1])[-1], atol=1e-4)
-    # A scenario without a plan: no paths, no bodies, the slider off.
+    # A scenario without a plan: no paths, no bodies, no margins, the slider off.
     scene.show(triangle_plan.scenario)
     assert not [n for n in scene.state().nodes if n.endswith(("/path", "/body"))]
+    assert scene._legend.content == ""
 
 
 def test_each_uav_is_labelled_and_the_clock_says_where_the_flight_is(

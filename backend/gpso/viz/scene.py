@@ -19,11 +19,15 @@ keeps web pages from finding it.
   (``/uav/{id}/body/label``); ``/formation/edges`` — the
   formation graph's edges between the bodies at that time;
 - ``/safety/{constraint}`` — where each margin of the plan's safety certificate is smallest
-  (red if it fails), with ``/safety/{constraint}/label`` saying the margin.
+  (red if it fails), with ``/safety/{constraint}/label`` its number in the margins' legend.
 
 The GUI has a time slider, a play button and a playback speed (1×–100×, or auto: about 20 s for
 any plan) that animate every UAV along its timed trajectory (Algorithm 4 speeds: all UAVs reach
-waypoint k at the same time), with a readout of the flight time and the segment flown.
+waypoint k at the same time), with a readout of the flight time and the segment flown, and the
+margins' legend (``margins_legend``): the margins are found where paths meet obstacles, the
+ground and each other, so they crowd one small part of the scene; a sentence beside each would
+be written over the next one at most camera positions, a number does not (numbered callouts and
+a key, as a chart does).
 Dragging an obstacle moves it in ``obstacles`` and bumps ``revision``; the editor polls
 ``GET /api/viz`` and takes the new position. Heights in the scene are true altitudes (ground +
 AGL) minus the window's lowest ground, so that a DEM 300 m above the sea does not put the scene
@@ -136,8 +140,17 @@ _SHORT = {
 }
 
 
+def margins_legend(checks: list[Check]) -> str:
+    """The margins' key in the viewer's panel (markdown): each numbered callout of the scene
+    and what it says."""
+    if not checks:
+        return ""
+    lines = [f"{n}. {margin_label(c)}" for n, c in enumerate(checks, 1)]
+    return "**Margins** (where each is smallest)\n\n" + "\n".join(lines)
+
+
 def margin_label(check: Check) -> str:
-    """A margin's label in the 3-D view: what, its value and margin, or that it fails."""
+    """A margin in the legend: what, its value and margin, or that it fails."""
     what = _SHORT.get(check.constraint, check.constraint.replace("_", " "))
     value = "—" if check.value_m is None else f"{check.value_m:.2f} m"
     if not check.passed:
@@ -219,6 +232,7 @@ class Scene3D:
             hint="Flight time per real second; auto: the whole flight in about 20 s",
         )
         self._clock = self.server.gui.add_markdown("No plan on show.")
+        self._legend = self.server.gui.add_markdown("")
         self._pick = self.server.gui.add_dropdown(
             "move obstacle",
             [NO_OBSTACLE],
@@ -269,6 +283,7 @@ class Scene3D:
             self._add_obstacles(scenario, float(np.ptp(heights.z)))
             marker_m = max(scenario.window.x_max_m - scenario.window.x_min_m, 10.0) / 120
             self._add_endpoints(scenario, heights.grid, marker_m)
+            self._legend.content = ""
             if plan is not None:
                 self._add_paths(plan, marker_m)
                 self._add_margins(plan, marker_m)
@@ -506,13 +521,16 @@ class Scene3D:
             )
 
     def _add_margins(self, plan: Plan, size: float) -> None:
-        """A sphere where each margin is smallest, labelled short ("separation 2.31 m, margin
-        0.31 m"; the full sentence is in the client's table); margins found near one another
-        get their labels stacked one above the other, so that none is written over another."""
+        """A sphere where each margin is smallest, with its number in the legend (the panel
+        says "2. separation 2.31 m, margin 0.31 m"); numbers of margins found near one another
+        are stacked one above the other, so that none is written over another."""
         placed: list[tuple[float, float]] = []
-        for c in plan.certificate.checks if plan.certificate else []:
-            if c.where is None:
-                continue
+        shown = (
+            [c for c in plan.certificate.checks if c.where is not None] if plan.certificate else []
+        )
+        self._legend.content = margins_legend(shown)
+        for number, c in enumerate(shown, 1):
+            assert c.where is not None
             at = (c.where.x_m, c.where.y_m, c.where.alt_amsl_m - self._z0)
             near = sum(math.dist(p, at[:2]) < 12.0 * size for p in placed)
             placed.append(at[:2])
@@ -531,7 +549,7 @@ class Scene3D:
                 f"{name}/label",
                 self.server.scene.add_label(
                     f"{name}/label",
-                    margin_label(c),
+                    str(number) if c.passed else f"{number}: FAILS",
                     position=(0.0, 0.0, size * (2.0 + 3.0 * near)),
                     anchor="bottom-center",
                 ),
