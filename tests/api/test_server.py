@@ -55,12 +55,12 @@ def test_submit_follow_the_stream_and_match_the_cli(server: Server, tmp_path: Pa
 def test_restart_after_sigkill_finishes_every_job_once(tmp_path: Path) -> None:
     server = Server(tmp_path / "data", workers=1).start()
     try:
+        # The first job's outer loop long enough to be running still when the server dies.
+        scenarios = [small_triangle(particles=20, iterations=40) for _ in range(4)]
+        scenarios[0]["pso"]["outer"]["iterations"] = 100
         ids = [
-            httpx.post(
-                f"{server.url}/api/jobs",
-                json={"scenario": small_triangle(particles=20, iterations=40), "seed": n},
-            ).json()["id"]
-            for n in range(4)
+            httpx.post(f"{server.url}/api/jobs", json={"scenario": sc, "seed": n}).json()["id"]
+            for n, sc in enumerate(scenarios)
         ]
         wait_until(
             lambda: httpx.get(f"{server.url}/api/jobs/{ids[0]}").json()["iteration"] >= 2,
