@@ -18,15 +18,24 @@ from gpso.scenario import Scenario, SwarmSettings
 from gpso.scenario.formations import v_formation
 from gpso.terrain.validation import load_scenario
 
-__all__ = ["SIZES", "TARGET_DEEP_S", "TARGET_DOUBLING", "TARGET_SIZE_S", "bench_formation_size"]
+__all__ = [
+    "SIZES",
+    "TARGET_DEEP_S",
+    "TARGET_DOUBLING",
+    "TARGET_GAP",
+    "TARGET_SIZE_S",
+    "bench_formation_size",
+]
 
 
-#: Formation sizes of (f), and its targets (issue #15): seconds at 16 and 32 UAVs, the growth
-#: of the time per doubling of the UAV count, the three-layer formation of 7.
+#: Formation sizes of (f), and its targets (issues #15 and #36): seconds at 16 and 32 UAVs,
+#: the growth of the time per doubling of the UAV count, the three-layer formation of 7, and
+#: every row's largest relative ε-Nash gap on the quick preset.
 SIZES = (3, 5, 9, 17, 32)
-TARGET_SIZE_S = {16: 30.0, 32: 90.0}
-TARGET_DOUBLING = 2.2
+TARGET_SIZE_S = {16: 30.0, 32: 60.0}
+TARGET_DOUBLING = 2.0
 TARGET_DEEP_S = 60.0
+TARGET_GAP = 0.03
 
 
 def _size_template() -> tuple[Scenario, Path]:
@@ -45,10 +54,18 @@ def _size_template() -> tuple[Scenario, Path]:
     return sc.model_copy(update={"uavs": [moved], "obstacles": shift, "window": window}), base
 
 
-def _size_row(label: str, layers: int, run: Run, growth: str, target: str) -> list[str]:
+def _size_row(label: str, layers: int, run: Run, growth: str, limit_s: float | None) -> list[str]:
+    """One row; its target: the time limit (if any), the gap and field-safe, met or not."""
     p = run.plan
     gaps = p.equilibrium.layer_gaps
     cert = p.certificate
+    safe = cert is not None and cert.field_safe
+    wants = [f"gap ≤ {TARGET_GAP:.0%}", "field-safe"]
+    met = max(gaps.values(), default=0.0) <= TARGET_GAP and safe
+    if limit_s is not None:
+        wants.insert(0, f"≤ {limit_s:.0f} s")
+        met = met and p.metrics.wall_s <= limit_s
+    target = f"{', '.join(wants)}: {'met' if met else 'not met'}"
     return [
         label,
         str(len(p.uavs)),
@@ -58,7 +75,7 @@ def _size_row(label: str, layers: int, run: Run, growth: str, target: str) -> li
         f"{p.metrics.evaluations:,}",
         f"{p.root.cost:.1f}",
         ", ".join(f"{k}: {v:.2%}" for k, v in gaps.items()) or "—",
-        str(cert is not None and cert.field_safe),
+        str(safe),
         growth,
         target,
     ]
@@ -99,19 +116,15 @@ def bench_formation_size() -> Section:
             m, before = SIZES[len(walls) - 1], walls[-1]
             growth = f"{(wall / before) ** (1 / math.log2(n / m)):.2f}×"
         walls.append(wall)
-        met = ""
-        if (limit := TARGET_SIZE_S.get(n)) is not None:
-            met = f"≤ {limit:.0f} s: " + ("met" if wall <= limit else "not met")
-        s.rows.append(_size_row("V, 8 m", 1, run, growth, met))
+        s.rows.append(_size_row("V, 8 m", 1, run, growth, TARGET_SIZE_S.get(n)))
     for name, layers in (("v-16", 1), ("grid-32", 1), ("tree-7", 3)):
         sc, base = load_scenario(name)
         run = watched(apply_preset(sc, "quick"), base)
-        target = TARGET_DEEP_S if name == "tree-7" else TARGET_SIZE_S[len(sc.uavs)]
-        met = "met" if run.plan.metrics.wall_s <= target else "not met"
-        s.rows.append(_size_row(name, layers, run, "", f"≤ {target:.0f} s: {met}"))
+        limit = TARGET_DEEP_S if name == "tree-7" else TARGET_SIZE_S[len(sc.uavs)]
+        s.rows.append(_size_row(name, layers, run, "", limit))
         if name == "tree-7":
             flat = watched(apply_preset(v_formation(sc, 7, 10.0), "quick"), base)
-            s.rows.append(_size_row("V of 7 (flat, same flight)", 1, flat, "", ""))
+            s.rows.append(_size_row("V of 7 (flat, same flight)", 1, flat, "", None))
     # Growth per doubling: 2 to the slope of log t against log n, least squares over the sizes.
     slope = float(np.polyfit(np.log2(SIZES), np.log2(walls), 1)[0])
     s.notes.append(
