@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from gpso.bench.octave import run_authors_spso
 from gpso.core.settings import Folders
 from gpso.planner import plan
 from gpso.planner.kernels.costs import cost_terms, uav_cost
@@ -133,3 +134,20 @@ def test_the_authors_cost_equals_mycost_under_octave(tmp_path: Path) -> None:
     assert (terms[finite, 2] > 0).sum() >= 5 and (terms[finite, 4] > 0).sum() >= 5
     np.testing.assert_array_equal(np.isfinite(ours), finite)
     np.testing.assert_allclose(ours[finite], theirs[finite], rtol=1e-9, atol=0)
+
+
+def test_their_spso_runs_seeded_at_a_budget_of_ours() -> None:
+    """gpso.bench.octave: their SPSO_MAIN with Octave's generators seeded and only its budget
+    rewritten repeats itself for one seed, differs for another, and evaluates nPop particles
+    per iteration of the budget given (plus its initialisation)."""
+    sc, base = load_scenario("spso-christmas")
+    heights = load_height_grid(sc, base).heights
+    one, again, other = (
+        run_authors_spso(REFERENCE, heights, seed=seed, budget=(12, 3)) for seed in (1, 1, 2)
+    )
+    assert one.best_cost == again.best_cost and one.best_cost_per_iteration == (
+        again.best_cost_per_iteration
+    )
+    assert other.best_cost_per_iteration != one.best_cost_per_iteration
+    assert len(one.best_cost_per_iteration) == 3
+    assert one.evaluations % 12 == 0 and one.evaluations >= 12 * 4

@@ -14,6 +14,13 @@ headless in a scratch folder where small functions of ours stand in for that I/O
 
 Their closing convergence figure needs a display, so errors after ``PlotSolution`` are ignored.
 ``unifrnd`` comes from Octave's statistics package (Debian ``octave-statistics``).
+
+Seeds and budgets, so that both sides can be run over seeds at a budget small enough to repeat:
+the driver seeds Octave's generators (``rand("state", seed)``, which their ``unifrnd`` and
+``rand`` draw from; their ``clear`` clears variables, not the generators' state), and a budget
+other than theirs (500 × 200) is run from a scratch copy of SPSO_MAIN.m in which only the two
+assignments ``MaxIt=…;`` and ``nPop=…;`` are rewritten (refused if either is not there exactly
+once); their other files are used from their folder as they are.
 """
 
 from __future__ import annotations
@@ -47,6 +54,7 @@ end
 """,
     "driver.m": """pkg load statistics
 addpath('{reference}');
+rand('state', {seed}); randn('state', {seed});
 try
   SPSO_MAIN
 catch err
@@ -70,19 +78,41 @@ def octave_available() -> bool:
     return shutil.which("octave") is not None
 
 
+def _with_budget(script: str, particles: int, iterations: int) -> str:
+    """Their SPSO_MAIN.m with only ``MaxIt`` and ``nPop`` set to this budget."""
+    for name, value in (("MaxIt", iterations), ("nPop", particles)):
+        pattern = re.compile(rf"^{name}\s*=\s*\d+\s*;", re.MULTILINE)
+        script, count = pattern.subn(f"{name}={value};", script)
+        if count != 1:
+            raise RuntimeError(f"SPSO_MAIN.m sets {name} {count} times: not the script expected")
+    return script
+
+
 def run_authors_spso(
-    reference: Path, heights: npt.NDArray[np.float64], timeout_s: float = 7200
+    reference: Path,
+    heights: npt.NDArray[np.float64],
+    timeout_s: float = 7200,
+    seed: int = 0,
+    budget: tuple[int, int] | None = None,
 ) -> AuthorsRun:
-    """Run ``reference``/SPSO_MAIN.m on ``heights`` (their map: rows = y, columns = x)."""
+    """Run ``reference``/SPSO_MAIN.m on ``heights`` (their map: rows = y, columns = x), with
+    Octave's generators seeded by ``seed``, at ``budget`` (particles, iterations) or at their
+    own."""
     if not (reference / "SPSO_MAIN.m").is_file():
         raise FileNotFoundError(f"the authors' SPSO_MAIN.m is not in {reference}")
+    main = (reference / "SPSO_MAIN.m").read_text()
     with tempfile.TemporaryDirectory(prefix="gpso-authors-") as tmp:
         work = Path(tmp)
         (work / "heights.bin").write_bytes(np.asfortranarray(heights).tobytes(order="F"))
         for name, text in _SHIMS.items():
             (work / name).write_text(
-                text.format(rows=heights.shape[0], cols=heights.shape[1], reference=reference)
+                text.format(
+                    rows=heights.shape[0], cols=heights.shape[1], reference=reference, seed=seed
+                )
             )
+        if budget is not None:  # found before their folder: Octave looks in the cwd first
+            main = _with_budget(main, *budget)
+            (work / "SPSO_MAIN.m").write_text(main)
         out = subprocess.run(
             ["octave", "--no-gui", "--no-window-system", "--quiet", "--norc", "driver.m"],
             cwd=work,
@@ -97,7 +127,7 @@ def run_authors_spso(
     history = [float(v) for v in re.findall(r"Iteration \d+: Best Cost = (\S+)", out.stdout)]
     # Their initialisation scores the whole swarm until one particle is finite, then the main
     # loop scores it once per iteration.
-    n_pop = re.search(r"nPop\s*=\s*(\d+)", (reference / "SPSO_MAIN.m").read_text())
+    n_pop = re.search(r"nPop\s*=\s*(\d+)", main)
     if n_pop is None:
         raise RuntimeError("SPSO_MAIN.m sets no nPop: not the authors' script as expected")
     population = int(n_pop[1])
