@@ -16,14 +16,14 @@ const SQRT3_2 = Math.sqrt(3) / 2;
 export const PRESETS = {
   triangle: { label: 'Triangle (3)', count: 3 },
   diamond: { label: 'Diamond (4)', count: 4 },
-  line: { label: 'Line abreast (2–32)', count: null },
-  v: { label: 'V (2–32)', count: null },
-  grid: { label: 'Grid (2–32)', count: null },
-  ring: { label: 'Ring (3–32)', count: null },
+  line: { label: 'Line abreast (2–64)', count: null },
+  v: { label: 'V (2–64)', count: null },
+  grid: { label: 'Grid (2–64)', count: null },
+  ring: { label: 'Ring (3–64)', count: null },
   starts: { label: 'From the current starts', count: null },
 };
 /** The most UAVs a scenario may have (gpso.scenario.LIMITS["uavs"]). */
-export const MAX_UAVS = 32;
+export const MAX_UAVS = 64;
 
 /** How many UAVs ``preset`` makes when the operator asks for ``wanted`` (the current count by
  * default); "starts" keeps the UAVs there are. */

@@ -85,7 +85,7 @@ describe('formation presets', () => {
     // the right) and the two nearest the leader (f1–f2), all 10 m apart.
     expect(nine.formation.edges).toHaveLength(8 + 7);
     expect(new Set(nine.uavs.map((u) => u.start.join())).size).toBe(9);
-    expect(presetCount('line', 3, 40)).toBe(MAX_UAVS);
+    expect(presetCount('line', 3, 100)).toBe(MAX_UAVS);
     expect(presetCount('line', 3, 1)).toBe(2);
     expect(presetCount('diamond', 3, 9)).toBe(4);
     expect(presetCount('starts', 5, 9)).toBe(5);

@@ -43,7 +43,7 @@ __all__ = [
 
 #: Explicit upper limits; anything above is refused at validation time.
 LIMITS: dict[str, int] = {
-    "uavs": 32,
+    "uavs": 64,
     "obstacles": 256,
     "waypoints": 50,
     "particles": 2000,

@@ -19,7 +19,7 @@ from gpso.api.errors import ApiError
 from gpso.api.routes.missions import VehicleSpec
 from gpso.api.schemas import ErrorBody
 from gpso.safety.flight_report import FlightReport
-from gpso.scenario import Robustness, Scenario
+from gpso.scenario import LIMITS, Robustness, Scenario
 from gpso.vehicle.flights import FlightLive, FlightState
 from gpso.vehicle.flying import FlightSettings, PreflightCheck
 from gpso.vehicle.layout import MissionSettings
@@ -39,7 +39,7 @@ KeyHeader = Annotated[str | None, Header(alias="X-Flight-Key", max_length=64)]
 
 class PreflightRequest(BaseModel):
     job_id: str = Field(max_length=64)
-    vehicles: list[VehicleSpec] = Field(min_length=1, max_length=32)
+    vehicles: list[VehicleSpec] = Field(min_length=1, max_length=LIMITS["uavs"])
 
 
 class Preflight(BaseModel):
@@ -63,7 +63,7 @@ def preflight(body: PreflightRequest, jobs: JobsDep, flights: FlightsDep) -> Pre
 
 class FlightRequest(BaseModel):
     job_id: str = Field(max_length=64)
-    vehicles: list[VehicleSpec] = Field(min_length=1, max_length=32)
+    vehicles: list[VehicleSpec] = Field(min_length=1, max_length=LIMITS["uavs"])
     settings: FlightSettings = Field(default_factory=FlightSettings)
     heartbeat_timeout_s: float = Field(5.0, gt=0, le=60)
     scenario: Scenario | None = Field(
@@ -138,7 +138,9 @@ async def stream(flight_id: str, request: Request, flights: FlightsDep) -> Event
 
 class CommandRequest(BaseModel):
     action: Literal["hold", "rtl", "land"]
-    uavs: list[str] | None = Field(None, max_length=32, description="Default: every vehicle.")
+    uavs: list[str] | None = Field(
+        None, max_length=LIMITS["uavs"], description="Default: every vehicle."
+    )
 
 
 @router.post("/flights/{flight_id}/command", responses=_ERRORS)

@@ -13,7 +13,7 @@ from gpso.api.errors import ApiError, terrain_refused
 from gpso.api.schemas import ErrorBody
 from gpso.core.types import AltitudeFrame, Autopilot
 from gpso.safety.profile import Profile, altitude_profiles
-from gpso.scenario import Scenario
+from gpso.scenario import LIMITS, Scenario
 from gpso.scenario.problems import Problem
 from gpso.scenario.wording import in_words
 from gpso.terrain import TerrainError, load_height_grid
@@ -119,7 +119,7 @@ class VehicleSpec(BaseModel):
 
 
 class FleetUploadRequest(BaseModel):
-    vehicles: list[VehicleSpec] = Field(min_length=1, max_length=32)
+    vehicles: list[VehicleSpec] = Field(min_length=1, max_length=LIMITS["uavs"])
     autopilot: Autopilot | None = Field(
         None,
         description="The mission layout; default: each vehicle's heartbeat decides. Given, it "
@@ -223,7 +223,7 @@ def upload_state(upload_id: str, uploads: UploadsDep) -> UploadState:
 
 
 class ProbeRequest(BaseModel):
-    vehicles: list[VehicleSpec] = Field(min_length=1, max_length=32)
+    vehicles: list[VehicleSpec] = Field(min_length=1, max_length=LIMITS["uavs"])
     listen_s: float = Field(3.0, gt=0, le=30, description="How long to listen to each link.")
     job_id: str | None = Field(
         None,
