@@ -289,14 +289,15 @@ def test_the_work_budget_and_a_huge_job_that_cancels_in_seconds(planner_client: 
     # Just within the budget: ~8·10⁹ evaluations, hours of work.
     huge = small_triangle()
     huge["pso"] = {
-        "outer": {"particles": 150, "iterations": 600},
-        "inner": {"particles": 150, "iterations": 300},
+        "outer": {"particles": 150, "iterations": 300},
+        "inner": {"particles": 150, "iterations": 600},
     }
     job = planner_client.post("/api/jobs", json={"scenario": huge}).json()
     runner = app_of(planner_client).state.runner
     worker = wait_until(lambda: runner._handles.get(job["id"]), 120, "the job starting")
     # Two seconds of the worker's CPU: well inside its first outer iteration's inner games (the
-    # first progress comes only after the whole iteration).
+    # first progress comes only after the whole iteration: 150 games of 2 × 150 × 601
+    # evaluations, 27 million, several seconds on 2 cores).
     wait_until(lambda: _cpu_s(worker.pid) >= 2.0, 60, "2 s of the worker's CPU time")
     assert planner_client.get(f"/api/jobs/{job['id']}").json()["iteration"] == 0
     asked = time.monotonic()

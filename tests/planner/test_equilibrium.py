@@ -153,7 +153,5 @@ def test_the_gap_is_measured_the_same_way_whatever_the_preset(
 ) -> None:
     _, p = quick_triangle
     assert p.equilibrium.method == GAP_METHOD
-    assert "4 starts × 150 particles × 100 iterations over the whole bounds" in GAP_METHOD
-    assert "as many within ±5% of each variable's range around the plan's strategy" in GAP_METHOD
-    assert "whatever the preset" in GAP_METHOD
+    assert "4 starts × 150 particles × 100 iterations whatever the preset" in GAP_METHOD
     assert p.metrics.nash_gap_relative == max(p.equilibrium.relative_gaps.values())

@@ -44,12 +44,12 @@ def test_the_work_estimate_counts_one_game_below_the_leader_at_any_depth() -> No
     """tree-7 on quick: 150 × 68 leader strategies, each one game of the six UAVs under the
     leader at 40 particles × (⌈540 / 6²⌉ + 1) iterations, the leader's own terms scored for
     its 150 particles at each of the 67 iterations after the first (the games it may skip),
-    then 10 refinement rounds and the gap search, each a strong response of 8 starts of
-    150 × 101, per UAV under the leader."""
+    then 10 refinement rounds × 4 starts and 4 gap starts of 150 × 101 per UAV under the
+    leader."""
     tree = apply_preset(_bundled("tree-7"), "quick")
     assert [tree.layer(u.id) for u in tree.uavs] == [0, 1, 1, 2, 2, 2, 2]
     games = 150 * 68 * (1 + 6 * 40 * 16) + 150 * 67
-    assert evaluations_estimate(tree, "gpso") == games + 15150 * 6 * 88
+    assert evaluations_estimate(tree, "gpso") == games + 15150 * 6 * 44
 
 
 def test_the_v_of_sixteen_is_the_bundled_v_16() -> None:

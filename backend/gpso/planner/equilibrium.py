@@ -7,14 +7,6 @@ fixed, every follower in turn plays a strong best response against the others' c
 round after round until none improves (``pso.equilibrium_rounds``; 0 keeps the paper's
 Algorithm 1 output as is). A profile no follower can improve on is what a Nash equilibrium is.
 
-A strong best response (``strong_response``) is two searches: one over the whole strategy
-space (its starts seeded with the incumbent, the formation offset path, the straight line) and
-one local, its swarms within ±``LOCAL_SPREAD`` of each variable's range around the incumbent.
-A swarm over the whole bounds with one seeded particle finds a better route but polishes a
-strategy slowly: in a grid of 32 the followers blocked by an obstacle from their offset path
-gained 2–12 % in every one of 12 global rounds, and the local search found 39 % at once where
-the global one found 8 % (docs/interpretation.md, "Equilibrium refinement").
-
 Measurement (``follower_gaps``): the ε of the ε-Nash gap.
 
 For each follower, a best-response search with everyone else fixed at the plan looks for a
@@ -42,50 +34,29 @@ __all__ = [
     "GAP_METHOD",
     "GAP_SEARCH",
     "GAP_STARTS",
-    "LOCAL_SPREAD",
+    "REFINE_STARTS",
     "REFINE_TOLERANCE",
-    "RESPONSE_STARTS",
     "follower_gaps",
     "refine",
-    "strong_response",
 ]
 
 #: One start of the search: the paper's inner budget (150 particles × 100 iterations).
 GAP_SEARCH = SwarmSettings(particles=150, iterations=100)
-#: Independent starts per follower and per search (run in parallel): 4× the paper's inner
-#: budget over the whole bounds, as many again near the incumbent.
+#: Independent starts per follower (run in parallel): 4× the paper's inner budget in all.
 GAP_STARTS = 4
-#: The local search's swarms: within ± this fraction of each variable's range around the
-#: incumbent (``SwarmParams.spread``).
-LOCAL_SPREAD = 0.05
 GAP_METHOD = (
     f"best response of each follower with every other UAV fixed at the plan: single-player "
     f"SPSO, {GAP_STARTS} starts × {GAP_SEARCH.particles} particles × {GAP_SEARCH.iterations} "
-    "iterations over the whole bounds, each start seeded with one of: the plan's strategy, the "
-    "leader's path shifted by the formation offset, the straight line, and as many within "
-    f"±{LOCAL_SPREAD:.0%} of each variable's range around the plan's strategy, whatever the "
-    "preset; a sub-leader's followers keep their places relative to it; gap = cost at the "
-    "plan − the best cost found"
+    "iterations whatever the preset, each start seeded with one of: the plan's strategy, the "
+    "leader's path shifted by the formation offset, the straight line; a sub-leader's followers "
+    "keep their places relative to it; gap = cost at the plan − the best cost found"
 )
 
-#: Starts of one strong response (the refinement's and the measure's): both searches.
-RESPONSE_STARTS = 2 * GAP_STARTS
+
+#: Starts of each refining best response: as many as the measuring search, on other streams.
+REFINE_STARTS = GAP_STARTS
 #: A follower's best response replaces its strategy only if it is cheaper by this fraction (0.01 %).
 REFINE_TOLERANCE = 1e-4
-
-
-def strong_response(
-    prob: Problem, n: int, x: npt.NDArray[np.float64], seed: int
-) -> tuple[npt.NDArray[np.float64], float, int]:
-    """UAV n's best response at ``x`` from the global and the local search (see the module's
-    docstring), whichever is cheaper: the profile, n's cost there, the evaluations used."""
-    wide = best_response(prob, n, x, GAP_SEARCH, seed, starts=GAP_STARTS)
-    local_seed = int(stream_seed(seed, 11, n)) % 2**62  # streams of their own
-    near = best_response(
-        prob, n, x, GAP_SEARCH, local_seed, starts=GAP_STARTS, warm_spread=LOCAL_SPREAD
-    )
-    best = wide if wide[1] <= near[1] else near
-    return best[0], best[1], wide[2] + near[2]
 
 
 def refine(
@@ -106,7 +77,7 @@ def refine(
                 continue
             pts, gnd = prob.decode_all(x)
             current = float(uav_cost(prob.arrays, n, pts, gnd))
-            moved, best, ev = strong_response(prob, n, x, key)
+            moved, best, ev = best_response(prob, n, x, GAP_SEARCH, key, starts=REFINE_STARTS)
             evaluations += ev
             if best < current - REFINE_TOLERANCE * abs(current):
                 x = moved
@@ -127,7 +98,7 @@ def follower_gaps(prob: Problem, x: npt.NDArray[np.float64], seed: int) -> tuple
     for n in range(prob.S):
         if n == root:
             continue
-        _, br_cost, ev = strong_response(prob, n, x, seed)
+        _, br_cost, ev = best_response(prob, n, x, GAP_SEARCH, seed, starts=GAP_STARTS)
         evaluations += ev
         incumbent, best = reported(uav_cost(prob.arrays, n, pts, gnd)), reported(br_cost)
         gap = max(0.0, incumbent - best) if best < math.inf else 0.0

@@ -471,13 +471,7 @@ def _result(prob: Problem, out: _Outcome, followers: list[str]) -> GameResult:
 
 
 def best_response(
-    prob: Problem,
-    n: int,
-    x: Array,
-    swarm: SwarmSettings,
-    seed: int,
-    starts: int = 1,
-    warm_spread: float | None = None,
+    prob: Problem, n: int, x: Array, swarm: SwarmSettings, seed: int, starts: int = 1
 ) -> tuple[Array, float, int]:
     """UAV n's best strategy with every other UAV fixed at ``x`` (single-player SPSO), except
     the UAVs under n, which keep their places relative to it (``Problem.anticipating``: a
@@ -514,7 +508,7 @@ def best_response(
         seeds=np.array([stream_seed(seed, 3 + j, n) for j in range(starts)], dtype=np.uint64),
     )
     out = equilibria(starts, 1, D, swarm.iterations)
-    nash_batch(prob.arrays, prob.anticipating, game, swarm_params(swarm, warm_spread), out)
+    nash_batch(prob.arrays, prob.anticipating, game, swarm_params(swarm), out)
     # The starts by their own scores (with n's subtree carried); the first whose carried
     # followers, on their exact moved paths, stay feasible wins, else n keeps its strategy.
     profile = x
