@@ -15,6 +15,7 @@ from gpso.planner import plan
 from gpso.scenario import Plan
 from gpso.terrain.validation import load_scenario
 from gpso.viz.scene import SPEEDS, Scene3D, clock_text, margin_label, positions_at, true_waypoints
+from tests.support.plans import PAPER_TRIANGLE, load_plan
 from tests.support.scenarios import small_budget
 from tests.support.viser_client import click_node, drag_gizmo
 from tests.support.waiting import wait_until
@@ -242,3 +243,19 @@ def test_the_formation_flying_is_shown_with_its_trails(scene: Scene3D, triangle_
     for name in ("leader", "f1"):
         assert f"/flight/{name}/vehicle" in nodes and f"/flight/{name}/trail" in nodes
     assert nodes.count("/flight/leader/trail") == 1
+
+
+def test_a_margin_that_fails_says_so_on_its_callout_and_in_the_legend(scene: Scene3D) -> None:
+    """The triangle planned in the paper's model fails field mode's obstacle clearance: its
+    callout reads "n: FAILS" (red) and the legend's line n says which margin and by how much."""
+    paper = load_plan(PAPER_TRIANGLE)
+    assert paper.certificate is not None
+    shown = [c for c in paper.certificate.checks if c.where is not None]
+    failing = [(n, c) for n, c in enumerate(shown, 1) if not c.passed]
+    assert failing
+    scene.show(paper.scenario, paper, "job2")
+    legend = scene._legend.content.splitlines()
+    for number, check in failing:
+        assert scene._nodes[f"/safety/{check.constraint}/label"].text == f"{number}: FAILS"
+        line = f"{number}. {margin_label(check)}"
+        assert line in legend and line.endswith(": FAILS")
