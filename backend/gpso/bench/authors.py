@@ -20,13 +20,13 @@ from gpso.terrain.validation import load_scenario
 __all__ = ["BUDGET", "SEEDS", "bench_authors_spso"]
 
 #: Both sides' budget (particles, iterations) and seeds: small enough to repeat (an Octave run
-#: of it takes about a minute and a half), 10 seeds a side for a median and a spread.
+#: of it takes under a minute here), 10 seeds a side for a median and a spread.
 BUDGET = (100, 100)
 SEEDS = range(10)
 
 
-def _spread(costs: list[float]) -> tuple[str, str]:
-    return f"{statistics.median(costs):.2f}", f"{min(costs):.2f} – {max(costs):.2f}"
+def _spread(costs: list[float]) -> str:
+    return f"{min(costs):.2f} – {max(costs):.2f}"
 
 
 def bench_authors_spso(reference: Path) -> Section:
@@ -60,13 +60,14 @@ def bench_authors_spso(reference: Path) -> Section:
     )
     ours: list[Plan] = [plan(sc, "spso", seed, base_dir=base) for seed in SEEDS]
     ours_ms = statistics.median(p.metrics.wall_s / p.metrics.evaluations * 1e3 for p in ours)
-    median, spread = _spread([p.root.cost for p in ours])
+    ours_costs = [p.root.cost for p in ours]
+    median = statistics.median(ours_costs)
     s.rows.append(
         [
             "gpso spso (numba)",
             str(len(ours)),
-            median,
-            spread,
+            f"{median:.2f}",
+            _spread(ours_costs),
             f"{statistics.median(p.metrics.wall_s for p in ours):.3f}",
             f"{ours_ms:.5f}",
             f"{sum(p.feasible for p in ours)}/{len(ours)}",
@@ -84,19 +85,20 @@ def bench_authors_spso(reference: Path) -> Section:
     with ThreadPoolExecutor(os.cpu_count() or 1) as pool:
         theirs = list(pool.map(theirs_of, SEEDS))
     their_ms = statistics.median(r.wall_s / r.evaluations * 1e3 for r in theirs)
-    their_median, their_spread = _spread([r.best_cost for r in theirs])
+    their_costs = [r.best_cost for r in theirs]
+    their_median = statistics.median(their_costs)
     s.rows.append(
         [
             "authors' SPSO_MAIN.m (GNU Octave, rand('state', seed))",
             str(len(theirs)),
-            their_median,
-            their_spread,
+            f"{their_median:.2f}",
+            _spread(their_costs),
             f"{statistics.median(r.wall_s for r in theirs):.2f}",
             f"{their_ms:.5f}",
             f"{sum(bool(np.isfinite(r.best_cost)) for r in theirs)}/{len(theirs)}",
         ]
     )
-    met = float(median) <= float(their_median)
+    met = median <= their_median
     s.notes.append(
         f"Ours no worse than theirs (median best cost): {'met' if met else 'not met'}. "
         f"Speed-up, measured in this run: {their_ms / ours_ms:,.0f}× per evaluation (medians). "

@@ -213,8 +213,12 @@ class Leases:
         self._changed = threading.Condition()
         self._held: set[tuple[str, int]] = set()
 
+    @staticmethod
+    def _key(vehicle: Vehicle) -> tuple[str, int]:
+        return vehicle.connection.strip().lower(), vehicle.system_id
+
     def take(self, vehicle: Vehicle, wait_s: float) -> None:
-        key = (vehicle.connection.strip().lower(), vehicle.system_id)
+        key = self._key(vehicle)
         with self._changed:
             if not self._changed.wait_for(lambda: key not in self._held, timeout=wait_s):
                 raise LinkInUse(
@@ -225,7 +229,7 @@ class Leases:
 
     def give(self, vehicle: Vehicle) -> None:
         with self._changed:
-            self._held.discard((vehicle.connection.strip().lower(), vehicle.system_id))
+            self._held.discard(self._key(vehicle))
             self._changed.notify_all()
 
 
