@@ -62,6 +62,8 @@ def test_fly_start_ctrl_c_holds_and_the_report_of_its_logs_is_the_same(tmp_path:
         start.send_signal(signal.SIGINT)  # the operator's Ctrl-C: hold everyone
         out, err = start.communicate(timeout=30)
         assert start.returncode == 0, err
+        # each vehicle probed (its own link, before the flight's) for its mission's layout
+        assert all(f"{u.id}: ardupilot" in err for u in plan.uavs), err
         assert "holding the formation" in err and err.count("hold ACCEPTED") == 3
         assert {v.autopilot.mode_label for v in fleet} == {"hold"}  # ArduCopter BRAKE
         assert f"{logs / 'report.png'}" in out and (logs / "report.png").is_file()

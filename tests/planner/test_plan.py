@@ -131,9 +131,9 @@ def test_quick_preset_plans_the_triangle_feasibly(seed: int) -> None:
 @needs_dem
 @pytest.mark.slow
 def test_diamond_s2_gpso_squeezes_through_where_the_rigid_body_goes_around() -> None:
-    # Field mode (d_s = 5 m hard) on the quick budget; three seeds, as an operator would run
-    # trials (the quick budget's outer swarm can settle on the way round: seed 0 does).
-    sc = apply_preset(load_scenario("diamond-s2")[0], "quick").model_copy(update={"trials": 3})
+    # Field mode (d_s = 5 m hard) on the quick budget, in trials as an operator would run them
+    # (the quick budget's outer swarm can settle on the way round); two seeds, one per core.
+    sc = apply_preset(load_scenario("diamond-s2")[0], "quick").model_copy(update={"trials": 2})
     g = plan(sc, "gpso", seed=0)
     r = plan(sc.model_copy(update={"trials": 1}), "rigid", seed=0)
     assert r.feasible and r.certificate is not None and r.certificate.field_safe

@@ -230,17 +230,22 @@ def test_an_armed_vehicle_is_refused_unless_overridden_twice(
             v.stop()
 
 
-@pytest.mark.parametrize("end", ["hold", "land", "rtl"])
 def test_one_gpso_upload_verifies_three_arducopters_and_three_px4s_behind_lossy_relays(
-    tmp_path: Path, end: str
+    tmp_path: Path,
 ) -> None:
     """The issue's bar over real UDP: a mixed fleet of three ArduCopters and three PX4s, each
     behind a relay that drops 10 %, duplicates 10 % and reorders 10 % of the datagrams both
     ways; one ``gpso upload`` lays each mission out for the autopilot its vehicle reports,
-    verifies all six, and each vehicle holds its plan's positions exactly (1e-7°)."""
+    verifies all six, and each vehicle holds its plan's positions exactly (1e-7°). Each
+    mission end with its own fleet, the three at once."""
     plan = load_plan(SIX)
     plan_file = tmp_path / "six.json"
     plan_file.write_text(plan.model_dump_json())
+    with ThreadPoolExecutor(3) as pool:
+        list(pool.map(lambda end: _upload_six(plan, plan_file, end), ("hold", "land", "rtl")))
+
+
+def _upload_six(plan: Plan, plan_file: Path, end: str) -> None:
     kinds: list[type[ArduCopter | Px4]] = [ArduCopter, Px4] * 3
     fleet = udp_fleet(kinds)
     proxies = [
@@ -255,14 +260,14 @@ def test_one_gpso_upload_verifies_three_arducopters_and_three_px4s_behind_lossy_
             text=True,
             timeout=180,
         )
-        assert r.returncode == 0, r.stdout + r.stderr
-        assert r.stdout.count("verified") >= 6
+        assert r.returncode == 0, end + r.stdout + r.stderr
+        assert r.stdout.count("verified") >= 6, end + r.stdout
         for kind_of in ("ardupilot", "px4"):
             settings = MissionSettings(autopilot=kind_of, end=end)
             missions = build_missions(plan, settings)
             for v, m in zip(fleet, missions, strict=True):
                 if (kind_of == "px4") == isinstance(v.autopilot, Px4):
-                    assert holds(v.autopilot, m), (m.uav_id, kind_of)
+                    assert holds(v.autopilot, m), (end, m.uav_id, kind_of)
     finally:
         for p in proxies:
             p.stop()

@@ -26,6 +26,7 @@ if TYPE_CHECKING:
     from gpso.safety.flight_report import FlightReport
     from gpso.vehicle.flying import FormationFlight
     from gpso.vehicle.link import Vehicle
+    from gpso.vehicle.release import Fleet
 
 Action = Literal["preflight", "start", "hold", "rtl", "land"]
 
@@ -90,8 +91,12 @@ def fly(
         console.print(f"[red]error[/red] {str(e).splitlines()[-1].strip()}", soft_wrap=True)
         raise typer.Exit(2) from None
     folder = None
+    fleet = None
     if action == "start":
         folder = log_dir or Path("flights") / datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
+        # the probe first, on links of its own that it closes (each vehicle has one user at a
+        # time: gpso.vehicle.link.LEASES), then the flight's links, as Flights.start does
+        fleet = _probe(vehicles)
     links = {v.uav_id: MavlinkLink(v) for v in vehicles}
     flight = FormationFlight(
         plan,
@@ -105,8 +110,8 @@ def fly(
         if action == "preflight":
             _preflight(flight)
         elif action == "start":
-            assert folder is not None
-            _start(flight, vehicles, heartbeat_timeout, folder)
+            assert folder is not None and fleet is not None
+            _start(flight, fleet, heartbeat_timeout, folder)
         else:
             _command(flight, action, uav)
     finally:
@@ -131,21 +136,27 @@ def _preflight(flight: FormationFlight) -> None:
         raise typer.Exit(1)
 
 
-def _start(
-    flight: FormationFlight, vehicles: list[Vehicle], heartbeat_timeout: float, folder: Path
-) -> None:
+def _probe(vehicles: list[Vehicle]) -> Fleet:
+    """What each vehicle is (autopilot, parameters: its mission's layout), said per vehicle."""
+    from gpso.vehicle.probe import probe_all
+    from gpso.vehicle.release import Fleet
+
+    states = probe_all(vehicles, listen_s=3.0)
+    for s in states:
+        kind = " ".join(k for k in (s.autopilot, s.vehicle_type) if k)
+        found = f"{kind}, system {s.system_id}" if s.heartbeat else "; ".join(s.problems)
+        console.print(f"{s.uav_id}: {found}", soft_wrap=True)
+    return Fleet(vehicles, states)
+
+
+def _start(flight: FormationFlight, fleet: Fleet, heartbeat_timeout: float, folder: Path) -> None:
     from rich.live import Live
 
     from gpso.core.settings import Folders
     from gpso.vehicle.flying import StartRefused
     from gpso.vehicle.layout import Mission, MissionSettings
     from gpso.vehicle.mission_protocol import Timeouts
-    from gpso.vehicle.probe import probe_all
-    from gpso.vehicle.release import Fleet, release
-
-    # the probe first, on its own links (autopilot, parameters: the layout per vehicle)
-    states = probe_all(vehicles, listen_s=3.0)
-    fleet = Fleet(vehicles, states)
+    from gpso.vehicle.release import release
 
     def prepare(at: datetime) -> list[Mission]:
         ms = MissionSettings(start_at=at, end="land")

@@ -21,6 +21,7 @@ row that the worker reads, so it works wherever the job runs.
 from __future__ import annotations
 
 import multiprocessing
+import multiprocessing.forkserver
 import os
 import signal
 import threading
@@ -136,6 +137,13 @@ class LocalRunner(Runner):
     @property
     def workers(self) -> int:
         return self._workers
+
+    def start(self) -> None:
+        super().start()
+        # The fork server now, not with the first job: its imports and kernel loading (~3 s)
+        # are over by the time the operator's first plan is asked for.
+        if isinstance(self._ctx, ForkServerContext):
+            multiprocessing.forkserver.ensure_running()
 
     def _launch(self, job_id: str) -> BaseProcess:
         p = self._ctx.Process(
