@@ -1,4 +1,5 @@
-"""The ``authors`` cost model against the authors' own ``MyCost.m``, run under GNU Octave.
+"""The ``authors`` cost model against the authors' own ``MyCost.m`` and search space
+(``SphericalToCart.m``), run under GNU Octave.
 
 The reference is their public SPSO code in ../shared/reference/spso-matlab/ (run, never copied):
 for random paths on their problem (spso-christmas: the Christmas Island DEM in pixel units, six
@@ -20,6 +21,7 @@ from gpso.bench.octave import run_authors_spso
 from gpso.core.settings import Folders
 from gpso.planner import plan
 from gpso.planner.kernels.costs import cost_terms, uav_cost
+from gpso.planner.kernels.geometry import decode
 from gpso.planner.problem import build_problem
 from gpso.scenario import Scenario
 from gpso.terrain import load_height_grid
@@ -134,6 +136,78 @@ def test_the_authors_cost_equals_mycost_under_octave(tmp_path: Path) -> None:
     assert (terms[finite, 2] > 0).sum() >= 5 and (terms[finite, 4] > 0).sum() >= 5
     np.testing.assert_array_equal(np.isfinite(ours), finite)
     np.testing.assert_allclose(ours[finite], theirs[finite], rtol=1e-9, atol=0)
+
+
+# Our driver for their decoding: each row r..., psi..., phi... of their decision variables.
+DECODE_DRIVER = """
+addpath('{reference}');
+model.n = {n}; model.start = [{start}]';
+model.xmin = {xmin}; model.xmax = {xmax}; model.ymin = {ymin}; model.ymax = {ymax};
+model.zmin = {zmin}; model.zmax = {zmax};
+V = dlmread('{vectors}');
+for i = 1:size(V, 1)
+  sol.r = V(i, 1:{n}); sol.psi = V(i, {n}+1:2*{n}); sol.phi = V(i, 2*{n}+1:3*{n});
+  p = SphericalToCart(sol, model);
+  printf('%.17g ', [p.x p.y p.z]); printf('\\n');
+end
+"""
+
+
+def test_their_search_space_is_ours_with_the_authors_cost(tmp_path: Path) -> None:
+    """With ``cost_model: authors`` a UAV's decision space is their program's: their bounds of
+    r, ψ and φ (SPSO_MAIN.m: φ within ±45° of atan2(Δy, Δx)), and a decision vector decodes to
+    the waypoints their SphericalToCart.m gives the same variables, whose azimuth is read from
+    north: ours is φ' = 90° − φ, read from east."""
+    sc, base = load_scenario("spso-christmas")
+    prob = build_problem(sc, load_height_grid(sc, base))
+    n = sc.waypoints
+    (sx, sy, sz), (tx, ty, _) = sc.uavs[0].start, sc.uavs[0].target
+    phi0 = np.arctan2(ty - sy, tx - sx)
+    lo, hi = prob.arrays.lo[0], prob.arrays.hi[0]
+    np.testing.assert_allclose(lo[2::3], np.pi / 2 - (phi0 + np.pi / 4), rtol=1e-15)
+    np.testing.assert_allclose(hi[2::3], np.pi / 2 - (phi0 - np.pi / 4), rtol=1e-15)
+    rng = np.random.default_rng(3)
+    theirs_vars = np.empty((40, 3 * n))  # r..., psi..., phi... within their bounds
+    theirs_vars[:, :n] = rng.uniform(0, hi[0], (40, n))
+    theirs_vars[:, n : 2 * n] = rng.uniform(-np.pi / 4, np.pi / 4, (40, n))
+    theirs_vars[:, 2 * n :] = rng.uniform(phi0 - np.pi / 4, phi0 + np.pi / 4, (40, n))
+    np.savetxt(tmp_path / "v.csv", theirs_vars, delimiter=",", fmt="%.17g")
+    w, band = sc.window, sc.altitude
+    script = DECODE_DRIVER.format(
+        reference=REFERENCE,
+        n=n,
+        start=f"{sx:.17g} {sy:.17g} {sz:.17g}",
+        xmin=w.x_min_m,
+        xmax=w.x_max_m,
+        ymin=w.y_min_m,
+        ymax=w.y_max_m,
+        zmin=band.h_min_m,
+        zmax=band.h_max_m,
+        vectors=tmp_path / "v.csv",
+    )
+    (tmp_path / "decode.m").write_text(script)
+    out = subprocess.run(
+        ["octave", "--no-gui", "--no-window-system", "--quiet", "--norc", "decode.m"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
+    )
+    theirs = np.array([[float(v) for v in line.split()] for line in out.stdout.splitlines()])
+    assert theirs.shape == (40, 3 * n)
+    pts = np.zeros((1, n + 2, 3))
+    gnd = np.zeros((1, n + 2))
+    clamped = 0
+    for row, want in zip(theirs_vars, theirs, strict=True):
+        x = np.empty(3 * n)
+        x[0::3], x[1::3], x[2::3] = row[:n], row[n : 2 * n], np.pi / 2 - row[2 * n :]
+        decode(prob.arrays, 0, x, pts, gnd)
+        np.testing.assert_allclose(pts[0, 1:-1].T.ravel(), want, rtol=1e-12, atol=1e-9)
+        clamped += int(
+            np.any(want[2 * n :] == band.h_max_m) or np.any(want[2 * n :] == band.h_min_m)
+        )
+    assert clamped > 0  # their limits are exercised too
 
 
 def test_their_spso_runs_seeded_at_a_budget_of_ours() -> None:

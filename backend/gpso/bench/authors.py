@@ -106,8 +106,10 @@ def bench_authors_spso(reference: Path) -> Section:
         "to 1e-9) at the same budget; their script runs unmodified but for its two budget "
         "assignments (gpso.bench.octave), each Octave on its own core (Octave is single-"
         "threaded), ours one seed at a time on one core (one swarm is not split). Their time "
-        "runs from the swarm's start to the end of its loop, ours is the whole plan; their "
-        "paths are parametrised with sin and cos of the azimuth swapped, ours from the east, "
-        "over the same bounds."
+        "runs from the swarm's start to the end of its loop, ours is the whole plan. The same "
+        "search space (`cost_model: authors`): their azimuth φ, read from north, is ours "
+        "read from east as 90° − φ, over their bounds (the test checks it against their "
+        "SphericalToCart.m); with the fan centred on the straight line instead, as the "
+        "project's own cost has it, ours ended at a median of 5653 (docs/interpretation.md)."
     )
     return s

@@ -104,6 +104,17 @@ def initial_profile(prob: Problem) -> Array | None:
     return x
 
 
+def _fan_centre(phi0: float, authors: bool) -> float:
+    """The centre of a UAV's azimuth bounds (east-based, as ``decode_batch`` reads them) for a
+    straight line of heading ``phi0``: the line itself; with the authors' cost (``authors``),
+    where their program puts it. Their SphericalToCart.m reads the azimuth from north
+    (x += r cos ψ sin φ, y += r cos ψ cos φ) around a centre taken from the east
+    (atan2(Δy, Δx)), so their fan of headings is centred on 90° − phi0 in the east-based
+    frame; the authors' problem is their cost over their search space (docs/interpretation.md,
+    "The authors' cost")."""
+    return math.pi / 2 - phi0 if authors else phi0
+
+
 def build_problem(
     scenario: Scenario,
     grid: HeightGrid,
@@ -125,13 +136,16 @@ def build_problem(
         delta = target[n] - start[n]
         dist = float(np.linalg.norm(delta))
         phi0 = math.atan2(delta[1], delta[0])
+        fan = _fan_centre(phi0, scenario.cost_model == "authors")
         lo[n, 0::3], hi[n, 0::3] = 0.0, 2.0 * dist / K
         lo[n, 1::3], hi[n, 1::3] = -ANGLE_RANGE, ANGLE_RANGE
-        lo[n, 2::3], hi[n, 2::3] = phi0 - ANGLE_RANGE, phi0 + ANGLE_RANGE
+        lo[n, 2::3], hi[n, 2::3] = fan - ANGLE_RANGE, fan + ANGLE_RANGE
         psi = math.asin(delta[2] / dist) if dist > 0 else 0.0
         straight[n, 0::3] = dist / (K + 1)
         straight[n, 1::3] = min(max(psi, -ANGLE_RANGE), ANGLE_RANGE)
-        straight[n, 2::3] = phi0
+        # the straight heading among its 2π turns nearest the fan's centre, inside the fan
+        turned = phi0 + 2.0 * math.pi * round((fan - phi0) / (2.0 * math.pi))
+        straight[n, 2::3] = min(max(turned, fan - ANGLE_RANGE), fan + ANGLE_RANGE)
     w = scenario.window
     band = scenario.altitude
     ids = [u.id for u in scenario.uavs]

@@ -377,7 +377,8 @@ class Scenario(_Model):
         "gpso",
         description="'gpso': the paper's J1..J5 (docs/interpretation.md); 'authors': the cost of "
         "the authors' public single-UAV SPSO code (MyCost.m: plain length, rounded DEM cells, "
-        "45°-thresholded degrees), for the 'spso' baseline on their problem.",
+        "45°-thresholded degrees) over their search space (SphericalToCart.m's fan of "
+        "headings), for the 'spso' baseline on their problem.",
     )
     role_weights: RoleWeights = RoleWeights()
     smoothness: Smoothness = Smoothness()
