@@ -127,17 +127,18 @@ def test_the_work_budget_names_the_estimate(store: Store, triangle_scenario: Sce
     """The paper's triangle at its own budget: 150 × 101 leader strategies, each a game of two
     followers at 150 × 101, each leader strategy after the first iteration's also scored on its
     own terms (150 × 100, to skip the games of those that cannot beat their personal best),
-    plus the refinement (at most 100 rounds × 4 starts) and the gap search (4 starts) of
-    150 × 101 per follower: 15150 × 30301 + 15000 + 30300 × 404 = 471,316,350 evaluations."""
+    plus the refinement (at most 2 × 100 rounds: 100 after a late route switch) and the gap
+    search, each a strong response of 8 starts (4 over the whole bounds, 4 near the incumbent)
+    of 150 × 101 per follower: 15150 × 30301 + 15000 + 30300 × 8 × 201 = 507,797,550."""
     paper = triangle_scenario.model_copy(update={"pso": PRESETS["paper"]})
-    assert evaluations_estimate(paper, "gpso") == 15150 * 30301 + 15000 + 30300 * 404
+    assert evaluations_estimate(paper, "gpso") == 15150 * 30301 + 15000 + 30300 * 8 * 201
     assert evaluations_estimate(paper, "rigid") == 15150
     assert evaluations_estimate(paper, "independent") == 3 * 15150
     jobs = Jobs(store, max_evaluations=471_000_000)
     with pytest.raises(ScenarioError) as e:
         jobs.submit(paper, None, ["gpso"])
     (problem,) = e.value.problems
-    assert problem.loc == "pso" and "471,316,350" in problem.message
+    assert problem.loc == "pso" and "507,797,550" in problem.message
     assert "471,000,000" in problem.message
     assert jobs.submit(paper, None, ["rigid"])  # within it
     with pytest.raises(ScenarioError):  # trials multiply the work

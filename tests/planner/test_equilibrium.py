@@ -10,11 +10,13 @@ from hypothesis import strategies as st
 from scipy.optimize import differential_evolution
 
 from gpso.planner import apply_preset, plan
-from gpso.planner.equilibrium import GAP_METHOD, refine
+from gpso.planner.equilibrium import GAP_METHOD, refine, refine_rounds_bound
 from gpso.planner.kernels.costs import cost_terms
 from gpso.planner.kernels.geometry import formation_seed
 from gpso.planner.kernels.nash import score_swarm, scratch
+from gpso.planner.problem import Problem, build_problem
 from gpso.scenario import Plan, Scenario
+from gpso.terrain import load_height_grid
 from gpso.terrain.validation import load_scenario
 from tests.support.problems import problem, two_uavs
 
@@ -65,6 +67,49 @@ def test_no_rounds_keep_the_games_profile() -> None:
     prob = problem(two_uavs(waypoints=3))
     x, evaluations = refine(prob, prob.straight, 0, seed=1)
     assert evaluations == 0 and np.array_equal(x, prob.straight)
+
+
+def _straight_triangle() -> tuple[Problem, np.ndarray]:
+    """The triangle's problem and its straight lines: followers far from their best replies
+    (every first response gains more than 1 %)."""
+    sc, base = load_scenario("triangle")
+    prob = build_problem(sc, load_height_grid(sc, base))
+    return prob, prob.straight.copy()
+
+
+def test_a_round_that_would_end_field_safety_is_undone() -> None:
+    """``keeps_safe`` says the start is field-safe and nothing after it is: the round's
+    responses, each cheaper, are all undone and the refinement ends with the start."""
+    prob, x0 = _straight_triangle()
+    verdicts: list[np.ndarray] = []
+
+    def keeps_safe(x: np.ndarray) -> bool:
+        verdicts.append(x.copy())
+        return len(verdicts) == 1
+
+    x, evaluations = refine(prob, x0, 10, seed=1, keeps_safe=keeps_safe)
+    assert evaluations > 0 and len(verdicts) == 2  # the start, then the first round
+    assert not np.array_equal(verdicts[1], x0)  # the round did move the followers ...
+    assert np.array_equal(x, x0)  # ... and was undone
+    # A start that is not field-safe is no reason to undo anything.
+    moved, _ = refine(prob, x0, 1, seed=1, keeps_safe=lambda x: False)
+    assert not np.array_equal(moved, x0)
+
+
+def test_a_route_switch_gets_its_polishing_rounds() -> None:
+    """One round asked for, but its responses each gain ≥ 1 % (route switches): the refinement
+    plays more rounds after it (as many as asked for after the last switch), never more than
+    ``refine_rounds_bound``."""
+    prob, x0 = _straight_triangle()
+    played: list[int] = []
+
+    def count(x: np.ndarray) -> bool:
+        played.append(1)
+        return True
+
+    refine(prob, x0, 1, seed=1, keeps_safe=count)
+    rounds = len(played) - 1  # the first verdict is the start's
+    assert rounds == refine_rounds_bound(1) == 2
 
 
 @pytest.fixture(scope="module")
@@ -153,5 +198,7 @@ def test_the_gap_is_measured_the_same_way_whatever_the_preset(
 ) -> None:
     _, p = quick_triangle
     assert p.equilibrium.method == GAP_METHOD
-    assert "4 starts × 150 particles × 100 iterations whatever the preset" in GAP_METHOD
+    assert "4 starts × 150 particles × 100 iterations over the whole bounds" in GAP_METHOD
+    assert "as many within ±5% of each variable's range around the plan's strategy" in GAP_METHOD
+    assert "whatever the preset" in GAP_METHOD
     assert p.metrics.nash_gap_relative == max(p.equilibrium.relative_gaps.values())

@@ -12,7 +12,7 @@ from gpso.planner import plan
 from gpso.planner.budget import evaluations_estimate
 from gpso.planner.presets import PRESETS, apply_preset
 from gpso.scenario import Scenario, SwarmSettings
-from gpso.scenario.formations import v_formation
+from gpso.scenario.formations import grid_formation, v_formation
 from tests.support.problems import two_layer
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
@@ -44,12 +44,12 @@ def test_the_work_estimate_counts_one_game_below_the_leader_at_any_depth() -> No
     """tree-7 on quick: 150 × 68 leader strategies, each one game of the six UAVs under the
     leader at 40 particles × (⌈540 / 6²⌉ + 1) iterations, the leader's own terms scored for
     its 150 particles at each of the 67 iterations after the first (the games it may skip),
-    then 10 refinement rounds × 4 starts and 4 gap starts of 150 × 101 per UAV under the
-    leader."""
+    then at most 20 refinement rounds (10 after a late route switch) and the gap search, each
+    a strong response of 8 starts of 150 × 101, per UAV under the leader."""
     tree = apply_preset(_bundled("tree-7"), "quick")
     assert [tree.layer(u.id) for u in tree.uavs] == [0, 1, 1, 2, 2, 2, 2]
     games = 150 * 68 * (1 + 6 * 40 * 16) + 150 * 67
-    assert evaluations_estimate(tree, "gpso") == games + 15150 * 6 * 44
+    assert evaluations_estimate(tree, "gpso") == games + 15150 * 6 * 8 * 21
 
 
 def test_the_v_of_sixteen_is_the_bundled_v_16() -> None:
@@ -60,6 +60,24 @@ def test_the_v_of_sixteen_is_the_bundled_v_16() -> None:
     assert [u.id for u in v5.uavs] == ["leader", "f1", "f2", "f3", "f4"]
     # leader to all, then the neighbours at the spacing: f1-f2, f1-f3, f2-f4
     assert [tuple(e) for e in v5.formation.edges][4:] == [("f1", "f2"), ("f1", "f3"), ("f2", "f4")]
+
+
+def test_the_grids_are_the_clients_grid_preset() -> None:
+    """The benchmark's grid builder and the client's grid preset (which made grid-32) agree
+    exactly; grid-16-christmas is diamond-s1's flight over Christmas Island flown by a grid of
+    16 at 15 m."""
+    grid32 = _bundled("grid-32")
+    assert grid_formation(grid32, 32, 8.0) == grid32
+    # 5 in rows of 3: the leader mid front, f1 left of it, f2 right, f3 behind it, f4 behind f1
+    five = grid_formation(grid32, 5, 8.0)
+    assert [tuple(e) for e in five.formation.edges][4:] == [("f1", "f4"), ("f3", "f4")]
+    christmas = _bundled("grid-16-christmas")
+    diamond = _bundled("diamond-s1")
+    made = grid_formation(diamond, 16, 15.0).model_copy(
+        update={"name": christmas.name, "description": christmas.description}
+    )
+    assert made == christmas
+    assert christmas.terrain == diamond.terrain and len(christmas.uavs) == 16
 
 
 def test_a_three_layer_plan_reports_a_gap_per_layer() -> None:

@@ -68,6 +68,9 @@ def scenario(seed: int, uavs: int, cylinders: int, dem: str) -> Scenario:
         "pso": {
             "outer": {"particles": 8, "iterations": 4},
             "inner": {"particles": 8, "iterations": 4},
+            # the refinement's rounds (and their safety rule) too, but few: each costs more
+            # than the whole game at this budget
+            "equilibrium_rounds": 2,
         },
     }
     return Scenario.model_validate(data)

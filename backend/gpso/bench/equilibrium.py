@@ -14,7 +14,7 @@ from gpso.bench.report import (
 from gpso.bench.runstore import RunStore, plan_fingerprint
 from gpso.core.types import Preset
 from gpso.planner import PRESETS, apply_preset, plan
-from gpso.planner.equilibrium import GAP_METHOD, REFINE_TOLERANCE
+from gpso.planner.equilibrium import GAP_METHOD, REFINE_TOLERANCE, refine_rounds_bound
 from gpso.scenario import Scenario
 from gpso.terrain.validation import load_scenario
 from gpso.viz.plots import plot_gap_histograms
@@ -89,11 +89,13 @@ def bench_equilibrium(
             s.rows.append([name, "—", f"0/{seeds}", "", "", "", "", "", "not run yet"])
     if any(gaps.values()):
         plot_gap_histograms({k: v for k, v in gaps.items() if v}, target, figure)
+    rounds = PRESETS[preset].equilibrium_rounds
     s.notes.append(
         f"Gap: {GAP_METHOD}; shown as a share of that follower's cost at the plan. Followers' "
         "equilibria refined by best-response rounds after the outer loop, until none improves "
-        f"by {REFINE_TOLERANCE:.2%} (at most {PRESETS[preset].equilibrium_rounds} rounds on this "
-        "preset: `pso.equilibrium_rounds`, docs/interpretation.md). Histograms: "
+        f"by {REFINE_TOLERANCE:.2%} (on this preset at most {rounds} rounds after the last one "
+        f"with a route switch, {refine_rounds_bound(rounds)} in all: `pso.equilibrium_rounds`, "
+        "docs/interpretation.md). Histograms: "
         f"`{figure.as_posix()}`. Each seed's gaps are kept "
         f"in `{store.path.as_posix()}` under each scenario's plan fingerprint ("
         + ", ".join(f"{name} {fp}" for name, fp in store.fingerprints.items())

@@ -83,8 +83,8 @@ def _size_row(label: str, layers: int, run: Run, growth: str, limit_s: float | N
 
 def bench_formation_size() -> Section:
     """(f): time and quality against the formation's size (V formations of 3 … 32 UAVs on one
-    flight, the bundled v-16 and grid-32) and depth (the three-layer tree-7 beside a flat V of
-    7), quick preset, field mode, seed 0."""
+    flight, the bundled v-16, grid-32 and grid-16-christmas over real terrain) and depth (the
+    three-layer tree-7 beside a flat V of 7), quick preset, field mode, seed 0."""
     s = Section(
         "(f) Time and quality vs formation size and depth (quick preset, field mode, 2 cores)",
         [
@@ -117,10 +117,15 @@ def bench_formation_size() -> Section:
             growth = f"{(wall / before) ** (1 / math.log2(n / m)):.2f}×"
         walls.append(wall)
         s.rows.append(_size_row("V, 8 m", 1, run, growth, TARGET_SIZE_S.get(n)))
-    for name, layers in (("v-16", 1), ("grid-32", 1), ("tree-7", 3)):
+    bundled = (
+        ("v-16", 1, TARGET_SIZE_S[16]),
+        ("grid-32", 1, TARGET_SIZE_S[32]),
+        ("grid-16-christmas", 1, None),  # over real terrain: the gap's target, not the time's
+        ("tree-7", 3, TARGET_DEEP_S),
+    )
+    for name, layers, limit in bundled:
         sc, base = load_scenario(name)
         run = watched(apply_preset(sc, "quick"), base)
-        limit = TARGET_DEEP_S if name == "tree-7" else TARGET_SIZE_S[len(sc.uavs)]
         s.rows.append(_size_row(name, layers, run, "", limit))
         if name == "tree-7":
             flat = watched(apply_preset(v_formation(sc, 7, 10.0), "quick"), base)

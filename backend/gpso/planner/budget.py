@@ -10,9 +10,9 @@ ceiling (patience may stop a swarm earlier):
   (``SwarmSettings.for_players``); each of its particles is first scored on its own terms in
   every iteration after the first (``game._TopLevel`` skips the games of those that cannot beat
   their personal best, which the ceiling does not count on);
-- GPSO then refines the followers' equilibrium (``pso.equilibrium_rounds`` rounds of
-  ``REFINE_STARTS`` best responses per follower) and measures their gaps (``GAP_STARTS``
-  searches per follower), each at ``GAP_SEARCH``;
+- GPSO then refines the followers' equilibrium (at most ``refine_rounds_bound`` of
+  ``pso.equilibrium_rounds`` rounds of one strong best response per follower) and measures
+  their gaps (one more), each response ``RESPONSE_STARTS`` searches at ``GAP_SEARCH``;
 - the baselines run one swarm at the outer budget (per UAV for ``independent`` and
   ``stag-hunt``);
 - trials multiply it all.
@@ -21,7 +21,7 @@ ceiling (patience may stop a swarm earlier):
 from __future__ import annotations
 
 from gpso.core.types import Algorithm
-from gpso.planner.equilibrium import GAP_SEARCH, GAP_STARTS, REFINE_STARTS
+from gpso.planner.equilibrium import GAP_SEARCH, RESPONSE_STARTS, refine_rounds_bound
 from gpso.scenario import Scenario, SwarmSettings
 
 __all__ = ["evaluations_estimate"]
@@ -50,7 +50,8 @@ def evaluations_estimate(scenario: Scenario, algorithm: Algorithm) -> int:
     if algorithm == "gpso":
         followers = len(scenario.uavs) - 1
         search = _swarm(GAP_SEARCH) * followers
-        after = search * (scenario.pso.equilibrium_rounds * REFINE_STARTS + GAP_STARTS)
+        rounds = refine_rounds_bound(scenario.pso.equilibrium_rounds)
+        after = search * RESPONSE_STARTS * (rounds + 1)
         one = _game(scenario, [scenario.root().id], outer) + after
     elif algorithm in ("independent", "stag-hunt"):
         one = _swarm(outer) * len(scenario.uavs)

@@ -7,6 +7,24 @@ fixed, every follower in turn plays a strong best response against the others' c
 round after round until none improves (``pso.equilibrium_rounds``; 0 keeps the paper's
 Algorithm 1 output as is). A profile no follower can improve on is what a Nash equilibrium is.
 
+A strong best response (``strong_response``) is two searches: one over the whole strategy
+space (its starts seeded with the incumbent, the formation offset path, the straight line) and
+one local, its swarms within ±``LOCAL_SPREAD`` of each variable's range around the incumbent.
+A swarm over the whole bounds with one seeded particle finds a better route but polishes a
+strategy slowly: in a grid of 32 the followers blocked by an obstacle from their offset path
+gained 2–12 % in every one of 12 global rounds, and the local search found 39 % at once where
+the global one found 8 % (docs/interpretation.md, "Equilibrium refinement").
+
+Two rules keep the refinement's profile what the plan needs:
+- a follower that switches route late (a gain ≥ ``SWITCH_GAIN`` in a round) gets its polishing
+  rounds: the rounds are counted from the last such round, at most twice
+  ``pso.equilibrium_rounds`` in all (``refine_rounds_bound``, which the work estimate counts);
+- a round never turns a field-safe profile into one that is not: polished strategies hug the
+  separation the optimiser checks, and the corners the autopilot cuts can then take the flown
+  separation under it (the small triangle, seed 0: 1.97 m flown where 2.00 m was needed). The
+  refinement asks the certificate's verdict after each round (``keeps_safe``) and ends with
+  the last profile it called field-safe.
+
 Measurement (``follower_gaps``): the ε of the ε-Nash gap.
 
 For each follower, a best-response search with everyone else fixed at the plan looks for a
@@ -19,6 +37,7 @@ the number means the same for every plan.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 import numpy.typing as npt
@@ -34,42 +53,83 @@ __all__ = [
     "GAP_METHOD",
     "GAP_SEARCH",
     "GAP_STARTS",
-    "REFINE_STARTS",
+    "LOCAL_SPREAD",
     "REFINE_TOLERANCE",
+    "RESPONSE_STARTS",
+    "SWITCH_GAIN",
     "follower_gaps",
     "refine",
+    "refine_rounds_bound",
+    "strong_response",
 ]
 
 #: One start of the search: the paper's inner budget (150 particles × 100 iterations).
 GAP_SEARCH = SwarmSettings(particles=150, iterations=100)
-#: Independent starts per follower (run in parallel): 4× the paper's inner budget in all.
+#: Independent starts per follower and per search (run in parallel): 4× the paper's inner
+#: budget over the whole bounds, as many again near the incumbent.
 GAP_STARTS = 4
+#: The local search's swarms: within ± this fraction of each variable's range around the
+#: incumbent (``SwarmParams.spread``).
+LOCAL_SPREAD = 0.05
 GAP_METHOD = (
     f"best response of each follower with every other UAV fixed at the plan: single-player "
     f"SPSO, {GAP_STARTS} starts × {GAP_SEARCH.particles} particles × {GAP_SEARCH.iterations} "
-    "iterations whatever the preset, each start seeded with one of: the plan's strategy, the "
-    "leader's path shifted by the formation offset, the straight line; a sub-leader's followers "
-    "keep their places relative to it; gap = cost at the plan − the best cost found"
+    "iterations over the whole bounds, each start seeded with one of: the plan's strategy, the "
+    "leader's path shifted by the formation offset, the straight line, and as many within "
+    f"±{LOCAL_SPREAD:.0%} of each variable's range around the plan's strategy, whatever the "
+    "preset; a sub-leader's followers keep their places relative to it; gap = cost at the "
+    "plan − the best cost found"
 )
 
-
-#: Starts of each refining best response: as many as the measuring search, on other streams.
-REFINE_STARTS = GAP_STARTS
+#: Starts of one strong response (the refinement's and the measure's): both searches.
+RESPONSE_STARTS = 2 * GAP_STARTS
 #: A follower's best response replaces its strategy only if it is cheaper by this fraction (0.01 %).
 REFINE_TOLERANCE = 1e-4
+#: A gain of this fraction (1 %) in one response is a route switch: its polishing rounds follow.
+SWITCH_GAIN = 0.01
+
+
+def strong_response(
+    prob: Problem, n: int, x: npt.NDArray[np.float64], seed: int
+) -> tuple[npt.NDArray[np.float64], float, int]:
+    """UAV n's best response at ``x`` from the global and the local search (see the module's
+    docstring), whichever is cheaper: the profile, n's cost there, the evaluations used."""
+    wide = best_response(prob, n, x, GAP_SEARCH, seed, starts=GAP_STARTS)
+    local_seed = int(stream_seed(seed, 11, n)) % 2**62  # streams of their own
+    near = best_response(
+        prob, n, x, GAP_SEARCH, local_seed, starts=GAP_STARTS, warm_spread=LOCAL_SPREAD
+    )
+    best = wide if wide[1] <= near[1] else near
+    return best[0], best[1], wide[2] + near[2]
+
+
+def refine_rounds_bound(rounds: int) -> int:
+    """The most rounds ``refine`` plays for ``pso.equilibrium_rounds`` = ``rounds``."""
+    return 2 * rounds
 
 
 def refine(
-    prob: Problem, x: npt.NDArray[np.float64], rounds: int, seed: int
+    prob: Problem,
+    x: npt.NDArray[np.float64],
+    rounds: int,
+    seed: int,
+    keeps_safe: Callable[[npt.NDArray[np.float64]], bool] | None = None,
 ) -> tuple[npt.NDArray[np.float64], int]:
-    """The profile ``x`` (S, 3K) after up to ``rounds`` rounds of best responses of every UAV
-    but the root (Gauss–Seidel: each plays against the others' newest paths), and the
-    evaluations used. A round in which nobody improves ends it; each response is never worse
-    than the strategy it replaces, so constraints the plan kept stay kept."""
+    """The profile ``x`` (S, 3K) after rounds of strong best responses of every UAV but the
+    root (Gauss–Seidel: each plays against the others' newest paths), and the evaluations
+    used. A round in which nobody improves ends it; so does the ``rounds``-th round after the
+    last one with a route switch, or ``refine_rounds_bound(rounds)`` in all. Each response is
+    never worse than the strategy it replaces, so constraints the plan kept stay kept; with
+    ``keeps_safe`` (the certificate's verdict on a profile), a round that turns a field-safe
+    profile into one that is not is undone, and the refinement ends there."""
     x = x.copy()
     root = prob.ids.index(prob.scenario.root().id)
+    safe = keeps_safe is not None and keeps_safe(x)
     evaluations = 0
-    for r in range(rounds):
+    end = rounds
+    r = 0
+    while r < min(end, refine_rounds_bound(rounds)):
+        before = x
         improved = False
         key = int(stream_seed(seed, 7, r)) % 2**62
         for n in range(prob.S):
@@ -77,13 +137,18 @@ def refine(
                 continue
             pts, gnd = prob.decode_all(x)
             current = float(uav_cost(prob.arrays, n, pts, gnd))
-            moved, best, ev = best_response(prob, n, x, GAP_SEARCH, key, starts=REFINE_STARTS)
+            moved, best, ev = strong_response(prob, n, x, key)
             evaluations += ev
             if best < current - REFINE_TOLERANCE * abs(current):
                 x = moved
                 improved = True
+                if best < current - SWITCH_GAIN * abs(current):
+                    end = max(end, r + 1 + rounds)
         if not improved:
             break
+        if safe and keeps_safe is not None and not keeps_safe(x):
+            return before, evaluations
+        r += 1
     return x, evaluations
 
 
@@ -98,7 +163,7 @@ def follower_gaps(prob: Problem, x: npt.NDArray[np.float64], seed: int) -> tuple
     for n in range(prob.S):
         if n == root:
             continue
-        _, br_cost, ev = best_response(prob, n, x, GAP_SEARCH, seed, starts=GAP_STARTS)
+        _, br_cost, ev = strong_response(prob, n, x, seed)
         evaluations += ev
         incumbent, best = reported(uav_cost(prob.arrays, n, pts, gnd)), reported(br_cost)
         gap = max(0.0, incumbent - best) if best < math.inf else 0.0

@@ -471,7 +471,13 @@ def _result(prob: Problem, out: _Outcome, followers: list[str]) -> GameResult:
 
 
 def best_response(
-    prob: Problem, n: int, x: Array, swarm: SwarmSettings, seed: int, starts: int = 1
+    prob: Problem,
+    n: int,
+    x: Array,
+    swarm: SwarmSettings,
+    seed: int,
+    starts: int = 1,
+    warm_spread: float | None = None,
 ) -> tuple[Array, float, int]:
     """UAV n's best strategy with every other UAV fixed at ``x`` (single-player SPSO), except
     the UAVs under n, which keep their places relative to it (``Problem.anticipating``: a
@@ -480,7 +486,9 @@ def best_response(
     ``starts`` independent swarms (in parallel), each with its own random stream and one seeded
     particle: the incumbent ``x[n]`` (start 0 and from 3 on, so the answer is never worse than
     it), n's leader's path shifted by the formation offset (start 1; the straight line for the
-    root) and the straight line (start 2). Returns the profile with n's best strategy (and the
+    root) and the straight line (start 2); with ``warm_spread``, each swarm's other particles
+    are drawn within that fraction of each variable's range around its seeded one (a local
+    search). Returns the profile with n's best strategy (and the
     UAVs under n moved with it), n's cost there and the evaluations used. For a sub-leader the
     best strategy is the best-scored start whose moved UAVs all stay feasible on their exact
     paths (the kernel's score checks them on the unclamped moves); if none does, ``x[n]``.
@@ -508,7 +516,7 @@ def best_response(
         seeds=np.array([stream_seed(seed, 3 + j, n) for j in range(starts)], dtype=np.uint64),
     )
     out = equilibria(starts, 1, D, swarm.iterations)
-    nash_batch(prob.arrays, prob.anticipating, game, swarm_params(swarm), out)
+    nash_batch(prob.arrays, prob.anticipating, game, swarm_params(swarm, warm_spread), out)
     # The starts by their own scores (with n's subtree carried); the first whose carried
     # followers, on their exact moved paths, stay feasible wins, else n keeps its strategy.
     profile = x

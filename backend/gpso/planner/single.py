@@ -17,7 +17,7 @@ from gpso.planner.kernels.costs import cost_terms, uav_cost
 from gpso.planner.metrics import ffi, last_improvement, reported, settled_iteration
 from gpso.planner.problem import Problem, build_problem
 from gpso.planner.speeds import segment_lengths, speed_profiles
-from gpso.safety import TimedPaths, certify
+from gpso.safety import TimedPaths, certify, field_safe
 from gpso.scenario import Equilibrium, History, Metrics, Plan, Scenario, UavPlan
 from gpso.terrain import DemFolders, load_height_grid
 from gpso.terrain.fingerprint import fingerprint
@@ -77,7 +77,9 @@ def _plan_gpso(
             raise
         game = cancelled.partial
     if not prob.arrays.stop[0]:
-        x, refining = refine(prob, game.x, sc.pso.equilibrium_rounds, seed)
+        x, refining = refine(
+            prob, game.x, sc.pso.equilibrium_rounds, seed, keeps_safe=lambda x: _safe(prob, x)
+        )
     if not prob.arrays.stop[0]:
         equilibrium, _ = follower_gaps(prob, x, seed)
     if prob.arrays.stop[0]:  # stopped in the game or after it: what the game found, as it is
@@ -112,6 +114,14 @@ def _plan_gpso(
     if prob.arrays.stop[0]:
         result.metrics.stopped_early_at = max(len(h) - 1, 0)
     return result
+
+
+def _safe(prob: Problem, x: Array) -> bool:
+    """What the plan's certificate would call the profile ``x`` flown at Algorithm 4's leg
+    times: field-safe or not."""
+    pts, gnd = prob.decode_all(x)
+    times, _ = speed_profiles(segment_lengths(pts, gnd), prob.scenario.nu_ref_mps)
+    return field_safe(prob.scenario, TimedPaths(prob.ids, pts, gnd, times), prob.grid)
 
 
 def _plan_baseline(

@@ -5,7 +5,7 @@ Pure computation on plain NumPy (and one compiled time loop), independent of the
 kernels: the certificate is how the planner's own feasibility is checked.
 """
 
-from gpso.safety.certificate import TimedPaths, certify
+from gpso.safety.certificate import TimedPaths, certify, field_safe
 from gpso.safety.flight import Flight, fly
 from gpso.safety.timing import MAX_SPEED_MPS, MIN_SPEED_MPS, leg_commands
 
@@ -15,6 +15,7 @@ __all__ = [
     "Flight",
     "TimedPaths",
     "certify",
+    "field_safe",
     "fly",
     "leg_commands",
 ]

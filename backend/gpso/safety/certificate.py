@@ -52,7 +52,7 @@ from gpso.scenario import (
 )
 from gpso.terrain import HeightGrid
 
-__all__ = ["TimedPaths", "certify"]
+__all__ = ["TimedPaths", "certify", "field_safe"]
 
 Array = npt.NDArray[np.float64]
 
@@ -104,6 +104,40 @@ def certify(
     flies (its vehicle's parameters, read by the probe; default: the scenario's flight model
     for every UAV).
     """
+    m = _measure(scenario, paths, terrain, commands, models)
+    return Certificate(
+        mode=scenario.safety.mode,
+        field_safe=all(c.passed for c in m.checks),
+        checks=m.checks,
+        flown=_flown_summary(scenario, paths, m.flight, m.flown),
+        highest_agl=m.highest,
+        robustness=robustness(scenario, paths.xyz, paths.times, m.checks, terrain),
+    )
+
+
+def field_safe(scenario: Scenario, paths: TimedPaths, terrain: HeightGrid) -> bool:
+    """What ``certify`` would say of ``paths`` as ``field_safe`` (its checks, default commands
+    and flight model), without the tolerances and the flight's summary, which take as long
+    again: for the planner's refinement, which asks it after every round."""
+    return all(c.passed for c in _measure(scenario, paths, terrain, None, None).checks)
+
+
+@dataclass(frozen=True)
+class _Measured:
+    checks: list[Check]
+    flight: Flight
+    flown: _Flown
+    highest: list[PathHighest]
+
+
+def _measure(
+    scenario: Scenario,
+    paths: TimedPaths,
+    terrain: HeightGrid,
+    commands: tuple[Array, Array] | None,
+    models: Sequence[FlightModel] | None,
+) -> _Measured:
+    """Every check of the certificate, on the planned and on the flown trajectories."""
     xyz = paths.xyz
     model: FlightModel | Sequence[FlightModel] = models or scenario.safety.flight
     speeds, holds = leg_commands(xyz, paths.times, model) if commands is None else commands
@@ -121,14 +155,7 @@ def certify(
         _ceiling(scenario, highest),
         *_flown(paths, flight, flown),
     ]
-    return Certificate(
-        mode=scenario.safety.mode,
-        field_safe=all(c.passed for c in checks),
-        checks=checks,
-        flown=_flown_summary(scenario, paths, flight, flown),
-        highest_agl=highest,
-        robustness=robustness(scenario, xyz, paths.times, checks, terrain),
-    )
+    return _Measured(checks, flight, flown, highest)
 
 
 def _check(

@@ -1,12 +1,14 @@
-"""V formations of any size built from a scenario's leader, as the web client's V preset does
-(frontend/src/formation.js, oriented along the leader's track): the formation-size benchmark
-plans the same flight with 3 … 32 UAVs, and a test checks that 16 of them are the bundled
-``v-16`` exactly.
+"""V and grid formations of any size built from a scenario's leader, as the web client's V and
+grid presets do (frontend/src/formation.js, oriented along the leader's track): the
+formation-size benchmark plans the same flight with 3 … 64 UAVs, and a test checks that 16 in a
+V are the bundled ``v-16`` exactly and 32 in a grid ``grid-32``.
 
 The V: follower j (j = 1 … n − 1) of rank ⌈j / 2⌉ sits rank · s / 2 to the left (odd j) or
-right (even j) of the leader and rank · s · √3 / 2 behind it. Edges: the leader to everyone,
-then each pair of followers at most the spacing apart; μ^(n) = 1 on a UAV's edge to its leader
-or its own followers, 0.01 on its edges to peers, 0 elsewhere (the paper's examples).
+right (even j) of the leader and rank · s · √3 / 2 behind it. The grid: rows of ⌈√n⌉ cells
+behind the leader, who flies in the middle of the front row; the cells taken row by row, each
+row from its middle outwards (left first). Edges: the leader to everyone, then each pair of
+followers at most the spacing apart; μ^(n) = 1 on a UAV's edge to its leader or its own
+followers, 0.01 on its edges to peers, 0 elsewhere (the paper's examples).
 """
 
 from __future__ import annotations
@@ -15,11 +17,11 @@ import math
 
 from gpso.scenario import Formation, Scenario, Uav
 
-__all__ = ["v_formation"]
+__all__ = ["grid_formation", "v_formation"]
 
 
-def _offsets(n: int, spacing: float) -> list[tuple[float, float]]:
-    """(right, forward) of the leader and n − 1 followers, metres."""
+def _v_offsets(n: int, spacing: float) -> list[tuple[float, float]]:
+    """(right, forward) of the leader and n − 1 followers in a V, metres."""
     out = []
     for j in range(n):
         rank = math.ceil(j / 2)
@@ -28,16 +30,36 @@ def _offsets(n: int, spacing: float) -> list[tuple[float, float]]:
     return out
 
 
+def _grid_offsets(n: int, spacing: float) -> list[tuple[float, float]]:
+    """(right, forward) of the leader and n − 1 followers in a grid, metres."""
+    cols = math.ceil(math.sqrt(n))
+    cells = [(j % cols, j // cols) for j in range(math.ceil(n / cols) * cols)]
+    cells.sort(key=lambda cr: (cr[1], abs(cr[0] - (cols - 1) / 2), cr[0]))
+    c0, r0 = cells[0]
+    return [((c - c0) * spacing, (r0 - r) * spacing) for c, r in cells[:n]]
+
+
 def v_formation(template: Scenario, n: int, spacing: float) -> Scenario:
     """``template`` with n UAVs in a V behind its top leader (which keeps its start, target and
     altitudes), oriented along the leader's track, one layer deep."""
+    return _formation(template, _v_offsets(n, spacing), spacing)
+
+
+def grid_formation(template: Scenario, n: int, spacing: float) -> Scenario:
+    """``template`` with n UAVs in a grid behind its top leader (as ``v_formation``)."""
+    return _formation(template, _grid_offsets(n, spacing), spacing)
+
+
+def _formation(template: Scenario, offsets: list[tuple[float, float]], spacing: float) -> Scenario:
+    """``template``'s top leader and followers at ``offsets`` (right, forward) around its start
+    and its target, along its track; edges and weights as the module's docstring says."""
+    n = len(offsets)
     lead = template.root()
     dx, dy = lead.target[0] - lead.start[0], lead.target[1] - lead.start[1]
     length = math.hypot(dx, dy)
     fwd = (dx / length, dy / length)
     right = (fwd[1], -fwd[0])
     ids = [lead.id] + [f"f{j}" for j in range(1, n)]
-    offsets = _offsets(n, spacing)
 
     def place(p: tuple[float, float, float], off: tuple[float, float]) -> tuple[float, ...]:
         r, f = off

@@ -353,8 +353,9 @@ class PsoSettings(_Model):
         10,
         ge=0,
         le=200,
-        description="After the outer loop, at most this many rounds of strong best responses of "
-        "the followers to each other at the leader's path, until none improves "
+        description="After the outer loop, rounds of strong best responses of the followers to "
+        "each other at the leader's path, until none improves: at most this many after the last "
+        "round in which a follower switched route (gained ≥ 1 %), twice this many in all "
         "(gpso.planner.equilibrium); 0 = the paper's Algorithm 1 output as is.",
     )
 
