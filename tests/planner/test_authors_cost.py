@@ -54,6 +54,19 @@ end
 """
 
 
+def _octave(folder: Path, name: str, script: str) -> str:
+    """What the Octave script ``script``, written to ``folder / name``, prints."""
+    (folder / name).write_text(script)
+    return subprocess.run(
+        ["octave", "--no-gui", "--no-window-system", "--quiet", "--norc", name],
+        cwd=folder,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=True,
+    ).stdout
+
+
 def random_paths(rng: np.random.Generator, sc: Scenario, around: np.ndarray) -> np.ndarray:
     """(PATHS, 3K) rows x..., y..., z...: uniform ones (most cross a threat: ∞), and ones near
     a path the planner found (``around`` (K, 3), mostly finite), some with repeated points
@@ -110,16 +123,7 @@ def test_the_authors_cost_equals_mycost_under_octave(tmp_path: Path) -> None:
         paths=tmp_path / "paths.csv",
         threats="; ".join(f"{o.x:.17g} {o.y:.17g} 150 {o.radius_m:.17g}" for o in sc.obstacles),
     )
-    (tmp_path / "driver.m").write_text(script)
-    out = subprocess.run(
-        ["octave", "--no-gui", "--no-window-system", "--quiet", "--norc", "driver.m"],
-        cwd=tmp_path,
-        capture_output=True,
-        text=True,
-        timeout=600,
-        check=True,
-    )
-    theirs = np.array([float(v) for v in out.stdout.split()])
+    theirs = np.array([float(v) for v in _octave(tmp_path, "driver.m", script).split()])
     assert theirs.shape == (PATHS,)
     ours = np.empty(PATHS)
     pts = np.zeros((1, n + 2, 3))
@@ -185,16 +189,8 @@ def test_their_search_space_is_ours_with_the_authors_cost(tmp_path: Path) -> Non
         zmax=band.h_max_m,
         vectors=tmp_path / "v.csv",
     )
-    (tmp_path / "decode.m").write_text(script)
-    out = subprocess.run(
-        ["octave", "--no-gui", "--no-window-system", "--quiet", "--norc", "decode.m"],
-        cwd=tmp_path,
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=True,
-    )
-    theirs = np.array([[float(v) for v in line.split()] for line in out.stdout.splitlines()])
+    lines = _octave(tmp_path, "decode.m", script).splitlines()
+    theirs = np.array([[float(v) for v in line.split()] for line in lines])
     assert theirs.shape == (40, 3 * n)
     pts = np.zeros((1, n + 2, 3))
     gnd = np.zeros((1, n + 2))
