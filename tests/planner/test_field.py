@@ -7,15 +7,24 @@ hilly terrain, random pairs of moving UAVs.
 
 from __future__ import annotations
 
+from functools import cache
+
 import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from gpso.planner.kernels.field import TERRAIN_SCRATCH, separation_violation, terrain_violations
-from gpso.planner.problem import ceiling_bounds, terrain_bounds
+from gpso.planner.kernels.field import (
+    TERRAIN_SCRATCH,
+    _apart,
+    _segment_boxes,
+    separation_violation,
+    terrain_violations,
+)
+from gpso.planner.problem import Problem, build_problem, ceiling_bounds, terrain_bounds
 from gpso.safety.geometry import closest_approach, highest_above_terrain, lowest_above_terrain
-from gpso.terrain import HeightGrid
+from gpso.terrain import HeightGrid, load_height_grid
+from gpso.terrain.validation import load_scenario
 from tests.support.problems import paths, problem, two_uavs
 
 H_MIN = 5.0
@@ -233,3 +242,51 @@ def test_a_leader_path_through_an_obstacle_skips_its_followers_game() -> None:
     assert batch.leader_cost[0] >= BIG  # infeasible, graded
     np.testing.assert_array_equal(batch.x[0, 1], prob.straight[1])  # the follower not played
     assert batch.evaluations < 2 * 8 * 6  # one candidate's game only
+
+
+@cache
+def _grid32() -> Problem:
+    sc, base = load_scenario("grid-32")
+    return build_problem(sc, load_height_grid(sc, base))
+
+
+@given(seed=st.integers(0, 100_000), spread=st.sampled_from([0.5, 3.0, 12.0, 60.0]))
+def test_the_separation_kernel_skips_only_pairs_whose_terms_are_zero(
+    seed: int, spread: float
+) -> None:
+    """A batch of candidates of one UAV of grid-32 around its straight path, among 31 others
+    8 m apart: the kernel skips the (UAV, leg) pairs whose boxes are apart, and each
+    candidate's sum is bit for bit what it is alone in a batch (its own box, the most pairs
+    skipped) and what an independent closest approach gives."""
+    prob = _grid32()
+    P = prob.arrays
+    pts, gnd = prob.decode_all(prob.straight)
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(prob.S))
+    N = 48
+    cand = np.empty((4, pts.shape[1], N))
+    cand[:3] = pts[n].T[:, :, None] + rng.uniform(-spread, spread, (3, pts.shape[1], N))
+    cand[:3, 0], cand[:3, -1] = pts[n, 0][:, None], pts[n, -1][:, None]
+    cand[3] = 0.0
+    batch = np.empty(N)
+    separation_violation(P, n, n, cand, pts, gnd, batch)
+    for i in range(N):
+        alone = np.empty(1)
+        separation_violation(P, n, n, np.ascontiguousarray(cand[:, :, i : i + 1]), pts, gnd, alone)
+        assert alone[0] == batch[i]
+        want = 0.0
+        for m in range(prob.S):
+            if m != n:
+                dist, _ = closest_approach(cand[:3, :, i].T, pts[m])
+                want += float(np.maximum(P.separation[n, m] - dist, 0.0).sum())
+        assert batch[i] == pytest.approx(want, abs=1e-9)
+    if spread == 12.0:  # among its neighbours: some candidates too close, far UAVs skipped
+        assert (batch > 0).any()
+        boxes = _segment_boxes(cand)
+        skipped = [
+            _apart(boxes, k, *pts[m, k], *pts[m, k + 1], P.separation[n, m] ** 2)
+            for m in range(prob.S)
+            if m != n
+            for k in range(pts.shape[1] - 1)
+        ]
+        assert 0 < sum(skipped) < len(skipped)

@@ -53,7 +53,9 @@ def separation_violation(P, n, group, cand, pts, gnd, out):
     max(0, need − closest approach of n and m on segment k), true altitudes; need =
     ``P.separation[n, m]`` (r_n + r_m + d_s and the flight buffer). The UAVs that move
     together with ``group`` (itself and ``P.carried[group]``) keep their distances and are not
-    checked: ``group`` is n itself, or the sub-leader that carries n.
+    checked: ``group`` is n itself, or the sub-leader that carries n. A leg of m farther from
+    the box of every candidate's same leg than the need (``_apart``) is skipped: its terms are
+    0 (in a formation of 32 most UAVs are far from a converged swarm of one).
 
     Parameters: ``P`` the ``ProblemArrays``; ``n`` the UAV checked; ``group`` as above; ``cand`` (4,
     K+2, N) the candidates' paths (x, y, z_agl, ground per waypoint); ``pts`` (S, K+2, 3), ``gnd``
@@ -64,6 +66,7 @@ def separation_violation(P, n, group, cand, pts, gnd, out):
     N = cand.shape[2]
     for i in range(N):
         out[i] = 0.0
+    boxes = _segment_boxes(cand)
     for m in range(S):
         if m in (n, group) or P.carried[group, m] != 0.0:
             continue
@@ -73,9 +76,14 @@ def separation_violation(P, n, group, cand, pts, gnd, out):
             ax = pts[m, k, 0]
             ay = pts[m, k, 1]
             az = pts[m, k, 2] + gnd[m, k]
-            mx = pts[m, k + 1, 0] - ax
-            my = pts[m, k + 1, 1] - ay
-            mz = pts[m, k + 1, 2] + gnd[m, k + 1] - az
+            bx = pts[m, k + 1, 0]
+            by = pts[m, k + 1, 1]
+            bz = pts[m, k + 1, 2] + gnd[m, k + 1]
+            if _apart(boxes, k, ax, ay, az, bx, by, bz, need2):
+                continue  # every candidate's segment k is farther than need from m's
+            mx = bx - ax
+            my = by - ay
+            mz = bz - az
             for i in range(N):
                 r0x = cand[0, k, i] - ax
                 r0y = cand[1, k, i] - ay
@@ -91,6 +99,62 @@ def separation_violation(P, n, group, cand, pts, gnd, out):
                 cz = r0z + s * drz
                 d2 = cx * cx + cy * cy + cz * cz
                 out[i] += (need - np.sqrt(d2)) if d2 < need2 else 0.0
+
+
+#: Relative margin by which a pair of segment boxes must be farther apart than ``need`` for
+#: ``separation_violation`` to skip the pair: far more than the rounding of its closest
+#: approach, so that a skipped pair is one whose exact term would have read 0 (the same sums,
+#: bit for bit).
+APART_SLACK = 1e-6
+
+
+@kernel
+def _segment_boxes(cand):
+    """(K+1, 6): per segment k, the box (x, y, true altitude; min then max) holding segment k
+    of every candidate of ``cand`` (4, K+2, N)."""
+    K2 = cand.shape[1]
+    N = cand.shape[2]
+    # each waypoint's extent over the candidates first, then a segment's is its two ends'
+    ends = np.empty((K2, 6))
+    for j in range(K2):
+        lo_x = hi_x = cand[0, j, 0]
+        lo_y = hi_y = cand[1, j, 0]
+        lo_z = hi_z = cand[2, j, 0] + cand[3, j, 0]
+        for i in range(1, N):
+            x = cand[0, j, i]
+            y = cand[1, j, i]
+            z = cand[2, j, i] + cand[3, j, i]
+            lo_x = min(lo_x, x)
+            hi_x = max(hi_x, x)
+            lo_y = min(lo_y, y)
+            hi_y = max(hi_y, y)
+            lo_z = min(lo_z, z)
+            hi_z = max(hi_z, z)
+        ends[j, 0], ends[j, 1], ends[j, 2] = lo_x, lo_y, lo_z
+        ends[j, 3], ends[j, 4], ends[j, 5] = hi_x, hi_y, hi_z
+    boxes = np.empty((K2 - 1, 6))
+    for k in range(K2 - 1):
+        for c in range(3):
+            boxes[k, c] = min(ends[k, c], ends[k + 1, c])
+            boxes[k, 3 + c] = max(ends[k, 3 + c], ends[k + 1, 3 + c])
+    return boxes
+
+
+@kernel(inline=True)
+def _gap(lo, hi, p, q):
+    """How far the interval [lo, hi] is from the interval between p and q (0 if they meet)."""
+    return max(lo - max(p, q), min(p, q) - hi, 0.0)
+
+
+@kernel(inline=True)
+def _apart(boxes, k, ax, ay, az, bx, by, bz, need2):
+    """Whether the box of segment k of a batch and the segment a → b are surely farther apart
+    than sqrt(need2): then no point of the one is within it of any point of the other, nor is
+    any UAV on the one at any instant from one on the other."""
+    gx = _gap(boxes[k, 0], boxes[k, 3], ax, bx)
+    gy = _gap(boxes[k, 1], boxes[k, 4], ay, by)
+    gz = _gap(boxes[k, 2], boxes[k, 5], az, bz)
+    return gx * gx + gy * gy + gz * gz > need2 * (1.0 + APART_SLACK) + APART_SLACK
 
 
 @kernel(inline=True)
