@@ -9,9 +9,17 @@ from hypothesis import given
 from hypothesis import strategies as st
 from scipy.optimize import differential_evolution
 
-from gpso.planner import apply_preset, plan
-from gpso.planner.equilibrium import GAP_METHOD, refine, refine_rounds_bound
-from gpso.planner.kernels.costs import cost_terms
+from gpso.planner import apply_preset, equilibrium, plan
+from gpso.planner.equilibrium import (
+    GAP_METHOD,
+    NEAR_FACTOR,
+    _disturbed,
+    _partners,
+    _true_paths,
+    refine,
+    refine_rounds_bound,
+)
+from gpso.planner.kernels.costs import cost_terms, uav_cost
 from gpso.planner.kernels.geometry import formation_seed
 from gpso.planner.kernels.nash import score_swarm, scratch
 from gpso.planner.problem import Problem, build_problem
@@ -110,6 +118,70 @@ def test_a_route_switch_gets_its_polishing_rounds() -> None:
     refine(prob, x0, 1, seed=1, keeps_safe=count)
     rounds = len(played) - 1  # the first verdict is the start's
     assert rounds == refine_rounds_bound(1) == 2
+
+
+def test_the_refinement_settles_once_a_rounds_largest_gain_is_below_the_settle_fraction(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """From the triangle's straight lines with ``settle`` = 10 %: every round but the last had a
+    response that gained ≥ 10 %, the last one none, and the refinement stopped there, before
+    the rounds it plays with the default settle (until nobody improves)."""
+    prob, x0 = _straight_triangle()
+    gains: dict[int, list[float]] = {}
+    respond = equilibrium.strong_response
+
+    def recorded(prob: Problem, n: int, x: np.ndarray, key: int) -> tuple[np.ndarray, float, int]:
+        current = float(uav_cost(prob.arrays, n, *prob.decode_all(x)))
+        moved, best, ev = respond(prob, n, x, key)
+        gains.setdefault(key, []).append((current - best) / current)
+        return moved, best, ev
+
+    monkeypatch.setattr(equilibrium, "strong_response", recorded)
+    refine(prob, x0, 10, seed=1, settle=0.1)
+    settled = [max(g) for g in gains.values()]
+    gains.clear()
+    refine(prob, x0, 10, seed=1)
+    assert len(settled) < len(gains)
+    assert all(g >= 0.1 for g in settled[:-1]) and settled[-1] < 0.1
+
+
+def test_a_settled_follower_is_disturbed_only_by_the_uavs_it_is_coupled_to() -> None:
+    """v-16 on its straight lines, follower n on the right arm: a move of a UAV on the other
+    arm passing 3 × the need from n's path (and its slot) leaves n settled; passing at
+    1.5 × the need, or any move of n's partners (the leader and its arm neighbours) or of n
+    itself, disturbs it."""
+    sc, base = load_scenario("v-16")
+    prob = build_problem(sc, load_height_grid(sc, base))
+    seen = _true_paths(*prob.decode_all(prob.straight))
+    partners = _partners(prob)
+    n = prob.ids.index(sc.uavs[5].id)
+    root = prob.ids.index(sc.root().id)
+    assert root in partners[n] and len(partners[n]) == 3
+    far = next(
+        m
+        for m in range(prob.S)
+        if m not in partners[n] | {n, root}
+        and np.linalg.norm(seen[m] - seen[n], axis=1).min() > 10 * prob.arrays.separation[n, m]
+    )
+    need = prob.arrays.separation[n, far]
+    # n's path and its slot lie within a few cm of each other on the straight lines
+    way = prob.ids.index(sc.uavs[5].leader or "")
+    slot = seen[way] + (prob.arrays.ref[n] - prob.arrays.ref[way])
+    assert np.abs(slot[1:-1] - seen[n][1:-1]).max() < 0.5
+    side = np.array([0.0, 0.0, 1.0])  # straight up: the paths are level
+
+    def moved_to(factor: float) -> np.ndarray:
+        now = seen.copy()
+        now[far] = seen[n] + factor * need * side
+        return now
+
+    assert not _disturbed(prob, n, seen, seen, partners[n])
+    assert not _disturbed(prob, n, seen, moved_to(1.5 * NEAR_FACTOR), partners[n])
+    assert _disturbed(prob, n, seen, moved_to(0.75 * NEAR_FACTOR), partners[n])
+    for m in [*partners[n], n]:
+        now = seen.copy()
+        now[m, 3, 0] += 0.01
+        assert _disturbed(prob, n, seen, now, partners[n])
 
 
 @pytest.fixture(scope="module")

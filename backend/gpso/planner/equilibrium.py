@@ -5,7 +5,8 @@ and score each swarm's bests against opponents that have since moved, so the fol
 leader's best path can be far from an equilibrium. After the outer loop, with the leader's path
 fixed, every follower in turn plays a strong best response against the others' current paths,
 round after round until none improves (``pso.equilibrium_rounds``; 0 keeps the paper's
-Algorithm 1 output as is). A profile no follower can improve on is what a Nash equilibrium is.
+Algorithm 1 output as is), or none by more than ``pso.equilibrium_settle`` of its cost (the
+quick preset's 0.5 %). A profile no follower can improve on is what a Nash equilibrium is.
 
 A strong best response (``strong_response``) is two searches: one over the whole strategy
 space (its starts seeded with the incumbent, the formation offset path, the straight line) and
@@ -14,6 +15,15 @@ A swarm over the whole bounds with one seeded particle finds a better route but 
 strategy slowly: in a grid of 32 the followers blocked by an obstacle from their offset path
 gained 2–12 % in every one of 12 global rounds, and the local search found 39 % at once where
 the global one found 8 % (docs/interpretation.md, "Equilibrium refinement").
+
+A follower plays again only when its problem has changed: once its response found nothing
+(gained less than ``REFINE_TOLERANCE``), it sits out the rounds until a UAV it is coupled to
+moves (``_disturbed``): one of its formation partners (the edges its cost weighs), the leader it
+keeps its slot from, itself (carried by a sub-leader), or a UAV whose path before or after the
+move passed within ``NEAR_FACTOR`` × their separation need of its path or its formation slot.
+Its cost depends on the others only through those terms, so the search it would play is the
+one it has just lost. In the V of 64 of bench (f) a dozen followers still gain in each late
+round; the other fifty sat through all of them.
 
 Two rules keep the refinement's profile what the plan needs:
 - a follower that switches route late (a gain ≥ ``SWITCH_GAIN`` in a round) gets its polishing
@@ -54,6 +64,7 @@ __all__ = [
     "GAP_SEARCH",
     "GAP_STARTS",
     "LOCAL_SPREAD",
+    "NEAR_FACTOR",
     "REFINE_TOLERANCE",
     "RESPONSE_STARTS",
     "SWITCH_GAIN",
@@ -87,6 +98,10 @@ RESPONSE_STARTS = 2 * GAP_STARTS
 REFINE_TOLERANCE = 1e-4
 #: A gain of this fraction (1 %) in one response is a route switch: its polishing rounds follow.
 SWITCH_GAIN = 0.01
+#: A settled follower plays again once a UAV that moved passed within this many times their
+#: separation need of its path or its slot (``_disturbed``): the reach of a move's effect on
+#: its separation term, and as far again for where a freed follower would move to.
+NEAR_FACTOR = 2.0
 
 
 def strong_response(
@@ -114,42 +129,123 @@ def refine(
     rounds: int,
     seed: int,
     keeps_safe: Callable[[npt.NDArray[np.float64]], bool] | None = None,
+    settle: float = REFINE_TOLERANCE,
 ) -> tuple[npt.NDArray[np.float64], int]:
     """The profile ``x`` (S, 3K) after rounds of strong best responses of every UAV but the
     root (Gauss–Seidel: each plays against the others' newest paths), and the evaluations
-    used. A round in which nobody improves ends it; so does the ``rounds``-th round after the
-    last one with a route switch, or ``refine_rounds_bound(rounds)`` in all. Each response is
+    used. A follower whose last response found nothing sits out until it is disturbed (see
+    the module's docstring). A round in which nobody improves ends it; so does the
+    ``rounds``-th round after the
+    last one with a route switch, or ``refine_rounds_bound(rounds)`` in all, or a round whose
+    largest gain is below ``settle`` (a fraction of the cost it improved on). Each response is
     never worse than the strategy it replaces, so constraints the plan kept stay kept; with
     ``keeps_safe`` (the certificate's verdict on a profile), a round that turns a field-safe
     profile into one that is not is undone, and the refinement ends there."""
     x = x.copy()
     root = prob.ids.index(prob.scenario.root().id)
     safe = keeps_safe is not None and keeps_safe(x)
+    partners = _partners(prob)
+    seen: dict[int, npt.NDArray[np.float64]] = {}  # the paths at a settled follower's last try
     evaluations = 0
     end = rounds
     r = 0
     while r < min(end, refine_rounds_bound(rounds)):
         before = x
         improved = False
+        top = 0.0  # the round's largest gain, a fraction of the cost it improved on
         key = int(stream_seed(seed, 7, r)) % 2**62
         for n in range(prob.S):
             if n == root:
                 continue
             pts, gnd = prob.decode_all(x)
+            paths = _true_paths(pts, gnd)
+            if n in seen and not _disturbed(prob, n, seen[n], paths, partners[n]):
+                continue
             current = float(uav_cost(prob.arrays, n, pts, gnd))
             moved, best, ev = strong_response(prob, n, x, key)
             evaluations += ev
+            seen.pop(n, None)
             if best < current - REFINE_TOLERANCE * abs(current):
                 x = moved
                 improved = True
+                top = max(top, (current - best) / abs(current))
                 if best < current - SWITCH_GAIN * abs(current):
                     end = max(end, r + 1 + rounds)
+            else:
+                seen[n] = paths
         if not improved:
             break
         if safe and keeps_safe is not None and not keeps_safe(x):
             return before, evaluations
         r += 1
+        if top < settle:
+            break
     return x, evaluations
+
+
+def _partners(prob: Problem) -> list[frozenset[int]]:
+    """Per UAV n, the UAVs its formation term couples it to: the other end of every edge that
+    n's cost weighs (``mu[n, e]`` ≠ 0), and its own leader (whose path its slot follows)."""
+    P = prob.arrays
+    out = []
+    for n, uav in enumerate(prob.scenario.uavs):
+        ends = {int(o) for e, (a, b) in enumerate(P.edges) if P.mu[n, e] != 0.0 for o in (a, b)}
+        if uav.leader is not None:
+            ends.add(prob.ids.index(uav.leader))
+        out.append(frozenset(ends - {n}))
+    return out
+
+
+def _true_paths(
+    pts: npt.NDArray[np.float64], gnd: npt.NDArray[np.float64]
+) -> npt.NDArray[np.float64]:
+    """(S, K+2, 3): every UAV's waypoints at true altitude (ground + z_agl)."""
+    out = pts.copy()
+    out[:, :, 2] += gnd
+    return out
+
+
+def _leg_distance(
+    a: npt.NDArray[np.float64], b: npt.NDArray[np.float64]
+) -> npt.NDArray[np.float64]:
+    """The closest approach of the path ``a`` (K+2, 3) to each of the paths ``b`` (M, K+2, 3)
+    when both fly leg k in the same time (Algorithm 4): the minimum over legs of the
+    minimum of each leg's quadratic, (M,)."""
+    r0 = b[:, :-1] - a[:-1]
+    dr = (b[:, 1:] - a[1:]) - r0
+    dd = np.einsum("mkc,mkc->mk", dr, dr)
+    rd = np.einsum("mkc,mkc->mk", r0, dr)
+    s = np.clip(-rd / np.maximum(dd, 1e-30), 0.0, 1.0)
+    return np.asarray(np.linalg.norm(r0 + s[..., None] * dr, axis=2).min(axis=1))
+
+
+def _disturbed(
+    prob: Problem,
+    n: int,
+    seen: npt.NDArray[np.float64],
+    now: npt.NDArray[np.float64],
+    partners: frozenset[int],
+) -> bool:
+    """Whether follower n's problem may have changed between the true paths ``seen`` (S, K+2, 3)
+    at its last response and ``now``: it moved itself, a partner moved, or a UAV that moved
+    passed, before or after, within ``NEAR_FACTOR`` × their separation need of n's path or of
+    n's formation slot (its leader's path shifted by the formation offset)."""
+    moved = np.flatnonzero((seen != now).any(axis=(1, 2)))
+    if moved.size == 0:
+        return False
+    if n in moved or partners.intersection(moved.tolist()):
+        return True
+    reach = NEAR_FACTOR * prob.arrays.separation[n, moved]
+    mine = [now[n]]
+    leader = prob.scenario.uavs[n].leader
+    if leader is not None:
+        m = prob.ids.index(leader)
+        mine.append(now[m] + (prob.arrays.ref[n] - prob.arrays.ref[m]))
+    return any(
+        bool((_leg_distance(own, paths[moved]) < reach).any())
+        for own in mine
+        for paths in (seen, now)
+    )
 
 
 def follower_gaps(prob: Problem, x: npt.NDArray[np.float64], seed: int) -> tuple[Equilibrium, int]:
