@@ -18,6 +18,7 @@ from gpso.planner.kernels.field import (
     TERRAIN_SCRATCH,
     _apart,
     _segment_boxes,
+    separation_scratch,
     separation_violation,
     terrain_violations,
 )
@@ -173,7 +174,7 @@ def test_separation_kernel_is_the_closed_form_closest_approach(v: list[float]) -
     cand[:3, :, 0] = pts[0].T
     cand[3] = 0.0
     out = np.empty(1)
-    separation_violation(prob.arrays, 0, 0, cand, pts, gnd, out)
+    separation_violation(prob.arrays, 0, 0, cand, pts, gnd, out, _scratch(cand))
     dist, _ = closest_approach(pts[0], pts[1])
     need = 0.5 + 0.5 + 1.0
     assert out[0] == pytest.approx(np.maximum(need - dist, 0.0).sum(), abs=1e-9)
@@ -208,7 +209,7 @@ def test_separation_kernel_finds_every_close_pass_of_a_swarm(seed: int) -> None:
     cand[:3, 2] = np.array(other[2])[:, None] + (cand[:3, 1] - other_leg[1][:, None])
     cand[3] = 0.0
     out = np.empty(N)
-    separation_violation(prob.arrays, 0, 0, cand, pts, gnd, out)
+    separation_violation(prob.arrays, 0, 0, cand, pts, gnd, out, _scratch(cand))
     for i in range(N):
         dist, _ = closest_approach(cand[:3, :, i].T, pts[1])
         if 0.0 < s_star[i] < 1.0:
@@ -244,6 +245,12 @@ def test_a_leader_path_through_an_obstacle_skips_its_followers_game() -> None:
     assert batch.evaluations < 2 * 8 * 6  # one candidate's game only
 
 
+def _scratch(cand: np.ndarray) -> np.ndarray:
+    """The separation kernel's scratch for ``cand``, filled with NaN: nothing may be read
+    from it before it is written."""
+    return np.full(separation_scratch(cand.shape[1] - 2), np.nan)
+
+
 @cache
 def _grid32() -> Problem:
     sc, base = load_scenario("grid-32")
@@ -269,10 +276,11 @@ def test_the_separation_kernel_skips_only_pairs_whose_terms_are_zero(
     cand[:3, 0], cand[:3, -1] = pts[n, 0][:, None], pts[n, -1][:, None]
     cand[3] = 0.0
     batch = np.empty(N)
-    separation_violation(P, n, n, cand, pts, gnd, batch)
+    separation_violation(P, n, n, cand, pts, gnd, batch, _scratch(cand))
     for i in range(N):
         alone = np.empty(1)
-        separation_violation(P, n, n, np.ascontiguousarray(cand[:, :, i : i + 1]), pts, gnd, alone)
+        one = np.ascontiguousarray(cand[:, :, i : i + 1])
+        separation_violation(P, n, n, one, pts, gnd, alone, _scratch(one))
         assert alone[0] == batch[i]
         want = 0.0
         for m in range(prob.S):
@@ -282,7 +290,8 @@ def test_the_separation_kernel_skips_only_pairs_whose_terms_are_zero(
         assert batch[i] == pytest.approx(want, abs=1e-9)
     if spread == 12.0:  # among its neighbours: some candidates too close, far UAVs skipped
         assert (batch > 0).any()
-        boxes = _segment_boxes(cand)
+        boxes = np.empty((cand.shape[1], 6))
+        _segment_boxes(cand, boxes)
         skipped = [
             _apart(boxes, k, *pts[m, k], *pts[m, k + 1], P.separation[n, m] ** 2)
             for m in range(prob.S)

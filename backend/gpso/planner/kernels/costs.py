@@ -18,7 +18,12 @@ import numpy as np
 
 from gpso.core.jit import kernel
 from gpso.planner.kernels.authors import authors_terms
-from gpso.planner.kernels.field import TERRAIN_SCRATCH, separation_violation, terrain_violations
+from gpso.planner.kernels.field import (
+    TERRAIN_SCRATCH,
+    separation_scratch,
+    separation_violation,
+    terrain_violations,
+)
 from gpso.planner.kernels.geometry import as_candidates
 from gpso.planner.kernels.trig import atan2
 from gpso.terrain import ground_at
@@ -37,7 +42,7 @@ _LIVE_ROWS = 5
 def work_size(K, N):
     """Scratch floats ``cost_batch`` needs for N candidates of K waypoints."""
     live = _LIVE_ROWS * N + 4 * (K + 2) * N  # the live candidates' rows and their copy
-    return 5 * N + _term_size(K, N) + live + _terrain_size() + _carried_size(K, N)
+    return 5 * N + _term_size(K, N) + live + _checks_size(K) + _carried_size(K, N)
 
 
 @kernel
@@ -54,11 +59,17 @@ def _terrain_size():
 
 
 @kernel
+def _checks_size(K):
+    """Scratch floats of the field checks of ``_field_violations`` (one after the other)."""
+    return max(_terrain_size(), separation_scratch(K))
+
+
+@kernel
 def _carried_size(K, N):
     """Scratch floats of ``_carried_violations``: four per-candidate rows, the moved batch and
     J3's or the terrain check's scratch."""
     K1 = K + 1
-    return (4 * (K + 2) + 4) * N + max(K1 * N + 5 * K1 + 4, _terrain_size())
+    return (4 * (K + 2) + 4) * N + max(K1 * N + 5 * K1 + 4, _checks_size(K))
 
 
 #: Relative and absolute slack of ``_far_from``: far more than the rounding of the distances it
@@ -469,18 +480,19 @@ def _field_violations(P, n, cand, pts, gnd, cost, bound, violation, enough, work
     ``enough`` (N,) scratch (``_enough`` per candidate); ``work`` scratch.
     """
     N = cand.shape[2]
+    checks = _checks_size(cand.shape[1] - 2)
     separation = enough  # its rows are free until the terrain check's bounds fill them
-    separation_violation(P, n, n, cand, pts, gnd, separation)
+    separation_violation(P, n, n, cand, pts, gnd, separation, work[:checks])
     for i in range(N):
         violation[i] += separation[i]
         enough[i] = _enough(cost[i], violation[i], bound[i])
     if P.params[4] == 0.0:  # not flat: the terrain may rise or fall between waypoints
-        _band_violations(P, cand, enough, violation, work[: _terrain_size()])
+        _band_violations(P, cand, enough, violation, work[:checks])
     carries = False
     for m in range(pts.shape[0]):
         carries = carries or P.carried[n, m] != 0.0
     if carries:
-        _carried_violations(P, n, cand, pts, gnd, cost, bound, violation, work[_terrain_size() :])
+        _carried_violations(P, n, cand, pts, gnd, cost, bound, violation, work[checks:])
 
 
 @kernel
@@ -585,7 +597,7 @@ def _carried_violations(P, n, cand, pts, gnd, cost, bound, violation, work):
                     P.heights[0, 0] if flat else ground_at(P.heights, g[0], g[1], g[2], g[3], x, y)
                 )
         _j3_threat(P, m, moved, extra, rest)
-        separation_violation(P, m, n, moved, pts, gnd, part)
+        separation_violation(P, m, n, moved, pts, gnd, part, rest)
         for j in range(M):
             i = int(idx[j])
             extra[j] += part[j]

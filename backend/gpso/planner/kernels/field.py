@@ -48,7 +48,13 @@ TERRAIN_SCRATCH = 4 * STACK + QUARTERS
 
 
 @kernel
-def separation_violation(P, n, group, cand, pts, gnd, out):
+def separation_scratch(K):
+    """Floats of ``separation_violation``'s scratch for K waypoints: the batch's boxes."""
+    return 6 * (K + 2)
+
+
+@kernel
+def separation_violation(P, n, group, cand, pts, gnd, out, scratch):
     """``out`` (N,): Σ over segments k = 0..K and every other UAV m of
     max(0, need − closest approach of n and m on segment k), true altitudes; need =
     ``P.separation[n, m]`` (r_n + r_m + d_s and the flight buffer). The UAVs that move
@@ -59,14 +65,16 @@ def separation_violation(P, n, group, cand, pts, gnd, out):
 
     Parameters: ``P`` the ``ProblemArrays``; ``n`` the UAV checked; ``group`` as above; ``cand`` (4,
     K+2, N) the candidates' paths (x, y, z_agl, ground per waypoint); ``pts`` (S, K+2, 3), ``gnd``
-    (S, K+2) every UAV's path and ground; ``out`` (N,) the violations, metres.
+    (S, K+2) every UAV's path and ground; ``out`` (N,) the violations, metres; ``scratch``
+    ``separation_scratch(K)`` floats (the hot loop allocates nothing).
     """
     S = pts.shape[0]
     K1 = cand.shape[1] - 1
     N = cand.shape[2]
     for i in range(N):
         out[i] = 0.0
-    boxes = _segment_boxes(cand)
+    boxes = scratch[: 6 * (K1 + 1)].reshape((K1 + 1, 6))
+    _segment_boxes(cand, boxes)
     for m in range(S):
         if m in (n, group) or P.carried[group, m] != 0.0:
             continue
@@ -109,13 +117,12 @@ APART_SLACK = 1e-6
 
 
 @kernel
-def _segment_boxes(cand):
-    """(K+1, 6): per segment k, the box (x, y, true altitude; min then max) holding segment k
-    of every candidate of ``cand`` (4, K+2, N)."""
+def _segment_boxes(cand, boxes):
+    """``boxes`` (K+2, 6): in rows 0..K, per segment k the box (x, y, true altitude; min then
+    max) holding segment k of every candidate of ``cand`` (4, K+2, N)."""
     K2 = cand.shape[1]
     N = cand.shape[2]
     # each waypoint's extent over the candidates first, then a segment's is its two ends'
-    ends = np.empty((K2, 6))
     for j in range(K2):
         lo_x = hi_x = cand[0, j, 0]
         lo_y = hi_y = cand[1, j, 0]
@@ -130,14 +137,12 @@ def _segment_boxes(cand):
             hi_y = max(hi_y, y)
             lo_z = min(lo_z, z)
             hi_z = max(hi_z, z)
-        ends[j, 0], ends[j, 1], ends[j, 2] = lo_x, lo_y, lo_z
-        ends[j, 3], ends[j, 4], ends[j, 5] = hi_x, hi_y, hi_z
-    boxes = np.empty((K2 - 1, 6))
-    for k in range(K2 - 1):
+        boxes[j, 0], boxes[j, 1], boxes[j, 2] = lo_x, lo_y, lo_z
+        boxes[j, 3], boxes[j, 4], boxes[j, 5] = hi_x, hi_y, hi_z
+    for k in range(K2 - 1):  # row k+1 still holds waypoint k+1's extent when row k is made
         for c in range(3):
-            boxes[k, c] = min(ends[k, c], ends[k + 1, c])
-            boxes[k, 3 + c] = max(ends[k, 3 + c], ends[k + 1, 3 + c])
-    return boxes
+            boxes[k, c] = min(boxes[k, c], boxes[k + 1, c])
+            boxes[k, 3 + c] = max(boxes[k, 3 + c], boxes[k + 1, 3 + c])
 
 
 @kernel(inline=True)
