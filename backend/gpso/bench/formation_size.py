@@ -83,6 +83,7 @@ def _size_row(label: str, layers: int, run: Run, growth: str, limit_s: float | N
         str(layers),
         seconds(run.marks[0][0] if run.marks else None),
         f"{p.metrics.wall_s:.1f}",
+        f"{run.peak.mib:.0f}" + ("" if run.peak.own else " (process)"),
         f"{p.metrics.evaluations:,}",
         f"{p.root.cost:.1f}",
         ", ".join(f"{k}: {v:.2%}" for k, v in gaps.items()) or "—",
@@ -105,6 +106,7 @@ def bench_formation_size() -> Section:
             "layers",
             "first progress (s)",
             "wall (s)",
+            "peak RSS (MiB)",
             "evaluations",
             "leader cost",
             "largest gap per layer",
@@ -155,7 +157,10 @@ def bench_formation_size() -> Section:
         f"{TARGET_DOUBLING}×: {'met' if 2**slope <= TARGET_DOUBLING else 'not met'}; the column "
         "gives it between successive sizes, (t_n / t_m)^(1 / log2(n / m)). First progress: "
         "the first progress event (the best plan after the first outer iteration) after the "
-        "start, kernels already compiled. The V and grid formations fly v-16's flight and "
+        "start, kernels already compiled. Peak RSS: the process's peak resident memory "
+        "while the row was planned (VmHWM, reset before each row; gpso.bench.memory), the "
+        "compiled kernels and the DEMs loaded before included. The V and grid formations "
+        "fly v-16's flight and "
         f"cylinders with their positions × {SIZE_SCALE:g} and moved {SIZE_SHIFT_M:g} m "
         f"north-east in a {SIZE_WINDOW_M:g} m window (gpso.scenario.formations: the client's V "
         "and grid presets, along the track). The quick preset "

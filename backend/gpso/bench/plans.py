@@ -7,6 +7,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from gpso.bench.memory import Peak, peak_since_reset, reset_peak
 from gpso.core.types import Algorithm, Preset
 from gpso.planner import OuterProgress, apply_preset, plan
 from gpso.scenario import Plan, PsoSettings, SafetyMode, Scenario, SwarmSettings
@@ -49,10 +50,12 @@ def compile_planner() -> None:
 
 @dataclass(frozen=True)
 class Run:
-    """A plan with the moments its best plan so far changed: (seconds, leader cost)."""
+    """A plan with the moments its best plan so far changed (seconds, leader cost) and the
+    process's peak resident memory while it was planned."""
 
     plan: Plan
     marks: list[tuple[float, float]]
+    peak: Peak
 
     def first_below(self, limit: float) -> float | None:
         """Seconds to the first best plan so far costing less than ``limit`` (∞: the first
@@ -61,10 +64,13 @@ class Run:
 
 
 def watched(sc: Scenario, base: Path) -> Run:
+    """GPSO's plan of ``sc`` with its progress marks and its peak memory (``gpso.bench.memory``)."""
     marks: list[tuple[float, float]] = []
+    reset = reset_peak()
     started = time.perf_counter()
 
     def progress(p: OuterProgress) -> None:
         marks.append((time.perf_counter() - started, p.leader_cost))
 
-    return Run(plan(sc, "gpso", sc.seed, progress, base_dir=base), marks)
+    result = plan(sc, "gpso", sc.seed, progress, base_dir=base)
+    return Run(result, marks, peak_since_reset(reset))
