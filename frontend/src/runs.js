@@ -11,7 +11,15 @@ import { html, nothing, progressBar, render, say } from './dom.js';
 import { costValue, fmt } from './format.js';
 import { colorOf } from './palette.js';
 import { chart } from './plots.js';
-import { autoReplan, budget, finishable, isLive, progressText, replanOk } from './runstate.js';
+import {
+  addLivePoint,
+  autoReplan,
+  budget,
+  finishable,
+  isLive,
+  progressText,
+  replanOk,
+} from './runstate.js';
 import { verdict } from './safety.js';
 import {
   backToMine,
@@ -98,7 +106,7 @@ function track(job) {
         j.iterations = d.iterations;
         j.progress = Math.min(1, (d.iteration + 1) / (d.iterations + 1));
         j.best_costs = d.best_costs;
-        j.live.push({ iteration: d.iteration, costs: d.best_costs });
+        addLivePoint(j.live, d.iteration, d.best_costs);
         if (d.paths && mine.has(job.id) && job.algorithm === 'gpso') {
           state.live = {
             jobId: job.id,

@@ -36,6 +36,17 @@ export const replanOk = () =>
       state.problems.length === 0,
   );
 
+/**
+ * Add a progress event's best costs to a job's live convergence points (`live`, in place). The
+ * planner reports its first iteration midway ("midway": true) and at its end: an event of the
+ * last point's iteration replaces that point, so there is one per iteration.
+ */
+export function addLivePoint(live, iteration, costs) {
+  const last = live[live.length - 1];
+  if (last?.iteration === iteration) last.costs = costs;
+  else live.push({ iteration, costs });
+}
+
 /** The job's progress as the Runs tab says it: "3 / 101 iterations · 12 s left", or its status. */
 export function progressText(j) {
   if (j.status !== 'running') return j.status;

@@ -2,7 +2,14 @@
 // job, newest first, its buttons by its state, rows kept across updates.
 import { beforeEach, describe, expect, it } from 'vitest';
 import { mount, shownJobs } from '../src/runs.js';
-import { finishable, isLive, liveJobs, progressText, replanOk } from '../src/runstate.js';
+import {
+  addLivePoint,
+  finishable,
+  isLive,
+  liveJobs,
+  progressText,
+  replanOk,
+} from '../src/runstate.js';
 import { emit, state } from '../src/state.js';
 
 const job = (id, status, extra = {}) => ({
@@ -48,6 +55,17 @@ describe('jobs', () => {
     const running = job(1, 'running', { iteration: 2, iterations: 100, started_at: null });
     expect(progressText(running)).toBe('3 / 101 iterations');
     expect(progressText(job(1, 'done'))).toBe('done');
+  });
+
+  it('one convergence point per iteration: the first, seen midway and at its end, is the newest', () => {
+    const live = [];
+    addLivePoint(live, 0, { leader: 9 });
+    addLivePoint(live, 0, { leader: 7 });
+    addLivePoint(live, 1, { leader: 6 });
+    expect(live).toEqual([
+      { iteration: 0, costs: { leader: 7 } },
+      { iteration: 1, costs: { leader: 6 } },
+    ]);
   });
 
   it('a replan needs a GPSO plan on show and a valid, editable scenario', () => {

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
@@ -44,9 +45,11 @@ def test_a_multi_trial_job_runs_its_trials_in_a_pool_of_its_own(planner_client: 
 def test_events_stream_one_progress_per_outer_iteration_then_done(
     planner_client: TestClient,
 ) -> None:
+    """One progress event per outer iteration, and one midway through the first (the best of
+    half its leader candidates, with its paths); the job's history has one cost per iteration."""
     job = planner_client.post("/api/jobs", json={"scenario": small_triangle(iterations=6)}).json()
     kinds: list[str] = []
-    iterations: list[int] = []
+    events: list[dict[str, Any]] = []
     with planner_client.stream("GET", f"/api/jobs/{job['id']}/events") as r:
         assert r.headers["content-type"].startswith("text/event-stream")
         event = None
@@ -55,9 +58,13 @@ def test_events_stream_one_progress_per_outer_iteration_then_done(
                 event = line.split(":", 1)[1].strip()
                 kinds.append(event)
             elif line.startswith("data:") and event == "progress":
-                iterations.append(json.loads(line.split(":", 1)[1])["iteration"])
+                events.append(json.loads(line.split(":", 1)[1]))
     assert kinds[-1] == "done"
-    assert iterations == list(range(7))
+    assert [e["iteration"] for e in events] == [0, *range(7)]
+    assert [e.get("midway", False) for e in events] == [True] + [False] * 7
+    assert "paths" in events[0] and events[0]["evaluations"] < events[1]["evaluations"]
+    done = planner_client.get(f"/api/jobs/{job['id']}").json()
+    assert len(done["history"]["leader"]) == 7
 
 
 def test_rejected_before_queueing(client: TestClient) -> None:

@@ -9,7 +9,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 from scipy.optimize import differential_evolution
 
-from gpso.planner import apply_preset, equilibrium, plan
+from gpso.planner import apply_preset, plan
 from gpso.planner.equilibrium import (
     GAP_METHOD,
     NEAR_FACTOR,
@@ -19,7 +19,7 @@ from gpso.planner.equilibrium import (
     refine,
     refine_rounds_bound,
 )
-from gpso.planner.kernels.costs import cost_terms, uav_cost
+from gpso.planner.kernels.costs import cost_terms
 from gpso.planner.kernels.geometry import formation_seed
 from gpso.planner.kernels.nash import score_swarm, scratch
 from gpso.planner.problem import Problem, build_problem
@@ -118,31 +118,6 @@ def test_a_route_switch_gets_its_polishing_rounds() -> None:
     refine(prob, x0, 1, seed=1, keeps_safe=count)
     rounds = len(played) - 1  # the first verdict is the start's
     assert rounds == refine_rounds_bound(1) == 2
-
-
-def test_the_refinement_settles_once_a_rounds_largest_gain_is_below_the_settle_fraction(
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
-    """From the triangle's straight lines with ``settle`` = 10 %: every round but the last had a
-    response that gained ≥ 10 %, the last one none, and the refinement stopped there, before
-    the rounds it plays with the default settle (until nobody improves)."""
-    prob, x0 = _straight_triangle()
-    gains: dict[int, list[float]] = {}
-    respond = equilibrium.strong_response
-
-    def recorded(prob: Problem, n: int, x: np.ndarray, key: int) -> tuple[np.ndarray, float, int]:
-        current = float(uav_cost(prob.arrays, n, *prob.decode_all(x)))
-        moved, best, ev = respond(prob, n, x, key)
-        gains.setdefault(key, []).append((current - best) / current)
-        return moved, best, ev
-
-    monkeypatch.setattr(equilibrium, "strong_response", recorded)
-    refine(prob, x0, 10, seed=1, settle=0.1)
-    settled = [max(g) for g in gains.values()]
-    gains.clear()
-    refine(prob, x0, 10, seed=1)
-    assert len(settled) < len(gains)
-    assert all(g >= 0.1 for g in settled[:-1]) and settled[-1] < 0.1
 
 
 def test_a_settled_follower_is_disturbed_only_by_the_uavs_it_is_coupled_to() -> None:

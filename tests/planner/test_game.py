@@ -127,7 +127,9 @@ def test_same_seed_same_plan_and_other_seed_other_plan(triangle: Scenario) -> No
 def test_progress_after_every_outer_iteration_and_costs_never_rise(triangle: Scenario) -> None:
     events: list[OuterProgress] = []
     solve_game(problem(triangle), SMALL, SMALL, seed=1, progress=events.append)
-    assert [e.iteration for e in events] == list(range(SMALL.iterations + 1))
+    # the first iteration is seen midway too (OuterProgress)
+    assert [e.iteration for e in events] == [0, *range(SMALL.iterations + 1)]
+    assert [e.midway for e in events] == [True] + [False] * (SMALL.iterations + 1)
     costs = [e.leader_cost for e in events]
     assert all(b <= a for a, b in pairwise(costs))
     assert set(events[-1].follower_costs) == {"f1", "f2"}

@@ -13,6 +13,7 @@ import pytest
 import gpso.planner.baselines as baselines
 from gpso.planner import OuterProgress, apply_preset, plan
 from gpso.planner.baselines import formation_offsets
+from gpso.planner.game import Cancelled, StopSignal
 from gpso.planner.kernels.nash import Game, nash_batch
 from gpso.scenario import Plan, Scenario
 from gpso.terrain.validation import load_scenario
@@ -55,6 +56,62 @@ def test_same_seed_gives_the_same_plan_bit_for_bit(triangle: Scenario) -> None:
     for d in (a, b):
         d["metrics"].pop("wall_s")
     assert a == b
+
+
+def test_the_first_iteration_is_seen_midway_without_changing_the_plan(triangle: Scenario) -> None:
+    """A progress callback sees the first outer iteration twice: after half of the leader's
+    candidates (the best of them, with its paths, fewer evaluations, a cost no better than the
+    whole iteration's) and at its end; the plan is the one planned without a callback, bit for
+    bit. A stop asked for at the first sight ends the game with what it showed."""
+    events: list[OuterProgress] = []
+
+    def record(e: OuterProgress) -> bool:
+        events.append(e)
+        return True
+
+    watched = plan(triangle, seed=3, progress=record).model_dump()
+    alone = plan(triangle, seed=3).model_dump()
+    for d in (watched, alone):
+        d["metrics"].pop("wall_s")
+    assert watched == alone
+    midway, first, second = events[:3]
+    assert (midway.iteration, first.iteration, second.iteration) == (0, 0, 1)
+    assert midway.midway and not first.midway and not second.midway
+    assert midway.paths is not None and set(midway.paths) == {"leader", "f1", "f2"}
+    assert 0 < midway.evaluations < first.evaluations
+    assert midway.leader_cost >= first.leader_cost == alone["history"]["leader"][0]
+    # the end of the first iteration sends paths only if they are better than the look's
+    assert (first.paths is not None) == (first.leader_cost < midway.leader_cost)
+    assert len(events) == triangle.pso.outer.iterations + 2
+
+    def stop_at_first_sight(e: OuterProgress) -> bool:
+        events.append(e)
+        return False
+
+    events.clear()
+    with pytest.raises(Cancelled) as stopped:
+        plan(triangle, seed=3, progress=stop_at_first_sight)
+    partial = stopped.value.partial  # what the look showed, as after any iteration
+    assert len(events) == 1 and partial is not None
+    assert partial.leader_history == [events[0].leader_cost]
+
+
+def test_finished_after_the_midway_look_the_plan_is_the_one_shown(triangle: Scenario) -> None:
+    """The operator's "finish now" right after the first look: the plan is done with the paths
+    that look showed, certified like any plan, stopped at iteration 0."""
+    signal = StopSignal()
+    shown: list[OuterProgress] = []
+
+    def finish_at_first_sight(e: OuterProgress) -> bool:
+        shown.append(e)
+        signal.set("finish now", keep=True)
+        return True
+
+    p = plan(triangle, seed=3, progress=finish_at_first_sight, stop=signal)
+    assert len(shown) == 1 and shown[0].midway and shown[0].paths is not None
+    assert p.metrics.stopped_early_at == 0 and p.certificate is not None
+    for u in p.uavs:
+        np.testing.assert_allclose(u.waypoints, shown[0].paths[u.id], atol=0.006)
 
 
 def test_rigid_keeps_the_shape(triangle: Scenario) -> None:

@@ -60,6 +60,8 @@ class Progress:
     evaluations: int
     #: The best plan's waypoints per UAV when they changed in this iteration (anytime plans).
     paths: dict[str, list[tuple[float, float, float]]] | None = None
+    #: Reported halfway through the first iteration (``OuterProgress.midway``).
+    midway: bool = False
 
 
 @dataclass(frozen=True)
@@ -418,14 +420,15 @@ class Jobs:
 
     # ------------------------------------------------------------------ the worker's
     def record_progress(self, job_id: str, p: Progress) -> bool:
-        """Store one outer iteration and its event; False if the job should stop (cancel
-        requested, or the job deleted meanwhile)."""
+        """Store one outer iteration (or the first one's midway look) and its event; False if
+        the job should stop (cancel requested, or the job deleted meanwhile)."""
         with self.store.session() as s:
             row = s.get(JobRow, job_id)
             if row is None:
                 return False
             row.iteration, row.iterations = p.iteration, p.iterations
-            row.progress = min(1.0, (p.iteration + 1) / (p.iterations + 1))
+            done = p.iteration + (0.5 if p.midway else 1.0)
+            row.progress = min(1.0, done / (p.iterations + 1))
             row.best_costs = p.best_costs
             row.history = {"leader": list(p.leader_history)}
             data: dict[str, Any] = {
@@ -436,6 +439,8 @@ class Jobs:
             }
             if p.paths is not None:
                 data["paths"] = p.paths
+            if p.midway:
+                data["midway"] = True
             self.store.add_event(s, job_id, "progress", data)
             return not row.cancel_requested
 

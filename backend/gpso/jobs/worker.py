@@ -92,15 +92,17 @@ def run_job(
         return
     scenario = apply_preset(Scenario.model_validate(job.scenario), job.preset)
     scenario = scenario.model_copy(update={"trials": job.trials})
-    leader: list[float | None] = []
+    leader: list[float | None] = []  # the leader's best cost per iteration
 
     def progress(p: OuterProgress) -> bool:
-        leader.append(finite_or_none(p.leader_cost))
+        if not p.midway:  # the first iteration's midway look is no iteration of the history
+            leader.append(finite_or_none(p.leader_cost))
         costs = {"leader": finite_or_none(p.leader_cost)} | {
             k: finite_or_none(v) for k, v in p.follower_costs.items()
         }
         return jobs.record_progress(
-            job_id, Progress(p.iteration, p.iterations, costs, leader, p.evaluations, p.paths)
+            job_id,
+            Progress(p.iteration, p.iterations, costs, leader, p.evaluations, p.paths, p.midway),
         )
 
     stop, done = StopSignal(), Event()

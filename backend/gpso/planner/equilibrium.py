@@ -5,8 +5,7 @@ and score each swarm's bests against opponents that have since moved, so the fol
 leader's best path can be far from an equilibrium. After the outer loop, with the leader's path
 fixed, every follower in turn plays a strong best response against the others' current paths,
 round after round until none improves (``pso.equilibrium_rounds``; 0 keeps the paper's
-Algorithm 1 output as is), or none by more than ``pso.equilibrium_settle`` of its cost (the
-quick preset's 0.5 %). A profile no follower can improve on is what a Nash equilibrium is.
+Algorithm 1 output as is). A profile no follower can improve on is what a Nash equilibrium is.
 
 A strong best response (``strong_response``) is two searches: one over the whole strategy
 space (its starts seeded with the incumbent, the formation offset path, the straight line) and
@@ -129,15 +128,13 @@ def refine(
     rounds: int,
     seed: int,
     keeps_safe: Callable[[npt.NDArray[np.float64]], bool] | None = None,
-    settle: float = REFINE_TOLERANCE,
 ) -> tuple[npt.NDArray[np.float64], int]:
     """The profile ``x`` (S, 3K) after rounds of strong best responses of every UAV but the
     root (Gauss–Seidel: each plays against the others' newest paths), and the evaluations
     used. A follower whose last response found nothing sits out until it is disturbed (see
     the module's docstring). A round in which nobody improves ends it; so does the
     ``rounds``-th round after the
-    last one with a route switch, or ``refine_rounds_bound(rounds)`` in all, or a round whose
-    largest gain is below ``settle`` (a fraction of the cost it improved on). Each response is
+    last one with a route switch, or ``refine_rounds_bound(rounds)`` in all. Each response is
     never worse than the strategy it replaces, so constraints the plan kept stay kept; with
     ``keeps_safe`` (the certificate's verdict on a profile), a round that turns a field-safe
     profile into one that is not is undone, and the refinement ends there."""
@@ -152,7 +149,6 @@ def refine(
     while r < min(end, refine_rounds_bound(rounds)):
         before = x
         improved = False
-        top = 0.0  # the round's largest gain, a fraction of the cost it improved on
         key = int(stream_seed(seed, 7, r)) % 2**62
         for n in range(prob.S):
             if n == root:
@@ -168,7 +164,6 @@ def refine(
             if best < current - REFINE_TOLERANCE * abs(current):
                 x = moved
                 improved = True
-                top = max(top, (current - best) / abs(current))
                 if best < current - SWITCH_GAIN * abs(current):
                     end = max(end, r + 1 + rounds)
             else:
@@ -178,8 +173,6 @@ def refine(
         if safe and keeps_safe is not None and not keeps_safe(x):
             return before, evaluations
         r += 1
-        if top < settle:
-            break
     return x, evaluations
 
 

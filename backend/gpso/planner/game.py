@@ -75,7 +75,9 @@ class StopSignal:
 class OuterProgress:
     """What the progress callback sees after each outer iteration: the best costs, and the
     best profile's waypoints (UAV id → (x, y, z_agl) per waypoint) when it changed in this
-    iteration (None otherwise), so that a client can draw the plan as it improves."""
+    iteration (None otherwise), so that a client can draw the plan as it improves. The first
+    iteration is seen twice: once half of its leader candidates are scored (``midway``: the best
+    of them, with its paths), and when it ends; a formation of 64 spends about a second on it."""
 
     iteration: int
     iterations: int
@@ -83,6 +85,7 @@ class OuterProgress:
     follower_costs: dict[str, float]
     evaluations: int
     paths: dict[str, list[tuple[float, float, float]]] | None = None
+    midway: bool = False
 
 
 ProgressCallback = Callable[[OuterProgress], bool | None]
@@ -174,6 +177,23 @@ def _followers_game(
     return _Batch(profiles, costs, leader_cost, hist, int(out.evaluations.sum()))
 
 
+def _merged(first: _Batch, second: _Batch, mask: npt.NDArray[np.bool_]) -> _Batch:
+    """One batch of two played on complementary candidates (``mask``: the first's)."""
+    return _Batch(
+        np.where(mask[:, None, None], first.x, second.x),
+        np.where(mask[:, None], first.costs, second.costs),
+        np.where(mask, first.leader_cost, second.leader_cost),
+        np.where(mask[:, None, None], first.hist, second.hist),
+        first.evaluations + second.evaluations,
+    )
+
+
+#: What ``_TopLevel.run`` shows midway through its first iteration: the best leader candidate
+#: scored so far (its cost, its followers' costs, its profile) and the evaluations so far; False
+#: stops the game.
+Glimpse = Callable[[float, Array, Array, int], bool | None]
+
+
 def _cost_at(prob: Problem, n: int, x: Array) -> float:
     pts, gnd = prob.decode_all(x)
     return float(uav_cost(prob.arrays, n, pts, gnd))
@@ -259,14 +279,15 @@ class _TopLevel:
         self.unbounded = np.full(N, np.inf)
         self.work = scratch(prob.arrays, N)
 
-    def score(self, f: int, t: int) -> None:
+    def score(self, f: int, t: int, glimpse: Glimpse | None = None) -> None:
         """Player f's particles at iteration t into ``cost``; a stop request ends the game with
-        what it has (``_Stop``)."""
-        self._score(f, t)
+        what it has (``_Stop``). ``glimpse`` (first iteration only) sees the best of the first
+        half of them (``_first_games``)."""
+        self._score(f, t, glimpse)
         if self.prob.arrays.stop[0]:
             raise _Stop(self.out)
 
-    def _score(self, f: int, t: int) -> None:
+    def _score(self, f: int, t: int, glimpse: Glimpse | None = None) -> None:
         prob, p, cost, out = self.prob, self.players[f], self.cost, self.out
         s = p.swarm
         N = s.pos.shape[1]
@@ -285,17 +306,21 @@ class _TopLevel:
             score_swarm(prob.solo, p.u, s.pos, pts, gnd, s.pcost, cost, self.work)
             play = cost < s.pcost
             out.evaluations += N
-        batch = _followers_game(
-            prob,
-            p.u,
-            np.ascontiguousarray(s.pos.T),
-            self.ref,
-            self.inner,
-            p.last_warm,
-            stream_seed(self.game_keys[f], t, 0),
-            self.warm_spread,
-            play,
-        )
+
+        def games(chosen: npt.NDArray[np.bool_] | None) -> _Batch:
+            return _followers_game(
+                prob,
+                p.u,
+                np.ascontiguousarray(s.pos.T),
+                self.ref,
+                self.inner,
+                p.last_warm,
+                stream_seed(self.game_keys[f], t, 0),
+                self.warm_spread,
+                chosen,
+            )
+
+        batch = games(play) if glimpse is None else self._first_games(games, N, glimpse)
         cost[:] = batch.leader_cost if play is None else np.where(play, batch.leader_cost, cost)
         p.sub, p.sub_costs, p.sub_hist = batch.x, batch.costs, batch.hist
         if self.warm_start:  # a skipped particle keeps its start (set by the first iteration)
@@ -306,6 +331,39 @@ class _TopLevel:
                 else np.where(play[:, None, None], batch.x, kept)
             )
         out.evaluations += batch.evaluations
+
+    def _first_games(
+        self, games: Callable[[npt.NDArray[np.bool_]], _Batch], N: int, glimpse: Glimpse
+    ) -> _Batch:
+        """The first iteration's games of N candidates in two halves, ``glimpse`` shown the best
+        of the first: each candidate's game has its own random stream, so the scores are the
+        ones a single batch gives, bit for bit. A stop from then on ends the game with the plan
+        it was shown (``_midway``), as a stop after any iteration ends it with the last one."""
+        half = np.arange(N) < (N + 1) // 2
+        first = games(half)
+        if self.prob.arrays.stop[0]:
+            raise _Stop(self.out)
+        best = int(np.argmin(np.where(half, first.leader_cost, np.inf)))
+        self.out.evaluations += first.evaluations
+        seen = glimpse(
+            float(first.leader_cost[best]), first.costs[best], first.x[best], self.out.evaluations
+        )
+        if seen is False:
+            raise _Stop(self._midway(first, best))
+        second = games(~half)
+        if self.prob.arrays.stop[0]:
+            raise _Stop(self._midway(first, best))
+        self.out.evaluations -= first.evaluations  # ``_score`` counts the merged batch
+        return _merged(first, second, half)
+
+    def _midway(self, batch: _Batch, best: int) -> _Outcome:
+        """The game's outcome as ``glimpse`` showed it: candidate ``best`` of ``batch``."""
+        out = self.out
+        out.x = batch.x[best].copy()
+        out.leader_history = [float(batch.leader_cost[best])]
+        out.follower_history = [batch.costs[best].copy()]
+        out.inner_hist = batch.hist[best].copy()
+        return out
 
     def adopt(self, f: int, i: int) -> None:
         """Make particle i's personal best player f's best strategy, with its followers."""
@@ -328,16 +386,20 @@ class _TopLevel:
             out.follower_history.append(out.follower_history[-1].copy())
 
     def run(
-        self, warm_profile: Array | None, observer: Callable[[int, _Outcome], bool | None]
+        self,
+        warm_profile: Array | None,
+        observer: Callable[[int, _Outcome], bool | None],
+        glimpse: Glimpse | None = None,
     ) -> _Outcome:
-        """Iterate until the budget, ``patience`` or the observer ends the game."""
+        """Iterate until the budget, ``patience`` or the observer ends the game; ``glimpse``
+        sees the first player's first half of candidates, when it leads a game below it."""
         swarm, out, players = self.swarm_settings, self.out, self.players
         for f, p in enumerate(players):
             p.swarm.init(
                 stream_seed(self.swarm_keys[f], 0, 0),
                 None if warm_profile is None else warm_profile[p.u],
             )
-            self.score(f, 0)
+            self.score(f, 0, glimpse if f == 0 else None)
             p.swarm.first_bests(self.cost)
             p.sub_best = p.sub.copy()
         for f, p in enumerate(players):
@@ -403,12 +465,15 @@ def solve_game(
     root = prob.ids.index(prob.scenario.root().id)
     followers = [prob.ids[c] for c in prob.below(root)]
 
+    midway: list[float] = []  # the leader's cost in the first iteration's midway look, if shown
+
     def observer(t: int, out: _Outcome) -> bool | None:
         if progress is None:
             return None
         costs = out.follower_history[-1] if out.follower_history else np.array([])
         h = out.leader_history
-        changed = len(h) == 1 or h[-1] < h[-2]
+        before = h[-2] if len(h) > 1 else (midway[0] if midway else np.inf)
+        changed = h[-1] < before or (len(h) == 1 and not midway)  # the paths are news
         return progress(
             OuterProgress(
                 iteration=t,
@@ -417,6 +482,21 @@ def solve_game(
                 follower_costs={fid: reported(c) for fid, c in zip(followers, costs, strict=False)},
                 evaluations=out.evaluations,
                 paths=_waypoints(prob, out.x) if changed else None,
+            )
+        )
+
+    def glimpse(cost: float, costs: Array, x: Array, evaluations: int) -> bool | None:
+        assert progress is not None
+        midway.append(cost)
+        return progress(
+            OuterProgress(
+                iteration=0,
+                iterations=outer.iterations,
+                leader_cost=reported(cost),
+                follower_costs={fid: reported(c) for fid, c in zip(followers, costs, strict=True)},
+                evaluations=evaluations,
+                paths=_waypoints(prob, x),
+                midway=True,
             )
         )
 
@@ -436,7 +516,7 @@ def solve_game(
             followers_from=initial,
             warm_spread=warm_spread,
         )
-        out = top.run(initial, observer)
+        out = top.run(initial, observer, None if progress is None else glimpse)
     except _Stop as stop:  # stopped before its first outer iteration: no partial result
         partial = _result(prob, stop.outcome, followers) if stop.outcome.leader_history else None
         raise Cancelled(partial) from None

@@ -28,14 +28,11 @@ PRESETS: dict[Preset, PsoSettings] = {
     # the work of 100 × 100): with 100 particles one seed in five of diamond-s2 settled on a
     # route around the wall 12.7 % longer than straight; 150 × 67 keeps every seed of the
     # diamonds within 1.6 % of it, and the triangle's and diamonds' mean costs are no worse,
-    # in the same time. The refinement stops once a round's largest gain is below 0.5 %, a sixth
-    # of the quick gap target (3 %): in the V of 64 of bench (f) the rounds after that polished
-    # a dozen followers by 0.1-0.6 % each for 7 more rounds, a fifth of the plan's time.
+    # in the same time.
     "quick": PsoSettings(
         outer=SwarmSettings(particles=150, iterations=67, patience=20),
         inner=SwarmSettings(particles=40, iterations=60, patience=8, shared_work=540),
         warm_start=True,
-        equilibrium_settle=0.005,
     ),
 }
 

@@ -78,12 +78,7 @@ def _plan_gpso(
         game = cancelled.partial
     if not prob.arrays.stop[0]:
         x, refining = refine(
-            prob,
-            game.x,
-            sc.pso.equilibrium_rounds,
-            seed,
-            keeps_safe=lambda x: _safe(prob, x),
-            settle=sc.pso.equilibrium_settle,
+            prob, game.x, sc.pso.equilibrium_rounds, seed, keeps_safe=lambda x: _safe(prob, x)
         )
     if not prob.arrays.stop[0]:
         equilibrium, _ = follower_gaps(prob, x, seed)

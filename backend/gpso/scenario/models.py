@@ -358,14 +358,6 @@ class PsoSettings(_Model):
         "round in which a follower switched route (gained ≥ 1 %), twice this many in all "
         "(gpso.planner.equilibrium); 0 = the paper's Algorithm 1 output as is.",
     )
-    equilibrium_settle: float = Field(
-        1e-4,
-        ge=1e-4,
-        le=0.1,
-        description="The refinement also ends after a round in which no follower gained more "
-        "than this fraction of its cost; 1e-4 (a gain the refinement takes at all) plays on "
-        "until nobody improves.",
-    )
 
 
 class Scenario(_Model):
