@@ -23,6 +23,7 @@ __all__ = [
     "SIZES",
     "TARGET_DEEP_S",
     "TARGET_DOUBLING",
+    "TARGET_FIRST_S",
     "TARGET_GAP",
     "TARGET_SIZE_S",
     "bench_formation_size",
@@ -30,15 +31,16 @@ __all__ = [
 
 
 #: Formation sizes of (f), and its targets (issues #15 and #36): seconds at 16, 32 and 64 UAVs,
-#: the growth of the time per doubling of the UAV count, the three-layer formation of 7, and
-#: every row's largest relative ε-Nash gap on the quick preset. The V flies every size; the
-#: grid (the client's grid preset) 16, 32 and 64.
+#: the growth of the time per doubling of the UAV count, the three-layer formation of 7,
+#: every row's largest relative ε-Nash gap on the quick preset, and the first progress at 64.
+#: The V flies every size; the grid (the client's grid preset) 16, 32 and 64.
 SIZES = (3, 5, 9, 17, 32, 64)
 GRID_SIZES = (16, 32, 64)
 TARGET_SIZE_S = {16: 30.0, 32: 60.0, 64: 150.0}
 TARGET_DOUBLING = 2.0
 TARGET_DEEP_S = 60.0
 TARGET_GAP = 0.03
+TARGET_FIRST_S = 1.0
 #: The size field: v-16's flight and obstacles, positions doubled and moved 150 m north-east,
 #: in a 1000 m window, so that a V of 64 at 8 m (222 m deep, 256 m wide) starts inside it and
 #: its wings' targets stay clear of the cylinders (at v-16's own scale the left wing's target
@@ -66,13 +68,17 @@ def _size_template() -> tuple[Scenario, Path]:
 
 
 def _size_row(label: str, layers: int, run: Run, growth: str, limit_s: float | None) -> list[str]:
-    """One row; its target: the time limit (if any), the gap and field-safe, met or not."""
+    """One row; its target: the time limit (if any), the first progress at 64 UAVs, the gap and
+    field-safe, met or not."""
     p = run.plan
     gaps = p.equilibrium.layer_gaps
     cert = p.certificate
     safe = cert is not None and cert.field_safe
     wants = [f"gap ≤ {TARGET_GAP:.0%}", "field-safe"]
     met = max(gaps.values(), default=0.0) <= TARGET_GAP and safe
+    if len(p.uavs) == 64:
+        wants.insert(0, f"first progress ≤ {TARGET_FIRST_S:g} s")
+        met = met and bool(run.marks) and run.marks[0][0] <= TARGET_FIRST_S
     if limit_s is not None:
         wants.insert(0, f"≤ {limit_s:.0f} s")
         met = met and p.metrics.wall_s <= limit_s
@@ -156,9 +162,10 @@ def bench_formation_size() -> Section:
         f"(2^slope of log t against log n): {2**slope:.2f}× against the target ≤ "
         f"{TARGET_DOUBLING}×: {'met' if 2**slope <= TARGET_DOUBLING else 'not met'}; the column "
         "gives it between successive sizes, (t_n / t_m)^(1 / log2(n / m)). First progress: "
-        "the first progress event (the best plan after the first outer iteration) after the "
-        "start, kernels already compiled. Peak RSS: the process's peak resident memory "
-        "while the row was planned (VmHWM, reset before each row; gpso.bench.memory), the "
+        "the first progress event (the midway look at the first outer iteration: the best "
+        "plan of half its leader candidates) after the start, kernels already compiled; a "
+        f"target of ≤ {TARGET_FIRST_S:g} s at 64 UAVs. Peak RSS: the process's peak resident "
+        "memory while the row was planned (VmHWM, reset before each row; gpso.bench.memory), the "
         "compiled kernels and the DEMs loaded before included. The V and grid formations "
         "fly v-16's flight and "
         f"cylinders with their positions × {SIZE_SCALE:g} and moved {SIZE_SHIFT_M:g} m "
