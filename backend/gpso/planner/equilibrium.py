@@ -133,9 +133,9 @@ def refine(
     root (Gauss–Seidel: each plays against the others' newest paths), and the evaluations
     used. A follower whose last response found nothing sits out until it is disturbed (see
     the module's docstring). A round in which nobody improves ends it; so does the
-    ``rounds``-th round after the
-    last one with a route switch, or ``refine_rounds_bound(rounds)`` in all. Each response is
-    never worse than the strategy it replaces, so constraints the plan kept stay kept; with
+    ``rounds``-th round after the last one with a route switch, or
+    ``refine_rounds_bound(rounds)`` in all. Each response is never worse than the strategy it
+    replaces, so constraints the plan kept stay kept; with
     ``keeps_safe`` (the certificate's verdict on a profile), a round that turns a field-safe
     profile into one that is not is undone, and the refinement ends there."""
     x = x.copy()

@@ -344,25 +344,28 @@ class _TopLevel:
         if self.prob.arrays.stop[0]:
             raise _Stop(self.out)
         best = int(np.argmin(np.where(half, first.leader_cost, np.inf)))
-        self.out.evaluations += first.evaluations
         seen = glimpse(
-            float(first.leader_cost[best]), first.costs[best], first.x[best], self.out.evaluations
+            float(first.leader_cost[best]),
+            first.costs[best],
+            first.x[best],
+            self.out.evaluations + first.evaluations,
         )
         if seen is False:
-            raise _Stop(self._midway(first, best))
+            raise _Stop(self._midway(first, best, first.evaluations))
         second = games(~half)
         if self.prob.arrays.stop[0]:
-            raise _Stop(self._midway(first, best))
-        self.out.evaluations -= first.evaluations  # ``_score`` counts the merged batch
+            raise _Stop(self._midway(first, best, first.evaluations + second.evaluations))
         return _merged(first, second, half)
 
-    def _midway(self, batch: _Batch, best: int) -> _Outcome:
-        """The game's outcome as ``glimpse`` showed it: candidate ``best`` of ``batch``."""
+    def _midway(self, batch: _Batch, best: int, evaluations: int) -> _Outcome:
+        """The game's outcome as ``glimpse`` showed it, candidate ``best`` of ``batch``, after
+        ``evaluations`` more."""
         out = self.out
         out.x = batch.x[best].copy()
         out.leader_history = [float(batch.leader_cost[best])]
         out.follower_history = [batch.costs[best].copy()]
         out.inner_hist = batch.hist[best].copy()
+        out.evaluations += evaluations
         return out
 
     def adopt(self, f: int, i: int) -> None:
