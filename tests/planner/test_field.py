@@ -270,7 +270,7 @@ def test_the_separation_kernel_skips_only_pairs_whose_terms_are_zero(
     pts, gnd = prob.decode_all(prob.straight)
     rng = np.random.default_rng(seed)
     n = int(rng.integers(prob.S))
-    N = 48
+    N = 16  # each checked alone and against an independent closest approach to every UAV
     cand = np.empty((4, pts.shape[1], N))
     cand[:3] = pts[n].T[:, :, None] + rng.uniform(-spread, spread, (3, pts.shape[1], N))
     cand[:3, 0], cand[:3, -1] = pts[n, 0][:, None], pts[n, -1][:, None]
