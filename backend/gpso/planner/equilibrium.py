@@ -56,6 +56,7 @@ from gpso.planner.kernels.costs import uav_cost
 from gpso.planner.kernels.rng import stream_seed
 from gpso.planner.metrics import reported
 from gpso.planner.problem import Problem
+from gpso.safety.geometry import closest_approach
 from gpso.scenario import Equilibrium, SwarmSettings
 
 __all__ = [
@@ -198,20 +199,6 @@ def _true_paths(
     return out
 
 
-def _leg_distance(
-    a: npt.NDArray[np.float64], b: npt.NDArray[np.float64]
-) -> npt.NDArray[np.float64]:
-    """The closest approach of the path ``a`` (K+2, 3) to each of the paths ``b`` (M, K+2, 3)
-    when both fly leg k in the same time (Algorithm 4): the minimum over legs of the
-    minimum of each leg's quadratic, (M,)."""
-    r0 = b[:, :-1] - a[:-1]
-    dr = (b[:, 1:] - a[1:]) - r0
-    dd = np.einsum("mkc,mkc->mk", dr, dr)
-    rd = np.einsum("mkc,mkc->mk", r0, dr)
-    s = np.clip(-rd / np.maximum(dd, 1e-30), 0.0, 1.0)
-    return np.asarray(np.linalg.norm(r0 + s[..., None] * dr, axis=2).min(axis=1))
-
-
 def _disturbed(
     prob: Problem,
     n: int,
@@ -235,7 +222,7 @@ def _disturbed(
         m = prob.ids.index(leader)
         mine.append(now[m] + (prob.arrays.ref[n] - prob.arrays.ref[m]))
     return any(
-        bool((_leg_distance(own, paths[moved]) < reach).any())
+        bool((closest_approach(own, paths[moved])[0].min(axis=1) < reach).any())
         for own in mine
         for paths in (seen, now)
     )

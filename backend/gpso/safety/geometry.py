@@ -40,16 +40,20 @@ def bilinear(t: HeightGrid, x: npt.ArrayLike, y: npt.ArrayLike) -> Array:
 def closest_approach(a: Array, b: Array) -> tuple[Array, Array]:
     """Two polylines flown leg by leg in the same times (Algorithm 4): on leg k the relative
     position is r0 + s·dr, s ∈ [0, 1], so the closest approach is the minimum of a quadratic.
-    ``a``, ``b`` (M, 3) → (distance (M−1,), s (M−1,))."""
-    r0 = a[:-1] - b[:-1]
-    dr = (a[1:] - b[1:]) - r0
-    dd = np.einsum("ij,ij->i", dr, dr)
+    ``a``, ``b`` (..., M, 3), broadcast against each other (one path against many) →
+    (distance (..., M−1), s (..., M−1))."""
+    a, b = np.broadcast_arrays(a, b)
+    r0 = a[..., :-1, :] - b[..., :-1, :]
+    dr = (a[..., 1:, :] - b[..., 1:, :]) - r0
+    dd = np.einsum("...ij,...ij->...i", dr, dr)
     s = np.clip(
-        np.divide(-np.einsum("ij,ij->i", r0, dr), dd, out=np.zeros_like(dd), where=dd > 0.0),
+        np.divide(
+            -np.einsum("...ij,...ij->...i", r0, dr), dd, out=np.zeros_like(dd), where=dd > 0.0
+        ),
         0.0,
         1.0,
     )
-    return np.linalg.norm(r0 + s[:, None] * dr, axis=1), s
+    return np.linalg.norm(r0 + s[..., None] * dr, axis=-1), s
 
 
 def cylinder_distance(xy: Array, centre: Array) -> tuple[Array, Array]:
